@@ -1,0 +1,134 @@
+// BSD 3-Clause License.
+#ifndef CROCODDYL_CQDC_ACTION_CQDC_HPP_
+#define CROCODDYL_CQDC_ACTION_CQDC_HPP_
+
+#include <crocoddyl/core/action-base.hpp>
+#include <crocoddyl/core/costs/cost-sum.hpp>
+#include <crocoddyl/core/data-collector-base.hpp>
+#include <pinocchio/multibody.hpp>
+#include <vector>
+
+#include "crocoddyl_cqdc/barrier-solver.hpp"
+#include "crocoddyl_cqdc/contact-point.hpp"
+#include "crocoddyl_cqdc/fwd.hpp"
+#include "crocoddyl_cqdc/quasi-dynamic-system.hpp"
+
+namespace cqdc {
+
+/**
+ * @brief One step of the convex quasi-dynamic differentiable contact model
+ * (CQDC), smoothed by a log barrier, as a Crocoddyl action model.
+ *
+ * x = q, u = commanded displacement of the hand joints. calc() solves
+ *
+ *   min_v 1/2 v'Qv + b'v + 1/kappa zeta(v),   Q = blkdiag(M_o/h, h K_r),
+ *   b = -[tau_o; K_r u],
+ *
+ * and integrates q+ = q (+) h v* on the configuration manifold. calcDiff()
+ * differentiates v* by the implicit function theorem, including how signed
+ * distances, contact frames and Jacobians move with q. Costs are a
+ * Crocoddyl CostModelSum over the configuration state.
+ */
+class ActionModelCQDC : public crocoddyl::ActionModelAbstract {
+ public:
+  EIGEN_MAKE_ALIGNED_OPERATOR_NEW
+  typedef crocoddyl::ActionModelAbstract Base;
+  typedef crocoddyl::ActionDataAbstract ActionDataAbstract;
+  typedef ActionDataCQDC Data;
+
+  ActionModelCQDC(std::shared_ptr<QuasiDynamicSystem> system,
+                  std::shared_ptr<crocoddyl::CostModelSum> costs,
+                  double h = 0.1, double kappa = 100.);
+  virtual ~ActionModelCQDC() = default;
+
+  void calc(const std::shared_ptr<ActionDataAbstract>& data,
+            const Eigen::Ref<const VectorXd>& x,
+            const Eigen::Ref<const VectorXd>& u) override;
+  void calc(const std::shared_ptr<ActionDataAbstract>& data,
+            const Eigen::Ref<const VectorXd>& x) override;
+  void calcDiff(const std::shared_ptr<ActionDataAbstract>& data,
+                const Eigen::Ref<const VectorXd>& x,
+                const Eigen::Ref<const VectorXd>& u) override;
+  void calcDiff(const std::shared_ptr<ActionDataAbstract>& data,
+                const Eigen::Ref<const VectorXd>& x) override;
+  std::shared_ptr<ActionDataAbstract> createData() override;
+  bool checkData(const std::shared_ptr<ActionDataAbstract>& data) override;
+
+  std::shared_ptr<crocoddyl::ActionModelBase> cloneAsDouble() const override;
+  // Throws: coal distance queries are double precision only.
+  std::shared_ptr<crocoddyl::ActionModelBase> cloneAsFloat() const override;
+
+  const std::shared_ptr<QuasiDynamicSystem>& get_system() const;
+  const std::shared_ptr<crocoddyl::CostModelSum>& get_costs() const;
+  double get_h() const;
+  void set_h(double h);
+  double get_kappa() const;
+  void set_kappa(double kappa);
+  const VectorXd& get_stiffness() const;
+  void set_stiffness(const VectorXd& stiffness);
+  double get_friction() const;
+  void set_friction(double mu);
+  double get_detection_distance() const;
+  void set_detection_distance(double distance);
+  const BarrierSolver& get_solver() const;
+  BarrierSolver& get_solver();
+  /// Q = blkdiag(M_o / h, h K_r) in the ordering of v.
+  const MatrixXd& get_Q() const;
+
+  void print(std::ostream& os) const override;
+
+ private:
+  void updateQ();
+  // Throws, or records the error when called from a parallel region (an
+  // exception cannot cross OpenMP), and returns false on bad input.
+  bool validate(Data* d, const Eigen::Ref<const VectorXd>& x,
+                const Eigen::Ref<const VectorXd>* u) const;
+  void fail(Data* d, const Eigen::Ref<const VectorXd>& x,
+            const std::string& message) const;
+  void computeContacts(Data* d) const;
+  void addContactDerivatives(Data* d, const ContactPoint& c,
+                             const ContactPair& pair) const;
+
+  std::shared_ptr<QuasiDynamicSystem> system_;
+  std::shared_ptr<crocoddyl::CostModelSum> costs_;
+  double h_;
+  double kappa_;
+  VectorXd stiffness_;
+  double mu_;
+  double detection_distance_;
+  BarrierSolver solver_;
+  MatrixXd Q_;
+  Eigen::LLT<MatrixXd> Q_llt_;
+  std::vector<std::vector<int>> joint_dofs_;  //!< dofs supporting each joint
+  std::vector<char> contact_joints_;          //!< joints carrying a contact
+};
+
+struct ActionDataCQDC : public crocoddyl::ActionDataAbstract {
+  EIGEN_MAKE_ALIGNED_OPERATOR_NEW
+  typedef crocoddyl::ActionDataAbstract Base;
+  typedef pinocchio::Data::Tensor3x Tensor3x;
+
+  explicit ActionDataCQDC(ActionModelCQDC* const model);
+  virtual ~ActionDataCQDC() = default;
+
+  pinocchio::Data pinocchio;               //!< kinematics at x
+  crocoddyl::DataCollectorAbstract shared;  //!< shared with the costs
+  std::shared_ptr<crocoddyl::CostDataSum> costs;
+  std::vector<ContactPoint> contacts;  //!< one per contact pair
+  BarrierSolverData solver;            //!< v*, Hessian, iterations
+  VectorXd b;                          //!< linear term of the step problem
+  VectorXd dq;                         //!< h v*
+  MatrixXd dv_dq;                      //!< dv*/dq (nv x nv)
+  MatrixXd dv_du;                      //!< dv*/du (nv x nu)
+  MatrixXd dG_dq;  //!< partial of the optimality condition in q
+  MatrixXd gravity_dq;  //!< partial of the generalized gravity in q
+  MatrixXd Jq;          //!< d integrate / dq
+  MatrixXd Jv;          //!< d integrate / d(h v)
+  std::vector<Matrix6Xd> joint_jacobians;  //!< WORLD Jacobians (contact joints)
+  std::vector<Tensor3x> joint_hessians;    //!< WORLD kinematic Hessians
+  std::string error;  //!< why the last calc failed (empty if it did not)
+};
+
+}  // namespace cqdc
+
+#endif  // CROCODDYL_CQDC_ACTION_CQDC_HPP_

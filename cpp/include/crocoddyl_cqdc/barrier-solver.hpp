@@ -1,0 +1,94 @@
+// BSD 3-Clause License.
+#ifndef CROCODDYL_CQDC_BARRIER_SOLVER_HPP_
+#define CROCODDYL_CQDC_BARRIER_SOLVER_HPP_
+
+#include <Eigen/Cholesky>
+#include <vector>
+
+#include "crocoddyl_cqdc/contact-point.hpp"
+#include "crocoddyl_cqdc/fwd.hpp"
+
+namespace cqdc {
+
+enum class BarrierStatus {
+  Converged,        //!< Newton decrement below the tolerance
+  MaxIterations,    //!< iteration limit reached before convergence
+  LineSearchFailed,  //!< no decrease along the Newton direction
+  Infeasible        //!< no strictly feasible starting point was found
+};
+
+const char* toString(BarrierStatus status);
+
+/// Mutable state of one barrier solve (lives in the action data).
+struct BarrierSolverData {
+  EIGEN_MAKE_ALIGNED_OPERATOR_NEW
+  explicit BarrierSolverData(const std::size_t nv)
+      : v(VectorXd::Zero(nv)),
+        v_trial(VectorXd::Zero(nv)),
+        grad(VectorXd::Zero(nv)),
+        dv(VectorXd::Zero(nv)),
+        H(MatrixXd::Zero(nv, nv)),
+        llt(static_cast<Eigen::Index>(nv)),
+        iterations(0),
+        decrement(0.),
+        status(BarrierStatus::Converged) {}
+
+  VectorXd v;        //!< solution v* = dq / h
+  VectorXd v_trial;  //!< line-search trial point
+  VectorXd grad;     //!< gradient of the barrier objective at v
+  VectorXd dv;       //!< Newton step
+  MatrixXd H;        //!< Hessian of the barrier objective at v
+  Eigen::LLT<MatrixXd> llt;  //!< factorization of H
+  int iterations;    //!< Newton iterations of the last solve
+  double decrement;  //!< squared Newton decrement at exit
+  BarrierStatus status;
+};
+
+/**
+ * @brief Newton's method on the log-barrier relaxation of the CQDC step.
+ *
+ *   min_v 1/2 v'Qv + b'v - 1/kappa sum_i log((J_n,i v + phi_i/h)^2
+ *                                            - mu^2 |J_t,i v|^2)
+ *
+ * Each active contact gives W_i (3 x nv) and its normal n_i; J_n = n'W and
+ * |J_t v| = |(I - nn')Wv|, so the barrier does not depend on the choice of
+ * tangent basis. The line search keeps every iterate strictly inside the
+ * cones. When the contacts penetrate, the start is the least-norm v that
+ * gives every contact a purely normal separating velocity.
+ */
+class BarrierSolver {
+ public:
+  BarrierSolver();
+
+  /// Solves in place; returns the status (also stored in data).
+  BarrierStatus solve(BarrierSolverData& data, const MatrixXd& Q,
+                      const Eigen::LLT<MatrixXd>& Q_llt, const VectorXd& b,
+                      std::vector<ContactPoint>& contacts, double mu, double h,
+                      double kappa) const;
+
+  /// Gradient, Hessian and contact terms (s, alpha, w, f) at data.v.
+  void evaluate(BarrierSolverData& data, const MatrixXd& Q, const VectorXd& b,
+                std::vector<ContactPoint>& contacts, double mu, double h,
+                double kappa) const;
+
+  double get_tolerance() const { return tolerance_; }
+  void set_tolerance(double tolerance);
+  int get_max_iterations() const { return max_iterations_; }
+  void set_max_iterations(int max_iterations);
+
+ private:
+  // Barrier objective at v, +inf outside the cones.
+  double objective(const VectorXd& v, const MatrixXd& Q, const VectorXd& b,
+                   const std::vector<ContactPoint>& contacts, double mu,
+                   double h, double kappa) const;
+  bool feasibleStart(BarrierSolverData& data, const Eigen::LLT<MatrixXd>& Q_llt,
+                     const VectorXd& b, const std::vector<ContactPoint>& contacts,
+                     double mu, double h, double kappa) const;
+
+  double tolerance_;    //!< on the squared Newton decrement
+  int max_iterations_;  //!< Newton iterations per solve
+};
+
+}  // namespace cqdc
+
+#endif  // CROCODDYL_CQDC_BARRIER_SOLVER_HPP_

@@ -1,0 +1,62 @@
+// BSD 3-Clause License.
+#ifndef CROCODDYL_CQDC_CONTACT_POINT_HPP_
+#define CROCODDYL_CQDC_CONTACT_POINT_HPP_
+
+#include <string>
+
+#include "crocoddyl_cqdc/fwd.hpp"
+
+namespace cqdc {
+
+/**
+ * @brief What one contact pair is at one step: geometry, Jacobian, force.
+ *
+ * Internally the pair is sphere S against shape X: n points from X to S and
+ * W maps v to the velocity of S's point pS relative to X's point pX. The
+ * public fields are from the object's side: `normal` points from the other
+ * body into the object and `force` is the force on the object.
+ */
+struct ContactPoint {
+  EIGEN_MAKE_ALIGNED_OPERATOR_NEW
+
+  ContactPoint(const std::string& name, const std::size_t nv)
+      : name(name), active(false), phi(0.), W(3, nv), s(0.), alpha(0.) {
+    normal.setZero();
+    point_object.setZero();
+    point_other.setZero();
+    lambda.setZero();
+    force.setZero();
+    n.setZero();
+    c.setZero();
+    pS.setZero();
+    pX.setZero();
+    K.setZero();
+    W.setZero();
+    w.setZero();
+    f.setZero();
+  }
+
+  std::string name;      //!< name of the contact pair
+  bool active;           //!< within the detection distance
+  double phi;            //!< signed distance (negative: penetration)
+  Vector3d normal;       //!< unit normal, from the other body to the object
+  Vector3d point_object;  //!< witness point on the object (world)
+  Vector3d point_other;   //!< witness point on the other body (world)
+  Vector3d lambda;  //!< dual: [normal; tangent 1; tangent 2] (paper eq. 4)
+  Vector3d force;   //!< contact force on the object (world)
+
+  Vector3d n;    //!< normal from X to S
+  Vector3d c;    //!< centre of S
+  Vector3d pS;   //!< witness point on S
+  Vector3d pX;   //!< witness point on X
+  Matrix3d K;    //!< Hessian of the distance field of X at c (world)
+  Matrix3Xd W;   //!< relative velocity Jacobian of pS w.r.t. pX
+  double s;      //!< J_n v + phi/h at the solution
+  double alpha;  //!< s^2 - mu^2 |J_t v|^2 at the solution
+  Vector3d w;    //!< W v at the solution
+  Vector3d f;    //!< force on S (world)
+};
+
+}  // namespace cqdc
+
+#endif  // CROCODDYL_CQDC_CONTACT_POINT_HPP_

@@ -1,0 +1,40 @@
+// crocoddyl-cqdc: contact-implicit MPC for in-hand manipulation on Crocoddyl.
+// BSD 3-Clause License.
+#ifndef CROCODDYL_CQDC_FWD_HPP_
+#define CROCODDYL_CQDC_FWD_HPP_
+
+#include <Eigen/Core>
+#include <memory>
+#include <sstream>
+#include <stdexcept>
+#include <string>
+
+namespace cqdc {
+
+typedef Eigen::VectorXd VectorXd;
+typedef Eigen::MatrixXd MatrixXd;
+typedef Eigen::Vector3d Vector3d;
+typedef Eigen::Matrix3d Matrix3d;
+typedef Eigen::Matrix<double, 3, Eigen::Dynamic> Matrix3Xd;
+typedef Eigen::Matrix<double, 6, Eigen::Dynamic> Matrix6Xd;
+
+class StateConfiguration;
+class QuasiDynamicSystem;
+struct ContactPair;
+struct ContactPoint;
+class BarrierSolver;
+struct BarrierSolverData;
+class ActionModelCQDC;
+struct ActionDataCQDC;
+
+// Builds an std::invalid_argument (ValueError in Python) from streamed parts.
+#define CQDC_THROW(msg)                          \
+  {                                              \
+    std::ostringstream cqdc_ss_;                 \
+    cqdc_ss_ << msg;                             \
+    throw std::invalid_argument(cqdc_ss_.str()); \
+  }
+
+}  // namespace cqdc
+
+#endif  // CROCODDYL_CQDC_FWD_HPP_

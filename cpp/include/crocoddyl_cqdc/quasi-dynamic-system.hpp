@@ -1,0 +1,77 @@
+// BSD 3-Clause License.
+#ifndef CROCODDYL_CQDC_QUASI_DYNAMIC_SYSTEM_HPP_
+#define CROCODDYL_CQDC_QUASI_DYNAMIC_SYSTEM_HPP_
+
+#include <pinocchio/geometry.hpp>
+#include <pinocchio/multibody.hpp>
+#include <utility>
+#include <vector>
+
+#include "crocoddyl_cqdc/contact-pair.hpp"
+#include "crocoddyl_cqdc/fwd.hpp"
+#include "crocoddyl_cqdc/state-configuration.hpp"
+
+namespace cqdc {
+
+/**
+ * @brief An object manipulated by an actuated multi-link hand.
+ *
+ * The object is one rigid body on one joint whose parent is the universe
+ * (revolute hinge or free-flyer), so its mass matrix does not depend on q.
+ * Every other joint belongs to the hand, is one-dimensional (nq = nv) and is
+ * actuated: u holds one commanded displacement per hand joint, in the order
+ * of the tangent vector.
+ */
+class QuasiDynamicSystem {
+ public:
+  typedef std::vector<std::pair<std::string, std::string>> PairNames;
+
+  QuasiDynamicSystem(const pinocchio::Model& model,
+                     const pinocchio::GeometryModel& geometry,
+                     const std::string& object_joint,
+                     const PairNames& contact_pairs);
+
+  const std::shared_ptr<pinocchio::Model>& get_model() const { return model_; }
+  const std::shared_ptr<pinocchio::GeometryModel>& get_geometry() const {
+    return geometry_;
+  }
+  const std::shared_ptr<StateConfiguration>& get_state() const {
+    return state_;
+  }
+  const std::vector<ContactPair>& get_pairs() const { return pairs_; }
+  pinocchio::JointIndex get_object_joint() const { return object_joint_; }
+  int get_object_idx_q() const { return object_idx_q_; }
+  int get_object_nq() const { return object_nq_; }
+  int get_object_idx_v() const { return object_idx_v_; }
+  int get_object_nv() const { return object_nv_; }
+  const std::vector<int>& get_hand_idx_q() const { return hand_idx_q_; }
+  const std::vector<int>& get_hand_idx_v() const { return hand_idx_v_; }
+  std::size_t get_nu() const { return hand_idx_v_.size(); }
+  /// Mass matrix of the object in its own joint coordinates.
+  const MatrixXd& get_object_mass() const { return object_mass_; }
+
+  /// Defaults copied by the action models built on this system.
+  const VectorXd& get_stiffness() const { return stiffness_; }
+  void set_stiffness(const VectorXd& stiffness);
+  double get_friction() const { return friction_; }
+  void set_friction(double mu);
+  double get_detection_distance() const { return detection_distance_; }
+  void set_detection_distance(double distance);
+
+ private:
+  std::shared_ptr<pinocchio::Model> model_;
+  std::shared_ptr<pinocchio::GeometryModel> geometry_;
+  std::shared_ptr<StateConfiguration> state_;
+  std::vector<ContactPair> pairs_;
+  pinocchio::JointIndex object_joint_;
+  int object_idx_q_, object_nq_, object_idx_v_, object_nv_;
+  std::vector<int> hand_idx_q_, hand_idx_v_;
+  MatrixXd object_mass_;
+  VectorXd stiffness_;
+  double friction_;
+  double detection_distance_;
+};
+
+}  // namespace cqdc
+
+#endif  // CROCODDYL_CQDC_QUASI_DYNAMIC_SYSTEM_HPP_

@@ -1,0 +1,16 @@
+// BSD 3-Clause License.
+#ifndef CROCODDYL_CQDC_PYTHON_EXPOSE_HPP_
+#define CROCODDYL_CQDC_PYTHON_EXPOSE_HPP_
+
+namespace cqdc {
+namespace python {
+
+void exposeState();
+void exposeSystem();
+void exposeContactPoint();
+void exposeAction();
+
+}  // namespace python
+}  // namespace cqdc
+
+#endif  // CROCODDYL_CQDC_PYTHON_EXPOSE_HPP_

@@ -1,0 +1,15 @@
+// BSD 3-Clause License.
+// Python bindings of crocoddyl-cqdc. Import crocoddyl and pinocchio first:
+// they register the base classes and converters used here.
+#include <boost/python.hpp>
+#include <eigenpy/eigenpy.hpp>
+
+#include "expose.hpp"
+
+BOOST_PYTHON_MODULE(_core) {
+  eigenpy::enableEigenPy();
+  cqdc::python::exposeState();
+  cqdc::python::exposeSystem();
+  cqdc::python::exposeContactPoint();
+  cqdc::python::exposeAction();
+}

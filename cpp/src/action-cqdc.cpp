@@ -1,0 +1,476 @@
+// BSD 3-Clause License.
+#include "crocoddyl_cqdc/action-cqdc.hpp"
+
+#include <coal/distance.h>
+#include <omp.h>
+
+#include <cmath>
+#include <limits>
+#include <pinocchio/algorithm/jacobian.hpp>
+#include <pinocchio/algorithm/joint-configuration.hpp>
+#include <pinocchio/algorithm/kinematics-derivatives.hpp>
+#include <pinocchio/algorithm/rnea-derivatives.hpp>
+#include <pinocchio/algorithm/rnea.hpp>
+#include <pinocchio/collision/coal-pinocchio-conversions.hpp>
+
+namespace cqdc {
+
+namespace {
+
+inline Matrix3d skew(const Vector3d& a) {
+  Matrix3d m;
+  m << 0., -a(2), a(1), a(2), 0., -a(0), -a(1), a(0), 0.;
+  return m;
+}
+
+// Linear-velocity Jacobian of the material point at p of a body whose WORLD
+// spatial Jacobian is J: v_p = v_O + omega x p.
+inline Matrix3Xd pointJacobian(const Matrix6Xd& J, const Vector3d& p) {
+  return J.topRows<3>() - skew(p) * J.bottomRows<3>();
+}
+
+// A unit vector orthogonal to n.
+inline Vector3d tangentOf(const Vector3d& n) {
+  const Vector3d e = std::abs(n(0)) < 0.9 ? Vector3d::UnitX() : Vector3d::UnitY();
+  return n.cross(e).normalized();
+}
+
+}  // namespace
+
+ActionModelCQDC::ActionModelCQDC(std::shared_ptr<QuasiDynamicSystem> system,
+                                 std::shared_ptr<crocoddyl::CostModelSum> costs,
+                                 const double h, const double kappa)
+    : Base(system->get_state(), system->get_nu(), costs->get_nr()),
+      system_(system),
+      costs_(costs),
+      h_(h),
+      kappa_(kappa),
+      stiffness_(system->get_stiffness()),
+      mu_(system->get_friction()),
+      detection_distance_(system->get_detection_distance()) {
+  if (costs_->get_nu() != nu_) {
+    CQDC_THROW("Invalid argument: the costs have nu = "
+               << costs_->get_nu() << ", the system has nu = " << nu_);
+  }
+  if (costs_->get_state()->get_nx() != state_->get_nx() ||
+      costs_->get_state()->get_ndx() != state_->get_ndx()) {
+    CQDC_THROW("Invalid argument: the costs are over a state of nx = "
+               << costs_->get_state()->get_nx() << ", the system has nx = "
+               << state_->get_nx() << " (use system.state)");
+  }
+  set_h(h);
+  set_kappa(kappa);
+  const pinocchio::Model& model = *system_->get_model();
+  joint_dofs_.resize(static_cast<std::size_t>(model.njoints));
+  for (pinocchio::JointIndex j = 1;
+       j < static_cast<pinocchio::JointIndex>(model.njoints); ++j) {
+    for (const pinocchio::JointIndex s : model.supports[j]) {
+      if (s == 0) continue;
+      for (int k = 0; k < model.joints[s].nv(); ++k)
+        joint_dofs_[j].push_back(model.joints[s].idx_v() + k);
+    }
+  }
+  contact_joints_.assign(static_cast<std::size_t>(model.njoints), 0);
+  for (const ContactPair& p : system_->get_pairs()) {
+    contact_joints_[p.sphere_joint] = 1;
+    contact_joints_[p.shape_joint] = 1;
+  }
+  contact_joints_[0] = 0;
+  updateQ();
+}
+
+void ActionModelCQDC::updateQ() {
+  const std::size_t nv = state_->get_ndx();
+  Q_.setZero(nv, nv);
+  const int io = system_->get_object_idx_v(), no = system_->get_object_nv();
+  Q_.block(io, io, no, no) = system_->get_object_mass() / h_;
+  const std::vector<int>& hand = system_->get_hand_idx_v();
+  for (std::size_t i = 0; i < hand.size(); ++i)
+    Q_(hand[i], hand[i]) = h_ * stiffness_(static_cast<Eigen::Index>(i));
+  Q_llt_.compute(Q_);
+}
+
+void ActionModelCQDC::fail(Data* d, const Eigen::Ref<const VectorXd>& x,
+                           const std::string& message) const {
+  if (!omp_in_parallel()) throw std::invalid_argument(message);
+  d->error = message;
+  d->cost = std::numeric_limits<double>::infinity();
+  if (x.size() == d->xnext.size() && x.allFinite()) {
+    d->xnext = x;
+  } else {
+    d->xnext = state_->zero();
+  }
+}
+
+bool ActionModelCQDC::validate(Data* d, const Eigen::Ref<const VectorXd>& x,
+                               const Eigen::Ref<const VectorXd>* u) const {
+  d->error.clear();
+  std::ostringstream msg;
+  if (static_cast<std::size_t>(x.size()) != state_->get_nx()) {
+    msg << "Invalid argument: x has wrong dimension (it is " << x.size()
+        << ", it should be " << state_->get_nx() << ")";
+  } else if (!x.allFinite()) {
+    msg << "Invalid argument: x contains NaN or infinite values";
+  } else if (u != nullptr && static_cast<std::size_t>(u->size()) != nu_) {
+    msg << "Invalid argument: u has wrong dimension (it is " << u->size()
+        << ", it should be " << nu_ << ")";
+  } else if (u != nullptr && !u->allFinite()) {
+    msg << "Invalid argument: u contains NaN or infinite values";
+  } else if (!pinocchio::isNormalized(*system_->get_model(), x, 1e-6)) {
+    msg << "Invalid argument: x is not a valid configuration (a quaternion "
+           "is not of unit norm)";
+  }
+  if (msg.tellp() == 0) return true;
+  fail(d, x, msg.str());
+  return false;
+}
+
+void ActionModelCQDC::computeContacts(Data* d) const {
+  const pinocchio::Model& model = *system_->get_model();
+  const pinocchio::GeometryModel& geometry = *system_->get_geometry();
+  pinocchio::Data& pd = d->pinocchio;
+  for (std::size_t j = 1; j < contact_joints_.size(); ++j) {
+    if (contact_joints_[j])
+      pinocchio::getJointJacobian(model, pd, j, pinocchio::WORLD,
+                                  d->joint_jacobians[j]);
+  }
+  coal::DistanceRequest request(true);
+  request.enable_signed_distance = true;
+  const std::vector<ContactPair>& pairs = system_->get_pairs();
+  for (std::size_t i = 0; i < pairs.size(); ++i) {
+    const ContactPair& pair = pairs[i];
+    ContactPoint& c = d->contacts[i];
+    const auto& gs = geometry.geometryObjects[pair.sphere_geometry];
+    const auto& gx = geometry.geometryObjects[pair.shape_geometry];
+    const pinocchio::SE3 oMs = pd.oMi[pair.sphere_joint] * gs.placement;
+    const pinocchio::SE3 oMx = pd.oMi[pair.shape_joint] * gx.placement;
+    coal::DistanceResult result;
+    coal::distance(gx.geometry.get(), pinocchio::toCoalTransform3s(oMx),
+                   gs.geometry.get(), pinocchio::toCoalTransform3s(oMs),
+                   request, result);
+    c.phi = result.min_distance;
+    c.active = c.phi <= detection_distance_;
+    c.lambda.setZero();
+    c.force.setZero();
+    c.f.setZero();
+    // Normal from X to S (coal's normal points from its first object).
+    c.n = result.normal.normalized();
+    c.c = oMs.translation();
+    const double r = pair.sphere_radius;
+    c.pS = c.c - r * c.n;
+    c.pX = c.c - (c.phi + r) * c.n;
+    const double sign = pair.sphere_is_object ? 1. : -1.;
+    c.normal = sign * c.n;
+    c.point_object = pair.sphere_is_object ? c.pS : c.pX;
+    c.point_other = pair.sphere_is_object ? c.pX : c.pS;
+    if (!c.active) continue;
+    const Matrix3d& R = oMx.rotation();
+    const Vector3d c_local = R.transpose() * (c.c - oMx.translation());
+    c.K = R * signedDistanceHessian(pair, c_local, R.transpose() * c.n) *
+          R.transpose();
+    c.W = pointJacobian(d->joint_jacobians[pair.sphere_joint], c.pS) -
+          pointJacobian(d->joint_jacobians[pair.shape_joint], c.pX);
+  }
+}
+
+void ActionModelCQDC::calc(const std::shared_ptr<ActionDataAbstract>& data,
+                           const Eigen::Ref<const VectorXd>& x,
+                           const Eigen::Ref<const VectorXd>& u) {
+  Data* d = static_cast<Data*>(data.get());
+  if (!validate(d, x, &u)) return;
+  const pinocchio::Model& model = *system_->get_model();
+  pinocchio::Data& pd = d->pinocchio;
+  // Generalized gravity of the object (the hand is gravity compensated).
+  pinocchio::computeGeneralizedGravity(model, pd, x);
+  pinocchio::computeJointJacobians(model, pd, x);
+  const int io = system_->get_object_idx_v(), no = system_->get_object_nv();
+  d->b.setZero();
+  d->b.segment(io, no) = pd.g.segment(io, no);
+  const std::vector<int>& hand = system_->get_hand_idx_v();
+  for (std::size_t i = 0; i < hand.size(); ++i) {
+    const Eigen::Index k = static_cast<Eigen::Index>(i);
+    d->b(hand[i]) = -stiffness_(k) * u(k);
+  }
+  computeContacts(d);
+  const BarrierStatus status =
+      solver_.solve(d->solver, Q_, Q_llt_, d->b, d->contacts, mu_, h_, kappa_);
+  if (status == BarrierStatus::Infeasible) {
+    std::ostringstream msg;
+    msg << "No strictly feasible velocity for the contact cones at this "
+           "configuration; penetrating pairs:";
+    for (std::size_t i = 0; i < d->contacts.size(); ++i)
+      if (d->contacts[i].active && d->contacts[i].phi < 0.)
+        msg << " " << system_->get_pairs()[i].name << " (phi = "
+            << d->contacts[i].phi << ")";
+    fail(d, x, msg.str());
+    return;
+  }
+  d->dq = h_ * d->solver.v;
+  pinocchio::integrate(model, x, d->dq, d->xnext);
+  const std::vector<ContactPair>& pairs = system_->get_pairs();
+  for (std::size_t i = 0; i < pairs.size(); ++i) {
+    ContactPoint& c = d->contacts[i];
+    if (!c.active) continue;
+    c.force = pairs[i].sphere_is_object ? c.f : Vector3d(-c.f);
+    const Vector3d t1 = tangentOf(c.normal);
+    const Vector3d t2 = c.normal.cross(t1);
+    c.lambda(0) = c.force.dot(c.normal);
+    c.lambda(1) = mu_ > 0. ? c.force.dot(t1) / mu_ : 0.;
+    c.lambda(2) = mu_ > 0. ? c.force.dot(t2) / mu_ : 0.;
+  }
+  costs_->calc(d->costs, x, u);
+  d->cost = d->costs->cost;
+}
+
+void ActionModelCQDC::calc(const std::shared_ptr<ActionDataAbstract>& data,
+                           const Eigen::Ref<const VectorXd>& x) {
+  Data* d = static_cast<Data*>(data.get());
+  if (!validate(d, x, nullptr)) return;
+  d->xnext = x;
+  costs_->calc(d->costs, x);
+  d->cost = d->costs->cost;
+}
+
+void ActionModelCQDC::addContactDerivatives(Data* d, const ContactPoint& c,
+                                            const ContactPair& pair) const {
+  const Eigen::Index nv = static_cast<Eigen::Index>(state_->get_ndx());
+  const Matrix6Xd& JS = d->joint_jacobians[pair.sphere_joint];
+  const Matrix6Xd& JX = d->joint_jacobians[pair.shape_joint];
+  const VectorXd& v = d->solver.v;
+  const double r = pair.sphere_radius;
+  const double mu2 = mu_ * mu_;
+
+  // How the contact frame moves with q (tangent-space rows, 3 x nv).
+  const Matrix3Xd dc = pointJacobian(JS, c.c);
+  const Matrix3Xd Wc = dc - pointJacobian(JX, c.c);
+  const Eigen::RowVectorXd dphi = c.n.transpose() * Wc;
+  const Matrix3Xd dn = -skew(c.n) * JX.bottomRows<3>() + c.K * Wc;
+  const Matrix3Xd dpS = dc - r * dn;
+  const Matrix3Xd dpX = dc - (c.phi + r) * dn - c.n * dphi;
+
+  // A = d(W v)/dq at fixed v and B = d(W' f)/dq at fixed f, from the
+  // kinematic Hessians H(m, k, l) = dJ(m, k)/dq_l of both bodies.
+  Matrix3Xd A = Matrix3Xd::Zero(3, nv);
+  MatrixXd& B = d->dv_dq;  // scratch, overwritten after the contacts
+  B.setZero();
+  const struct {
+    pinocchio::JointIndex joint;
+    const Matrix6Xd* J;
+    const Vector3d* p;
+    const Matrix3Xd* dp;
+    double sign;
+  } sides[2] = {{pair.sphere_joint, &JS, &c.pS, &dpS, 1.},
+                {pair.shape_joint, &JX, &c.pX, &dpX, -1.}};
+  for (const auto& side : sides) {
+    if (side.joint == 0) continue;
+    const double* H = d->joint_hessians[side.joint].data();
+    const std::vector<int>& dofs = joint_dofs_[side.joint];
+    const Vector3d& p = *side.p;
+    Eigen::Matrix<double, 6, 1> F;
+    F.head<3>() = c.f;
+    F.tail<3>() = p.cross(c.f);
+    const Vector3d omega = side.J->bottomRows<3>() * v;
+    Matrix6Xd dJv = Matrix6Xd::Zero(6, nv);
+    for (const int l : dofs) {
+      for (const int k : dofs) {
+        const double* Hkl = H + 6 * k + 6 * nv * l;
+        const Eigen::Map<const Eigen::Matrix<double, 6, 1>> h(Hkl);
+        dJv.col(l) += h * v(k);
+        B(k, l) += side.sign * h.dot(F);
+      }
+    }
+    A += side.sign * (dJv.topRows<3>() - skew(p) * dJv.bottomRows<3>() +
+                      skew(omega) * (*side.dp));
+    B.noalias() -= side.sign * side.J->bottomRows<3>().transpose() *
+                   (skew(c.f) * (*side.dp));
+  }
+
+  // Partials of the contact force f(w, n, s) at the solution.
+  const double wn = c.n.dot(c.w);
+  const Vector3d tangential = c.w - wn * c.n;
+  const Vector3d a = c.s * c.n - mu2 * tangential;
+  const double scale = 2. / (kappa_ * c.alpha);
+  Matrix3d df_dw = c.n * c.n.transpose() -
+                   mu2 * (Matrix3d::Identity() - c.n * c.n.transpose()) -
+                   (2. / c.alpha) * a * a.transpose();
+  df_dw *= scale;
+  const Vector3d df_ds = scale * (c.n - (2. * c.s / c.alpha) * a);
+  const Matrix3d da_dn = (1. + mu2) * c.n * c.w.transpose() +
+                         (c.s + mu2 * wn) * Matrix3d::Identity();
+  const Matrix3d df_dn =
+      scale * (da_dn - (2. * (c.s + mu2 * wn) / c.alpha) * a * c.w.transpose());
+  const Matrix3Xd df_dq = df_dw * A + df_dn * dn + df_ds * (dphi / h_);
+  d->dG_dq.noalias() -= B;
+  d->dG_dq.noalias() -= c.W.transpose() * df_dq;
+}
+
+void ActionModelCQDC::calcDiff(const std::shared_ptr<ActionDataAbstract>& data,
+                               const Eigen::Ref<const VectorXd>& x,
+                               const Eigen::Ref<const VectorXd>& u) {
+  Data* d = static_cast<Data*>(data.get());
+  if (!validate(d, x, &u)) return;
+  const pinocchio::Model& model = *system_->get_model();
+  pinocchio::Data& pd = d->pinocchio;
+  const int io = system_->get_object_idx_v(), no = system_->get_object_nv();
+
+  // dv*/du = H^-1 [0; K_r].
+  d->dv_du.setZero();
+  const std::vector<int>& hand = system_->get_hand_idx_v();
+  for (std::size_t i = 0; i < hand.size(); ++i) {
+    const Eigen::Index k = static_cast<Eigen::Index>(i);
+    d->dv_du(hand[i], k) = stiffness_(k);
+  }
+  d->solver.llt.solveInPlace(d->dv_du);
+
+  // Partial of the optimality condition Qv + b - sum W'f = 0 in q.
+  d->dG_dq.setZero();
+  pinocchio::computeGeneralizedGravityDerivatives(model, pd, x, d->gravity_dq);
+  d->dG_dq.middleRows(io, no) = d->gravity_dq.middleRows(io, no);
+  pinocchio::computeJointKinematicHessians(model, pd, x);
+  for (std::size_t j = 1; j < contact_joints_.size(); ++j) {
+    if (contact_joints_[j])
+      pinocchio::getJointKinematicHessian(model, pd, j, pinocchio::WORLD,
+                                          d->joint_hessians[j]);
+  }
+  const std::vector<ContactPair>& pairs = system_->get_pairs();
+  for (std::size_t i = 0; i < pairs.size(); ++i) {
+    if (d->contacts[i].active)
+      addContactDerivatives(d, d->contacts[i], pairs[i]);
+  }
+  d->dv_dq = -d->solver.llt.solve(d->dG_dq);
+
+  pinocchio::dIntegrate(model, x, d->dq, d->Jq, pinocchio::ARG0);
+  pinocchio::dIntegrate(model, x, d->dq, d->Jv, pinocchio::ARG1);
+  d->Fx = d->Jq;
+  d->Fx.noalias() += h_ * d->Jv * d->dv_dq;
+  d->Fu.noalias() = h_ * d->Jv * d->dv_du;
+
+  costs_->calcDiff(d->costs, x, u);
+  d->Lx = d->costs->Lx;
+  d->Lu = d->costs->Lu;
+  d->Lxx = d->costs->Lxx;
+  d->Lxu = d->costs->Lxu;
+  d->Luu = d->costs->Luu;
+}
+
+void ActionModelCQDC::calcDiff(const std::shared_ptr<ActionDataAbstract>& data,
+                               const Eigen::Ref<const VectorXd>& x) {
+  Data* d = static_cast<Data*>(data.get());
+  if (!validate(d, x, nullptr)) return;
+  costs_->calcDiff(d->costs, x);
+  d->Lx = d->costs->Lx;
+  d->Lxx = d->costs->Lxx;
+}
+
+std::shared_ptr<crocoddyl::ActionDataAbstract> ActionModelCQDC::createData() {
+  return std::allocate_shared<Data>(Eigen::aligned_allocator<Data>(), this);
+}
+
+bool ActionModelCQDC::checkData(
+    const std::shared_ptr<ActionDataAbstract>& data) {
+  return std::dynamic_pointer_cast<Data>(data) != nullptr;
+}
+
+std::shared_ptr<crocoddyl::ActionModelBase> ActionModelCQDC::cloneAsDouble()
+    const {
+  return std::allocate_shared<ActionModelCQDC>(
+      Eigen::aligned_allocator<ActionModelCQDC>(), *this);
+}
+
+std::shared_ptr<crocoddyl::ActionModelBase> ActionModelCQDC::cloneAsFloat()
+    const {
+  throw std::runtime_error(
+      "ActionModelCQDC supports double precision only (coal distance "
+      "queries are double precision)");
+}
+
+const std::shared_ptr<QuasiDynamicSystem>& ActionModelCQDC::get_system() const {
+  return system_;
+}
+const std::shared_ptr<crocoddyl::CostModelSum>& ActionModelCQDC::get_costs()
+    const {
+  return costs_;
+}
+double ActionModelCQDC::get_h() const { return h_; }
+void ActionModelCQDC::set_h(const double h) {
+  if (!(h > 0.) || !std::isfinite(h))
+    CQDC_THROW("Invalid argument: h must be positive and finite, got " << h);
+  h_ = h;
+  if (Q_.size() > 0) updateQ();
+}
+double ActionModelCQDC::get_kappa() const { return kappa_; }
+void ActionModelCQDC::set_kappa(const double kappa) {
+  if (!(kappa > 0.) || !std::isfinite(kappa))
+    CQDC_THROW("Invalid argument: kappa must be positive and finite, got "
+               << kappa);
+  kappa_ = kappa;
+}
+const VectorXd& ActionModelCQDC::get_stiffness() const { return stiffness_; }
+void ActionModelCQDC::set_stiffness(const VectorXd& stiffness) {
+  if (static_cast<std::size_t>(stiffness.size()) != nu_)
+    CQDC_THROW("Invalid argument: stiffness has wrong dimension (it is "
+               << stiffness.size() << ", it should be " << nu_ << ")");
+  if (!stiffness.allFinite() || stiffness.minCoeff() <= 0.)
+    CQDC_THROW("Invalid argument: stiffness must be positive and finite");
+  stiffness_ = stiffness;
+  updateQ();
+}
+double ActionModelCQDC::get_friction() const { return mu_; }
+void ActionModelCQDC::set_friction(const double mu) {
+  if (!(mu >= 0.) || !std::isfinite(mu))
+    CQDC_THROW("Invalid argument: friction must be non-negative, got " << mu);
+  mu_ = mu;
+}
+double ActionModelCQDC::get_detection_distance() const {
+  return detection_distance_;
+}
+void ActionModelCQDC::set_detection_distance(const double distance) {
+  if (!(distance > 0.) || !std::isfinite(distance))
+    CQDC_THROW("Invalid argument: detection distance must be positive, got "
+               << distance);
+  detection_distance_ = distance;
+}
+const BarrierSolver& ActionModelCQDC::get_solver() const { return solver_; }
+BarrierSolver& ActionModelCQDC::get_solver() { return solver_; }
+const MatrixXd& ActionModelCQDC::get_Q() const { return Q_; }
+
+void ActionModelCQDC::print(std::ostream& os) const {
+  os << "ActionModelCQDC {nq=" << state_->get_nx()
+     << ", nv=" << state_->get_ndx() << ", nu=" << nu_ << ", h=" << h_
+     << ", kappa=" << kappa_ << ", mu=" << mu_
+     << ", pairs=" << system_->get_pairs().size() << "}";
+}
+
+ActionDataCQDC::ActionDataCQDC(ActionModelCQDC* const model)
+    : Base(model),
+      pinocchio(*model->get_system()->get_model()),
+      costs(model->get_costs()->createData(&shared)),
+      solver(model->get_state()->get_ndx()) {
+  for (const ContactPair& p : model->get_system()->get_pairs())
+    contacts.emplace_back(p.name, model->get_state()->get_ndx());
+  const std::size_t nv = model->get_state()->get_ndx();
+  const std::size_t nu = model->get_nu();
+  const pinocchio::Model& pm = *model->get_system()->get_model();
+  b = VectorXd::Zero(nv);
+  dq = VectorXd::Zero(nv);
+  dv_dq = MatrixXd::Zero(nv, nv);
+  dv_du = MatrixXd::Zero(nv, nu);
+  dG_dq = MatrixXd::Zero(nv, nv);
+  gravity_dq = MatrixXd::Zero(nv, nv);
+  Jq = MatrixXd::Zero(nv, nv);
+  Jv = MatrixXd::Zero(nv, nv);
+  joint_jacobians.assign(static_cast<std::size_t>(pm.njoints),
+                         Matrix6Xd::Zero(6, nv));
+  joint_hessians.resize(static_cast<std::size_t>(pm.njoints));
+  for (ContactPair const& p : model->get_system()->get_pairs()) {
+    for (const pinocchio::JointIndex j : {p.sphere_joint, p.shape_joint}) {
+      if (j != 0 && joint_hessians[j].size() == 0) {
+        joint_hessians[j] = Tensor3x(6, static_cast<Eigen::Index>(nv),
+                                     static_cast<Eigen::Index>(nv));
+        joint_hessians[j].setZero();
+      }
+    }
+  }
+}
+
+}  // namespace cqdc

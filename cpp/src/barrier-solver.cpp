@@ -1,0 +1,207 @@
+// BSD 3-Clause License.
+#include "crocoddyl_cqdc/barrier-solver.hpp"
+
+#include <cmath>
+#include <limits>
+
+namespace cqdc {
+
+const char* toString(const BarrierStatus status) {
+  switch (status) {
+    case BarrierStatus::Converged:
+      return "converged";
+    case BarrierStatus::MaxIterations:
+      return "max_iterations";
+    case BarrierStatus::LineSearchFailed:
+      return "line_search_failed";
+    case BarrierStatus::Infeasible:
+      return "infeasible";
+  }
+  return "unknown";
+}
+
+BarrierSolver::BarrierSolver() : tolerance_(1e-16), max_iterations_(200) {}
+
+void BarrierSolver::set_tolerance(const double tolerance) {
+  if (!(tolerance > 0.) || !std::isfinite(tolerance)) {
+    CQDC_THROW("Invalid argument: the barrier tolerance must be positive, got "
+               << tolerance);
+  }
+  tolerance_ = tolerance;
+}
+
+void BarrierSolver::set_max_iterations(const int max_iterations) {
+  if (max_iterations < 1) {
+    CQDC_THROW("Invalid argument: max_iterations must be at least 1, got "
+               << max_iterations);
+  }
+  max_iterations_ = max_iterations;
+}
+
+namespace {
+
+// Cone value alpha = s^2 - mu^2 |tangential w|^2 and s at velocity v;
+// returns false outside the cone.
+inline bool coneValue(const ContactPoint& c, const VectorXd& v, double mu,
+                      double h, double& s, double& alpha) {
+  const Vector3d w = c.W * v;
+  const double wn = c.n.dot(w);
+  s = wn + c.phi / h;
+  alpha = s * s - mu * mu * (w.squaredNorm() - wn * wn);
+  return s > 0. && alpha > 0.;
+}
+
+bool isFeasible(const std::vector<ContactPoint>& contacts, const VectorXd& v,
+                double mu, double h) {
+  double s, alpha;
+  for (const ContactPoint& c : contacts) {
+    if (c.active && !coneValue(c, v, mu, h, s, alpha)) return false;
+  }
+  return true;
+}
+
+}  // namespace
+
+double BarrierSolver::objective(const VectorXd& v, const MatrixXd& Q,
+                                const VectorXd& b,
+                                const std::vector<ContactPoint>& contacts,
+                                double mu, double h, double kappa) const {
+  double value = 0.5 * v.dot(Q * v) + b.dot(v);
+  double s, alpha;
+  for (const ContactPoint& c : contacts) {
+    if (!c.active) continue;
+    if (!coneValue(c, v, mu, h, s, alpha))
+      return std::numeric_limits<double>::infinity();
+    value -= std::log(alpha) / kappa;
+  }
+  return value;
+}
+
+void BarrierSolver::evaluate(BarrierSolverData& data, const MatrixXd& Q,
+                             const VectorXd& b,
+                             std::vector<ContactPoint>& contacts, double mu,
+                             double h, double kappa) const {
+  const double mu2 = mu * mu;
+  data.grad.noalias() = Q * data.v;
+  data.grad += b;
+  data.H = Q;
+  Matrix3d D;
+  for (ContactPoint& c : contacts) {
+    if (!c.active) continue;
+    c.w.noalias() = c.W * data.v;
+    const double wn = c.n.dot(c.w);
+    c.s = wn + c.phi / h;
+    const Vector3d tangential = c.w - wn * c.n;
+    c.alpha = c.s * c.s - mu2 * tangential.squaredNorm();
+    const Vector3d a = c.s * c.n - mu2 * tangential;
+    const double scale = 2. / (kappa * c.alpha);
+    c.f = scale * a;
+    // D = -df/dw, the Hessian of the cone barrier in w (positive definite).
+    D.noalias() = (2. / c.alpha) * a * a.transpose();
+    D.noalias() -= c.n * c.n.transpose();
+    D += mu2 * (Matrix3d::Identity() - c.n * c.n.transpose());
+    D *= scale;
+    data.grad.noalias() -= c.W.transpose() * c.f;
+    data.H.noalias() += c.W.transpose() * (D * c.W);
+  }
+}
+
+bool BarrierSolver::feasibleStart(BarrierSolverData& data,
+                                  const Eigen::LLT<MatrixXd>& Q_llt,
+                                  const VectorXd& b,
+                                  const std::vector<ContactPoint>& contacts,
+                                  double mu, double h, double) const {
+  // 1. The contact-free minimizer, or the largest feasible part of it.
+  data.v_trial = -Q_llt.solve(b);
+  if (isFeasible(contacts, data.v_trial, mu, h)) {
+    data.v = data.v_trial;
+    return true;
+  }
+  data.v.setZero();
+  if (isFeasible(contacts, data.v, mu, h)) {
+    double theta = 0.5;
+    for (int i = 0; i < 20; ++i, theta *= 0.5) {
+      if (isFeasible(contacts, theta * data.v_trial, mu, h)) {
+        data.v = theta * data.v_trial;
+        break;
+      }
+    }
+    return true;
+  }
+  // 2. Penetration: least-norm (in Q) v whose relative velocity at every
+  // contact is purely normal and separating, W_i v = t_i n_i.
+  std::size_t m = 0;
+  for (const ContactPoint& c : contacts)
+    if (c.active) ++m;
+  const Eigen::Index nv = data.v.size();
+  MatrixXd A(3 * m, nv);
+  VectorXd target(3 * m);
+  double margin = 1e-3 / h;
+  for (int attempt = 0; attempt < 6; ++attempt, margin *= 4.) {
+    std::size_t k = 0;
+    for (const ContactPoint& c : contacts) {
+      if (!c.active) continue;
+      A.middleRows(3 * k, 3) = c.W;
+      target.segment<3>(3 * k) = (std::max(0., -c.phi / h) + margin) * c.n;
+      ++k;
+    }
+    const MatrixXd QinvAt = Q_llt.solve(A.transpose());
+    MatrixXd S = A * QinvAt;
+    S.diagonal().array() += 1e-12 * (1. + S.diagonal().maxCoeff());
+    data.v.noalias() = QinvAt * S.ldlt().solve(target);
+    if (isFeasible(contacts, data.v, mu, h)) return true;
+  }
+  return false;
+}
+
+BarrierStatus BarrierSolver::solve(BarrierSolverData& data, const MatrixXd& Q,
+                                   const Eigen::LLT<MatrixXd>& Q_llt,
+                                   const VectorXd& b,
+                                   std::vector<ContactPoint>& contacts,
+                                   double mu, double h, double kappa) const {
+  data.iterations = 0;
+  data.decrement = 0.;
+  if (!feasibleStart(data, Q_llt, b, contacts, mu, h, kappa)) {
+    data.status = BarrierStatus::Infeasible;
+    return data.status;
+  }
+  data.status = BarrierStatus::MaxIterations;
+  double value = objective(data.v, Q, b, contacts, mu, h, kappa);
+  for (int it = 0; it < max_iterations_; ++it) {
+    evaluate(data, Q, b, contacts, mu, h, kappa);
+    data.llt.compute(data.H);
+    data.dv = -data.llt.solve(data.grad);
+    data.decrement = -data.grad.dot(data.dv);
+    data.iterations = it + 1;
+    const bool last = data.decrement <= tolerance_;
+    // Backtrack until strictly inside the cones, then until Armijo holds.
+    double step = 1.;
+    double trial_value = std::numeric_limits<double>::infinity();
+    for (int ls = 0; ls < 60; ++ls, step *= 0.5) {
+      data.v_trial = data.v + step * data.dv;
+      trial_value = objective(data.v_trial, Q, b, contacts, mu, h, kappa);
+      if (last && std::isfinite(trial_value)) break;
+      if (trial_value <= value - 0.25 * step * data.decrement) break;
+    }
+    if (!std::isfinite(trial_value) ||
+        (!last && trial_value > value - 0.25 * step * data.decrement)) {
+      // No decrease: at the limit of double precision the decrement is
+      // already tiny; otherwise the solve failed.
+      data.status = data.decrement <= 1e3 * tolerance_
+                        ? BarrierStatus::Converged
+                        : BarrierStatus::LineSearchFailed;
+      break;
+    }
+    data.v = data.v_trial;
+    value = trial_value;
+    if (last) {
+      data.status = BarrierStatus::Converged;
+      break;
+    }
+  }
+  evaluate(data, Q, b, contacts, mu, h, kappa);
+  data.llt.compute(data.H);
+  return data.status;
+}
+
+}  // namespace cqdc

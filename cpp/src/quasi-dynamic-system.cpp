@@ -1,0 +1,102 @@
+// BSD 3-Clause License.
+#include "crocoddyl_cqdc/quasi-dynamic-system.hpp"
+
+#include <pinocchio/algorithm/crba.hpp>
+#include <pinocchio/algorithm/joint-configuration.hpp>
+#include <pinocchio/multibody.hpp>
+
+#include <algorithm>
+#include <cmath>
+
+namespace cqdc {
+
+QuasiDynamicSystem::QuasiDynamicSystem(const pinocchio::Model& model,
+                                       const pinocchio::GeometryModel& geometry,
+                                       const std::string& object_joint,
+                                       const PairNames& contact_pairs)
+    : model_(std::make_shared<pinocchio::Model>(model)),
+      geometry_(std::make_shared<pinocchio::GeometryModel>(geometry)),
+      state_(std::make_shared<StateConfiguration>(model_)),
+      friction_(1.),
+      detection_distance_(0.05) {
+  if (!model_->existJointName(object_joint)) {
+    CQDC_THROW("Invalid argument: unknown object joint '" << object_joint
+                                                          << "'");
+  }
+  object_joint_ = model_->getJointId(object_joint);
+  if (model_->parents[object_joint_] != 0) {
+    CQDC_THROW("Invalid argument: the object joint '"
+               << object_joint << "' must be attached to the universe");
+  }
+  const auto& jo = model_->joints[object_joint_];
+  object_idx_q_ = jo.idx_q();
+  object_nq_ = jo.nq();
+  object_idx_v_ = jo.idx_v();
+  object_nv_ = jo.nv();
+  for (pinocchio::JointIndex j = 1;
+       j < static_cast<pinocchio::JointIndex>(model_->njoints); ++j) {
+    if (j == object_joint_) continue;
+    if (model_->supports[j].size() > 1 &&
+        std::find(model_->supports[j].begin(), model_->supports[j].end(),
+                  object_joint_) != model_->supports[j].end()) {
+      CQDC_THROW("Invalid argument: joint '"
+                 << model_->names[j]
+                 << "' is carried by the object; the object must be a single "
+                    "body");
+    }
+    const auto& jm = model_->joints[j];
+    if (jm.nq() != 1 || jm.nv() != 1) {
+      CQDC_THROW("Invalid argument: hand joint '"
+                 << model_->names[j]
+                 << "' must be one-dimensional (revolute or prismatic)");
+    }
+    hand_idx_q_.push_back(jm.idx_q());
+    hand_idx_v_.push_back(jm.idx_v());
+  }
+  for (const auto& names : contact_pairs) {
+    pairs_.push_back(makeContactPair(*geometry_, names.first, names.second));
+    const ContactPair& p = pairs_.back();
+    const auto& go = geometry_->geometryObjects[p.object_geometry];
+    if (go.parentJoint != object_joint_) {
+      CQDC_THROW("Invalid argument: the first geometry of contact pair '"
+                 << p.name << "' must belong to the object joint '"
+                 << object_joint << "'");
+    }
+  }
+  pinocchio::Data data(*model_);
+  pinocchio::crba(*model_, data, pinocchio::neutral(*model_));
+  data.M.triangularView<Eigen::StrictlyLower>() =
+      data.M.transpose().triangularView<Eigen::StrictlyLower>();
+  object_mass_ = data.M.block(object_idx_v_, object_idx_v_, object_nv_,
+                              object_nv_);
+  if (object_mass_.llt().info() != Eigen::Success ||
+      object_mass_.diagonal().minCoeff() <= 0.) {
+    CQDC_THROW("Invalid argument: the object mass matrix is not positive "
+               "definite (check the object's inertia)");
+  }
+  stiffness_ = VectorXd::Constant(static_cast<Eigen::Index>(get_nu()), 200.);
+}
+
+void QuasiDynamicSystem::set_stiffness(const VectorXd& stiffness) {
+  if (static_cast<std::size_t>(stiffness.size()) != get_nu())
+    CQDC_THROW("Invalid argument: stiffness has wrong dimension (it is "
+               << stiffness.size() << ", it should be " << get_nu() << ")");
+  if (!stiffness.allFinite() || stiffness.minCoeff() <= 0.)
+    CQDC_THROW("Invalid argument: stiffness must be positive and finite");
+  stiffness_ = stiffness;
+}
+
+void QuasiDynamicSystem::set_friction(const double mu) {
+  if (!(mu >= 0.) || !std::isfinite(mu))
+    CQDC_THROW("Invalid argument: friction must be non-negative, got " << mu);
+  friction_ = mu;
+}
+
+void QuasiDynamicSystem::set_detection_distance(const double distance) {
+  if (!(distance > 0.) || !std::isfinite(distance))
+    CQDC_THROW("Invalid argument: detection distance must be positive, got "
+               << distance);
+  detection_distance_ = distance;
+}
+
+}  // namespace cqdc

@@ -1,0 +1,140 @@
+"""Build of crocoddyl-cqdc: the C++ core compiled against the pinned wheels.
+
+The extension links to the libraries shipped by the cmeel wheels (pin,
+crocoddyl, coal, eigenpy, cmeel-boost) and finds them at run time through an
+rpath relative to site-packages; `import crocoddyl_cqdc` imports pinocchio
+and crocoddyl first, which registers the Boost.Python converters it uses.
+"""
+
+from __future__ import annotations
+
+import os
+import sys
+import sysconfig
+from concurrent.futures import ThreadPoolExecutor
+from pathlib import Path
+
+from setuptools import Extension, find_packages, setup
+from setuptools.command.build_ext import build_ext
+
+ROOT = Path(__file__).resolve().parent
+STACK = [
+    "cmeel-boost==1.90.0",
+    "cmeel-eigen==3.4.1",
+    "eigenpy==3.13.0",
+    "coal==3.0.3",
+    "pin==4.1.0",
+    "crocoddyl==3.2.1",
+]
+
+
+def cmeel_prefix() -> Path:
+    """The cmeel prefix of the environment that builds (pip's or the venv)."""
+    candidates = [sysconfig.get_paths()["platlib"], sysconfig.get_paths()["purelib"], *sys.path]
+    for entry in candidates:
+        prefix = Path(entry) / "cmeel.prefix"
+        if (prefix / "include" / "crocoddyl").is_dir() and (prefix / "include" / "eigen3").is_dir():
+            return prefix
+    raise RuntimeError(
+        "crocoddyl-cqdc: no cmeel prefix with crocoddyl and eigen headers found; "
+        "install the build requirements: " + " ".join(STACK)
+    )
+
+
+class ParallelBuildExt(build_ext):
+    """Compiles the translation units in parallel (they are independent)."""
+
+    def build_extension(self, ext: Extension) -> None:
+        jobs = int(os.environ.get("CQDC_BUILD_JOBS", os.cpu_count() or 1))
+        compiler = self.compiler
+        original = compiler.compile
+
+        def compile_parallel(sources, output_dir=None, macros=None, include_dirs=None,
+                             debug=0, extra_preargs=None, extra_postargs=None, depends=None):
+            def one(source: str) -> list[str]:
+                return original([source], output_dir, macros, include_dirs, debug,
+                                extra_preargs, extra_postargs, depends)
+
+            with ThreadPoolExecutor(max_workers=jobs) as pool:
+                return [obj for objs in pool.map(one, sources) for obj in objs]
+
+        compiler.compile = compile_parallel
+        try:
+            super().build_extension(ext)
+        finally:
+            compiler.compile = original
+
+
+def extension() -> Extension:
+    import numpy
+
+    prefix = cmeel_prefix()
+    sources = sorted(str(p.relative_to(ROOT)) for p in (ROOT / "cpp" / "src").glob("*.cpp"))
+    sources += sorted(str(p.relative_to(ROOT)) for p in (ROOT / "cpp" / "python").glob("*.cpp"))
+    py = f"{sys.version_info.major}{sys.version_info.minor}"
+    return Extension(
+        "crocoddyl_cqdc._core",
+        sources=sources,
+        include_dirs=[
+            str(ROOT / "cpp" / "include"),
+            str(prefix / "include"),
+            str(prefix / "include" / "eigen3"),
+            numpy.get_include(),
+        ],
+        library_dirs=[str(prefix / "lib")],
+        libraries=[
+            "crocoddyl",
+            "pinocchio_collision",
+            "pinocchio_default",
+            "coal",
+            "eigenpy",
+            f"boost_python{py}",
+            "boost_filesystem",
+            "boost_serialization",
+        ],
+        define_macros=[
+            # The definitions the wheels' CMake targets export.
+            ("PINOCCHIO_ENABLE_COMPATIBILITY_WITH_VERSION_2", None),
+            ("PINOCCHIO_ENABLE_TEMPLATE_INSTANTIATION", None),
+            ("PINOCCHIO_WITH_COLLISION", None),
+            ("PINOCCHIO_WITH_HPP_FCL", None),
+            ("COAL_BACKWARD_COMPATIBILITY_WITH_HPP_FCL", None),
+            ("COAL_HAS_OCTOMAP", None),
+            ("COAL_HAVE_OCTOMAP", None),
+            ("OCTOMAP_MAJOR_VERSION", "1"),
+            ("OCTOMAP_MINOR_VERSION", "10"),
+            ("OCTOMAP_PATCH_VERSION", "0"),
+            ("BOOST_MPL_LIMIT_LIST_SIZE", "30"),
+            ("BOOST_MPL_LIMIT_VECTOR_SIZE", "30"),
+            ("BOOST_MPL_CFG_NO_PREPROCESSED_HEADERS", None),
+            ("BOOST_FUSION_INVOKE_MAX_ARITY", "12"),
+            ("NPY_NO_DEPRECATED_API", "NPY_1_7_API_VERSION"),
+        ],
+        extra_compile_args=["-std=c++17", "-O2", "-fopenmp", "-Wno-deprecated-declarations",
+                            "-Wno-unused-local-typedefs", "-Wno-class-memaccess"],
+        # crocoddyl_cqdc/_core.so -> site-packages/cmeel.prefix/lib
+        extra_link_args=["-fopenmp", "-Wl,-rpath,$ORIGIN/../cmeel.prefix/lib"],
+        language="c++",
+    )
+
+
+setup(
+    name="crocoddyl-cqdc",
+    version="0.1.0",
+    description="Contact-implicit MPC for dexterous in-hand manipulation: the CQDC "
+    "model as a C++ Crocoddyl action model",
+    license="BSD-3-Clause",
+    python_requires=">=3.10",
+    packages=find_packages(include=["crocoddyl_cqdc", "crocoddyl_cqdc.*"]),
+    package_data={"crocoddyl_cqdc": ["urdf/*.urdf"]},
+    ext_modules=[extension()],
+    cmdclass={"build_ext": ParallelBuildExt},
+    install_requires=[
+        *STACK,
+        "numpy>=2,<3",
+        "example-robot-data==5.0.0",
+    ],
+    extras_require={
+        "test": ["pytest>=8", "clarabel>=0.9"],
+    },
+)
