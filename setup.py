@@ -125,8 +125,10 @@ setup(
     "model as a C++ Crocoddyl action model",
     license="BSD-3-Clause",
     python_requires=">=3.10",
-    packages=find_packages(include=["crocoddyl_cqdc", "crocoddyl_cqdc.*"]),
-    package_data={"crocoddyl_cqdc": ["urdf/*.urdf"]},
+    # urdf/ ships inside the package as crocoddyl_cqdc/urdf.
+    packages=[*find_packages(include=["crocoddyl_cqdc", "crocoddyl_cqdc.*"]), "crocoddyl_cqdc.urdf"],
+    package_dir={"crocoddyl_cqdc.urdf": "urdf"},
+    package_data={"crocoddyl_cqdc.urdf": ["*.urdf"]},
     ext_modules=[extension()],
     cmdclass={"build_ext": ParallelBuildExt},
     install_requires=[

@@ -16,6 +16,7 @@ from ._core import (
     QuasiDynamicSystem,
     StateConfiguration,
 )
+from .systems import SYSTEM_NAMES, System, load_system
 
 __all__ = [
     "ActionDataCQDC",
@@ -23,4 +24,7 @@ __all__ = [
     "ContactPoint",
     "QuasiDynamicSystem",
     "StateConfiguration",
+    "SYSTEM_NAMES",
+    "System",
+    "load_system",
 ]

@@ -206,6 +206,12 @@ void ActionModelCQDC::calc(const std::shared_ptr<ActionDataAbstract>& data,
     return;
   }
   d->dq = h_ * d->solver.v;
+  if (!d->dq.allFinite()) {
+    fail(d, x,
+         "The barrier solve gave a non-finite velocity (inputs out of range: "
+         "|u| or the configuration too large?)");
+    return;
+  }
   pinocchio::integrate(model, x, d->dq, d->xnext);
   const std::vector<ContactPair>& pairs = system_->get_pairs();
   for (std::size_t i = 0; i < pairs.size(); ++i) {
