@@ -14,6 +14,7 @@ from ._core import (
     ActionModelCQDC,
     ContactPoint,
     QuasiDynamicSystem,
+    ResidualModelConfiguration,
     StateConfiguration,
 )
 from .systems import SYSTEM_NAMES, System, load_system
@@ -23,6 +24,7 @@ __all__ = [
     "ActionModelCQDC",
     "ContactPoint",
     "QuasiDynamicSystem",
+    "ResidualModelConfiguration",
     "StateConfiguration",
     "SYSTEM_NAMES",
     "System",

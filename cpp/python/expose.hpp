@@ -9,6 +9,7 @@ void exposeState();
 void exposeSystem();
 void exposeContactPoint();
 void exposeAction();
+void exposeResidual();
 
 }  // namespace python
 }  // namespace cqdc

@@ -12,4 +12,5 @@ BOOST_PYTHON_MODULE(_core) {
   cqdc::python::exposeSystem();
   cqdc::python::exposeContactPoint();
   cqdc::python::exposeAction();
+  cqdc::python::exposeResidual();
 }

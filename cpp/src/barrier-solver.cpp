@@ -20,7 +20,8 @@ const char* toString(const BarrierStatus status) {
   return "unknown";
 }
 
-BarrierSolver::BarrierSolver() : tolerance_(1e-16), max_iterations_(200) {}
+BarrierSolver::BarrierSolver()
+    : tolerance_(1e-16), max_iterations_(300), direct_iterations_(40) {}
 
 void BarrierSolver::set_tolerance(const double tolerance) {
   if (!(tolerance > 0.) || !std::isfinite(tolerance)) {
@@ -154,6 +155,46 @@ bool BarrierSolver::feasibleStart(BarrierSolverData& data,
   return false;
 }
 
+BarrierStatus BarrierSolver::newton(BarrierSolverData& data, const MatrixXd& Q,
+                                    const VectorXd& b,
+                                    std::vector<ContactPoint>& contacts,
+                                    double mu, double h, double kappa,
+                                    double tolerance, int max_iterations) const {
+  double value = objective(data.v, Q, b, contacts, mu, h, kappa);
+  double previous = std::numeric_limits<double>::infinity();
+  for (int it = 0; it < max_iterations; ++it) {
+    evaluate(data, Q, b, contacts, mu, h, kappa);
+    data.llt.compute(data.H);
+    data.dv = -data.llt.solve(data.grad);
+    data.decrement = -data.grad.dot(data.dv);
+    ++data.iterations;
+    // Converged, or stalled at the precision of double arithmetic: Newton's
+    // quadratic convergence stops shrinking the decrement.
+    const bool last = data.decrement <= tolerance ||
+                      (data.decrement <= 1e-10 && data.decrement > 0.5 * previous);
+    previous = data.decrement;
+    // Near the solution the objective cannot resolve the decrease any more
+    // (relative precision 1e-16): take full steps, keeping feasibility only.
+    const bool local = data.decrement <= 1e-8 * (1. + std::abs(value));
+    double step = 1.;
+    double trial_value = std::numeric_limits<double>::infinity();
+    for (int ls = 0; ls < 60; ++ls, step *= 0.5) {
+      data.v_trial = data.v + step * data.dv;
+      trial_value = objective(data.v_trial, Q, b, contacts, mu, h, kappa);
+      if (local && std::isfinite(trial_value)) break;
+      if (trial_value <= value - 0.25 * step * data.decrement) break;
+    }
+    if (!std::isfinite(trial_value) ||
+        (!local && trial_value > value - 0.25 * step * data.decrement)) {
+      return BarrierStatus::LineSearchFailed;
+    }
+    data.v = data.v_trial;
+    value = trial_value;
+    if (last) return BarrierStatus::Converged;
+  }
+  return BarrierStatus::MaxIterations;
+}
+
 BarrierStatus BarrierSolver::solve(BarrierSolverData& data, const MatrixXd& Q,
                                    const Eigen::LLT<MatrixXd>& Q_llt,
                                    const VectorXd& b,
@@ -165,38 +206,22 @@ BarrierStatus BarrierSolver::solve(BarrierSolverData& data, const MatrixXd& Q,
     data.status = BarrierStatus::Infeasible;
     return data.status;
   }
-  data.status = BarrierStatus::MaxIterations;
-  double value = objective(data.v, Q, b, contacts, mu, h, kappa);
-  for (int it = 0; it < max_iterations_; ++it) {
-    evaluate(data, Q, b, contacts, mu, h, kappa);
-    data.llt.compute(data.H);
-    data.dv = -data.llt.solve(data.grad);
-    data.decrement = -data.grad.dot(data.dv);
-    data.iterations = it + 1;
-    const bool last = data.decrement <= tolerance_;
-    // Backtrack until strictly inside the cones, then until Armijo holds.
-    double step = 1.;
-    double trial_value = std::numeric_limits<double>::infinity();
-    for (int ls = 0; ls < 60; ++ls, step *= 0.5) {
-      data.v_trial = data.v + step * data.dv;
-      trial_value = objective(data.v_trial, Q, b, contacts, mu, h, kappa);
-      if (last && std::isfinite(trial_value)) break;
-      if (trial_value <= value - 0.25 * step * data.decrement) break;
-    }
-    if (!std::isfinite(trial_value) ||
-        (!last && trial_value > value - 0.25 * step * data.decrement)) {
-      // No decrease: at the limit of double precision the decrement is
-      // already tiny; otherwise the solve failed.
-      data.status = data.decrement <= 1e3 * tolerance_
-                        ? BarrierStatus::Converged
-                        : BarrierStatus::LineSearchFailed;
-      break;
-    }
-    data.v = data.v_trial;
-    value = trial_value;
-    if (last) {
-      data.status = BarrierStatus::Converged;
-      break;
+  data.v_start = data.v;
+  data.status = newton(data, Q, b, contacts, mu, h, kappa, tolerance_,
+                       std::min(direct_iterations_, max_iterations_));
+  if (data.status != BarrierStatus::Converged) {
+    // Path following: from a strongly smoothed problem (far from the cone
+    // boundaries, where Newton converges fast) up to the requested kappa,
+    // each stage warm-started by the previous one; the last stage solves at
+    // kappa itself.
+    data.v = data.v_start;
+    for (double k = kappa * 1e-4;; k = std::min(10. * k, kappa)) {
+      const bool final = k >= kappa;
+      // Intermediate stages stop at a self-concordant decrement of 0.1.
+      const double tol = final ? tolerance_ : 0.1 / k;
+      data.status = newton(data, Q, b, contacts, mu, h, k, tol,
+                           max_iterations_ - data.iterations);
+      if (final || data.iterations >= max_iterations_) break;
     }
   }
   evaluate(data, Q, b, contacts, mu, h, kappa);

@@ -9,6 +9,10 @@ StateConfiguration::StateConfiguration(std::shared_ptr<pinocchio::Model> model)
     : Base(static_cast<std::size_t>(model->nq),
            static_cast<std::size_t>(model->nv)),
       pinocchio_(model) {
+  // The base guesses nq = nx - ndx/2, nv = ndx/2 (a [q; v] state); here the
+  // whole state is a configuration.
+  nq_ = nx_;
+  nv_ = ndx_;
   // Bounds of the configuration manifold; unbounded coordinates (free-flyer
   // translation) stay infinite.
   lb_ = model->lowerPositionLimit;

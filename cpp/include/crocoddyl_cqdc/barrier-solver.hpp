@@ -24,6 +24,7 @@ struct BarrierSolverData {
   EIGEN_MAKE_ALIGNED_OPERATOR_NEW
   explicit BarrierSolverData(const std::size_t nv)
       : v(VectorXd::Zero(nv)),
+        v_start(VectorXd::Zero(nv)),
         v_trial(VectorXd::Zero(nv)),
         grad(VectorXd::Zero(nv)),
         dv(VectorXd::Zero(nv)),
@@ -34,12 +35,13 @@ struct BarrierSolverData {
         status(BarrierStatus::Converged) {}
 
   VectorXd v;        //!< solution v* = dq / h
+  VectorXd v_start;  //!< strictly feasible starting point
   VectorXd v_trial;  //!< line-search trial point
   VectorXd grad;     //!< gradient of the barrier objective at v
   VectorXd dv;       //!< Newton step
   MatrixXd H;        //!< Hessian of the barrier objective at v
   Eigen::LLT<MatrixXd> llt;  //!< factorization of H
-  int iterations;    //!< Newton iterations of the last solve
+  int iterations;    //!< Newton iterations of the last solve (all stages)
   double decrement;  //!< squared Newton decrement at exit
   BarrierStatus status;
 };
@@ -53,7 +55,9 @@ struct BarrierSolverData {
  * Each active contact gives W_i (3 x nv) and its normal n_i; J_n = n'W and
  * |J_t v| = |(I - nn')Wv|, so the barrier does not depend on the choice of
  * tangent basis. The line search keeps every iterate strictly inside the
- * cones. When the contacts penetrate, the start is the least-norm v that
+ * cones. Newton starts at the requested kappa; if it has not converged after
+ * a few dozen iterations, the solve restarts along the central path from
+ * kappa / 1e4, multiplying kappa by 10 per stage, and always ends at kappa. When the contacts penetrate, the start is the least-norm v that
  * gives every contact a purely normal separating velocity.
  */
 class BarrierSolver {
@@ -81,12 +85,18 @@ class BarrierSolver {
   double objective(const VectorXd& v, const MatrixXd& Q, const VectorXd& b,
                    const std::vector<ContactPoint>& contacts, double mu,
                    double h, double kappa) const;
+  // Damped Newton at one kappa from data.v; counts into data.iterations.
+  BarrierStatus newton(BarrierSolverData& data, const MatrixXd& Q,
+                       const VectorXd& b, std::vector<ContactPoint>& contacts,
+                       double mu, double h, double kappa, double tolerance,
+                       int max_iterations) const;
   bool feasibleStart(BarrierSolverData& data, const Eigen::LLT<MatrixXd>& Q_llt,
                      const VectorXd& b, const std::vector<ContactPoint>& contacts,
                      double mu, double h, double kappa) const;
 
   double tolerance_;    //!< on the squared Newton decrement
-  int max_iterations_;  //!< Newton iterations per solve
+  int max_iterations_;  //!< Newton iterations per solve, all stages
+  int direct_iterations_;  //!< before falling back to path following
 };
 
 }  // namespace cqdc

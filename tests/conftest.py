@@ -1,0 +1,39 @@
+"""Shared fixtures: systems and action models with a simple cost."""
+
+from __future__ import annotations
+
+import crocoddyl
+import numpy as np
+import pytest
+
+import crocoddyl_cqdc as cq
+
+
+def make_model(system: cq.System, kappa: float = 100.0, h: float = 0.1) -> cq.ActionModelCQDC:
+    """An action model with a state-regularization and a control cost."""
+    costs = crocoddyl.CostModelSum(system.state, system.nu)
+    state_residual = cq.ResidualModelConfiguration(system.state, system.q0, system.nu)
+    costs.addCost("state", crocoddyl.CostModelResidual(system.state, state_residual), 1.0)
+    control_residual = crocoddyl.ResidualModelControl(system.state, system.nu)
+    costs.addCost("control", crocoddyl.CostModelResidual(system.state, control_residual), 0.04)
+    return cq.ActionModelCQDC(system, costs, h=h, kappa=kappa)
+
+
+@pytest.fixture(scope="session", params=cq.SYSTEM_NAMES)
+def system(request: pytest.FixtureRequest) -> cq.System:
+    return cq.load_system(request.param)
+
+
+@pytest.fixture(scope="session")
+def rotz_sphere() -> cq.System:
+    return cq.load_system("rotz_sphere")
+
+
+@pytest.fixture(scope="session")
+def free_sphere() -> cq.System:
+    return cq.load_system("free_sphere")
+
+
+@pytest.fixture
+def rng() -> np.random.Generator:
+    return np.random.default_rng(20261213)

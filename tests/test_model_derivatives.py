@@ -1,0 +1,168 @@
+"""Fx, Fu (implicit function theorem) against central finite differences."""
+
+from __future__ import annotations
+
+import crocoddyl
+import numpy as np
+import pytest
+from conftest import make_model
+
+import crocoddyl_cqdc as cq
+
+EPS = 1e-6
+SAMPLES = 20
+
+
+def random_point(system: cq.System, rng: np.random.Generator) -> tuple[np.ndarray, np.ndarray]:
+    """A configuration near q0 (fingers in or near contact) and a control."""
+    dq = np.zeros(system.nv)
+    dq[system.hand_v] = rng.normal(0.0, 0.04, system.nu)
+    if system.kind == "RotZ":
+        spread = np.pi if system.name == "rotz_sphere" else 0.3
+        dq[system.object_v] = rng.uniform(-spread, spread)
+    else:
+        dq[system.object_v[:3]] = rng.normal(0.0, 0.002, 3)
+        dq[system.object_v[3:]] = rng.normal(0.0, 0.5, 3)
+    q = system.state.integrate(system.q0, dq)
+    model = system.model
+    q[system.hand_q] = np.clip(q[system.hand_q], model.lowerPositionLimit[system.hand_q], model.upperPositionLimit[system.hand_q])
+    u = rng.uniform(-system.u_bound, system.u_bound, system.nu)
+    return q, u
+
+
+def finite_differences(model: cq.ActionModelCQDC, data: cq.ActionDataCQDC, q: np.ndarray, u: np.ndarray):
+    """Central differences of xnext (in the tangent space); None if the active pairs change."""
+    state = model.state
+    model.calc(data, q, u)
+    active = [c.active for c in data.contacts]
+    nv, nu = state.ndx, model.nu
+    Fx, Fu = np.zeros((nv, nv)), np.zeros((nv, nu))
+
+    def step(qq: np.ndarray, uu: np.ndarray) -> np.ndarray | None:
+        model.calc(data, qq, uu)
+        if [c.active for c in data.contacts] != active:
+            return None
+        return data.xnext.copy()
+
+    for k in range(nv):
+        dx = np.zeros(nv)
+        dx[k] = EPS
+        xp, xm = step(state.integrate(q, dx), u), step(state.integrate(q, -dx), u)
+        if xp is None or xm is None:
+            return None
+        Fx[:, k] = state.diff(xm, xp) / (2 * EPS)
+    for k in range(nu):
+        du = np.zeros(nu)
+        du[k] = EPS
+        xp, xm = step(q, u + du), step(q, u - du)
+        if xp is None or xm is None:
+            return None
+        Fu[:, k] = state.diff(xm, xp) / (2 * EPS)
+    return Fx, Fu
+
+
+def relative_error(a: np.ndarray, b: np.ndarray) -> float:
+    return float(np.linalg.norm(a - b) / max(np.linalg.norm(b), 1e-12))
+
+
+def test_dynamics_derivatives(system: cq.System, rng: np.random.Generator) -> None:
+    model = make_model(system)
+    data = model.createData()
+    errors_x, errors_u, in_contact = [], [], 0
+    attempts = 0
+    while len(errors_x) < SAMPLES:
+        attempts += 1
+        assert attempts < 10 * SAMPLES, "could not draw configurations with a stable set of pairs"
+        q, u = random_point(system, rng)
+        model.calc(data, q, u)
+        if min(c.phi for c in data.contacts) > 0.01:
+            continue  # not near contact
+        fd = finite_differences(model, data, q, u)
+        if fd is None:
+            continue
+        model.calc(data, q, u)
+        model.calcDiff(data, q, u)
+        assert data.barrier_status == "converged"
+        in_contact += any(c.phi < 0.0 for c in data.contacts)
+        errors_x.append(relative_error(data.Fx, fd[0]))
+        errors_u.append(relative_error(data.Fu, fd[1]))
+    print(f"\n{system.name}: max relative error Fx {max(errors_x):.2e}, Fu {max(errors_u):.2e} "
+          f"({SAMPLES} points, {in_contact} penetrating)")
+    assert max(errors_u) <= 1e-5, errors_u
+    assert max(errors_x) <= 1e-3, errors_x
+
+
+def test_derivatives_do_not_depend_on_stale_data(rotz_sphere: cq.System, rng: np.random.Generator) -> None:
+    """calcDiff uses the calc at its own (x, u): a second data gives the same result."""
+    model = make_model(rotz_sphere)
+    d1, d2 = model.createData(), model.createData()
+    q, u = random_point(rotz_sphere, rng)
+    q_other, u_other = random_point(rotz_sphere, rng)
+    model.calc(d1, q, u)
+    model.calcDiff(d1, q, u)
+    model.calc(d2, q_other, u_other)
+    model.calcDiff(d2, q_other, u_other)
+    model.calc(d2, q, u)
+    model.calcDiff(d2, q, u)
+    np.testing.assert_array_equal(d1.Fx, d2.Fx)
+    np.testing.assert_array_equal(d1.Fu, d2.Fu)
+
+
+def test_cost_derivatives(system: cq.System, rng: np.random.Generator) -> None:
+    """Gauss-Newton terms of a configuration cost are exact gradients."""
+    model = make_model(system)
+    data = model.createData()
+    q, u = random_point(system, rng)
+    model.calc(data, q, u)
+    model.calcDiff(data, q, u)
+    Lx = np.zeros(system.nv)
+    for k in range(system.nv):
+        dx = np.zeros(system.nv)
+        dx[k] = EPS
+        model.calc(data, system.state.integrate(q, dx), u)
+        cp = data.cost
+        model.calc(data, system.state.integrate(q, -dx), u)
+        Lx[k] = (cp - data.cost) / (2 * EPS)
+    Lu = np.zeros(system.nu)
+    for k in range(system.nu):
+        du = np.zeros(system.nu)
+        du[k] = EPS
+        model.calc(data, q, u + du)
+        cp = data.cost
+        model.calc(data, q, u - du)
+        Lu[k] = (cp - data.cost) / (2 * EPS)
+    model.calc(data, q, u)
+    model.calcDiff(data, q, u)
+    np.testing.assert_allclose(data.Lx, Lx, rtol=1e-6, atol=1e-8)
+    np.testing.assert_allclose(data.Lu, Lu, rtol=1e-6, atol=1e-8)
+
+
+def test_crocoddyl_state_residual_on_hinge_systems(rng: np.random.Generator) -> None:
+    """crocoddyl.ResidualModelState is exact when every joint is Euclidean-like."""
+    system = cq.load_system("rotz_cuboid")
+    costs = crocoddyl.CostModelSum(system.state, system.nu)
+    residual = crocoddyl.ResidualModelState(system.state, system.q0, system.nu)
+    costs.addCost("state", crocoddyl.CostModelResidual(system.state, residual), 1.0)
+    model = cq.ActionModelCQDC(system, costs)
+    data = model.createData()
+    q, u = random_point(system, rng)
+    model.calc(data, q, u)
+    model.calcDiff(data, q, u)
+    np.testing.assert_allclose(data.Lx, system.state.diff(system.q0, q), rtol=1e-12, atol=1e-14)
+
+
+@pytest.mark.parametrize("kappa", [10.0, 1e3, 1e4])
+def test_dynamics_derivatives_other_kappa(rotz_sphere: cq.System, rng: np.random.Generator, kappa: float) -> None:
+    model = make_model(rotz_sphere, kappa=kappa)
+    data = model.createData()
+    done = 0
+    while done < 5:
+        q, u = random_point(rotz_sphere, rng)
+        fd = finite_differences(model, data, q, u)
+        if fd is None:
+            continue
+        model.calc(data, q, u)
+        model.calcDiff(data, q, u)
+        assert relative_error(data.Fu, fd[1]) <= 1e-5
+        assert relative_error(data.Fx, fd[0]) <= 1e-3
+        done += 1
