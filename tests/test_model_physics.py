@@ -1,0 +1,170 @@
+"""Physical claims of the CQDC step: balance of forces, free motion, cones, kappa limit."""
+
+from __future__ import annotations
+
+import crocoddyl
+import numpy as np
+import pinocchio as pin
+import pytest
+from conftest import make_model
+from test_model_derivatives import random_point
+
+import crocoddyl_cqdc as cq
+from crocoddyl_cqdc.scenes import build_scene
+
+
+def no_cost_model(system: cq.QuasiDynamicSystem, kappa: float = 100.0) -> cq.ActionModelCQDC:
+    return cq.ActionModelCQDC(system, crocoddyl.CostModelSum(system.state, system.nu), h=0.1, kappa=kappa)
+
+
+def test_optimality_balances_generalized_forces(system: cq.System, rng: np.random.Generator) -> None:
+    """Q v* + b = sum_i J_i' f_i, with forces inside the friction cones."""
+    model = make_model(system)
+    data = model.createData()
+    for _ in range(10):
+        q, u = random_point(system, rng)
+        model.calc(data, q, u)
+        generalized = sum(c.jacobian.T @ c.force for c in data.contacts if c.active)
+        lhs = model.Q @ data.v + data.b
+        assert np.allclose(lhs, generalized, rtol=1e-7, atol=1e-7 * (1 + np.abs(lhs).max()))
+        for c in data.contacts:
+            if not c.active:
+                continue
+            assert c.lambda_[0] > 0.0
+            assert np.linalg.norm(c.lambda_[1:]) <= c.lambda_[0] * (1 + 1e-9)
+            normal_force = c.force @ c.normal
+            tangential = c.force - normal_force * c.normal
+            assert np.linalg.norm(tangential) <= system.friction * normal_force * (1 + 1e-9)
+
+
+def test_witness_points_and_normals(system: cq.System, rng: np.random.Generator) -> None:
+    model = make_model(system)
+    data = model.createData()
+    q, u = random_point(system, rng)
+    model.calc(data, q, u)
+    for c, name in zip(data.contacts, system.pair_names):
+        assert c.name == name
+        assert abs(np.linalg.norm(c.normal) - 1.0) < 1e-12
+        np.testing.assert_allclose(c.point_object - c.point_other, c.phi * c.normal, atol=1e-12)
+
+
+def test_sphere_held_against_gravity() -> None:
+    """Closing fingers hold the free sphere (no table) under the palm: the net
+    contact force balances its weight, and it does not fall."""
+    scene = build_scene("free_sphere")
+    pairs = [p for p in scene.contact_pairs if p[1] not in scene.environment_geometries]
+    pairs.append((scene.object_geometry, "palm_link_0"))
+    system = cq.QuasiDynamicSystem(scene.model, scene.collision_model, scene.object_joint, pairs)
+    model = no_cost_model(system)
+    data = model.createData()
+    mass = system.object_mass[0, 0]
+    weight = mass * scene.model.gravity.linear
+    close = np.zeros(system.nu)
+    for finger in range(4):
+        close[4 * finger + 1 : 4 * finger + 4] = 0.01  # flex joints 1..3
+    q = scene.q0.copy()
+    for _ in range(30):
+        model.calc(data, q, close)
+        net = sum(c.force for c in data.contacts)
+        # Linear momentum of the quasi-dynamic step, in the world frame.
+        rotation = pin.Quaternion(q[3:7]).toRotationMatrix()
+        np.testing.assert_allclose(net + weight, mass * rotation @ data.v[:3] / model.h, atol=1e-8)
+        assert np.linalg.norm(net + weight) < 0.05 * np.linalg.norm(weight)
+        q = data.xnext.copy()
+    assert np.linalg.norm(q[:3] - scene.q0[:3]) < 0.03  # free fall: 0.1 m per step
+
+
+def test_free_motion_without_contact(system: cq.System, rng: np.random.Generator) -> None:
+    """Beyond the detection distance the hand moves by exactly u; the hinge
+    object stays and the free sphere falls by h^2 g."""
+    model = no_cost_model(system)
+    data = model.createData()
+    q = system.q0.copy()
+    if system.kind == "RotZ":
+        q[system.hand_q] = system.model.lowerPositionLimit[system.hand_q]  # fingers wide open
+        q[system.hand_q[[1, 5, 9]]] = -0.19  # proximal joints open
+    else:
+        q[1] += 0.5  # the sphere far to the side, off the table
+    model.calc(data, q, np.zeros(system.nu))
+    if any(c.active for c in data.contacts):
+        pytest.fail(f"pairs still within the detection distance: {[(c.name, c.phi) for c in data.contacts]}")
+    u = rng.uniform(-system.u_bound, system.u_bound, system.nu)
+    model.calc(data, q, u)
+    np.testing.assert_allclose(data.xnext[system.hand_q], q[system.hand_q] + u, atol=1e-14)
+    if system.kind == "RotZ":
+        assert data.xnext[system.object_q] == q[system.object_q]
+    else:
+        drop = model.h**2 * system.model.gravity.linear
+        np.testing.assert_allclose(data.xnext[:3], q[:3] + drop, atol=1e-12)
+        np.testing.assert_allclose(data.xnext[3:7], q[3:7], atol=1e-12)
+
+
+def test_sphere_falls_onto_the_table(free_sphere: cq.System) -> None:
+    model = no_cost_model(free_sphere)
+    data = model.createData()
+    q = free_sphere.q0.copy()
+    q[1] += 0.12  # away from the fingers, still above the table
+    q[0] -= 0.05  # 5 cm up (up is -x)
+    for _ in range(40):
+        model.calc(data, q, np.zeros(free_sphere.nu))
+        q = data.xnext.copy()
+    table = data.contacts[-1]
+    assert "table" in table.name
+    assert 0.0 < table.phi < 1e-3  # resting on the table, smoothing keeps a gap
+    weight = free_sphere.object_mass[0, 0] * free_sphere.model.gravity.linear
+    # At rest: the table carries the weight. Fingers nearby push with a small
+    # force at a distance (smoothing), under which the sphere creeps slowly.
+    np.testing.assert_allclose(sum(c.force for c in data.contacts), -weight, atol=1e-2 * np.linalg.norm(weight))
+    assert abs(table.force @ table.normal - np.linalg.norm(weight)) < 1e-2 * np.linalg.norm(weight)
+
+
+def socp_solution(Q: np.ndarray, b: np.ndarray, contacts: list, mu: float, h: float):
+    """The exact step problem, solved by the Clarabel conic solver."""
+    clarabel = pytest.importorskip("clarabel")
+    from scipy import sparse
+
+    rows, rhs, frames = [], [], []
+    for c in contacts:
+        t1 = np.cross(c.normal, [1.0, 0.0, 0.0] if abs(c.normal[0]) < 0.9 else [0.0, 1.0, 0.0])
+        t1 /= np.linalg.norm(t1)
+        t2 = np.cross(c.normal, t1)
+        frames.append((c.normal, t1, t2))
+        # s = [J_n v + phi/h ; mu J_t v] in the second-order cone, as s = b - A v.
+        rows.append(-np.vstack([c.normal @ c.jacobian, mu * t1 @ c.jacobian, mu * t2 @ c.jacobian]))
+        rhs.append([c.phi / h, 0.0, 0.0])
+    A = sparse.csc_matrix(np.vstack(rows))
+    settings = clarabel.DefaultSettings()
+    settings.verbose = False
+    settings.tol_gap_abs = settings.tol_gap_rel = settings.tol_feas = 1e-12
+    solver = clarabel.DefaultSolver(
+        sparse.csc_matrix(Q), b, A, np.concatenate(rhs), [clarabel.SecondOrderConeT(3)] * len(contacts), settings
+    )
+    solution = solver.solve()
+    v = np.array(solution.x)
+    z = np.array(solution.z).reshape(-1, 3)
+    forces = [zi[0] * n + mu * (zi[1] * t1 + zi[2] * t2) for zi, (n, t1, t2) in zip(z, frames)]
+    return v, forces
+
+
+def test_barrier_converges_to_exact_contact(rotz_sphere: cq.System) -> None:
+    """As kappa grows from 1e2 to 1e6 the barrier step approaches the SOCP step."""
+    q = rotz_sphere.q0.copy()
+    u = np.zeros(rotz_sphere.nu)
+    u[[1, 2, 5, 6, 9, 10, 13, 14]] = 0.03  # squeeze the sphere
+    errors_v, errors_f = [], []
+    for kappa in [1e2, 1e3, 1e4, 1e5, 1e6]:
+        model = no_cost_model(rotz_sphere, kappa)
+        data = model.createData()
+        model.calc(data, q, u)
+        assert data.barrier_status == "converged"
+        active = [c for c in data.contacts if c.active]
+        v_exact, f_exact = socp_solution(model.Q, data.b, active, model.friction, model.h)
+        errors_v.append(np.linalg.norm(data.v - v_exact) / np.linalg.norm(v_exact))
+        errors_f.append(
+            np.linalg.norm(np.concatenate([c.force for c in active]) - np.concatenate(f_exact))
+            / np.linalg.norm(np.concatenate(f_exact))
+        )
+    print("\nrelative error of v*:", [f"{e:.1e}" for e in errors_v], "of forces:", [f"{e:.1e}" for e in errors_f])
+    assert all(a > b for a, b in zip(errors_v, errors_v[1:]))
+    assert all(a > b for a, b in zip(errors_f, errors_f[1:]))
+    assert errors_v[-1] < 1e-3 and errors_f[-1] < 1e-2
