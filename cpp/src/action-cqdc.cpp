@@ -226,6 +226,9 @@ void ActionModelCQDC::calc(const std::shared_ptr<ActionDataAbstract>& data,
   }
   costs_->calc(d->costs, x, u);
   d->cost = d->costs->cost;
+  if (!std::isfinite(d->cost)) {
+    fail(d, x, "The cost is not finite at this (x, u): values out of range");
+  }
 }
 
 void ActionModelCQDC::calc(const std::shared_ptr<ActionDataAbstract>& data,
@@ -350,6 +353,10 @@ void ActionModelCQDC::calcDiff(const std::shared_ptr<ActionDataAbstract>& data,
   d->Fx = d->Jq;
   d->Fx.noalias() += h_ * d->Jv * d->dv_dq;
   d->Fu.noalias() = h_ * d->Jv * d->dv_du;
+  if (!d->Fx.allFinite() || !d->Fu.allFinite()) {
+    fail(d, x, "The dynamics derivatives are not finite at this (x, u)");
+    return;
+  }
 
   costs_->calcDiff(d->costs, x, u);
   d->Lx = d->costs->Lx;

@@ -1,0 +1,122 @@
+"""Bad input raises a clear Python exception; nothing crashes or returns NaN."""
+
+from __future__ import annotations
+
+import crocoddyl
+import numpy as np
+import pytest
+from conftest import make_model
+
+import crocoddyl_cqdc as cq
+from crocoddyl_cqdc.scenes import build_scene
+
+
+@pytest.fixture(scope="module")
+def free_model() -> tuple[cq.System, cq.ActionModelCQDC]:
+    system = cq.load_system("free_sphere")
+    return system, make_model(system)
+
+
+def test_wrong_dimensions(free_model) -> None:
+    system, model = free_model
+    data = model.createData()
+    with pytest.raises(ValueError, match="x has wrong dimension"):
+        model.calc(data, np.zeros(5), np.zeros(system.nu))
+    with pytest.raises(ValueError, match="u has wrong dimension"):
+        model.calc(data, system.q0, np.zeros(3))
+    with pytest.raises(ValueError, match="u has wrong dimension"):
+        model.calcDiff(data, system.q0, np.zeros(17))
+
+
+def test_nan_and_quaternion(free_model) -> None:
+    system, model = free_model
+    data = model.createData()
+    q = system.q0.copy()
+    q[0] = np.nan
+    with pytest.raises(ValueError, match="NaN"):
+        model.calc(data, q, np.zeros(system.nu))
+    u = np.zeros(system.nu)
+    u[3] = np.inf
+    with pytest.raises(ValueError, match="NaN or infinite"):
+        model.calc(data, system.q0, u)
+    q = system.q0.copy()
+    q[3:7] *= 1.1
+    with pytest.raises(ValueError, match="quaternion"):
+        model.calc(data, q, np.zeros(system.nu))
+
+
+def test_unknown_names() -> None:
+    with pytest.raises(ValueError, match="unknown system 'rotz_banana'"):
+        cq.load_system("rotz_banana")
+    scene = build_scene("rotz_cuboid")
+    with pytest.raises(ValueError, match="unknown geometry 'no_such_link'"):
+        cq.QuasiDynamicSystem(scene.model, scene.collision_model, scene.object_joint, [("cuboid_0", "no_such_link")])
+    with pytest.raises(ValueError, match="must be a sphere"):
+        cq.QuasiDynamicSystem(scene.model, scene.collision_model, scene.object_joint, [("cuboid_0", "link_1.0_0")])
+    with pytest.raises(ValueError, match="unknown object joint"):
+        cq.QuasiDynamicSystem(scene.model, scene.collision_model, "hinge?", [])
+    with pytest.raises(ValueError, match="must belong to the object"):
+        cq.QuasiDynamicSystem(scene.model, scene.collision_model, scene.object_joint, [("link_3.0_tip_0", "cuboid_0")])
+
+
+def test_bad_parameters(free_model) -> None:
+    system, model = free_model
+    for name, value in [("kappa", 0.0), ("kappa", np.nan), ("h", -0.1), ("friction", -1.0), ("detection_distance", 0.0)]:
+        with pytest.raises(ValueError, match=name.split("_")[0]):
+            setattr(model, name, value)
+    with pytest.raises(ValueError, match="stiffness has wrong dimension"):
+        model.stiffness = np.ones(3)
+    with pytest.raises(ValueError, match="barrier tolerance"):
+        model.barrier_tolerance = -1.0
+    with pytest.raises(ValueError, match="reference has wrong dimension"):
+        cq.ResidualModelConfiguration(system.state, np.zeros(4), system.nu)
+    costs = crocoddyl.CostModelSum(system.state, 3)
+    with pytest.raises(ValueError, match="nu"):
+        cq.ActionModelCQDC(system, costs)
+
+
+def test_bad_state_inside_a_parallel_problem(free_model) -> None:
+    """Exceptions cannot cross OpenMP: the node records the error instead."""
+    system, model = free_model
+    problem = crocoddyl.ShootingProblem(system.q0, [model] * 4, model)
+    problem.nthreads = 2
+    xs = [system.q0.copy() for _ in range(5)]
+    xs[2][3:7] *= 2.0
+    us = [np.zeros(system.nu)] * 4
+    problem.calc(xs, us)
+    assert "quaternion" in problem.runningDatas[2].error
+    assert problem.runningDatas[2].cost == np.inf
+    assert problem.runningDatas[1].error == ""
+
+
+def test_random_and_extreme_inputs(free_model, rng: np.random.Generator) -> None:
+    """10,000 random and extreme inputs: a finite result or a ValueError."""
+    system, model = free_model
+    data = model.createData()
+    state = system.state
+    extremes = [0.0, 1e-300, 1e300, -1e300, np.nan, np.inf, -np.inf, 1e6, -1e6]
+    outcomes = {"ok": 0, "error": 0}
+    for trial in range(10_000):
+        kind = trial % 5
+        q = state.rand()
+        u = rng.uniform(-system.u_bound, system.u_bound, system.nu)
+        if kind == 1:  # extreme values at random places
+            q[rng.integers(system.nq)] = rng.choice(extremes)
+            u[rng.integers(system.nu)] = rng.choice(extremes)
+        elif kind == 2:  # deep penetration: the object inside the fingers or the table
+            q[:3] = system.q0[:3] + rng.normal(0.0, 0.03, 3)
+            u = rng.uniform(-1.0, 1.0, system.nu)
+        elif kind == 3:  # wrong sizes
+            q = q[: rng.integers(system.nq + 5)] if rng.random() < 0.5 else np.concatenate([q, [0.0]])
+        elif kind == 4:  # unnormalized quaternions
+            q[3:7] *= rng.uniform(0.0, 2.0)
+        try:
+            model.calc(data, q, u)
+            model.calcDiff(data, q, u)
+        except ValueError:
+            outcomes["error"] += 1
+            continue
+        outcomes["ok"] += 1
+        assert np.isfinite(data.cost) and np.all(np.isfinite(data.xnext))
+        assert np.all(np.isfinite(data.Fx)) and np.all(np.isfinite(data.Fu))
+    assert outcomes["ok"] > 3000 and outcomes["error"] > 3000, outcomes

@@ -1,0 +1,71 @@
+"""ActionModelCQDC inside crocoddyl.ShootingProblem and SolverBoxDDP."""
+
+from __future__ import annotations
+
+import crocoddyl
+import numpy as np
+from conftest import make_model
+
+import crocoddyl_cqdc as cq
+
+HORIZON = 10
+
+
+def make_problem(system: cq.System, bound: float) -> crocoddyl.ShootingProblem:
+    models = []
+    for _ in range(HORIZON):
+        model = make_model(system)
+        model.u_lb = np.full(system.nu, -bound)
+        model.u_ub = np.full(system.nu, bound)
+        models.append(model)
+    return crocoddyl.ShootingProblem(system.q0, models, make_model(system))
+
+
+def test_boxddp_respects_bounds_and_decreases_cost(system: cq.System) -> None:
+    problem = make_problem(system, bound=0.01)
+    # Pull the hand towards the reset posture, which is out of reach in one step.
+    target = system.q0.copy()
+    target[system.hand_q] = system.hand_reset_posture
+    for model in [*problem.runningModels, problem.terminalModel]:
+        model.costs.costs["state"].cost.residual.reference = target
+    solver = crocoddyl.SolverBoxDDP(problem)
+    xs = [system.q0] * (HORIZON + 1)
+    us = [np.zeros(system.nu)] * HORIZON
+    problem.calc(xs, us)
+    initial_cost = sum(d.cost for d in problem.runningDatas) + problem.terminalData.cost
+    solver.solve(xs, us, 10, False)
+    assert solver.cost < initial_cost
+    for u in solver.us:
+        assert np.all(np.abs(u) <= 0.01 + 1e-9)
+    # The rollout of the solution is the CQDC dynamics.
+    for model, data, x, u, x_next in zip(problem.runningModels, problem.runningDatas, solver.xs, solver.us, solver.xs[1:]):
+        model.calc(data, x, u)
+        np.testing.assert_allclose(system.state.diff(data.xnext, x_next), 0.0, atol=1e-8)
+
+
+def test_parallel_and_serial_evaluation_agree(free_sphere: cq.System, rng: np.random.Generator) -> None:
+    problem = make_problem(free_sphere, bound=0.2)
+    us = [rng.uniform(-0.05, 0.05, free_sphere.nu) for _ in range(HORIZON)]
+    xs = problem.rollout(us)
+    results = []
+    for threads in (1, 2):
+        problem.nthreads = threads
+        problem.calc(xs, us)
+        problem.calcDiff(xs, us)
+        results.append(
+            [(d.cost, d.xnext.copy(), d.Fx.copy(), d.Fu.copy(), d.Lx.copy()) for d in problem.runningDatas]
+        )
+    for serial, parallel in zip(*results):
+        for a, b in zip(serial, parallel):
+            np.testing.assert_array_equal(a, b)
+
+
+def test_problem_nodes_keep_their_data(rotz_sphere: cq.System) -> None:
+    """Each node's data is its own: the contact outputs are per node."""
+    problem = make_problem(rotz_sphere, bound=0.05)
+    us = [np.full(rotz_sphere.nu, 0.01 * k) for k in range(HORIZON)]
+    xs = problem.rollout(us)
+    problem.calc(xs, us)
+    phis = [tuple(c.phi for c in d.contacts) for d in problem.runningDatas]
+    assert len(set(phis)) == HORIZON
+    assert all(isinstance(d, cq.ActionDataCQDC) for d in problem.runningDatas)
