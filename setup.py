@@ -137,6 +137,6 @@ setup(
         "example-robot-data==5.0.0",
     ],
     extras_require={
-        "test": ["pytest>=8", "clarabel>=0.9"],
+        "test": ["pytest>=8", "clarabel>=0.9", "scipy>=1.11"],
     },
 )
