@@ -120,3 +120,20 @@ def test_random_and_extreme_inputs(free_model, rng: np.random.Generator) -> None
         assert np.isfinite(data.cost) and np.all(np.isfinite(data.xnext))
         assert np.all(np.isfinite(data.Fx)) and np.all(np.isfinite(data.Fu))
     assert outcomes["ok"] > 3000 and outcomes["error"] > 3000, outcomes
+
+
+def test_infeasible_step_is_reported() -> None:
+    """A fixed wall inside the hinged sphere: rotating cannot separate them."""
+    import coal
+    import pinocchio as pin
+
+    scene = build_scene("rotz_sphere")
+    geometry = scene.collision_model.copy()
+    centre = scene.model.jointPlacements[scene.model.getJointId(scene.object_joint)].translation
+    wall = pin.GeometryObject("wall", 0, pin.SE3(np.eye(3), centre + [0.0, 0.0, 0.06 + 0.01 - 0.005]), coal.Box(0.2, 0.2, 0.02))
+    geometry.addGeometryObject(wall)
+    system = cq.QuasiDynamicSystem(scene.model, geometry, scene.object_joint, [("sphere_0", "wall")])
+    model = cq.ActionModelCQDC(system, crocoddyl.CostModelSum(system.state, system.nu))
+    data = model.createData()
+    with pytest.raises(ValueError, match=r"No strictly feasible velocity.*sphere_0/wall \(phi = -0.005"):
+        model.calc(data, scene.q0, np.zeros(system.nu))

@@ -35,28 +35,34 @@ VectorXd integrate(const StateConfiguration& s, const VectorXd& x,
   return xout;
 }
 
-bp::list Jdiff(const StateConfiguration& s, const VectorXd& x0,
-               const VectorXd& x1, const std::string& which) {
+// Jacobians w.r.t. the first and/or second argument of diff or integrate.
+template <typename Compute>
+bp::list jacobians(const StateConfiguration& s, const std::string& which,
+                   Compute compute) {
   const Eigen::Index n = static_cast<Eigen::Index>(s.get_ndx());
   MatrixXd J0 = MatrixXd::Zero(n, n), J1 = MatrixXd::Zero(n, n);
   const crocoddyl::Jcomponent c = toComponent(which);
-  s.Jdiff(x0, x1, J0, J1, c);
+  compute(J0, J1, c);
   bp::list out;
   if (c != crocoddyl::second) out.append(J0);
   if (c != crocoddyl::first) out.append(J1);
   return out;
 }
 
+bp::list Jdiff(const StateConfiguration& s, const VectorXd& x0,
+               const VectorXd& x1, const std::string& which) {
+  return jacobians(s, which, [&](MatrixXd& J0, MatrixXd& J1,
+                                 crocoddyl::Jcomponent c) {
+    s.Jdiff(x0, x1, J0, J1, c);
+  });
+}
+
 bp::list Jintegrate(const StateConfiguration& s, const VectorXd& x,
                     const VectorXd& dx, const std::string& which) {
-  const Eigen::Index n = static_cast<Eigen::Index>(s.get_ndx());
-  MatrixXd J0 = MatrixXd::Zero(n, n), J1 = MatrixXd::Zero(n, n);
-  const crocoddyl::Jcomponent c = toComponent(which);
-  s.Jintegrate(x, dx, J0, J1, c);
-  bp::list out;
-  if (c != crocoddyl::second) out.append(J0);
-  if (c != crocoddyl::first) out.append(J1);
-  return out;
+  return jacobians(s, which, [&](MatrixXd& J0, MatrixXd& J1,
+                                 crocoddyl::Jcomponent c) {
+    s.Jintegrate(x, dx, J0, J1, c);
+  });
 }
 
 }  // namespace

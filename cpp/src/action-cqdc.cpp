@@ -5,6 +5,8 @@
 #include <omp.h>
 
 #include <cmath>
+
+#include "crocoddyl_cqdc/parameters.hpp"
 #include <limits>
 #include <pinocchio/algorithm/jacobian.hpp>
 #include <pinocchio/algorithm/joint-configuration.hpp>
@@ -420,27 +422,20 @@ void ActionModelCQDC::set_kappa(const double kappa) {
 }
 const VectorXd& ActionModelCQDC::get_stiffness() const { return stiffness_; }
 void ActionModelCQDC::set_stiffness(const VectorXd& stiffness) {
-  if (static_cast<std::size_t>(stiffness.size()) != nu_)
-    CQDC_THROW("Invalid argument: stiffness has wrong dimension (it is "
-               << stiffness.size() << ", it should be " << nu_ << ")");
-  if (!stiffness.allFinite() || stiffness.minCoeff() <= 0.)
-    CQDC_THROW("Invalid argument: stiffness must be positive and finite");
+  checkStiffness(stiffness, nu_);
   stiffness_ = stiffness;
   updateQ();
 }
 double ActionModelCQDC::get_friction() const { return mu_; }
 void ActionModelCQDC::set_friction(const double mu) {
-  if (!(mu >= 0.) || !std::isfinite(mu))
-    CQDC_THROW("Invalid argument: friction must be non-negative, got " << mu);
+  checkFriction(mu);
   mu_ = mu;
 }
 double ActionModelCQDC::get_detection_distance() const {
   return detection_distance_;
 }
 void ActionModelCQDC::set_detection_distance(const double distance) {
-  if (!(distance > 0.) || !std::isfinite(distance))
-    CQDC_THROW("Invalid argument: detection distance must be positive, got "
-               << distance);
+  checkDetectionDistance(distance);
   detection_distance_ = distance;
 }
 const BarrierSolver& ActionModelCQDC::get_solver() const { return solver_; }

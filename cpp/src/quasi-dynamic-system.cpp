@@ -8,6 +8,8 @@
 #include <algorithm>
 #include <cmath>
 
+#include "crocoddyl_cqdc/parameters.hpp"
+
 namespace cqdc {
 
 QuasiDynamicSystem::QuasiDynamicSystem(const pinocchio::Model& model,
@@ -78,24 +80,17 @@ QuasiDynamicSystem::QuasiDynamicSystem(const pinocchio::Model& model,
 }
 
 void QuasiDynamicSystem::set_stiffness(const VectorXd& stiffness) {
-  if (static_cast<std::size_t>(stiffness.size()) != get_nu())
-    CQDC_THROW("Invalid argument: stiffness has wrong dimension (it is "
-               << stiffness.size() << ", it should be " << get_nu() << ")");
-  if (!stiffness.allFinite() || stiffness.minCoeff() <= 0.)
-    CQDC_THROW("Invalid argument: stiffness must be positive and finite");
+  checkStiffness(stiffness, get_nu());
   stiffness_ = stiffness;
 }
 
 void QuasiDynamicSystem::set_friction(const double mu) {
-  if (!(mu >= 0.) || !std::isfinite(mu))
-    CQDC_THROW("Invalid argument: friction must be non-negative, got " << mu);
+  checkFriction(mu);
   friction_ = mu;
 }
 
 void QuasiDynamicSystem::set_detection_distance(const double distance) {
-  if (!(distance > 0.) || !std::isfinite(distance))
-    CQDC_THROW("Invalid argument: detection distance must be positive, got "
-               << distance);
+  checkDetectionDistance(distance);
   detection_distance_ = distance;
 }
 
