@@ -172,6 +172,8 @@ void ActionModelCQDC::computeContacts(Data* d) const {
           R.transpose();
     c.W = pointJacobian(d->joint_jacobians[pair.sphere_joint], c.pS) -
           pointJacobian(d->joint_jacobians[pair.shape_joint], c.pX);
+    for (std::size_t k = 0; k < c.dofs.size(); ++k)
+      c.Wd.col(static_cast<Eigen::Index>(k)) = c.W.col(c.dofs[k]);
   }
 }
 
@@ -337,16 +339,20 @@ void ActionModelCQDC::calcDiff(const std::shared_ptr<ActionDataAbstract>& data,
   d->dG_dq.setZero();
   pinocchio::computeGeneralizedGravityDerivatives(model, pd, x, d->gravity_dq);
   d->dG_dq.middleRows(io, no) = d->gravity_dq.middleRows(io, no);
-  pinocchio::computeJointKinematicHessians(model, pd, x);
-  for (std::size_t j = 1; j < contact_joints_.size(); ++j) {
-    if (contact_joints_[j])
-      pinocchio::getJointKinematicHessian(model, pd, j, pinocchio::WORLD,
-                                          d->joint_hessians[j]);
-  }
   const std::vector<ContactPair>& pairs = system_->get_pairs();
-  for (std::size_t i = 0; i < pairs.size(); ++i) {
-    if (d->contacts[i].active)
-      addContactDerivatives(d, d->contacts[i], pairs[i]);
+  bool any_active = false;
+  for (const ContactPoint& c : d->contacts) any_active = any_active || c.active;
+  if (any_active) {
+    pinocchio::computeJointKinematicHessians(model, pd, x);
+    for (std::size_t j = 1; j < contact_joints_.size(); ++j) {
+      if (contact_joints_[j])
+        pinocchio::getJointKinematicHessian(model, pd, j, pinocchio::WORLD,
+                                            d->joint_hessians[j]);
+    }
+    for (std::size_t i = 0; i < pairs.size(); ++i) {
+      if (d->contacts[i].active)
+        addContactDerivatives(d, d->contacts[i], pairs[i]);
+    }
   }
   d->dv_dq = -d->solver.llt.solve(d->dG_dq);
 
@@ -455,7 +461,7 @@ ActionDataCQDC::ActionDataCQDC(ActionModelCQDC* const model)
       costs(model->get_costs()->createData(&shared)),
       solver(model->get_state()->get_ndx()) {
   for (const ContactPair& p : model->get_system()->get_pairs())
-    contacts.emplace_back(p.name, model->get_state()->get_ndx());
+    contacts.emplace_back(p.name, model->get_state()->get_ndx(), p.dofs);
   const std::size_t nv = model->get_state()->get_ndx();
   const std::size_t nu = model->get_nu();
   const pinocchio::Model& pm = *model->get_system()->get_model();

@@ -43,9 +43,16 @@ namespace {
 
 // Cone value alpha = s^2 - mu^2 |tangential w|^2 and s at velocity v;
 // returns false outside the cone.
+inline Vector3d relativeVelocity(const ContactPoint& c, const VectorXd& v) {
+  Vector3d w = Vector3d::Zero();
+  for (std::size_t k = 0; k < c.dofs.size(); ++k)
+    w += c.Wd.col(static_cast<Eigen::Index>(k)) * v(c.dofs[k]);
+  return w;
+}
+
 inline bool coneValue(const ContactPoint& c, const VectorXd& v, double mu,
                       double h, double& s, double& alpha) {
-  const Vector3d w = c.W * v;
+  const Vector3d w = relativeVelocity(c, v);
   const double wn = c.n.dot(w);
   s = wn + c.phi / h;
   alpha = s * s - mu * mu * (w.squaredNorm() - wn * wn);
@@ -89,7 +96,7 @@ void BarrierSolver::evaluate(BarrierSolverData& data, const MatrixXd& Q,
   Matrix3d D;
   for (ContactPoint& c : contacts) {
     if (!c.active) continue;
-    c.w.noalias() = c.W * data.v;
+    c.w = relativeVelocity(c, data.v);
     const double wn = c.n.dot(c.w);
     c.s = wn + c.phi / h;
     const Vector3d tangential = c.w - wn * c.n;
@@ -102,8 +109,15 @@ void BarrierSolver::evaluate(BarrierSolverData& data, const MatrixXd& Q,
     D.noalias() -= c.n * c.n.transpose();
     D += mu2 * (Matrix3d::Identity() - c.n * c.n.transpose());
     D *= scale;
-    data.grad.noalias() -= c.W.transpose() * c.f;
-    data.H.noalias() += c.W.transpose() * (D * c.W);
+    // W is nonzero on c.dofs only: assemble the small blocks.
+    c.WdD.noalias() = c.Wd.transpose() * D;
+    c.block.noalias() = c.WdD * c.Wd;
+    const Eigen::Index n = static_cast<Eigen::Index>(c.dofs.size());
+    for (Eigen::Index a = 0; a < n; ++a) {
+      data.grad(c.dofs[a]) -= c.Wd.col(a).dot(c.f);
+      for (Eigen::Index k = 0; k < n; ++k)
+        data.H(c.dofs[a], c.dofs[k]) += c.block(a, k);
+    }
   }
 }
 

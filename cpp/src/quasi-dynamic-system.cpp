@@ -57,7 +57,17 @@ QuasiDynamicSystem::QuasiDynamicSystem(const pinocchio::Model& model,
   }
   for (const auto& names : contact_pairs) {
     pairs_.push_back(makeContactPair(*geometry_, names.first, names.second));
-    const ContactPair& p = pairs_.back();
+    ContactPair& p = pairs_.back();
+    // Only the joints supporting the two bodies move the contact.
+    for (const pinocchio::JointIndex j : {p.sphere_joint, p.shape_joint}) {
+      for (const pinocchio::JointIndex s : model_->supports[j]) {
+        if (s == 0) continue;
+        for (int k = 0; k < model_->joints[s].nv(); ++k)
+          p.dofs.push_back(model_->joints[s].idx_v() + k);
+      }
+    }
+    std::sort(p.dofs.begin(), p.dofs.end());
+    p.dofs.erase(std::unique(p.dofs.begin(), p.dofs.end()), p.dofs.end());
     const auto& go = geometry_->geometryObjects[p.object_geometry];
     if (go.parentJoint != object_joint_) {
       CQDC_THROW("Invalid argument: the first geometry of contact pair '"

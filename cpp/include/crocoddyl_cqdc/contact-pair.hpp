@@ -35,6 +35,7 @@ struct ContactPair {
   ShapeType shape_type;          //!< type of X
   Vector3d shape_size;  //!< X: radius (sphere), half sides (box),
                         //!< (radius, half length, 0) (capsule)
+  std::vector<int> dofs;  //!< tangent coordinates that move S or X (sorted)
 };
 
 /// Builds a pair from geometry names, or throws naming what is unsupported.

@@ -3,6 +3,7 @@
 #define CROCODDYL_CQDC_CONTACT_POINT_HPP_
 
 #include <string>
+#include <vector>
 
 #include "crocoddyl_cqdc/fwd.hpp"
 
@@ -19,8 +20,18 @@ namespace cqdc {
 struct ContactPoint {
   EIGEN_MAKE_ALIGNED_OPERATOR_NEW
 
-  ContactPoint(const std::string& name, const std::size_t nv)
-      : name(name), active(false), phi(0.), W(3, nv), s(0.), alpha(0.) {
+  ContactPoint(const std::string& name, const std::size_t nv,
+               const std::vector<int>& dofs)
+      : name(name),
+        active(false),
+        phi(0.),
+        W(3, nv),
+        dofs(dofs),
+        Wd(3, dofs.size()),
+        WdD(dofs.size(), 3),
+        block(dofs.size(), dofs.size()),
+        s(0.),
+        alpha(0.) {
     normal.setZero();
     point_object.setZero();
     point_other.setZero();
@@ -51,6 +62,10 @@ struct ContactPoint {
   Vector3d pX;   //!< witness point on X
   Matrix3d K;    //!< Hessian of the distance field of X at c (world)
   Matrix3Xd W;   //!< relative velocity Jacobian of pS w.r.t. pX
+  std::vector<int> dofs;  //!< the columns of W that can be nonzero
+  Matrix3Xd Wd;  //!< W restricted to dofs (the solver works on it)
+  MatrixXd WdD;  //!< scratch: Wd' D
+  MatrixXd block;  //!< scratch: Wd' D Wd
   double s;      //!< J_n v + phi/h at the solution
   double alpha;  //!< s^2 - mu^2 |J_t v|^2 at the solution
   Vector3d w;    //!< W v at the solution
