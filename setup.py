@@ -135,6 +135,8 @@ setup(
         *STACK,
         "numpy>=2,<3",
         "example-robot-data==5.0.0",
+        "matplotlib>=3.8",
+        "tqdm>=4.66",
     ],
     extras_require={
         "test": ["pytest>=8", "clarabel>=0.9", "scipy>=1.11"],

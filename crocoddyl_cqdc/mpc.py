@@ -1,0 +1,287 @@
+"""Contact-implicit MPC over the CQDC model (paper Sec. III-A.3, III-A.4).
+
+`ContactImplicitMPC` builds, once, a Crocoddyl `ShootingProblem` of ``N``
+nodes, each its own C++ `ActionModelCQDC` with C++ costs
+
+- ``"object"``: ``C_o = ||q_o (-) q_o,ref||^2_Wo`` (tangent space, with the
+  exact Jacobian of `ResidualModelConfiguration`: on SE(3), so on SO(3) for
+  the free object's orientation),
+- ``"reset"``: ``C_r = ||q_r - q_r,ref||^2_Wr`` (finger reset posture,
+  ``W_r`` growing near the end of the horizon),
+- ``"control"``: ``C_u = W_u ||u||^2`` (running nodes only),
+
+and a `SolverBoxDDP` (or `SolverBoxFDDP`). Each `step` writes the measured
+configuration and the new references into the existing models, warm-starts
+from the previous solution shifted by the elapsed time (`MPCConfig.warm_start`),
+runs a set number of iterations, and returns an
+`MPCResult`: planned configurations ``X*``, inputs ``U*``, contact forces
+``Lambda*`` and a `ReferenceInterpolator` for a low-level controller. Nothing
+is rebuilt inside the loop, and the solver loop runs in C++ only.
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass, field, replace
+from typing import Any, Literal
+
+import crocoddyl
+import numpy as np
+
+from ._core import ActionModelCQDC, ResidualModelConfiguration
+from .interpolation import Kind, ReferenceInterpolator
+from .references import Reference, default_hand_reference
+from .systems import System
+
+SolverName = Literal["BoxDDP", "BoxFDDP"]
+WarmStart = Literal["rollout", "shift"]
+_SOLVERS = {"BoxDDP": crocoddyl.SolverBoxDDP, "BoxFDDP": crocoddyl.SolverBoxFDDP}
+
+
+def reset_weight_schedule(horizon: int, early: float = 1e-2,
+                          late: float = 1.0) -> tuple[float, ...]:
+    """``W_r`` per running node: ``early`` up to 3/4 of the horizon, ``late`` after.
+
+    For ``N = 10``: 1e-2 on nodes 0..7, 1 on nodes 8 and 9 (the authors').
+    """
+    return tuple(late if i > 0.75 * horizon else early for i in range(horizon))
+
+
+@dataclass(frozen=True)
+class MPCConfig:
+    """Parameters of the MPC; `default_config` gives the authors' per system kind.
+
+    Object weights are a scalar or one weight per object tangent coordinate
+    (``system.object_nv``: the hinge angle, or ``[linear (3), angular (3)]``
+    in the free object's local frame). `reset_weights` holds one ``W_r`` per
+    running node (None: `reset_weight_schedule`). `u_bound` None means
+    ``system.u_bound``; `nthreads` None keeps Crocoddyl's default.
+
+    `warm_start`: both start from the previous solution shifted by the
+    elapsed time. ``"shift"`` (default) shifts its states and inputs and
+    starts from the measured q: a multiple-shooting guess whose gaps the
+    solver's nonlinear forward pass closes (it accepts the first descent
+    step). ``"rollout"`` (the authors') rolls the shifted inputs out from the
+    measured q and solves from that feasible guess (single shooting, Armijo
+    line search): one more rollout and, here, typically 3 rejected
+    line-search trials per iteration; it also turns the objects more slowly
+    (see the closing notes of the issue).
+    """
+
+    horizon: int = 10
+    h: float = 0.1
+    kappa: float = 100.0
+    iterations: int = 1
+    solver: SolverName = "BoxDDP"
+    object_weight: float | tuple[float, ...] = 10.0
+    object_terminal_weight: float | tuple[float, ...] = 100.0
+    reset_weights: tuple[float, ...] | None = None
+    reset_terminal_weight: float = 1e3
+    control_weight: float = 0.04
+    u_bound: float | None = None
+    regularization: float = 1.0
+    nthreads: int | None = None
+    interpolation: Kind = "cubic"
+    warm_start: WarmStart = "shift"
+
+
+def default_config(system: System, **overrides: Any) -> MPCConfig:
+    """The authors' parameters for ``system`` (DESIGN.md sec. 3), with ``overrides``.
+
+    RotZ: 1 BoxDDP iteration per step, ``W_o`` = 10 / 100 (terminal). Free:
+    2 iterations; orientation weights 50 / 1e3 and ``W_r`` 3e-2 / 3 / 3e3
+    (the authors' SO(3) task); position weights 3e3 / 6e4 (ours: they keep
+    the rolling sphere within 2 cm of its start, where the authors damped it).
+    """
+    if system.kind == "Free":
+        base = MPCConfig(
+            iterations=2,
+            object_weight=(3e3,) * 3 + (50.0,) * 3,
+            object_terminal_weight=(6e4,) * 3 + (1e3,) * 3,
+            reset_weights=reset_weight_schedule(10, 3e-2, 3.0),
+            reset_terminal_weight=3e3,
+        )
+    else:
+        base = MPCConfig()
+    return replace(base, **overrides)
+
+
+@dataclass(frozen=True)
+class MPCResult:
+    """One MPC step: the plan over the horizon, as plain arrays.
+
+    ``xs[i]`` is planned at ``times[i]`` (``xs[0]`` = the measured q);
+    ``us[i]``, ``forces[i]``, ``lambdas[i]``, ``phi[i]`` belong to the step
+    ``xs[i] -> xs[i+1]``: commanded joint displacements, contact forces on
+    the object (world frame, N), the duals ``lambda`` of eq. (4) and the
+    signed distances at ``xs[i]``, one row per contact pair (`pair_names`).
+    `solve_time` is the wall time of the warm start and the solver [s].
+    """
+
+    t: float
+    times: np.ndarray
+    xs: np.ndarray
+    us: np.ndarray
+    forces: np.ndarray
+    lambdas: np.ndarray
+    phi: np.ndarray
+    pair_names: tuple[str, ...]
+    cost: float
+    iterations: int
+    solve_time: float
+    interpolator: ReferenceInterpolator = field(repr=False)
+
+    @property
+    def u0(self) -> np.ndarray:
+        """The input to apply now."""
+        return self.us[0]
+
+    def to_dict(self) -> dict[str, object]:
+        """Plain arrays and numbers (for ``np.savez`` or JSON after ``tolist``)."""
+        return {
+            "t": self.t, "times": self.times, "xs": self.xs, "us": self.us,
+            "forces": self.forces, "lambdas": self.lambdas, "phi": self.phi,
+            "pair_names": list(self.pair_names), "cost": self.cost,
+            "iterations": self.iterations, "solve_time": self.solve_time,
+        }
+
+
+class ContactImplicitMPC:
+    """Receding-horizon BoxDDP over `ActionModelCQDC`, driven by `step(q, t)`.
+
+    ``object_reference`` and ``hand_reference`` are `Reference` callables
+    (see `crocoddyl_cqdc.references`); the hand reference defaults to the
+    system's (the valve's sinusoid, else ``system.hand_reset_posture``).
+    """
+
+    def __init__(self, system: System, object_reference: Reference,
+                 hand_reference: Reference | None = None, config: MPCConfig | None = None) -> None:
+        self.system = system
+        self.config = config if config is not None else default_config(system)
+        cfg = self.config
+        self.object_reference = object_reference
+        self.hand_reference = (
+            hand_reference if hand_reference is not None else default_hand_reference(system, cfg.h)
+        )
+        reset_weights = (
+            cfg.reset_weights if cfg.reset_weights is not None
+            else reset_weight_schedule(cfg.horizon)
+        )
+        if len(reset_weights) != cfg.horizon:
+            raise ValueError(f"reset_weights has {len(reset_weights)} entries, "
+                             f"the horizon has {cfg.horizon} running nodes")
+        bound = system.u_bound if cfg.u_bound is None else cfg.u_bound
+        self._residuals: list[ResidualModelConfiguration] = []
+        running = [
+            self._node(cfg.object_weight, weight, True, bound) for weight in reset_weights
+        ]
+        terminal = self._node(cfg.object_terminal_weight, cfg.reset_terminal_weight, False, bound)
+        self.problem = crocoddyl.ShootingProblem(system.q0.copy(), running, terminal)
+        if cfg.nthreads is not None:
+            self.problem.nthreads = cfg.nthreads
+        self.solver = _SOLVERS[cfg.solver](self.problem)
+        self.pair_names = tuple(system.pair_names)
+        self._references = np.tile(system.q0, (cfg.horizon + 1, 1))
+        self._previous: MPCResult | None = None
+
+    def _node(self, object_weight: float | tuple[float, ...], reset_weight: float,
+              running: bool, bound: float) -> ActionModelCQDC:
+        """One node: its own model, costs and configuration residual (shared by C_o, C_r)."""
+        system, cfg = self.system, self.config
+        weights_o = np.zeros(system.nv)
+        weights_o[system.object_v] = object_weight
+        weights_r = np.zeros(system.nv)
+        weights_r[system.hand_v] = reset_weight
+        residual = ResidualModelConfiguration(system.state, system.q0.copy(), system.nu)
+        self._residuals.append(residual)
+        costs = crocoddyl.CostModelSum(system.state, system.nu)
+        for name, weights in (("object", weights_o), ("reset", weights_r)):
+            activation = crocoddyl.ActivationModelWeightedQuad(weights)
+            cost = crocoddyl.CostModelResidual(system.state, activation, residual)
+            costs.addCost(name, cost, 1.0)
+        if running:
+            control = crocoddyl.ResidualModelControl(system.state, system.nu)
+            costs.addCost("control", crocoddyl.CostModelResidual(system.state, control),
+                          cfg.control_weight)
+        model = ActionModelCQDC(system, costs, cfg.h, cfg.kappa)
+        model.u_lb = np.full(system.nu, -bound)
+        model.u_ub = np.full(system.nu, bound)
+        return model
+
+    @property
+    def horizon(self) -> int:
+        return self.config.horizon
+
+    @property
+    def references(self) -> np.ndarray:
+        """The state references of nodes 0..N written by the last `step` (a copy)."""
+        return self._references.copy()
+
+    def reset(self) -> None:
+        """Forget the previous solution: the next `step` starts from zero inputs."""
+        self._previous = None
+
+    def _update_references(self, q: np.ndarray, times: np.ndarray) -> None:
+        refs = self._references
+        refs[:, self.system.object_q] = self.object_reference(q, times)
+        refs[:, self.system.hand_q] = self.hand_reference(q, times)
+        for residual, ref in zip(self._residuals, refs, strict=True):
+            residual.reference = ref
+
+    def warm_start(self, t: float) -> np.ndarray:
+        """The inputs a `step` at time ``t`` starts from: the previous solution shifted
+        by the elapsed time (linear between knots, zero past its end); zeros at a
+        cold start or if time went backwards."""
+        n, nu, previous = self.horizon, self.system.nu, self._previous
+        if previous is None or t < previous.t:
+            return np.zeros((n, nu))
+        knots = np.vstack([previous.us, np.zeros((1, nu))])
+        shift = (t - previous.t) / self.config.h
+        if abs(shift - round(shift)) < 1e-9:  # a whole number of steps, up to rounding
+            shift = float(round(shift))
+        position = np.arange(n) + shift
+        first = np.minimum(np.floor(position).astype(int), n)
+        fraction = (position - np.floor(position))[:, None]
+        return (1.0 - fraction) * knots[first] + fraction * knots[np.minimum(first + 1, n)]
+
+    def step(self, q: np.ndarray, t: float) -> MPCResult:
+        """Plan from the measured configuration ``q`` at time ``t`` [s]."""
+        q = np.asarray(q, dtype=float)
+        if q.shape != (self.system.nq,):
+            raise ValueError(f"q has shape {q.shape}, expected ({self.system.nq},)")
+        times = t + self.config.h * np.arange(self.horizon + 1)
+        self._update_references(q, times)
+        self.problem.x0 = q
+        start = time.perf_counter()
+        us = list(self.warm_start(t))
+        previous = self._previous
+        if self.config.warm_start == "shift" and previous is not None and t >= previous.t:
+            xs = [q] + [previous.interpolator.q(knot) for knot in times[1:]]
+            feasible = False
+        else:
+            xs = self.problem.rollout(us)
+            feasible = True
+        self.solver.solve(xs, us, self.config.iterations, feasible, self.config.regularization)
+        self._previous = self._result(t, times, time.perf_counter() - start)
+        return self._previous
+
+    def _result(self, t: float, times: np.ndarray, solve_time: float) -> MPCResult:
+        xs, us, cost = self.solver.xs, self.solver.us, self.solver.cost
+        datas = self.problem.runningDatas
+        # A rejected line search leaves the datas of its last trial (and, with the
+        # "shift" warm start, gaps in xs): the plan is then the rollout of us.
+        if any(not np.array_equal(d.xnext, x) for d, x in zip(datas, xs[1:], strict=True)):
+            xs = self.problem.rollout(us)
+            cost = self.problem.calc(xs, us)
+        contacts = [d.contacts for d in datas]
+        xs_arr, us_arr = np.array(xs), np.array(us)
+        forces = np.array([[c.force for c in cs] for cs in contacts])
+        return MPCResult(
+            t=float(t), times=times, xs=xs_arr, us=us_arr, forces=forces,
+            lambdas=np.array([[c.lambda_ for c in cs] for cs in contacts]),
+            phi=np.array([[c.phi for c in cs] for cs in contacts]),
+            pair_names=self.pair_names, cost=float(cost),
+            iterations=int(self.solver.iter), solve_time=solve_time,
+            interpolator=ReferenceInterpolator(self.system.model, self.system.hand_q, times,
+                                               xs_arr, forces, self.config.interpolation),
+        )

@@ -1,0 +1,75 @@
+"""The CQDC model used as the plant ("the world") in closed-loop experiments.
+
+One step of the plant is one ``calc`` of an `ActionModelCQDC` with an empty
+cost, at a stiffer ``kappa`` (default 1e4) than the planner's: closer to
+hard contact, so the smoothing's force at a distance that the planner relies
+on is mostly gone.
+
+Another artefact stays: the model's convex (Anitescu) friction cone lets a
+contact that slides at speed ``v_t`` act up to a gap of ``mu |v_t| h``, a few
+millimetres for a fingertip sliding past the object at ``h = 0.1 s``. With
+``substeps = n`` the plant takes ``n`` steps of ``h / n`` under ``u / n``
+each, which thins that layer ``n``-fold.
+"""
+
+from __future__ import annotations
+
+import crocoddyl
+import numpy as np
+
+from ._core import ActionModelCQDC
+from .systems import System
+
+PLANT_KAPPA = 1e4
+
+
+class CQDCPlant:
+    """Steps ``q -> q+`` of the CQDC model under commanded joint displacements ``u``.
+
+    After `step`, `phi` holds the signed distances of the contact pairs at
+    the configuration the step starts from, `forces` their contact forces on
+    the object (world frame, averaged over the substeps), and
+    `barrier_status` the status of the model's Newton solves (the first that
+    did not converge, else ``"converged"``).
+    """
+
+    def __init__(self, system: System, kappa: float = PLANT_KAPPA, h: float = 0.1,
+                 substeps: int = 1) -> None:
+        if substeps < 1:
+            raise ValueError(f"substeps must be at least 1, got {substeps}")
+        self.system = system
+        self.h = float(h)
+        self.substeps = int(substeps)
+        self.model = ActionModelCQDC(system, crocoddyl.CostModelSum(system.state, system.nu),
+                                     h / substeps, kappa)
+        self.data = self.model.createData()
+        self.pair_names = tuple(system.pair_names)
+        self.phi = np.full(len(self.pair_names), np.inf)
+        self.forces = np.zeros((len(self.pair_names), 3))
+        self.barrier_status = ""
+
+    @property
+    def kappa(self) -> float:
+        return self.model.kappa
+
+    def step(self, q: np.ndarray, u: np.ndarray) -> np.ndarray:
+        """The configuration after one step (``h`` seconds) from ``q`` under ``u``.
+
+        The model raises if it cannot take the step (invalid ``q`` or ``u``,
+        or no feasible velocity at a penetrating configuration).
+        """
+        q = np.asarray(q, dtype=float)
+        u_sub = np.asarray(u, dtype=float) / self.substeps
+        forces = np.zeros_like(self.forces)
+        statuses = []
+        for k in range(self.substeps):
+            self.model.calc(self.data, q, u_sub)
+            contacts = self.data.contacts
+            if k == 0:
+                self.phi = np.array([c.phi for c in contacts])
+            forces += np.array([c.force for c in contacts])
+            statuses.append(self.data.barrier_status)
+            q = np.array(self.data.xnext)
+        self.forces = forces / self.substeps
+        self.barrier_status = next((s for s in statuses if s != "converged"), "converged")
+        return q

@@ -1,0 +1,154 @@
+"""The issue's 20 s runs: contact-implicit MPC on all four systems, CQDC plant.
+
+Each run starts from ``system.q0`` and takes 200 MPC steps (h = 0.1 s) with
+the CQDC model as the plant (kappa = 1e4; the planner uses 100):
+
+- ``rotz_sphere``, ``rotz_cuboid``: yaw rate 0.79 rad/s;
+- ``rotz_valve``: yaw rate 0.79 rad/s, with the authors' sinusoidal finger
+  reset, and -0.79 rad/s (the direction for which their finger phases lower
+  the fingertips in the order the capsule sweeps past them);
+- ``free_sphere``: an SO(3) goal 90 degrees about the vertical, and a yaw rate
+  of 0.79 rad/s.
+
+It prints and saves (JSON) the rotation, the contact events per finger
+(``phi < 3 mm``, and force above 0.1 N: the model's relaxed friction cone lets
+a fingertip sliding past the object push it from a few millimetres away), the
+rotation made in steps with no fingertip within 3 mm, the free sphere's goal
+error and drift, and solve times, and
+plots the finger gaiting of the RotZ runs (contacts shaded, yaw in grey) as in
+the paper's Fig. 6.
+
+    PYTHONPATH=. python demos/rotation_runs.py [--steps 200] [--substeps 1] [--out demos/results]
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+from pathlib import Path
+
+import matplotlib.pyplot as plt
+import numpy as np
+import pinocchio as pin
+from tqdm import tqdm
+
+import crocoddyl_cqdc as cq
+from crocoddyl_cqdc.closed_loop import (
+    CONTACT_THRESHOLD,
+    ClosedLoopLog,
+    contact_events,
+    object_yaw,
+    pair_labels,
+    run_closed_loop,
+)
+from crocoddyl_cqdc.mpc import ContactImplicitMPC
+from crocoddyl_cqdc.plant import PLANT_KAPPA, CQDCPlant
+from crocoddyl_cqdc.references import FINGERS, GoalPose, Reference, YawRate, up_axis
+
+RATE = 0.79
+FORCE_THRESHOLD = 0.1
+"""A second notion of contact: a pair pushing with more than this [N]."""
+
+
+def run(system: cq.System, reference: Reference, steps: int, label: str,
+        substeps: int) -> ClosedLoopLog:
+    mpc = ContactImplicitMPC(system, reference)
+    plant = CQDCPlant(system, substeps=substeps)
+    with tqdm(total=steps, desc=label, leave=False) as bar:
+        return run_closed_loop(mpc, plant, steps, callback=lambda k, r: bar.update())
+
+
+def summary(system: cq.System, log: ClosedLoopLog) -> dict[str, object]:
+    """Rotation, contact events per pair, and how much turning happened at a distance."""
+    yaw = object_yaw(system, log.q)
+    duration = log.times[-1] - log.times[0]
+    contact = log.phi < CONTACT_THRESHOLD
+    makes, breaks = contact_events(contact)
+    by_force = contact_events(np.linalg.norm(log.forces, axis=2) > FORCE_THRESHOLD)
+    labels = pair_labels(log.pair_names)
+    fingertip = np.array([label in FINGERS for label in labels])
+    # Steps with no fingertip within 3 mm at their start nor at their end.
+    apart = ~(contact[:-1] | contact[1:])[:, fingertip].any(axis=1)
+    return {
+        "yaw_total_rad": float(yaw[-1] - yaw[0]),
+        "mean_rate_rad_s": float((yaw[-1] - yaw[0]) / duration),
+        "turns": float((yaw[-1] - yaw[0]) / (2 * np.pi)),
+        "contact_makes_breaks": {label: (int(m), int(b))
+                                 for label, m, b in zip(labels, makes, breaks, strict=True)},
+        "fingers_gaiting": int(np.sum(fingertip & (makes >= 2) & (breaks >= 2))),
+        f"force_above_{FORCE_THRESHOLD}_N_makes_breaks": {
+            label: (int(m), int(b)) for label, m, b in zip(labels, *by_force, strict=True)},
+        "yaw_in_steps_without_fingertip_within_3mm_rad": float(np.sum(np.diff(yaw)[:-1][apart])),
+        "solve_time_ms": {"median": float(1e3 * np.median(log.solve_time)),
+                          "p95": float(1e3 * np.percentile(log.solve_time, 95))},
+    }
+
+
+def drift(system: cq.System, log: ClosedLoopLog) -> dict[str, float]:
+    """How far the free object moved from its start: horizontally (y, z) and up (-x)."""
+    offset = log.q[:, :3] - system.q0[:3]
+    return {"max_horizontal_m": float(np.max(np.linalg.norm(offset[:, 1:], axis=1))),
+            "max_up_m": float(np.max(offset @ up_axis(system))),
+            "final_horizontal_m": float(np.linalg.norm(offset[-1, 1:]))}
+
+
+def plot_gaiting(runs: dict[str, tuple[cq.System, ClosedLoopLog]], path: Path) -> None:
+    plt.switch_backend("Agg")
+    fig, axes = plt.subplots(len(runs), 1, figsize=(9, 2.6 * len(runs)), squeeze=False)
+    for ax, (label, (system, log)) in zip(axes[:, 0], runs.items(), strict=True):
+        t, labels = log.times[:-1], pair_labels(log.pair_names)
+        for k, finger in enumerate(FINGERS):
+            contact = log.phi[:, labels.index(finger)] < CONTACT_THRESHOLD
+            ax.fill_between(t, k, k + 0.8, where=contact, step="post", alpha=0.6, label=finger)
+        ax.set_yticks(np.arange(4) + 0.4, FINGERS)
+        ax.set_title(f"{label}: contacts (phi < 3 mm) and object yaw")
+        yaw_axis = ax.twinx()
+        yaw_axis.plot(log.times, object_yaw(system, log.q), color="grey")
+        yaw_axis.set_ylabel("yaw [rad]")
+    axes[-1, 0].set_xlabel("time [s]")
+    fig.tight_layout()
+    fig.savefig(path, dpi=120)
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    parser.add_argument("--steps", type=int, default=200)
+    parser.add_argument("--substeps", type=int, default=1,
+                        help="plant substeps per MPC step (see crocoddyl_cqdc.plant)")
+    parser.add_argument("--out", type=Path, default=Path(__file__).with_name("results"))
+    args = parser.parse_args()
+    args.out.mkdir(parents=True, exist_ok=True)
+    report: dict[str, object] = {"steps": args.steps, "plant_kappa": PLANT_KAPPA,
+                                 "plant_substeps": args.substeps}
+    rotz_runs = {}
+    for name, rate in (("rotz_sphere", RATE), ("rotz_cuboid", RATE),
+                       ("rotz_valve", RATE), ("rotz_valve", -RATE)):
+        system = cq.load_system(name)
+        label = f"{name} {rate:+.2f} rad/s"
+        log = run(system, YawRate(system, rate), args.steps, label, args.substeps)
+        report[label] = summary(system, log)
+        rotz_runs[label] = (system, log)
+    free = cq.load_system("free_sphere")
+    log = run(free, YawRate(free, RATE), args.steps, "free_sphere yaw rate", args.substeps)
+    report["free_sphere +0.79 rad/s"] = summary(free, log) | drift(free, log)
+    rotation = pin.Quaternion(free.q0[3:7]).toRotationMatrix()
+    turned = pin.Quaternion(pin.exp3(np.pi / 2 * up_axis(free)) @ rotation).coeffs()
+    goal = GoalPose(free, free.q0[:3], turned)
+    log = run(free, goal, args.steps, "free_sphere goal", args.substeps)
+    error = np.array([goal.angle_to_goal(q) for q in log.q])
+    outside = np.flatnonzero(error >= 0.1)
+    settled = int(outside[-1] + 1) if outside.size else 0  # within 0.1 rad from here on
+    report["free_sphere goal 90 deg"] = {
+        "first_within_0.1_rad_s": float(log.times[np.argmax(error < 0.1)]),
+        "settled_within_0.1_rad_s": None if settled > args.steps else float(log.times[settled]),
+        "max_error_second_half_rad": float(error[args.steps // 2:].max()),
+        "final_error_rad": float(error[-1]),
+        "solve_time_ms": summary(free, log)["solve_time_ms"],
+    } | drift(free, log)
+    (args.out / "rotation_runs.json").write_text(json.dumps(report, indent=2))
+    plot_gaiting(rotz_runs, args.out / "finger_gaiting.png")
+    print(json.dumps(report, indent=2))
+
+
+if __name__ == "__main__":
+    main()

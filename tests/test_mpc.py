@@ -1,0 +1,368 @@
+"""The contact-implicit MPC: references, interpolation, in-place updates, closed loop.
+
+The default tests take well under a minute; the 200-step runs of the issue's
+floors on all four systems are marked ``slow`` (``pytest -m slow``).
+"""
+
+from __future__ import annotations
+
+import crocoddyl
+import numpy as np
+import pinocchio as pin
+import pytest
+
+import crocoddyl_cqdc as cq
+from crocoddyl_cqdc.closed_loop import (
+    CONTACT_THRESHOLD,
+    ClosedLoopLog,
+    contact_events,
+    object_yaw,
+    pair_labels,
+    run_closed_loop,
+)
+from crocoddyl_cqdc.interpolation import Kind, ReferenceInterpolator
+from crocoddyl_cqdc.mpc import (
+    ContactImplicitMPC,
+    MPCConfig,
+    MPCResult,
+    WarmStart,
+    default_config,
+    reset_weight_schedule,
+)
+from crocoddyl_cqdc.plant import CQDCPlant
+from crocoddyl_cqdc.references import (
+    VALVE_POSTURES,
+    ConstantPosture,
+    GoalPose,
+    YawRate,
+    finger_posture,
+    up_axis,
+    valve_reset_reference,
+)
+from crocoddyl_cqdc.scenes import START_POSTURE
+
+RATE = 0.79  # commanded yaw rate [rad/s]
+
+
+@pytest.fixture(scope="module")
+def rotz() -> cq.System:
+    return cq.load_system("rotz_sphere")
+
+
+@pytest.fixture(scope="module")
+def free() -> cq.System:
+    return cq.load_system("free_sphere")
+
+
+@pytest.fixture(scope="module")
+def valve() -> cq.System:
+    return cq.load_system("rotz_valve")
+
+
+def turned(system: cq.System, q: np.ndarray, angle: float) -> np.ndarray:
+    """The quaternion (xyzw) of the free object in ``q`` turned by ``angle`` about the vertical."""
+    rotation = pin.Quaternion(q[system.object_q[3:]]).toRotationMatrix()
+    return pin.Quaternion(pin.exp3(angle * up_axis(system)) @ rotation).coeffs()
+
+
+# --- references --------------------------------------------------------------------------------
+
+
+def test_yaw_rate_recedes_from_the_measured_yaw(rotz: cq.System) -> None:
+    q = rotz.q0.copy()
+    q[rotz.object_q] = 0.3
+    times = 2.0 + 0.1 * np.arange(11)
+    refs = YawRate(rotz, RATE)(q, times)
+    assert refs.shape == (11, 1)
+    np.testing.assert_allclose(refs[:, 0], 0.3 + RATE * 0.1 * np.arange(1, 12))
+
+
+def test_yaw_rate_of_the_free_object_turns_about_the_vertical(free: cq.System) -> None:
+    times = 0.1 * np.arange(11)
+    refs = YawRate(free, RATE)(free.q0, times)
+    np.testing.assert_allclose(refs[:, :3], np.tile(free.q0[:3], (11, 1)))
+    for i, row in enumerate(refs):
+        np.testing.assert_allclose(row[3:], turned(free, free.q0, RATE * 0.1 * (i + 1)), atol=1e-12)
+
+
+def test_goal_pose_bounded_rate_follows_the_geodesic(free: cq.System) -> None:
+    goal = turned(free, free.q0, np.pi / 2)
+    times = 0.1 * np.arange(11)
+    reference = GoalPose(free, free.q0[:3], goal, max_rate=1.0)
+    refs = reference(free.q0, times)
+    angles = [reference.angle_to_goal(np.concatenate([row, free.q0[7:]])) for row in refs]
+    expected = np.maximum(np.pi / 2 - 0.1 * np.arange(1, 12), 0.0)
+    np.testing.assert_allclose(angles, expected, atol=1e-9)
+    np.testing.assert_allclose(GoalPose(free, free.q0[:3], goal)(free.q0, times)[:, 3:],
+                               np.tile(pin.Quaternion(goal).normalized().coeffs(), (11, 1)))
+    with pytest.raises(ValueError):
+        GoalPose(cq.load_system("rotz_cuboid"), free.q0[:3], goal)
+
+
+def test_finger_posture_matches_the_scene_order(rotz: cq.System) -> None:
+    np.testing.assert_array_equal(finger_posture(rotz, START_POSTURE), rotz.hand_start_posture)
+
+
+def test_valve_reset_reference_alternates_fingers_with_phases(valve: cq.System) -> None:
+    h = 0.1
+    reference = valve_reset_reference(valve, h)
+    low, high = (finger_posture(valve, p) for p in VALVE_POSTURES)
+    times = h * np.arange(100)  # one period
+    refs = reference(valve.q0, times)
+    blend = (refs - low) / np.where(high != low, high - low, 1.0)
+    moving = np.flatnonzero(high != low)
+    assert np.all((blend[:, moving] > -1e-12) & (blend[:, moving] < 1 + 1e-12))
+    np.testing.assert_allclose(reference(valve.q0, times + 10.0), refs, atol=1e-12)  # periodic
+    # Middle, ring and thumb lead the index by a quarter, half, three quarters of a period.
+    index = valve.model.idx_qs[valve.model.getJointId("joint_1.0")] - valve.hand_q[0]
+    lags = {"joint_5.0": 25, "joint_9.0": 50, "joint_13.0": 75}  # middle, ring, thumb
+    for joint, lag in lags.items():
+        k = valve.model.idx_qs[valve.model.getJointId(joint)] - valve.hand_q[0]
+        np.testing.assert_allclose(blend[:100 - lag, k], blend[lag:, index], atol=1e-9)
+
+
+def test_constant_posture(rotz: cq.System) -> None:
+    refs = ConstantPosture(rotz.hand_reset_posture)(rotz.q0, np.zeros(4))
+    np.testing.assert_array_equal(refs, np.tile(rotz.hand_reset_posture, (4, 1)))
+
+
+def test_reset_weight_schedule() -> None:
+    assert reset_weight_schedule(10) == (1e-2,) * 8 + (1.0,) * 2
+
+
+# --- interpolation -----------------------------------------------------------------------------
+
+
+@pytest.mark.parametrize("kind", ["linear", "cubic"])
+def test_interpolator_reproduces_the_knots(free: cq.System, kind: Kind) -> None:
+    rng = np.random.default_rng(3)
+    n, h, t0 = 10, 0.1, 4.2
+    times = t0 + h * np.arange(n + 1)
+    xs = np.array([pin.randomConfiguration(free.model, -np.ones(free.nq), np.ones(free.nq))
+                   for _ in range(n + 1)])
+    forces = rng.normal(size=(n, 5, 3))
+    interp = ReferenceInterpolator(free.model, free.hand_q, times, xs, forces, kind)
+    for i, t in enumerate(times):
+        np.testing.assert_allclose(interp.q(t), xs[i], atol=1e-12)
+        np.testing.assert_allclose(interp.hand_q(t), xs[i, free.hand_q], atol=1e-12)
+        np.testing.assert_allclose(interp.forces(t), forces[max(i - 1, 0)], atol=1e-12)
+    # Velocities are the derivative of positions; positions are clamped outside the plan.
+    t, dt = t0 + 0.537, 1e-6
+    np.testing.assert_allclose(interp.hand_v(t),
+                               (interp.hand_q(t + dt) - interp.hand_q(t - dt)) / (2 * dt),
+                               atol=1e-5)
+    np.testing.assert_allclose(interp.q(t0 - 1.0), xs[0])
+    np.testing.assert_allclose(interp.q(times[-1] + 1.0), xs[-1])
+    assert abs(np.linalg.norm(interp.q(t)[free.object_q[3:]]) - 1.0) < 1e-12
+    sample = interp.sample(times[:3])
+    assert sample.q.shape == (3, 16) and sample.forces.shape == (3, 5, 3)
+
+
+def test_cubic_interpolator_has_continuous_velocities(rotz: cq.System) -> None:
+    rng = np.random.default_rng(4)
+    times = 0.1 * np.arange(6)
+    xs = rng.normal(size=(6, rotz.nq))
+    interp = ReferenceInterpolator(rotz.model, rotz.hand_q, times, xs, np.zeros((5, 4, 3)))
+    for t in times[1:-1]:
+        np.testing.assert_allclose(interp.hand_v(t - 1e-9), interp.hand_v(t + 1e-9), atol=1e-4)
+    linear = ReferenceInterpolator(rotz.model, rotz.hand_q, times, xs, np.zeros((5, 4, 3)),
+                                   "linear")
+    np.testing.assert_allclose(linear.hand_v(0.15), (xs[2, rotz.hand_q] - xs[1, rotz.hand_q]) / 0.1)
+    with pytest.raises(ValueError):
+        ReferenceInterpolator(rotz.model, rotz.hand_q, times, xs, np.zeros((5, 4, 3)),
+                              "spline")  # type: ignore[arg-type]
+
+
+# --- the MPC -----------------------------------------------------------------------------------
+
+
+def test_problem_structure_and_defaults(rotz: cq.System) -> None:
+    mpc = ContactImplicitMPC(rotz, YawRate(rotz, RATE))
+    cfg = mpc.config
+    assert (cfg.horizon, cfg.h, cfg.kappa, cfg.iterations) == (10, 0.1, 100.0, 1)
+    assert (cfg.solver, cfg.warm_start) == ("BoxDDP", "shift")
+    assert isinstance(mpc.solver, crocoddyl.SolverBoxDDP)
+    assert mpc.problem.T == 10
+    models = mpc.problem.runningModels
+    assert len({id(m) for m in models}) == 10  # one model per node
+    for i, model in enumerate(models):
+        costs = model.costs.costs
+        assert set(costs.todict()) == {"object", "reset", "control"}
+        np.testing.assert_array_equal(costs["object"].cost.activation.weights[rotz.object_v], 10.0)
+        np.testing.assert_array_equal(costs["reset"].cost.activation.weights[rotz.hand_v],
+                                      1e-2 if i < 8 else 1.0)
+        assert costs["control"].weight == 0.04
+        np.testing.assert_array_equal(model.u_ub, rotz.u_bound)
+        assert model.kappa == 100.0 and model.h == 0.1
+    terminal = mpc.problem.terminalModel.costs.costs
+    assert set(terminal.todict()) == {"object", "reset"}
+    np.testing.assert_array_equal(terminal["object"].cost.activation.weights[rotz.object_v], 100.0)
+    np.testing.assert_array_equal(terminal["reset"].cost.activation.weights[rotz.hand_v], 1e3)
+    fddp = ContactImplicitMPC(rotz, YawRate(rotz, RATE), config=MPCConfig(solver="BoxFDDP"))
+    assert isinstance(fddp.solver, crocoddyl.SolverBoxFDDP)
+    assert default_config(free_system := cq.load_system("free_sphere")).iterations == 2
+    assert default_config(free_system, iterations=3).iterations == 3
+
+
+def test_steps_update_in_place_and_warm_start_by_shifting(rotz: cq.System) -> None:
+    mpc = ContactImplicitMPC(rotz, YawRate(rotz, RATE))
+    problem, solver = mpc.problem, mpc.solver
+    models = [*problem.runningModels, problem.terminalModel]
+    data = problem.runningDatas[0]
+    plant = CQDCPlant(rotz)
+    q, h = rotz.q0.copy(), mpc.config.h
+    np.testing.assert_array_equal(mpc.warm_start(0.0), 0.0)  # cold start
+    previous: MPCResult | None = None
+    for k in range(4):
+        t = k * h
+        if previous is not None:
+            shifted = mpc.warm_start(t)
+            np.testing.assert_array_equal(shifted[:-1], previous.us[1:])
+            np.testing.assert_array_equal(shifted[-1], 0.0)
+            np.testing.assert_allclose(mpc.warm_start(t - 0.5 * h)[:-1],
+                                       0.5 * (previous.us[:-1] + previous.us[1:]), atol=1e-12)
+        result = previous = mpc.step(q, t)
+        # Same problem, solver, models and data; references and x0 written into them.
+        assert mpc.problem is problem and mpc.solver is solver
+        now = [*problem.runningModels, problem.terminalModel]
+        assert all(a is b for a, b in zip(models, now, strict=True))
+        np.testing.assert_array_equal(problem.x0, q)
+        np.testing.assert_allclose(data.xnext, result.xs[1])  # the data the solver used
+        for i, model in enumerate(models):
+            reference = model.costs.costs["object"].cost.residual.reference
+            np.testing.assert_allclose(reference[rotz.object_q],
+                                       q[rotz.object_q] + RATE * h * (i + 1))
+            np.testing.assert_allclose(reference[rotz.hand_q], rotz.hand_reset_posture)
+        np.testing.assert_array_equal(result.xs[0], q)
+        np.testing.assert_allclose(mpc.references[:, rotz.object_q],
+                                      q[rotz.object_q] + RATE * h * np.arange(1, 12)[:, None])
+        q = plant.step(q, result.u0)
+    # Between knots (a 20 Hz caller with h = 0.1 s) and after a reset.
+    assert mpc.step(q, 4.5 * h).times[0] == 4.5 * h
+    mpc.reset()
+    np.testing.assert_array_equal(mpc.warm_start(5 * h), 0.0)
+
+
+def test_result_is_plain_arrays_consistent_with_the_model(rotz: cq.System) -> None:
+    mpc = ContactImplicitMPC(rotz, YawRate(rotz, RATE))
+    result = mpc.step(rotz.q0, 1.0)
+    n, pairs = 10, len(rotz.pair_names)
+    assert result.xs.shape == (n + 1, rotz.nq) and result.us.shape == (n, rotz.nu)
+    assert result.forces.shape == result.lambdas.shape == (n, pairs, 3)
+    assert result.phi.shape == (n, pairs)
+    np.testing.assert_allclose(result.times, 1.0 + 0.1 * np.arange(n + 1))
+    assert np.all(np.abs(result.us) <= rotz.u_bound + 1e-12)
+    # The plan is a rollout of the model from the measured q.
+    model = mpc.problem.runningModels[0]
+    data = model.createData()
+    for i in range(n):
+        model.calc(data, result.xs[i], result.us[i])
+        np.testing.assert_allclose(data.xnext, result.xs[i + 1], atol=1e-9)
+    model.calc(data, result.xs[0], result.us[0])
+    np.testing.assert_allclose(result.forces[0], [c.force for c in data.contacts], atol=1e-9)
+    np.testing.assert_allclose(result.interpolator.q(result.times[3]), result.xs[3])
+    saved = result.to_dict()
+    assert isinstance(saved["xs"], np.ndarray) and saved["pair_names"] == list(rotz.pair_names)
+    with pytest.raises(ValueError):
+        mpc.step(rotz.q0[:-1], 0.0)
+
+
+def test_plant_is_the_stiff_model(rotz: cq.System) -> None:
+    plant = CQDCPlant(rotz)
+    assert plant.kappa == 1e4 and plant.h == 0.1
+    u = np.full(rotz.nu, -0.01)  # open the fingers: away from the sphere
+    q = plant.step(rotz.q0, u)
+    np.testing.assert_allclose(q[rotz.hand_q], rotz.q0[rotz.hand_q] + u, atol=1e-4)
+    # Less force at a distance than in the planner's model.
+    smooth = CQDCPlant(rotz, kappa=100.0).step(rotz.q0, u)
+    deviation = [np.abs(x[rotz.hand_q] - rotz.q0[rotz.hand_q] - u).max() for x in (q, smooth)]
+    assert deviation[0] < 0.1 * deviation[1]
+    assert plant.phi.shape == (4,) and plant.forces.shape == (4, 3)
+    assert plant.barrier_status == "converged"
+    fine = CQDCPlant(rotz, substeps=10)
+    assert fine.h == 0.1 and fine.model.h == pytest.approx(0.01)
+    np.testing.assert_allclose(fine.step(rotz.q0, u)[rotz.hand_q], q[rotz.hand_q], atol=1e-4)
+    np.testing.assert_array_equal(fine.phi, plant.phi)  # at the start of the step
+    with pytest.raises(ValueError):
+        CQDCPlant(rotz, substeps=0)
+
+
+def test_contact_events_count_makes_and_breaks() -> None:
+    phi = np.array([[0.01, 0.0], [0.001, 0.0], [0.01, 0.0], [0.002, 0.01], [0.002, 0.0]])
+    makes, breaks = contact_events(phi < CONTACT_THRESHOLD)
+    np.testing.assert_array_equal(makes, [2, 1])
+    np.testing.assert_array_equal(breaks, [1, 1])
+
+
+def test_pair_labels_name_the_fingers(free: cq.System) -> None:
+    assert pair_labels(free.pair_names) == ["index", "middle", "ring", "thumb", "table_0"]
+
+
+def test_object_yaw_of_the_free_object_accumulates(free: cq.System) -> None:
+    qs = np.tile(free.q0, (9, 1))
+    for k in range(9):  # a full turn and a quarter, in steps of 0.25 pi
+        qs[k, 3:7] = turned(free, free.q0, 0.25 * np.pi * k)
+    np.testing.assert_allclose(object_yaw(free, qs), 0.25 * np.pi * np.arange(9), atol=1e-12)
+
+
+@pytest.mark.parametrize(("rate", "warm_start"),
+                         [(RATE, "shift"), (-RATE, "shift"), (RATE, "rollout")])
+def test_short_rotation_in_the_cqdc_plant_goes_the_commanded_way(
+        rotz: cq.System, rate: float, warm_start: WarmStart) -> None:
+    mpc = ContactImplicitMPC(rotz, YawRate(rotz, rate), config=MPCConfig(warm_start=warm_start))
+    log = run_closed_loop(mpc, CQDCPlant(rotz), 30)
+    yaw = object_yaw(rotz, log.q)
+    assert np.sign(rate) * (yaw[-1] - yaw[0]) > 0.3  # 0.1 rad/s over 3 s
+    assert np.all(np.isfinite(log.cost)) and log.q.shape == (31, rotz.nq)
+    assert set(log.to_dict()) >= {"q", "u", "phi", "forces", "cost", "solve_time"}
+
+
+# --- the issue's floors (200 MPC steps, 20 s of simulated time) -----------------------------------
+
+
+def long_run(name: str, rate: float, steps: int = 200) -> tuple[cq.System, ClosedLoopLog]:
+    system = cq.load_system(name)
+    mpc = ContactImplicitMPC(system, YawRate(system, rate))
+    log = run_closed_loop(mpc, CQDCPlant(system), steps)
+    return system, log
+
+
+@pytest.mark.slow
+def test_rotz_sphere_rotates_with_finger_gaiting() -> None:
+    system, log = long_run("rotz_sphere", RATE)
+    yaw = object_yaw(system, log.q)
+    assert (yaw[-1] - yaw[0]) / 20.0 >= 0.25
+    makes, breaks = contact_events(log.phi < CONTACT_THRESHOLD)
+    assert np.sum((makes >= 2) & (breaks >= 2)) >= 3
+
+
+@pytest.mark.slow
+def test_rotz_cuboid_rotates() -> None:
+    system, log = long_run("rotz_cuboid", RATE)
+    yaw = object_yaw(system, log.q)
+    assert (yaw[-1] - yaw[0]) / 20.0 >= 0.3
+
+
+@pytest.mark.slow
+def test_rotz_valve_makes_a_full_turn() -> None:
+    system, log = long_run("rotz_valve", RATE)
+    yaw = object_yaw(system, log.q)
+    assert yaw[-1] - yaw[0] >= 2 * np.pi
+
+
+@pytest.mark.slow
+def test_free_sphere_reaches_and_holds_a_goal_orientation() -> None:
+    system = cq.load_system("free_sphere")
+    goal = GoalPose(system, system.q0[:3], turned(system, system.q0, np.pi / 2))
+    log = run_closed_loop(ContactImplicitMPC(system, goal), CQDCPlant(system), 200)
+    errors = np.array([goal.angle_to_goal(q) for q in log.q])
+    settled = np.flatnonzero(errors >= 0.1)[-1] + 1  # within 0.1 rad from here on
+    assert settled <= 100  # reached within 10 s and held for the last 10 s at least
+
+
+@pytest.mark.slow
+def test_free_sphere_turns_under_the_hand() -> None:
+    system, log = long_run("free_sphere", RATE)
+    assert object_yaw(system, log.q)[-1] > 1.5 * np.pi
+    horizontal = log.q[:, 1:3] - system.q0[1:3]  # up is -x: y and z are horizontal
+    assert np.max(np.linalg.norm(horizontal, axis=1)) < 0.03
