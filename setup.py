@@ -136,6 +136,7 @@ setup(
         "numpy>=2,<3",
         "example-robot-data==5.0.0",
         "matplotlib>=3.8",
+        "meshcat==0.3.2",
         "tqdm>=4.66",
     ],
     extras_require={

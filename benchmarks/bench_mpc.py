@@ -9,7 +9,7 @@ problem's calc and calcDiff (parallel over nodes), the backward pass, one
 forward pass (a line-search trial), the step's Python around the solver, and
 the model's Newton iterations per calc.
 
-    PYTHONPATH=. python benchmarks/bench_mpc.py [--steps 200] [--out benchmarks/bench_mpc.json]
+    PYTHONPATH=. python benchmarks/bench_mpc.py [--steps 200] [--out results/bench_mpc.json]
 """
 
 from __future__ import annotations
@@ -115,7 +115,7 @@ def run(name: str, nthreads: int, warm_start: str, steps: int) -> dict[str, Any]
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("--steps", type=int, default=200)
-    parser.add_argument("--out", type=Path, default=Path(__file__).with_name("bench_mpc.json"))
+    parser.add_argument("--out", type=Path, default=Path("results/bench_mpc.json"))
     args = parser.parse_args()
     load_before = os.getloadavg()
     results = [run(name, n, warm, args.steps)

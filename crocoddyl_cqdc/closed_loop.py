@@ -31,8 +31,9 @@ class ClosedLoopLog:
     """A closed-loop run of ``steps`` MPC steps; row ``k`` of the per-step arrays is step k.
 
     ``q[k]`` is the plant's configuration at ``times[k]`` (``steps + 1`` rows);
-    ``u[k]`` the applied input; ``phi[k]`` and ``forces[k]`` the plant's signed
-    distances (at ``q[k]``) and contact forces of step k; ``cost[k]``, ``solve_time[k]``
+    ``u[k]`` the applied input; ``phi[k]``, ``forces[k]`` and ``points[k]`` the
+    plant's signed distances (at ``q[k]``), contact forces and witness points on
+    the object of step k; ``cost[k]``, ``solve_time[k]``
     the MPC's cost and wall time.
     """
 
@@ -41,6 +42,7 @@ class ClosedLoopLog:
     u: np.ndarray
     phi: np.ndarray
     forces: np.ndarray
+    points: np.ndarray
     cost: np.ndarray
     solve_time: np.ndarray
     pair_names: tuple[str, ...]
@@ -49,7 +51,7 @@ class ClosedLoopLog:
         """Plain arrays (for ``np.savez`` or JSON after ``tolist``)."""
         return {
             "times": self.times, "q": self.q, "u": self.u, "phi": self.phi,
-            "forces": self.forces, "cost": self.cost, "solve_time": self.solve_time,
+            "forces": self.forces, "points": self.points, "cost": self.cost, "solve_time": self.solve_time,
             "pair_names": list(self.pair_names),
         }
 
@@ -69,6 +71,7 @@ def run_closed_loop(mpc: ContactImplicitMPC, plant: CQDCPlant, steps: int,
     us = np.empty((steps, system.nu))
     phi = np.empty((steps, n_pairs))
     forces = np.empty((steps, n_pairs, 3))
+    points = np.empty((steps, n_pairs, 3))
     cost = np.empty(steps)
     solve_time = np.empty(steps)
     qs[0] = q
@@ -82,9 +85,10 @@ def run_closed_loop(mpc: ContactImplicitMPC, plant: CQDCPlant, steps: int,
         q = plant.step(q, result.u0)
         phi[k] = plant.phi
         forces[k] = plant.forces
+        points[k] = plant.points
         qs[k + 1] = q
     return ClosedLoopLog(
-        times=t0 + h * np.arange(steps + 1), q=qs, u=us, phi=phi, forces=forces,
+        times=t0 + h * np.arange(steps + 1), q=qs, u=us, phi=phi, forces=forces, points=points,
         cost=cost, solve_time=solve_time, pair_names=plant.pair_names,
     )
 

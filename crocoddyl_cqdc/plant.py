@@ -28,7 +28,8 @@ class CQDCPlant:
 
     After `step`, `phi` holds the signed distances of the contact pairs at
     the configuration the step starts from, `forces` their contact forces on
-    the object (world frame, averaged over the substeps), and
+    the object (world frame, averaged over the substeps), `points` the
+    witness points on the object at the start configuration, and
     `barrier_status` the status of the model's Newton solves (the first that
     did not converge, else ``"converged"``).
     """
@@ -46,6 +47,7 @@ class CQDCPlant:
         self.pair_names = tuple(system.pair_names)
         self.phi = np.full(len(self.pair_names), np.inf)
         self.forces = np.zeros((len(self.pair_names), 3))
+        self.points = np.zeros((len(self.pair_names), 3))
         self.barrier_status = ""
 
     @property
@@ -67,6 +69,7 @@ class CQDCPlant:
             contacts = self.data.contacts
             if k == 0:
                 self.phi = np.array([c.phi for c in contacts])
+                self.points = np.array([c.point_object for c in contacts])
             forces += np.array([c.force for c in contacts])
             statuses.append(self.data.barrier_status)
             q = np.array(self.data.xnext)

@@ -36,18 +36,16 @@ import crocoddyl_cqdc as cq
 from crocoddyl_cqdc.closed_loop import (
     CONTACT_THRESHOLD,
     ClosedLoopLog,
-    contact_events,
     object_yaw,
     pair_labels,
     run_closed_loop,
 )
+from crocoddyl_cqdc.metrics import drift, summary
 from crocoddyl_cqdc.mpc import ContactImplicitMPC
 from crocoddyl_cqdc.plant import PLANT_KAPPA, CQDCPlant
 from crocoddyl_cqdc.references import FINGERS, GoalPose, Reference, YawRate, up_axis
 
 RATE = 0.79
-FORCE_THRESHOLD = 0.1
-"""A second notion of contact: a pair pushing with more than this [N]."""
 
 
 def run(system: cq.System, reference: Reference, steps: int, label: str,
@@ -56,40 +54,6 @@ def run(system: cq.System, reference: Reference, steps: int, label: str,
     plant = CQDCPlant(system, substeps=substeps)
     with tqdm(total=steps, desc=label, leave=False) as bar:
         return run_closed_loop(mpc, plant, steps, callback=lambda k, r: bar.update())
-
-
-def summary(system: cq.System, log: ClosedLoopLog) -> dict[str, object]:
-    """Rotation, contact events per pair, and how much turning happened at a distance."""
-    yaw = object_yaw(system, log.q)
-    duration = log.times[-1] - log.times[0]
-    contact = log.phi < CONTACT_THRESHOLD
-    makes, breaks = contact_events(contact)
-    by_force = contact_events(np.linalg.norm(log.forces, axis=2) > FORCE_THRESHOLD)
-    labels = pair_labels(log.pair_names)
-    fingertip = np.array([label in FINGERS for label in labels])
-    # Steps with no fingertip within 3 mm at their start nor at their end.
-    apart = ~(contact[:-1] | contact[1:])[:, fingertip].any(axis=1)
-    return {
-        "yaw_total_rad": float(yaw[-1] - yaw[0]),
-        "mean_rate_rad_s": float((yaw[-1] - yaw[0]) / duration),
-        "turns": float((yaw[-1] - yaw[0]) / (2 * np.pi)),
-        "contact_makes_breaks": {label: (int(m), int(b))
-                                 for label, m, b in zip(labels, makes, breaks, strict=True)},
-        "fingers_gaiting": int(np.sum(fingertip & (makes >= 2) & (breaks >= 2))),
-        f"force_above_{FORCE_THRESHOLD}_N_makes_breaks": {
-            label: (int(m), int(b)) for label, m, b in zip(labels, *by_force, strict=True)},
-        "yaw_in_steps_without_fingertip_within_3mm_rad": float(np.sum(np.diff(yaw)[:-1][apart])),
-        "solve_time_ms": {"median": float(1e3 * np.median(log.solve_time)),
-                          "p95": float(1e3 * np.percentile(log.solve_time, 95))},
-    }
-
-
-def drift(system: cq.System, log: ClosedLoopLog) -> dict[str, float]:
-    """How far the free object moved from its start: horizontally (y, z) and up (-x)."""
-    offset = log.q[:, :3] - system.q0[:3]
-    return {"max_horizontal_m": float(np.max(np.linalg.norm(offset[:, 1:], axis=1))),
-            "max_up_m": float(np.max(offset @ up_axis(system))),
-            "final_horizontal_m": float(np.linalg.norm(offset[-1, 1:]))}
 
 
 def plot_gaiting(runs: dict[str, tuple[cq.System, ClosedLoopLog]], path: Path) -> None:

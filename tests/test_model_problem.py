@@ -69,3 +69,11 @@ def test_problem_nodes_keep_their_data(rotz_sphere: cq.System) -> None:
     phis = [tuple(c.phi for c in d.contacts) for d in problem.runningDatas]
     assert len(set(phis)) == HORIZON
     assert all(isinstance(d, cq.ActionDataCQDC) for d in problem.runningDatas)
+
+
+def test_keyword_arguments(rotz_sphere: cq.System) -> None:
+    costs = crocoddyl.CostModelSum(rotz_sphere.state, rotz_sphere.nu)
+    model = cq.ActionModelCQDC(rotz_sphere, costs, kappa=1e3)
+    assert (model.h, model.kappa) == (0.1, 1e3)
+    model = cq.ActionModelCQDC(rotz_sphere, costs, h=0.05)
+    assert (model.h, model.kappa) == (0.05, 100.0)

@@ -59,9 +59,9 @@ void exposeAction() {
       ":param h: time step [s]\n"
       ":param kappa: barrier parameter (larger: closer to hard contact)",
       bp::init<std::shared_ptr<QuasiDynamicSystem>,
-               std::shared_ptr<crocoddyl::CostModelSum>,
-               bp::optional<double, double>>(
-          bp::args("self", "system", "costs", "h", "kappa")))
+               std::shared_ptr<crocoddyl::CostModelSum>, double, double>(
+          (bp::arg("self"), bp::arg("system"), bp::arg("costs"),
+           bp::arg("h") = 0.1, bp::arg("kappa") = 100.)))
       .def("calc", &calc, bp::args("self", "data", "x", "u"),
            "Next configuration, contact forces and cost.")
       .def("calc", &calcTerminal, bp::args("self", "data", "x"),
@@ -113,6 +113,28 @@ void exposeAction() {
             m.get_solver().set_max_iterations(n);
           },
           "Newton iterations allowed per step.")
+      .add_property(
+          "barrier_direct_iterations",
+          +[](const ActionModelCQDC& m) {
+            return m.get_solver().get_direct_iterations();
+          },
+          +[](ActionModelCQDC& m, int n) {
+            m.get_solver().set_direct_iterations(n);
+          },
+          "Newton iterations tried at kappa itself before path following "
+          "(default 0: path following only).")
+      .add_property(
+          "barrier_path",
+          +[](const ActionModelCQDC& m) {
+            return bp::make_tuple(m.get_solver().get_path_start(),
+                                  m.get_solver().get_path_growth());
+          },
+          +[](ActionModelCQDC& m, const bp::tuple& p) {
+            m.get_solver().set_path(bp::extract<double>(p[0]),
+                                    bp::extract<double>(p[1]));
+          },
+          "(kappa_start, growth): path following starts at min(kappa, "
+          "kappa_start) and reaches kappa in equal ratios of at most growth.")
       .add_property("Q",
                     bp::make_function(&ActionModelCQDC::get_Q,
                                       bp::return_value_policy<

@@ -21,7 +21,29 @@ const char* toString(const BarrierStatus status) {
 }
 
 BarrierSolver::BarrierSolver()
-    : tolerance_(1e-16), max_iterations_(300), direct_iterations_(40) {}
+    : tolerance_(1e-16),
+      max_iterations_(300),
+      direct_iterations_(0),
+      path_start_(3.),
+      path_growth_(30.) {}
+
+void BarrierSolver::set_direct_iterations(const int iterations) {
+  if (iterations < 0) {
+    CQDC_THROW("Invalid argument: direct_iterations must be non-negative, got "
+               << iterations);
+  }
+  direct_iterations_ = iterations;
+}
+
+void BarrierSolver::set_path(const double start, const double growth) {
+  if (!(start > 0.) || !std::isfinite(start) || !(growth > 1.) ||
+      !std::isfinite(growth)) {
+    CQDC_THROW("Invalid argument: the path needs kappa_start > 0 and growth > "
+               "1, got kappa_start = " << start << ", growth = " << growth);
+  }
+  path_start_ = start;
+  path_growth_ = growth;
+}
 
 void BarrierSolver::set_tolerance(const double tolerance) {
   if (!(tolerance > 0.) || !std::isfinite(tolerance)) {
@@ -221,21 +243,31 @@ BarrierStatus BarrierSolver::solve(BarrierSolverData& data, const MatrixXd& Q,
     return data.status;
   }
   data.v_start = data.v;
-  data.status = newton(data, Q, b, contacts, mu, h, kappa, tolerance_,
-                       std::min(direct_iterations_, max_iterations_));
-  if (data.status != BarrierStatus::Converged) {
-    // Path following: from a strongly smoothed problem (far from the cone
-    // boundaries, where Newton converges fast) up to the requested kappa,
-    // each stage warm-started by the previous one; the last stage solves at
-    // kappa itself.
+  data.status = BarrierStatus::MaxIterations;
+  if (direct_iterations_ > 0) {
+    data.status = newton(data, Q, b, contacts, mu, h, kappa, tolerance_,
+                         std::min(direct_iterations_, max_iterations_));
     data.v = data.v_start;
-    for (double k = kappa * 1e-4;; k = std::min(10. * k, kappa)) {
-      const bool final = k >= kappa;
+  }
+  if (data.status != BarrierStatus::Converged) {
+    // Path following: from a strongly smoothed problem (a central start, far
+    // from the cone boundaries, where Newton converges fast) up to kappa in
+    // equal ratios of at most path_growth_, each stage warm-started by the
+    // previous one; the last stage solves at kappa itself.
+    const double start = std::min(path_start_, kappa);
+    const int stages = static_cast<int>(
+        std::ceil(std::log(kappa / start) / std::log(path_growth_) - 1e-12));
+    const double growth =
+        stages > 0 ? std::pow(kappa / start, 1. / stages) : 1.;
+    double k = start;
+    for (int stage = 0; stage <= stages; ++stage, k *= growth) {
+      const bool final = stage == stages;
+      if (final) k = kappa;
       // Intermediate stages stop at a self-concordant decrement of 0.1.
       const double tol = final ? tolerance_ : 0.1 / k;
       data.status = newton(data, Q, b, contacts, mu, h, k, tol,
                            max_iterations_ - data.iterations);
-      if (final || data.iterations >= max_iterations_) break;
+      if (data.iterations >= max_iterations_) break;
     }
   }
   evaluate(data, Q, b, contacts, mu, h, kappa);

@@ -55,9 +55,9 @@ struct BarrierSolverData {
  * Each active contact gives W_i (3 x nv) and its normal n_i; J_n = n'W and
  * |J_t v| = |(I - nn')Wv|, so the barrier does not depend on the choice of
  * tangent basis. The line search keeps every iterate strictly inside the
- * cones. Newton starts at the requested kappa; if it has not converged after
- * a few dozen iterations, the solve restarts along the central path from
- * kappa / 1e4, multiplying kappa by 10 per stage, and always ends at kappa. When the contacts penetrate, the start is the least-norm v that
+ * cones. It follows the central path: Newton at a small kappa first (where
+ * the start is well centred), then at growing kappa, warm-started, ending
+ * at the requested kappa; 3, 17, 100 for kappa = 100. When the contacts penetrate, the start is the least-norm v that
  * gives every contact a purely normal separating velocity.
  */
 class BarrierSolver {
@@ -79,6 +79,14 @@ class BarrierSolver {
   void set_tolerance(double tolerance);
   int get_max_iterations() const { return max_iterations_; }
   void set_max_iterations(int max_iterations);
+  /// Newton iterations tried at kappa itself before path following (0: none).
+  int get_direct_iterations() const { return direct_iterations_; }
+  void set_direct_iterations(int iterations);
+  /// Path following starts at min(kappa, start) and reaches kappa in equal
+  /// ratios of at most growth.
+  double get_path_start() const { return path_start_; }
+  double get_path_growth() const { return path_growth_; }
+  void set_path(double start, double growth);
 
  private:
   // Barrier objective at v, +inf outside the cones.
@@ -97,6 +105,8 @@ class BarrierSolver {
   double tolerance_;    //!< on the squared Newton decrement
   int max_iterations_;  //!< Newton iterations per solve, all stages
   int direct_iterations_;  //!< before falling back to path following
+  double path_start_;      //!< first kappa of the path
+  double path_growth_;     //!< largest kappa ratio between stages
 };
 
 }  // namespace cqdc
