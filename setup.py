@@ -109,6 +109,9 @@ def extension() -> Extension:
             ("BOOST_MPL_CFG_NO_PREPROCESSED_HEADERS", None),
             ("BOOST_FUSION_INVOKE_MAX_ARITY", "12"),
             ("NPY_NO_DEPRECATED_API", "NPY_1_7_API_VERSION"),
+            # Nodes already run in parallel (Crocoddyl's OpenMP loop): keep
+            # Eigen's own products single-threaded.
+            ("EIGEN_DONT_PARALLELIZE", None),
         ],
         extra_compile_args=["-std=c++17", "-O2", "-fopenmp", "-Wno-deprecated-declarations",
                             "-Wno-unused-local-typedefs", "-Wno-class-memaccess"],

@@ -1,9 +1,11 @@
 """Timings of ActionModelCQDC.calc / calcDiff along a real rotation.
 
-States come from rolling out the model under a smooth finger motion from
-q0 (the fingers sweep the object), so contacts make and break as in MPC.
-Each timing is one call in C++ (ShootingProblem over one node, 1 thread),
-with the same model differentiated by crocoddyl.ActionModelNumDiff beside it.
+States are those of a real rotation: every node (x, u) that the
+contact-implicit MPC plans during a closed-loop run (yaw rate 0.79 rad/s,
+CQDC plant), so contacts make and break as in use. Each timing is one call
+in C++ (a one-node ShootingProblem, 1 thread), with the same model
+differentiated by crocoddyl.ActionModelNumDiff beside it (NumDiff also
+differentiates the cost Hessian numerically: (nv + nu)^2 calcs).
 
     python benchmarks/bench_model.py [--calls 2000] [--output results/bench_model.json]
 """
@@ -30,18 +32,18 @@ def make_model(system: cq.System) -> cq.ActionModelCQDC:
     return cq.ActionModelCQDC(system, costs, h=0.1, kappa=100.0)
 
 
-def trajectory(system: cq.System, model: cq.ActionModelCQDC, steps: int) -> tuple[list, list]:
-    """States along a finger sweep that pushes the object around."""
-    data = model.createData()
-    phase = np.arange(system.nu) * np.pi / 8
-    xs, us, q = [], [], system.q0.copy()
-    for k in range(steps):
-        u = 0.6 * system.u_bound * np.sin(2 * np.pi * k / 40 + phase)
-        xs.append(q)
-        us.append(u)
-        model.calc(data, q, u)
-        q = data.xnext.copy()
-    return xs, us
+def trajectory(system: cq.System, calls: int) -> tuple[list, list]:
+    """The (x, u) of every node planned along a closed-loop MPC rotation."""
+    mpc = cq.ContactImplicitMPC(system, cq.YawRate(system, 0.79))
+    xs: list[np.ndarray] = []
+    us: list[np.ndarray] = []
+
+    def record(_: int, result: cq.MPCResult) -> None:
+        xs.extend(result.xs[:-1])
+        us.extend(result.us)
+
+    cq.run_closed_loop(mpc, cq.CQDCPlant(system), -(-calls // mpc.horizon), callback=record)
+    return xs[:calls], us[:calls]
 
 
 def time_calls(function, args: list, repeat: int = 1) -> np.ndarray:
@@ -61,7 +63,7 @@ def summary(samples: np.ndarray) -> dict[str, float]:
 def bench_system(name: str, calls: int) -> dict:
     system = cq.load_system(name)
     model = make_model(system)
-    xs, us = trajectory(system, model, calls)
+    xs, us = trajectory(system, calls)
     # One-node problems time the C++ call without Python in between.
     problem = crocoddyl.ShootingProblem(system.q0, [model], model)
     problem.nthreads = 1

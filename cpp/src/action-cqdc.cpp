@@ -5,8 +5,6 @@
 #include <omp.h>
 
 #include <cmath>
-
-#include "crocoddyl_cqdc/parameters.hpp"
 #include <limits>
 #include <pinocchio/algorithm/jacobian.hpp>
 #include <pinocchio/algorithm/joint-configuration.hpp>
@@ -14,6 +12,8 @@
 #include <pinocchio/algorithm/rnea-derivatives.hpp>
 #include <pinocchio/algorithm/rnea.hpp>
 #include <pinocchio/collision/coal-pinocchio-conversions.hpp>
+
+#include "crocoddyl_cqdc/parameters.hpp"
 
 namespace cqdc {
 
@@ -184,12 +184,13 @@ void ActionModelCQDC::calc(const std::shared_ptr<ActionDataAbstract>& data,
   if (!validate(d, x, &u)) return;
   const pinocchio::Model& model = *system_->get_model();
   pinocchio::Data& pd = d->pinocchio;
-  // Generalized gravity of the object (the hand is gravity compensated).
-  pinocchio::computeGeneralizedGravity(model, pd, x);
   pinocchio::computeJointJacobians(model, pd, x);
+  // Generalized gravity of the object (the hand is gravity compensated).
   const int io = system_->get_object_idx_v(), no = system_->get_object_nv();
   d->b.setZero();
-  d->b.segment(io, no) = pd.g.segment(io, no);
+  d->b.segment(io, no) = pinocchio::computeGeneralizedGravity(
+      system_->get_object_model(), d->object,
+      x.segment(system_->get_object_idx_q(), system_->get_object_nq()));
   const std::vector<int>& hand = system_->get_hand_idx_v();
   for (std::size_t i = 0; i < hand.size(); ++i) {
     const Eigen::Index k = static_cast<Eigen::Index>(i);
@@ -246,14 +247,18 @@ void ActionModelCQDC::calc(const std::shared_ptr<ActionDataAbstract>& data,
 
 void ActionModelCQDC::addContactDerivatives(Data* d, const ContactPoint& c,
                                             const ContactPair& pair) const {
+  // Only the dofs that move S or X enter: every matrix below is restricted
+  // to them (k columns), and the contribution lands on dG_dq(dofs, dofs).
+  const std::vector<int>& dofs = c.dofs;
+  const Eigen::Index k = static_cast<Eigen::Index>(dofs.size());
   const Eigen::Index nv = static_cast<Eigen::Index>(state_->get_ndx());
-  const Matrix6Xd& JS = d->joint_jacobians[pair.sphere_joint];
-  const Matrix6Xd& JX = d->joint_jacobians[pair.shape_joint];
-  const VectorXd& v = d->solver.v;
+  const Matrix6Xd JS = d->joint_jacobians[pair.sphere_joint](Eigen::all, dofs);
+  const Matrix6Xd JX = d->joint_jacobians[pair.shape_joint](Eigen::all, dofs);
+  const VectorXd v = d->solver.v(dofs);
   const double r = pair.sphere_radius;
   const double mu2 = mu_ * mu_;
 
-  // How the contact frame moves with q (tangent-space rows, 3 x nv).
+  // How the contact frame moves with q (3 x k).
   const Matrix3Xd dc = pointJacobian(JS, c.c);
   const Matrix3Xd Wc = dc - pointJacobian(JX, c.c);
   const Eigen::RowVectorXd dphi = c.n.transpose() * Wc;
@@ -262,10 +267,9 @@ void ActionModelCQDC::addContactDerivatives(Data* d, const ContactPoint& c,
   const Matrix3Xd dpX = dc - (c.phi + r) * dn - c.n * dphi;
 
   // A = d(W v)/dq at fixed v and B = d(W' f)/dq at fixed f, from the
-  // kinematic Hessians H(m, k, l) = dJ(m, k)/dq_l of both bodies.
-  Matrix3Xd A = Matrix3Xd::Zero(3, nv);
-  MatrixXd& B = d->dv_dq;  // scratch, overwritten after the contacts
-  B.setZero();
+  // kinematic Hessians H(m, i, j) = dJ(m, i)/dq_j of both bodies.
+  Matrix3Xd A = Matrix3Xd::Zero(3, k);
+  MatrixXd B = MatrixXd::Zero(k, k);
   const struct {
     pinocchio::JointIndex joint;
     const Matrix6Xd* J;
@@ -274,22 +278,22 @@ void ActionModelCQDC::addContactDerivatives(Data* d, const ContactPoint& c,
     double sign;
   } sides[2] = {{pair.sphere_joint, &JS, &c.pS, &dpS, 1.},
                 {pair.shape_joint, &JX, &c.pX, &dpX, -1.}};
+  Matrix6Xd dJv(6, k);
   for (const auto& side : sides) {
     if (side.joint == 0) continue;
     const double* H = d->joint_hessians[side.joint].data();
-    const std::vector<int>& dofs = joint_dofs_[side.joint];
     const Vector3d& p = *side.p;
     Eigen::Matrix<double, 6, 1> F;
     F.head<3>() = c.f;
     F.tail<3>() = p.cross(c.f);
     const Vector3d omega = side.J->bottomRows<3>() * v;
-    Matrix6Xd dJv = Matrix6Xd::Zero(6, nv);
-    for (const int l : dofs) {
-      for (const int k : dofs) {
-        const double* Hkl = H + 6 * k + 6 * nv * l;
-        const Eigen::Map<const Eigen::Matrix<double, 6, 1>> h(Hkl);
-        dJv.col(l) += h * v(k);
-        B(k, l) += side.sign * h.dot(F);
+    dJv.setZero();
+    for (Eigen::Index b = 0; b < k; ++b) {
+      for (Eigen::Index a = 0; a < k; ++a) {
+        const Eigen::Map<const Eigen::Matrix<double, 6, 1>> h(
+            H + 6 * dofs[a] + 6 * nv * dofs[b]);
+        dJv.col(b) += h * v(a);
+        B(a, b) += side.sign * h.dot(F);
       }
     }
     A += side.sign * (dJv.topRows<3>() - skew(p) * dJv.bottomRows<3>() +
@@ -313,8 +317,8 @@ void ActionModelCQDC::addContactDerivatives(Data* d, const ContactPoint& c,
   const Matrix3d df_dn =
       scale * (da_dn - (2. * (c.s + mu2 * wn) / c.alpha) * a * c.w.transpose());
   const Matrix3Xd df_dq = df_dw * A + df_dn * dn + df_ds * (dphi / h_);
-  d->dG_dq.noalias() -= B;
-  d->dG_dq.noalias() -= c.W.transpose() * df_dq;
+  B.noalias() += c.Wd.transpose() * df_dq;
+  d->dG_dq(dofs, dofs) -= B;
 }
 
 void ActionModelCQDC::calcDiff(const std::shared_ptr<ActionDataAbstract>& data,
@@ -337,8 +341,11 @@ void ActionModelCQDC::calcDiff(const std::shared_ptr<ActionDataAbstract>& data,
 
   // Partial of the optimality condition Qv + b - sum W'f = 0 in q.
   d->dG_dq.setZero();
-  pinocchio::computeGeneralizedGravityDerivatives(model, pd, x, d->gravity_dq);
-  d->dG_dq.middleRows(io, no) = d->gravity_dq.middleRows(io, no);
+  pinocchio::computeGeneralizedGravityDerivatives(
+      system_->get_object_model(), d->object,
+      x.segment(system_->get_object_idx_q(), system_->get_object_nq()),
+      d->gravity_dq);
+  d->dG_dq.block(io, io, no, no) = d->gravity_dq;
   const std::vector<ContactPair>& pairs = system_->get_pairs();
   bool any_active = false;
   for (const ContactPoint& c : d->contacts) any_active = any_active || c.active;
@@ -358,9 +365,14 @@ void ActionModelCQDC::calcDiff(const std::shared_ptr<ActionDataAbstract>& data,
 
   pinocchio::dIntegrate(model, x, d->dq, d->Jq, pinocchio::ARG0);
   pinocchio::dIntegrate(model, x, d->dq, d->Jv, pinocchio::ARG1);
-  d->Fx = d->Jq;
-  d->Fx.noalias() += h_ * d->Jv * d->dv_dq;
-  d->Fu.noalias() = h_ * d->Jv * d->dv_du;
+  // d integrate / dv is the identity on the hand and a block on the object.
+  d->Fx = h_ * d->dv_dq;
+  d->Fu = h_ * d->dv_du;
+  d->Fx.middleRows(io, no) =
+      h_ * d->Jv.block(io, io, no, no) * d->dv_dq.middleRows(io, no);
+  d->Fu.middleRows(io, no) =
+      h_ * d->Jv.block(io, io, no, no) * d->dv_du.middleRows(io, no);
+  d->Fx += d->Jq;
   if (!d->Fx.allFinite() || !d->Fu.allFinite()) {
     fail(d, x, "The dynamics derivatives are not finite at this (x, u)");
     return;
@@ -458,6 +470,7 @@ void ActionModelCQDC::print(std::ostream& os) const {
 ActionDataCQDC::ActionDataCQDC(ActionModelCQDC* const model)
     : Base(model),
       pinocchio(*model->get_system()->get_model()),
+      object(model->get_system()->get_object_model()),
       costs(model->get_costs()->createData(&shared)),
       solver(model->get_state()->get_ndx()) {
   for (const ContactPair& p : model->get_system()->get_pairs())
@@ -470,7 +483,8 @@ ActionDataCQDC::ActionDataCQDC(ActionModelCQDC* const model)
   dv_dq = MatrixXd::Zero(nv, nv);
   dv_du = MatrixXd::Zero(nv, nu);
   dG_dq = MatrixXd::Zero(nv, nv);
-  gravity_dq = MatrixXd::Zero(nv, nv);
+  const Eigen::Index no = model->get_system()->get_object_nv();
+  gravity_dq = MatrixXd::Zero(no, no);
   Jq = MatrixXd::Zero(nv, nv);
   Jv = MatrixXd::Zero(nv, nv);
   joint_jacobians.assign(static_cast<std::size_t>(pm.njoints),

@@ -132,8 +132,9 @@ void BarrierSolver::evaluate(BarrierSolverData& data, const MatrixXd& Q,
     D += mu2 * (Matrix3d::Identity() - c.n * c.n.transpose());
     D *= scale;
     // W is nonzero on c.dofs only: assemble the small blocks.
-    c.WdD.noalias() = c.Wd.transpose() * D;
-    c.block.noalias() = c.WdD * c.Wd;
+    // Small products: coefficient-wise beats the blocked GEMM kernel.
+    c.WdD.noalias() = c.Wd.transpose().lazyProduct(D);
+    c.block.noalias() = c.WdD.lazyProduct(c.Wd);
     const Eigen::Index n = static_cast<Eigen::Index>(c.dofs.size());
     for (Eigen::Index a = 0; a < n; ++a) {
       data.grad(c.dofs[a]) -= c.Wd.col(a).dot(c.f);
@@ -263,8 +264,8 @@ BarrierStatus BarrierSolver::solve(BarrierSolverData& data, const MatrixXd& Q,
     for (int stage = 0; stage <= stages; ++stage, k *= growth) {
       const bool final = stage == stages;
       if (final) k = kappa;
-      // Intermediate stages stop at a self-concordant decrement of 0.1.
-      const double tol = final ? tolerance_ : 0.1 / k;
+      // Intermediate stages stop at a squared self-concordant decrement of 1.
+      const double tol = final ? tolerance_ : 1.0 / k;
       data.status = newton(data, Q, b, contacts, mu, h, k, tol,
                            max_iterations_ - data.iterations);
       if (data.iterations >= max_iterations_) break;

@@ -3,6 +3,7 @@
 
 #include <pinocchio/algorithm/crba.hpp>
 #include <pinocchio/algorithm/joint-configuration.hpp>
+#include <pinocchio/algorithm/model.hpp>
 #include <pinocchio/multibody.hpp>
 
 #include <algorithm>
@@ -86,6 +87,13 @@ QuasiDynamicSystem::QuasiDynamicSystem(const pinocchio::Model& model,
     CQDC_THROW("Invalid argument: the object mass matrix is not positive "
                "definite (check the object's inertia)");
   }
+  std::vector<pinocchio::JointIndex> hand_joints;
+  for (pinocchio::JointIndex j = 1;
+       j < static_cast<pinocchio::JointIndex>(model_->njoints); ++j)
+    if (j != object_joint_) hand_joints.push_back(j);
+  object_model_ = pinocchio::buildReducedModel(*model_, hand_joints,
+                                               pinocchio::neutral(*model_));
+  object_model_.gravity = model_->gravity;
   stiffness_ = VectorXd::Constant(static_cast<Eigen::Index>(get_nu()), 200.);
 }
 

@@ -112,6 +112,7 @@ struct ActionDataCQDC : public crocoddyl::ActionDataAbstract {
   virtual ~ActionDataCQDC() = default;
 
   pinocchio::Data pinocchio;               //!< kinematics at x
+  pinocchio::Data object;                  //!< the object alone (gravity)
   crocoddyl::DataCollectorAbstract shared;  //!< shared with the costs
   std::shared_ptr<crocoddyl::CostDataSum> costs;
   std::vector<ContactPoint> contacts;  //!< one per contact pair
@@ -121,7 +122,7 @@ struct ActionDataCQDC : public crocoddyl::ActionDataAbstract {
   MatrixXd dv_dq;                      //!< dv*/dq (nv x nv)
   MatrixXd dv_du;                      //!< dv*/du (nv x nu)
   MatrixXd dG_dq;  //!< partial of the optimality condition in q
-  MatrixXd gravity_dq;  //!< partial of the generalized gravity in q
+  MatrixXd gravity_dq;  //!< partial of the object's gravity in its q
   MatrixXd Jq;          //!< d integrate / dq
   MatrixXd Jv;          //!< d integrate / d(h v)
   std::vector<Matrix6Xd> joint_jacobians;  //!< WORLD Jacobians (contact joints)

@@ -49,6 +49,8 @@ class QuasiDynamicSystem {
   std::size_t get_nu() const { return hand_idx_v_.size(); }
   /// Mass matrix of the object in its own joint coordinates.
   const MatrixXd& get_object_mass() const { return object_mass_; }
+  /// The object alone (hand joints locked): its gravity needs nothing else.
+  const pinocchio::Model& get_object_model() const { return object_model_; }
 
   /// Defaults copied by the action models built on this system.
   const VectorXd& get_stiffness() const { return stiffness_; }
@@ -67,6 +69,7 @@ class QuasiDynamicSystem {
   int object_idx_q_, object_nq_, object_idx_v_, object_nv_;
   std::vector<int> hand_idx_q_, hand_idx_v_;
   MatrixXd object_mass_;
+  pinocchio::Model object_model_;
   VectorXd stiffness_;
   double friction_;
   double detection_distance_;
