@@ -137,3 +137,14 @@ def test_infeasible_step_is_reported() -> None:
     data = model.createData()
     with pytest.raises(ValueError, match=r"No strictly feasible velocity.*sphere_0/wall \(phi = -0.005"):
         model.calc(data, scene.q0, np.zeros(system.nu))
+
+
+def test_terminal_calc_checks_the_quaternion(free_model) -> None:
+    system, model = free_model
+    data = model.createData()
+    q = system.q0.copy()
+    q[3:7] *= 0.5
+    with pytest.raises(ValueError, match="quaternion"):
+        model.calc(data, q)
+    with pytest.raises(ValueError, match="x has wrong dimension"):
+        model.calcDiff(data, q[:4])

@@ -107,22 +107,28 @@ void ActionModelCQDC::fail(Data* d, const Eigen::Ref<const VectorXd>& x,
 bool ActionModelCQDC::validate(Data* d, const Eigen::Ref<const VectorXd>& x,
                                const Eigen::Ref<const VectorXd>* u) const {
   d->error.clear();
+  const bool x_size = static_cast<std::size_t>(x.size()) == state_->get_nx();
+  const bool u_size = u == nullptr || static_cast<std::size_t>(u->size()) == nu_;
+  if (x_size && u_size && x.allFinite() && (u == nullptr || u->allFinite()) &&
+      pinocchio::isNormalized(*system_->get_model(), x, 1e-6)) {
+    return true;
+  }
+  // The message is built only on failure: calc runs in the solver's loop.
   std::ostringstream msg;
-  if (static_cast<std::size_t>(x.size()) != state_->get_nx()) {
+  if (!x_size) {
     msg << "Invalid argument: x has wrong dimension (it is " << x.size()
         << ", it should be " << state_->get_nx() << ")";
   } else if (!x.allFinite()) {
     msg << "Invalid argument: x contains NaN or infinite values";
-  } else if (u != nullptr && static_cast<std::size_t>(u->size()) != nu_) {
+  } else if (!u_size) {
     msg << "Invalid argument: u has wrong dimension (it is " << u->size()
         << ", it should be " << nu_ << ")";
   } else if (u != nullptr && !u->allFinite()) {
     msg << "Invalid argument: u contains NaN or infinite values";
-  } else if (!pinocchio::isNormalized(*system_->get_model(), x, 1e-6)) {
+  } else {
     msg << "Invalid argument: x is not a valid configuration (a quaternion "
            "is not of unit norm)";
   }
-  if (msg.tellp() == 0) return true;
   fail(d, x, msg.str());
   return false;
 }
