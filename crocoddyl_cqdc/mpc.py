@@ -268,6 +268,10 @@ class ContactImplicitMPC:
     def _result(self, t: float, times: np.ndarray, solve_time: float) -> MPCResult:
         xs, us, cost = self.solver.xs, self.solver.us, self.solver.cost
         datas = self.problem.runningDatas
+        # Inside Crocoddyl's parallel loop a node records its error instead of raising.
+        errors = [f"node {i}: {d.error}" for i, d in enumerate(datas) if d.error]
+        if errors:
+            raise ValueError("the MPC problem could not be evaluated: " + "; ".join(errors))
         # A rejected line search leaves the datas of its last trial (and, with the
         # "shift" warm start, gaps in xs): the plan is then the rollout of us.
         if any(not np.array_equal(d.xnext, x) for d, x in zip(datas, xs[1:], strict=True)):

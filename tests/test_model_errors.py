@@ -148,3 +148,19 @@ def test_terminal_calc_checks_the_quaternion(free_model) -> None:
         model.calc(data, q)
     with pytest.raises(ValueError, match="x has wrong dimension"):
         model.calcDiff(data, q[:4])
+
+
+def test_unreachable_barrier_tolerance(free_model) -> None:
+    _, model = free_model
+    with pytest.raises(ValueError, match="unreachable in double precision"):
+        model.barrier_tolerance = 1e-30
+
+
+def test_mpc_reports_a_bad_measured_state() -> None:
+    system = cq.load_system("free_sphere")
+    mpc = cq.ContactImplicitMPC(system, cq.YawRate(system, 0.79))
+    mpc.step(system.q0, 0.0)
+    q = system.q0.copy()
+    q[3:7] *= 3.0  # not a unit quaternion
+    with pytest.raises(ValueError, match="quaternion"):
+        mpc.step(q, 0.1)

@@ -50,6 +50,12 @@ void BarrierSolver::set_tolerance(const double tolerance) {
     CQDC_THROW("Invalid argument: the barrier tolerance must be positive, got "
                << tolerance);
   }
+  // The squared Newton decrement stalls near 1e-20 in double precision.
+  if (tolerance < 1e-20) {
+    CQDC_THROW("Invalid argument: barrier tolerance "
+               << tolerance
+               << " is unreachable in double precision (use 1e-20 or more)");
+  }
   tolerance_ = tolerance;
 }
 
