@@ -20,6 +20,8 @@ DETECTION_DISTANCE = 0.05
 """Pairs further apart than this are left out of the step [m]."""
 INPUT_BOUND = {"RotZ": 0.05, "Free": 0.2}
 """Bound on each commanded joint displacement per step [rad] (paper IV-A)."""
+DISTAL_LINK_GEOMETRIES = tuple(f"link_{4 * finger + link}.0_0" for finger in range(4) for link in (2, 3))
+"""Collision boxes of the two distal links of each finger."""
 
 
 class System(QuasiDynamicSystem):
@@ -30,8 +32,11 @@ class System(QuasiDynamicSystem):
     `object_q`, `object_v`, `hand_q`, `hand_v`, the postures and `u_bound`.
     """
 
-    def __init__(self, scene: Scene) -> None:
-        super().__init__(scene.model, scene.collision_model, scene.object_joint, list(scene.contact_pairs))
+    def __init__(self, scene: Scene, link_contacts: bool = False) -> None:
+        pairs = list(scene.contact_pairs)
+        if link_contacts:
+            pairs += [(scene.object_geometry, link) for link in DISTAL_LINK_GEOMETRIES]
+        super().__init__(scene.model, scene.collision_model, scene.object_joint, pairs)
         self.name = scene.name
         self.kind = scene.kind
         self.scene = scene
@@ -59,11 +64,16 @@ class System(QuasiDynamicSystem):
         return f"System({self.name!r}, kind={self.kind!r}, nq={self.nq}, nv={self.nv}, nu={self.nu})"
 
 
-def load_system(name: str) -> System:
-    """The system `name`, one of `SYSTEM_NAMES`; raises ValueError otherwise."""
+def load_system(name: str, link_contacts: bool = False) -> System:
+    """The system `name`, one of `SYSTEM_NAMES`; raises ValueError otherwise.
+
+    The contact pairs are the object against the four fingertip spheres (and
+    the table); `link_contacts` adds the boxes of the two distal links of
+    each finger, which needs a sphere object (box-box pairs are unsupported).
+    """
     if name not in SCENE_NAMES:
         raise ValueError(f"unknown system {name!r}; known systems: {', '.join(SCENE_NAMES)}")
-    return System(build_scene(name))
+    return System(build_scene(name), link_contacts)
 
 
 SYSTEM_NAMES = SCENE_NAMES

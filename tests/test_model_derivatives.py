@@ -166,3 +166,32 @@ def test_dynamics_derivatives_other_kappa(rotz_sphere: cq.System, rng: np.random
         assert relative_error(data.Fu, fd[1]) <= 1e-5
         assert relative_error(data.Fx, fd[0]) <= 1e-3
         done += 1
+
+
+@pytest.mark.parametrize("name", ["rotz_sphere", "free_sphere"])
+def test_dynamics_derivatives_with_link_contacts(name: str, rng: np.random.Generator) -> None:
+    """Sphere object against moving link boxes (faces, edges and vertices)."""
+    system = cq.load_system(name, link_contacts=True)
+    model = make_model(system)
+    data = model.createData()
+    done, attempts = 0, 0
+    while done < 10:
+        attempts += 1
+        assert attempts < 200
+        q, u = random_point(system, rng)
+        model.calc(data, q, u)
+        if not any(c.active for c in data.contacts[-8:]):
+            continue
+        fd = finite_differences(model, data, q, u)
+        if fd is None:
+            continue
+        model.calc(data, q, u)
+        model.calcDiff(data, q, u)
+        assert relative_error(data.Fu, fd[1]) <= 1e-5
+        assert relative_error(data.Fx, fd[0]) <= 1e-3
+        done += 1
+
+
+def test_link_contacts_need_a_sphere_object() -> None:
+    with pytest.raises(ValueError, match="must be a sphere"):
+        cq.load_system("rotz_cuboid", link_contacts=True)
