@@ -151,13 +151,18 @@ def test_crocoddyl_state_residual_on_hinge_systems(rng: np.random.Generator) -> 
     np.testing.assert_allclose(data.Lx, system.state.diff(system.q0, q), rtol=1e-12, atol=1e-14)
 
 
-@pytest.mark.parametrize("kappa", [10.0, 1e3, 1e4])
-def test_dynamics_derivatives_other_kappa(rotz_sphere: cq.System, rng: np.random.Generator, kappa: float) -> None:
-    model = make_model(rotz_sphere, kappa=kappa)
+def check_random_points(system: cq.System, model: cq.ActionModelCQDC, rng: np.random.Generator,
+                        count: int, wanted=lambda contacts: True) -> None:
+    """Fx, Fu against finite differences at `count` random points whose contacts are `wanted`."""
     data = model.createData()
-    done = 0
-    while done < 5:
-        q, u = random_point(rotz_sphere, rng)
+    done, attempts = 0, 0
+    while done < count:
+        attempts += 1
+        assert attempts < 40 * count, "could not draw enough points"
+        q, u = random_point(system, rng)
+        model.calc(data, q, u)
+        if not wanted(data.contacts):
+            continue
         fd = finite_differences(model, data, q, u)
         if fd is None:
             continue
@@ -166,30 +171,19 @@ def test_dynamics_derivatives_other_kappa(rotz_sphere: cq.System, rng: np.random
         assert relative_error(data.Fu, fd[1]) <= 1e-5
         assert relative_error(data.Fx, fd[0]) <= 1e-3
         done += 1
+
+
+@pytest.mark.parametrize("kappa", [10.0, 1e3, 1e4])
+def test_dynamics_derivatives_other_kappa(rotz_sphere: cq.System, rng: np.random.Generator, kappa: float) -> None:
+    check_random_points(rotz_sphere, make_model(rotz_sphere, kappa=kappa), rng, 5)
 
 
 @pytest.mark.parametrize("name", ["rotz_sphere", "free_sphere"])
 def test_dynamics_derivatives_with_link_contacts(name: str, rng: np.random.Generator) -> None:
     """Sphere object against moving link boxes (faces, edges and vertices)."""
     system = cq.load_system(name, link_contacts=True)
-    model = make_model(system)
-    data = model.createData()
-    done, attempts = 0, 0
-    while done < 10:
-        attempts += 1
-        assert attempts < 200
-        q, u = random_point(system, rng)
-        model.calc(data, q, u)
-        if not any(c.active for c in data.contacts[-8:]):
-            continue
-        fd = finite_differences(model, data, q, u)
-        if fd is None:
-            continue
-        model.calc(data, q, u)
-        model.calcDiff(data, q, u)
-        assert relative_error(data.Fu, fd[1]) <= 1e-5
-        assert relative_error(data.Fx, fd[0]) <= 1e-3
-        done += 1
+    check_random_points(system, make_model(system), rng, 10,
+                        wanted=lambda contacts: any(c.active for c in contacts[-8:]))
 
 
 def test_link_contacts_need_a_sphere_object() -> None:
