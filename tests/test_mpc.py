@@ -45,16 +45,6 @@ RATE = 0.79  # commanded yaw rate [rad/s]
 
 
 @pytest.fixture(scope="module")
-def rotz() -> cq.System:
-    return cq.load_system("rotz_sphere")
-
-
-@pytest.fixture(scope="module")
-def free() -> cq.System:
-    return cq.load_system("free_sphere")
-
-
-@pytest.fixture(scope="module")
 def valve() -> cq.System:
     return cq.load_system("rotz_valve")
 
@@ -68,39 +58,39 @@ def turned(system: cq.System, q: np.ndarray, angle: float) -> np.ndarray:
 # --- references --------------------------------------------------------------------------------
 
 
-def test_yaw_rate_recedes_from_the_measured_yaw(rotz: cq.System) -> None:
-    q = rotz.q0.copy()
-    q[rotz.object_q] = 0.3
+def test_yaw_rate_recedes_from_the_measured_yaw(rotz_sphere: cq.System) -> None:
+    q = rotz_sphere.q0.copy()
+    q[rotz_sphere.object_q] = 0.3
     times = 2.0 + 0.1 * np.arange(11)
-    refs = YawRate(rotz, RATE)(q, times)
+    refs = YawRate(rotz_sphere, RATE)(q, times)
     assert refs.shape == (11, 1)
     np.testing.assert_allclose(refs[:, 0], 0.3 + RATE * 0.1 * np.arange(1, 12))
 
 
-def test_yaw_rate_of_the_free_object_turns_about_the_vertical(free: cq.System) -> None:
+def test_yaw_rate_of_the_free_object_turns_about_the_vertical(free_sphere: cq.System) -> None:
     times = 0.1 * np.arange(11)
-    refs = YawRate(free, RATE)(free.q0, times)
-    np.testing.assert_allclose(refs[:, :3], np.tile(free.q0[:3], (11, 1)))
+    refs = YawRate(free_sphere, RATE)(free_sphere.q0, times)
+    np.testing.assert_allclose(refs[:, :3], np.tile(free_sphere.q0[:3], (11, 1)))
     for i, row in enumerate(refs):
-        np.testing.assert_allclose(row[3:], turned(free, free.q0, RATE * 0.1 * (i + 1)), atol=1e-12)
+        np.testing.assert_allclose(row[3:], turned(free_sphere, free_sphere.q0, RATE * 0.1 * (i + 1)), atol=1e-12)
 
 
-def test_goal_pose_bounded_rate_follows_the_geodesic(free: cq.System) -> None:
-    goal = turned(free, free.q0, np.pi / 2)
+def test_goal_pose_bounded_rate_follows_the_geodesic(free_sphere: cq.System) -> None:
+    goal = turned(free_sphere, free_sphere.q0, np.pi / 2)
     times = 0.1 * np.arange(11)
-    reference = GoalPose(free, free.q0[:3], goal, max_rate=1.0)
-    refs = reference(free.q0, times)
-    angles = [reference.angle_to_goal(np.concatenate([row, free.q0[7:]])) for row in refs]
+    reference = GoalPose(free_sphere, free_sphere.q0[:3], goal, max_rate=1.0)
+    refs = reference(free_sphere.q0, times)
+    angles = [reference.angle_to_goal(np.concatenate([row, free_sphere.q0[7:]])) for row in refs]
     expected = np.maximum(np.pi / 2 - 0.1 * np.arange(1, 12), 0.0)
     np.testing.assert_allclose(angles, expected, atol=1e-9)
-    np.testing.assert_allclose(GoalPose(free, free.q0[:3], goal)(free.q0, times)[:, 3:],
+    np.testing.assert_allclose(GoalPose(free_sphere, free_sphere.q0[:3], goal)(free_sphere.q0, times)[:, 3:],
                                np.tile(pin.Quaternion(goal).normalized().coeffs(), (11, 1)))
     with pytest.raises(ValueError):
-        GoalPose(cq.load_system("rotz_cuboid"), free.q0[:3], goal)
+        GoalPose(cq.load_system("rotz_cuboid"), free_sphere.q0[:3], goal)
 
 
-def test_finger_posture_matches_the_scene_order(rotz: cq.System) -> None:
-    np.testing.assert_array_equal(finger_posture(rotz, START_POSTURE), rotz.hand_start_posture)
+def test_finger_posture_matches_the_scene_order(rotz_sphere: cq.System) -> None:
+    np.testing.assert_array_equal(finger_posture(rotz_sphere, START_POSTURE), rotz_sphere.hand_start_posture)
 
 
 def test_valve_reset_reference_alternates_fingers_with_phases(valve: cq.System) -> None:
@@ -121,9 +111,9 @@ def test_valve_reset_reference_alternates_fingers_with_phases(valve: cq.System) 
         np.testing.assert_allclose(blend[:100 - lag, k], blend[lag:, index], atol=1e-9)
 
 
-def test_constant_posture(rotz: cq.System) -> None:
-    refs = ConstantPosture(rotz.hand_reset_posture)(rotz.q0, np.zeros(4))
-    np.testing.assert_array_equal(refs, np.tile(rotz.hand_reset_posture, (4, 1)))
+def test_constant_posture(rotz_sphere: cq.System) -> None:
+    refs = ConstantPosture(rotz_sphere.hand_reset_posture)(rotz_sphere.q0, np.zeros(4))
+    np.testing.assert_array_equal(refs, np.tile(rotz_sphere.hand_reset_posture, (4, 1)))
 
 
 def test_reset_weight_schedule() -> None:
@@ -134,17 +124,17 @@ def test_reset_weight_schedule() -> None:
 
 
 @pytest.mark.parametrize("kind", ["linear", "cubic"])
-def test_interpolator_reproduces_the_knots(free: cq.System, kind: Kind) -> None:
+def test_interpolator_reproduces_the_knots(free_sphere: cq.System, kind: Kind) -> None:
     rng = np.random.default_rng(3)
     n, h, t0 = 10, 0.1, 4.2
     times = t0 + h * np.arange(n + 1)
-    xs = np.array([pin.randomConfiguration(free.model, -np.ones(free.nq), np.ones(free.nq))
+    xs = np.array([pin.randomConfiguration(free_sphere.model, -np.ones(free_sphere.nq), np.ones(free_sphere.nq))
                    for _ in range(n + 1)])
     forces = rng.normal(size=(n, 5, 3))
-    interp = ReferenceInterpolator(free.model, free.hand_q, times, xs, forces, kind)
+    interp = ReferenceInterpolator(free_sphere.model, free_sphere.hand_q, times, xs, forces, kind)
     for i, t in enumerate(times):
         np.testing.assert_allclose(interp.q(t), xs[i], atol=1e-12)
-        np.testing.assert_allclose(interp.hand_q(t), xs[i, free.hand_q], atol=1e-12)
+        np.testing.assert_allclose(interp.hand_q(t), xs[i, free_sphere.hand_q], atol=1e-12)
         np.testing.assert_allclose(interp.forces(t), forces[max(i - 1, 0)], atol=1e-12)
     # Velocities are the derivative of positions; positions are clamped outside the plan.
     t, dt = t0 + 0.537, 1e-6
@@ -153,31 +143,31 @@ def test_interpolator_reproduces_the_knots(free: cq.System, kind: Kind) -> None:
                                atol=1e-5)
     np.testing.assert_allclose(interp.q(t0 - 1.0), xs[0])
     np.testing.assert_allclose(interp.q(times[-1] + 1.0), xs[-1])
-    assert abs(np.linalg.norm(interp.q(t)[free.object_q[3:]]) - 1.0) < 1e-12
+    assert abs(np.linalg.norm(interp.q(t)[free_sphere.object_q[3:]]) - 1.0) < 1e-12
     sample = interp.sample(times[:3])
     assert sample.q.shape == (3, 16) and sample.forces.shape == (3, 5, 3)
 
 
-def test_cubic_interpolator_has_continuous_velocities(rotz: cq.System) -> None:
+def test_cubic_interpolator_has_continuous_velocities(rotz_sphere: cq.System) -> None:
     rng = np.random.default_rng(4)
     times = 0.1 * np.arange(6)
-    xs = rng.normal(size=(6, rotz.nq))
-    interp = ReferenceInterpolator(rotz.model, rotz.hand_q, times, xs, np.zeros((5, 4, 3)))
+    xs = rng.normal(size=(6, rotz_sphere.nq))
+    interp = ReferenceInterpolator(rotz_sphere.model, rotz_sphere.hand_q, times, xs, np.zeros((5, 4, 3)))
     for t in times[1:-1]:
         np.testing.assert_allclose(interp.hand_v(t - 1e-9), interp.hand_v(t + 1e-9), atol=1e-4)
-    linear = ReferenceInterpolator(rotz.model, rotz.hand_q, times, xs, np.zeros((5, 4, 3)),
+    linear = ReferenceInterpolator(rotz_sphere.model, rotz_sphere.hand_q, times, xs, np.zeros((5, 4, 3)),
                                    "linear")
-    np.testing.assert_allclose(linear.hand_v(0.15), (xs[2, rotz.hand_q] - xs[1, rotz.hand_q]) / 0.1)
+    np.testing.assert_allclose(linear.hand_v(0.15), (xs[2, rotz_sphere.hand_q] - xs[1, rotz_sphere.hand_q]) / 0.1)
     with pytest.raises(ValueError):
-        ReferenceInterpolator(rotz.model, rotz.hand_q, times, xs, np.zeros((5, 4, 3)),
+        ReferenceInterpolator(rotz_sphere.model, rotz_sphere.hand_q, times, xs, np.zeros((5, 4, 3)),
                               "spline")  # type: ignore[arg-type]
 
 
 # --- the MPC -----------------------------------------------------------------------------------
 
 
-def test_problem_structure_and_defaults(rotz: cq.System) -> None:
-    mpc = ContactImplicitMPC(rotz, YawRate(rotz, RATE))
+def test_problem_structure_and_defaults(rotz_sphere: cq.System) -> None:
+    mpc = ContactImplicitMPC(rotz_sphere, YawRate(rotz_sphere, RATE))
     cfg = mpc.config
     assert (cfg.horizon, cfg.h, cfg.kappa, cfg.iterations) == (10, 0.1, 100.0, 1)
     assert (cfg.solver, cfg.warm_start) == ("BoxDDP", "shift")
@@ -188,29 +178,29 @@ def test_problem_structure_and_defaults(rotz: cq.System) -> None:
     for i, model in enumerate(models):
         costs = model.costs.costs
         assert set(costs.todict()) == {"object", "reset", "control"}
-        np.testing.assert_array_equal(costs["object"].cost.activation.weights[rotz.object_v], 10.0)
-        np.testing.assert_array_equal(costs["reset"].cost.activation.weights[rotz.hand_v],
+        np.testing.assert_array_equal(costs["object"].cost.activation.weights[rotz_sphere.object_v], 10.0)
+        np.testing.assert_array_equal(costs["reset"].cost.activation.weights[rotz_sphere.hand_v],
                                       1e-2 if i < 8 else 1.0)
         assert costs["control"].weight == 0.04
-        np.testing.assert_array_equal(model.u_ub, rotz.u_bound)
+        np.testing.assert_array_equal(model.u_ub, rotz_sphere.u_bound)
         assert model.kappa == 100.0 and model.h == 0.1
     terminal = mpc.problem.terminalModel.costs.costs
     assert set(terminal.todict()) == {"object", "reset"}
-    np.testing.assert_array_equal(terminal["object"].cost.activation.weights[rotz.object_v], 100.0)
-    np.testing.assert_array_equal(terminal["reset"].cost.activation.weights[rotz.hand_v], 1e3)
-    fddp = ContactImplicitMPC(rotz, YawRate(rotz, RATE), config=MPCConfig(solver="BoxFDDP"))
+    np.testing.assert_array_equal(terminal["object"].cost.activation.weights[rotz_sphere.object_v], 100.0)
+    np.testing.assert_array_equal(terminal["reset"].cost.activation.weights[rotz_sphere.hand_v], 1e3)
+    fddp = ContactImplicitMPC(rotz_sphere, YawRate(rotz_sphere, RATE), config=MPCConfig(solver="BoxFDDP"))
     assert isinstance(fddp.solver, crocoddyl.SolverBoxFDDP)
     assert default_config(free_system := cq.load_system("free_sphere")).iterations == 2
     assert default_config(free_system, iterations=3).iterations == 3
 
 
-def test_steps_update_in_place_and_warm_start_by_shifting(rotz: cq.System) -> None:
-    mpc = ContactImplicitMPC(rotz, YawRate(rotz, RATE))
+def test_steps_update_in_place_and_warm_start_by_shifting(rotz_sphere: cq.System) -> None:
+    mpc = ContactImplicitMPC(rotz_sphere, YawRate(rotz_sphere, RATE))
     problem, solver = mpc.problem, mpc.solver
     models = [*problem.runningModels, problem.terminalModel]
     data = problem.runningDatas[0]
-    plant = CQDCPlant(rotz)
-    q, h = rotz.q0.copy(), mpc.config.h
+    plant = CQDCPlant(rotz_sphere)
+    q, h = rotz_sphere.q0.copy(), mpc.config.h
     np.testing.assert_array_equal(mpc.warm_start(0.0), 0.0)  # cold start
     previous: MPCResult | None = None
     for k in range(4):
@@ -230,12 +220,12 @@ def test_steps_update_in_place_and_warm_start_by_shifting(rotz: cq.System) -> No
         np.testing.assert_allclose(data.xnext, result.xs[1])  # the data the solver used
         for i, model in enumerate(models):
             reference = model.costs.costs["object"].cost.residual.reference
-            np.testing.assert_allclose(reference[rotz.object_q],
-                                       q[rotz.object_q] + RATE * h * (i + 1))
-            np.testing.assert_allclose(reference[rotz.hand_q], rotz.hand_reset_posture)
+            np.testing.assert_allclose(reference[rotz_sphere.object_q],
+                                       q[rotz_sphere.object_q] + RATE * h * (i + 1))
+            np.testing.assert_allclose(reference[rotz_sphere.hand_q], rotz_sphere.hand_reset_posture)
         np.testing.assert_array_equal(result.xs[0], q)
-        np.testing.assert_allclose(mpc.references[:, rotz.object_q],
-                                      q[rotz.object_q] + RATE * h * np.arange(1, 12)[:, None])
+        np.testing.assert_allclose(mpc.references[:, rotz_sphere.object_q],
+                                      q[rotz_sphere.object_q] + RATE * h * np.arange(1, 12)[:, None])
         q = plant.step(q, result.u0)
     # Between knots (a 20 Hz caller with h = 0.1 s) and after a reset.
     assert mpc.step(q, 4.5 * h).times[0] == 4.5 * h
@@ -243,15 +233,15 @@ def test_steps_update_in_place_and_warm_start_by_shifting(rotz: cq.System) -> No
     np.testing.assert_array_equal(mpc.warm_start(5 * h), 0.0)
 
 
-def test_result_is_plain_arrays_consistent_with_the_model(rotz: cq.System) -> None:
-    mpc = ContactImplicitMPC(rotz, YawRate(rotz, RATE))
-    result = mpc.step(rotz.q0, 1.0)
-    n, pairs = 10, len(rotz.pair_names)
-    assert result.xs.shape == (n + 1, rotz.nq) and result.us.shape == (n, rotz.nu)
+def test_result_is_plain_arrays_consistent_with_the_model(rotz_sphere: cq.System) -> None:
+    mpc = ContactImplicitMPC(rotz_sphere, YawRate(rotz_sphere, RATE))
+    result = mpc.step(rotz_sphere.q0, 1.0)
+    n, pairs = 10, len(rotz_sphere.pair_names)
+    assert result.xs.shape == (n + 1, rotz_sphere.nq) and result.us.shape == (n, rotz_sphere.nu)
     assert result.forces.shape == result.lambdas.shape == (n, pairs, 3)
     assert result.phi.shape == (n, pairs)
     np.testing.assert_allclose(result.times, 1.0 + 0.1 * np.arange(n + 1))
-    assert np.all(np.abs(result.us) <= rotz.u_bound + 1e-12)
+    assert np.all(np.abs(result.us) <= rotz_sphere.u_bound + 1e-12)
     # The plan is a rollout of the model from the measured q.
     model = mpc.problem.runningModels[0]
     data = model.createData()
@@ -262,29 +252,29 @@ def test_result_is_plain_arrays_consistent_with_the_model(rotz: cq.System) -> No
     np.testing.assert_allclose(result.forces[0], [c.force for c in data.contacts], atol=1e-9)
     np.testing.assert_allclose(result.interpolator.q(result.times[3]), result.xs[3])
     saved = result.to_dict()
-    assert isinstance(saved["xs"], np.ndarray) and saved["pair_names"] == list(rotz.pair_names)
+    assert isinstance(saved["xs"], np.ndarray) and saved["pair_names"] == list(rotz_sphere.pair_names)
     with pytest.raises(ValueError):
-        mpc.step(rotz.q0[:-1], 0.0)
+        mpc.step(rotz_sphere.q0[:-1], 0.0)
 
 
-def test_plant_is_the_stiff_model(rotz: cq.System) -> None:
-    plant = CQDCPlant(rotz)
+def test_plant_is_the_stiff_model(rotz_sphere: cq.System) -> None:
+    plant = CQDCPlant(rotz_sphere)
     assert plant.kappa == 1e4 and plant.h == 0.1
-    u = np.full(rotz.nu, -0.01)  # open the fingers: away from the sphere
-    q = plant.step(rotz.q0, u)
-    np.testing.assert_allclose(q[rotz.hand_q], rotz.q0[rotz.hand_q] + u, atol=1e-4)
+    u = np.full(rotz_sphere.nu, -0.01)  # open the fingers: away from the sphere
+    q = plant.step(rotz_sphere.q0, u)
+    np.testing.assert_allclose(q[rotz_sphere.hand_q], rotz_sphere.q0[rotz_sphere.hand_q] + u, atol=1e-4)
     # Less force at a distance than in the planner's model.
-    smooth = CQDCPlant(rotz, kappa=100.0).step(rotz.q0, u)
-    deviation = [np.abs(x[rotz.hand_q] - rotz.q0[rotz.hand_q] - u).max() for x in (q, smooth)]
+    smooth = CQDCPlant(rotz_sphere, kappa=100.0).step(rotz_sphere.q0, u)
+    deviation = [np.abs(x[rotz_sphere.hand_q] - rotz_sphere.q0[rotz_sphere.hand_q] - u).max() for x in (q, smooth)]
     assert deviation[0] < 0.1 * deviation[1]
     assert plant.phi.shape == (4,) and plant.forces.shape == (4, 3)
     assert plant.barrier_status == "converged"
-    fine = CQDCPlant(rotz, substeps=10)
+    fine = CQDCPlant(rotz_sphere, substeps=10)
     assert fine.h == 0.1 and fine.model.h == pytest.approx(0.01)
-    np.testing.assert_allclose(fine.step(rotz.q0, u)[rotz.hand_q], q[rotz.hand_q], atol=1e-4)
+    np.testing.assert_allclose(fine.step(rotz_sphere.q0, u)[rotz_sphere.hand_q], q[rotz_sphere.hand_q], atol=1e-4)
     np.testing.assert_array_equal(fine.phi, plant.phi)  # at the start of the step
     with pytest.raises(ValueError):
-        CQDCPlant(rotz, substeps=0)
+        CQDCPlant(rotz_sphere, substeps=0)
 
 
 def test_contact_events_count_makes_and_breaks() -> None:
@@ -294,26 +284,26 @@ def test_contact_events_count_makes_and_breaks() -> None:
     np.testing.assert_array_equal(breaks, [1, 1])
 
 
-def test_pair_labels_name_the_fingers(free: cq.System) -> None:
-    assert pair_labels(free.pair_names) == ["index", "middle", "ring", "thumb", "table_0"]
+def test_pair_labels_name_the_fingers(free_sphere: cq.System) -> None:
+    assert pair_labels(free_sphere.pair_names) == ["index", "middle", "ring", "thumb", "table_0"]
 
 
-def test_object_yaw_of_the_free_object_accumulates(free: cq.System) -> None:
-    qs = np.tile(free.q0, (9, 1))
+def test_object_yaw_of_the_free_object_accumulates(free_sphere: cq.System) -> None:
+    qs = np.tile(free_sphere.q0, (9, 1))
     for k in range(9):  # a full turn and a quarter, in steps of 0.25 pi
-        qs[k, 3:7] = turned(free, free.q0, 0.25 * np.pi * k)
-    np.testing.assert_allclose(object_yaw(free, qs), 0.25 * np.pi * np.arange(9), atol=1e-12)
+        qs[k, 3:7] = turned(free_sphere, free_sphere.q0, 0.25 * np.pi * k)
+    np.testing.assert_allclose(object_yaw(free_sphere, qs), 0.25 * np.pi * np.arange(9), atol=1e-12)
 
 
 @pytest.mark.parametrize(("rate", "warm_start"),
                          [(RATE, "shift"), (-RATE, "shift"), (RATE, "rollout")])
 def test_short_rotation_in_the_cqdc_plant_goes_the_commanded_way(
-        rotz: cq.System, rate: float, warm_start: WarmStart) -> None:
-    mpc = ContactImplicitMPC(rotz, YawRate(rotz, rate), config=MPCConfig(warm_start=warm_start))
-    log = run_closed_loop(mpc, CQDCPlant(rotz), 30)
-    yaw = object_yaw(rotz, log.q)
+        rotz_sphere: cq.System, rate: float, warm_start: WarmStart) -> None:
+    mpc = ContactImplicitMPC(rotz_sphere, YawRate(rotz_sphere, rate), config=MPCConfig(warm_start=warm_start))
+    log = run_closed_loop(mpc, CQDCPlant(rotz_sphere), 30)
+    yaw = object_yaw(rotz_sphere, log.q)
     assert np.sign(rate) * (yaw[-1] - yaw[0]) > 0.3  # 0.1 rad/s over 3 s
-    assert np.all(np.isfinite(log.cost)) and log.q.shape == (31, rotz.nq)
+    assert np.all(np.isfinite(log.cost)) and log.q.shape == (31, rotz_sphere.nq)
     assert set(log.to_dict()) >= {"q", "u", "phi", "forces", "cost", "solve_time"}
 
 

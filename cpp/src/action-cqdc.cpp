@@ -63,15 +63,6 @@ ActionModelCQDC::ActionModelCQDC(std::shared_ptr<QuasiDynamicSystem> system,
   set_h(h);
   set_kappa(kappa);
   const pinocchio::Model& model = *system_->get_model();
-  joint_dofs_.resize(static_cast<std::size_t>(model.njoints));
-  for (pinocchio::JointIndex j = 1;
-       j < static_cast<pinocchio::JointIndex>(model.njoints); ++j) {
-    for (const pinocchio::JointIndex s : model.supports[j]) {
-      if (s == 0) continue;
-      for (int k = 0; k < model.joints[s].nv(); ++k)
-        joint_dofs_[j].push_back(model.joints[s].idx_v() + k);
-    }
-  }
   contact_joints_.assign(static_cast<std::size_t>(model.njoints), 0);
   for (const ContactPair& p : system_->get_pairs()) {
     contact_joints_[p.sphere_joint] = 1;

@@ -99,7 +99,6 @@ class ActionModelCQDC : public crocoddyl::ActionModelAbstract {
   BarrierSolver solver_;
   MatrixXd Q_;
   Eigen::LLT<MatrixXd> Q_llt_;
-  std::vector<std::vector<int>> joint_dofs_;  //!< dofs supporting each joint
   std::vector<char> contact_joints_;          //!< joints carrying a contact
 };
 
