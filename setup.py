@@ -11,6 +11,7 @@ from __future__ import annotations
 import os
 import sys
 import sysconfig
+import tomllib
 from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
 
@@ -18,14 +19,14 @@ from setuptools import Extension, find_packages, setup
 from setuptools.command.build_ext import build_ext
 
 ROOT = Path(__file__).resolve().parent
-STACK = [
-    "cmeel-boost==1.90.0",
-    "cmeel-eigen==3.4.1",
-    "eigenpy==3.13.0",
-    "coal==3.0.3",
-    "pin==4.1.0",
-    "crocoddyl==3.2.1",
-]
+# The ABI-coupled stack is pinned once, in pyproject.toml's build requirements
+# (the build needs it before this file runs); the same pins are required at run time.
+_ABI_STACK = ("cmeel-boost", "cmeel-eigen", "eigenpy", "coal", "pin", "crocoddyl")
+with open(ROOT / "pyproject.toml", "rb") as _file:
+    _BUILD_REQUIRES = tomllib.load(_file)["build-system"]["requires"]
+STACK = [req for req in _BUILD_REQUIRES if req.split("==")[0] in _ABI_STACK]
+if len(STACK) != len(_ABI_STACK):
+    raise RuntimeError(f"pyproject.toml must pin each of {_ABI_STACK} exactly, found {STACK}")
 
 
 def cmeel_prefix() -> Path:
@@ -127,7 +128,7 @@ setup(
     description="Contact-implicit MPC for dexterous in-hand manipulation: the CQDC "
     "model as a C++ Crocoddyl action model",
     license="BSD-3-Clause",
-    python_requires=">=3.10",
+    python_requires=">=3.11",
     # urdf/ ships inside the package as crocoddyl_cqdc/urdf.
     packages=[*find_packages(include=["crocoddyl_cqdc", "crocoddyl_cqdc.*"]), "crocoddyl_cqdc.urdf"],
     package_dir={"crocoddyl_cqdc.urdf": "urdf"},
@@ -140,9 +141,12 @@ setup(
         "example-robot-data==5.0.0",
         "matplotlib>=3.8",
         "meshcat==0.3.2",
+        "pybullet==3.2.7",
         "tqdm>=4.66",
     ],
     extras_require={
         "test": ["pytest>=8", "clarabel>=0.9", "scipy>=1.11"],
+        "ray": ["ray>=2.9"],
+        "mujoco": ["mujoco>=3.1"],
     },
 )

@@ -26,10 +26,10 @@ import crocoddyl
 import numpy as np
 
 import crocoddyl_cqdc as cq
-from crocoddyl_cqdc.closed_loop import object_yaw
-from crocoddyl_cqdc.mpc import ContactImplicitMPC, MPCResult, default_config
-from crocoddyl_cqdc.plant import CQDCPlant
-from crocoddyl_cqdc.references import YawRate
+from crocoddyl_cqdc.metrics import object_yaw
+from crocoddyl_cqdc.planning import ContactImplicitMPC, MPCResult, default_config
+from crocoddyl_cqdc.sim import CQDCPlant
+from crocoddyl_cqdc.planning import YawRate
 
 SYSTEMS = ("rotz_sphere", "free_sphere")
 THREADS = (1, 2)

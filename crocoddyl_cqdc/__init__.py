@@ -4,6 +4,11 @@ The convex quasi-dynamic differentiable contact (CQDC) model is a C++
 Crocoddyl action model (`ActionModelCQDC`), usable in
 `crocoddyl.ShootingProblem` and `crocoddyl.SolverBoxDDP` with no Python in the
 loop; `ContactImplicitMPC` is the paper's reference generator built on it.
+
+Subpackages, in the order data flows: `systems` (the hand, the scenes),
+`planning` (MPC, references, interpolation), `control` (the low-level
+controllers), `sim` (plants), `loop` (closed loops), `metrics`, `viz`
+(Meshcat), `experiments`, `cli`.
 """
 
 # pinocchio and crocoddyl register the Boost.Python types the extension uses.
@@ -18,11 +23,17 @@ from ._core import (
     ResidualModelConfiguration,
     StateConfiguration,
 )
-from .closed_loop import ClosedLoopLog, run_closed_loop
-from .interpolation import ReferenceInterpolator
-from .mpc import ContactImplicitMPC, MPCConfig, MPCResult, default_config
-from .plant import CQDCPlant
-from .references import GoalPose, YawRate, valve_reset_reference
+from .loop import ClosedLoopLog, run_closed_loop
+from .planning import (
+    ContactImplicitMPC,
+    GoalPose,
+    MPCConfig,
+    MPCResult,
+    ReferenceInterpolator,
+    YawRate,
+    default_config,
+)
+from .sim import CQDCPlant, Observation
 from .systems import SYSTEM_NAMES, System, load_system
 
 __all__ = [
@@ -35,6 +46,7 @@ __all__ = [
     "GoalPose",
     "MPCConfig",
     "MPCResult",
+    "Observation",
     "QuasiDynamicSystem",
     "ReferenceInterpolator",
     "ResidualModelConfiguration",
@@ -45,5 +57,4 @@ __all__ = [
     "default_config",
     "load_system",
     "run_closed_loop",
-    "valve_reset_reference",
 ]

@@ -1,5 +1,9 @@
 """Metrics of a closed-loop rotation run (the paper's Sec. IV figures).
 
+The object's yaw about the vertical (`object_yaw`), contact events per
+contact pair (`contact_events`; the paper's Fig. 6 calls ``phi < 3 mm``
+contact, `CONTACT_THRESHOLD`).
+
 `summary` gives the rotation, the contact events per pair (``phi < 3 mm``,
 and force above 0.1 N: the model's relaxed friction cone lets a fingertip
 sliding past the object push it from a few millimetres away), how much of the
@@ -9,17 +13,68 @@ how far a free object wandered.
 
 from __future__ import annotations
 
-import numpy as np
+from itertools import pairwise
+from typing import Protocol
 
-from .closed_loop import CONTACT_THRESHOLD, ClosedLoopLog, contact_events, object_yaw, pair_labels
-from .references import FINGERS, up_axis
+import numpy as np
+import pinocchio as pin
+
 from .systems import System
+from .systems.allegro import FINGERS, FINGERTIP_GEOMETRIES
+
+CONTACT_THRESHOLD = 3e-3
+"""A pair is in contact when its signed distance is below this [m] (paper, Fig. 6)."""
+
+
+class RunLog(Protocol):
+    """What the metrics read of a run: times, configurations, distances, forces."""
+
+    times: np.ndarray
+    q: np.ndarray
+    phi: np.ndarray
+    forces: np.ndarray
+    solve_time: np.ndarray
+    pair_names: tuple[str, ...]
+
+
+def object_yaw(system: System, qs: np.ndarray) -> np.ndarray:
+    """The object's accumulated rotation about the world's vertical [rad], per row of ``qs``.
+
+    RotZ: the hinge angle. Free: the sum of the vertical components of the
+    rotation vectors between successive orientations (unwrapped yaw).
+    """
+    qs = np.atleast_2d(qs)
+    if not system.free_object:
+        return qs[:, system.object_q[0]].copy()
+    up = system.up
+    rotations = [pin.Quaternion(q[system.object_q[3:]]).normalized().toRotationMatrix() for q in qs]
+    increments = [pin.log3(r1 @ r0.T) @ up for r0, r1 in pairwise(rotations)]
+    return np.concatenate([[0.0], np.cumsum(increments)])
+
+
+def pair_labels(pair_names: tuple[str, ...] | list[str]) -> list[str]:
+    """A short label per contact pair: the finger for a fingertip pair, else the
+    other geometry (``"object/other"`` names, as in ``system.pair_names``)."""
+    fingers = dict(zip(FINGERTIP_GEOMETRIES, FINGERS, strict=True))
+    return [fingers.get(other, other) for other in (name.split("/")[-1] for name in pair_names)]
+
+
+def contact_events(contact: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Makes and breaks of contact per pair over a run.
+
+    ``contact`` is a boolean (steps, n_pairs) array, for example
+    ``log.phi < CONTACT_THRESHOLD``. A make is a step from False to True, a
+    break the converse. Returns (makes, breaks), one count per pair.
+    """
+    change = np.diff(np.asarray(contact, dtype=int), axis=0)
+    return (change == 1).sum(axis=0), (change == -1).sum(axis=0)
+
 
 FORCE_THRESHOLD = 0.1
 """A second notion of contact: a pair pushing with more than this [N]."""
 
 
-def summary(system: System, log: ClosedLoopLog) -> dict[str, object]:
+def summary(system: System, log: RunLog) -> dict[str, object]:
     """Rotation, contact events per pair, and how much turning happened at a distance."""
     yaw = object_yaw(system, log.q)
     duration = log.times[-1] - log.times[0]
@@ -45,9 +100,9 @@ def summary(system: System, log: ClosedLoopLog) -> dict[str, object]:
     }
 
 
-def drift(system: System, log: ClosedLoopLog) -> dict[str, float]:
+def drift(system: System, log: RunLog) -> dict[str, float]:
     """How far the free object moved from its start: horizontally (y, z) and up (-x)."""
     offset = log.q[:, :3] - system.q0[:3]
     return {"max_horizontal_m": float(np.max(np.linalg.norm(offset[:, 1:], axis=1))),
-            "max_up_m": float(np.max(offset @ up_axis(system))),
+            "max_up_m": float(np.max(offset @ system.up)),
             "final_horizontal_m": float(np.linalg.norm(offset[-1, 1:]))}

@@ -29,15 +29,10 @@ import numpy as np
 from tqdm import tqdm
 
 import crocoddyl_cqdc as cq
-from crocoddyl_cqdc.closed_loop import (
-    CONTACT_THRESHOLD,
-    contact_events,
-    object_yaw,
-    run_closed_loop,
-)
-from crocoddyl_cqdc.mpc import ContactImplicitMPC, MPCResult, default_config
-from crocoddyl_cqdc.plant import PLANT_KAPPA, CQDCPlant
-from crocoddyl_cqdc.references import YawRate
+from crocoddyl_cqdc.loop import run_closed_loop
+from crocoddyl_cqdc.metrics import CONTACT_THRESHOLD, contact_events, object_yaw
+from crocoddyl_cqdc.planning import ContactImplicitMPC, MPCResult, YawRate, default_config
+from crocoddyl_cqdc.sim import PLANT_KAPPA, CQDCPlant
 
 KAPPAS = (10.0, 100.0, 500.0, 1000.0, 10000.0)
 RATE = 0.79

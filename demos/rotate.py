@@ -24,7 +24,7 @@ from tqdm import tqdm
 
 import crocoddyl_cqdc as cq
 from crocoddyl_cqdc.metrics import drift, summary
-from crocoddyl_cqdc.replay import write_replay
+from crocoddyl_cqdc.viz import write_replay
 
 
 def main() -> None:

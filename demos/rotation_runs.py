@@ -33,17 +33,11 @@ import pinocchio as pin
 from tqdm import tqdm
 
 import crocoddyl_cqdc as cq
-from crocoddyl_cqdc.closed_loop import (
-    CONTACT_THRESHOLD,
-    ClosedLoopLog,
-    object_yaw,
-    pair_labels,
-    run_closed_loop,
-)
-from crocoddyl_cqdc.metrics import drift, summary
-from crocoddyl_cqdc.mpc import ContactImplicitMPC
-from crocoddyl_cqdc.plant import PLANT_KAPPA, CQDCPlant
-from crocoddyl_cqdc.references import FINGERS, GoalPose, Reference, YawRate, up_axis
+from crocoddyl_cqdc.loop import ClosedLoopLog, run_closed_loop
+from crocoddyl_cqdc.metrics import CONTACT_THRESHOLD, drift, object_yaw, pair_labels, summary
+from crocoddyl_cqdc.planning import ContactImplicitMPC, GoalPose, Reference, YawRate
+from crocoddyl_cqdc.sim import PLANT_KAPPA, CQDCPlant
+from crocoddyl_cqdc.systems.allegro import FINGERS
 
 RATE = 0.79
 
@@ -78,7 +72,7 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("--steps", type=int, default=200)
     parser.add_argument("--substeps", type=int, default=1,
-                        help="plant substeps per MPC step (see crocoddyl_cqdc.plant)")
+                        help="plant substeps per MPC step (see crocoddyl_cqdc.sim.cqdc)")
     parser.add_argument("--out", type=Path, default=Path(__file__).with_name("results"))
     args = parser.parse_args()
     args.out.mkdir(parents=True, exist_ok=True)
@@ -96,7 +90,7 @@ def main() -> None:
     log = run(free, YawRate(free, RATE), args.steps, "free_sphere yaw rate", args.substeps)
     report["free_sphere +0.79 rad/s"] = summary(free, log) | drift(free, log)
     rotation = pin.Quaternion(free.q0[3:7]).toRotationMatrix()
-    turned = pin.Quaternion(pin.exp3(np.pi / 2 * up_axis(free)) @ rotation).coeffs()
+    turned = pin.Quaternion(pin.exp3(np.pi / 2 * free.up) @ rotation).coeffs()
     goal = GoalPose(free, free.q0[:3], turned)
     log = run(free, goal, args.steps, "free_sphere goal", args.substeps)
     error = np.array([goal.angle_to_goal(q) for q in log.q])

@@ -8,7 +8,7 @@ import pytest
 from conftest import make_model
 
 import crocoddyl_cqdc as cq
-from crocoddyl_cqdc.scenes import build_scene
+from crocoddyl_cqdc.systems import build_scene
 
 
 @pytest.fixture(scope="module")

@@ -10,7 +10,7 @@ from conftest import make_model
 from test_model_derivatives import random_point
 
 import crocoddyl_cqdc as cq
-from crocoddyl_cqdc.scenes import build_scene
+from crocoddyl_cqdc.systems import build_scene
 
 
 def no_cost_model(system: cq.QuasiDynamicSystem, kappa: float = 100.0) -> cq.ActionModelCQDC:

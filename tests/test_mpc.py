@@ -12,16 +12,10 @@ import pinocchio as pin
 import pytest
 
 import crocoddyl_cqdc as cq
-from crocoddyl_cqdc.closed_loop import (
-    CONTACT_THRESHOLD,
-    ClosedLoopLog,
-    contact_events,
-    object_yaw,
-    pair_labels,
-    run_closed_loop,
-)
-from crocoddyl_cqdc.interpolation import Kind, ReferenceInterpolator
-from crocoddyl_cqdc.mpc import (
+from crocoddyl_cqdc.loop import ClosedLoopLog, run_closed_loop
+from crocoddyl_cqdc.metrics import CONTACT_THRESHOLD, contact_events, object_yaw, pair_labels
+from crocoddyl_cqdc.planning.interpolation import Method, ReferenceInterpolator
+from crocoddyl_cqdc.planning.mpc import (
     ContactImplicitMPC,
     MPCConfig,
     MPCResult,
@@ -29,17 +23,14 @@ from crocoddyl_cqdc.mpc import (
     default_config,
     reset_weight_schedule,
 )
-from crocoddyl_cqdc.plant import CQDCPlant
-from crocoddyl_cqdc.references import (
-    VALVE_POSTURES,
+from crocoddyl_cqdc.planning.references import (
     ConstantPosture,
     GoalPose,
     YawRate,
-    finger_posture,
-    up_axis,
-    valve_reset_reference,
+    default_hand_reference,
 )
-from crocoddyl_cqdc.scenes import START_POSTURE
+from crocoddyl_cqdc.sim import CQDCPlant
+from crocoddyl_cqdc.systems.allegro import START_POSTURE, VALVE_RESET_POSTURES
 
 RATE = 0.79  # commanded yaw rate [rad/s]
 
@@ -52,7 +43,7 @@ def valve() -> cq.System:
 def turned(system: cq.System, q: np.ndarray, angle: float) -> np.ndarray:
     """The quaternion (xyzw) of the free object in ``q`` turned by ``angle`` about the vertical."""
     rotation = pin.Quaternion(q[system.object_q[3:]]).toRotationMatrix()
-    return pin.Quaternion(pin.exp3(angle * up_axis(system)) @ rotation).coeffs()
+    return pin.Quaternion(pin.exp3(angle * system.up) @ rotation).coeffs()
 
 
 # --- references --------------------------------------------------------------------------------
@@ -90,13 +81,13 @@ def test_goal_pose_bounded_rate_follows_the_geodesic(free_sphere: cq.System) -> 
 
 
 def test_finger_posture_matches_the_scene_order(rotz_sphere: cq.System) -> None:
-    np.testing.assert_array_equal(finger_posture(rotz_sphere, START_POSTURE), rotz_sphere.hand_start_posture)
+    np.testing.assert_array_equal(rotz_sphere.posture(START_POSTURE), rotz_sphere.hand_start_posture)
 
 
 def test_valve_reset_reference_alternates_fingers_with_phases(valve: cq.System) -> None:
     h = 0.1
-    reference = valve_reset_reference(valve, h)
-    low, high = (finger_posture(valve, p) for p in VALVE_POSTURES)
+    reference = default_hand_reference(valve, h)
+    low, high = (valve.posture(p) for p in VALVE_RESET_POSTURES)
     times = h * np.arange(100)  # one period
     refs = reference(valve.q0, times)
     blend = (refs - low) / np.where(high != low, high - low, 1.0)
@@ -123,23 +114,23 @@ def test_reset_weight_schedule() -> None:
 # --- interpolation -----------------------------------------------------------------------------
 
 
-@pytest.mark.parametrize("kind", ["linear", "cubic"])
-def test_interpolator_reproduces_the_knots(free_sphere: cq.System, kind: Kind) -> None:
+@pytest.mark.parametrize("method", ["linear", "cubic"])
+def test_interpolator_reproduces_the_knots(free_sphere: cq.System, method: Method) -> None:
     rng = np.random.default_rng(3)
     n, h, t0 = 10, 0.1, 4.2
     times = t0 + h * np.arange(n + 1)
     xs = np.array([pin.randomConfiguration(free_sphere.model, -np.ones(free_sphere.nq), np.ones(free_sphere.nq))
                    for _ in range(n + 1)])
     forces = rng.normal(size=(n, 5, 3))
-    interp = ReferenceInterpolator(free_sphere.model, free_sphere.hand_q, times, xs, forces, kind)
+    interp = ReferenceInterpolator(free_sphere.model, free_sphere.hand_q, times, xs, forces, method)
     for i, t in enumerate(times):
         np.testing.assert_allclose(interp.q(t), xs[i], atol=1e-12)
-        np.testing.assert_allclose(interp.hand_q(t), xs[i, free_sphere.hand_q], atol=1e-12)
+        np.testing.assert_allclose(interp.joint_positions(t), xs[i, free_sphere.hand_q], atol=1e-12)
         np.testing.assert_allclose(interp.forces(t), forces[max(i - 1, 0)], atol=1e-12)
     # Velocities are the derivative of positions; positions are clamped outside the plan.
     t, dt = t0 + 0.537, 1e-6
-    np.testing.assert_allclose(interp.hand_v(t),
-                               (interp.hand_q(t + dt) - interp.hand_q(t - dt)) / (2 * dt),
+    np.testing.assert_allclose(interp.joint_velocities(t),
+                               (interp.joint_positions(t + dt) - interp.joint_positions(t - dt)) / (2 * dt),
                                atol=1e-5)
     np.testing.assert_allclose(interp.q(t0 - 1.0), xs[0])
     np.testing.assert_allclose(interp.q(times[-1] + 1.0), xs[-1])
@@ -154,10 +145,10 @@ def test_cubic_interpolator_has_continuous_velocities(rotz_sphere: cq.System) ->
     xs = rng.normal(size=(6, rotz_sphere.nq))
     interp = ReferenceInterpolator(rotz_sphere.model, rotz_sphere.hand_q, times, xs, np.zeros((5, 4, 3)))
     for t in times[1:-1]:
-        np.testing.assert_allclose(interp.hand_v(t - 1e-9), interp.hand_v(t + 1e-9), atol=1e-4)
+        np.testing.assert_allclose(interp.joint_velocities(t - 1e-9), interp.joint_velocities(t + 1e-9), atol=1e-4)
     linear = ReferenceInterpolator(rotz_sphere.model, rotz_sphere.hand_q, times, xs, np.zeros((5, 4, 3)),
                                    "linear")
-    np.testing.assert_allclose(linear.hand_v(0.15), (xs[2, rotz_sphere.hand_q] - xs[1, rotz_sphere.hand_q]) / 0.1)
+    np.testing.assert_allclose(linear.joint_velocities(0.15), (xs[2, rotz_sphere.hand_q] - xs[1, rotz_sphere.hand_q]) / 0.1)
     with pytest.raises(ValueError):
         ReferenceInterpolator(rotz_sphere.model, rotz_sphere.hand_q, times, xs, np.zeros((5, 4, 3)),
                               "spline")  # type: ignore[arg-type]
@@ -201,15 +192,15 @@ def test_steps_update_in_place_and_warm_start_by_shifting(rotz_sphere: cq.System
     data = problem.runningDatas[0]
     plant = CQDCPlant(rotz_sphere)
     q, h = rotz_sphere.q0.copy(), mpc.config.h
-    np.testing.assert_array_equal(mpc.warm_start(0.0), 0.0)  # cold start
+    np.testing.assert_array_equal(mpc.shifted_inputs(0.0), 0.0)  # cold start
     previous: MPCResult | None = None
     for k in range(4):
         t = k * h
         if previous is not None:
-            shifted = mpc.warm_start(t)
+            shifted = mpc.shifted_inputs(t)
             np.testing.assert_array_equal(shifted[:-1], previous.us[1:])
             np.testing.assert_array_equal(shifted[-1], 0.0)
-            np.testing.assert_allclose(mpc.warm_start(t - 0.5 * h)[:-1],
+            np.testing.assert_allclose(mpc.shifted_inputs(t - 0.5 * h)[:-1],
                                        0.5 * (previous.us[:-1] + previous.us[1:]), atol=1e-12)
         result = previous = mpc.step(q, t)
         # Same problem, solver, models and data; references and x0 written into them.
@@ -230,7 +221,7 @@ def test_steps_update_in_place_and_warm_start_by_shifting(rotz_sphere: cq.System
     # Between knots (a 20 Hz caller with h = 0.1 s) and after a reset.
     assert mpc.step(q, 4.5 * h).times[0] == 4.5 * h
     mpc.reset()
-    np.testing.assert_array_equal(mpc.warm_start(5 * h), 0.0)
+    np.testing.assert_array_equal(mpc.shifted_inputs(5 * h), 0.0)
 
 
 def test_result_is_plain_arrays_consistent_with_the_model(rotz_sphere: cq.System) -> None:

@@ -19,8 +19,8 @@ import pytest
 import umsgpack
 
 import crocoddyl_cqdc as cq
-from crocoddyl_cqdc import replay
-from crocoddyl_cqdc.replay import write_replay
+from crocoddyl_cqdc.viz import replay
+from crocoddyl_cqdc.viz import write_replay
 
 STEPS = 7
 VISUALS = f"/meshcat/{replay.ROOT}/visuals"

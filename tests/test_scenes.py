@@ -6,7 +6,7 @@ import numpy as np
 import pinocchio as pin
 import pytest
 
-from crocoddyl_cqdc.scenes import SCENE_NAMES, Scene, build_scene
+from crocoddyl_cqdc.systems import SYSTEM_NAMES, Scene, allegro, build_scene
 
 FINGERTIPS = ("link_3.0_tip_0", "link_7.0_tip_0", "link_11.0_tip_0", "link_15.0_tip_0")
 HAND_JOINTS = tuple(f"joint_{i}.0" for i in (0, 1, 2, 3, 12, 13, 14, 15, 4, 5, 6, 7, 8, 9, 10, 11))
@@ -15,11 +15,11 @@ NEAR = 2e-2
 
 
 @pytest.fixture(scope="module")
-def allegro() -> pin.RobotWrapper:
+def allegro_robot() -> pin.RobotWrapper:
     return example_robot_data.load("allegro_right_hand")
 
 
-@pytest.fixture(scope="module", params=SCENE_NAMES)
+@pytest.fixture(scope="module", params=SYSTEM_NAMES)
 def scene(request: pytest.FixtureRequest) -> Scene:
     return build_scene(request.param)
 
@@ -74,7 +74,7 @@ def test_dimensions(scene: Scene) -> None:
     assert scene.kind == ("Free" if scene.name.startswith("free") else "RotZ")
 
 
-def test_object_joint_first_then_hand(scene: Scene, allegro: pin.RobotWrapper) -> None:
+def test_object_joint_first_then_hand(scene: Scene, allegro_robot: pin.RobotWrapper) -> None:
     model = scene.model
     assert model.njoints == 18
     assert model.names[1] == scene.object_joint
@@ -83,17 +83,17 @@ def test_object_joint_first_then_hand(scene: Scene, allegro: pin.RobotWrapper) -
     assert tuple(model.names[2:]) == HAND_JOINTS
     # The world frame is the hand base: hand joints are placed as in the ERD model.
     for name in HAND_JOINTS:
-        hand_id = allegro.model.getJointId(name)
+        hand_id = allegro_robot.model.getJointId(name)
         scene_id = model.getJointId(name)
-        parent = allegro.model.names[allegro.model.parents[hand_id]]
+        parent = allegro_robot.model.names[allegro_robot.model.parents[hand_id]]
         assert model.names[model.parents[scene_id]] == parent
-        assert model.jointPlacements[scene_id].isApprox(allegro.model.jointPlacements[hand_id])
+        assert model.jointPlacements[scene_id].isApprox(allegro_robot.model.jointPlacements[hand_id])
 
 
-def test_hand_collision_geometries_kept(scene: Scene, allegro: pin.RobotWrapper) -> None:
+def test_hand_collision_geometries_kept(scene: Scene, allegro_robot: pin.RobotWrapper) -> None:
     names = {geometry.name for geometry in scene.collision_model.geometryObjects}
-    assert {geometry.name for geometry in allegro.collision_model.geometryObjects} <= names
-    assert scene.fingertip_geometries == FINGERTIPS
+    assert {geometry.name for geometry in allegro_robot.collision_model.geometryObjects} <= names
+    assert allegro.FINGERTIP_GEOMETRIES == FINGERTIPS
     for name in FINGERTIPS:
         tip = scene.collision_model.geometryObjects[scene.collision_model.getGeometryId(name)]
         assert isinstance(tip.geometry, coal.Sphere)
@@ -148,7 +148,7 @@ def test_postures_in_pinocchio_order(scene: Scene) -> None:
         -0.1, 1, 1, 1,
         0.6, 1.9, 1, 1,
     ]  # fmt: skip
-    assert scene.finger_joint_names == {
+    assert allegro.FINGER_JOINT_NAMES == {
         "index": ("joint_0.0", "joint_1.0", "joint_2.0", "joint_3.0"),
         "middle": ("joint_4.0", "joint_5.0", "joint_6.0", "joint_7.0"),
         "ring": ("joint_8.0", "joint_9.0", "joint_10.0", "joint_11.0"),
@@ -225,4 +225,4 @@ def test_free_sphere_rests_on_table(free_sphere: Scene) -> None:
 def test_unknown_scene_raises() -> None:
     with pytest.raises(ValueError, match="rotz_banana") as error:
         build_scene("rotz_banana")
-    assert all(name in str(error.value) for name in SCENE_NAMES)
+    assert all(name in str(error.value) for name in SYSTEM_NAMES)

@@ -44,7 +44,7 @@ import zmq
 from meshcat.animation import Animation, AnimationFrameVisualizer
 from pinocchio.visualize import MeshcatVisualizer
 
-from .systems import System
+from ..systems import System
 
 ROOT = "replay"
 """Name of the Meshcat node that holds the replayed scene."""

@@ -17,8 +17,8 @@ from __future__ import annotations
 import crocoddyl
 import numpy as np
 
-from ._core import ActionModelCQDC
-from .systems import System
+from .._core import ActionModelCQDC
+from ..systems import System
 
 PLANT_KAPPA = 1e4
 

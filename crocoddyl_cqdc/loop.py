@@ -1,29 +1,19 @@
-"""Closed-loop runs of the MPC on a plant, and the metrics of the paper's figures.
+"""Closed-loop runs of the MPC on a plant.
 
 `run_closed_loop` calls ``mpc.step(q, t)`` on the plant's measured
 configuration every ``h`` and applies the first planned input; the log holds
-plain arrays. The metrics: object yaw about the vertical (`object_yaw`),
-contact events per contact pair (`contact_events`; the paper's Fig. 6 calls
-``phi < 3 mm`` contact, `CONTACT_THRESHOLD`).
+plain arrays (`crocoddyl_cqdc.metrics` turns them into the paper's metrics).
 """
 
 from __future__ import annotations
 
 from collections.abc import Callable
 from dataclasses import dataclass
-from itertools import pairwise
 
 import numpy as np
-import pinocchio as pin
 
-from .mpc import ContactImplicitMPC, MPCResult
-from .plant import CQDCPlant
-from .references import FINGERS, up_axis
-from .scenes import FINGERTIP_GEOMETRIES
-from .systems import System
-
-CONTACT_THRESHOLD = 3e-3
-"""A pair is in contact when its signed distance is below this [m] (paper, Fig. 6)."""
+from .planning import ContactImplicitMPC, MPCResult
+from .sim import CQDCPlant
 
 
 @dataclass(frozen=True)
@@ -91,36 +81,3 @@ def run_closed_loop(mpc: ContactImplicitMPC, plant: CQDCPlant, steps: int,
         times=t0 + h * np.arange(steps + 1), q=qs, u=us, phi=phi, forces=forces, points=points,
         cost=cost, solve_time=solve_time, pair_names=plant.pair_names,
     )
-
-
-def object_yaw(system: System, qs: np.ndarray) -> np.ndarray:
-    """The object's accumulated rotation about the world's vertical [rad], per row of ``qs``.
-
-    RotZ: the hinge angle. Free: the sum of the vertical components of the
-    rotation vectors between successive orientations (unwrapped yaw).
-    """
-    qs = np.atleast_2d(qs)
-    if system.kind == "RotZ":
-        return qs[:, system.object_q[0]].copy()
-    up = up_axis(system)
-    rotations = [pin.Quaternion(q[system.object_q[3:]]).normalized().toRotationMatrix() for q in qs]
-    increments = [pin.log3(r1 @ r0.T) @ up for r0, r1 in pairwise(rotations)]
-    return np.concatenate([[0.0], np.cumsum(increments)])
-
-
-def pair_labels(pair_names: tuple[str, ...] | list[str]) -> list[str]:
-    """A short label per contact pair: the finger for a fingertip pair, else the
-    other geometry (``"object/other"`` names, as in ``system.pair_names``)."""
-    fingers = dict(zip(FINGERTIP_GEOMETRIES, FINGERS, strict=True))
-    return [fingers.get(other, other) for other in (name.split("/")[-1] for name in pair_names)]
-
-
-def contact_events(contact: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """Makes and breaks of contact per pair over a run.
-
-    ``contact`` is a boolean (steps, n_pairs) array, for example
-    ``log.phi < CONTACT_THRESHOLD``. A make is a step from False to True, a
-    break the converse. Returns (makes, breaks), one count per pair.
-    """
-    change = np.diff(np.asarray(contact, dtype=int), axis=0)
-    return (change == 1).sum(axis=0), (change == -1).sum(axis=0)

@@ -10,7 +10,7 @@ force of the first step is held.
 
 - ``q(t)``: the full configuration; the object moves along the geodesic
   between knots (Pinocchio's ``interpolate``, so a quaternion stays unit);
-- ``hand_q(t)``, ``hand_v(t)``: the hand joint positions and velocities,
+- ``joint_positions(t)``, ``joint_velocities(t)``: the hand joint positions and velocities,
   either ``"linear"`` (the model's own semantics: constant velocity
   ``dq / h`` over each step) or ``"cubic"`` (C1 Hermite with Catmull-Rom
   knot velocities: continuous velocities for a PD tracker);
@@ -24,7 +24,7 @@ from typing import Literal, NamedTuple
 import numpy as np
 import pinocchio as pin
 
-Kind = Literal["linear", "cubic"]
+Method = Literal["linear", "cubic"]
 
 
 class JointReference(NamedTuple):
@@ -39,15 +39,15 @@ class ReferenceInterpolator:
     """Positions, velocities and contact forces of a plan at any time between its knots."""
 
     def __init__(self, model: pin.Model, hand_q: np.ndarray, times: np.ndarray,
-                 xs: np.ndarray, forces: np.ndarray, kind: Kind = "cubic") -> None:
-        if kind not in ("linear", "cubic"):
-            raise ValueError(f"kind must be 'linear' or 'cubic', got {kind!r}")
+                 xs: np.ndarray, forces: np.ndarray, method: Method = "cubic") -> None:
+        if method not in ("linear", "cubic"):
+            raise ValueError(f"method must be 'linear' or 'cubic', got {method!r}")
         self.model = model
         self.hand_index = np.asarray(hand_q)
         self.times = np.asarray(times, dtype=float)
         self.xs = np.asarray(xs, dtype=float)
         self.step_forces = np.asarray(forces, dtype=float)
-        self.kind = kind
+        self.method = method
         n = self.times.size - 1
         if n < 1 or self.xs.shape[0] != n + 1 or self.step_forces.shape[0] != n:
             raise ValueError("need N + 1 >= 2 times and knots and N steps of forces, got "
@@ -58,7 +58,7 @@ class ReferenceInterpolator:
         joints = self.xs[:, self.hand_index]
         self._joints = joints
         slopes = np.diff(joints, axis=0) / self.h[:, None]
-        if kind == "linear":
+        if method == "linear":
             self._tangents = slopes
         else:
             tangents = np.empty_like(joints)
@@ -75,19 +75,19 @@ class ReferenceInterpolator:
         return i, (t - self.times[i]) / self.h[i]
 
     def q(self, t: float) -> np.ndarray:
-        """Full configuration at ``t``: hand joints as `hand_q`, the object on the geodesic."""
+        """Full configuration at ``t``: hand joints as `joint_positions`, the object on the geodesic."""
         i, s = self._locate(t)
         # At the end pick the knot itself: the geodesic may reach it as -quaternion.
         out = (self.xs[i + 1].copy() if s >= 1.0
                else pin.interpolate(self.model, self.xs[i], self.xs[i + 1], s))
-        out[self.hand_index] = self.hand_q(t)
+        out[self.hand_index] = self.joint_positions(t)
         return out
 
-    def hand_q(self, t: float) -> np.ndarray:
+    def joint_positions(self, t: float) -> np.ndarray:
         """Hand joint positions at ``t``."""
         i, s = self._locate(t)
         p0, p1 = self._joints[i], self._joints[i + 1]
-        if self.kind == "linear":
+        if self.method == "linear":
             return p0 + s * (p1 - p0)
         h = self.h[i]
         m0, m1 = self._tangents[i] * h, self._tangents[i + 1] * h
@@ -95,11 +95,11 @@ class ReferenceInterpolator:
         return ((2 * s3 - 3 * s2 + 1) * p0 + (s3 - 2 * s2 + s) * m0
                 + (-2 * s3 + 3 * s2) * p1 + (s3 - s2) * m1)
 
-    def hand_v(self, t: float) -> np.ndarray:
-        """Hand joint velocities at ``t`` [rad/s]; with the linear kind, at a knot, the
+    def joint_velocities(self, t: float) -> np.ndarray:
+        """Hand joint velocities at ``t`` [rad/s]; with the linear method, at a knot, the
         velocity of the step that starts there (of the last step at the end)."""
         i, s = self._locate(t)
-        if self.kind == "linear":
+        if self.method == "linear":
             return self._tangents[i].copy()
         p0, p1 = self._joints[i], self._joints[i + 1]
         h = self.h[i]
@@ -115,7 +115,7 @@ class ReferenceInterpolator:
 
     def __call__(self, t: float) -> JointReference:
         """Joint positions, velocities and contact forces at ``t``."""
-        return JointReference(self.hand_q(t), self.hand_v(t), self.forces(t))
+        return JointReference(self.joint_positions(t), self.joint_velocities(t), self.forces(t))
 
     def sample(self, times: np.ndarray) -> JointReference:
         """`__call__` at each of ``times``, stacked: (T, 16), (T, 16), (T, n_pairs, 3)."""

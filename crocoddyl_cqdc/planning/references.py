@@ -16,75 +16,25 @@ Provided here:
   optionally approached at a bounded angular rate;
 - `ConstantPosture`: the finger reset posture (`system.hand_reset_posture`);
 - `SinusoidalPostures`: the valve's finger reset reference, each finger
-  oscillating between two postures with different fingertip heights.
+  oscillating between two postures with different fingertip heights;
+- `default_hand_reference`: the reset reference of a system's specification.
 """
 
 from __future__ import annotations
 
-from collections.abc import Mapping, Sequence
+from collections.abc import Mapping
 from typing import Protocol
 
 import numpy as np
 import pinocchio as pin
 
-from .systems import System
-
-FINGERS = ("index", "middle", "ring", "thumb")
-
-VALVE_POSTURES: tuple[dict[str, tuple[float, ...]], dict[str, tuple[float, ...]]] = (
-    {
-        "index": (0.0, 0.35, 1.56, 0.55),
-        "middle": (0.0, 0.35, 1.56, 0.55),
-        "ring": (0.0, 0.35, 1.56, 0.55),
-        "thumb": (0.48, 1.42, 1.24, 1.22),
-    },
-    {
-        "index": (0.0, 1.07, 0.77, 0.25),
-        "middle": (0.0, 1.07, 0.77, 0.25),
-        "ring": (0.0, 1.07, 0.77, 0.25),
-        "thumb": (1.05, 1.3, 0.82, 0.57),
-    },
-)
-"""The authors' two valve reset postures, joints 0..3 of each finger. In the
-`rotz_valve` scene the first puts the fingertips below the capsule
-(height ~0.072 m, the capsule spans 0.09..0.13 m), the second at its level
-(~0.108 m), where they push it."""
-
-VALVE_PERIOD_STEPS = 100
-"""Period of the valve's reset sinusoid, in MPC steps."""
-VALVE_PHASES = {"index": 0.0, "middle": np.pi / 2, "ring": np.pi, "thumb": 3 * np.pi / 2}
+from ..systems import System
 
 
 class Reference(Protocol):
     """Rows of references for the nodes at ``times``, from the measured ``q``."""
 
     def __call__(self, q: np.ndarray, times: np.ndarray) -> np.ndarray: ...
-
-
-def up_axis(system: System) -> np.ndarray:
-    """The world's upward unit vector (opposite to gravity)."""
-    g = np.asarray(system.model.gravity.linear)
-    return -g / np.linalg.norm(g)
-
-
-def hand_indices(system: System) -> dict[str, np.ndarray]:
-    """For each finger, where its joints 0..3 sit in a 16-vector of hand joints."""
-    model = system.model
-    hand_q = list(system.hand_q)
-    return {
-        finger: np.array(
-            [hand_q.index(model.idx_qs[model.getJointId(joint)]) for joint in joints]
-        )
-        for finger, joints in system.scene.finger_joint_names.items()
-    }
-
-
-def finger_posture(system: System, posture: Mapping[str, Sequence[float]]) -> np.ndarray:
-    """A finger-wise posture (joints 0..3 of each finger) as a 16-vector of hand joints."""
-    out = np.empty(system.nu)
-    for finger, index in hand_indices(system).items():
-        out[index] = posture[finger]
-    return out
 
 
 def _steps_ahead(times: np.ndarray, lead: int) -> np.ndarray:
@@ -113,12 +63,12 @@ class YawRate:
         self.position = (
             np.array(system.q0[system.object_q[:3]]) if position is None else np.array(position)
         )
-        self._up = up_axis(system)
+        self._up = system.up
 
     def __call__(self, q: np.ndarray, times: np.ndarray) -> np.ndarray:
         angles = self.rate * _steps_ahead(times, self.lead)
         q_object = np.asarray(q)[self.system.object_q]
-        if self.system.kind == "RotZ":
+        if not self.system.free_object:
             return (q_object[0] + angles)[:, None]
         rotation = pin.Quaternion(q_object[3:]).normalized().toRotationMatrix()
         rows = np.empty((angles.size, 7))
@@ -139,8 +89,8 @@ class GoalPose:
 
     def __init__(self, system: System, position: np.ndarray, quaternion: np.ndarray,
                  max_rate: float | None = None, lead: int = 1) -> None:
-        if system.kind != "Free":
-            raise ValueError(f"GoalPose needs a free object, {system.name!r} is {system.kind}")
+        if not system.free_object:
+            raise ValueError(f"GoalPose needs a free object, {system.name!r} has a hinge")
         self.system = system
         self.position = np.array(position, dtype=float)
         self.quaternion = pin.Quaternion(np.array(quaternion, dtype=float)).normalized()
@@ -190,7 +140,7 @@ class SinusoidalPostures:
         self.high = np.array(high, dtype=float)
         self.period = float(period)
         self.phase = np.empty(system.nu)
-        for finger, index in hand_indices(system).items():
+        for finger, index in system.fingers.items():
             self.phase[index] = phases[finger]
 
     def __call__(self, q: np.ndarray, times: np.ndarray) -> np.ndarray:
@@ -199,16 +149,14 @@ class SinusoidalPostures:
         return self.low + (self.high - self.low) * blend
 
 
-def valve_reset_reference(system: System, h: float,
-                          period_steps: int = VALVE_PERIOD_STEPS) -> SinusoidalPostures:
-    """The valve's reset reference: `VALVE_POSTURES`, `VALVE_PHASES`, a period of
-    ``period_steps`` MPC steps of ``h`` seconds."""
-    low, high = (finger_posture(system, posture) for posture in VALVE_POSTURES)
-    return SinusoidalPostures(system, low, high, period_steps * h, VALVE_PHASES)
-
-
 def default_hand_reference(system: System, h: float) -> Reference:
-    """The valve's sinusoid for ``rotz_valve``, else the constant reset posture."""
-    if system.name == "rotz_valve":
-        return valve_reset_reference(system, h)
-    return ConstantPosture(system.hand_reset_posture)
+    """The finger reset reference of the system's specification, for MPC steps of ``h`` s.
+
+    One reset posture: held (`ConstantPosture`). Two: each finger oscillates
+    between them (`SinusoidalPostures`, the valve's reference).
+    """
+    spec = system.spec
+    if len(spec.reset_postures) == 1:
+        return ConstantPosture(system.posture(spec.reset_postures[0]))
+    low, high = (system.posture(posture) for posture in spec.reset_postures)
+    return SinusoidalPostures(system, low, high, spec.reset_period_steps * h, spec.reset_phases)

@@ -12,7 +12,8 @@ nodes, each its own C++ `ActionModelCQDC` with C++ costs
 
 and a `SolverBoxDDP` (or `SolverBoxFDDP`). Each `step` writes the measured
 configuration and the new references into the existing models, warm-starts
-from the previous solution shifted by the elapsed time (`MPCConfig.warm_start`),
+from the previous solution shifted by the elapsed time (`MPCConfig.warm_start`
+says how),
 runs a set number of iterations, and returns an
 `MPCResult`: planned configurations ``X*``, inputs ``U*``, contact forces
 ``Lambda*`` and a `ReferenceInterpolator` for a low-level controller. Nothing
@@ -28,10 +29,10 @@ from typing import Any, Literal
 import crocoddyl
 import numpy as np
 
-from ._core import ActionModelCQDC, ResidualModelConfiguration
-from .interpolation import Kind, ReferenceInterpolator
+from .._core import ActionModelCQDC, ResidualModelConfiguration
+from ..systems import System
+from .interpolation import Method, ReferenceInterpolator
 from .references import Reference, default_hand_reference
-from .systems import System
 
 SolverName = Literal["BoxDDP", "BoxFDDP"]
 WarmStart = Literal["rollout", "shift"]
@@ -49,12 +50,13 @@ def reset_weight_schedule(horizon: int, early: float = 1e-2,
 
 @dataclass(frozen=True)
 class MPCConfig:
-    """Parameters of the MPC; `default_config` gives the authors' per system kind.
+    """Parameters of the MPC; `default_config` gives each system's.
 
     Object weights are a scalar or one weight per object tangent coordinate
     (``system.object_nv``: the hinge angle, or ``[linear (3), angular (3)]``
     in the free object's local frame). `reset_weights` holds one ``W_r`` per
-    running node (None: `reset_weight_schedule`). `u_bound` None means
+    running node (None: `reset_weight_schedule` of `reset_weight` and
+    `reset_weight_late`). `u_bound` None means
     ``system.u_bound``; `nthreads` None keeps Crocoddyl's default.
 
     `warm_start`: both start from the previous solution shifted by the
@@ -65,7 +67,7 @@ class MPCConfig:
     measured q and solves from that feasible guess (single shooting, Armijo
     line search): one more rollout and, here, typically 3 rejected
     line-search trials per iteration; it also turns the objects more slowly
-    (see the closing notes of the issue).
+    in closed loop (measured on the CQDC plant).
     """
 
     horizon: int = 10
@@ -75,35 +77,23 @@ class MPCConfig:
     solver: SolverName = "BoxDDP"
     object_weight: float | tuple[float, ...] = 10.0
     object_terminal_weight: float | tuple[float, ...] = 100.0
+    reset_weight: float = 1e-2
+    reset_weight_late: float = 1.0
     reset_weights: tuple[float, ...] | None = None
     reset_terminal_weight: float = 1e3
     control_weight: float = 0.04
     u_bound: float | None = None
     regularization: float = 1.0
     nthreads: int | None = None
-    interpolation: Kind = "cubic"
+    interpolation: Method = "cubic"
     warm_start: WarmStart = "shift"
 
 
 def default_config(system: System, **overrides: Any) -> MPCConfig:
-    """The authors' parameters for ``system`` (DESIGN.md sec. 3), with ``overrides``.
-
-    RotZ: 1 BoxDDP iteration per step, ``W_o`` = 10 / 100 (terminal). Free:
-    2 iterations; orientation weights 50 / 1e3 and ``W_r`` 3e-2 / 3 / 3e3
-    (the authors' SO(3) task); position weights 3e3 / 6e4 (ours: they keep
-    the rolling sphere within 2 cm of its start, where the authors damped it).
-    """
-    if system.kind == "Free":
-        base = MPCConfig(
-            iterations=2,
-            object_weight=(3e3,) * 3 + (50.0,) * 3,
-            object_terminal_weight=(6e4,) * 3 + (1e3,) * 3,
-            reset_weights=reset_weight_schedule(10, 3e-2, 3.0),
-            reset_terminal_weight=3e3,
-        )
-    else:
-        base = MPCConfig()
-    return replace(base, **overrides)
+    """The MPC's parameters for ``system``: `MPCConfig`'s defaults (the authors'
+    RotZ setting: 1 BoxDDP iteration per step, ``W_o`` = 10 / 100 terminal),
+    then the system's own (``system.spec.mpc_defaults``), then ``overrides``."""
+    return replace(MPCConfig(), **{**system.spec.mpc_defaults, **overrides})
 
 
 @dataclass(frozen=True)
@@ -165,7 +155,7 @@ class ContactImplicitMPC:
         )
         reset_weights = (
             cfg.reset_weights if cfg.reset_weights is not None
-            else reset_weight_schedule(cfg.horizon)
+            else reset_weight_schedule(cfg.horizon, cfg.reset_weight, cfg.reset_weight_late)
         )
         if len(reset_weights) != cfg.horizon:
             raise ValueError(f"reset_weights has {len(reset_weights)} entries, "
@@ -228,7 +218,7 @@ class ContactImplicitMPC:
         for residual, ref in zip(self._residuals, refs, strict=True):
             residual.reference = ref
 
-    def warm_start(self, t: float) -> np.ndarray:
+    def shifted_inputs(self, t: float) -> np.ndarray:
         """The inputs a `step` at time ``t`` starts from: the previous solution shifted
         by the elapsed time (linear between knots, zero past its end); zeros at a
         cold start or if time went backwards."""
@@ -253,7 +243,7 @@ class ContactImplicitMPC:
         self._update_references(q, times)
         self.problem.x0 = q
         start = time.perf_counter()
-        us = list(self.warm_start(t))
+        us = list(self.shifted_inputs(t))
         previous = self._previous
         if self.config.warm_start == "shift" and previous is not None and t >= previous.t:
             xs = [q] + [previous.interpolator.q(knot) for knot in times[1:]]

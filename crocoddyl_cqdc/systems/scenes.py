@@ -34,72 +34,34 @@ about the world ``y`` axis, and its root frame lies 0.095 m below
 ``palm_link`` (at the wrist end of the palm), so their sphere at
 (-0.06, 0, 0.072) in the RotZ world is at (0.072, 0, -0.035) here.
 
-Joint limits: the authors' thumb postures need ``joint_13.0`` up to 1.95 rad,
-and their hand model allows 2.0 rad where example-robot-data has 1.163 rad;
-the scenes use the authors' limit, ``THUMB_JOINT_13_UPPER_LIMIT``.
+Joint limits: ``joint_13.0``'s upper limit is raised to the authors'
+``allegro.THUMB_JOINT_13_UPPER_LIMIT``.
 """
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from collections.abc import Mapping
+from dataclasses import dataclass, field
 from pathlib import Path
-from typing import NamedTuple
+from typing import Any, NamedTuple
 
 import example_robot_data
 import numpy as np
 import pinocchio as pin
 
-SCENE_NAMES = ("rotz_sphere", "rotz_cuboid", "rotz_valve", "free_sphere")
-
-def _urdf_dir() -> Path:
-    """`urdf/` inside the installed package, or at the root of a source tree."""
-    installed = Path(__file__).resolve().parent / "urdf"
-    return installed if installed.is_dir() else Path(__file__).resolve().parent.parent / "urdf"
-
-
-URDF_DIR = _urdf_dir()
+from . import allegro
+from .allegro import Posture
 
 GRAVITY = 9.81
 
-FINGER_JOINT_NAMES: dict[str, tuple[str, ...]] = {
-    finger: tuple(f"joint_{4 * k + i}.0" for i in range(4))
-    for k, finger in enumerate(("index", "middle", "ring", "thumb"))
-}
-"""Joints 0..3 of each finger, from the palm to the fingertip."""
 
-FINGERTIP_GEOMETRIES = (
-    "link_3.0_tip_0",
-    "link_7.0_tip_0",
-    "link_11.0_tip_0",
-    "link_15.0_tip_0",
-)
-"""Fingertip spheres (radius 12 mm) of the index, middle, ring and thumb."""
+def _urdf_dir() -> Path:
+    """`urdf/` inside the installed package, or at the root of a source tree."""
+    installed = Path(__file__).resolve().parent.parent / "urdf"
+    return installed if installed.is_dir() else Path(__file__).resolve().parents[2] / "urdf"
 
-START_POSTURE = {
-    "index": (0.2, 0.95, 1.0, 1.0),
-    "middle": (0.0, 0.6, 1.0, 1.0),
-    "ring": (-0.2, 0.95, 1.0, 1.0),
-    "thumb": (0.6, 1.95, 1.0, 1.0),
-}
-"""The authors' start posture, joints 0..3 of each finger."""
 
-VALVE_START_POSTURE = {
-    "index": (0.0, 0.97, 0.77, 0.70),
-    "middle": (0.0, 0.97, 0.77, 0.70),
-    "ring": (0.0, 0.97, 0.77, 0.70),
-    "thumb": (1.05, 1.3, 0.82, 0.78),
-}
-"""The authors' start posture for the valve: the capsule between thumb and fingers."""
-
-RESET_POSTURE = {
-    "index": (0.1, 1.0, 1.0, 1.0),
-    "middle": (0.0, 0.7, 1.0, 1.0),
-    "ring": (-0.1, 1.0, 1.0, 1.0),
-    "thumb": (0.6, 1.9, 1.0, 1.0),
-}
-"""The authors' finger reset posture, joints 0..3 of each finger."""
-
-THUMB_JOINT_13_UPPER_LIMIT = 2.0
+URDF_DIR = _urdf_dir()
 
 # Nominal object orientations, +90 deg (RotZ) and -90 deg (Free) about y:
 # the object's z axis (the columns are its axes) up, its y axis along +y.
@@ -107,6 +69,67 @@ _ROTATION = {
     "RotZ": np.array([[0.0, 0.0, 1.0], [0.0, 1.0, 0.0], [-1.0, 0.0, 0.0]]),
     "Free": np.array([[0.0, 0.0, -1.0], [0.0, 1.0, 0.0], [1.0, 0.0, 0.0]]),
 }
+
+
+@dataclass(frozen=True)
+class SceneSpec:
+    """Everything that makes one system differ from another.
+
+    `kind` says which way the palm faces ("RotZ": up, the object on a hinge;
+    "Free": down, over a table, the object free); `free_object` and `table`
+    say what the scene holds. `reset_postures` is the MPC's finger reset
+    reference: one posture (held), or two between which each finger
+    oscillates with `reset_phases` and a period of `reset_period_steps` MPC
+    steps. `mpc_defaults` overrides fields of the MPC's configuration
+    (`crocoddyl_cqdc.planning.MPCConfig`) for this system.
+    """
+
+    kind: str
+    urdf: str
+    object_joint: str  # the URDF's hinge, or the name given to the free flyer
+    position: tuple[float, float, float]  # nominal position of the object's frame
+    free_object: bool
+    table: bool
+    start_posture: Posture
+    u_bound: float  # bound on each commanded joint displacement per step [rad]
+    reset_postures: tuple[Posture, ...] = (allegro.RESET_POSTURE,)
+    reset_phases: Mapping[str, float] = field(default_factory=dict)
+    reset_period_steps: int = 0
+    mpc_defaults: Mapping[str, Any] = field(default_factory=dict)
+
+
+SPECS: dict[str, SceneSpec] = {
+    "rotz_sphere": SceneSpec("RotZ", "sphere_hinge.urdf", "sphere_hinge", (0.072, 0.0, -0.035),
+                             free_object=False, table=False,
+                             start_posture=allegro.START_POSTURE, u_bound=0.05),
+    "rotz_cuboid": SceneSpec("RotZ", "cuboid_hinge.urdf", "cuboid_hinge", (0.073, 0.0, -0.035),
+                             free_object=False, table=False,
+                             start_posture=allegro.START_POSTURE, u_bound=0.05),
+    "rotz_valve": SceneSpec("RotZ", "valve_hinge.urdf", "valve_hinge", (0.110, 0.0, -0.015),
+                            free_object=False, table=False,
+                            start_posture=allegro.VALVE_START_POSTURE, u_bound=0.05,
+                            reset_postures=allegro.VALVE_RESET_POSTURES,
+                            reset_phases=allegro.VALVE_PHASES,
+                            reset_period_steps=allegro.VALVE_PERIOD_STEPS),
+    # The authors' SO(3) task: 2 BoxDDP iterations, orientation weights 50 / 1e3
+    # (terminal), W_r 3e-2 / 3 / 3e3. Position weights 3e3 / 6e4 are ours: they
+    # keep the rolling sphere within 2 cm of its start, where the authors
+    # damped the object instead.
+    "free_sphere": SceneSpec("Free", "free_sphere.urdf", "sphere_freeflyer", (0.072, 0.0, -0.035),
+                             free_object=True, table=True,
+                             start_posture=allegro.START_POSTURE, u_bound=0.2,
+                             mpc_defaults={
+                                 "iterations": 2,
+                                 "object_weight": (3e3,) * 3 + (50.0,) * 3,
+                                 "object_terminal_weight": (6e4,) * 3 + (1e3,) * 3,
+                                 "reset_weight": 3e-2,
+                                 "reset_weight_late": 3.0,
+                                 "reset_terminal_weight": 3e3,
+                             }),
+}
+
+SYSTEM_NAMES = tuple(SPECS)
+"""The systems of the paper: three objects on a hinge (RotZ) and a free sphere."""
 
 
 @dataclass(frozen=True, eq=False)
@@ -118,34 +141,34 @@ class Scene:
     """
 
     name: str
-    kind: str  # "RotZ" or "Free"
+    spec: SceneSpec
     model: pin.Model
     collision_model: pin.GeometryModel
     visual_model: pin.GeometryModel
-    object_joint: str
     object_geometry: str
-    fingertip_geometries: tuple[str, ...]
     environment_geometries: tuple[str, ...]
     contact_pairs: tuple[tuple[str, str], ...]
+    hand_joint_names: tuple[str, ...]  # in the order of the hand's coordinates
     q0: np.ndarray
-    hand_start_posture: np.ndarray
-    hand_reset_posture: np.ndarray
-    finger_joint_names: dict[str, tuple[str, ...]]
 
+    @property
+    def kind(self) -> str:
+        return self.spec.kind
 
-class _Spec(NamedTuple):
-    kind: str
-    urdf: str
-    object_joint: str  # the URDF's hinge (RotZ), or the name given to the free flyer (Free)
-    position: tuple[float, float, float]  # nominal position of the object's frame
+    @property
+    def object_joint(self) -> str:
+        return self.spec.object_joint
 
+    @property
+    def hand_start_posture(self) -> np.ndarray:
+        """The start posture as a 16-vector in the order of `hand_joint_names`."""
+        return allegro.posture_vector(self.hand_joint_names, self.spec.start_posture)
 
-_SPECS = {
-    "rotz_sphere": _Spec("RotZ", "sphere_hinge.urdf", "sphere_hinge", (0.072, 0.0, -0.035)),
-    "rotz_cuboid": _Spec("RotZ", "cuboid_hinge.urdf", "cuboid_hinge", (0.073, 0.0, -0.035)),
-    "rotz_valve": _Spec("RotZ", "valve_hinge.urdf", "valve_hinge", (0.110, 0.0, -0.015)),
-    "free_sphere": _Spec("Free", "free_sphere.urdf", "sphere_freeflyer", (0.072, 0.0, -0.035)),
-}
+    @property
+    def hand_reset_posture(self) -> np.ndarray:
+        """The hand's finger reset posture (`allegro.RESET_POSTURE`) as a 16-vector;
+        the MPC's reset reference is the spec's `reset_postures`."""
+        return allegro.posture_vector(self.hand_joint_names, allegro.RESET_POSTURE)
 
 
 class _Models(NamedTuple):
@@ -180,29 +203,19 @@ def _append(parent: _Models, child: _Models, placement: pin.SE3) -> _Models:
     return _Models(model, collision, visual)
 
 
-def _hand_posture(joint_names: list[str], posture: dict[str, tuple[float, ...]]) -> np.ndarray:
-    """Finger-wise `posture` as a vector in the order of `joint_names`."""
-    value = {
-        joint: angle
-        for finger, joints in FINGER_JOINT_NAMES.items()
-        for joint, angle in zip(joints, posture[finger], strict=True)
-    }
-    return np.array([value[joint] for joint in joint_names])
-
-
 def build_scene(name: str) -> Scene:
-    """Build one of `SCENE_NAMES`, with `q0` = nominal object pose + start posture."""
-    if name not in _SPECS:
-        raise ValueError(f"unknown scene {name!r}; valid scenes: {', '.join(SCENE_NAMES)}")
-    spec = _SPECS[name]
+    """Build one of `SYSTEM_NAMES`, with `q0` = nominal object pose + start posture."""
+    if name not in SPECS:
+        raise ValueError(f"unknown system {name!r}; valid systems: {', '.join(SYSTEM_NAMES)}")
+    spec = SPECS[name]
     nominal = pin.SE3(_ROTATION[spec.kind], np.array(spec.position))
-    if spec.kind == "RotZ":  # the hinge base at the nominal pose, the hinge angle 0
+    if spec.free_object:
+        obj = _load(spec.urdf, pin.JointModelFreeFlyer(), spec.object_joint)
+        q_object = pin.SE3ToXYZQUAT(nominal)
+    else:  # the hinge base at the nominal pose, the hinge angle 0
         world = _Models(pin.Model(), pin.GeometryModel(), pin.GeometryModel())
         obj = _append(world, _load(spec.urdf), nominal)
         q_object = np.zeros(1)
-    else:
-        obj = _load(spec.urdf, pin.JointModelFreeFlyer(), spec.object_joint)
-        q_object = pin.SE3ToXYZQUAT(nominal)
 
     object_geometry = _only_geometry(obj)
 
@@ -212,7 +225,7 @@ def build_scene(name: str) -> Scene:
 
     up = nominal.rotation[:, 2]
     environment: tuple[str, ...] = ()
-    if spec.kind == "Free":
+    if spec.table:
         table = _load("table.urdf")
         table_geometry = _only_geometry(table)
         depth = object_geometry.geometry.radius + table_geometry.geometry.halfSide[2]
@@ -223,33 +236,29 @@ def build_scene(name: str) -> Scene:
     model, collision, visual = models
     model.gravity = pin.Motion(-GRAVITY * up, np.zeros(3))
     thumb_13 = model.idx_qs[model.getJointId("joint_13.0")]
-    model.upperPositionLimit[thumb_13] = THUMB_JOINT_13_UPPER_LIMIT
+    model.upperPositionLimit[thumb_13] = allegro.THUMB_JOINT_13_UPPER_LIMIT
 
     contact_pairs = tuple(
-        (object_geometry.name, other) for other in FINGERTIP_GEOMETRIES + environment
+        (object_geometry.name, other) for other in allegro.FINGERTIP_GEOMETRIES + environment
     )
     # appendModel paired every geometry of the parent with every one of the child.
     collision.removeAllCollisionPairs()
     for pair in contact_pairs:
         collision.addCollisionPair(
-            pin.CollisionPair(*(collision.getGeometryId(name) for name in pair))
+            pin.CollisionPair(*(collision.getGeometryId(geometry) for geometry in pair))
         )
 
-    hand_joints = list(robot.model.names[1:])
-    start = _hand_posture(hand_joints, VALVE_START_POSTURE if name == "rotz_valve" else START_POSTURE)
+    hand_joints = tuple(robot.model.names[1:])
+    start = allegro.posture_vector(hand_joints, spec.start_posture)
     return Scene(
         name=name,
-        kind=spec.kind,
+        spec=spec,
         model=model,
         collision_model=collision,
         visual_model=visual,
-        object_joint=spec.object_joint,
         object_geometry=object_geometry.name,
-        fingertip_geometries=FINGERTIP_GEOMETRIES,
         environment_geometries=environment,
         contact_pairs=contact_pairs,
+        hand_joint_names=hand_joints,
         q0=np.concatenate([q_object, start]),
-        hand_start_posture=start,
-        hand_reset_posture=_hand_posture(hand_joints, RESET_POSTURE),
-        finger_joint_names=dict(FINGER_JOINT_NAMES),
     )

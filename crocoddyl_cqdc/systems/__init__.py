@@ -1,0 +1,8 @@
+"""The hand, the scenes and the systems built on them."""
+
+from . import allegro
+from .scenes import SPECS, SYSTEM_NAMES, Scene, SceneSpec, build_scene
+from .system import System, load_system
+
+__all__ = ["SPECS", "SYSTEM_NAMES", "Scene", "SceneSpec", "System", "allegro", "build_scene",
+           "load_system"]

@@ -1,0 +1,106 @@
+"""The Allegro right hand's facts: joints, fingers, fingertips, links, postures.
+
+The hand is example-robot-data's ``allegro_right_hand``: 16 revolute joints,
+four per finger, named ``joint_<4 k + i>.0`` for finger ``k`` (index 0,
+middle 1, ring 2, thumb 3) and joint ``i`` from the palm to the fingertip.
+Pinocchio orders the joints by the kinematic tree (index, thumb, middle,
+ring), not numerically: always map postures by joint name (`posture_vector`).
+
+Postures are finger-wise: joints 0..3 of each finger. The start and reset
+postures are those of the paper's authors.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping, Sequence
+
+import numpy as np
+
+Posture = Mapping[str, Sequence[float]]
+"""Joints 0..3 of each finger, keyed by finger name."""
+
+FINGERS = ("index", "middle", "ring", "thumb")
+
+FINGER_JOINT_NAMES: dict[str, tuple[str, ...]] = {
+    finger: tuple(f"joint_{4 * k + i}.0" for i in range(4)) for k, finger in enumerate(FINGERS)
+}
+"""Joints 0..3 of each finger, from the palm to the fingertip."""
+
+FINGERTIP_FRAMES = ("link_3.0_tip", "link_7.0_tip", "link_11.0_tip", "link_15.0_tip")
+"""Fingertip frames of the index, middle, ring and thumb."""
+
+FINGERTIP_GEOMETRIES = tuple(f"{frame}_0" for frame in FINGERTIP_FRAMES)
+"""Fingertip collision spheres (radius 12 mm) of the index, middle, ring and thumb."""
+
+DISTAL_LINK_GEOMETRIES = tuple(f"link_{4 * k + i}.0_0" for k in range(4) for i in (2, 3))
+"""Collision boxes of the two distal links of each finger."""
+
+THUMB_JOINT_13_UPPER_LIMIT = 2.0
+"""The authors' thumb postures need ``joint_13.0`` up to 1.95 rad; their hand
+model allows 2.0 rad where example-robot-data has 1.163 rad."""
+
+START_POSTURE: Posture = {
+    "index": (0.2, 0.95, 1.0, 1.0),
+    "middle": (0.0, 0.6, 1.0, 1.0),
+    "ring": (-0.2, 0.95, 1.0, 1.0),
+    "thumb": (0.6, 1.95, 1.0, 1.0),
+}
+"""Start posture around the sphere and the cuboid."""
+
+RESET_POSTURE: Posture = {
+    "index": (0.1, 1.0, 1.0, 1.0),
+    "middle": (0.0, 0.7, 1.0, 1.0),
+    "ring": (-0.1, 1.0, 1.0, 1.0),
+    "thumb": (0.6, 1.9, 1.0, 1.0),
+}
+"""Finger reset posture: the target of the MPC's reset cost ``C_r``."""
+
+VALVE_START_POSTURE: Posture = {
+    "index": (0.0, 0.97, 0.77, 0.70),
+    "middle": (0.0, 0.97, 0.77, 0.70),
+    "ring": (0.0, 0.97, 0.77, 0.70),
+    "thumb": (1.05, 1.3, 0.82, 0.78),
+}
+"""Start posture for the valve: the capsule between the thumb and the fingers."""
+
+VALVE_RESET_POSTURES: tuple[Posture, Posture] = (
+    {
+        "index": (0.0, 0.35, 1.56, 0.55),
+        "middle": (0.0, 0.35, 1.56, 0.55),
+        "ring": (0.0, 0.35, 1.56, 0.55),
+        "thumb": (0.48, 1.42, 1.24, 1.22),
+    },
+    {
+        "index": (0.0, 1.07, 0.77, 0.25),
+        "middle": (0.0, 1.07, 0.77, 0.25),
+        "ring": (0.0, 1.07, 0.77, 0.25),
+        "thumb": (1.05, 1.3, 0.82, 0.57),
+    },
+)
+"""The two valve reset postures: the first puts the fingertips below the
+capsule (height ~0.072 m; the capsule spans 0.09..0.13 m), the second at its
+level (~0.108 m), where they push it."""
+
+VALVE_PHASES: Mapping[str, float] = {
+    "index": 0.0, "middle": np.pi / 2, "ring": np.pi, "thumb": 3 * np.pi / 2,
+}
+"""Phase of each finger in the valve's reset sinusoid [rad]."""
+
+VALVE_PERIOD_STEPS = 100
+"""Period of the valve's reset sinusoid, in MPC steps."""
+
+
+def finger_indices(joint_names: Sequence[str]) -> dict[str, np.ndarray]:
+    """For each finger, where its joints 0..3 sit in a vector ordered as ``joint_names``."""
+    position = {name: i for i, name in enumerate(joint_names)}
+    return {finger: np.array([position[joint] for joint in joints])
+            for finger, joints in FINGER_JOINT_NAMES.items()}
+
+
+def posture_vector(joint_names: Sequence[str], posture: Mapping[str, float | Sequence[float]]
+                   ) -> np.ndarray:
+    """A finger-wise ``posture`` (or one number per finger) as a vector ordered as ``joint_names``."""
+    out = np.empty(len(joint_names))
+    for finger, index in finger_indices(joint_names).items():
+        out[index] = posture[finger]
+    return out

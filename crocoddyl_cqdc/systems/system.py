@@ -1,0 +1,109 @@
+"""Quasi-dynamic systems of the paper, ready for `ActionModelCQDC`.
+
+`load_system(name)` builds one of the scenes of `crocoddyl_cqdc.systems.scenes`
+and wraps it in a `System`: the C++ `QuasiDynamicSystem` (model, collision
+geometry, contact pairs and the contact parameters: joint stiffness,
+friction, detection distance) plus what a user needs around it (start
+configuration, index sets, postures, input bound).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from .._core import QuasiDynamicSystem
+from . import allegro
+from .scenes import SPECS, SYSTEM_NAMES, Scene, SceneSpec, build_scene
+
+STIFFNESS = 200.0
+"""Default joint impedance K_r of the model, per joint [N m / rad]."""
+FRICTION = 1.0
+"""Default friction coefficient of every contact pair."""
+DETECTION_DISTANCE = 0.05
+"""Default distance beyond which pairs are left out of the step [m]."""
+
+
+class System(QuasiDynamicSystem):
+    """A scene as a quasi-dynamic system: object first, then the 16 hand joints.
+
+    Attributes beyond the C++ base: `name`, `kind` ("RotZ" or "Free"), `spec`
+    (the scene's `SceneSpec`), `scene` (the Pinocchio scene, with its visual
+    model), `q0`, the index arrays `object_q`, `object_v`, `hand_q`,
+    `hand_v`, the postures and `u_bound`. The contact parameters
+    (`stiffness`, `friction`, `detection_distance`) belong to the C++ base:
+    set them here, and every action model built on the system sees them.
+    """
+
+    def __init__(self, scene: Scene, link_contacts: bool = False) -> None:
+        pairs = list(scene.contact_pairs)
+        if link_contacts:
+            pairs += [(scene.object_geometry, link) for link in allegro.DISTAL_LINK_GEOMETRIES]
+        super().__init__(scene.model, scene.collision_model, scene.object_joint, pairs)
+        self.name = scene.name
+        self.scene = scene
+        self.stiffness = np.full(self.nu, STIFFNESS)
+        self.friction = FRICTION
+        self.detection_distance = DETECTION_DISTANCE
+        self.q0 = scene.q0.copy()
+        self.object_q = np.arange(self.object_idx_q, self.object_idx_q + self.object_nq)
+        self.object_v = np.arange(self.object_idx_v, self.object_idx_v + self.object_nv)
+        self.hand_q = np.array(self.hand_idx_q)
+        self.hand_v = np.array(self.hand_idx_v)
+        self.hand_start_posture = scene.hand_start_posture
+        self.hand_reset_posture = scene.hand_reset_posture
+
+    @property
+    def spec(self) -> SceneSpec:
+        return self.scene.spec
+
+    @property
+    def kind(self) -> str:
+        return self.scene.spec.kind
+
+    @property
+    def free_object(self) -> bool:
+        """Whether the object has a free-flyer joint (else a hinge)."""
+        return self.scene.spec.free_object
+
+    @property
+    def u_bound(self) -> float:
+        """Bound on each commanded joint displacement per step [rad] (paper IV-A)."""
+        return self.scene.spec.u_bound
+
+    @property
+    def nq(self) -> int:
+        return self.model.nq
+
+    @property
+    def nv(self) -> int:
+        return self.model.nv
+
+    @property
+    def up(self) -> np.ndarray:
+        """The world's upward unit vector (opposite to gravity)."""
+        g = np.asarray(self.model.gravity.linear)
+        return -g / np.linalg.norm(g)
+
+    @property
+    def fingers(self) -> dict[str, np.ndarray]:
+        """For each finger, where its joints 0..3 sit in a 16-vector of hand joints."""
+        return allegro.finger_indices(self.scene.hand_joint_names)
+
+    def posture(self, posture: allegro.Posture) -> np.ndarray:
+        """A finger-wise posture as a 16-vector of hand joints (the order of `hand_q`)."""
+        return allegro.posture_vector(self.scene.hand_joint_names, posture)
+
+    def __repr__(self) -> str:
+        return f"System({self.name!r}, kind={self.kind!r}, nq={self.nq}, nv={self.nv}, nu={self.nu})"
+
+
+def load_system(name: str, link_contacts: bool = False) -> System:
+    """The system `name`, one of `SYSTEM_NAMES`; raises ValueError otherwise.
+
+    The contact pairs are the object against the four fingertip spheres (and
+    the table); `link_contacts` adds the boxes of the two distal links of
+    each finger, which needs a sphere object (box-box pairs are unsupported).
+    """
+    if name not in SPECS:
+        raise ValueError(f"unknown system {name!r}; valid systems: {', '.join(SYSTEM_NAMES)}")
+    return System(build_scene(name), link_contacts)
