@@ -90,7 +90,7 @@ def run(name: str, nthreads: int, warm_start: str, steps: int) -> dict[str, Any]
         start = time.perf_counter()
         result = mpc.step(q, k * config.h)
         elapsed = time.perf_counter() - start
-        q = plant.step(q, result.u0)
+        q = plant.transition(q, result.u0)
         qs.append(q)
         if k >= WARMUP:
             step_times.append(elapsed)

@@ -72,7 +72,7 @@ def run_closed_loop(mpc: ContactImplicitMPC, plant: CQDCPlant, steps: int,
         us[k] = result.u0
         cost[k] = result.cost
         solve_time[k] = result.solve_time
-        q = plant.step(q, result.u0)
+        q = plant.transition(q, result.u0)
         phi[k] = plant.phi
         forces[k] = plant.forces
         points[k] = plant.points

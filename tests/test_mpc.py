@@ -217,7 +217,7 @@ def test_steps_update_in_place_and_warm_start_by_shifting(rotz_sphere: cq.System
         np.testing.assert_array_equal(result.xs[0], q)
         np.testing.assert_allclose(mpc.references[:, rotz_sphere.object_q],
                                       q[rotz_sphere.object_q] + RATE * h * np.arange(1, 12)[:, None])
-        q = plant.step(q, result.u0)
+        q = plant.transition(q, result.u0)
     # Between knots (a 20 Hz caller with h = 0.1 s) and after a reset.
     assert mpc.step(q, 4.5 * h).times[0] == 4.5 * h
     mpc.reset()
@@ -252,17 +252,17 @@ def test_plant_is_the_stiff_model(rotz_sphere: cq.System) -> None:
     plant = CQDCPlant(rotz_sphere)
     assert plant.kappa == 1e4 and plant.h == 0.1
     u = np.full(rotz_sphere.nu, -0.01)  # open the fingers: away from the sphere
-    q = plant.step(rotz_sphere.q0, u)
+    q = plant.transition(rotz_sphere.q0, u)
     np.testing.assert_allclose(q[rotz_sphere.hand_q], rotz_sphere.q0[rotz_sphere.hand_q] + u, atol=1e-4)
     # Less force at a distance than in the planner's model.
-    smooth = CQDCPlant(rotz_sphere, kappa=100.0).step(rotz_sphere.q0, u)
+    smooth = CQDCPlant(rotz_sphere, kappa=100.0).transition(rotz_sphere.q0, u)
     deviation = [np.abs(x[rotz_sphere.hand_q] - rotz_sphere.q0[rotz_sphere.hand_q] - u).max() for x in (q, smooth)]
     assert deviation[0] < 0.1 * deviation[1]
     assert plant.phi.shape == (4,) and plant.forces.shape == (4, 3)
     assert plant.barrier_status == "converged"
     fine = CQDCPlant(rotz_sphere, substeps=10)
     assert fine.h == 0.1 and fine.model.h == pytest.approx(0.01)
-    np.testing.assert_allclose(fine.step(rotz_sphere.q0, u)[rotz_sphere.hand_q], q[rotz_sphere.hand_q], atol=1e-4)
+    np.testing.assert_allclose(fine.transition(rotz_sphere.q0, u)[rotz_sphere.hand_q], q[rotz_sphere.hand_q], atol=1e-4)
     np.testing.assert_array_equal(fine.phi, plant.phi)  # at the start of the step
     with pytest.raises(ValueError):
         CQDCPlant(rotz_sphere, substeps=0)

@@ -16,9 +16,12 @@ from __future__ import annotations
 
 import crocoddyl
 import numpy as np
+import pinocchio as pin
 
 from .._core import ActionModelCQDC
 from ..systems import System
+from ..systems.allegro import FINGERTIP_GEOMETRIES
+from .plant import Observation, PlantInput
 
 PLANT_KAPPA = 1e4
 
@@ -26,7 +29,13 @@ PLANT_KAPPA = 1e4
 class CQDCPlant:
     """Steps ``q -> q+`` of the CQDC model under commanded joint displacements ``u``.
 
-    After `step`, `phi` holds the signed distances of the contact pairs at
+    `transition(q, u)` is the model's step from any ``q``. As a `Plant`
+    (``input = PlantInput.DISPLACEMENT``, ``dt = h``) it keeps its own
+    configuration: `reset(q)`, then `step(u)`; its observation's velocity
+    is the last step's ``dq / h`` and its tactile forces are the forces of
+    the fingertip pairs.
+
+    After a step, `phi` holds the signed distances of the contact pairs at
     the configuration the step starts from, `forces` their contact forces on
     the object (world frame, averaged over the substeps), `points` the
     witness points on the object at the start configuration, and
@@ -49,12 +58,46 @@ class CQDCPlant:
         self.forces = np.zeros((len(self.pair_names), 3))
         self.points = np.zeros((len(self.pair_names), 3))
         self.barrier_status = ""
+        self.input = PlantInput.DISPLACEMENT
+        fingertip_pairs = {name.split("/")[-1]: k for k, name in enumerate(self.pair_names)}
+        self._fingertips = np.array([fingertip_pairs[g] for g in FINGERTIP_GEOMETRIES])
+        self._q = system.q0.copy()
+        self._v = np.zeros(system.nv)
+        self._t = 0.0
 
     @property
     def kappa(self) -> float:
         return self.model.kappa
 
-    def step(self, q: np.ndarray, u: np.ndarray) -> np.ndarray:
+    @property
+    def dt(self) -> float:
+        return self.h
+
+    def reset(self, q: np.ndarray) -> Observation:
+        """Start at ``q``, at rest, time 0."""
+        self._q = np.array(q, dtype=float)
+        self._v = np.zeros(self.system.nv)
+        self._t = 0.0
+        self.forces = np.zeros_like(self.forces)
+        return self.observe()
+
+    def observe(self) -> Observation:
+        return Observation(self._t, self._q.copy(), self._v.copy(),
+                           self.forces[self._fingertips].copy())
+
+    def step(self, command: np.ndarray) -> Observation:
+        """One step of ``h`` from the plant's configuration under displacements ``command``."""
+        q = self.transition(self._q, command)
+        self._v = pin.difference(self.system.model, self._q, q) / self.h
+        self._q = q
+        self._t += self.h
+        return self.observe()
+
+    def divergence(self) -> str | None:
+        """The model raises where it cannot step; a non-finite state is reported here."""
+        return None if np.all(np.isfinite(self._q)) else "non-finite configuration"
+
+    def transition(self, q: np.ndarray, u: np.ndarray) -> np.ndarray:
         """The configuration after one step (``h`` seconds) from ``q`` under ``u``.
 
         The model raises if it cannot take the step (invalid ``q`` or ``u``,
