@@ -1,0 +1,324 @@
+"""The paper's compliance-based contact controller (Sec. III-B, eqs. 10-23), at 100 Hz.
+
+Per tick, from the measured configuration ``q`` and the tactile forces ``F``
+(`Observation.tactile`: force of each fingertip on the object, world frame):
+
+1. contact geometry per fingertip (`ContactFrameComputer`): ``phi_i``,
+   normal ``n_i`` (object -> fingertip), ``J_i`` (3 x 16), ``G_i`` (3 x n_o);
+2. compliant contact model (eq. 10) ``f_n(phi, phidot) = sigma k log(1 +
+   exp(-phi/sigma)) d_n(phidot)`` and its stiffness (eq. 11)
+   ``|df_n/dphi| = k d_n / (1 + exp(phi/sigma))``, with ``phidot = n'(J v_r
+   - G v_o)`` measured; ``K_c,i = |df_n/dphi| n_i n_i'`` (eq. 12; normal
+   stiffness only), set to 0 for a fingertip out of contact (``phi >=
+   contact_distance``);
+3. object stiffness ``K_o = Gc' Kblk Gc`` (eq. 13). It is singular in
+   general (a sphere on a hinge: normal forces exert no torque, so ``K_o =
+   0``; few contacts on a free object). It only enters through ``Gbar
+   K_o^-1 Gc'`` with ``Gbar = Kblk Gc``, and ``Gbar`` vanishes on the null
+   space of ``K_o`` (``w' K_o w = |Kblk^1/2 Gc w|^2``), so we use the
+   Moore-Penrose pseudo-inverse (eigenvalues below ``rcond * max`` dropped):
+   the ``eps -> 0`` limit of ``(K_o + eps I)^-1`` in that product;
+4. force-motion model (eqs. 18-22): ``M = I + kp^-1 Kbar Jc' + Gbar K_o^+
+   Gc'``, ``Kbar = Kblk Jc``, ``Fdot = M^-1 Kbar qdot_d``; joint row (eq. 21)
+   ``qdot = qdot_d + kd^-1 (kp (q_d - q) - Jc' F)``;
+5. linear-quadratic problem (eq. 23) over ``horizon`` steps of ``dt``, state
+   ``x = [q; q_d; F]`` (16 + 16 + 12: all four fingertips always, zero
+   force weight for those out of contact), input ``u~ = qdot_d``, solved by
+   one DDP iteration on a `crocoddyl.ShootingProblem` of
+   `crocoddyl.ActionModelLQR` nodes built once and updated in place
+   (`setLQR`); one Newton step solves an LQ problem exactly;
+6. ``q_d <- q_d + dt u~_0``, ``qdot_d = u~_0``.
+
+Discretization (J, K_c, M frozen over the horizon: the paper's assumption 2).
+The ``q_d`` and ``F`` rows are integrators (exact for a held input). The
+``q`` row is a first-order lag of rate ``a = kp/kd`` driven by ``q_d``,
+``u~`` and ``F``; ``"euler"`` is CONTROLLER.md's explicit step (stable only
+for ``dt a < 2``), ``"exact"`` (default) the zero-order-hold solution with
+``q_d`` and ``F`` ramping within the step: with ``alpha = exp(-a dt)``,
+``beta = 1 - alpha``, ``g0 = beta/a``, ``g1 = dt beta/a - (beta - a dt
+alpha)/a^2``::
+
+    q+ = alpha q + beta q_d - g0 kd^-1 Jc' F + ((a g1 + g0) I - g1 kd^-1 Jc' P) u~,
+    P = M^-1 Kbar.
+
+Cost per node k (time ``t + k dt``): ``|q - qbar|^2_{w_q} + |q_d - qbar_d|^2_{w_qd}
++ |F - Fbar|^2_{w_F} + |u~ - ubar|^2_{w_u}`` (halved, as Crocoddyl's LQR
+writes it; the terminal node without ``u~``, weights times
+``terminal_scale``). References from the latest plan (`PlanReference`):
+``qbar`` the planned joints X*, ``Fbar`` the planned fingertip forces,
+``ubar = u*/h`` the commanded set-point velocity, and ``qbar_d`` either the
+planned set-point ``qbar + spring_offset`` (default: where the model's joint
+spring is pulled, ``q + u``) or ``qbar`` (``qd_reference="planned"``).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Literal
+
+import crocoddyl
+import numpy as np
+
+from .contact_frames import N_FINGERS, ContactFrameComputer, ContactFrames
+from .interface import JointTarget, PlanCache
+
+NH = 16
+NF = 3 * N_FINGERS
+
+
+@dataclass(frozen=True)
+class ContactControllerParams:
+    """Parameters of `ContactController` (defaults: the paper / the authors' code, DESIGN.md sec. 3)."""
+
+    sigma: float = 1e-3
+    """Smoothing length of the compliant model, eq. 10 [m] (authors: 0.001)."""
+    k: float = 500.0
+    """Stiffness of the compliant model, eq. 10 [N/m] (authors: 500)."""
+    v_d: float = 0.1
+    """Dissipation velocity of d_n, eq. 10 [m/s] (authors: 0.1)."""
+    kp: float = 200.0
+    """Joint stiffness K_r = kp I of eqs. 15-22 [N m/rad] (the model's K_r = 200)."""
+    kd: float = 2.0
+    """Joint damping D_r = kd I of eqs. 15-22 [N m s/rad]. Not given by the paper; 2 makes
+    the joint lag kd/kp = 10 ms = one controller step (dt kp/kd = 1, so even the explicit
+    discretization is stable). Use the same value in the joint PD."""
+    dt: float = 0.01
+    """Controller step [s] (paper: 100 Hz)."""
+    horizon: int = 5
+    """Steps of the linear MPC, eq. 23 (authors: 5)."""
+    w_q: float = 1e-3
+    """Weight on q - qbar [1/rad^2] (authors: 1e-3)."""
+    w_qd: float = 0.5
+    """Weight on q_d - qbar_d [1/rad^2] (authors: 0.5)."""
+    w_F: float = 1.0
+    """Weight on F - Fbar per fingertip in contact [1/N^2] (authors: 1.0)."""
+    w_u: float = 0.5
+    """Weight on u~ - ubar [s^2/rad^2] (authors: 0.5)."""
+    terminal_scale: float = 1.0
+    """Terminal weights W_qN, W_qdN, W_FN = this times the running ones (not given; 1)."""
+    contact_distance: float = 3e-3
+    """A fingertip is in contact when phi < this [m] (the paper's contact events, Fig. 6)."""
+    rcond: float = 1e-9
+    """Relative eigenvalue cutoff of the pseudo-inverse of K_o (eq. 13) [-]."""
+    discretization: Literal["exact", "euler"] = "exact"
+    """Discretization of the q row (eq. 21), see the module docstring."""
+    qd_reference: Literal["setpoint", "planned"] = "setpoint"
+    """Reference of q_d: the planned set-point q* + offset (default) or the planned q*."""
+    feedforward: bool = False
+    """Add tau_ff = Jc' Fbar (eq. 24's feed-forward) to the PD, and model it in the q row
+    (drift kd^-1 Jc' Fbar). The paper's eq. 15 has no feed-forward, so off by default."""
+    max_rate: float = 10.0
+    """Clamp on |qdot_d| per joint [rad/s]: a safety net, not part of the paper."""
+
+    def __post_init__(self) -> None:
+        for name in ("sigma", "k", "v_d", "kp", "kd", "dt"):
+            if not getattr(self, name) > 0.0:
+                raise ValueError(f"{name} must be positive, got {getattr(self, name)}")
+        if self.horizon < 1:
+            raise ValueError(f"horizon must be >= 1, got {self.horizon}")
+        for name in ("w_q", "w_qd", "w_F", "terminal_scale"):
+            if getattr(self, name) < 0.0:
+                raise ValueError(f"{name} must be >= 0, got {getattr(self, name)}")
+        if not self.w_u > 0.0:
+            raise ValueError(f"w_u must be positive (the LQ problem needs it), got {self.w_u}")
+        if self.discretization not in ("exact", "euler"):
+            raise ValueError(f"discretization must be 'exact' or 'euler', got {self.discretization!r}")
+        if self.qd_reference not in ("setpoint", "planned"):
+            raise ValueError(f"qd_reference must be 'setpoint' or 'planned', got {self.qd_reference!r}")
+
+
+def dissipation(phidot, v_d: float):
+    """d_n of eq. 10: ``1 - phidot/v_d`` below 0, ``(phidot/v_d - 2)^2 / 4`` on ``[0, 2 v_d)``, 0 above."""
+    phidot = np.asarray(phidot, dtype=float)
+    s = phidot / v_d
+    return np.where(s < 0.0, 1.0 - s, np.where(s < 2.0, 0.25 * (s - 2.0) ** 2, 0.0))
+
+
+def normal_force(phi, phidot, sigma: float, k: float, v_d: float):
+    """Compliant normal force, eq. 10 [N]: ``sigma k log(1 + exp(-phi/sigma)) d_n(phidot)``."""
+    return sigma * k * np.logaddexp(0.0, -np.asarray(phi, dtype=float) / sigma) * dissipation(phidot, v_d)
+
+
+def normal_stiffness(phi, phidot, sigma: float, k: float, v_d: float):
+    """``|df_n/dphi| = k d_n(phidot) / (1 + exp(phi/sigma))`` [N/m] (eq. 11)."""
+    x = np.asarray(phi, dtype=float) / sigma
+    return k * dissipation(phidot, v_d) * np.exp(-np.logaddexp(0.0, x))
+
+
+@dataclass
+class ForceMotionModel:
+    """Eqs. 12-22 at one configuration; ``x = [q; q_d; F]``, ``u~ = qdot_d``."""
+
+    stiffness: np.ndarray  # (4,) |df_n/dphi| [N/m], 0 out of contact
+    active: np.ndarray  # (4,) bool
+    Kblk: np.ndarray  # (12, 12)
+    Jc: np.ndarray  # (12, 16)
+    Gc: np.ndarray  # (12, n_o)
+    Ko: np.ndarray  # (n_o, n_o)
+    M: np.ndarray  # (12, 12)
+    P: np.ndarray  # (12, 16) = M^-1 Kbar: dF/dt per unit qdot_d
+    A: np.ndarray  # (44, 44)
+    B: np.ndarray  # (44, 16)
+    drift_q: np.ndarray = field(default_factory=lambda: np.zeros((NH, NF)))  # q-row gain on F_ff
+
+
+def force_motion_model(frames: ContactFrames, stiffness: np.ndarray, params: ContactControllerParams
+                       ) -> ForceMotionModel:
+    """Build K_c, K_o, M (eq. 20/22) and the discrete (A, B) from frozen geometry and stiffness."""
+    p = params
+    n = frames.normal
+    Kblk = np.zeros((NF, NF))
+    for i in range(N_FINGERS):
+        Kblk[3 * i:3 * i + 3, 3 * i:3 * i + 3] = stiffness[i] * np.outer(n[i], n[i])
+    Jc = frames.J.reshape(NF, NH)
+    Gc = frames.G.reshape(NF, -1)
+    Kbar = Kblk @ Jc
+    Gbar = Kblk @ Gc
+    Ko = Gc.T @ Gbar
+    Ko = 0.5 * (Ko + Ko.T)
+    w, V = np.linalg.eigh(Ko)
+    keep = w > p.rcond * max(w.max(initial=0.0), 0.0)
+    Ko_pinv = (V[:, keep] / w[keep]) @ V[:, keep].T if keep.any() else np.zeros_like(Ko)
+    M = np.eye(NF) + Kbar @ Jc.T / p.kp + Gbar @ Ko_pinv @ Gc.T
+    P = np.linalg.solve(M, Kbar)
+    A, B, drift_q = discretize(Jc, P, p)
+    return ForceMotionModel(stiffness=np.asarray(stiffness, float).copy(), active=stiffness > 0,
+                            Kblk=Kblk, Jc=Jc, Gc=Gc, Ko=Ko, M=M, P=P, A=A, B=B, drift_q=drift_q)
+
+
+def discretize(Jc: np.ndarray, P: np.ndarray, params: ContactControllerParams
+               ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Discrete (A, B) of eqs. 21-22 over ``dt``, and the q-row gain on a held feed-forward force."""
+    a, c, dt = params.kp / params.kd, 1.0 / params.kd, params.dt
+    I = np.eye(NH)
+    JcT = Jc.T
+    A = np.eye(2 * NH + NF)
+    B = np.zeros((2 * NH + NF, NH))
+    if params.discretization == "euler":
+        A[:NH, :NH] -= dt * a * I
+        A[:NH, NH:2 * NH] = dt * a * I
+        A[:NH, 2 * NH:] = -dt * c * JcT
+        B[:NH] = dt * I
+        g0 = dt
+    else:
+        alpha = np.exp(-a * dt)
+        beta = 1.0 - alpha
+        g0 = beta / a
+        g1 = dt * beta / a - (beta - a * dt * alpha) / a ** 2
+        A[:NH, :NH] = alpha * I
+        A[:NH, NH:2 * NH] = beta * I
+        A[:NH, 2 * NH:] = -g0 * c * JcT
+        B[:NH] = (a * g1 + g0) * I - g1 * c * JcT @ P
+    B[NH:2 * NH] = dt * I
+    B[2 * NH:] = dt * P
+    return A, B, g0 * c * JcT
+
+
+class ContactController:
+    """The paper's contact controller (eqs. 10-23) behind the `LowLevelController` protocol."""
+
+    name = "contact"
+
+    def __init__(self, system, params: ContactControllerParams | None = None) -> None:
+        self.system = system
+        self.params = p = params if params is not None else ContactControllerParams()
+        self.dt = p.dt
+        self.frames = ContactFrameComputer(system)
+        self.hand_q = np.asarray(system.hand_q)
+        self.hand_v = np.asarray(system.hand_v)
+        self.object_v = np.asarray(system.object_v)
+        self._plans = PlanCache(self.hand_q)
+        nx = 2 * NH + NF
+        self.nx = nx
+        zero = np.zeros
+        self.nodes = [crocoddyl.ActionModelLQR(np.eye(nx), zero((nx, NH)), np.eye(nx), np.eye(NH),
+                                               zero((nx, NH)), zero(nx), zero(nx), zero(NH))
+                      for _ in range(p.horizon + 1)]
+        self.problem = crocoddyl.ShootingProblem(zero(nx), self.nodes[:-1], self.nodes[-1])
+        self.solver = crocoddyl.SolverDDP(self.problem)
+        self.solver.th_stop = 1e-16
+        self.solver.reg_min = 1e-12
+        self._xs = [zero(nx) for _ in range(p.horizon + 1)]
+        self._us = [zero(NH) for _ in range(p.horizon)]
+        self.q_d = np.array(system.q0)[self.hand_q].copy()
+        self.qdot_d = zero(NH)
+        self.last: dict[str, np.ndarray] = {}
+        self.model: ForceMotionModel | None = None
+
+    # -- the protocol ---------------------------------------------------------
+    def reset(self, obs) -> JointTarget:
+        self.q_d = np.asarray(obs.q)[self.hand_q].copy()
+        self.qdot_d = np.zeros(NH)
+        self.last = {}
+        return JointTarget(float(obs.t), self.q_d.copy(), self.qdot_d.copy(), np.zeros(NH))
+
+    def update(self, obs, plan) -> JointTarget:
+        p = self.params
+        t = float(obs.t)
+        q = np.asarray(obs.q)
+        v = np.asarray(obs.v)
+        F = np.asarray(obs.tactile, dtype=float)[:N_FINGERS].reshape(NF)
+        frames = self.frames.compute(q)
+        phidot = frames.normal_velocity(v[self.hand_v], v[self.object_v])
+        stiff = normal_stiffness(frames.phi, phidot, p.sigma, p.k, p.v_d)
+        stiff = np.where(frames.phi < p.contact_distance, stiff, 0.0)
+        self.model = model = force_motion_model(frames, stiff, p)
+        ref = self._plans(plan)
+        times = t + p.dt * np.arange(p.horizon + 1)
+        x0 = np.concatenate([q[self.hand_q], self.q_d, F])
+        self.set_problem(x0, model, *self.references(ref, times))
+        u0 = self.solve()
+        u0 = np.clip(u0, -p.max_rate, p.max_rate)
+        tau_ff = model.Jc.T @ ref.forces(t).reshape(NF) if p.feedforward else np.zeros(NH)
+        target = JointTarget(t, self.q_d.copy(), u0.copy(), tau_ff)
+        self.last = {"phi": frames.phi.copy(), "stiffness": stiff, "F": F.copy(),
+                     "Fbar": ref.forces(t).reshape(NF), "u0": u0.copy(), "active": model.active.copy()}
+        self.q_d = self.q_d + p.dt * u0
+        self.qdot_d = u0
+        return target
+
+    # -- the LQ problem ---------------------------------------------------------
+    def references(self, ref, times: np.ndarray):
+        """(qbar, qbar_d, Fbar, ubar, F_ff) at the horizon's knots ``times``."""
+        qbar = np.array([ref.joints(s) for s in times])
+        if self.params.qd_reference == "setpoint":
+            qbar_d = qbar + np.array([ref.spring_offset(s) for s in times])
+        else:
+            qbar_d = qbar.copy()
+        Fbar = np.array([ref.forces(s).reshape(NF) for s in times])
+        ubar = np.array([ref.command_velocity(s) for s in times[:-1]])
+        return qbar, qbar_d, Fbar, ubar, Fbar[:-1]
+
+    def set_problem(self, x0, model: ForceMotionModel, qbar, qbar_d, Fbar, ubar, F_ff) -> None:
+        """Write eq. 23 into the LQR nodes in place (``setLQR``)."""
+        p = self.params
+        wF = np.repeat(np.where(model.active, p.w_F, 0.0), 3)
+        wdiag = np.concatenate([np.full(NH, p.w_q), np.full(NH, p.w_qd), wF])
+        R = p.w_u * np.eye(NH)
+        N = np.zeros((self.nx, NH))
+        self.lq = []  # (A, B, f, Q, q, R, r) per node, for tests and diagnostics
+        for k, node in enumerate(self.nodes):
+            scale = 1.0 if k < p.horizon else p.terminal_scale
+            Q = np.diag(scale * wdiag)
+            xbar = np.concatenate([qbar[k], qbar_d[k], Fbar[k]])
+            qv = -Q @ xbar
+            f = np.zeros(self.nx)
+            if p.feedforward and k < p.horizon:
+                f[:NH] = model.drift_q @ F_ff[k]
+            if k < p.horizon:
+                r = -R @ ubar[k]
+                Rk = R
+            else:
+                r, Rk = np.zeros(NH), np.zeros((NH, NH))
+            node.setLQR(model.A, model.B, Q, Rk, N, node.G, node.H, f, qv, r, node.g, node.h)
+            self.lq.append((model.A, model.B, f, Q, qv, Rk, r))
+        self.problem.x0 = x0
+
+    def solve(self) -> np.ndarray:
+        """One DDP iteration (exact for the LQ problem); returns ``u~_0``."""
+        x0 = self.problem.x0
+        for x in self._xs:
+            x[:] = x0
+        us = [np.zeros(NH) for _ in range(self.params.horizon)]
+        self.solver.solve(self._xs, us, 1, False, 1e-12)
+        return np.array(self.solver.us[0])

@@ -1,0 +1,134 @@
+"""The joint PD with gravity compensation and feed-forward (eq. 24), at 1 kHz, in stable form.
+
+Eq. 24: ``tau = tau_g + K_r (q_d - q) + D_r (qdot_d - qdot) + tau_ff``.
+
+The Allegro hand's joint-space inertia is tiny (distal joints ~1.4e-5 kg m^2,
+smallest eigenvalue of the hand's mass matrix ~5e-6 kg m^2). Explicit PD on a
+plant integrated with (semi-implicit) Euler at ``dt`` is stable only for
+``kp dt^2 / I < 4`` (about 4 dt D / I too, for the damping): with ``K_r =
+200`` and ``dt = 1e-3`` that needs ``I > 5e-5``, so it saturates bang-bang.
+
+`JointPD` (``mode="implicit"``, default) evaluates the PD at the NEXT state
+predicted with the hand's mass matrix ``M`` (stable PD, Tan, Liu and Turk
+2011, with the spring taken at ``q + dt (v + dt a)``, i.e. consistent with a
+semi-implicit Euler plant ``v+ = v + dt a``, ``q+ = q + dt v+``)::
+
+    (M + dt D + dt^2 K) a = K (q_d+ - q - dt v) + D (qdot_d - v) + tau_ff
+    tau_pd = K (q_d+ - q - dt (v + dt a)) + D (qdot_d - (v + dt a))
+    tau    = tau_g + tau_pd + tau_ff
+
+with ``q_d+`` the target at ``t + dt``. On the linear model ``M a = tau -
+tau_g`` this is backward Euler of the spring-damper: unconditionally stable
+(`closed_loop_matrix`). Tan et al.'s original drops the ``dt^2 K`` term in
+the left-hand side; it is then stable for ``dt K < D`` roughly, which the
+default gains meet too, but the form above needs no condition.
+
+Gains: ``K_r = kp I`` with ``kp = 200`` N m/rad (the model's joint stiffness,
+so that a set-point offset produces the torque the MPC planned with), ``D_r
+= kd I`` with ``kd = 2`` N m s/rad (the contact controller's eq. 21 value;
+joint lag kd/kp = 10 ms). Over a control tick the target ramps:
+``q_d(t) = target.q_d + (t - target.t) target.qdot_d`` (`JointTarget.position`).
+
+The mass matrix and gravity come from the plant (`PyBulletEnv.hand_mass_matrix()`,
+`hand_gravity()`) or from Pinocchio (`PinocchioHandDynamics`): `torque` takes them as
+arrays, so either works.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Literal
+
+import numpy as np
+import pinocchio as pin
+
+from .interface import JointTarget
+
+NH = 16
+
+
+@dataclass(frozen=True)
+class JointPDParams:
+    """Gains of the joint PD (eq. 24)."""
+
+    kp: float = 200.0
+    """K_r = kp I [N m/rad] (the model's K_r = 200)."""
+    kd: float = 2.0
+    """D_r = kd I [N m s/rad] (not in the paper; the contact controller's eq. 21 value)."""
+    dt: float = 1e-3
+    """PD and plant step [s] (1 kHz)."""
+    mode: Literal["implicit", "explicit"] = "implicit"
+    """``implicit``: stable PD with the mass matrix; ``explicit``: eq. 24 as written."""
+
+    def __post_init__(self) -> None:
+        if not (self.kp >= 0 and self.kd >= 0 and self.dt > 0):
+            raise ValueError(f"need kp, kd >= 0 and dt > 0, got {self.kp}, {self.kd}, {self.dt}")
+        if self.mode not in ("implicit", "explicit"):
+            raise ValueError(f"mode must be 'implicit' or 'explicit', got {self.mode!r}")
+
+
+class JointPD:
+    """Eq. 24 at 1 kHz; `torque(q, v, target, t, mass_matrix, gravity)` -> 16 torques [N m]."""
+
+    def __init__(self, params: JointPDParams | None = None, *, kp: float | None = None,
+                 kd: float | None = None, dt: float | None = None, mode: str | None = None) -> None:
+        base = params if params is not None else JointPDParams()
+        over = {k: v for k, v in dict(kp=kp, kd=kd, dt=dt, mode=mode).items() if v is not None}
+        self.params = JointPDParams(**{**base.__dict__, **over})
+        self.dt = self.params.dt
+
+    def torque(self, q: np.ndarray, v: np.ndarray, target: JointTarget, t: float,
+               mass_matrix: np.ndarray | None = None, gravity: np.ndarray | None = None) -> np.ndarray:
+        """Joint torques at time ``t`` from the hand's ``q``, ``v`` (16 each).
+
+        ``mass_matrix`` (16 x 16, required in implicit mode) and ``gravity``
+        (16, the generalized gravity torque ``tau_g`` to compensate; zeros if None).
+        """
+        p = self.params
+        K, D, dt = p.kp, p.kd, p.dt
+        tau_g = np.zeros(NH) if gravity is None else np.asarray(gravity, dtype=float)
+        tau_ff = target.tau_ff
+        if p.mode == "explicit":
+            return tau_g + K * (target.position(t) - q) + D * (target.qdot_d - v) + tau_ff
+        if mass_matrix is None:
+            raise ValueError("the implicit (stable) PD needs the hand's mass matrix")
+        e = target.position(t + dt) - q - dt * v
+        ed = target.qdot_d - v
+        lhs = np.asarray(mass_matrix, dtype=float) + (dt * D + dt * dt * K) * np.eye(NH)
+        a = np.linalg.solve(lhs, K * e + D * ed + tau_ff)
+        tau_pd = K * (e - dt * dt * a) + D * (ed - dt * a)
+        return tau_g + tau_pd + tau_ff
+
+    def closed_loop_matrix(self, mass_matrix: np.ndarray) -> np.ndarray:
+        """State-transition matrix of ``[q; v]`` (target 0) for the plant ``M a = tau - tau_g``
+        stepped by semi-implicit Euler: its spectral radius < 1 means stable."""
+        M = np.asarray(mass_matrix, dtype=float)
+        n = M.shape[0]
+        dt = self.dt
+        Minv = np.linalg.inv(M)
+        T = np.zeros((2 * n, 2 * n))
+        zero = JointTarget(0.0, np.zeros(n), np.zeros(n), np.zeros(n))
+        for j in range(2 * n):
+            x = np.zeros(2 * n)
+            x[j] = 1.0
+            q, v = x[:n], x[n:]
+            tau = self.torque(q, v, zero, 0.0, M, None)
+            v1 = v + dt * Minv @ tau
+            T[:, j] = np.concatenate([q + dt * v1, v1])
+        return T
+
+
+class PinocchioHandDynamics:
+    """The hand's mass matrix (16 x 16) and gravity torques (16) from Pinocchio, at a full ``q``."""
+
+    def __init__(self, system) -> None:
+        self.model = system.model
+        self.data = self.model.createData()
+        self.hand_v = np.asarray(system.hand_v)
+        self._block = np.ix_(self.hand_v, self.hand_v)
+
+    def __call__(self, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        M = pin.crba(self.model, self.data, q)
+        M = np.triu(M) + np.triu(M, 1).T  # crba fills the upper triangle
+        g = pin.computeGeneralizedGravity(self.model, self.data, q)
+        return M[self._block].copy(), g[self.hand_v].copy()

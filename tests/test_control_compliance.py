@@ -1,0 +1,184 @@
+"""Contact controller: compliant model (eqs. 10-11), force-motion model, LQ problem (eq. 23)."""
+
+import numpy as np
+import pytest
+import scipy.linalg
+
+import crocoddyl_cqdc as cq
+from crocoddyl_cqdc.control import ContactController, ContactControllerParams, held_plan, synthetic_plan
+from crocoddyl_cqdc.control.compliance import (
+    NF, NH, discretize, dissipation, force_motion_model, normal_force, normal_stiffness)
+from crocoddyl_cqdc.sim.plant import Observation
+
+P = ContactControllerParams()
+
+
+@pytest.fixture(scope="module")
+def sphere():
+    return cq.load_system("rotz_sphere")
+
+
+def test_stiffness_is_the_derivative_of_the_compliant_force():
+    phi = np.linspace(-0.01, 0.01, 41)
+    for phidot in (-0.3, -0.05, 0.0, 0.05, 0.15, 0.3):
+        eps = 1e-8
+        fd = (normal_force(phi + eps, phidot, P.sigma, P.k, P.v_d)
+              - normal_force(phi - eps, phidot, P.sigma, P.k, P.v_d)) / (2 * eps)
+        np.testing.assert_allclose(normal_stiffness(phi, phidot, P.sigma, P.k, P.v_d), np.abs(fd),
+                                   rtol=1e-6, atol=1e-6)
+        assert np.all(fd <= 0.0)
+    # values: k/2 at phi = 0 at rest, sigma k log 2 of force
+    assert normal_stiffness(0.0, 0.0, P.sigma, P.k, P.v_d) == pytest.approx(P.k / 2)
+    assert normal_force(0.0, 0.0, P.sigma, P.k, P.v_d) == pytest.approx(P.sigma * P.k * np.log(2))
+
+
+def test_dissipation_is_continuous_with_continuous_slope():
+    e = 1e-9
+    for x in (0.0, 2 * P.v_d):
+        assert dissipation(x - e, P.v_d) == pytest.approx(dissipation(x + e, P.v_d), abs=1e-7)
+    assert dissipation(0.0, P.v_d) == pytest.approx(1.0)
+    assert dissipation(2 * P.v_d, P.v_d) == 0.0 and dissipation(1.0, P.v_d) == 0.0
+    # slope -1/v_d on both sides of 0, 0 on both sides of 2 v_d
+    d = lambda x: (dissipation(x + e, P.v_d) - dissipation(x - e, P.v_d)) / (2 * e)  # noqa: E731
+    assert d(-1e-6) == pytest.approx(-1 / P.v_d, rel=1e-4)
+    assert d(1e-6) == pytest.approx(-1 / P.v_d, rel=1e-4)
+    assert abs(d(2 * P.v_d - 1e-6)) < 1e-3 and d(2 * P.v_d + 1e-6) == 0.0
+
+
+def _random_model(sphere, discretization="exact", seed=0):
+    rng = np.random.default_rng(seed)
+    ctrl = ContactController(sphere, ContactControllerParams(discretization=discretization))
+    frames = ctrl.frames.compute(sphere.q0)
+    stiff = np.array([250.0, 120.0, 0.0, 300.0])
+    return ctrl, force_motion_model(frames, stiff, ctrl.params), rng
+
+
+def test_exact_discretization_matches_the_matrix_exponential(sphere):
+    ctrl, m, _ = _random_model(sphere)
+    p = ctrl.params
+    nx = 2 * NH + NF
+    Ac = np.zeros((nx, nx))
+    Ac[:NH, :NH] = -p.kp / p.kd * np.eye(NH)
+    Ac[:NH, NH:2 * NH] = p.kp / p.kd * np.eye(NH)
+    Ac[:NH, 2 * NH:] = -m.Jc.T / p.kd
+    Bc = np.vstack([np.eye(NH), np.eye(NH), m.P])
+    aug = np.zeros((nx + NH, nx + NH))
+    aug[:nx, :nx], aug[:nx, nx:] = Ac, Bc
+    E = scipy.linalg.expm(p.dt * aug)
+    np.testing.assert_allclose(m.A, E[:nx, :nx], atol=1e-12)
+    np.testing.assert_allclose(m.B, E[:nx, nx:], atol=1e-12)
+
+
+def test_force_model_rows_out_of_contact_are_identity(sphere):
+    _, m, _ = _random_model(sphere)
+    np.testing.assert_array_equal(m.P[6:9], 0.0)  # ring finger: K_c = 0
+    np.testing.assert_allclose(m.M[6:9, 6:9], np.eye(3))
+    # a sphere on a hinge: normal forces exert no torque, K_o = 0 (pseudo-inverse -> 0)
+    np.testing.assert_allclose(m.Ko, 0.0, atol=1e-9)
+
+
+def _dense_kkt(lq, x0):
+    """The LQ problem of eq. 23 as one KKT system over z = [x_0..x_N, u_0..u_{N-1}]."""
+    N = len(lq) - 1
+    nx, nu = lq[0][1].shape
+    nz = (N + 1) * nx + N * nu
+    H = np.zeros((nz, nz))
+    g = np.zeros(nz)
+    xi = lambda k: slice(k * nx, (k + 1) * nx)  # noqa: E731
+    ui = lambda k: slice((N + 1) * nx + k * nu, (N + 1) * nx + (k + 1) * nu)  # noqa: E731
+    C = np.zeros(((N + 1) * nx, nz))
+    b = np.zeros((N + 1) * nx)
+    C[:nx, xi(0)] = np.eye(nx)
+    b[:nx] = x0
+    for k, (A, B, f, Q, q, R, r) in enumerate(lq):
+        H[xi(k), xi(k)] += Q
+        g[xi(k)] += q
+        if k < N:
+            H[ui(k), ui(k)] += R
+            g[ui(k)] += r
+            row = slice((k + 1) * nx, (k + 2) * nx)
+            C[row, xi(k + 1)] = np.eye(nx)
+            C[row, xi(k)] = -A
+            C[row, ui(k)] = -B
+            b[row] = f
+    K = np.block([[H, C.T], [C, np.zeros((C.shape[0], C.shape[0]))]])
+    sol = np.linalg.solve(K, np.concatenate([-g, b]))
+    return np.array([sol[ui(k)] for k in range(N)])
+
+
+@pytest.mark.parametrize("discretization", ["exact", "euler"])
+@pytest.mark.parametrize("feedforward", [False, True])
+def test_lqr_solution_equals_the_dense_kkt_solve(sphere, discretization, feedforward):
+    rng = np.random.default_rng(3)
+    params = ContactControllerParams(discretization=discretization, feedforward=feedforward)
+    ctrl = ContactController(sphere, params)
+    frames = ctrl.frames.compute(sphere.q0)
+    model = force_motion_model(frames, np.array([250.0, 120.0, 0.0, 300.0]), params)
+    n = params.horizon + 1
+    qbar = sphere.q0[sphere.hand_q] + 0.05 * rng.standard_normal((n, NH))
+    qbar_d = qbar + 0.02 * rng.standard_normal((n, NH))
+    Fbar = 5 * rng.standard_normal((n, NF))
+    ubar = 0.3 * rng.standard_normal((n - 1, NH))
+    x0 = np.concatenate([sphere.q0[sphere.hand_q], qbar_d[0], 3 * rng.standard_normal(NF)])
+    ctrl.set_problem(x0, model, qbar, qbar_d, Fbar, ubar, Fbar[:-1])
+    ctrl.solve()
+    us = np.array(ctrl.solver.us)
+    dense = _dense_kkt(ctrl.lq, x0)
+    np.testing.assert_allclose(us, dense, atol=1e-9, rtol=0)
+    # and the problem is non-trivial
+    assert np.abs(dense).max() > 1e-2
+
+
+def test_controller_at_rest_on_a_held_plan_commands_nothing(sphere):
+    """Measured = planned, no forces planned or measured: q_d stays, qdot_d = 0."""
+    ctrl = ContactController(sphere)
+    q = sphere.q0.copy()
+    obs = Observation(0.0, q, np.zeros(sphere.nv), np.zeros((4, 3)))
+    ctrl.reset(obs)
+    plan = held_plan(sphere, q)
+    target = ctrl.update(obs, plan)
+    np.testing.assert_allclose(target.qdot_d, 0.0, atol=1e-10)
+    np.testing.assert_allclose(target.q_d, q[sphere.hand_q])
+
+
+def test_controller_pushes_a_finger_toward_a_missing_planned_force(sphere):
+    """Planned 5 N on the object by the index finger (along -n), none measured: the
+    index fingertip is commanded into the object, the others barely move."""
+    ctrl = ContactController(sphere)
+    q = sphere.q0.copy()
+    obs = Observation(0.0, q, np.zeros(sphere.nv), np.zeros((4, 3)))
+    ctrl.reset(obs)
+    frames = ctrl.frames.compute(q)
+    n0 = frames.normal[0].copy()
+    J0 = frames.J[0].copy()
+    plan = held_plan(sphere, q, forces=np.array([-5.0 * n0, 0 * n0, 0 * n0, 0 * n0]))
+    target = ctrl.update(obs, plan)
+    tip_velocity = J0 @ target.qdot_d
+    assert n0 @ tip_velocity < -1e-3  # toward the object
+    assert ctrl.last["active"].all()  # all fingertips are within 3 mm at q0
+
+
+def test_params_are_checked():
+    with pytest.raises(ValueError, match="w_u"):
+        ContactControllerParams(w_u=0.0)
+    with pytest.raises(ValueError, match="discretization"):
+        ContactControllerParams(discretization="rk4")
+
+
+def test_synthetic_plan_references(sphere):
+    from crocoddyl_cqdc.control import PlanReference
+
+    rng = np.random.default_rng(0)
+    N = 4
+    xs = np.tile(sphere.q0, (N + 1, 1))
+    xs[:, sphere.hand_q] += np.cumsum(0.01 * rng.standard_normal((N + 1, NH)), axis=0)
+    us = 0.03 * rng.standard_normal((N, NH))
+    forces = rng.standard_normal((N, 4, 3))
+    plan = synthetic_plan(sphere, xs, us, forces, t=1.0)
+    ref = PlanReference(plan, sphere.hand_q)
+    np.testing.assert_allclose(ref.setpoint(1.15), xs[1, sphere.hand_q] + us[1])
+    np.testing.assert_allclose(ref.command_velocity(1.15), us[1] / 0.1)
+    # the spring offset at knot j + 1 is the stretch at the end of step j
+    np.testing.assert_allclose(ref.spring_offset(1.2), xs[1, sphere.hand_q] + us[1] - xs[2, sphere.hand_q])
+    np.testing.assert_allclose(ref.joints(1.2), xs[2, sphere.hand_q])
+    np.testing.assert_allclose(ref.forces(1.2), forces[1])
