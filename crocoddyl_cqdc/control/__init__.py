@@ -8,12 +8,20 @@
 - `ContactFrameComputer` (`contact_frames`): phi, normals, J_i, G_i per fingertip.
 """
 
+from .baselines import (CONTROLLERS, FeedForwardPosition, FeedForwardTorque, OpenLoopKnots,
+                        OpenLoopSetpoint, make_controller)
 from .compliance import ContactController, ContactControllerParams, normal_force, normal_stiffness
 from .contact_frames import ContactFrameComputer, ContactFrames
 from .pd import JointPD, JointPDParams, PinocchioHandDynamics
 from .interface import JointTarget, LowLevelController, PlanReference, held_plan, synthetic_plan
 
 __all__ = [
+    "CONTROLLERS",
+    "FeedForwardPosition",
+    "FeedForwardTorque",
+    "OpenLoopKnots",
+    "OpenLoopSetpoint",
+    "make_controller",
     "ContactController",
     "ContactControllerParams",
     "ContactFrameComputer",

@@ -86,7 +86,7 @@ class JointPD:
         """
         p = self.params
         K, D, dt = p.kp, p.kd, p.dt
-        tau_g = np.zeros(NH) if gravity is None else np.asarray(gravity, dtype=float)
+        tau_g = np.zeros(np.size(q)) if gravity is None else np.asarray(gravity, dtype=float)
         tau_ff = target.tau_ff
         if p.mode == "explicit":
             return tau_g + K * (target.position(t) - q) + D * (target.qdot_d - v) + tau_ff
@@ -94,7 +94,7 @@ class JointPD:
             raise ValueError("the implicit (stable) PD needs the hand's mass matrix")
         e = target.position(t + dt) - q - dt * v
         ed = target.qdot_d - v
-        lhs = np.asarray(mass_matrix, dtype=float) + (dt * D + dt * dt * K) * np.eye(NH)
+        lhs = np.asarray(mass_matrix, dtype=float) + (dt * D + dt * dt * K) * np.eye(np.size(q))
         a = np.linalg.solve(lhs, K * e + D * ed + tau_ff)
         tau_pd = K * (e - dt * dt * a) + D * (ed - dt * a)
         return tau_g + tau_pd + tau_ff
