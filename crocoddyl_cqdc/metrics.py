@@ -106,3 +106,51 @@ def drift(system: System, log: RunLog) -> dict[str, float]:
     return {"max_horizontal_m": float(np.max(np.linalg.norm(offset[:, 1:], axis=1))),
             "max_up_m": float(np.max(offset @ system.up)),
             "final_horizontal_m": float(np.linalg.norm(offset[-1, 1:]))}
+
+
+SLIPPAGE_GAIN = -1000.0
+"""``c`` of the slippage metric ``Sigmoid(c phi) ||J_t v||^2`` [1/m]: negative, so a
+fingertip counts fully in contact and fades out over a few millimetres of gap."""
+SLIPPAGE_DISTANCE = 1e-3
+"""The slippage is averaged over the samples with ``phi`` below this [m] (the paper's 1 mm)."""
+
+
+def slippage(phi: np.ndarray, sliding_speed: np.ndarray) -> float:
+    """The paper's average slippage [m^2/s^2]: ``Sigmoid(c phi) ||J_t v||^2`` with
+    ``c = SLIPPAGE_GAIN``, averaged over the (sample, fingertip) entries with
+    ``phi < SLIPPAGE_DISTANCE``; 0 if there are none.
+
+    ``phi`` (T, 4) are the fingertip-object signed distances [m] and
+    ``sliding_speed`` (T, 4) the tangential speeds of the fingertips' contact
+    points relative to the object [m/s], both from the simulator's state.
+    """
+    phi, speed = np.asarray(phi, dtype=float), np.asarray(sliding_speed, dtype=float)
+    near = phi < SLIPPAGE_DISTANCE
+    if not near.any():
+        return 0.0
+    weight = 1.0 / (1.0 + np.exp(-SLIPPAGE_GAIN * phi[near]))
+    return float(np.mean(weight * speed[near] ** 2))
+
+
+def finger_contact_events(phi: np.ndarray) -> dict[str, dict[str, int]]:
+    """Makes and breaks of contact (``phi < CONTACT_THRESHOLD``) per finger; ``phi`` (T, 4)."""
+    makes, breaks = contact_events(np.asarray(phi) < CONTACT_THRESHOLD)
+    return {finger: {"makes": int(m), "breaks": int(b)}
+            for finger, m, b in zip(FINGERS, makes, breaks, strict=True)}
+
+
+def orientation_errors(system: System, qs: np.ndarray, targets: np.ndarray) -> np.ndarray:
+    """Geodesic angle [rad] between the free object's orientation in each row of ``qs``
+    and the target quaternions (xyzw) in the rows of ``targets``."""
+    quaternions = np.asarray(qs)[:, system.object_q[3:]]
+    return np.array([pin.Quaternion(q).normalized().angularDistance(pin.Quaternion(g).normalized())
+                     for q, g in zip(quaternions, np.asarray(targets), strict=True)])
+
+
+def percentiles_ms(seconds: np.ndarray) -> dict[str, float]:
+    """Median and 95th percentile of wall times [ms] (NaN entries ignored)."""
+    values = np.asarray(seconds, dtype=float)
+    values = values[np.isfinite(values)]
+    if values.size == 0:
+        return {"p50": float("nan"), "p95": float("nan")}
+    return {"p50": float(1e3 * np.median(values)), "p95": float(1e3 * np.percentile(values, 95))}

@@ -347,3 +347,9 @@ def test_free_sphere_turns_under_the_hand() -> None:
     assert object_yaw(system, log.q)[-1] > 1.5 * np.pi
     horizontal = log.q[:, 1:3] - system.q0[1:3]  # up is -x: y and z are horizontal
     assert np.max(np.linalg.norm(horizontal, axis=1)) < 0.03
+
+
+def test_closed_loop_refuses_a_plant_with_another_step(rotz_sphere: cq.System) -> None:
+    mpc = ContactImplicitMPC(rotz_sphere, YawRate(rotz_sphere, RATE))
+    with pytest.raises(ValueError, match="h=mpc.config.h"):
+        run_closed_loop(mpc, CQDCPlant(rotz_sphere, h=0.05), 1)

@@ -104,3 +104,10 @@ def posture_vector(joint_names: Sequence[str], posture: Mapping[str, float | Seq
     for finger, index in finger_indices(joint_names).items():
         out[index] = posture[finger]
     return out
+
+
+def fingertip_pairs(pair_names: Sequence[str]) -> np.ndarray:
+    """Where the fingertip pairs (index, middle, ring, thumb) sit among contact pairs
+    named ``"object_geometry/other_geometry"`` (``System.pair_names``)."""
+    position = {name.split("/")[-1]: k for k, name in enumerate(pair_names)}
+    return np.array([position[geometry] for geometry in FINGERTIP_GEOMETRIES])

@@ -1,0 +1,303 @@
+"""One closed-loop run, end to end: what `cqdc run` and every experiment execute.
+
+`RunConfig` names everything a run depends on (system, controller, plant,
+task, duration, seed, noise, disturbances, changes of the simulated
+physics); `execute(config, out)` builds the system, the MPC, the low-level
+controller and the plant, runs the loop, and writes into ``out`` as it goes:
+
+- ``timeseries.csv``: one row per controller tick (100 Hz on PyBullet, per
+  step on the CQDC plant), flushed every second of simulated time;
+- at the end ``log.npz`` (the same series, plus the MPC's plans) and
+  ``metrics.json`` (`run_metrics`), whose ``status`` says how the run ended.
+
+The seed draws a small perturbation of the hand's start posture and the
+tactile (and measurement) noise, so two runs with the same seed are
+identical and runs with different seeds sample the chaos of the contacts.
+"""
+
+from __future__ import annotations
+
+import json
+import platform
+import time
+from collections.abc import Callable
+from dataclasses import asdict, dataclass, field, replace
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import pinocchio as pin
+
+from .. import metrics
+from ..control import CONTROLLERS, JointPD, make_controller
+from ..loop import Disturbance, LoopOutcome, LoopTiming, run_closed_loop, run_torque_loop
+from ..planning import ContactImplicitMPC, GoalPose, MPCResult, Reference, YawRate, default_config
+from ..recording import SeriesWriter
+from ..sim import CQDCPlant, Observation
+from ..systems import SYSTEM_NAMES, System, load_system
+from ..systems.allegro import fingertip_pairs
+
+PLANTS = ("pybullet", "cqdc")
+TASKS = ("yaw", "goal")
+
+JOINT_NOISE = 0.03
+"""Measurement noise unit of the hand joints [rad] (the paper's robustness study)."""
+POSITION_NOISE = 1e-3
+"""Measurement noise unit of the object's position [m]."""
+QUATERNION_NOISE = 0.01
+"""Measurement noise unit of the object's quaternion (per component, then normalized)."""
+
+
+@dataclass(frozen=True)
+class RunConfig:
+    """Everything one closed-loop run depends on.
+
+    `task` "yaw" commands the object's yaw rate `rate` about the vertical;
+    "goal" (free object only) an SO(3) goal `goal_angle` about the vertical
+    from the start, held. `posture_noise` is the standard deviation of the
+    seeded perturbation of the start posture [rad]; `tactile_noise` of the
+    tactile forces [N]. `measurement_noise` scales the per-step noise of the
+    measured hand joints, object position and quaternion (multiples of
+    `JOINT_NOISE`, `POSITION_NOISE`, `QUATERNION_NOISE`); `euler_disturbance`
+    is the standard deviation of a one-off perturbation of the free object's
+    Euler angles at the start [rad]. `bullet` overrides fields of
+    `PyBulletSettings`; `mpc` fields of the MPC's configuration.
+    """
+
+    system: str = "rotz_sphere"
+    controller: str = "contact"
+    plant: str = "pybullet"
+    duration: float = 10.0
+    seed: int = 0
+    task: str = "yaw"
+    rate: float = 0.79
+    goal_angle: float = np.pi / 2
+    posture_noise: float = 0.01
+    tactile_noise: float = 0.05
+    measurement_noise: float = 0.0
+    euler_disturbance: float = 0.0
+    link_contacts: bool = False
+    disturbances: tuple[Disturbance, ...] = ()
+    bullet: dict[str, Any] = field(default_factory=dict)
+    mpc: dict[str, Any] = field(default_factory=dict)
+    gui: bool = False
+
+    def validate(self) -> None:
+        """Raise ValueError naming an unknown system, controller, plant or task."""
+        for what, value, valid in (("system", self.system, SYSTEM_NAMES),
+                                   ("controller", self.controller, tuple(CONTROLLERS)),
+                                   ("plant", self.plant, PLANTS), ("task", self.task, TASKS)):
+            if value not in valid:
+                raise ValueError(f"unknown {what} {value!r}; valid: {', '.join(valid)}")
+        if self.duration <= 0.0:
+            raise ValueError(f"duration must be positive, got {self.duration}")
+
+
+@dataclass(frozen=True)
+class Task:
+    """The MPC's object reference and the object's target over time (for the errors)."""
+
+    reference: Reference
+    quaternion: Callable[[float], np.ndarray] | None  # free object: target orientation at t
+    position: np.ndarray | None  # free object: target position
+
+
+def make_task(system: System, config: RunConfig) -> Task:
+    """The object reference of ``config.task`` and the target it implies."""
+    q0 = system.q0
+    if config.task == "goal":
+        if not system.free_object:
+            raise ValueError(f"task 'goal' needs a free object; {system.name} has a hinge")
+        rotation = pin.Quaternion(q0[system.object_q[3:]]).toRotationMatrix()
+        goal = pin.Quaternion(pin.exp3(config.goal_angle * system.up) @ rotation).coeffs()
+        return Task(GoalPose(system, q0[system.object_q[:3]], goal), lambda t: goal,
+                    q0[system.object_q[:3]].copy())
+    reference = YawRate(system, config.rate)
+    if not system.free_object:
+        return Task(reference, None, None)
+    rotation = pin.Quaternion(q0[system.object_q[3:]]).toRotationMatrix()
+
+    def turning(t: float) -> np.ndarray:
+        return pin.Quaternion(pin.exp3(config.rate * t * system.up) @ rotation).coeffs()
+
+    return Task(reference, turning, reference.position.copy())
+
+
+def start_configuration(system: System, config: RunConfig, rng: np.random.Generator) -> np.ndarray:
+    """``system.q0`` with the seeded posture perturbation and Euler-angle disturbance."""
+    q = system.q0.copy()
+    hand = q[system.hand_q] + config.posture_noise * rng.standard_normal(system.nu)
+    q[system.hand_q] = np.clip(hand, system.model.lowerPositionLimit[system.hand_q],
+                               system.model.upperPositionLimit[system.hand_q])
+    if system.free_object and config.euler_disturbance > 0.0:
+        angles = config.euler_disturbance * rng.standard_normal(3)
+        rotation = pin.Quaternion(q[system.object_q[3:]]).toRotationMatrix()
+        q[system.object_q[3:]] = pin.Quaternion(pin.rpy.rpyToMatrix(angles) @ rotation).coeffs()
+    return q
+
+
+def measurement(system: System, scale: float, rng: np.random.Generator
+                ) -> Callable[[Observation], Observation] | None:
+    """Per-step noise on the measured hand joints, object position and quaternion."""
+    if scale <= 0.0:
+        return None
+
+    def measure(obs: Observation) -> Observation:
+        q = obs.q.copy()
+        q[system.hand_q] += scale * JOINT_NOISE * rng.standard_normal(system.nu)
+        if system.free_object:
+            position, quaternion = system.object_q[:3], system.object_q[3:]
+            q[position] += scale * POSITION_NOISE * rng.standard_normal(3)
+            noisy = q[quaternion] + scale * QUATERNION_NOISE * rng.standard_normal(4)
+            q[quaternion] = noisy / np.linalg.norm(noisy)
+        return replace(obs, q=q)
+
+    return measure
+
+
+def execute(config: RunConfig, out: Path | str | None = None, *,
+            on_tick: Callable[[Observation, MPCResult, Any], None] | None = None,
+            on_progress: Callable[[float], None] | None = None) -> dict[str, Any]:
+    """Run ``config``; write the time series, ``log.npz`` and ``metrics.json`` into
+    ``out`` (nothing is written when it is None); return the metrics.
+
+    ``on_tick(obs, plan, target)`` sees every controller tick (viewers);
+    ``on_progress(t)`` the simulated time (progress bars).
+    """
+    config.validate()
+    out = None if out is None else Path(out)
+    if out is not None:
+        out.mkdir(parents=True, exist_ok=True)
+    rng = np.random.default_rng(config.seed)
+    system = load_system(config.system, link_contacts=config.link_contacts)
+    task = make_task(system, config)
+    mpc = ContactImplicitMPC(system, task.reference,
+                             config=default_config(system, **config.mpc))
+    q0 = start_configuration(system, config, rng)
+    recorder = SeriesWriter(None if out is None else out / "timeseries.csv")
+    start = time.perf_counter()
+    try:
+        if config.plant == "pybullet":
+            outcome = _run_pybullet(system, mpc, config, q0, rng, recorder, on_tick, on_progress)
+        else:
+            outcome = _run_cqdc(system, mpc, config, q0, recorder, on_progress)
+    finally:
+        recorder.close()
+    wall = time.perf_counter() - start
+    series = recorder.arrays()
+    result = run_metrics(system, config, task, series, outcome, wall)
+    if out is not None:
+        plans = outcome.plans
+        recorder.save_npz(out / "log.npz",
+                          plan_times=np.array([p.t for p in plans]),
+                          plan_xs=np.array([p.xs for p in plans]),
+                          plan_forces=np.array([p.forces for p in plans]),
+                          pair_names=np.array(mpc.pair_names))
+        (out / "metrics.json").write_text(json.dumps(result, indent=2))
+    return result
+
+
+def _run_pybullet(system: System, mpc: ContactImplicitMPC, config: RunConfig, q0: np.ndarray,
+                  rng: np.random.Generator, recorder: SeriesWriter,
+                  on_tick: Callable | None, on_progress: Callable[[float], None] | None
+                  ) -> LoopOutcome:
+    from ..sim.bullet import PyBulletEnv, PyBulletSettings
+
+    settings = PyBulletSettings(**{"tactile_noise": config.tactile_noise, **config.bullet})
+    controller = make_controller(config.controller, system)
+    pd = JointPD()
+
+    def tick(obs: Observation, plan: MPCResult, target: Any) -> None:
+        if on_tick is not None:
+            on_tick(obs, plan, target)
+        if on_progress is not None:
+            on_progress(obs.t)
+
+    with PyBulletEnv(system, settings, gui=config.gui, seed=config.seed) as env:
+        return run_torque_loop(mpc, controller, pd, env, config.duration, q0=q0,
+                               disturbances=config.disturbances,
+                               measure=measurement(system, config.measurement_noise, rng),
+                               recorder=recorder, on_tick=tick)
+
+
+def _run_cqdc(system: System, mpc: ContactImplicitMPC, config: RunConfig, q0: np.ndarray,
+              recorder: SeriesWriter, on_progress: Callable[[float], None] | None
+              ) -> LoopOutcome:
+    """The MPC on its own model (kappa 1e4): no low-level controller, no sensing noise."""
+    plant = CQDCPlant(system, h=mpc.config.h)
+    steps = int(round(config.duration / mpc.config.h))
+    fingertips = fingertip_pairs(mpc.pair_names)
+    plans: list[MPCResult] = []
+    start = time.perf_counter()
+
+    def record(k: int, result: MPCResult) -> None:
+        plans.append(result)
+        if on_progress is not None:
+            on_progress(k * mpc.config.h)
+
+    status, reason = "ok", ""
+    try:
+        log = run_closed_loop(mpc, plant, steps, q0=q0, callback=record)
+    except ValueError as error:
+        status, reason = "mpc_error", f"MPC or model failed: {error}"
+        log = None
+    if log is not None:
+        for k in range(steps):
+            recorder.append(log.times[k + 1], q=log.q[k + 1], tactile=log.forces[k][fingertips],
+                            planned_forces=plans[k].forces[0][fingertips], phi=log.phi[k][fingertips],
+                            u=log.u[k], solve_time=log.solve_time[k])
+    timing_total = time.perf_counter() - start
+    timing = LoopTiming(mpc=float(np.sum([p.solve_time for p in plans])), total=timing_total)
+    timing.plant = timing_total - timing.mpc
+    return LoopOutcome(status=status, reason=reason, ticks=len(recorder),
+                       simulated=len(recorder) * mpc.config.h, timing=timing, plans=plans,
+                       peak_torque=float("nan"), rms_torque=float("nan"))
+
+
+def run_metrics(system: System, config: RunConfig, task: Task, series: dict[str, np.ndarray],
+                outcome: LoopOutcome, wall: float) -> dict[str, Any]:
+    """The metrics of one run (see the README for each one's definition)."""
+    result: dict[str, Any] = {"config": _jsonable(asdict(config)), "status": outcome.status,
+                              "reason": outcome.reason, "simulated_s": outcome.simulated,
+                              "wall_s": wall,
+                              "realtime_factor": outcome.simulated / wall if wall > 0 else None,
+                              "timing": outcome.timing.to_dict(),
+                              "mpc_solve_ms": metrics.percentiles_ms(
+                                  [p.solve_time for p in outcome.plans]),
+                              "peak_torque_nm": outcome.peak_torque,
+                              "rms_torque_nm": outcome.rms_torque,
+                              "machine": platform.processor() or platform.machine()}
+    if len(series.get("t", ())) < 2:
+        return result
+    times, qs = series["t"], series["q"]
+    yaw = metrics.object_yaw(system, qs)
+    result["rotation_rad"] = float(yaw[-1] - yaw[0])
+    result["rotation_speed_rad_s"] = float((yaw[-1] - yaw[0]) / (times[-1] - times[0]))
+    result["contact_events"] = metrics.finger_contact_events(series["phi"])
+    if "slip" in series:
+        result["avg_slippage"] = metrics.slippage(series["phi"], series["slip"])
+        result["avg_joint_speed_rad_s"] = float(np.mean(np.abs(series["v"][:, system.hand_v])))
+    planned, measured = series["planned_forces"], series["tactile"]
+    result["fingertip_force_n"] = {
+        finger: {"planned_mean": float(np.mean(np.linalg.norm(planned[:, i], axis=1))),
+                 "measured_mean": float(np.mean(np.linalg.norm(measured[:, i], axis=1)))}
+        for i, finger in enumerate(metrics.FINGERS)}
+    if task.quaternion is not None:
+        targets = np.array([task.quaternion(t) for t in times])
+        errors = metrics.orientation_errors(system, qs, targets)
+        positions = np.linalg.norm(qs[:, system.object_q[:3]] - task.position, axis=1)
+        result["orientation_error_rad"] = {"mean": float(errors.mean()), "final": float(errors[-1]),
+                                           "max": float(errors.max())}
+        result["position_error_m"] = {"mean": float(positions.mean()),
+                                      "final": float(positions[-1]), "max": float(positions.max())}
+    return result
+
+
+def _jsonable(value: Any) -> Any:
+    if isinstance(value, dict):
+        return {k: _jsonable(v) for k, v in value.items()}
+    if isinstance(value, (list, tuple)):
+        return [_jsonable(v) for v in value]
+    if isinstance(value, np.generic):
+        return value.item()
+    return value
