@@ -1,0 +1,610 @@
+"""PyBullet as the "real" physics of a closed loop: the hand and the object at 1 kHz.
+
+`PyBulletEnv(system)` builds the system's scene in PyBullet from the same
+models as the planner's: the hand from example-robot-data's
+``allegro_right_hand`` URDF (a temporary copy with absolute mesh paths and the
+system's joint limits), the object and the table from the geometry of
+``system.scene.collision_model`` (same shapes, dimensions and placements as
+the model; the valve is a true capsule) and the object's inertia from
+``system.model``. It meets the `Plant` protocol with ``input = TORQUE``.
+
+Conventions (those of `crocoddyl_cqdc.sim.plant`):
+
+- world frame = the hand's base frame (``palm_link`` at the origin, identity
+  orientation); gravity = ``system.model.gravity``;
+- ``q``/``v`` in the system's (Pinocchio's) order: object first, then the
+  16 hand joints in Pinocchio's order (index 0..3, thumb 12..15, middle
+  4..7, ring 8..11): every mapping to PyBullet is by joint name;
+- a free object's ``q`` is position + quaternion (xyzw), its ``v`` the
+  twist in the body's local frame (Pinocchio's free-flyer convention);
+- ``tactile[i]`` is the force fingertip ``i`` (index, middle, ring, thumb)
+  exerts ON the object, normal plus friction, world frame [N].
+
+PyBullet facts this module relies on (pybullet 3.2.7, checked by
+``tests/test_sim_bullet.py``):
+
+- every joint starts with a locking velocity motor: disabled here
+  (``VELOCITY_CONTROL`` with force 0); ``TORQUE_CONTROL`` lasts one
+  ``stepSimulation``;
+- the URDF's joint damping (3..10 N m s/rad) is applied explicitly and makes
+  the light fingers chatter at 1 kHz: zeroed, as are the default link
+  damping (0.04) and the default friction 0.5 (PyBullet multiplies the two
+  bodies' coefficients);
+- URDF effort limits are not enforced: torques are clamped here;
+- ``getContactPoints`` forces are impulses over the step divided by the step:
+  no substeps. ``contactNormalOnB`` points from B to A; the friction
+  ``lateralFriction1 * dir1 + lateralFriction2 * dir2`` acts on the body
+  created first, whatever the query order (signs checked by a static test);
+- link inertias: ``URDF_USE_INERTIA_FROM_FILE`` gives zero inertia tensors in
+  this PyBullet, so PyBullet computes them from the collision boxes and the
+  URDF masses; the joint-space inertia is 10-20 % below Pinocchio's, which
+  is why `hand_mass_matrix` exposes the plant's own.
+"""
+
+from __future__ import annotations
+
+import os
+import tempfile
+import xml.etree.ElementTree as ET
+from dataclasses import dataclass
+from typing import Any
+
+import coal
+import example_robot_data
+import numpy as np
+import pinocchio as pin
+import pybullet as pb
+
+from .plant import Observation, PlantInput
+
+FINGERS = ("index", "middle", "ring", "thumb")
+FINGERTIP_LINKS = ("link_3.0_tip", "link_7.0_tip", "link_11.0_tip", "link_15.0_tip")
+"""Fingertip links (12 mm spheres) of the index, middle, ring and thumb."""
+DISTAL_LINKS = ("link_3.0", "link_7.0", "link_11.0", "link_15.0")
+"""The last revolute link of each finger: where `apply_force` acts on a finger."""
+_ALLEGRO_URDF = "allegro_hand_description/urdf/allegro_right_hand.urdf"
+
+
+@dataclass(frozen=True)
+class PyBulletSettings:
+    """Every physical and solver setting of the PyBullet plant, in one place.
+
+    Time stepping and solver
+        ``time_step`` 1e-3 s (the paper's simulation step), no substeps
+        (contact forces stay per-step and exact); ``solver_iterations`` 100
+        (PyBullet's default is 50: more iterations make the per-contact
+        forces of a multi-finger grasp converge; measured cost is small);
+        ``erp``/``contact_erp``/``friction_erp`` PyBullet's defaults (0.2),
+        set explicitly; ``deterministic_pairs`` sorts overlapping pairs so a
+        run is reproducible.
+    Contact
+        ``friction`` mu = 1, the model's, for every contact with the object
+        (the object carries mu, the hand and the table 1: PyBullet multiplies
+        them); no rolling/spinning friction (the model has none);
+        ``cone_friction`` True: PyBullet's cone friction matches the model's
+        Lorentz cone ||f_t|| <= mu f_n (the pyramid approximation would
+        allow up to sqrt(2) mu diagonally); ``restitution`` 0 (the model is
+        inelastic); ``self_collision`` fingers against each other (never the
+        palm against the fingers, which overlap at q = 0).
+    Object
+        ``hinge_damping`` 0.01 N m s/rad = M_o / h with M_o = 1e-3 kg m^2
+        and h = 0.1 s: the viscous resistance of the model's quasi-dynamic
+        object, (M_o / h) v = tau; ``hinge_damping=None`` takes M_o / h from
+        the system. The object's mass and inertia are the model's.
+        ``free_object_damping`` for the free sphere: PyBullet's link damping
+        (force -m d v (1 + |v|), torque -I d w (1 + |w|)) with d = 10 1/s =
+        1 / h, the same quasi-dynamic resistance as the model's M_o / h; the
+        paper's authors also damped the free object. Set 0 for an undamped
+        object.
+    Hand
+        ``torque_limit`` 0.7 N m per joint: what the real Allegro delivers
+        (the URDF's 15 N m is no motor's); ``joint_damping`` 0 (the
+        controller provides damping; the URDF's damping chatters at 1 kHz).
+    Sensing and safety
+        ``tactile_noise`` 0 N (ideal sensors by default; a Gaussian sigma per
+        component, seeded); ``object_distance_bound`` 0.1 m from the
+        object's start, ``joint_limit_margin`` 0.2 rad beyond a joint's
+        limits and ``max_joint_speed`` 100 rad/s: beyond them
+        `divergence` reports.
+    """
+
+    time_step: float = 1e-3
+    solver_iterations: int = 100
+    erp: float = 0.2
+    contact_erp: float = 0.2
+    friction_erp: float = 0.2
+    deterministic_pairs: bool = True
+    friction: float = 1.0
+    cone_friction: bool = True
+    restitution: float = 0.0
+    self_collision: bool = True
+    hinge_damping: float | None = 0.01
+    free_object_damping: float = 10.0
+    torque_limit: float = 0.7
+    joint_damping: float = 0.0
+    tactile_noise: float = 0.0
+    object_distance_bound: float = 0.1
+    joint_limit_margin: float = 0.2
+    max_joint_speed: float = 100.0
+
+
+@dataclass(frozen=True)
+class Contact:
+    """One PyBullet contact point on the object, from the last step.
+
+    ``normal`` points from the object towards the other body; ``force`` is
+    the force on the object, ``-normal_force * normal + friction`` [N].
+    """
+
+    other: str  # "hand" or "table"
+    link: str  # the hand's link name, or "" for the table
+    position_on_object: np.ndarray
+    position_on_other: np.ndarray
+    normal: np.ndarray
+    distance: float
+    normal_force: float
+    friction: np.ndarray  # friction force on the object, world frame
+    force: np.ndarray
+
+
+@dataclass(frozen=True)
+class FingertipContacts:
+    """Per fingertip (index, middle, ring, thumb): the nearest points to the object.
+
+    ``phi`` is the signed distance (inf beyond the query threshold);
+    ``normal`` points from the object towards the fingertip; ``velocity`` is
+    the fingertip's contact-point velocity relative to the object's point
+    there (world frame), ``tangential_velocity`` its part orthogonal to the
+    normal: the sliding velocity ``J_t v`` of the paper's slippage metric.
+    """
+
+    phi: np.ndarray  # (4,)
+    point_on_finger: np.ndarray  # (4, 3)
+    point_on_object: np.ndarray  # (4, 3)
+    normal: np.ndarray  # (4, 3)
+    velocity: np.ndarray  # (4, 3)
+    tangential_velocity: np.ndarray  # (4, 3)
+
+
+def allegro_urdf_path() -> str:
+    """The example-robot-data URDF of the Allegro right hand."""
+    robots = example_robot_data.getModelPath(_ALLEGRO_URDF)
+    return os.path.join(robots, _ALLEGRO_URDF)
+
+
+def _hand_urdf(model: pin.Model, directory: str) -> str:
+    """A copy of the Allegro URDF with absolute mesh paths and `model`'s joint limits."""
+    source = allegro_urdf_path()
+    package = os.path.dirname(os.path.realpath(os.path.dirname(os.path.dirname(
+        os.path.dirname(source)))))  # .../share/example-robot-data
+    tree = ET.parse(source)
+    for mesh in tree.getroot().iter("mesh"):
+        name = mesh.get("filename", "")
+        if name.startswith("package://example-robot-data"):
+            mesh.set("filename", package + name[len("package://example-robot-data"):])
+    for joint in tree.getroot().iter("joint"):
+        if joint.get("type") != "revolute" or not model.existJointName(joint.get("name")):
+            continue
+        iq = model.idx_qs[model.getJointId(joint.get("name"))]
+        limit = joint.find("limit")
+        limit.set("lower", repr(float(model.lowerPositionLimit[iq])))
+        limit.set("upper", repr(float(model.upperPositionLimit[iq])))
+    path = os.path.join(directory, "allegro_right_hand.urdf")
+    tree.write(path)
+    return path
+
+
+def _quat_xyzw(rotation: np.ndarray) -> list[float]:
+    return list(pin.Quaternion(rotation).coeffs())  # x, y, z, w
+
+
+class PyBulletEnv:
+    """The system's hand and object in PyBullet, stepped by joint torques."""
+
+    input = PlantInput.TORQUE
+
+    def __init__(self, system: Any, settings: PyBulletSettings = PyBulletSettings(),
+                 gui: bool = False, seed: int = 0) -> None:
+        self.system = system
+        self.settings = settings
+        self.dt = float(settings.time_step)
+        self.seed = seed
+        self._rng = np.random.default_rng(seed)
+        self._client = pb.connect(pb.GUI if gui else pb.DIRECT)
+        self._pending: list[tuple[int, int, np.ndarray, np.ndarray | None]] = []
+        self.t = 0.0
+        try:
+            self._build()
+        except Exception:
+            pb.disconnect(self._client)
+            raise
+        self.reset(system.q0)
+
+    # ------------------------------------------------------------------ build
+    def _build(self) -> None:
+        s, c, model = self.settings, self._client, self.system.model
+        pb.resetSimulation(physicsClientId=c)
+        pb.setPhysicsEngineParameter(
+            fixedTimeStep=s.time_step, numSubSteps=0, numSolverIterations=s.solver_iterations,
+            enableConeFriction=int(s.cone_friction), erp=s.erp, contactERP=s.contact_erp,
+            frictionERP=s.friction_erp, deterministicOverlappingPairs=int(s.deterministic_pairs),
+            physicsClientId=c)
+        pb.setGravity(*np.asarray(model.gravity.linear, dtype=float), physicsClientId=c)
+
+        # The hand, first: its body id is the smallest (friction signs depend on it).
+        flags = pb.URDF_USE_SELF_COLLISION_EXCLUDE_ALL_PARENTS | (
+            pb.URDF_USE_SELF_COLLISION if s.self_collision else 0)
+        with tempfile.TemporaryDirectory() as directory:
+            self.hand = pb.loadURDF(_hand_urdf(model, directory), [0, 0, 0], [0, 0, 0, 1],
+                                    useFixedBase=True, flags=flags, physicsClientId=c)
+        links = {pb.getJointInfo(self.hand, i, physicsClientId=c)[12].decode(): i
+                 for i in range(pb.getNumJoints(self.hand, physicsClientId=c))}
+        joints = {pb.getJointInfo(self.hand, i, physicsClientId=c)[1].decode(): i
+                  for i in range(pb.getNumJoints(self.hand, physicsClientId=c))}
+        self.link_index = links
+        self.link_name = {i: name for name, i in links.items()}
+        self.link_name[-1] = "palm_link"
+        names_by_q = {model.idx_qs[j]: model.names[j] for j in range(1, model.njoints)}
+        self.hand_joint_names = tuple(names_by_q[int(iq)] for iq in self.system.hand_q)
+        self._hand_joints = [joints[name] for name in self.hand_joint_names]
+        movable = [i for i in range(pb.getNumJoints(self.hand, physicsClientId=c))
+                   if pb.getJointInfo(self.hand, i, physicsClientId=c)[2] != pb.JOINT_FIXED]
+        # Position in PyBullet's movable-joint order (mass matrix, inverse dynamics)
+        # of each hand joint in the system's order.
+        self._bullet_order = np.array([movable.index(j) for j in self._hand_joints])
+        self._to_bullet = np.argsort(self._bullet_order)  # system order -> bullet order
+        self._fingertips = [links[name] for name in FINGERTIP_LINKS]
+        self._tip_slot = {link: k for k, link in enumerate(self._fingertips)}
+        self._distal = {finger: links[name] for finger, name in zip(FINGERS, DISTAL_LINKS)}
+        for i in range(-1, pb.getNumJoints(self.hand, physicsClientId=c)):
+            pb.changeDynamics(self.hand, i, lateralFriction=1.0, spinningFriction=0.0,
+                              rollingFriction=0.0, restitution=s.restitution,
+                              linearDamping=0.0, angularDamping=0.0,
+                              jointDamping=s.joint_damping, physicsClientId=c)
+        n = len(self._hand_joints)
+        pb.setJointMotorControlArray(self.hand, self._hand_joints, pb.VELOCITY_CONTROL,
+                                     targetVelocities=[0.0] * n, forces=[0.0] * n,
+                                     physicsClientId=c)
+        self._lower = model.lowerPositionLimit[self.system.hand_q]
+        self._upper = model.upperPositionLimit[self.system.hand_q]
+
+        self._build_object()
+        self._build_table()
+
+    def _object_shape(self, geometry: pin.GeometryObject) -> int:
+        """The collision shape of `geometry`, placed in its joint's frame."""
+        shape, c = geometry.geometry, self._client
+        frame = dict(collisionFramePosition=list(geometry.placement.translation),
+                     collisionFrameOrientation=_quat_xyzw(geometry.placement.rotation),
+                     physicsClientId=c)
+        if isinstance(shape, coal.Sphere):
+            return pb.createCollisionShape(pb.GEOM_SPHERE, radius=shape.radius, **frame)
+        if isinstance(shape, coal.Box):
+            return pb.createCollisionShape(pb.GEOM_BOX, halfExtents=list(shape.halfSide), **frame)
+        if isinstance(shape, coal.Capsule):  # both along z; PyBullet's height = 2 halfLength
+            return pb.createCollisionShape(pb.GEOM_CAPSULE, radius=shape.radius,
+                                           height=2 * shape.halfLength, **frame)
+        if isinstance(shape, coal.Cylinder):
+            return pb.createCollisionShape(pb.GEOM_CYLINDER, radius=shape.radius,
+                                           height=2 * shape.halfLength, **frame)
+        raise NotImplementedError(f"no PyBullet shape for {type(shape).__name__}")
+
+    def _build_object(self) -> None:
+        s, c, system = self.settings, self._client, self.system
+        model, collision = system.model, system.scene.collision_model
+        geometry = collision.geometryObjects[collision.getGeometryId(system.scene.object_geometry)]
+        jid = system.object_joint_id
+        inertia = model.inertias[jid]
+        principal, axes = np.linalg.eigh(inertia.inertia)
+        if np.linalg.det(axes) < 0:
+            axes[:, 0] *= -1
+        shape = self._object_shape(geometry)
+        self.free_object = system.object_nq == 7
+        if self.free_object:
+            # PyBullet's base frame is the COM frame: the collision shape is
+            # placed relative to it.
+            if np.linalg.norm(inertia.lever) > 1e-12 or np.abs(axes - np.eye(3)).max() > 1e-12:
+                raise NotImplementedError("a free object needs its COM and principal axes "
+                                          "at its frame")
+            self.object = pb.createMultiBody(
+                baseMass=inertia.mass, baseCollisionShapeIndex=shape,
+                baseVisualShapeIndex=self._visual(geometry),
+                basePosition=[0, 0, 0], baseOrientation=[0, 0, 0, 1],
+                baseInertialFramePosition=[0, 0, 0],
+                baseInertialFrameOrientation=[0, 0, 0, 1], physicsClientId=c)
+            self._object_link = -1
+            pb.changeDynamics(self.object, -1, localInertiaDiagonal=list(principal),
+                              linearDamping=s.free_object_damping,
+                              angularDamping=s.free_object_damping, physicsClientId=c)
+        else:
+            hinge = model.jointPlacements[jid]
+            damping = s.hinge_damping
+            if damping is None:
+                damping = float(np.asarray(system.object_mass).reshape(-1)[0]) / 0.1
+            self.object = pb.createMultiBody(
+                baseMass=0.0, basePosition=list(hinge.translation),
+                baseOrientation=_quat_xyzw(hinge.rotation),
+                linkMasses=[inertia.mass], linkCollisionShapeIndices=[shape],
+                linkVisualShapeIndices=[self._visual(geometry)],
+                linkPositions=[[0, 0, 0]], linkOrientations=[[0, 0, 0, 1]],
+                linkInertialFramePositions=[list(inertia.lever)],
+                linkInertialFrameOrientations=[_quat_xyzw(axes)],
+                linkParentIndices=[0], linkJointTypes=[pb.JOINT_REVOLUTE],
+                linkJointAxis=[[0, 0, 1]], useMaximalCoordinates=False, physicsClientId=c)
+            self._object_link = 0
+            pb.changeDynamics(self.object, 0, localInertiaDiagonal=list(principal),
+                              linearDamping=0.0, angularDamping=0.0, jointDamping=damping,
+                              physicsClientId=c)
+            pb.setJointMotorControl2(self.object, 0, pb.VELOCITY_CONTROL, targetVelocity=0.0,
+                                     force=0.0, physicsClientId=c)
+            self.hinge_damping = damping
+        for link in (-1, 0) if not self.free_object else (-1,):
+            pb.changeDynamics(self.object, link, lateralFriction=s.friction,
+                              spinningFriction=0.0, rollingFriction=0.0,
+                              restitution=s.restitution, physicsClientId=c)
+
+    def _visual(self, geometry: pin.GeometryObject) -> int:
+        """A blue visual of the object's shape (GUI only; -1 in DIRECT mode)."""
+        return -1
+
+    def _build_table(self) -> None:
+        c, scene = self._client, self.system.scene
+        self.tables = []
+        for name in scene.environment_geometries:
+            g = scene.collision_model.geometryObjects[scene.collision_model.getGeometryId(name)]
+            if g.parentJoint != 0 or not isinstance(g.geometry, coal.Box):
+                raise NotImplementedError(f"environment geometry {name!r}: a fixed box only")
+            shape = pb.createCollisionShape(pb.GEOM_BOX, halfExtents=list(g.geometry.halfSide),
+                                            physicsClientId=c)
+            body = pb.createMultiBody(0.0, shape, -1, list(g.placement.translation),
+                                      _quat_xyzw(g.placement.rotation), physicsClientId=c)
+            pb.changeDynamics(body, -1, lateralFriction=1.0, spinningFriction=0.0,
+                              rollingFriction=0.0, restitution=self.settings.restitution,
+                              physicsClientId=c)
+            self.tables.append(body)
+
+    # -------------------------------------------------------------- the plant
+    def reset(self, q: np.ndarray) -> Observation:
+        """Object and hand at `q` (the system's order), at rest, time 0; reseed the noise."""
+        q = np.asarray(q, dtype=float)
+        system, c = self.system, self._client
+        if q.shape != (system.nq,):
+            raise ValueError(f"q has shape {q.shape}, expected ({system.nq},)")
+        for joint, angle in zip(self._hand_joints, q[system.hand_q]):
+            pb.resetJointState(self.hand, joint, float(angle), 0.0, physicsClientId=c)
+        q_object = q[system.object_q]
+        if self.free_object:
+            quat = q_object[3:] / np.linalg.norm(q_object[3:])
+            pb.resetBasePositionAndOrientation(self.object, list(q_object[:3]), list(quat),
+                                               physicsClientId=c)
+            pb.resetBaseVelocity(self.object, [0, 0, 0], [0, 0, 0], physicsClientId=c)
+            self._object_start = q_object[:3].copy()
+        else:
+            pb.resetJointState(self.object, 0, float(q_object[0]), 0.0, physicsClientId=c)
+            self._object_start = None
+        self._pending.clear()
+        self.t = 0.0
+        self._rng = np.random.default_rng(self.seed)
+        return self.observe()
+
+    def step(self, tau: np.ndarray) -> Observation:
+        """One ``stepSimulation`` under the 16 hand torques (system order), clamped."""
+        tau = np.clip(np.asarray(tau, dtype=float), -self.settings.torque_limit,
+                      self.settings.torque_limit)
+        if tau.shape != (len(self._hand_joints),):
+            raise ValueError(f"tau has shape {tau.shape}, expected ({len(self._hand_joints)},)")
+        c = self._client
+        self.last_torque = tau
+        pb.setJointMotorControlArray(self.hand, self._hand_joints, pb.TORQUE_CONTROL,
+                                     forces=tau.tolist(), physicsClientId=c)
+        for body, link, force, torque in self._pending:
+            if force is not None:
+                position = self._com(body, link)
+                pb.applyExternalForce(body, link, force.tolist(), position.tolist(),
+                                      pb.WORLD_FRAME, physicsClientId=c)
+            if torque is not None:
+                pb.applyExternalTorque(body, link, torque.tolist(), pb.WORLD_FRAME,
+                                       physicsClientId=c)
+        self._pending.clear()
+        pb.stepSimulation(physicsClientId=c)
+        self.t += self.dt
+        return self.observe()
+
+    def _com(self, body: int, link: int) -> np.ndarray:
+        if link == -1:
+            return np.array(pb.getBasePositionAndOrientation(body, physicsClientId=self._client)[0])
+        return np.array(pb.getLinkState(body, link, computeForwardKinematics=True,
+                                        physicsClientId=self._client)[0])
+
+    def state(self) -> tuple[np.ndarray, np.ndarray]:
+        """``(q, v)`` in the system's order, noise-free."""
+        system, c = self.system, self._client
+        q = np.empty(system.nq)
+        v = np.empty(system.nv)
+        states = pb.getJointStates(self.hand, self._hand_joints, physicsClientId=c)
+        q[system.hand_q] = [st[0] for st in states]
+        v[system.hand_v] = [st[1] for st in states]
+        if self.free_object:
+            position, quat = pb.getBasePositionAndOrientation(self.object, physicsClientId=c)
+            linear, angular = pb.getBaseVelocity(self.object, physicsClientId=c)
+            rotation = np.array(pb.getMatrixFromQuaternion(quat)).reshape(3, 3)
+            q[system.object_q] = (*position, *quat)
+            v[system.object_v] = np.concatenate([rotation.T @ linear, rotation.T @ angular])
+        else:
+            angle, rate = pb.getJointState(self.object, 0, physicsClientId=c)[:2]
+            q[system.object_q] = angle
+            v[system.object_v] = rate
+        return q, v
+
+    def tactile(self) -> np.ndarray:
+        """(4, 3): the force of each fingertip on the object, world frame, noise-free [N]."""
+        forces = np.zeros((4, 3))
+        sign = self._friction_sign(self.hand)
+        for point in pb.getContactPoints(self.hand, self.object, physicsClientId=self._client):
+            slot = self._tip_slot.get(point[3])
+            if slot is None:
+                continue
+            # Normal on the object (B): -f_n n_B (n_B points from B to A).
+            forces[slot] -= point[9] * np.asarray(point[7])
+            forces[slot] += sign * (point[10] * np.asarray(point[11])
+                                    + point[12] * np.asarray(point[13]))
+        return forces
+
+    def _friction_sign(self, other: int) -> float:
+        """Sign of PyBullet's reported friction as a force on the object, against `other`.
+
+        PyBullet's friction acts on the body created first (the smaller id).
+        """
+        return 1.0 if self.object < other else -1.0
+
+    def observe(self) -> Observation:
+        """The current state, and the tactile forces with their noise (if any)."""
+        q, v = self.state()
+        tactile = self.tactile()
+        if self.settings.tactile_noise > 0.0:
+            tactile = tactile + self._rng.normal(0.0, self.settings.tactile_noise, (4, 3))
+        return Observation(t=self.t, q=q, v=v, tactile=tactile)
+
+    def divergence(self) -> str | None:
+        """A one-line reason if the simulation has left its valid range, else None."""
+        s = self.settings
+        q, v = self.state()
+        if not (np.all(np.isfinite(q)) and np.all(np.isfinite(v))):
+            return f"non-finite state at t = {self.t:.3f} s"
+        if self.free_object:
+            distance = np.linalg.norm(q[self.system.object_q][:3] - self._object_start)
+            if distance > s.object_distance_bound:
+                return (f"object {distance:.3f} m from its start (bound "
+                        f"{s.object_distance_bound} m) at t = {self.t:.3f} s")
+        hand = q[self.system.hand_q]
+        outside = np.maximum(self._lower - hand, hand - self._upper)
+        k = int(np.argmax(outside))
+        if outside[k] > s.joint_limit_margin:
+            return (f"{self.hand_joint_names[k]} at {hand[k]:.3f} rad, {outside[k]:.3f} rad "
+                    f"outside its limits at t = {self.t:.3f} s")
+        speed = np.abs(v[self.system.hand_v])
+        k = int(np.argmax(speed))
+        if speed[k] > s.max_joint_speed:
+            return (f"{self.hand_joint_names[k]} at {speed[k]:.1f} rad/s (bound "
+                    f"{s.max_joint_speed}) at t = {self.t:.3f} s")
+        return None
+
+    # ---------------------------------------------------- dynamics and sensing
+    def _hand_q_bullet(self) -> list[float]:
+        states = pb.getJointStates(self.hand, self._hand_joints, physicsClientId=self._client)
+        q = np.array([st[0] for st in states])
+        return q[self._to_bullet].tolist()
+
+    def hand_mass_matrix(self) -> np.ndarray:
+        """(16, 16) joint-space inertia of the hand at its current posture, system order."""
+        M = np.array(pb.calculateMassMatrix(self.hand, self._hand_q_bullet(),
+                                            physicsClientId=self._client))
+        return M[np.ix_(self._bullet_order, self._bullet_order)]
+
+    def hand_gravity(self) -> np.ndarray:
+        """(16,) joint torques that hold the hand against gravity at rest, system order."""
+        zero = [0.0] * len(self._hand_joints)
+        tau = np.array(pb.calculateInverseDynamics(self.hand, self._hand_q_bullet(), zero, zero,
+                                                   physicsClientId=self._client))
+        return tau[self._bullet_order]
+
+    def contacts(self) -> list[Contact]:
+        """Every contact point on the object after the last step (hand links and table)."""
+        result = []
+        c = self._client
+        for other in [self.hand, *self.tables]:
+            sign = self._friction_sign(other)
+            for point in pb.getContactPoints(other, self.object, physicsClientId=c):
+                normal = np.asarray(point[7])  # from the object (B) towards the other (A)
+                friction = sign * (point[10] * np.asarray(point[11])
+                                   + point[12] * np.asarray(point[13]))
+                result.append(Contact(
+                    other="hand" if other == self.hand else "table",
+                    link=self.link_name[point[3]] if other == self.hand else "",
+                    position_on_object=np.asarray(point[6]),
+                    position_on_other=np.asarray(point[5]),
+                    normal=normal, distance=point[8], normal_force=point[9],
+                    friction=friction, force=-point[9] * normal + friction))
+        return result
+
+    def fingertip_contacts(self, threshold: float = 0.05) -> FingertipContacts:
+        """Signed distance, nearest points and contact-point velocities of the four fingertips.
+
+        From ``getClosestPoints`` within `threshold` [m] (phi = inf beyond it)
+        and the links' velocities in the simulator's state.
+        """
+        c = self._client
+        phi = np.full(4, np.inf)
+        on_finger = np.full((4, 3), np.nan)
+        on_object = np.full((4, 3), np.nan)
+        normal = np.full((4, 3), np.nan)
+        velocity = np.zeros((4, 3))
+        tangential = np.zeros((4, 3))
+        object_state = None
+        for k, link in enumerate(self._fingertips):
+            points = pb.getClosestPoints(self.hand, self.object, threshold, linkIndexA=link,
+                                         linkIndexB=self._object_link, physicsClientId=c)
+            if not points:
+                continue
+            point = min(points, key=lambda p: p[8])
+            phi[k] = point[8]
+            on_finger[k], on_object[k] = point[5], point[6]
+            normal[k] = point[7]  # from the object (B) towards the fingertip (A)
+            state = pb.getLinkState(self.hand, link, computeLinkVelocity=1,
+                                    computeForwardKinematics=1, physicsClientId=c)
+            v_finger = np.asarray(state[6]) + np.cross(state[7], on_finger[k] - state[0])
+            if object_state is None:
+                object_state = self._object_twist()
+            com, linear, angular = object_state
+            v_object = linear + np.cross(angular, on_object[k] - com)
+            velocity[k] = v_finger - v_object
+            tangential[k] = velocity[k] - (velocity[k] @ normal[k]) * normal[k]
+        return FingertipContacts(phi, on_finger, on_object, normal, velocity, tangential)
+
+    def _object_twist(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """COM position, COM velocity and angular velocity of the object, world frame."""
+        c = self._client
+        if self.free_object:
+            com = np.asarray(pb.getBasePositionAndOrientation(self.object, physicsClientId=c)[0])
+            linear, angular = pb.getBaseVelocity(self.object, physicsClientId=c)
+            return com, np.asarray(linear), np.asarray(angular)
+        state = pb.getLinkState(self.object, 0, computeLinkVelocity=1,
+                                computeForwardKinematics=1, physicsClientId=c)
+        return np.asarray(state[0]), np.asarray(state[6]), np.asarray(state[7])
+
+    def fingertip_positions(self) -> np.ndarray:
+        """(4, 3) positions of the fingertip frames (index, middle, ring, thumb), world frame."""
+        states = pb.getLinkStates(self.hand, self._fingertips, computeForwardKinematics=1,
+                                  physicsClientId=self._client)
+        return np.array([st[4] for st in states])
+
+    def apply_force(self, target: str, force: np.ndarray, torque: np.ndarray | None = None
+                    ) -> None:
+        """A world-frame force (and torque) for the next step, at the target's COM.
+
+        `target` is ``"object"``, a finger (``"index"``, ``"middle"``,
+        ``"ring"``, ``"thumb"``: its distal link) or a hand link's name.
+        """
+        if target == "object":
+            body, link = self.object, self._object_link
+        elif target in self._distal:
+            body, link = self.hand, self._distal[target]
+        elif target in self.link_index:
+            body, link = self.hand, self.link_index[target]
+        else:
+            raise ValueError(f"unknown target {target!r}: 'object', a finger of {FINGERS} "
+                             "or a hand link")
+        self._pending.append((body, link, np.asarray(force, dtype=float),
+                              None if torque is None else np.asarray(torque, dtype=float)))
+
+    def close(self) -> None:
+        """Disconnect from PyBullet."""
+        if self._client is not None and self._client >= 0:
+            pb.disconnect(self._client)
+            self._client = -1
+
+    def __enter__(self) -> PyBulletEnv:
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.close()

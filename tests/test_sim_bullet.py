@@ -1,0 +1,320 @@
+"""The PyBullet plant: scene, ordering, tactile signs, force balance, determinism."""
+
+from __future__ import annotations
+
+import time
+
+import numpy as np
+import pinocchio as pin
+import pybullet as pb
+import pytest
+
+import crocoddyl_cqdc as cq
+from crocoddyl_cqdc.sim.bullet import FINGERTIP_LINKS, PyBulletEnv, PyBulletSettings
+from crocoddyl_cqdc.sim.plant import Observation, PlantInput
+
+SYSTEMS = ("rotz_sphere", "rotz_cuboid", "rotz_valve", "free_sphere")
+
+
+@pytest.fixture(scope="module", params=SYSTEMS)
+def system(request):
+    return cq.load_system(request.param)
+
+
+@pytest.fixture(scope="module")
+def systems():
+    return {name: cq.load_system(name) for name in ("rotz_sphere", "free_sphere")}
+
+
+def implicit_pd(env: PyBulletEnv, obs: Observation, q_target: np.ndarray, kp: float = 5.0,
+                kd: float = 0.05) -> np.ndarray:
+    """Stable PD with gravity compensation: the PD acts on the next step's velocity.
+
+    ``M (v+ - v) / dt = kp (q_d - q - dt v+) - kd v+`` solved for ``v+``.
+    """
+    s, dt = env.system, env.dt
+    M = env.hand_mass_matrix()
+    q, v = obs.q[s.hand_q], obs.v[s.hand_v]
+    v_next = np.linalg.solve(M / dt + (kd + kp * dt) * np.eye(16), M @ v / dt + kp * (q_target - q))
+    return env.hand_gravity() + kp * (q_target - q - dt * v_next) - kd * v_next
+
+
+def pressing_posture(env: PyBulletEnv) -> np.ndarray:
+    """The start posture with the fingers closed a bit further, into the sphere."""
+    s = env.system
+    q = s.q0[s.hand_q].copy()
+    for joint in ("joint_1.0", "joint_5.0", "joint_9.0", "joint_13.0"):
+        q[env.hand_joint_names.index(joint)] += 0.15
+    return q
+
+
+def test_plant_protocol(systems):
+    with PyBulletEnv(systems["rotz_sphere"]) as env:
+        assert env.input is PlantInput.TORQUE
+        assert env.dt == PyBulletSettings().time_step == 1e-3
+        obs = env.step(np.zeros(16))
+        assert obs.t == pytest.approx(1e-3)
+        assert obs.q.shape == (17,) and obs.v.shape == (17,) and obs.tactile.shape == (4, 3)
+        assert env.divergence() is None
+
+
+def test_fingertips_match_pinocchio_fk(system):
+    """PyBullet's fingertip frames = Pinocchio's FK of the model, at random postures."""
+    frames = [system.model.getFrameId(name) for name in FINGERTIP_LINKS]
+    data = system.model.createData()
+    rng = np.random.default_rng(1)
+    with PyBulletEnv(system) as env:
+        worst = 0.0
+        for _ in range(5):
+            q = system.q0.copy()
+            lower = system.model.lowerPositionLimit[system.hand_q]
+            upper = system.model.upperPositionLimit[system.hand_q]
+            q[system.hand_q] = rng.uniform(lower, upper)
+            env.reset(q)
+            pin.framesForwardKinematics(system.model, data, q)
+            expected = np.array([data.oMf[f].translation for f in frames])
+            worst = max(worst, np.abs(env.fingertip_positions() - expected).max())
+    assert worst < 2e-8
+
+
+def test_fingertip_distances_match_the_model(system):
+    """Signed distances of the fingertip-object pairs at q0: PyBullet vs Pinocchio/coal."""
+    data = system.model.createData()
+    geometry_data = pin.GeometryData(system.scene.collision_model)
+    pin.computeDistances(system.model, data, system.scene.collision_model, geometry_data,
+                         system.q0)
+    expected = np.array([r.min_distance for r in geometry_data.distanceResults[:4]])
+    with PyBulletEnv(system) as env:
+        phi = env.fingertip_contacts(threshold=0.05).phi
+    near = expected < 0.01  # the box's corners are rounded by Bullet's margin further away
+    assert np.allclose(phi[near], expected[near], atol=1e-6)
+    assert np.allclose(phi, expected, atol=5e-4)
+
+
+def test_reset_observe_round_trip(system):
+    rng = np.random.default_rng(2)
+    q = system.q0.copy()
+    lower = system.model.lowerPositionLimit[system.hand_q]
+    upper = system.model.upperPositionLimit[system.hand_q]
+    q[system.hand_q] = rng.uniform(lower, upper)
+    if system.object_nq == 1:
+        q[system.object_q] = 0.7
+    else:
+        q[system.object_q] = pin.SE3ToXYZQUAT(
+            pin.SE3(pin.rpy.rpyToMatrix(0.3, -0.2, 0.5), np.array([0.08, 0.01, -0.03])))
+    with PyBulletEnv(system) as env:
+        obs = env.reset(q)
+        assert obs.t == 0.0
+        np.testing.assert_allclose(obs.q, q, atol=1e-12)
+        np.testing.assert_array_equal(obs.v, 0.0)
+        # The ordering is by name: the PyBullet joint of each system coordinate.
+        for k, iq in enumerate(system.hand_q):
+            joint = env._hand_joints[k]
+            name = pb.getJointInfo(env.hand, joint, physicsClientId=env._client)[1].decode()
+            assert system.model.idx_qs[system.model.getJointId(name)] == iq
+            assert pb.getJointState(env.hand, joint, physicsClientId=env._client)[0] == q[iq]
+
+
+def test_free_object_velocity_is_local():
+    """v of a free object = Pinocchio's free-flyer twist in the body frame."""
+    system = cq.load_system("free_sphere")
+    with PyBulletEnv(system) as env:
+        q = system.q0.copy()
+        q[system.object_q] = pin.SE3ToXYZQUAT(
+            pin.SE3(pin.rpy.rpyToMatrix(0.3, -0.2, 0.5), np.array([0.0, 0.0, -0.2])))
+        env.reset(q)
+        linear, angular = np.array([0.1, -0.2, 0.3]), np.array([1.0, 2.0, -0.5])
+        pb.resetBaseVelocity(env.object, linear.tolist(), angular.tolist(),
+                             physicsClientId=env._client)
+        v = env.observe().v[system.object_v]
+        R = pin.XYZQUATToSE3(q[system.object_q]).rotation
+        np.testing.assert_allclose(v, np.concatenate([R.T @ linear, R.T @ angular]), atol=1e-12)
+
+
+def test_hinge_damping_is_the_models_quasi_dynamic_resistance():
+    system = cq.load_system("rotz_cuboid")  # no contact at q0
+    with PyBulletEnv(system) as env:
+        assert env.hinge_damping == pytest.approx(0.01)
+        pb.resetJointState(env.object, 0, 0.0, 1.0, physicsClientId=env._client)
+        for _ in range(100):
+            obs = env.step(env.hand_gravity())
+        # Explicit damper, rate (1 - D dt / I)^n = exp(-D t / I) to 1e-3.
+        assert obs.v[system.object_v][0] == pytest.approx(np.exp(-1.0), rel=1e-2)
+
+
+def test_hand_holds_its_posture_and_torques_are_clamped(systems):
+    system = systems["rotz_sphere"]
+    cuboid = cq.load_system("rotz_cuboid")  # no contact: only the PD and gravity
+    with PyBulletEnv(cuboid) as env:
+        obs = env.reset(cuboid.q0)
+        q_target = cuboid.q0[cuboid.hand_q]
+        for _ in range(1000):
+            obs = env.step(implicit_pd(env, obs, q_target, kp=50.0, kd=0.02))
+        assert np.abs(obs.q[cuboid.hand_q] - q_target).max() < 1e-6
+        assert np.abs(obs.v[cuboid.hand_v]).max() < 1e-5
+    with PyBulletEnv(system) as env:
+        env.reset(system.q0)
+        env.step(np.full(16, 100.0))
+        np.testing.assert_array_equal(env.last_torque, PyBulletSettings().torque_limit)
+        # A clamped joint accelerates as under the limit torque, not under 100 N m.
+        env.reset(system.q0)
+        a = env.step(np.full(16, 100.0)).v
+        env.reset(system.q0)
+        b = env.step(np.full(16, PyBulletSettings().torque_limit)).v
+        np.testing.assert_array_equal(a, b)
+
+
+def test_gravity_compensation_is_exact():
+    system = cq.load_system("rotz_cuboid")
+    with PyBulletEnv(system) as env:
+        for _ in range(200):
+            obs = env.step(env.hand_gravity())
+        assert np.abs(obs.q[system.hand_q] - system.q0[system.hand_q]).max() < 1e-9
+        M = env.hand_mass_matrix()
+        assert np.allclose(M, M.T) and np.linalg.eigvalsh(M).min() > 0
+
+
+def test_hinge_friction_moment_balances_an_applied_torque(systems):
+    """Static test of the friction signs: on a sphere on its hinge the normal forces
+    pass through the axis, so only friction resists a torque about it."""
+    system = systems["rotz_sphere"]
+    axis = system.model.jointPlacements[system.object_joint_id].rotation[:, 2]
+    centre = system.model.jointPlacements[system.object_joint_id].translation
+    torque = 0.03
+    with PyBulletEnv(system) as env:
+        q_target = pressing_posture(env)
+        obs = env.reset(system.q0)
+        for _ in range(1500):
+            env.apply_force("object", np.zeros(3), torque * axis)
+            obs = env.step(implicit_pd(env, obs, q_target))
+        contacts = env.contacts()
+        moment = sum(np.cross(c.position_on_object - centre, c.force) @ axis for c in contacts)
+        rate = obs.v[system.object_v][0]
+        assert abs(rate) < 1e-2
+        assert moment - env.hinge_damping * rate == pytest.approx(-torque, rel=2e-2)
+        assert any(np.linalg.norm(c.friction) > 0.5 for c in contacts)
+        _check_tactile_is_the_contact_report(env, contacts, obs.tactile)
+
+
+def _check_tactile_is_the_contact_report(env, contacts, tactile):
+    per_link = {name: np.zeros(3) for name in FINGERTIP_LINKS}
+    for c in contacts:
+        if c.link in per_link:
+            per_link[c.link] += c.force
+    np.testing.assert_allclose(tactile, np.array([per_link[n] for n in FINGERTIP_LINKS]),
+                               atol=1e-12)
+    assert np.abs(tactile).sum() > 0.5  # at least one fingertip pushes
+
+
+def test_free_sphere_contact_forces_balance_weight_and_push(systems):
+    """A free sphere on the table, pressed by the fingers and pushed sideways by 1 N:
+    at rest, all its contact forces (fingers, links, table; normal and friction)
+    balance its weight and the push."""
+    system = systems["free_sphere"]
+    push = np.array([0.0, 1.0, 0.0])
+    mass = system.model.inertias[system.object_joint_id].mass
+    weight = mass * np.asarray(system.model.gravity.linear)
+    with PyBulletEnv(system) as env:
+        q_target = pressing_posture(env)
+        obs = env.reset(system.q0)
+        for _ in range(1500):
+            env.apply_force("object", push)
+            obs = env.step(implicit_pd(env, obs, q_target))
+        assert np.abs(obs.v[system.object_v]).max() < 1e-3
+        contacts = env.contacts()
+        total = sum(c.force for c in contacts)
+        np.testing.assert_allclose(total, -(weight + push), atol=0.02 * np.linalg.norm(weight))
+        table = [c for c in contacts if c.other == "table"]
+        assert table and sum(np.linalg.norm(c.friction) for c in table) > 0.5
+        assert sum(np.linalg.norm(c.friction) for c in contacts if c.other == "hand") > 0.5
+        _check_tactile_is_the_contact_report(env, contacts, obs.tactile)
+        for c in contacts:  # inside the friction cone (mu = 1), normal pushes
+            assert c.normal_force >= 0
+            assert np.linalg.norm(c.friction) <= PyBulletSettings().friction * c.normal_force + 1e-6
+
+
+def test_fingertip_contact_velocity(systems):
+    system = systems["rotz_sphere"]
+    with PyBulletEnv(system) as env:
+        env.reset(system.q0)
+        pb.resetJointState(env.object, 0, 0.0, 2.0, physicsClientId=env._client)
+        contacts = env.fingertip_contacts()
+        assert np.all(np.isfinite(contacts.phi))
+        # The hand at rest, the sphere turning: the relative velocity at each
+        # fingertip is -(w x r) on the sphere, tangential for a sphere.
+        axis = system.model.jointPlacements[system.object_joint_id].rotation[:, 2]
+        centre = system.model.jointPlacements[system.object_joint_id].translation
+        expected = -np.cross(2.0 * axis, contacts.point_on_object - centre)
+        np.testing.assert_allclose(contacts.velocity, expected, atol=1e-9)
+        np.testing.assert_allclose(contacts.tangential_velocity, expected, atol=1e-6)
+        np.testing.assert_allclose(np.linalg.norm(contacts.normal, axis=1), 1.0, atol=1e-9)
+
+
+def _run(env, system, steps):
+    obs = env.reset(system.q0)
+    q_target = pressing_posture(env)
+    out = []
+    for k in range(steps):
+        if k == 100:
+            env.apply_force("ring", np.array([0.0, -0.5, 0.0]))
+        obs = env.step(implicit_pd(env, obs, q_target))
+        out.append(np.concatenate([obs.q, obs.v, obs.tactile.ravel()]))
+    return np.array(out)
+
+
+def test_same_seed_same_run(systems):
+    system = systems["rotz_sphere"]
+    settings = PyBulletSettings(tactile_noise=0.05)
+    with PyBulletEnv(system, settings, seed=3) as a, PyBulletEnv(system, settings, seed=3) as b:
+        first = _run(a, system, 500)
+        np.testing.assert_array_equal(first, _run(b, system, 500))
+        np.testing.assert_array_equal(first, _run(a, system, 500))  # after a reset
+    with PyBulletEnv(system, settings, seed=4) as c:
+        assert not np.array_equal(first, _run(c, system, 500))
+
+
+def test_divergence_reports(systems):
+    system = systems["free_sphere"]
+    with PyBulletEnv(system) as env:
+        assert env.divergence() is None
+        for _ in range(200):  # flung along the table, past the wrist
+            env.apply_force("object", np.array([0.0, 0.0, -100.0]))
+            env.step(np.zeros(16))
+        assert "object" in env.divergence()
+        q = system.q0.copy()
+        q[system.hand_q[0]] = np.nan
+        env.reset(q)
+        assert "non-finite" in env.divergence()
+        q = system.q0.copy()
+        q[system.hand_q[3]] = 3.0
+        env.reset(q)
+        assert "joint_3.0" in env.divergence()
+
+
+def test_apply_force_on_a_finger():
+    system = cq.load_system("rotz_cuboid")  # no contact at q0
+    with PyBulletEnv(system) as env:
+        env.reset(system.q0)
+        env.apply_force("ring", np.array([0.0, 0.0, 1.0]))
+        moved = env.step(env.hand_gravity()).v[system.hand_v]
+        names = env.hand_joint_names
+        ring = [names.index(f"joint_{j}.0") for j in (8, 9, 10, 11)]
+        others = [k for k in range(16) if k not in ring]
+        assert np.abs(moved[ring]).max() > 1e-3
+        np.testing.assert_allclose(moved[others], 0.0, atol=1e-9)
+        with pytest.raises(ValueError):
+            env.apply_force("pinky", np.zeros(3))
+
+
+@pytest.mark.slow
+def test_ten_seconds_faster_than_real_time(systems):
+    system = systems["rotz_sphere"]
+    with PyBulletEnv(system) as env:
+        obs = env.reset(system.q0)
+        q_target = pressing_posture(env)
+        start = time.perf_counter()
+        for _ in range(10_000):
+            obs = env.step(implicit_pd(env, obs, q_target))
+        elapsed = time.perf_counter() - start
+        assert env.divergence() is None
+    assert elapsed < 10.0
