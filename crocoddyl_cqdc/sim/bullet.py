@@ -39,6 +39,11 @@ PyBullet facts this module relies on (pybullet 3.2.7, checked by
   this PyBullet, so PyBullet computes them from the collision boxes and the
   URDF masses; the joint-space inertia is 10-20 % below Pinocchio's, which
   is why `hand_mass_matrix` exposes the plant's own.
+
+Every hand link collides with the object here (the model only has the
+fingertip pairs): at the sphere systems' ``q0`` the thumb's ``link_15.0`` box
+penetrates the sphere by 1.9 mm and ``link_3.0``, ``link_11.0`` and the palm
+are within 1 mm of it, so PyBullet pushes the thumb out on the first steps.
 """
 
 from __future__ import annotations
@@ -213,6 +218,7 @@ class PyBulletEnv:
         self._client = pb.connect(pb.GUI if gui else pb.DIRECT)
         self._pending: list[tuple[int, int, np.ndarray, np.ndarray | None]] = []
         self.t = 0.0
+        self.last_torque = np.zeros(len(system.hand_q))  # the clamped torques of the last step
         try:
             self._build()
         except Exception:
@@ -308,7 +314,7 @@ class PyBulletEnv:
                                           "at its frame")
             self.object = pb.createMultiBody(
                 baseMass=inertia.mass, baseCollisionShapeIndex=shape,
-                baseVisualShapeIndex=self._visual(geometry),
+                baseVisualShapeIndex=-1,
                 basePosition=[0, 0, 0], baseOrientation=[0, 0, 0, 1],
                 baseInertialFramePosition=[0, 0, 0],
                 baseInertialFrameOrientation=[0, 0, 0, 1], physicsClientId=c)
@@ -325,7 +331,7 @@ class PyBulletEnv:
                 baseMass=0.0, basePosition=list(hinge.translation),
                 baseOrientation=_quat_xyzw(hinge.rotation),
                 linkMasses=[inertia.mass], linkCollisionShapeIndices=[shape],
-                linkVisualShapeIndices=[self._visual(geometry)],
+                linkVisualShapeIndices=[-1],
                 linkPositions=[[0, 0, 0]], linkOrientations=[[0, 0, 0, 1]],
                 linkInertialFramePositions=[list(inertia.lever)],
                 linkInertialFrameOrientations=[_quat_xyzw(axes)],
@@ -342,10 +348,6 @@ class PyBulletEnv:
             pb.changeDynamics(self.object, link, lateralFriction=s.friction,
                               spinningFriction=0.0, rollingFriction=0.0,
                               restitution=s.restitution, physicsClientId=c)
-
-    def _visual(self, geometry: pin.GeometryObject) -> int:
-        """A blue visual of the object's shape (GUI only; -1 in DIRECT mode)."""
-        return -1
 
     def _build_table(self) -> None:
         c, scene = self._client, self.system.scene
@@ -540,22 +542,23 @@ class PyBulletEnv:
         normal = np.full((4, 3), np.nan)
         velocity = np.zeros((4, 3))
         tangential = np.zeros((4, 3))
-        object_state = None
+        nearest: dict[int, tuple] = {}
         for k, link in enumerate(self._fingertips):
             points = pb.getClosestPoints(self.hand, self.object, threshold, linkIndexA=link,
                                          linkIndexB=self._object_link, physicsClientId=c)
-            if not points:
-                continue
-            point = min(points, key=lambda p: p[8])
+            if points:
+                nearest[k] = min(points, key=lambda point: point[8])
+        if not nearest:
+            return FingertipContacts(phi, on_finger, on_object, normal, velocity, tangential)
+        com, linear, angular = self._object_twist()
+        states = pb.getLinkStates(self.hand, self._fingertips, computeLinkVelocity=1,
+                                  computeForwardKinematics=1, physicsClientId=c)
+        for k, point in nearest.items():
             phi[k] = point[8]
             on_finger[k], on_object[k] = point[5], point[6]
             normal[k] = point[7]  # from the object (B) towards the fingertip (A)
-            state = pb.getLinkState(self.hand, link, computeLinkVelocity=1,
-                                    computeForwardKinematics=1, physicsClientId=c)
+            state = states[k]
             v_finger = np.asarray(state[6]) + np.cross(state[7], on_finger[k] - state[0])
-            if object_state is None:
-                object_state = self._object_twist()
-            com, linear, angular = object_state
             v_object = linear + np.cross(angular, on_object[k] - com)
             velocity[k] = v_finger - v_object
             tangential[k] = velocity[k] - (velocity[k] @ normal[k]) * normal[k]
