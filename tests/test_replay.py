@@ -161,7 +161,9 @@ def test_free_flyer_replay_without_contacts(tmp_path: Path, free_sphere: cq.Syst
     commands = _commands(write_replay(free_sphere, qs, times, tmp_path / "free.html"))
     tracks = _tracks(commands)
     assert not any(node.startswith(CONTACTS) for node in tracks)
-    assert len(tracks) == free_sphere.scene.visual_model.ngeoms
+    markings = f"/meshcat/{replay.ROOT}/markings"
+    assert set(tracks) == {f"{VISUALS}/{g.name}" for g in free_sphere.scene.visual_model.geometryObjects} | {markings}
+    object_joint = free_sphere.model.getJointId(free_sphere.scene.object_joint)
     object_id = free_sphere.scene.visual_model.getGeometryId(free_sphere.scene.object_geometry)
     data = free_sphere.model.createData()
     geometry_data = free_sphere.scene.visual_model.createData()
@@ -171,6 +173,7 @@ def test_free_flyer_replay_without_contacts(tmp_path: Path, free_sphere: cq.Syst
                                      geometry_data, q)
         node = tracks[f"{VISUALS}/{free_sphere.scene.object_geometry}"]
         assert _key_pose(node, k).isApprox(geometry_data.oMg[object_id], 1e-9)
+        assert _key_pose(tracks[markings], k).isApprox(data.oMi[object_joint], 1e-9)
 
 
 def test_server_is_killed_on_error(tmp_path: Path, rotz_sphere: cq.System,

@@ -2,72 +2,85 @@
 
 `write_replay(system, qs, times, path)` writes one HTML file that a browser
 opens offline: the three.js viewer of `meshcat` and the scene's visual meshes
-are embedded in it, with one animation keyframe per sample of the trajectory.
-Contact forces on the object can be drawn as arrows, and contact points as
-dots.
+are embedded in it once, with one animation keyframe (node transforms) per
+kept sample of the trajectory; meshcat's "Animations" panel has play, pause,
+reset and a time slider. Samples closer than ``1 / fps`` are dropped (25 fps
+by default), which bounds the file at about 1.7 MB plus 75 kB per second of
+replay (the hand's meshes are ~1.3 MB).
+
+What is drawn is `scene.HandScene`'s: the hand and the object with its
+rotation markings, measured and planned contact forces as arrows (red and
+green) at the contact points, a ghost of the MPC's planned horizon and the
+object's target.
+
+Opening the page with ``?t=<seconds>`` (for example ``replay.html?t=2.5``)
+shows it paused at that time; ``?paused`` only pauses.
 
 The file is made by a `meshcat.Visualizer`, which starts meshcat's server
 (a subprocess listening on loopback only) for the time of the call: the server
 keeps the scene and turns it into the static HTML. It is killed when the call
 returns or raises; no display is needed.
 
-Layout of the Meshcat scene (paths under ``/meshcat``):
-
-- ``replay``: a static transform that shows the scene with gravity pointing
-  down the viewer's ``-z`` and the object's frame at ``qs[0]`` at the origin;
-- ``replay/visuals/<geometry>``: one node per geometry of
-  ``system.scene.visual_model``, animated with its world placement ``oMg``
-  (Pinocchio's ``updateGeometryPlacements``), relative to ``replay``;
-- ``replay/contacts/<geometry>/point`` and ``.../force``: per contact pair
-  (named by the geometry the object touches), the contact point and the
-  force arrow, whose tip is at the contact point and whose length is
-  ``force_scale * |f|``.
-
-Animation keys are in seconds from ``times[0]`` (clip ``fps`` is 1).
+Layout of the Meshcat scene: `scene`'s, under ``/meshcat/replay`` (`ROOT`),
+whose static transform shows gravity pointing down the viewer's ``-z`` and
+the object's frame at ``qs[0]`` at the origin. Animation keys are in seconds
+from ``times[0]`` (clip ``fps`` is 1).
 """
 
 from __future__ import annotations
 
 import html
 import io
-import warnings
 from collections.abc import Iterator
 from contextlib import contextmanager, redirect_stdout
 from pathlib import Path
 from typing import NamedTuple
 
 import meshcat
-import meshcat.geometry as mg
 import numpy as np
 import pinocchio as pin
 import zmq
 from meshcat.animation import Animation, AnimationFrameVisualizer
-from pinocchio.visualize import MeshcatVisualizer
 
 from ..systems import System
+from . import scene
+from .scene import ARROW_LENGTH, ROOT, HandScene, Pose
 
-ROOT = "replay"
-"""Name of the Meshcat node that holds the replayed scene."""
-ARROW_LENGTH = 0.05
-"""Length of the longest force arrow when `force_scale` is not given [m]."""
-ARROW_RADIUS = 0.0015
-POINT_RADIUS = 0.003
 SERVER_TIMEOUT_MS = 60_000
 """How long to wait for an answer of the meshcat server before giving up."""
 QUATERNION_TOLERANCE = 1e-3
 """Quaternions of `qs` further than this from unit norm are rejected."""
+FPS = 25.0
+"""Default largest frame rate of a replay [1/s]: denser samples are dropped."""
 
-_FORCE_COLOR = 0xD62728
-_POINT_COLOR = 0xFFBF00
-_HEAD = 0.25
-"""Fraction of an arrow's length taken by its head."""
-_Z = np.array([0.0, 0.0, 1.0])
-
+_SEEK_SCRIPT = """<script>
+(function () {
+  // replay.html?t=2.5 shows the replay paused at 2.5 s; ?paused only pauses.
+  var query = new URLSearchParams(window.location.search);
+  if (!query.has("t") && !query.has("paused")) { return; }
+  var time = parseFloat(query.get("t") || "0");
+  var tries = 0;
+  function seek() {
+    var animator = viewer.animator;
+    if ((!animator || animator.actions.length === 0) && tries++ < 200) {
+      window.setTimeout(seek, 25);
+      return;
+    }
+    animator.pause();
+    animator.seek(time);
+    animator.display_progress(time);
+    document.title = document.title + " @ " + time + " s";
+  }
+  seek();
+})();
+</script>
+"""
 
 class _Contacts(NamedTuple):
     names: tuple[str, ...]  # the geometry each pair's object touches
     points: np.ndarray  # (T, n_pairs, 3), world frame
     forces: np.ndarray | None  # (T, n_pairs, 3), world frame, on the object
+    planned: np.ndarray | None  # (T, n_pairs, 3), world frame, on the object
 
 
 def write_replay(
@@ -80,16 +93,30 @@ def write_replay(
     contact_points: np.ndarray | None = None,
     title: str | None = None,
     force_scale: float | None = None,
+    planned_forces: np.ndarray | None = None,
+    plans: np.ndarray | None = None,
+    targets: np.ndarray | float | None = None,
+    fps: float | None = FPS,
+    markings: bool = True,
 ) -> Path:
     """Write an offline HTML replay of the trajectory `qs` at `times` to `path`.
 
     `qs` is (T, nq), configurations of `system.model`; `times` (T,), strictly
-    increasing [s]. `contact_points` (T, n_pairs, 3) are drawn as dots and
-    `forces` (T, n_pairs, 3), the contact forces on the object, as arrows
-    ending at the contact points, so `forces` needs `contact_points`; the
-    pairs are those of `system.pair_names`, all in the world frame.
-    `force_scale` [m/N] sets the arrow lengths; by default the largest force
-    is drawn `ARROW_LENGTH` long. `title` is the page title (by default
+    increasing [s]. `contact_points` (T, n_pairs, 3) are drawn as dots,
+    `forces` (T, n_pairs, 3), the measured contact forces on the object, as
+    red arrows ending at the contact points and `planned_forces` (same shape,
+    e.g. the MPC's first planned force) as green ones, so forces need
+    `contact_points`; the pairs are those of `system.pair_names`, all in the
+    world frame. `force_scale` [m/N] sets the arrow lengths; by default the
+    largest force is drawn `ARROW_LENGTH` long.
+
+    `plans` (T, H, nq), the MPC's planned configurations over its horizon at
+    each sample, draws a ghost of the object and fingertips at ``plans[:, -1]``.
+    `targets`, the object's target: a hinge angle [rad] (scalar or (T,)), or a
+    free object's pose (7,) or (T, 7) (position, quaternion x y z w).
+    `fps`: samples closer in time than ``1 / fps`` to the last kept one are
+    dropped (None keeps all); the first and last are kept. `markings` draws
+    the object's axes and bands. `title` is the page title (by default
     "<system name> replay").
 
     Raises ValueError on inputs of the wrong shape, non-finite values, times
@@ -97,15 +124,44 @@ def write_replay(
     Returns `path` as a `Path`.
     """
     qs, times = _check_trajectory(system.model, qs, times)
-    contacts = _check_contacts(system, len(times), forces, contact_points)
+    contacts = _check_contacts(system, len(times), forces, contact_points, planned_forces)
     if force_scale is not None and not (np.isfinite(force_scale) and force_scale > 0):
         raise ValueError(f"force_scale must be positive and finite, got {force_scale}")
-    page = _render(system, qs, times, contacts, force_scale)
+    if fps is not None and not (np.isfinite(fps) and fps > 0):
+        raise ValueError(f"fps must be positive and finite or None, got {fps}")
+    if plans is not None:
+        plans = np.asarray(plans, dtype=float)
+        if plans.ndim != 3 or plans.shape[0] != len(times) or plans.shape[2] != system.nq:
+            raise ValueError(f"plans must have shape (T, H, nq) = ({len(times)}, H, "
+                             f"{system.nq}), got {plans.shape}")
+        plans = _check_array("plans", plans, plans.shape)
+    targets = _check_targets(system, len(times), targets)
+    keep = keep_samples(times, fps)
+    page = _render(system, qs[keep], times[keep],
+                   None if contacts is None else _Contacts(
+                       contacts.names, contacts.points[keep],
+                       None if contacts.forces is None else contacts.forces[keep],
+                       None if contacts.planned is None else contacts.planned[keep]),
+                   force_scale, None if plans is None else plans[keep],
+                   None if targets is None else targets[keep], markings)
     page = page.replace("<title>MeshCat</title>",
                         f"<title>{html.escape(title or f'{system.name} replay')}</title>", 1)
+    page = page.replace("</body>", _SEEK_SCRIPT + "</body>", 1)
     path = Path(path)
     path.write_text(page, encoding="utf-8")
     return path
+
+
+def keep_samples(times: np.ndarray, fps: float | None) -> np.ndarray:
+    """Indices of `times` kept at no more than `fps` frames per second (all if None)."""
+    if fps is None or len(times) <= 2:
+        return np.arange(len(times))
+    period, kept = 1.0 / fps, [0]
+    for k in range(1, len(times) - 1):
+        if times[k] - times[kept[-1]] >= period * (1 - 1e-9):
+            kept.append(k)
+    kept.append(len(times) - 1)
+    return np.array(kept)
 
 
 def geometry_placements(model: pin.Model, geometry_model: pin.GeometryModel,
@@ -154,16 +210,34 @@ def _normalized(model: pin.Model, q: np.ndarray) -> np.ndarray:
 
 
 def _check_contacts(system: System, steps: int, forces: np.ndarray | None,
-                    points: np.ndarray | None) -> _Contacts | None:
+                    points: np.ndarray | None,
+                    planned: np.ndarray | None = None) -> _Contacts | None:
     """The contact data to draw, checked against the system's pairs."""
     if points is None:
-        if forces is not None:
+        if forces is not None or planned is not None:
             raise ValueError("forces are drawn at contact_points: pass contact_points too")
         return None
     shape = (steps, len(system.pair_names), 3)
-    names = tuple(name.split("/")[-1] for name in system.pair_names)
-    return _Contacts(names, _check_array("contact_points", points, shape),
-                     None if forces is None else _check_array("forces", forces, shape))
+    return _Contacts(scene.pair_geometry_names(system),
+                     _check_array("contact_points", points, shape),
+                     None if forces is None else _check_array("forces", forces, shape),
+                     None if planned is None else _check_array("planned_forces", planned, shape))
+
+
+def _check_targets(system: System, steps: int,
+                   targets: np.ndarray | float | None) -> np.ndarray | None:
+    """Targets as (T, n_object_q), one row per sample, or None."""
+    if targets is None:
+        return None
+    n = len(system.object_q)
+    targets = np.asarray(targets, dtype=float)
+    if n == 1 and targets.ndim <= 1:
+        targets = targets.reshape(-1, 1)
+    if targets.ndim == 1:
+        targets = targets[None]
+    if targets.shape[0] == 1:
+        targets = np.repeat(targets, steps, axis=0)
+    return _check_array("targets", targets, (steps, n))
 
 
 @contextmanager
@@ -186,94 +260,43 @@ def _meshcat_server() -> Iterator[meshcat.Visualizer]:
 
 
 def _render(system: System, qs: np.ndarray, times: np.ndarray,
-            contacts: _Contacts | None, force_scale: float | None) -> str:
+            contacts: _Contacts | None, force_scale: float | None,
+            plans: np.ndarray | None = None, targets: np.ndarray | None = None,
+            markings: bool = True) -> str:
     """The static HTML of the animated scene."""
-    visual_model = system.scene.visual_model
+    if contacts is not None and force_scale is None:
+        largest = max([float(np.max(np.linalg.norm(f, axis=-1)))
+                       for f in (contacts.forces, contacts.planned) if f is not None] or [0.0])
+        force_scale = ARROW_LENGTH / max(largest, 1e-12)
+    drawing = HandScene(system, ROOT, force_scale, markings=markings,
+                        ghost=plans is not None, target=targets is not None)
     with _meshcat_server() as vis:
-        viz = MeshcatVisualizer(system.model, None, visual_model)
-        viz.initViewer(viewer=vis)
-        with warnings.catch_warnings():
-            warnings.simplefilter("error", UserWarning)  # Pinocchio only warns on a bad mesh
-            viz.loadViewerModel(rootNodeName=ROOT)
-        viz.display(qs[0])  # initial poses, with the meshes' scales
+        drawing.load(vis, qs[0])
         _set_view(vis, system, qs[0])
         animation = Animation(default_framerate=1)
-        frames = [animation.at_frame(vis, t - times[0]) for t in times]
-        placements = geometry_placements(system.model, visual_model, qs)
-        _animate_geometries(frames, visual_model, placements)
-        if contacts is not None:
-            _draw_contacts(vis, frames, contacts, force_scale)
+        for k, t in enumerate(times):
+            poses = drawing.poses(
+                qs[k],
+                points=None if contacts is None else contacts.points[k],
+                forces=None if contacts is None or contacts.forces is None
+                else contacts.forces[k],
+                planned_forces=None if contacts is None or contacts.planned is None
+                else contacts.planned[k],
+                plan=None if plans is None else plans[k],
+                target=None if targets is None else targets[k])
+            _key(animation.at_frame(vis, t - times[0]), poses)
         vis.set_animation(animation, play=True)
         return vis.static_html()
 
 
 def _set_view(vis: meshcat.Visualizer, system: System, q: np.ndarray) -> None:
     """Up (against gravity) as the viewer's z, the object at the origin, no grid."""
-    gravity = system.model.gravity.linear
-    up = -gravity if np.any(gravity) else _Z
-    rotation = pin.Quaternion.FromTwoVectors(up, _Z).toRotationMatrix()
-    data = system.model.createData()
-    pin.forwardKinematics(system.model, data, q)
-    centre = data.oMi[system.model.getJointId(system.scene.object_joint)].translation
-    vis[ROOT].set_transform(pin.SE3(rotation, -rotation @ centre).homogeneous)
-    vis["/Grid"].set_property("visible", False)
-    vis["/Axes"].set_property("visible", False)
-    # The camera's position is in three.js axes (y up): viewer (x, y, z) is (x, z, -y).
-    vis["/Cameras/default/rotated/<object>"].set_property("position", [0.09, 0.12, 0.17])
+    HandScene(system, ROOT, markings=False, ghost=False, target=False).set_view(vis, q)
 
 
-def _animate_geometries(frames: list[AnimationFrameVisualizer],
-                        geometry_model: pin.GeometryModel, placements: np.ndarray) -> None:
-    """One keyframe per sample for each geometry node: its placement ``oMg``."""
-    names = [geometry.name for geometry in geometry_model.geometryObjects]
-    for frame, frame_placements in zip(frames, placements, strict=True):
-        for name, placement in zip(names, frame_placements, strict=True):
-            frame[f"{ROOT}/visuals/{name}"].set_transform(placement)
-
-
-def _draw_contacts(vis: meshcat.Visualizer, frames: list[AnimationFrameVisualizer],
-                   contacts: _Contacts, force_scale: float | None) -> None:
-    """Dots at the contact points and, if forces are given, arrows ending there."""
-    point_material = mg.MeshLambertMaterial(color=_POINT_COLOR)
-    for i, name in enumerate(contacts.names):
-        node = f"{ROOT}/contacts/{name}"
-        vis[f"{node}/point"].set_object(mg.Sphere(POINT_RADIUS), point_material)
-        for frame, point in zip(frames, contacts.points[:, i], strict=True):
-            frame[f"{node}/point"].set_property("position", "vector3", point.tolist())
-    if contacts.forces is None:
-        return
-    largest = float(np.max(np.linalg.norm(contacts.forces, axis=-1)))
-    scale = force_scale if force_scale is not None else ARROW_LENGTH / max(largest, 1e-12)
-    for i, name in enumerate(contacts.names):
-        node = f"{ROOT}/contacts/{name}/force"
-        _set_unit_arrow(vis[node])
-        for frame, point, force in zip(frames, contacts.points[:, i], contacts.forces[:, i],
-                                       strict=True):
-            _set_arrow_key(frame[node], point, scale * force)
-
-
-def _set_unit_arrow(vis: meshcat.Visualizer) -> None:
-    """An arrow of length 1 along the node's z, its tail at the node's origin."""
-    material = mg.MeshLambertMaterial(color=_FORCE_COLOR)
-    y_to_z = pin.SE3(pin.utils.rotate("x", np.pi / 2), np.zeros(3))  # three.js cylinders: y
-    parts = {
-        "shaft": (mg.Cylinder(1.0 - _HEAD, ARROW_RADIUS), (1.0 - _HEAD) / 2),
-        "head": (mg.Cylinder(_HEAD, radiusTop=0.0, radiusBottom=2.5 * ARROW_RADIUS),
-                 1.0 - _HEAD / 2),
-    }
-    for part, (geometry, centre) in parts.items():
-        vis[part].set_object(geometry, material)
-        vis[part].set_transform((pin.SE3(np.eye(3), centre * _Z) * y_to_z).homogeneous)
-
-
-def _set_arrow_key(frame: AnimationFrameVisualizer, tip: np.ndarray,
-                   arrow: np.ndarray) -> None:
-    """Key the arrow node so that the unit arrow becomes `arrow` ending at `tip`."""
-    length = float(np.linalg.norm(arrow))
-    if length == 0.0:  # hidden: a non-singular, invisibly small scale
-        frame.set_property("scale", "vector3", [1e-9, 1e-9, 1e-9])
-        frame.set_transform(pin.SE3(np.eye(3), tip).homogeneous)
-        return
-    rotation = pin.Quaternion.FromTwoVectors(_Z, arrow / length).toRotationMatrix()
-    frame.set_property("scale", "vector3", [1.0, 1.0, length])
-    frame.set_transform(pin.SE3(rotation, tip - arrow).homogeneous)
+def _key(frame: AnimationFrameVisualizer, poses: dict[str, Pose]) -> None:
+    """Key every node's transform (and scale, for arrows and hidden nodes) in `frame`."""
+    for node, pose in poses.items():
+        if pose.scale is not None:
+            frame[node].set_property("scale", "vector3", pose.scale.tolist())
+        frame[node].set_transform(pose.transform)
