@@ -229,6 +229,7 @@ def run_torque_loop(mpc: ContactImplicitMPC, controller: LowLevelController, pd:
                             tactile_true=obs.tactile,
                             planned_forces=plan.interpolator.forces(t + tick)[fingertips],
                             q_d=target.position(t + tick), tau=tau, phi=contacts.phi,
+                            points=contacts.point_on_object,
                             slip=np.linalg.norm(contacts.tangential_velocity, axis=1),
                             solve_time=solve_time)
         if on_tick is not None:

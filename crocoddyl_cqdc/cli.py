@@ -1,0 +1,210 @@
+"""The `cqdc` command: argument parsing and printing only.
+
+    cqdc run SYSTEM [--controller contact] [--plant pybullet] [--duration 10] [--seed 0] [--out DIR]
+    cqdc demo [SYSTEM]           the main job: a run, its replay and its gaiting plot
+    cqdc view RUN_DIR            open (or serve) a run's replay.html
+    cqdc systems                 the systems, their sizes and parameters
+
+An unknown system, controller or plant is a one-line error listing the valid
+names, with exit status 2.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from collections.abc import Sequence
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+EXIT_USAGE = 2
+
+
+class UsageError(Exception):
+    """A bad name or value on the command line: one line, exit status 2."""
+
+
+def _choice(what: str, value: str, valid: Sequence[str]) -> str:
+    if value not in valid:
+        raise UsageError(f"unknown {what} {value!r}; valid {what}s: {', '.join(valid)}")
+    return value
+
+
+def _run_arguments(parser: argparse.ArgumentParser, system_default: str | None) -> None:
+    if system_default is None:
+        parser.add_argument("system", help="rotz_sphere, rotz_cuboid, rotz_valve or free_sphere")
+    else:
+        parser.add_argument("system", nargs="?", default=system_default,
+                            help=f"rotz_sphere, rotz_cuboid, rotz_valve or free_sphere "
+                                 f"(default {system_default})")
+    parser.add_argument("--controller", default="contact",
+                        help="contact, open-loop (= open-loop-knots), open-loop-setpoint, "
+                             "ff-torque or ff-pos (default contact)")
+    parser.add_argument("--plant", default="pybullet", help="pybullet or cqdc (default pybullet)")
+    parser.add_argument("--duration", type=float, default=10.0, help="simulated seconds (default 10)")
+    parser.add_argument("--seed", type=int, default=0, help="perturbation and noise seed (default 0)")
+    parser.add_argument("--task", default="yaw",
+                        help="yaw (commanded yaw rate) or goal (free_sphere: SO(3) goal held)")
+    parser.add_argument("--rate", type=float, default=0.79, help="commanded yaw rate [rad/s]")
+    parser.add_argument("--link-contacts", action="store_true",
+                        help="the model also pairs the object with the distal finger links")
+    parser.add_argument("--out", type=Path, default=None,
+                        help="run folder (default runs/SYSTEM-CONTROLLER-PLANT-seedN)")
+    parser.add_argument("--gui", action="store_true", help="open PyBullet's GUI")
+
+
+def _config(args: argparse.Namespace):
+    from .experiments import PLANTS, TASKS, RunConfig
+    from .control import CONTROLLERS
+    from .systems import SYSTEM_NAMES
+
+    _choice("system", args.system, SYSTEM_NAMES)
+    _choice("controller", args.controller, tuple(CONTROLLERS))
+    _choice("plant", args.plant, PLANTS)
+    _choice("task", args.task, TASKS)
+    if args.duration <= 0:
+        raise UsageError(f"--duration must be positive, got {args.duration}")
+    return RunConfig(system=args.system, controller=args.controller, plant=args.plant,
+                     duration=args.duration, seed=args.seed, task=args.task, rate=args.rate,
+                     link_contacts=args.link_contacts, gui=args.gui)
+
+
+def _out(args: argparse.Namespace) -> Path:
+    if args.out is not None:
+        return args.out
+    return Path("runs") / f"{args.system}-{args.controller}-{args.plant}-seed{args.seed}"
+
+
+def _execute(config, out: Path) -> dict[str, Any]:
+    from tqdm import tqdm
+
+    from .experiments import execute
+
+    with tqdm(total=config.duration, unit="s", desc=f"{config.system} {config.controller}",
+              bar_format="{l_bar}{bar}| {n:.1f}/{total:.1f} s simulated [{elapsed}<{remaining}]"
+              ) as bar:
+        def progress(t: float) -> None:
+            bar.update(max(0.0, min(t, config.duration) - bar.n))
+
+        return execute(config, out, on_progress=progress)
+
+
+def _print_metrics(metrics: dict[str, Any], out: Path) -> None:
+    rows: list[tuple[str, str]] = [("status", metrics["status"] + (f": {metrics['reason']}"
+                                                                   if metrics["reason"] else ""))]
+    if "rotation_speed_rad_s" in metrics:
+        rows.append(("rotation speed", f"{metrics['rotation_speed_rad_s']:.3f} rad/s "
+                                       f"({metrics['rotation_rad']:.2f} rad)"))
+    if "avg_slippage" in metrics:
+        rows.append(("average slippage", f"{metrics['avg_slippage']:.2e} m^2/s^2"))
+        rows.append(("average joint speed", f"{metrics['avg_joint_speed_rad_s']:.3f} rad/s"))
+    if "orientation_error_rad" in metrics:
+        rows.append(("orientation error", "mean {mean:.3f}, final {final:.3f} rad".format(
+            **metrics["orientation_error_rad"])))
+        rows.append(("position error", "mean {mean:.4f}, final {final:.4f} m".format(
+            **metrics["position_error_m"])))
+    if "contact_events" in metrics:
+        rows.append(("contact makes/breaks", ", ".join(
+            f"{finger} {e['makes']}/{e['breaks']}" for finger, e in metrics["contact_events"].items())))
+    if "fingertip_force_n" in metrics:
+        rows.append(("fingertip force, planned/measured", ", ".join(
+            f"{finger} {f['planned_mean']:.1f}/{f['measured_mean']:.1f} N"
+            for finger, f in metrics["fingertip_force_n"].items())))
+    solve = metrics["mpc_solve_ms"]
+    rows.append(("MPC solve", f"p50 {solve['p50']:.2f} ms, p95 {solve['p95']:.2f} ms"))
+    if np.isfinite(metrics.get("peak_torque_nm", float("nan"))):
+        rows.append(("torque", f"peak {metrics['peak_torque_nm']:.2f} N m, "
+                               f"RMS {metrics['rms_torque_nm']:.3f} N m"))
+    rows.append(("real-time factor", f"{metrics['realtime_factor']:.2f} (simulated / wall time)"))
+    width = max(len(name) for name, _ in rows)
+    for name, value in rows:
+        print(f"  {name:<{width}}  {value}")
+    print(f"wrote {out}/ (metrics.json, timeseries.csv, log.npz)")
+
+
+def cmd_run(args: argparse.Namespace) -> int:
+    config = _config(args)
+    out = _out(args)
+    metrics = _execute(config, out)
+    _print_metrics(metrics, out)
+    return 0 if metrics["status"] == "ok" else 1
+
+
+def cmd_systems(args: argparse.Namespace) -> int:
+    from .systems import SYSTEM_NAMES, load_system
+
+    for name in SYSTEM_NAMES:
+        system = load_system(name)
+        spec = system.spec
+        print(f"{name}: {spec.kind}, nq = {system.nq}, nv = {system.nv}, nu = {system.nu}, "
+              f"{'free object' if spec.free_object else 'hinge'}{', table' if spec.table else ''}")
+        print(f"  contact pairs: {', '.join(system.pair_names)}")
+        print(f"  stiffness {system.stiffness[0]:g} N m/rad, friction {system.friction:g}, "
+              f"detection distance {system.detection_distance:g} m, input bound "
+              f"{system.u_bound:g} rad/step")
+    return 0
+
+
+def cmd_view(args: argparse.Namespace) -> int:
+    import webbrowser
+
+    page = args.run_dir / "replay.html"
+    if not page.is_file():
+        raise UsageError(f"no replay.html in {args.run_dir} (run `cqdc demo` or `cqdc run` first)")
+    if args.serve:
+        import functools
+        import http.server
+
+        handler = functools.partial(http.server.SimpleHTTPRequestHandler,
+                                    directory=str(args.run_dir))
+        with http.server.ThreadingHTTPServer(("127.0.0.1", args.port), handler) as server:
+            print(f"serving http://127.0.0.1:{server.server_address[1]}/replay.html (Ctrl-C stops)")
+            try:
+                server.serve_forever()
+            except KeyboardInterrupt:
+                pass
+        return 0
+    url = page.resolve().as_uri()
+    opened = webbrowser.open(url)
+    print(f"{'opened' if opened else 'open this in a browser:'} {url}")
+    return 0
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(
+        prog="cqdc", description="Contact-implicit MPC for in-hand manipulation (crocoddyl-cqdc).")
+    commands = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
+
+    run = commands.add_parser("run", help="one closed-loop run, metrics and time series",
+                              description="One closed-loop run: the MPC at 20 Hz, the low-level "
+                                          "controller at 100 Hz, the PD and PyBullet at 1 kHz "
+                                          "(or the CQDC model as the plant).")
+    _run_arguments(run, None)
+    run.set_defaults(func=cmd_run)
+
+    systems = commands.add_parser("systems", help="the systems with their sizes and parameters")
+    systems.set_defaults(func=cmd_systems)
+
+    view = commands.add_parser("view", help="open or serve a run's replay.html")
+    view.add_argument("run_dir", type=Path)
+    view.add_argument("--serve", action="store_true", help="serve it over HTTP on localhost")
+    view.add_argument("--port", type=int, default=0, help="port for --serve (default: any free)")
+    view.set_defaults(func=cmd_view)
+    return parser
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    try:
+        return args.func(args)
+    except UsageError as error:
+        print(f"cqdc: {error}", file=sys.stderr)
+        return EXIT_USAGE
+
+
+if __name__ == "__main__":
+    sys.exit(main())
