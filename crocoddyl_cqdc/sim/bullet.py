@@ -60,10 +60,10 @@ import numpy as np
 import pinocchio as pin
 import pybullet as pb
 
+from ..systems.allegro import FINGERS, FINGERTIP_FRAMES
 from .plant import Observation, PlantInput
 
-FINGERS = ("index", "middle", "ring", "thumb")
-FINGERTIP_LINKS = ("link_3.0_tip", "link_7.0_tip", "link_11.0_tip", "link_15.0_tip")
+FINGERTIP_LINKS = FINGERTIP_FRAMES
 """Fingertip links (12 mm spheres) of the index, middle, ring and thumb."""
 DISTAL_LINKS = ("link_3.0", "link_7.0", "link_11.0", "link_15.0")
 """The last revolute link of each finger: where `apply_force` acts on a finger."""
@@ -95,7 +95,8 @@ class PyBulletSettings:
         ``hinge_damping`` 0.01 N m s/rad = M_o / h with M_o = 1e-3 kg m^2
         and h = 0.1 s: the viscous resistance of the model's quasi-dynamic
         object, (M_o / h) v = tau; ``hinge_damping=None`` takes M_o / h from
-        the system. The object's mass and inertia are the model's.
+        the system. The object's mass and inertia are the model's, times
+        ``object_mass_scale`` (1; robustness runs halve and double it).
         ``free_object_damping`` for the free sphere: PyBullet's link damping
         (force -m d v (1 + |v|), torque -I d w (1 + |w|)) with d = 10 1/s =
         1 / h, the same quasi-dynamic resistance as the model's M_o / h; the
@@ -125,6 +126,7 @@ class PyBulletSettings:
     self_collision: bool = True
     hinge_damping: float | None = 0.01
     free_object_damping: float = 10.0
+    object_mass_scale: float = 1.0
     torque_limit: float = 0.7
     joint_damping: float = 0.0
     tactile_noise: float = 0.0
@@ -302,6 +304,8 @@ class PyBulletEnv:
         jid = system.object_joint_id
         inertia = model.inertias[jid]
         principal, axes = np.linalg.eigh(inertia.inertia)
+        principal = s.object_mass_scale * principal
+        mass = s.object_mass_scale * inertia.mass
         if np.linalg.det(axes) < 0:
             axes[:, 0] *= -1
         shape = self._object_shape(geometry)
@@ -313,7 +317,7 @@ class PyBulletEnv:
                 raise NotImplementedError("a free object needs its COM and principal axes "
                                           "at its frame")
             self.object = pb.createMultiBody(
-                baseMass=inertia.mass, baseCollisionShapeIndex=shape,
+                baseMass=mass, baseCollisionShapeIndex=shape,
                 baseVisualShapeIndex=-1,
                 basePosition=[0, 0, 0], baseOrientation=[0, 0, 0, 1],
                 baseInertialFramePosition=[0, 0, 0],
@@ -330,7 +334,7 @@ class PyBulletEnv:
             self.object = pb.createMultiBody(
                 baseMass=0.0, basePosition=list(hinge.translation),
                 baseOrientation=_quat_xyzw(hinge.rotation),
-                linkMasses=[inertia.mass], linkCollisionShapeIndices=[shape],
+                linkMasses=[mass], linkCollisionShapeIndices=[shape],
                 linkVisualShapeIndices=[-1],
                 linkPositions=[[0, 0, 0]], linkOrientations=[[0, 0, 0, 1]],
                 linkInertialFramePositions=[list(inertia.lever)],

@@ -1,0 +1,161 @@
+"""Many runs, in parallel, resumable: the engine under Table I and the robustness study.
+
+A `Trial` is a `RunConfig` with a unique key and a few labels (controller,
+level, index...). `run_trials(trials, out)` runs the ones not yet finished
+in ``out/trials.jsonl`` and appends each result to that file as soon as it
+finishes (one JSON object a line, flushed and synced), so a study that is
+killed loses at most the trials in flight, and rerunning it runs only the
+missing ones. A trial that raises is recorded with status ``"error"`` and
+its message, not retried, and does not stop the study.
+
+Trials run in local worker processes (``workers``, default one per core) or,
+with ``ray_address`` (an address or ``"auto"``), as Ray tasks on a Ray
+cluster (`pip install ".[ray]"`). A run depends only on its config and
+seed, so the results do not depend on where or in which order it ran.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import time
+import traceback
+from collections.abc import Callable, Iterable, Iterator
+from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
+from dataclasses import asdict, dataclass, field
+from multiprocessing import get_context
+from pathlib import Path
+from typing import Any
+
+from .run import RunConfig, execute
+
+TRIALS_FILE = "trials.jsonl"
+
+
+@dataclass(frozen=True)
+class Trial:
+    """One run of a study: `key` is unique within it; `labels` are copied into its record."""
+
+    key: str
+    config: RunConfig
+    labels: dict[str, Any] = field(default_factory=dict)
+
+
+def run_trial(trial: Trial, summarize: Callable[[dict[str, Any]], dict[str, Any]] | None = None
+              ) -> dict[str, Any]:
+    """Execute one trial; never raises: a failure becomes a record with status "error"."""
+    start = time.perf_counter()
+    record: dict[str, Any] = {"key": trial.key, **trial.labels, "seed": trial.config.seed}
+    try:
+        metrics = execute(trial.config)
+        record.update(summarize(metrics) if summarize is not None else metrics)
+        record["status"] = metrics["status"]
+        record["reason"] = metrics["reason"]
+    except Exception as error:  # noqa: BLE001 - a failed trial is data, not the end of a study
+        record.update(status="error", reason=f"{type(error).__name__}: {error}",
+                      traceback=traceback.format_exc(limit=5))
+    record["wall_s"] = time.perf_counter() - start
+    return record
+
+
+def read_records(out: Path | str) -> list[dict[str, Any]]:
+    """The records of ``out/trials.jsonl`` (a torn last line from a kill is ignored)."""
+    path = Path(out) / TRIALS_FILE
+    if not path.is_file():
+        return []
+    records = []
+    for line in path.read_text().splitlines():
+        try:
+            records.append(json.loads(line))
+        except json.JSONDecodeError:
+            continue
+    return records
+
+
+class _Appender:
+    def __init__(self, path: Path) -> None:
+        path.parent.mkdir(parents=True, exist_ok=True)
+        # A kill mid-write can leave a torn last line: end it so the next record starts clean.
+        if path.is_file() and path.stat().st_size and not path.read_bytes().endswith(b"\n"):
+            with path.open("a") as file:
+                file.write("\n")
+        self._file = path.open("a")
+
+    def write(self, record: dict[str, Any]) -> None:
+        self._file.write(json.dumps(record) + "\n")
+        self._file.flush()
+        os.fsync(self._file.fileno())
+
+    def close(self) -> None:
+        self._file.close()
+
+
+def run_trials(trials: Iterable[Trial], out: Path | str, *, workers: int | None = None,
+               ray_address: str | None = None,
+               summarize: Callable[[dict[str, Any]], dict[str, Any]] | None = None,
+               on_record: Callable[[dict[str, Any]], None] | None = None) -> list[dict[str, Any]]:
+    """Run the trials missing from ``out/trials.jsonl``; return all records of ``trials``.
+
+    ``summarize(metrics)`` picks what a record keeps of a run's metrics
+    (default: all of them); it must be picklable (a module-level function).
+    ``on_record`` sees each new record (progress bars).
+    """
+    trials = list(trials)
+    keys = [trial.key for trial in trials]
+    if len(set(keys)) != len(keys):
+        raise ValueError("trial keys must be unique")
+    out = Path(out)
+    done = {record["key"]: record for record in read_records(out)}
+    missing = [trial for trial in trials if trial.key not in done]
+    appender = _Appender(out / TRIALS_FILE)
+    try:
+        results = (_ray_results(missing, ray_address, summarize) if ray_address is not None
+                   else _local_results(missing, workers, summarize))
+        for record in results:
+            appender.write(record)
+            done[record["key"]] = record
+            if on_record is not None:
+                on_record(record)
+    finally:
+        appender.close()
+    return [done[key] for key in keys if key in done]
+
+
+def _local_results(trials: list[Trial], workers: int | None,
+                   summarize: Callable | None) -> Iterator[dict[str, Any]]:
+    workers = workers or os.cpu_count() or 1
+    if workers < 1:
+        raise ValueError(f"workers must be at least 1, got {workers}")
+    if workers == 1:
+        for trial in trials:
+            yield run_trial(trial, summarize)
+        return
+    # Fresh interpreters: PyBullet and OpenMP state are not shared with the parent.
+    with ProcessPoolExecutor(workers, mp_context=get_context("spawn")) as pool:
+        pending = {pool.submit(run_trial, trial, summarize) for trial in trials}
+        while pending:
+            finished, pending = wait(pending, return_when=FIRST_COMPLETED)
+            for future in finished:
+                yield future.result()
+
+
+def _ray_results(trials: list[Trial], address: str, summarize: Callable | None
+                 ) -> Iterator[dict[str, Any]]:
+    try:
+        import ray
+    except ImportError:
+        raise RuntimeError("--ray-address needs Ray, an optional extra: pip install \".[ray]\"") from None
+    if not ray.is_initialized():
+        ray.init(address=None if address == "local" else address, log_to_driver=False,
+                 include_dashboard=False)
+    remote = ray.remote(run_trial)
+    pending = [remote.remote(trial, summarize) for trial in trials]
+    while pending:
+        finished, pending = ray.wait(pending, num_returns=1)
+        for ref in finished:
+            yield ray.get(ref)
+
+
+def config_record(config: RunConfig) -> dict[str, Any]:
+    """A JSON-friendly copy of a config (for summaries)."""
+    return json.loads(json.dumps(asdict(config), default=str))
