@@ -3,7 +3,11 @@
     cqdc run SYSTEM [--controller contact] [--plant pybullet] [--duration 10] [--seed 0] [--out DIR]
     cqdc demo [SYSTEM]           the main job: a run, its replay and its gaiting plot
     cqdc view RUN_DIR            open (or serve) a run's replay.html
+    cqdc experiment NAME ...     a paper result into a folder (table1, kappa, gaiting, robustness)
     cqdc systems                 the systems, their sizes and parameters
+
+Each experiment is a module of `crocoddyl_cqdc.experiments` with
+``add_arguments(parser)`` and ``main(args) -> int``.
 
 An unknown system, controller or plant is a one-line error listing the valid
 names, with exit status 2.
@@ -12,7 +16,8 @@ names, with exit status 2.
 from __future__ import annotations
 
 import argparse
-import json
+import importlib
+import importlib.util
 import sys
 from collections.abc import Sequence
 from pathlib import Path
@@ -173,6 +178,13 @@ def cmd_view(args: argparse.Namespace) -> int:
     return 0
 
 
+EXPERIMENTS = ("table1", "kappa", "gaiting", "robustness")
+
+
+def _experiment_module(name: str):
+    return importlib.import_module(f"crocoddyl_cqdc.experiments.{name}")
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(
         prog="cqdc", description="Contact-implicit MPC for in-hand manipulation (crocoddyl-cqdc).")
@@ -193,11 +205,35 @@ def build_parser() -> argparse.ArgumentParser:
     view.add_argument("--serve", action="store_true", help="serve it over HTTP on localhost")
     view.add_argument("--port", type=int, default=0, help="port for --serve (default: any free)")
     view.set_defaults(func=cmd_view)
+
+    experiment = commands.add_parser("experiment", help="reproduce a result of the paper",
+                                     description="Reproduce a result of the paper into a folder.")
+    names = experiment.add_subparsers(dest="experiment", metavar="NAME")
+    for name in EXPERIMENTS:
+        if importlib.util.find_spec(f"crocoddyl_cqdc.experiments.{name}") is None:
+            continue
+        module = _experiment_module(name)
+        sub = names.add_parser(name, help=module.__doc__.splitlines()[0],
+                               description=module.__doc__.split("\n\n")[0])
+        module.add_arguments(sub)
+        sub.set_defaults(func=module.main)
+    experiment.set_defaults(func=lambda args: _unknown_experiment(args))
     return parser
+
+
+def _unknown_experiment(args: argparse.Namespace) -> int:
+    raise UsageError(f"name an experiment; valid experiments: {', '.join(EXPERIMENTS)}")
 
 
 def main(argv: Sequence[str] | None = None) -> int:
     parser = build_parser()
+    argv = list(sys.argv[1:] if argv is None else argv)
+    # An unknown experiment is a one-line error, as for systems and controllers.
+    if len(argv) >= 2 and argv[0] == "experiment" and not argv[1].startswith("-") \
+            and argv[1] not in EXPERIMENTS:
+        print(f"cqdc: unknown experiment {argv[1]!r}; valid experiments: "
+              f"{', '.join(EXPERIMENTS)}", file=sys.stderr)
+        return EXIT_USAGE
     args = parser.parse_args(argv)
     try:
         return args.func(args)
