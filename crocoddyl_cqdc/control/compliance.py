@@ -109,6 +109,10 @@ class ContactControllerParams:
     (drift kd^-1 Jc' Fbar). The paper's eq. 15 has no feed-forward, so off by default."""
     max_rate: float = 10.0
     """Clamp on |qdot_d| per joint [rad/s]: a safety net, not part of the paper."""
+    max_offset: float = 0.05
+    """Anti-windup: q_d is kept within q +- this [rad] (not in the paper). A finger that is
+    blocked (or torque-limited: 0.7 N m is 0.0035 rad of K_r = 200) otherwise integrates
+    q_d without bound while its measured force stays short of the plan."""
 
     def __post_init__(self) -> None:
         for name in ("sigma", "k", "v_d", "kp", "kd", "dt"):
@@ -270,11 +274,13 @@ class ContactController:
         u0 = self.solve()
         u0 = np.clip(u0, -p.max_rate, p.max_rate)
         tau_ff = model.Jc.T @ ref.forces(t).reshape(NF) if p.feedforward else np.zeros(NH)
-        target = JointTarget(t, self.q_d.copy(), u0.copy(), tau_ff)
         self.last = {"phi": frames.phi.copy(), "stiffness": stiff, "F": F.copy(),
                      "Fbar": ref.forces(t).reshape(NF), "u0": u0.copy(), "active": model.active.copy()}
-        self.q_d = self.q_d + p.dt * u0
-        self.qdot_d = u0
+        q_hand = q[self.hand_q]
+        q_next = np.clip(self.q_d + p.dt * u0, q_hand - p.max_offset, q_hand + p.max_offset)
+        self.qdot_d = (q_next - self.q_d) / p.dt
+        target = JointTarget(t, self.q_d.copy(), self.qdot_d.copy(), tau_ff)
+        self.q_d = q_next
         return target
 
     # -- the LQ problem ---------------------------------------------------------
