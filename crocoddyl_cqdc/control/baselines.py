@@ -18,6 +18,11 @@ eq. 24); none uses the tactile signal.
   frame) and ``Jc`` the fingertip witness-point Jacobians at the measured q.
 - ``ff-pos`` ("FF+pos"): ``open-loop-knots`` with ``q_d + tau_ff / K_ctrl``
   (``K_ctrl`` = the PD's ``kp``, 200 N m/rad) and no feed-forward torque.
+  With ``K_ctrl = K_r`` and a position offset that does not ramp, this is the
+  SAME torque as ``ff-torque`` through eq. 24 (``K_r (q_d + tau_ff/K_r - q) =
+  K_r (q_d - q) + tau_ff``, also in the stable PD): the two differ only when
+  ``K_ctrl != K_r`` (the paper's Table I has them within 1%; measured
+  identical in PyBullet).
 - ``contact``: `compliance.ContactController` (the paper's controller).
 
 `make_controller(name, system, **kwargs)` builds one by name; `CONTROLLERS`
