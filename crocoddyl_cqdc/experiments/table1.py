@@ -1,0 +1,156 @@
+"""Table I: every low-level controller on rotz_sphere in PyBullet, beside the paper's numbers.
+
+Each cell is a mean and standard deviation over seeds (the seed draws a small
+perturbation of the start posture and the tactile noise), because the
+contacts in PyBullet are close to chaotic. The table is rerun with the
+hinge damping and the object mass halved and doubled (`VARIANTS`). Runs go
+through `run_trials`: in parallel, resumable from ``OUT/trials.jsonl``.
+Writes ``OUT/table1.json``, ``OUT/table1.md`` and, when plotting is
+available, ``OUT/table1.png``/``.pdf``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from .run import RunConfig
+from .trials import Trial, run_trials
+
+CONTROLLERS = ("contact", "open-loop-knots", "open-loop-setpoint", "ff-torque", "ff-pos")
+
+PAPER = {
+    "contact": {"avg_slippage": 3.26e-3, "rotation_speed_rad_s": 0.30, "avg_joint_speed_rad_s": 0.93},
+    "open-loop-knots": {"avg_slippage": 8.04e-3, "rotation_speed_rad_s": 0.05,
+                        "avg_joint_speed_rad_s": 0.83},
+    "open-loop-setpoint": {"avg_slippage": 8.04e-3, "rotation_speed_rad_s": 0.05,
+                           "avg_joint_speed_rad_s": 0.83},
+    "ff-torque": {"avg_slippage": 9.47e-3, "rotation_speed_rad_s": 0.85,
+                  "avg_joint_speed_rad_s": 1.17},
+    "ff-pos": {"avg_slippage": 8.80e-3, "rotation_speed_rad_s": 0.85, "avg_joint_speed_rad_s": 1.18},
+}
+"""The paper's Table I ("Ours w/o ctrl" stands beside both open-loop variants)."""
+
+METRICS = ("avg_slippage", "rotation_speed_rad_s", "avg_joint_speed_rad_s")
+LABELS = {"avg_slippage": "slippage (x1e-3)", "rotation_speed_rad_s": "rotation (rad/s)",
+          "avg_joint_speed_rad_s": "joint speed (rad/s)"}
+
+HINGE_DAMPING = 0.01
+"""The PyBullet hinge's nominal damping [N m s/rad] (`PyBulletSettings.hinge_damping`)."""
+VARIANTS: dict[str, dict[str, float]] = {
+    "nominal": {},
+    "damping x0.5": {"hinge_damping": 0.5 * HINGE_DAMPING},
+    "damping x2": {"hinge_damping": 2.0 * HINGE_DAMPING},
+    "mass x0.5": {"object_mass_scale": 0.5},
+    "mass x2": {"object_mass_scale": 2.0},
+}
+
+
+def summarize_run(metrics: dict[str, Any]) -> dict[str, Any]:
+    """What a Table I record keeps of a run's metrics."""
+    keep = (*METRICS, "rotation_rad", "peak_torque_nm", "rms_torque_nm", "realtime_factor",
+            "contact_events", "fingertip_force_n", "mpc_solve_ms")
+    return {key: metrics[key] for key in keep if key in metrics}
+
+
+def trials(system: str, controllers: tuple[str, ...], seeds: int, duration: float,
+           variants: tuple[str, ...], link_contacts: bool = False) -> list[Trial]:
+    return [Trial(key=f"{variant}/{controller}/{seed}",
+                  config=RunConfig(system=system, controller=controller, duration=duration,
+                                   seed=seed, bullet=dict(VARIANTS[variant]),
+                                   link_contacts=link_contacts),
+                  labels={"variant": variant, "controller": controller})
+            for variant in variants for controller in controllers for seed in range(seeds)]
+
+
+def table(records: list[dict[str, Any]]) -> dict[str, dict[str, dict[str, Any]]]:
+    """Mean and standard deviation per variant, controller and metric (ok runs only)."""
+    out: dict[str, dict[str, dict[str, Any]]] = {}
+    for record in records:
+        out.setdefault(record["variant"], {}).setdefault(record["controller"], {"runs": []})
+        out[record["variant"]][record["controller"]]["runs"].append(record)
+    for controllers in out.values():
+        for cell in controllers.values():
+            runs = cell.pop("runs")
+            ok = [r for r in runs if r["status"] == "ok"]
+            cell["runs"], cell["failed"] = len(runs), len(runs) - len(ok)
+            for metric in METRICS:
+                values = np.array([r[metric] for r in ok if metric in r], dtype=float)
+                cell[metric] = {"mean": float(values.mean()) if values.size else None,
+                                "std": float(values.std()) if values.size else None}
+    return out
+
+
+def markdown(summary: dict[str, dict[str, dict[str, Any]]]) -> str:
+    """The table, one block per variant, ours (mean +- std) beside the paper's."""
+    lines = []
+    for variant, controllers in summary.items():
+        lines += [f"### {variant}", "",
+                  "| controller | runs | " + " | ".join(f"{LABELS[m]} ours | paper" for m in METRICS)
+                  + " |", "|---|---|" + "---|---|" * len(METRICS)]
+        for controller, cell in controllers.items():
+            row = [controller, f"{cell['runs'] - cell['failed']}/{cell['runs']}"]
+            for metric in METRICS:
+                scale = 1e3 if metric == "avg_slippage" else 1.0
+                value = cell[metric]
+                row.append("n/a" if value["mean"] is None else
+                           f"{scale * value['mean']:.2f} +- {scale * value['std']:.2f}")
+                row.append(f"{scale * PAPER[controller][metric]:.2f}")
+            lines.append("| " + " | ".join(row) + " |")
+        lines.append("")
+    return "\n".join(lines)
+
+
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("--system", default="rotz_sphere", help="rotz_sphere (the paper's) or rotz_cuboid")
+    parser.add_argument("--controllers", nargs="+", default=list(CONTROLLERS))
+    parser.add_argument("--seeds", type=int, default=5, help="seeds per cell (default 5)")
+    parser.add_argument("--duration", type=float, default=10.0, help="simulated seconds (default 10)")
+    parser.add_argument("--variants", nargs="+", default=list(VARIANTS),
+                        help=f"physics variants (default all: {', '.join(VARIANTS)})")
+    parser.add_argument("--link-contacts", action="store_true",
+                        help="the model also pairs the object with the distal finger links")
+    parser.add_argument("--workers", type=int, default=None, help="local processes (default: cores)")
+    parser.add_argument("--ray-address", default=None, help="run the trials on a Ray cluster")
+    parser.add_argument("--out", type=Path, default=Path("runs/table1"))
+
+
+def main(args: argparse.Namespace) -> int:
+    from tqdm import tqdm
+
+    from ..cli import UsageError
+    from ..control import CONTROLLERS as KNOWN
+
+    for controller in args.controllers:
+        if controller not in KNOWN or controller not in PAPER:
+            raise UsageError(f"unknown controller {controller!r}; valid controllers: "
+                             f"{', '.join(CONTROLLERS)}")
+    for variant in args.variants:
+        if variant not in VARIANTS:
+            raise UsageError(f"unknown variant {variant!r}; valid variants: {', '.join(VARIANTS)}")
+    todo = trials(args.system, tuple(args.controllers), args.seeds, args.duration,
+                  tuple(args.variants), args.link_contacts)
+    with tqdm(total=len(todo), unit="run", desc="Table I") as bar:
+        records = run_trials(todo, args.out, workers=args.workers, ray_address=args.ray_address,
+                             summarize=summarize_run, on_record=lambda record: bar.update())
+    summary = table(records)
+    (args.out / "table1.json").write_text(json.dumps(
+        {"system": args.system, "duration_s": args.duration, "seeds": args.seeds,
+         "paper": PAPER, "table": summary}, indent=2))
+    text = markdown(summary)
+    (args.out / "table1.md").write_text(text)
+    print(text)
+    try:
+        from ..viz.plots import table1_chart
+    except ImportError:
+        table1_chart = None
+    if table1_chart is not None:
+        paths = table1_chart(summary.get("nominal", next(iter(summary.values()))), args.out / "table1",
+                             paper=PAPER)
+        print("wrote", ", ".join(str(p) for p in paths))
+    print(f"wrote {args.out}/table1.json, table1.md, trials.jsonl")
+    return 0
