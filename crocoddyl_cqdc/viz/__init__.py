@@ -1,5 +1,10 @@
-"""Meshcat views of the systems: replays (and, later, a live viewer)."""
+"""Meshcat views of the systems: the shared scene, a live viewer, replays; and plots.
 
+`plots` (matplotlib) is imported on demand: ``from crocoddyl_cqdc.viz import plots``.
+"""
+
+from .live import Viewer
 from .replay import write_replay
+from .scene import HandScene
 
-__all__ = ["write_replay"]
+__all__ = ["HandScene", "Viewer", "write_replay"]
