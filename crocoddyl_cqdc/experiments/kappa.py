@@ -14,7 +14,7 @@ Per step it records the DDP cost, the object yaw, the input norms (of the
 applied ``u0`` and the mean over the horizon) and the contacts, writes them
 to JSON and plots them (warmer colours: more smoothing).
 
-    PYTHONPATH=. python demos/kappa_study.py [--steps 50] [--out demos/results]
+    cqdc experiment kappa [--steps 50] [--out runs/kappa]
 """
 
 from __future__ import annotations
@@ -24,22 +24,21 @@ import json
 from pathlib import Path
 from typing import Any
 
-import matplotlib.pyplot as plt
 import numpy as np
 from tqdm import tqdm
 
-import crocoddyl_cqdc as cq
-from crocoddyl_cqdc.loop import run_closed_loop
-from crocoddyl_cqdc.metrics import CONTACT_THRESHOLD, contact_events, object_yaw
-from crocoddyl_cqdc.planning import ContactImplicitMPC, MPCResult, YawRate, default_config
-from crocoddyl_cqdc.sim import PLANT_KAPPA, CQDCPlant
+from ..loop import run_closed_loop
+from ..metrics import CONTACT_THRESHOLD, contact_events, object_yaw
+from ..planning import ContactImplicitMPC, MPCResult, YawRate, default_config
+from ..sim import PLANT_KAPPA, CQDCPlant
+from ..systems import System, load_system
 
 KAPPAS = (10.0, 100.0, 500.0, 1000.0, 10000.0)
 RATE = 0.79
 PLANTS = ("stiff plant", "own model")
 
 
-def study(system: cq.System, kappa: float, plant_kappa: float, steps: int) -> dict[str, Any]:
+def study(system: System, kappa: float, plant_kappa: float, steps: int) -> dict[str, Any]:
     """One closed-loop run; per-step series and a few summary figures."""
     config = default_config(system, kappa=kappa)
     mpc = ContactImplicitMPC(system, YawRate(system, RATE), config=config)
@@ -64,43 +63,30 @@ def study(system: cq.System, kappa: float, plant_kappa: float, steps: int) -> di
     }
 
 
-def plot(results: dict[str, list[dict[str, Any]]], path: Path) -> None:
-    plt.switch_backend("Agg")
-    fig, axes = plt.subplots(3, len(results), figsize=(6 * len(results), 9), sharex=True,
-                             squeeze=False)
-    colours = plt.cm.coolwarm(np.linspace(1.0, 0.0, len(KAPPAS)))  # warm: small kappa
-    for column, (plant, runs) in enumerate(results.items()):
-        for run, colour in zip(runs, colours, strict=True):
-            label = f"kappa = {run['kappa']:g}"
-            axes[0, column].semilogy(run["cost"], color=colour, label=label)
-            axes[1, column].plot(run["yaw"], color=colour, label=label)
-            axes[2, column].plot(run["u0_norm"], color=colour, label=label)
-        axes[0, column].set_title(f"rotz_sphere, {plant}")
-        axes[0, column].set_ylabel("DDP cost")
-        axes[1, column].set_ylabel("object yaw [rad]")
-        axes[2, column].set_ylabel("||u0|| [rad]")
-        axes[2, column].set_xlabel("MPC step")
-        axes[1, column].legend()
-    fig.tight_layout()
-    fig.savefig(path, dpi=120)
-
-
-def main() -> None:
-    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    parser.add_argument("--steps", type=int, default=50)
-    parser.add_argument("--out", type=Path, default=Path(__file__).with_name("results"))
-    args = parser.parse_args()
-    args.out.mkdir(parents=True, exist_ok=True)
-    system = cq.load_system("rotz_sphere")
-    results = {
-        plant: [study(system, kappa, PLANT_KAPPA if plant == "stiff plant" else kappa, args.steps)
+def kappa_study(steps: int = 50) -> dict[str, list[dict[str, Any]]]:
+    """Per plant, one `study` per kappa of `KAPPAS` on rotz_sphere."""
+    system = load_system("rotz_sphere")
+    return {
+        plant: [study(system, kappa, PLANT_KAPPA if plant == "stiff plant" else kappa, steps)
                 for kappa in tqdm(KAPPAS, desc=plant)]
         for plant in PLANTS
     }
+
+
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("--steps", type=int, default=50, help="MPC steps of 0.1 s (default 50)")
+    parser.add_argument("--out", type=Path, default=Path("runs/kappa"))
+
+
+def main(args: argparse.Namespace) -> int:
+    from ..viz.plots import kappa_figure
+
+    args.out.mkdir(parents=True, exist_ok=True)
+    results = kappa_study(args.steps)
     (args.out / "kappa_study.json").write_text(json.dumps(
-        {"system": system.name, "rate_rad_s": RATE, "steps": args.steps, "results": results},
+        {"system": "rotz_sphere", "rate_rad_s": RATE, "steps": args.steps, "results": results},
         indent=2))
-    plot(results, args.out / "kappa_study.png")
+    paths = kappa_figure(results, args.out / "kappa_study")
     for plant, runs in results.items():
         print(plant)
         for run in runs:
@@ -109,8 +95,5 @@ def main() -> None:
                   f" rad, rate {run['rate_first_half_rad_s']:5.2f} then"
                   f" {run['rate_second_half_rad_s']:5.2f} rad/s,"
                   f" makes per finger {run['contact_makes'][:4]}")
-    print(f"written to {args.out}")
-
-
-if __name__ == "__main__":
-    main()
+    print(f"wrote {args.out / 'kappa_study.json'}, " + ", ".join(str(p) for p in paths))
+    return 0

@@ -1,0 +1,72 @@
+"""Fig. 6: the finger gaiting the optimizer finds on the sphere and the cuboid, in PyBullet.
+
+Each object is turned at 0.79 rad/s for 10 s (200 MPC iterations at 20 Hz)
+with the contact controller; per finger, the time spent in contact
+(``phi < 3 mm``) and the object's yaw are plotted as in the paper's Fig. 6.
+Each run's folder (``OUT/<system>``) holds its metrics, time series and
+replay; ``OUT/gaiting.json`` gathers the contact events and rotation speeds.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from ..metrics import object_yaw
+from ..systems import load_system
+from .run import RunConfig, execute
+
+SYSTEMS = ("rotz_sphere", "rotz_cuboid")
+
+
+def gaiting_runs(out: Path, systems: tuple[str, ...] = SYSTEMS, controller: str = "contact",
+                 duration: float = 10.0, seed: int = 0) -> dict[str, dict[str, Any]]:
+    """Run each system; return per system its times, phi (T, 4), yaw and metrics."""
+    runs = {}
+    for name in systems:
+        folder = out / name
+        metrics = execute(RunConfig(system=name, controller=controller, duration=duration,
+                                    seed=seed), folder)
+        log = np.load(folder / "log.npz")
+        runs[name] = {"times": log["t"], "phi": log["phi"],
+                      "yaw": object_yaw(load_system(name), log["q"]), "metrics": metrics}
+    return runs
+
+
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("--systems", nargs="+", default=list(SYSTEMS))
+    parser.add_argument("--controller", default="contact")
+    parser.add_argument("--duration", type=float, default=10.0)
+    parser.add_argument("--seed", type=int, default=0)
+    parser.add_argument("--out", type=Path, default=Path("runs/gaiting"))
+
+
+def main(args: argparse.Namespace) -> int:
+    from ..cli import UsageError
+    from ..control import CONTROLLERS
+    from ..systems import SYSTEM_NAMES
+    from ..viz.plots import gaiting_figure
+
+    for name in args.systems:
+        if name not in SYSTEM_NAMES:
+            raise UsageError(f"unknown system {name!r}; valid systems: {', '.join(SYSTEM_NAMES)}")
+    if args.controller not in CONTROLLERS:
+        raise UsageError(f"unknown controller {args.controller!r}; valid controllers: "
+                         f"{', '.join(CONTROLLERS)}")
+    runs = gaiting_runs(args.out, tuple(args.systems), args.controller, args.duration, args.seed)
+    paths = gaiting_figure({name: (run["times"], run["phi"], run["yaw"]) for name, run in runs.items()},
+                           args.out / "gaiting")
+    report = {name: {key: run["metrics"].get(key) for key in
+                     ("status", "rotation_speed_rad_s", "contact_events", "avg_slippage")}
+              for name, run in runs.items()}
+    (args.out / "gaiting.json").write_text(json.dumps(report, indent=2))
+    for name, entry in report.items():
+        events = ", ".join(f"{finger} {e['makes']}/{e['breaks']}"
+                           for finger, e in entry["contact_events"].items())
+        print(f"{name}: {entry['rotation_speed_rad_s']:.3f} rad/s; makes/breaks {events}")
+    print(f"wrote {args.out / 'gaiting.json'}, " + ", ".join(str(p) for p in paths))
+    return 0
