@@ -236,7 +236,7 @@ def run_torque_loop(mpc: ContactImplicitMPC, controller: LowLevelController, pd:
             on_tick(obs, plan, target)
         problem = plant.divergence()
         if problem is not None:
-            status, reason = "diverged", f"simulation diverged at t = {t + tick:.3f} s: {problem}"
+            status, reason = "diverged", f"simulation diverged: {problem}"
             break
     timing.total = time.perf_counter() - start
     return LoopOutcome(status=status, reason=reason, ticks=tick_count,
