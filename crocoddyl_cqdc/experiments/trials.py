@@ -18,10 +18,12 @@ from __future__ import annotations
 
 import json
 import os
+import sys
 import time
 import traceback
 from collections.abc import Callable, Iterable, Iterator
 from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
+from concurrent.futures.process import BrokenProcessPool
 from dataclasses import asdict, dataclass, field
 from multiprocessing import get_context
 from pathlib import Path
@@ -93,12 +95,16 @@ class _Appender:
 def run_trials(trials: Iterable[Trial], out: Path | str, *, workers: int | None = None,
                ray_address: str | None = None,
                summarize: Callable[[dict[str, Any]], dict[str, Any]] | None = None,
-               on_record: Callable[[dict[str, Any]], None] | None = None) -> list[dict[str, Any]]:
+               on_record: Callable[[dict[str, Any]], None] | None = None,
+               retry_errors: bool = False) -> list[dict[str, Any]]:
     """Run the trials missing from ``out/trials.jsonl``; return all records of ``trials``.
 
     ``summarize(metrics)`` picks what a record keeps of a run's metrics
     (default: all of them); it must be picklable (a module-level function).
-    ``on_record`` sees each new record (progress bars).
+    ``on_record`` sees each new record (progress bars). With ``retry_errors``
+    the trials recorded with status "error" run again (the newer record wins).
+    An interrupt (KeyboardInterrupt) stops the workers and propagates; every
+    record finished before it is in the file.
     """
     trials = list(trials)
     keys = [trial.key for trial in trials]
@@ -106,24 +112,28 @@ def run_trials(trials: Iterable[Trial], out: Path | str, *, workers: int | None 
         raise ValueError("trial keys must be unique")
     out = Path(out)
     done = {record["key"]: record for record in read_records(out)}
+    if retry_errors:
+        done = {key: record for key, record in done.items() if record.get("status") != "error"}
     missing = [trial for trial in trials if trial.key not in done]
     appender = _Appender(out / TRIALS_FILE)
+    results = (_ray_results(missing, ray_address, summarize) if ray_address is not None
+               else _local_results(missing, workers, summarize))
     try:
-        results = (_ray_results(missing, ray_address, summarize) if ray_address is not None
-                   else _local_results(missing, workers, summarize))
         for record in results:
             appender.write(record)
             done[record["key"]] = record
             if on_record is not None:
                 on_record(record)
     finally:
+        results.close()  # stops the workers at once when the loop ends by an exception
         appender.close()
     return [done[key] for key in keys if key in done]
 
 
 def _local_results(trials: list[Trial], workers: int | None,
                    summarize: Callable | None) -> Iterator[dict[str, Any]]:
-    workers = workers or os.cpu_count() or 1
+    if workers is None:
+        workers = os.cpu_count() or 1
     if workers < 1:
         raise ValueError(f"workers must be at least 1, got {workers}")
     if workers == 1:
@@ -131,12 +141,72 @@ def _local_results(trials: list[Trial], workers: int | None,
             yield run_trial(trial, summarize)
         return
     # Fresh interpreters: PyBullet and OpenMP state are not shared with the parent.
-    with ProcessPoolExecutor(workers, mp_context=get_context("spawn")) as pool:
-        pending = {pool.submit(run_trial, trial, summarize) for trial in trials}
-        while pending:
-            finished, pending = wait(pending, return_when=FIRST_COMPLETED)
-            for future in finished:
-                yield future.result()
+    # A worker that dies (a crash in C++) breaks the pool: the trials in flight are
+    # rerun in a new pool, and one that was in flight at `MAX_ATTEMPTS` breaks is
+    # recorded as an error.
+    queue = list(trials)
+    attempts: dict[str, int] = {}
+    while queue:
+        pool = ProcessPoolExecutor(min(workers, len(queue)), mp_context=get_context("spawn"),
+                                   initializer=_worker_init)
+        broken, pending = False, {}
+        try:
+            pending = {pool.submit(run_trial, trial, summarize): trial for trial in queue}
+            queue = []
+            while pending:
+                finished, _ = wait(pending, return_when=FIRST_COMPLETED)
+                for future in finished:
+                    trial = pending.pop(future)
+                    try:
+                        record = future.result()
+                    except BrokenProcessPool:
+                        broken = True
+                        attempts[trial.key] = attempts.get(trial.key, 0) + 1
+                        if attempts[trial.key] >= MAX_ATTEMPTS:
+                            yield _crash_record(trial)
+                        else:
+                            queue.append(trial)
+                        continue
+                    yield record
+        finally:
+            # Normal end, a broken pool, an interrupt (SIGINT) or the consumer closing
+            # the generator: do not start queued trials, stop the ones in flight.
+            _stop_pool(pool, terminate=broken or bool(pending))
+
+
+MAX_ATTEMPTS = 2
+"""How often a trial may be in flight when a local worker process dies."""
+
+
+def _worker_init() -> None:
+    """Local workers die with their parent (Linux), so a killed study leaves no orphans."""
+    if sys.platform.startswith("linux"):
+        try:
+            import ctypes
+            import signal
+
+            ctypes.CDLL("libc.so.6", use_errno=True).prctl(1, signal.SIGKILL)  # PR_SET_PDEATHSIG
+        except OSError:
+            pass
+
+
+def _stop_pool(pool: ProcessPoolExecutor, terminate: bool) -> None:
+    if not terminate:
+        pool.shutdown(wait=True)
+        return
+    processes = list((getattr(pool, "_processes", None) or {}).values())
+    pool.shutdown(wait=False, cancel_futures=True)
+    for process in processes:
+        if process.is_alive():
+            process.terminate()
+    for process in processes:
+        process.join(timeout=5)
+
+
+def _crash_record(trial: Trial) -> dict[str, Any]:
+    return {"key": trial.key, **trial.labels, "seed": trial.config.seed, "status": "error",
+            "reason": f"worker process died {MAX_ATTEMPTS} times while running this trial",
+            "wall_s": None}
 
 
 def _ray_results(trials: list[Trial], address: str, summarize: Callable | None
@@ -144,16 +214,22 @@ def _ray_results(trials: list[Trial], address: str, summarize: Callable | None
     try:
         import ray
     except ImportError:
-        raise RuntimeError("--ray-address needs Ray, an optional extra: pip install \".[ray]\"") from None
+        raise RuntimeError("--ray-address needs Ray, an optional extra: pip install \".[ray]\" "
+                           "(or pip install \"ray>=2.9\")") from None
     if not ray.is_initialized():
         ray.init(address=None if address == "local" else address, log_to_driver=False,
                  include_dashboard=False)
-    remote = ray.remote(run_trial)
+    # One core per trial (Ray also sets OMP_NUM_THREADS to it in its workers).
+    remote = ray.remote(num_cpus=1, max_retries=0)(run_trial)
     pending = [remote.remote(trial, summarize) for trial in trials]
-    while pending:
-        finished, pending = ray.wait(pending, num_returns=1)
-        for ref in finished:
-            yield ray.get(ref)
+    try:
+        while pending:
+            finished, pending = ray.wait(pending, num_returns=1)
+            for ref in finished:
+                yield ray.get(ref)
+    finally:
+        for ref in pending:  # an interrupt: do not leave the rest running on the cluster
+            ray.cancel(ref, force=True)
 
 
 def config_record(config: RunConfig) -> dict[str, Any]:

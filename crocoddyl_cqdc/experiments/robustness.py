@@ -1,0 +1,491 @@
+"""Fig. 7: rotation and position errors of the free sphere vs the size of a disturbance and noise.
+
+The paper's robustness study (Sec. IV-A, "Third, ..."), as a repeatable
+experiment. The sphere of ``free_sphere`` in PyBullet is commanded to turn
+about the vertical (task ``yaw``, 0.79 rad/s, the paper's; or ``goal``, an
+SO(3) goal a quarter turn about the vertical, held). At each *level* L
+(rad, 0.1 to 0.8 by default):
+
+- a one-off disturbance: the object's Euler angles at the start are
+  perturbed by Gaussian angles of standard deviation L rad (the target is
+  not: the disturbance shows at t = 0 as an orientation error);
+- per-step noise: every controller tick (100 Hz) the measured hand joints,
+  object position and quaternion seen by the MPC and the controller get
+  Gaussian noise of ``L / NOISE_UNIT`` multiples of sigma = 0.03 rad, 1 mm
+  and 0.01 (``NOISE_UNIT`` = 0.1 rad: the 0.1 rad level has 1 sigma, the
+  0.8 rad level 8 sigma). ``--perturbation disturbance`` or ``noise``
+  applies only one of the two.
+
+A *step* is an MPC step: the MPC replans at 20 Hz, so ``--steps 400`` (the
+paper's "within 400 steps") is 20 s of simulated time; the controller runs
+at 100 Hz and the PD and PyBullet at 1 kHz in between.
+
+Per trial (one record in ``OUT/trials.jsonl``): the orientation error
+(geodesic angle between the true and the target orientation) and the
+position error (distance of the object's centre from its target, the start
+position) as mean over the run's controller ticks, final and max; whether
+the object was *dropped*: its centre got more than ``--drop-distance``
+(0.03 m, half the sphere's radius) from its start at any time, which
+includes the runs that the plant ended as diverged (0.1 m); the status
+(``ok``; ``diverged`` or ``mpc_error``: the run ended early, its errors are
+over the part that ran; ``error``: an exception, no errors); the seed and
+the wall time.
+
+Seeds: trial i uses seed ``--seed + i`` at every level and for every
+controller (common random numbers): the same start posture perturbation,
+the same direction of the Euler disturbance (scaled by the level) and the
+same noise sequence, so the curves compare controllers and levels on the
+same draws.
+
+Per level and controller (``OUT/summary.json``, a pure function of
+``trials.jsonl``): mean and standard deviation (population, ddof = 0) of the
+trials' mean orientation and position errors (and of their final errors)
+over the trials that have errors (dropped ones included), the number of
+trials, errors, early ends and drops. ``OUT/timing.json`` has the wall
+times; the plots are ``OUT/robustness_rotation`` and
+``OUT/robustness_position`` (``.png``, ``.pdf``; mean line and +- half std
+band per controller, like Fig. 7) and ``OUT/robustness_dropped``.
+
+    cqdc experiment robustness --levels 0.1 0.2 ... 0.8 --trials 100 --steps 400 \\
+        --controllers contact open-loop --workers N --out DIR [--ray-address ADDR]
+    cqdc experiment robustness --summarize DIR
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import time
+from collections.abc import Sequence
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from .run import TASKS, RunConfig
+from .trials import TRIALS_FILE, Trial, read_records, run_trials
+
+SYSTEM = "free_sphere"
+LEVELS = (0.1, 0.2, 0.3, 0.4, 0.5, 0.6, 0.7, 0.8)
+"""The paper's levels: the disturbance's standard deviation [rad]."""
+TRIALS = 100
+STEPS = 400
+MPC_PERIOD = 0.05
+"""One MPC step [s] (20 Hz): ``steps`` MPC steps are ``steps * MPC_PERIOD`` seconds."""
+CONTROLLERS = ("contact", "open-loop")
+NOISE_UNIT = 0.1
+"""The level [rad] whose measurement noise is one sigma (noise multiple = level / NOISE_UNIT)."""
+DROP_DISTANCE = 0.03
+"""The object is dropped once its centre is farther than this from its start [m]."""
+PERTURBATIONS = ("both", "disturbance", "noise")
+STUDY_FILE = "study.json"
+SUMMARY_FILE = "summary.json"
+TIMING_FILE = "timing.json"
+
+_FIXED = ("system", "task", "steps", "seed", "perturbation", "noise_unit", "drop_distance",
+          "rate", "goal_angle")
+"""Study parameters that change results but are not in a trial's key: a resumed study must
+keep them (levels, trials and controllers may change: they only add or leave out trials)."""
+
+
+def trial_key(controller: str, level: float, index: int) -> str:
+    return f"{controller}/{level:g}/{index}"
+
+
+def trial_config(controller: str, level: float, index: int, *, steps: int = STEPS,
+                 task: str = "yaw", seed: int = 0, perturbation: str = "both",
+                 noise_unit: float = NOISE_UNIT, mpc_threads: int | None = 1,
+                 **overrides: Any) -> RunConfig:
+    """The run of one trial: ``steps`` MPC steps of ``controller`` at ``level``."""
+    if perturbation not in PERTURBATIONS:
+        raise ValueError(f"unknown perturbation {perturbation!r}; valid: {', '.join(PERTURBATIONS)}")
+    disturbance = level if perturbation in ("both", "disturbance") else 0.0
+    noise = level / noise_unit if perturbation in ("both", "noise") else 0.0
+    mpc = {} if mpc_threads is None else {"nthreads": mpc_threads}
+    return RunConfig(system=SYSTEM, controller=controller, plant="pybullet",
+                     duration=steps * MPC_PERIOD, seed=seed + index, task=task,
+                     measurement_noise=noise, euler_disturbance=disturbance, mpc=mpc,
+                     **overrides)
+
+
+def make_trials(levels: Sequence[float] = LEVELS, trials: int = TRIALS,
+                controllers: Sequence[str] = CONTROLLERS, *, steps: int = STEPS,
+                task: str = "yaw", seed: int = 0, perturbation: str = "both",
+                noise_unit: float = NOISE_UNIT, mpc_threads: int | None = 1,
+                rate: float = 0.79) -> list[Trial]:
+    """Every trial of a study, level by level (the first levels finish first)."""
+    out = []
+    for level in levels:
+        for index in range(trials):
+            for controller in controllers:
+                config = trial_config(controller, level, index, steps=steps, task=task, seed=seed,
+                                      perturbation=perturbation, noise_unit=noise_unit,
+                                      mpc_threads=mpc_threads, rate=rate)
+                out.append(Trial(trial_key(controller, level, index), config,
+                                 {"controller": controller, "level": float(level),
+                                  "trial": index, "euler_disturbance_rad": config.euler_disturbance,
+                                  "noise_multiple": config.measurement_noise}))
+    return out
+
+
+def summarize_run(metrics: dict[str, Any]) -> dict[str, Any]:
+    """What a trial's record keeps of its run's metrics (module level: picklable)."""
+    keep = ("orientation_error_rad", "position_error_m", "simulated_s", "realtime_factor",
+            "mpc_solve_ms", "rotation_rad")
+    record = {key: metrics[key] for key in keep if key in metrics}
+    record["mpc_steps"] = int(math.ceil(round(metrics.get("simulated_s", 0.0) / MPC_PERIOD, 6)))
+    return record
+
+
+def is_dropped(record: dict[str, Any], drop_distance: float = DROP_DISTANCE) -> bool | None:
+    """The object's centre got farther than ``drop_distance`` from its start (None: no errors)."""
+    position = record.get("position_error_m")
+    if not position:
+        return None
+    return bool(position["max"] > drop_distance)
+
+
+def _stats(values: list[float]) -> dict[str, float | None]:
+    if not values:
+        return {"mean": None, "std": None}
+    array = np.asarray(values, float)
+    return {"mean": float(array.mean()), "std": float(array.std())}
+
+
+def summarize(records: list[dict[str, Any]], drop_distance: float = DROP_DISTANCE
+              ) -> dict[str, Any]:
+    """Per controller and level: error statistics and counts (independent of record order)."""
+    cells: dict[str, dict[float, list[dict[str, Any]]]] = {}
+    for record in sorted(records, key=lambda r: (r["controller"], r["level"], r["trial"])):
+        cells.setdefault(record["controller"], {}).setdefault(float(record["level"]), []).append(record)
+    out: dict[str, Any] = {}
+    for controller, levels in cells.items():
+        rows = []
+        for level in sorted(levels):
+            runs = levels[level]
+            measured = [r for r in runs if r.get("orientation_error_rad")]
+            dropped = [r for r in measured if is_dropped(r, drop_distance)]
+            rows.append({
+                "level": level, "trials": len(runs),
+                "errors": sum(r["status"] == "error" for r in runs),
+                "ended_early": sum(r["status"] in ("diverged", "mpc_error") for r in runs),
+                "dropped": len(dropped),
+                "drop_rate": len(dropped) / len(measured) if measured else None,
+                "measured": len(measured),
+                "orientation_error_rad": _stats([r["orientation_error_rad"]["mean"] for r in measured]),
+                "position_error_m": _stats([r["position_error_m"]["mean"] for r in measured]),
+                "final_orientation_error_rad": _stats(
+                    [r["orientation_error_rad"]["final"] for r in measured]),
+                "final_position_error_m": _stats([r["position_error_m"]["final"] for r in measured]),
+                "seeds": [r["seed"] for r in runs],
+            })
+        out[controller] = rows
+    return out
+
+
+def timing(records: list[dict[str, Any]]) -> dict[str, Any]:
+    """Wall time per trial by controller (machine-dependent, so not in summary.json)."""
+    out: dict[str, Any] = {}
+    for controller in sorted({r["controller"] for r in records}):
+        walls = [r["wall_s"] for r in records if r["controller"] == controller and r.get("wall_s")]
+        steps = [r.get("mpc_steps", 0) for r in records if r["controller"] == controller
+                 and r.get("wall_s")]
+        out[controller] = {"trials": len(walls), **{f"wall_s_{k}": v for k, v in _stats(walls).items()},
+                           "wall_s_per_mpc_step": (float(np.sum(walls) / np.sum(steps))
+                                                   if walls and np.sum(steps) else None)}
+    return out
+
+
+def write_summary(out: Path | str, study: dict[str, Any] | None = None) -> dict[str, Any]:
+    """Rewrite ``summary.json``, ``timing.json`` and the plots from ``out/trials.jsonl``."""
+    out = Path(out)
+    if study is None:
+        path = out / STUDY_FILE
+        study = json.loads(path.read_text()) if path.is_file() else {}
+    records = [r for r in read_records(out) if "controller" in r and "level" in r]
+    drop = float(study.get("drop_distance", DROP_DISTANCE))
+    summary = {"study": {key: study[key] for key in sorted(study) if key in _FIXED},
+               "definitions": {
+                   "level": "std of the one-off Euler-angle disturbance [rad]",
+                   "noise_multiple": f"level / {study.get('noise_unit', NOISE_UNIT)} x sigma "
+                                     "(0.03 rad, 1 mm, 0.01) per controller tick",
+                   "step": f"one MPC step, {MPC_PERIOD} s",
+                   "errors": "per trial: mean over the run's 100 Hz ticks; here mean and std "
+                             "(ddof 0) over the trials with errors",
+                   "dropped": f"object centre more than {drop} m from its start at any time"},
+               "trials_recorded": len(records),
+               "controllers": summarize(records, drop)}
+    (out / SUMMARY_FILE).write_text(json.dumps(summary, indent=2, sort_keys=True) + "\n")
+    (out / TIMING_FILE).write_text(json.dumps(timing(records), indent=2) + "\n")
+    summary["plots"] = [str(p) for p in plot(summary["controllers"], out, records)]
+    return summary
+
+
+def plot(cells: dict[str, list[dict[str, Any]]], out: Path,
+         records: list[dict[str, Any]] | None = None) -> list[Path]:
+    """Fig. 7 from a summary: error vs level per controller, mean and +- half std band.
+
+    Uses `crocoddyl_cqdc.viz.plots.robustness` for the two error panels when it
+    exists (and ``records`` are given), else draws them here; the drop rate is
+    drawn here.
+    """
+    if not cells:
+        return []
+    paths = _plot_errors_with_viz(cells, out, records) if records is not None else None
+    if paths is None:
+        paths = _plot_errors(cells, out)
+    return paths + _plot_drops(cells, out)
+
+
+def _error_arrays(cells: dict[str, list[dict[str, Any]]], records: list[dict[str, Any]],
+                  metric: str) -> tuple[np.ndarray, dict[str, np.ndarray]]:
+    """(levels, {controller: (n_levels, n_trials) per-trial mean errors, NaN-padded})."""
+    levels = np.array(sorted({row["level"] for rows in cells.values() for row in rows}))
+    width = max(1, max(row["trials"] for rows in cells.values() for row in rows))
+    errors = {}
+    for controller in cells:
+        array = np.full((len(levels), width), np.nan)
+        for r in records:
+            if r["controller"] == controller and r.get(metric):
+                row = int(np.searchsorted(levels, float(r["level"])))
+                column = np.where(np.isnan(array[row]))[0]
+                if column.size:
+                    array[row, column[0]] = r[metric]["mean"]
+        errors[controller] = array
+    return levels, errors
+
+
+def _plot_errors_with_viz(cells, out: Path, records) -> list[Path] | None:
+    try:
+        from ..viz.plots import robustness as figure
+    except ImportError:
+        return None
+    label = "disturbance std [rad] (noise: level / 0.1 x sigma)"
+    paths: list[Path] = []
+    try:
+        for metric, error_label, scale, name in _PANELS:
+            levels, errors = _error_arrays(cells, records, metric)
+            paths += figure(out, levels, {c: scale * e for c, e in errors.items()},
+                            level_label=label, error_label=error_label, name=name)
+    except (TypeError, AttributeError):  # its API changed: draw them here
+        return None
+    return [Path(p) for p in paths]
+
+
+_PANELS = (("orientation_error_rad", "mean rotation error [rad]", 1.0, "robustness_rotation"),
+           ("position_error_m", "mean position error [mm]", 1e3, "robustness_position"))
+
+
+def _plot_errors(cells: dict[str, list[dict[str, Any]]], out: Path) -> list[Path]:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    paths: list[Path] = []
+    for metric, label, scale, name in _PANELS:
+        fig, ax = plt.subplots(figsize=(5, 3.4))
+        for k, (controller, rows) in enumerate(cells.items()):
+            rows = [r for r in rows if r[metric]["mean"] is not None]
+            levels = np.array([r["level"] for r in rows])
+            mean = scale * np.array([r[metric]["mean"] for r in rows])
+            half = 0.5 * scale * np.array([r[metric]["std"] for r in rows])
+            ax.plot(levels, mean, "o-", color=f"C{k}", lw=1.8, ms=4, label=controller)
+            ax.fill_between(levels, mean - half, mean + half, color=f"C{k}", alpha=0.25, lw=0)
+        ax.set_xlabel("disturbance std [rad] (noise: level / 0.1 x sigma)")
+        ax.set_ylabel(label)
+        ax.set_title("mean over trials, band = +- half std", fontsize=9)
+        ax.grid(alpha=0.3)
+        ax.legend(fontsize=8)
+        paths += _save(fig, out, name)
+    return paths
+
+
+def _plot_drops(cells: dict[str, list[dict[str, Any]]], out: Path) -> list[Path]:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, ax = plt.subplots(figsize=(5, 3.4))
+    for k, (controller, rows) in enumerate(cells.items()):
+        rows = [r for r in rows if r["drop_rate"] is not None]
+        ax.plot([r["level"] for r in rows], [r["drop_rate"] for r in rows], "o-", color=f"C{k}",
+                label=controller)
+    ax.set_xlabel("disturbance std [rad]")
+    ax.set_ylabel("dropped (fraction of trials)")
+    ax.set_ylim(-0.05, 1.05)
+    ax.grid(alpha=0.3)
+    ax.legend(fontsize=8)
+    return _save(fig, out, "robustness_dropped")
+
+
+def _save(fig, out: Path, name: str) -> list[Path]:
+    import matplotlib.pyplot as plt
+
+    out.mkdir(parents=True, exist_ok=True)
+    paths = [out / f"{name}.png", out / f"{name}.pdf"]
+    fig.savefig(paths[0], dpi=150, bbox_inches="tight")
+    fig.savefig(paths[1], bbox_inches="tight")
+    plt.close(fig)
+    return paths
+
+
+def _check_study(out: Path, study: dict[str, Any]) -> None:
+    """Write ``study.json``, or check that a resumed study keeps its fixed parameters."""
+    from ..cli import UsageError
+
+    path = out / STUDY_FILE
+    if path.is_file():
+        before = json.loads(path.read_text())
+        changed = [f"{key} {before.get(key)!r} -> {study[key]!r}" for key in _FIXED
+                   if before.get(key) != study[key]]
+        if changed:
+            raise UsageError(f"{out} holds a study with other settings ({'; '.join(changed)}): "
+                             "use another --out, or the same settings to resume")
+    elif (out / TRIALS_FILE).is_file():
+        raise UsageError(f"{out}/{TRIALS_FILE} exists but {STUDY_FILE} does not: use another --out")
+    out.mkdir(parents=True, exist_ok=True)
+    path.write_text(json.dumps(study, indent=2, sort_keys=True) + "\n")
+
+
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("--levels", type=float, nargs="+", default=list(LEVELS),
+                        help="disturbance std per level [rad] (default 0.1 ... 0.8)")
+    parser.add_argument("--trials", type=int, default=TRIALS,
+                        help=f"trials per level and controller (default {TRIALS})")
+    parser.add_argument("--steps", type=int, default=STEPS,
+                        help=f"MPC steps per trial, {MPC_PERIOD} s each (default {STEPS} = 20 s)")
+    parser.add_argument("--controllers", nargs="+", default=list(CONTROLLERS),
+                        help="low-level controllers (default contact open-loop)")
+    parser.add_argument("--task", default="yaw",
+                        help="yaw (turn about the vertical at --rate, the paper's) or goal "
+                             "(an SO(3) goal a quarter turn about the vertical)")
+    parser.add_argument("--rate", type=float, default=0.79, help="yaw rate [rad/s] (default 0.79)")
+    parser.add_argument("--perturbation", default="both",
+                        help="both (default), disturbance (Euler angles only) or noise (only)")
+    parser.add_argument("--noise-unit", type=float, default=NOISE_UNIT,
+                        help="level with 1 sigma of noise: multiple = level / this (default 0.1)")
+    parser.add_argument("--drop-distance", type=float, default=DROP_DISTANCE,
+                        help="dropped: the object's centre this far from its start [m] "
+                             "(default 0.03)")
+    parser.add_argument("--seed", type=int, default=0, help="trial i has seed SEED + i (default 0)")
+    parser.add_argument("--mpc-threads", type=int, default=1,
+                        help="OpenMP threads of each trial's MPC (default 1: parallel over trials)")
+    parser.add_argument("--workers", type=int, default=None,
+                        help="local worker processes (default: one per core)")
+    parser.add_argument("--ray-address", default=None,
+                        help="run the trials as Ray tasks: a cluster address, auto or local")
+    parser.add_argument("--retry-errors", action="store_true",
+                        help="rerun the trials recorded with status error")
+    parser.add_argument("--out", type=Path, default=None,
+                        help="study folder (default runs/robustness-TASK)")
+    parser.add_argument("--summarize", nargs="?", type=Path, const=True, default=None,
+                        metavar="DIR", help="only rewrite summary.json and the plots from "
+                                            "DIR/trials.jsonl (DIR defaults to --out)")
+
+
+def main(args: argparse.Namespace) -> int:
+    """Run (or resume) the study, then write the summary and plots; 2 on a usage error."""
+    import sys
+
+    from ..cli import EXIT_USAGE, UsageError
+
+    try:
+        return _main(args)
+    except UsageError as error:
+        # Printed here too: under `python -m crocoddyl_cqdc.cli` the cli's own UsageError
+        # is the one of `__main__`, not this one.
+        print(f"cqdc: {error}", file=sys.stderr)
+        return EXIT_USAGE
+
+
+def _main(args: argparse.Namespace) -> int:
+    from tqdm import tqdm
+
+    from ..cli import UsageError
+    from ..control import CONTROLLERS as KNOWN
+
+    if args.summarize is not None:
+        out = args.out if args.summarize is True else args.summarize
+        if out is None:
+            raise UsageError("--summarize needs a folder: --summarize DIR or --out DIR")
+        if not (out / TRIALS_FILE).is_file():
+            raise UsageError(f"no {TRIALS_FILE} in {out}")
+        _report(write_summary(out), out)
+        return 0
+    for controller in args.controllers:
+        if controller not in KNOWN:
+            raise UsageError(f"unknown controller {controller!r}; valid controllers: "
+                             f"{', '.join(KNOWN)}")
+    if args.task not in TASKS:
+        raise UsageError(f"unknown task {args.task!r}; valid tasks: {', '.join(TASKS)}")
+    if args.perturbation not in PERTURBATIONS:
+        raise UsageError(f"unknown perturbation {args.perturbation!r}; valid perturbations: "
+                         f"{', '.join(PERTURBATIONS)}")
+    for name, value in (("--trials", args.trials), ("--steps", args.steps)):
+        if value < 1:
+            raise UsageError(f"{name} must be at least 1, got {value}")
+    if args.workers is not None and args.workers < 1:
+        raise UsageError(f"--workers must be at least 1, got {args.workers}")
+    if any(level < 0 for level in args.levels) or args.noise_unit <= 0:
+        raise UsageError("levels must be non-negative and --noise-unit positive")
+    if args.ray_address is not None:
+        import importlib.util
+
+        if importlib.util.find_spec("ray") is None:
+            raise UsageError("--ray-address needs Ray, an optional extra: pip install \".[ray]\"")
+    out = args.out or Path(f"runs/robustness-{args.task}")
+    study = {"system": SYSTEM, "task": args.task, "steps": args.steps, "seed": args.seed,
+             "perturbation": args.perturbation, "noise_unit": args.noise_unit,
+             "drop_distance": args.drop_distance, "rate": args.rate,
+             "goal_angle": RunConfig.goal_angle, "levels": list(args.levels),
+             "trials": args.trials, "controllers": list(args.controllers)}
+    _check_study(out, study)
+    todo = make_trials(args.levels, args.trials, args.controllers, steps=args.steps,
+                       task=args.task, seed=args.seed, perturbation=args.perturbation,
+                       noise_unit=args.noise_unit, mpc_threads=args.mpc_threads, rate=args.rate)
+    finished = {r["key"] for r in read_records(out)
+                if not (args.retry_errors and r.get("status") == "error")}
+    done = sum(t.key in finished for t in todo)
+    counts = {"error": 0, "dropped": 0}
+    start = time.perf_counter()
+    with tqdm(total=len(todo), initial=done, unit="trial", desc="robustness", smoothing=0.1) as bar:
+        def record(r: dict[str, Any]) -> None:
+            counts["error"] += r["status"] == "error"
+            counts["dropped"] += bool(is_dropped(r, args.drop_distance))
+            bar.set_postfix(errors=counts["error"], dropped=counts["dropped"], refresh=False)
+            bar.update()
+
+        try:
+            run_trials(todo, out, workers=args.workers, ray_address=args.ray_address,
+                       summarize=summarize_run, on_record=record, retry_errors=args.retry_errors)
+        except KeyboardInterrupt:
+            bar.close()
+            print(f"interrupted: {len(read_records(out))} trials are in {out}/{TRIALS_FILE}; "
+                  "rerun the same command to resume")
+            return 130
+        except RuntimeError as error:  # e.g. Ray missing or unreachable
+            raise UsageError(str(error)) from None
+    ran = len(todo) - done
+    wall = time.perf_counter() - start
+    if ran:
+        print(f"{ran} trials in {wall:.0f} s ({60 * ran / wall:.2f} trials/min)")
+    _report(write_summary(out, study), out)
+    return 0
+
+
+def _report(summary: dict[str, Any], out: Path) -> None:
+    print(f"{'controller':<18} {'level':>5} {'n':>4} {'drop':>4} {'err':>3}  "
+          f"{'rotation err [rad]':>18}  {'position err [mm]':>17}")
+    for controller, rows in summary["controllers"].items():
+        for r in rows:
+            rot, pos = r["orientation_error_rad"], r["position_error_m"]
+            rot_text = "n/a" if rot["mean"] is None else f"{rot['mean']:.3f} +- {rot['std']:.3f}"
+            pos_text = ("n/a" if pos["mean"] is None
+                        else f"{1e3 * pos['mean']:.1f} +- {1e3 * pos['std']:.1f}")
+            print(f"{controller:<18} {r['level']:>5g} {r['trials']:>4} {r['dropped']:>4} "
+                  f"{r['errors']:>3}  {rot_text:>18}  {pos_text:>17}")
+    print(f"wrote {out}/{SUMMARY_FILE}, {TIMING_FILE}" +
+          "".join(f", {Path(p).name}" for p in summary.get("plots", [])))
