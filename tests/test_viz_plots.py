@@ -45,8 +45,10 @@ def test_kappa_study(tmp_path: Path, _capture_labels: list[str]) -> None:
 
 
 def test_controller_table(tmp_path: Path, _capture_labels: list[str]) -> None:
-    results = {c: {m: (v, 0.1 * v) for m, v in d.items()} for c, d in plots.PAPER_TABLE_I.items()}
-    _written(plots.controller_table(tmp_path, results, paper=plots.PAPER_TABLE_I))
+    paper = {"contact": {"slippage": 3.26, "rotation_speed": 0.30, "joint_speed": 0.93},
+             "ff-torque": {"slippage": 9.47, "rotation_speed": 0.85, "joint_speed": 1.17}}
+    results = {c: {m: (v, 0.1 * v) for m, v in d.items()} for c, d in paper.items()}
+    _written(plots.controller_table(tmp_path, results, paper=paper))
     assert "rotation speed [rad/s]" in _capture_labels
 
 

@@ -49,7 +49,7 @@ def main(args: argparse.Namespace) -> int:
     from ..cli import UsageError
     from ..control import CONTROLLERS
     from ..systems import SYSTEM_NAMES
-    from ..viz.plots import gaiting_figure
+    from ..viz.plots import finger_gaiting
 
     for name in args.systems:
         if name not in SYSTEM_NAMES:
@@ -58,8 +58,10 @@ def main(args: argparse.Namespace) -> int:
         raise UsageError(f"unknown controller {args.controller!r}; valid controllers: "
                          f"{', '.join(CONTROLLERS)}")
     runs = gaiting_runs(args.out, tuple(args.systems), args.controller, args.duration, args.seed)
-    paths = gaiting_figure({name: (run["times"], run["phi"], run["yaw"]) for name, run in runs.items()},
-                           args.out / "gaiting")
+    paths = [path for name, run in runs.items()
+             for path in finger_gaiting(args.out, run["times"], run["phi"], run["yaw"],
+                                        name=f"gaiting_{name}",
+                                        title=f"{name}: finger gaiting ({args.controller} controller)")]
     report = {name: {key: run["metrics"].get(key) for key in
                      ("status", "rotation_speed_rad_s", "contact_events", "avg_slippage")}
               for name, run in runs.items()}

@@ -79,14 +79,17 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 
 def main(args: argparse.Namespace) -> int:
-    from ..viz.plots import kappa_figure
+    from ..viz.plots import kappa_study as kappa_plot
 
     args.out.mkdir(parents=True, exist_ok=True)
     results = kappa_study(args.steps)
     (args.out / "kappa_study.json").write_text(json.dumps(
         {"system": "rotz_sphere", "rate_rad_s": RATE, "steps": args.steps, "results": results},
         indent=2))
-    paths = kappa_figure(results, args.out / "kappa_study")
+    paths = [path for plant, runs in results.items()
+             for path in kappa_plot(args.out, {run["kappa"]: run["yaw"] for run in runs},
+                                    reference=RATE * 0.1 * np.arange(args.steps + 1),
+                                    name=f"kappa_study_{plant.replace(' ', '_')}")]
     for plant, runs in results.items():
         print(plant)
         for run in runs:

@@ -5,8 +5,8 @@ perturbation of the start posture and the tactile noise), because the
 contacts in PyBullet are close to chaotic. The table is rerun with the
 hinge damping and the object mass halved and doubled (`VARIANTS`). Runs go
 through `run_trials`: in parallel, resumable from ``OUT/trials.jsonl``.
-Writes ``OUT/table1.json``, ``OUT/table1.md`` and, when plotting is
-available, ``OUT/table1.png``/``.pdf``.
+Writes ``OUT/table1.json``, ``OUT/table1.md`` and a chart per variant
+(``OUT/table1_<variant>.png``/``.pdf``).
 """
 
 from __future__ import annotations
@@ -105,6 +105,25 @@ def markdown(summary: dict[str, dict[str, dict[str, Any]]]) -> str:
     return "\n".join(lines)
 
 
+_PLOT_KEYS = {"avg_slippage": ("slippage", 1e3), "rotation_speed_rad_s": ("rotation_speed", 1.0),
+              "avg_joint_speed_rad_s": ("joint_speed", 1.0)}
+
+
+def chart(controllers: dict[str, dict[str, Any]], folder: Path, name: str) -> tuple[Path, Path]:
+    """One variant of the table as bars (mean +- std), the paper's values as diamonds."""
+    from ..viz.plots import controller_table
+
+    def cells(values: dict[str, Any]) -> dict[str, tuple[float, float]]:
+        return {key: (scale * values[metric]["mean"], scale * values[metric]["std"])
+                for metric, (key, scale) in _PLOT_KEYS.items() if values[metric]["mean"] is not None}
+
+    paper = {controller: {key: scale * PAPER[controller][metric]
+                          for metric, (key, scale) in _PLOT_KEYS.items()}
+             for controller in controllers}
+    return controller_table(folder, {c: cells(v) for c, v in controllers.items()}, paper=paper,
+                            name=name)
+
+
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--system", default="rotz_sphere", help="rotz_sphere (the paper's) or rotz_cuboid")
     parser.add_argument("--controllers", nargs="+", default=list(CONTROLLERS))
@@ -144,13 +163,8 @@ def main(args: argparse.Namespace) -> int:
     text = markdown(summary)
     (args.out / "table1.md").write_text(text)
     print(text)
-    try:
-        from ..viz.plots import table1_chart
-    except ImportError:
-        table1_chart = None
-    if table1_chart is not None:
-        paths = table1_chart(summary.get("nominal", next(iter(summary.values()))), args.out / "table1",
-                             paper=PAPER)
-        print("wrote", ", ".join(str(p) for p in paths))
-    print(f"wrote {args.out}/table1.json, table1.md, trials.jsonl")
+    for variant, controllers in summary.items():
+        paths = chart(controllers, args.out, f"table1_{variant.replace(' ', '_')}")
+    print(f"wrote {args.out}/table1.json, table1.md, trials.jsonl and a chart per variant "
+          f"(e.g. {paths[0]})")
     return 0

@@ -111,13 +111,6 @@ TABLE_METRICS = {
 }
 
 
-PAPER_TABLE_I = {
-    "Ours": {"slippage": 3.26, "rotation_speed": 0.30, "joint_speed": 0.93},
-    "Ours w/o ctrl": {"slippage": 8.04, "rotation_speed": 0.05, "joint_speed": 0.83},
-    "FF+torque": {"slippage": 9.47, "rotation_speed": 0.85, "joint_speed": 1.17},
-    "FF+pos": {"slippage": 8.80, "rotation_speed": 0.85, "joint_speed": 1.18},
-}
-"""The paper's Table I (RotZ sphere); slippage in units of 1e-3."""
 
 
 def controller_table(folder: Path | str, results: Mapping[str, Mapping[str, tuple[float, float]]],
