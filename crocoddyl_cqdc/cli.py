@@ -1,7 +1,7 @@
 """The `cqdc` command: argument parsing and printing only.
 
     cqdc run SYSTEM [--controller contact] [--plant pybullet] [--duration 10] [--seed 0] [--out DIR]
-    cqdc demo [SYSTEM]           the main job: a run, its replay and its gaiting plot
+    cqdc demo [SYSTEM] [--live]  the main job: a run, its replay and its gaiting plot
     cqdc view RUN_DIR            open (or serve) a run's replay.html
     cqdc experiment NAME ...     a paper result into a folder (table1, kappa, gaiting, robustness)
     cqdc systems                 the systems, their sizes and parameters
@@ -52,13 +52,18 @@ def _run_arguments(parser: argparse.ArgumentParser, system_default: str | None) 
     parser.add_argument("--duration", type=float, default=10.0, help="simulated seconds (default 10)")
     parser.add_argument("--seed", type=int, default=0, help="perturbation and noise seed (default 0)")
     parser.add_argument("--task", default="yaw",
-                        help="yaw (commanded yaw rate) or goal (free_sphere: SO(3) goal held)")
+                        help="yaw (commanded yaw rate) or goal (free_sphere: SO(3) goal held; "
+                             "the demo's default on free_sphere)")
     parser.add_argument("--rate", type=float, default=0.79, help="commanded yaw rate [rad/s]")
     parser.add_argument("--link-contacts", action="store_true",
                         help="the model also pairs the object with the distal finger links")
     parser.add_argument("--out", type=Path, default=None,
                         help="run folder (default runs/SYSTEM-CONTROLLER-PLANT-seedN)")
     parser.add_argument("--gui", action="store_true", help="open PyBullet's GUI")
+    parser.add_argument("--live", action="store_true",
+                        help="stream the run to a Meshcat viewer in the browser (prints its URL)")
+    parser.add_argument("--meshcat-url", default=None,
+                        help="with --live: a running Meshcat server's zmq URL (default: start one)")
 
 
 def _config(args: argparse.Namespace):
@@ -83,18 +88,41 @@ def _out(args: argparse.Namespace) -> Path:
     return Path("runs") / f"{args.system}-{args.controller}-{args.plant}-seed{args.seed}"
 
 
-def _execute(config, out: Path) -> dict[str, Any]:
+def _live_view(config, url: str | None):
+    """A Meshcat viewer and the loop callback that streams to it."""
+    from .experiments.run import object_targets
+    from .systems import load_system
+    from .viz.live import Viewer
+
+    system = load_system(config.system, link_contacts=config.link_contacts)
+    viewer = Viewer(system, url=url)
+    print(f"live viewer: {viewer.web_url}")
+
+    def show(obs, plan, target) -> None:
+        viewer.show(obs.q, forces=obs.tactile, plan=plan,
+                    target=object_targets(system, config, np.array([obs.t]))[0])
+
+    return viewer, show
+
+
+def _execute(config, out: Path, live: bool = False, url: str | None = None) -> dict[str, Any]:
     from tqdm import tqdm
 
     from .experiments import execute
 
+    viewer, show = _live_view(config, url) if live else (None, None)
     with tqdm(total=config.duration, unit="s", desc=f"{config.system} {config.controller}",
               bar_format="{l_bar}{bar}| {n:.1f}/{total:.1f} s simulated [{elapsed}<{remaining}]"
               ) as bar:
         def progress(t: float) -> None:
             bar.update(max(0.0, min(t, config.duration) - bar.n))
 
-        return execute(config, out, on_progress=progress)
+        try:
+            return execute(config, out, on_progress=progress, on_tick=show)
+        finally:
+            if viewer is not None:
+                viewer.flush()
+                viewer.close()
 
 
 def _print_metrics(metrics: dict[str, Any], out: Path) -> None:
@@ -133,8 +161,27 @@ def _print_metrics(metrics: dict[str, Any], out: Path) -> None:
 def cmd_run(args: argparse.Namespace) -> int:
     config = _config(args)
     out = _out(args)
-    metrics = _execute(config, out)
+    metrics = _execute(config, out, args.live, args.meshcat_url)
     _print_metrics(metrics, out)
+    return 0 if metrics["status"] == "ok" else 1
+
+
+def cmd_demo(args: argparse.Namespace) -> int:
+    """A run, then its replay and plots: what a newcomer runs first."""
+    from .experiments.run import write_views
+
+    if args.system == "free_sphere" and args.task == "yaw" and not args.task_given:
+        args.task = "goal"  # the paper's SO(3) task
+    config = _config(args)
+    out = args.out if args.out is not None else Path("runs") / f"demo-{args.system}"
+    metrics = _execute(config, out, args.live, args.meshcat_url)
+    _print_metrics(metrics, out)
+    views = write_views(out)
+    for path in views:
+        print(f"wrote {path}")
+    replay = out / "replay.html"
+    if replay.is_file():
+        print(f"open the replay in a browser: {replay.resolve().as_uri()}  (or: cqdc view {out})")
     return 0 if metrics["status"] == "ok" else 1
 
 
@@ -197,6 +244,13 @@ def build_parser() -> argparse.ArgumentParser:
     _run_arguments(run, None)
     run.set_defaults(func=cmd_run)
 
+    demo = commands.add_parser(
+        "demo", help="the main job: a run in PyBullet, its metrics, replay and gaiting plot",
+        description="The main job: the closed loop in PyBullet with the contact controller "
+                    "(rotz_sphere by default), its metrics, a replay.html and the plots.")
+    _run_arguments(demo, "rotz_sphere")
+    demo.set_defaults(func=cmd_demo)
+
     systems = commands.add_parser("systems", help="the systems with their sizes and parameters")
     systems.set_defaults(func=cmd_systems)
 
@@ -235,6 +289,7 @@ def main(argv: Sequence[str] | None = None) -> int:
               f"{', '.join(EXPERIMENTS)}", file=sys.stderr)
         return EXIT_USAGE
     args = parser.parse_args(argv)
+    args.task_given = "--task" in argv
     try:
         return args.func(args)
     except UsageError as error:

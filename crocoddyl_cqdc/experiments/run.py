@@ -301,3 +301,65 @@ def _jsonable(value: Any) -> Any:
     if isinstance(value, np.generic):
         return value.item()
     return value
+
+
+def object_targets(system: System, config: RunConfig, times: np.ndarray) -> np.ndarray:
+    """The object's target at ``times``: the commanded hinge angle, or the free object's pose."""
+    task = make_task(system, config)
+    if task.quaternion is None:
+        return config.rate * np.asarray(times)
+    return np.array([np.concatenate([task.position, task.quaternion(t)]) for t in times])
+
+
+def write_views(out: Path | str) -> list[Path]:
+    """The replay and plots of a run folder written by `execute` (from its ``log.npz``
+    and ``metrics.json``): ``replay.html``, the finger gaiting plot and, for a free
+    object, its tracking errors. Returns the written paths."""
+    from ..viz import plots
+    from ..viz.replay import write_replay
+    from ..viz.scene import contact_points
+
+    out = Path(out)
+    metrics_file = json.loads((out / "metrics.json").read_text())
+    config = _config_from_dict(metrics_file["config"])
+    system = load_system(config.system, link_contacts=config.link_contacts)
+    log = np.load(out / "log.npz")
+    times, qs = log["t"], log["q"]
+    if times.size < 2:
+        return []
+    fingertips = fingertip_pairs(system.pair_names)
+    padded = {}
+    for name in ("tactile_true", "planned_forces"):
+        if name in log.files:
+            forces = np.zeros((times.size, len(system.pair_names), 3))
+            forces[:, fingertips] = log[name]
+            padded[name] = forces
+    points = np.array([contact_points(system, q) for q in qs])
+    plan = np.clip(np.searchsorted(log["plan_times"], times, side="right") - 1, 0, None)
+    written = [write_replay(
+        system, qs, times, out / "replay.html", contact_points=points,
+        forces=padded.get("tactile_true", padded.get("tactile")),
+        planned_forces=padded.get("planned_forces"), plans=log["plan_xs"][plan],
+        targets=object_targets(system, config, times),
+        title=f"{config.system}: {config.controller} controller on {config.plant}")]
+    yaw = metrics.object_yaw(system, qs)
+    written += plots.finger_gaiting(out, times, log["phi"], yaw,
+                                    title=f"{config.system}: finger gaiting ({config.controller})")
+    task = make_task(system, config)
+    if task.quaternion is not None:
+        targets = np.array([task.quaternion(t) for t in times])
+        written += plots.tracking_errors(
+            out, times, metrics.orientation_errors(system, qs, targets),
+            np.linalg.norm(qs[:, system.object_q[:3]] - task.position, axis=1),
+            [(d.start, d.end) for d in config.disturbances])
+    return written
+
+
+def _config_from_dict(values: dict[str, Any]) -> RunConfig:
+    """The `RunConfig` recorded in a run's metrics.json."""
+    values = dict(values)
+    values["disturbances"] = tuple(
+        Disturbance(d["target"], d["start"], d["end"], tuple(d["force"]),
+                    None if d.get("torque") is None else tuple(d["torque"]))
+        for d in values.get("disturbances", ()))
+    return RunConfig(**values)
