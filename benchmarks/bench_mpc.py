@@ -1,15 +1,25 @@
-"""Wall time of one MPC step (N = 10, one BoxDDP iteration), and where it goes.
+"""Wall time of one MPC step as users run it, and where it goes.
 
-For ``rotz_sphere`` and ``free_sphere``, with 1 and 2 Crocoddyl threads and
-both warm starts (``"rollout"``, the default, and ``"shift"``), the MPC runs
-in closed loop on the CQDC plant (yaw rate 0.79 rad/s) and every
-``mpc.step`` is timed: median and 95th percentile. A profile then replays the
-planned trajectories of the run through the solver's parts: rollout, the
-problem's calc and calcDiff (parallel over nodes), the backward pass, one
-forward pass (a line-search trial), the step's Python around the solver, and
-the model's Newton iterations per calc.
+For ``rotz_sphere`` and ``free_sphere``, the MPC runs in closed loop on the
+CQDC plant (yaw rate 0.79 rad/s, one Crocoddyl thread) with
 
-    PYTHONPATH=. python benchmarks/bench_mpc.py [--steps 200] [--out results/bench_mpc.json]
+- ``default``: ``default_config(system)`` as shipped (``free_sphere``: two
+  BoxDDP iterations per step, the setting behind the SO(3) results;
+  ``rotz_sphere``: one),
+- ``iterations=1``: the same with one BoxDDP iteration,
+
+and, with ``--variants``, the other warm start (``"rollout"``) and two
+threads. Every ``mpc.step`` is timed (median, 95th percentile) and split, with
+`ContactImplicitMPC.timings`, into the solver (inside ``solver.solve``) and
+the Python around it: ``references`` (object and finger references written
+into the residuals, x0), ``warm_start`` (shifted inputs and initial states),
+``result`` (the plan's arrays, contact forces and interpolator). A profile
+then replays planned trajectories of the run through the solver's parts
+(rollout, the problem's calc and calcDiff, backward pass, one forward pass)
+and counts the model's Newton iterations per calc; ``line_search`` counts the
+step lengths the solver accepted. The JSON file is rewritten after every run.
+
+    python benchmarks/bench_mpc.py [--steps 200] [--variants] [--out results/bench_mpc.json]
 """
 
 from __future__ import annotations
@@ -27,15 +37,13 @@ import numpy as np
 
 import crocoddyl_cqdc as cq
 from crocoddyl_cqdc.metrics import object_yaw
-from crocoddyl_cqdc.planning import ContactImplicitMPC, MPCResult, default_config
+from crocoddyl_cqdc.planning import ContactImplicitMPC, MPCResult, YawRate, default_config
 from crocoddyl_cqdc.sim import CQDCPlant
-from crocoddyl_cqdc.planning import YawRate
 
 SYSTEMS = ("rotz_sphere", "free_sphere")
-THREADS = (1, 2)
-WARM_STARTS = ("rollout", "shift")
 RATE = 0.79
 WARMUP = 10
+PARTS = ("references", "warm_start", "solver", "result")
 
 
 def stats(seconds: list[float] | np.ndarray) -> dict[str, float]:
@@ -43,7 +51,7 @@ def stats(seconds: list[float] | np.ndarray) -> dict[str, float]:
     ms = 1e3 * np.asarray(seconds)
     median = float(np.median(ms))
     return {"median_ms": median, "p95_ms": float(np.percentile(ms, 95)),
-            "mean_ms": float(np.mean(ms)), "median_hz": 1e3 / median}
+            "mean_ms": float(np.mean(ms)), "median_hz": 1e3 / median if median > 0 else None}
 
 
 def timed(fn, repeat: int) -> float:
@@ -56,9 +64,32 @@ def timed(fn, repeat: int) -> float:
     return float(np.median(times))
 
 
+class _TimedSolver:
+    """Delegates to a solver and times its ``solve`` (for an MPC without `timings`)."""
+
+    def __init__(self, solver: Any) -> None:
+        self._solver = solver
+        self.last = 0.0
+
+    def solve(self, *args: Any) -> bool:
+        start = time.perf_counter()
+        out = self._solver.solve(*args)
+        self.last = time.perf_counter() - start
+        return out
+
+    def __getattr__(self, name: str) -> Any:
+        return getattr(self._solver, name)
+
+
+def transition(plant: CQDCPlant):
+    """The plant's ``q, u -> q+`` (``transition`` in the Plant interface, else ``step``)."""
+    return getattr(plant, "transition", None) or plant.step
+
+
 def profile(mpc: ContactImplicitMPC, plans: list[MPCResult], repeat: int = 5) -> dict[str, Any]:
     """Median time of each part of a solver iteration over the recorded plans."""
     problem, solver = mpc.problem, mpc.solver
+    solver = getattr(solver, "_solver", solver)
     parts: dict[str, list[float]] = {k: [] for k in
                                      ("rollout", "calc", "calcDiff", "backwardPass", "forwardPass")}
     iterations: list[int] = []
@@ -79,33 +110,51 @@ def profile(mpc: ContactImplicitMPC, plans: list[MPCResult], repeat: int = 5) ->
     return out
 
 
-def run(name: str, nthreads: int, warm_start: str, steps: int) -> dict[str, Any]:
+def run(name: str, label: str, steps: int, **overrides: Any) -> dict[str, Any]:
     system = cq.load_system(name)
-    config = default_config(system, iterations=1, nthreads=nthreads, warm_start=warm_start)
+    config = default_config(system, **{"nthreads": 1, **overrides})
     mpc = ContactImplicitMPC(system, YawRate(system, RATE), config=config)
-    plant = CQDCPlant(system, h=config.h)
+    own_timings = hasattr(mpc, "timings")
+    if not own_timings:  # an MPC from before `timings`: time solver.solve from outside
+        mpc.solver = _TimedSolver(mpc.solver)
+    step_plant = transition(CQDCPlant(system, h=config.h))
     q = system.q0.copy()
-    step_times, solve_times, step_lengths, plans, qs = [], [], [], [], [q]
+    step_times, parts, step_lengths, iterations = [], {k: [] for k in PARTS}, [], []
+    plans, qs = [], [q]
     for k in range(WARMUP + steps):
         start = time.perf_counter()
         result = mpc.step(q, k * config.h)
         elapsed = time.perf_counter() - start
-        q = plant.transition(q, result.u0)
+        q = step_plant(q, result.u0)
         qs.append(q)
-        if k >= WARMUP:
-            step_times.append(elapsed)
-            solve_times.append(result.solve_time)
-            step_lengths.append(mpc.solver.stepLength)
-            if k % 10 == 0:
-                plans.append(result)
+        if k < WARMUP:
+            continue
+        step_times.append(elapsed)
+        if own_timings:
+            for part in PARTS:
+                parts[part].append(mpc.timings[part])
+        else:
+            parts["solver"].append(mpc.solver.last)
+        step_lengths.append(mpc.solver.stepLength)
+        iterations.append(result.iterations)
+        if k % 10 == 0:
+            plans.append(result)
+    step_times = np.array(step_times)
+    python = step_times - np.array(parts["solver"])
+    yaw = object_yaw(system, np.array(qs))
     return {
-        "system": name, "nthreads": nthreads, "warm_start": warm_start,
-        "iterations": config.iterations,
-        "horizon": config.horizon, "steps": steps,
-        "step": stats(step_times), "solver": stats(solve_times),
-        "python_outside_solver_ms": float(np.median(1e3 * (np.array(step_times)
-                                                            - np.array(solve_times)))),
-        "object_yaw_rad": float(object_yaw(system, np.array(qs))[-1]),
+        "system": name, "config": label, "overrides": overrides,
+        "nthreads": config.nthreads, "iterations": config.iterations,
+        "warm_start": config.warm_start, "horizon": config.horizon, "steps": steps,
+        "step": stats(step_times),
+        "solver": stats(parts["solver"]),
+        "python_outside_solver": stats(python),
+        "python_share_of_median_step": float(np.median(python) / np.median(step_times)),
+        "python_parts": {part: stats(parts[part]) for part in PARTS
+                         if part != "solver" and parts[part]},
+        "object_yaw_rad": float(yaw[-1] - yaw[0]),
+        "object_yaw_rate_rad_s": float((yaw[-1] - yaw[0]) / ((WARMUP + steps) * config.h)),
+        "solver_iterations_median": float(np.median(iterations)),
         "accepted_step_length": {str(a): int(np.sum(np.isclose(step_lengths, a)))
                                  for a in sorted(set(step_lengths), reverse=True)},
         "profile": profile(mpc, plans),
@@ -115,24 +164,35 @@ def run(name: str, nthreads: int, warm_start: str, steps: int) -> dict[str, Any]
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("--steps", type=int, default=200)
+    parser.add_argument("--systems", nargs="+", default=list(SYSTEMS))
+    parser.add_argument("--variants", action="store_true",
+                        help="also the 'rollout' warm start and two threads")
     parser.add_argument("--out", type=Path, default=Path("results/bench_mpc.json"))
     args = parser.parse_args()
-    load_before = os.getloadavg()
-    results = [run(name, n, warm, args.steps)
-               for name in SYSTEMS for warm in WARM_STARTS for n in THREADS]
-    report = {
+    cases: list[tuple[str, dict[str, Any]]] = [("default", {}), ("iterations=1", {"iterations": 1})]
+    if args.variants:
+        cases += [("warm_start=rollout", {"warm_start": "rollout"}),
+                  ("nthreads=2", {"nthreads": 2})]
+    args.out.parent.mkdir(parents=True, exist_ok=True)
+    report: dict[str, Any] = {
         "machine": {"platform": platform.platform(), "processor": platform.processor(),
-                    "cpus": os.cpu_count(), "load_average_before": load_before,
-                    "load_average_after": os.getloadavg(),
+                    "cpus": os.cpu_count(), "load_average_before": os.getloadavg(),
                     "OMP_WAIT_POLICY": os.environ.get("OMP_WAIT_POLICY", "")},
-        "crocoddyl": crocoddyl.__version__,
-        "results": results,
+        "crocoddyl": crocoddyl.__version__, "numpy": np.__version__,
+        "rate_rad_s": RATE, "warmup_steps": WARMUP, "results": [],
     }
-    args.out.write_text(json.dumps(report, indent=2))
-    for r in results:
-        print(f"{r['system']:12s} {r['warm_start']:8s} threads={r['nthreads']}"
-              f"  step median {r['step']['median_ms']:.3f} ms"
-              f"  p95 {r['step']['p95_ms']:.3f} ms  ({r['step']['median_hz']:.0f} Hz)")
+    for name in args.systems:
+        for label, overrides in cases:
+            r = run(name, label, args.steps, **overrides)
+            report["results"].append(r)
+            report["machine"]["load_average_after"] = os.getloadavg()
+            args.out.write_text(json.dumps(report, indent=2))  # as it goes
+            py = r["python_outside_solver"]
+            print(f"{name:12s} {label:20s} step median {r['step']['median_ms']:.3f} ms"
+                  f" p95 {r['step']['p95_ms']:.3f} ms ({r['step']['median_hz']:.0f} Hz);"
+                  f" solver {r['solver']['median_ms']:.3f} ms, Python {py['median_ms']:.3f} ms"
+                  f" ({100 * r['python_share_of_median_step']:.0f} %);"
+                  f" yaw rate {r['object_yaw_rate_rad_s']:.2f} rad/s", flush=True)
     print(f"written to {args.out}")
 
 

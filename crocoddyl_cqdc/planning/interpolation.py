@@ -19,6 +19,7 @@ force of the first step is held.
 
 from __future__ import annotations
 
+from bisect import bisect_right
 from typing import Literal, NamedTuple
 
 import numpy as np
@@ -36,7 +37,12 @@ class JointReference(NamedTuple):
 
 
 class ReferenceInterpolator:
-    """Positions, velocities and contact forces of a plan at any time between its knots."""
+    """Positions, velocities and contact forces of a plan at any time between its knots.
+
+    The scalar methods (`q`, `joint_positions`, ...) take one time; `configurations`
+    and `sample` evaluate many times at once (vectorized, same values as the
+    scalar methods, bit for bit).
+    """
 
     def __init__(self, model: pin.Model, hand_q: np.ndarray, times: np.ndarray,
                  xs: np.ndarray, forces: np.ndarray, method: Method = "cubic") -> None:
@@ -52,12 +58,19 @@ class ReferenceInterpolator:
         if n < 1 or self.xs.shape[0] != n + 1 or self.step_forces.shape[0] != n:
             raise ValueError("need N + 1 >= 2 times and knots and N steps of forces, got "
                              f"{self.times.size}, {self.xs.shape[0]}, {self.step_forces.shape[0]}")
-        self.h = np.diff(self.times)
-        if np.any(self.h <= 0.0):
+        self.h = self.times[1:] - self.times[:-1]
+        if (self.h <= 0.0).any():
             raise ValueError("knot times must increase")
+        # Plain floats for the scalar lookups (bisect, min/max: no NumPy call per query).
+        self._times = self.times.tolist()
+        self._h = self.h.tolist()
+        self._last = n - 1
+        # Configuration spaces with nq == nv are vector spaces, where Pinocchio's
+        # interpolate is q0 + s (q1 - q0) exactly: evaluated without Pinocchio.
+        self._euclidean = model.nq == model.nv
         joints = self.xs[:, self.hand_index]
         self._joints = joints
-        slopes = np.diff(joints, axis=0) / self.h[:, None]
+        slopes = (joints[1:] - joints[:-1]) / self.h[:, None]
         if method == "linear":
             self._tangents = slopes
         else:
@@ -70,8 +83,15 @@ class ReferenceInterpolator:
 
     def _locate(self, t: float) -> tuple[int, float]:
         """The segment holding ``t`` (clamped) and the fraction of it elapsed."""
-        t = float(np.clip(t, self.times[0], self.times[-1]))
-        i = int(np.clip(np.searchsorted(self.times, t, side="right") - 1, 0, self.h.size - 1))
+        times = self._times
+        t = min(max(float(t), times[0]), times[-1])
+        i = min(max(bisect_right(times, t) - 1, 0), self._last)
+        return i, (t - times[i]) / self._h[i]
+
+    def _locate_many(self, times: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """`_locate` of each of ``times``."""
+        t = np.clip(np.asarray(times, dtype=float), self.times[0], self.times[-1])
+        i = np.clip(np.searchsorted(self.times, t, side="right") - 1, 0, self._last)
         return i, (t - self.times[i]) / self.h[i]
 
     def q(self, t: float) -> np.ndarray:
@@ -80,44 +100,74 @@ class ReferenceInterpolator:
         # At the end pick the knot itself: the geodesic may reach it as -quaternion.
         out = (self.xs[i + 1].copy() if s >= 1.0
                else pin.interpolate(self.model, self.xs[i], self.xs[i + 1], s))
-        out[self.hand_index] = self.joint_positions(t)
+        out[self.hand_index] = self._positions(i, s)
         return out
 
-    def joint_positions(self, t: float) -> np.ndarray:
-        """Hand joint positions at ``t``."""
-        i, s = self._locate(t)
+    def configurations(self, times: np.ndarray) -> np.ndarray:
+        """`q` at each of ``times``, stacked: (T, nq)."""
+        i, s = self._locate_many(times)
+        x0, x1 = self.xs[i], self.xs[i + 1]
+        end = s >= 1.0
+        if self._euclidean:
+            out = x0 + s[:, None] * (x1 - x0)
+            start = s == 0.0
+            out[start] = x0[start]
+            out[end] = x1[end]
+        else:
+            out = x1  # a copy (fancy indexing)
+            model = self.model
+            for k in np.flatnonzero(~end).tolist():
+                out[k] = pin.interpolate(model, x0[k], x1[k], s[k])
+        out[:, self.hand_index] = self._positions(i, s[:, None])
+        return out
+
+    def _positions(self, i, s):
+        """Hand joint positions in segment(s) ``i`` at fraction(s) ``s`` (scalars, or
+        index arrays with ``s`` a column)."""
         p0, p1 = self._joints[i], self._joints[i + 1]
         if self.method == "linear":
             return p0 + s * (p1 - p0)
-        h = self.h[i]
+        h = self.h[i] if np.ndim(i) == 0 else self.h[i][:, None]
         m0, m1 = self._tangents[i] * h, self._tangents[i + 1] * h
         s2, s3 = s * s, s * s * s
         return ((2 * s3 - 3 * s2 + 1) * p0 + (s3 - 2 * s2 + s) * m0
                 + (-2 * s3 + 3 * s2) * p1 + (s3 - s2) * m1)
 
-    def joint_velocities(self, t: float) -> np.ndarray:
-        """Hand joint velocities at ``t`` [rad/s]; with the linear method, at a knot, the
-        velocity of the step that starts there (of the last step at the end)."""
-        i, s = self._locate(t)
+    def _velocities(self, i, s):
+        """Hand joint velocities in segment(s) ``i`` at fraction(s) ``s`` (as `_positions`)."""
         if self.method == "linear":
             return self._tangents[i].copy()
         p0, p1 = self._joints[i], self._joints[i + 1]
-        h = self.h[i]
+        h = self.h[i] if np.ndim(i) == 0 else self.h[i][:, None]
         m0, m1 = self._tangents[i] * h, self._tangents[i + 1] * h
         s2 = s * s
         return ((6 * s2 - 6 * s) * p0 + (3 * s2 - 4 * s + 1) * m0
                 + (-6 * s2 + 6 * s) * p1 + (3 * s2 - 2 * s) * m1) / h
 
+    def _forces(self, i, s):
+        """Contact forces in segment(s) ``i`` at fraction(s) ``s`` (``s`` (T, 1, 1) for arrays)."""
+        return (1.0 - s) * self._force_knots[i] + s * self._force_knots[i + 1]
+
+    def joint_positions(self, t: float) -> np.ndarray:
+        """Hand joint positions at ``t``."""
+        return self._positions(*self._locate(t))
+
+    def joint_velocities(self, t: float) -> np.ndarray:
+        """Hand joint velocities at ``t`` [rad/s]; with the linear method, at a knot, the
+        velocity of the step that starts there (of the last step at the end)."""
+        return self._velocities(*self._locate(t))
+
     def forces(self, t: float) -> np.ndarray:
         """Contact forces on the object at ``t``, (n_pairs, 3), world frame [N]."""
-        i, s = self._locate(t)
-        return (1.0 - s) * self._force_knots[i] + s * self._force_knots[i + 1]
+        return self._forces(*self._locate(t))
 
     def __call__(self, t: float) -> JointReference:
         """Joint positions, velocities and contact forces at ``t``."""
-        return JointReference(self.joint_positions(t), self.joint_velocities(t), self.forces(t))
+        i, s = self._locate(t)
+        return JointReference(self._positions(i, s), self._velocities(i, s), self._forces(i, s))
 
     def sample(self, times: np.ndarray) -> JointReference:
         """`__call__` at each of ``times``, stacked: (T, 16), (T, 16), (T, n_pairs, 3)."""
-        refs = [self(t) for t in np.asarray(times, dtype=float)]
-        return JointReference(*(np.array(part) for part in zip(*refs, strict=True)))
+        i, s = self._locate_many(np.atleast_1d(np.asarray(times, dtype=float)))
+        return JointReference(self._positions(i, s[:, None]), self._velocities(i, s[:, None]),
+                              self._forces(i, s[:, None, None]))

@@ -24,6 +24,7 @@ from __future__ import annotations
 
 import time
 from dataclasses import dataclass, field, replace
+from operator import attrgetter
 from typing import Any, Literal
 
 import crocoddyl
@@ -37,6 +38,7 @@ from .references import Reference, default_hand_reference
 SolverName = Literal["BoxDDP", "BoxFDDP"]
 WarmStart = Literal["rollout", "shift"]
 _SOLVERS = {"BoxDDP": crocoddyl.SolverBoxDDP, "BoxFDDP": crocoddyl.SolverBoxFDDP}
+_CONTACT_FIELDS = attrgetter("force", "lambda_", "phi")
 
 
 def reset_weight_schedule(horizon: int, early: float = 1e-2,
@@ -173,6 +175,20 @@ class ContactImplicitMPC:
         self.pair_names = tuple(system.pair_names)
         self._references = np.tile(system.q0, (cfg.horizon + 1, 1))
         self._previous: MPCResult | None = None
+        # Fixed for the MPC's life (nothing is rebuilt): the nodes' datas (the
+        # problem's list is a C++ vector, slow to iterate from Python), the knot
+        # offsets, the index slices of the object and the hand in q.
+        self._datas = list(self.problem.runningDatas)
+        self._offsets = cfg.h * np.arange(cfg.horizon + 1)
+        self._object_q = _as_slice(system.object_q)
+        self._hand_q = _as_slice(system.hand_q)
+        self._knots = np.zeros((cfg.horizon + 1, system.nu))
+        self._positions = np.arange(cfg.horizon)
+        self.timings: dict[str, float] = {}
+        """Wall times of the last `step`'s parts [s]: ``references`` (references and
+        x0 written into the problem), ``warm_start`` (shifted inputs and initial
+        states), ``solver`` (inside ``solver.solve``), ``result`` (the plan's
+        arrays and interpolator)."""
 
     def _node(self, object_weight: float | tuple[float, ...], reset_weight: float,
               running: bool, bound: float) -> ActionModelCQDC:
@@ -213,8 +229,8 @@ class ContactImplicitMPC:
 
     def _update_references(self, q: np.ndarray, times: np.ndarray) -> None:
         refs = self._references
-        refs[:, self.system.object_q] = self.object_reference(q, times)
-        refs[:, self.system.hand_q] = self.hand_reference(q, times)
+        refs[:, self._object_q] = self.object_reference(q, times)
+        refs[:, self._hand_q] = self.hand_reference(q, times)
         for residual, ref in zip(self._residuals, refs, strict=True):
             residual.reference = ref
 
@@ -225,57 +241,85 @@ class ContactImplicitMPC:
         n, nu, previous = self.horizon, self.system.nu, self._previous
         if previous is None or t < previous.t:
             return np.zeros((n, nu))
-        knots = np.vstack([previous.us, np.zeros((1, nu))])
+        knots = self._knots  # previous.us, then zeros
+        knots[:n] = previous.us
         shift = (t - previous.t) / self.config.h
         if abs(shift - round(shift)) < 1e-9:  # a whole number of steps, up to rounding
-            shift = float(round(shift))
-        position = np.arange(n) + shift
+            # fraction 0: (1 - 0) a + 0 b = a + 0 b, the same numbers without the floors.
+            first = np.minimum(self._positions + round(shift), n)
+            return knots[first] + 0.0 * knots[np.minimum(first + 1, n)]
+        position = self._positions + shift
         first = np.minimum(np.floor(position).astype(int), n)
         fraction = (position - np.floor(position))[:, None]
         return (1.0 - fraction) * knots[first] + fraction * knots[np.minimum(first + 1, n)]
 
     def step(self, q: np.ndarray, t: float) -> MPCResult:
         """Plan from the measured configuration ``q`` at time ``t`` [s]."""
+        clock = time.perf_counter
+        begin = clock()
         q = np.asarray(q, dtype=float)
         if q.shape != (self.system.nq,):
             raise ValueError(f"q has shape {q.shape}, expected ({self.system.nq},)")
-        times = t + self.config.h * np.arange(self.horizon + 1)
+        times = t + self._offsets
         self._update_references(q, times)
         self.problem.x0 = q
-        start = time.perf_counter()
+        start = clock()
         us = list(self.shifted_inputs(t))
         previous = self._previous
         if self.config.warm_start == "shift" and previous is not None and t >= previous.t:
-            xs = [q] + [previous.interpolator.q(knot) for knot in times[1:]]
+            xs = [q, *previous.interpolator.configurations(times[1:])]
             feasible = False
         else:
             xs = self.problem.rollout(us)
             feasible = True
+        solve = clock()
         self.solver.solve(xs, us, self.config.iterations, feasible, self.config.regularization)
-        self._previous = self._result(t, times, time.perf_counter() - start)
+        solved = clock()
+        self._previous = self._result(t, times, solved - start)
+        self.timings = {"references": start - begin, "warm_start": solve - start,
+                        "solver": solved - solve, "result": clock() - solved}
         return self._previous
 
     def _result(self, t: float, times: np.ndarray, solve_time: float) -> MPCResult:
-        xs, us, cost = self.solver.xs, self.solver.us, self.solver.cost
-        datas = self.problem.runningDatas
+        solver, datas = self.solver, self._datas
         # Inside Crocoddyl's parallel loop a node records its error instead of raising.
         errors = [f"node {i}: {d.error}" for i, d in enumerate(datas) if d.error]
         if errors:
             raise ValueError("the MPC problem could not be evaluated: " + "; ".join(errors))
+        # Crocoddyl's vectors of states and inputs are slow to iterate: one list each.
+        xs_arr, us_arr, cost = np.array(list(solver.xs)), np.array(list(solver.us)), solver.cost
         # A rejected line search leaves the datas of its last trial (and, with the
         # "shift" warm start, gaps in xs): the plan is then the rollout of us.
-        if any(not np.array_equal(d.xnext, x) for d, x in zip(datas, xs[1:], strict=True)):
+        if not (np.array([d.xnext for d in datas]) == xs_arr[1:]).all():
+            us = list(us_arr)
             xs = self.problem.rollout(us)
             cost = self.problem.calc(xs, us)
-        contacts = [d.contacts for d in datas]
-        xs_arr, us_arr = np.array(xs), np.array(us)
-        forces = np.array([[c.force for c in cs] for cs in contacts])
+            xs_arr = np.array(xs)
+        # One pass over the contacts (each ``d.contacts`` copies them out of C++).
+        fields = [_CONTACT_FIELDS(c) for d in datas for c in d.contacts]
+        n, pairs = len(datas), len(self.pair_names)
+        if fields:
+            forces, lambdas, phi = zip(*fields, strict=True)
+            forces_arr = np.concatenate(forces).reshape(n, pairs, 3)
+            lambdas_arr = np.concatenate(lambdas).reshape(n, pairs, 3)
+            phi_arr = np.array(phi).reshape(n, pairs)
+        else:
+            forces_arr, lambdas_arr, phi_arr = (np.zeros((n, 0, 3)), np.zeros((n, 0, 3)),
+                                                np.zeros((n, 0)))
         return MPCResult(
-            t=float(t), times=times, xs=xs_arr, us=us_arr, forces=forces,
-            lambdas=np.array([[c.lambda_ for c in cs] for cs in contacts]),
-            phi=np.array([[c.phi for c in cs] for cs in contacts]),
+            t=float(t), times=times, xs=xs_arr, us=us_arr, forces=forces_arr,
+            lambdas=lambdas_arr, phi=phi_arr,
             pair_names=self.pair_names, cost=float(cost),
-            iterations=int(self.solver.iter), solve_time=solve_time,
+            iterations=int(solver.iter), solve_time=solve_time,
             interpolator=ReferenceInterpolator(self.system.model, self.system.hand_q, times,
-                                               xs_arr, forces, self.config.interpolation),
+                                               xs_arr, forces_arr, self.config.interpolation),
         )
+
+
+def _as_slice(index: Any) -> slice | np.ndarray:
+    """``index`` (an array of positions) as a slice if it is a contiguous range."""
+    index = np.asarray(index)
+    if index.ndim == 1 and index.size > 0 and np.array_equal(
+            index, np.arange(index[0], index[0] + index.size)):
+        return slice(int(index[0]), int(index[0]) + index.size)
+    return index
