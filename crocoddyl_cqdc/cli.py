@@ -95,8 +95,7 @@ def _live_view(config, url: str | None):
     from .viz.live import Viewer
 
     system = load_system(config.system, link_contacts=config.link_contacts)
-    viewer = Viewer(system, url=url)
-    print(f"live viewer: {viewer.web_url}")
+    viewer = Viewer(system, url=url)  # prints the URL to open
 
     def show(obs, plan, target) -> None:
         viewer.show(obs.q, forces=obs.tactile, plan=plan,
