@@ -4,6 +4,7 @@
     cqdc demo [SYSTEM] [--live]  the main job: a run, its replay and its gaiting plot
     cqdc view RUN_DIR            open (or serve) a run's replay.html
     cqdc experiment NAME ...     a paper result into a folder (table1, kappa, gaiting, robustness)
+    cqdc bench [--out FILE]      the benchmarks of benchmarks/ into one JSON
     cqdc systems                 the systems, their sizes and parameters
 
 Each experiment is a module of `crocoddyl_cqdc.experiments` with
@@ -231,6 +232,40 @@ def _experiment_module(name: str):
     return importlib.import_module(f"crocoddyl_cqdc.experiments.{name}")
 
 
+def cmd_bench(args: argparse.Namespace) -> int:
+    """Run every ``benchmarks/bench_*.py`` of the source tree and merge their JSON."""
+    import json
+    import subprocess
+    import tempfile
+
+    folder = Path(__file__).resolve().parent.parent / "benchmarks"
+    scripts = sorted(folder.glob("bench_*.py"))
+    if not scripts:
+        raise UsageError(f"no benchmarks/ beside the package ({folder}): run cqdc bench from a clone")
+    if args.only:
+        names = [s.stem.removeprefix("bench_") for s in scripts]
+        for name in args.only:
+            _choice("benchmark", name, names)
+        scripts = [s for s in scripts if s.stem.removeprefix("bench_") in args.only]
+    merged: dict[str, Any] = {}
+    with tempfile.TemporaryDirectory() as tmp:
+        for script in scripts:
+            name = script.stem.removeprefix("bench_")
+            out = Path(tmp) / f"{name}.json"
+            print(f"cqdc bench: {name} ...", flush=True)
+            done = subprocess.run([sys.executable, str(script), "--out", str(out)])
+            if done.returncode != 0 or not out.is_file():
+                merged[name] = {"status": f"failed (exit status {done.returncode})"}
+                continue
+            merged[name] = json.loads(out.read_text())
+            args.out.parent.mkdir(parents=True, exist_ok=True)
+            args.out.write_text(json.dumps(merged, indent=2))  # as it goes
+    args.out.parent.mkdir(parents=True, exist_ok=True)
+    args.out.write_text(json.dumps(merged, indent=2))
+    print(f"wrote {args.out}")
+    return 0 if all("status" not in entry for entry in merged.values()) else 1
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(
         prog="cqdc", description="Contact-implicit MPC for in-hand manipulation (crocoddyl-cqdc).")
@@ -258,6 +293,14 @@ def build_parser() -> argparse.ArgumentParser:
     view.add_argument("--serve", action="store_true", help="serve it over HTTP on localhost")
     view.add_argument("--port", type=int, default=0, help="port for --serve (default: any free)")
     view.set_defaults(func=cmd_view)
+
+    bench = commands.add_parser("bench", help="the benchmarks of benchmarks/ into one JSON",
+                                description="Run the benchmarks of benchmarks/ (each writes "
+                                            "JSON) and merge them into one file.")
+    bench.add_argument("--out", type=Path, default=Path("results/bench.json"))
+    bench.add_argument("--only", nargs="+", default=None,
+                       help="some of the benchmarks (model, mpc, mujoco, loop)")
+    bench.set_defaults(func=cmd_bench)
 
     experiment = commands.add_parser("experiment", help="reproduce a result of the paper",
                                      description="Reproduce a result of the paper into a folder.")
