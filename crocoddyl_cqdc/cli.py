@@ -340,4 +340,8 @@ def main(argv: Sequence[str] | None = None) -> int:
 
 
 if __name__ == "__main__":
-    sys.exit(main())
+    # `python -m crocoddyl_cqdc.cli`: run the imported module, whose UsageError the
+    # experiments raise (this file as __main__ would define a second class).
+    from crocoddyl_cqdc.cli import main as cli_main
+
+    sys.exit(cli_main())

@@ -1,0 +1,66 @@
+"""The `cqdc` command as a user meets it: help, one-line errors, a short run."""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+REQUIRED = ("rotation_speed_rad_s", "avg_slippage", "avg_joint_speed_rad_s", "contact_events",
+            "mpc_solve_ms", "peak_torque_nm", "realtime_factor", "status")
+
+
+def cqdc(*args: str, cwd: Path | None = None) -> subprocess.CompletedProcess:
+    return subprocess.run([sys.executable, "-m", "crocoddyl_cqdc.cli", *args], capture_output=True,
+                          text=True, timeout=600, cwd=cwd)
+
+
+@pytest.mark.parametrize("command", [[], ["run"], ["demo"], ["view"], ["systems"], ["bench"],
+                                     ["experiment"], ["experiment", "table1"],
+                                     ["experiment", "kappa"], ["experiment", "gaiting"],
+                                     ["experiment", "robustness"]])
+def test_every_subcommand_has_help(command: list[str]) -> None:
+    result = cqdc(*command, "--help")
+    assert result.returncode == 0, result.stderr
+    assert "usage: cqdc" in result.stdout
+
+
+@pytest.mark.parametrize("args, valid", [
+    (["run", "rotz_banana"], "rotz_sphere, rotz_cuboid, rotz_valve, free_sphere"),
+    (["run", "rotz_sphere", "--controller", "pid"], "contact"),
+    (["run", "rotz_sphere", "--plant", "mujoco"], "pybullet, cqdc"),
+    (["demo", "cube"], "rotz_cuboid"),
+    (["experiment", "fig9"], "table1, kappa, gaiting, robustness"),
+    (["experiment", "table1", "--controllers", "pid"], "ff-torque"),
+])
+def test_unknown_names_are_one_line_errors(args: list[str], valid: str) -> None:
+    result = cqdc(*args)
+    assert result.returncode == 2
+    assert "Traceback" not in result.stderr
+    lines = result.stderr.strip().splitlines()
+    assert len(lines) == 1 and valid in lines[0], result.stderr
+
+
+def test_systems_lists_sizes_and_parameters() -> None:
+    result = cqdc("systems")
+    assert result.returncode == 0
+    assert "free_sphere: Free, nq = 23, nv = 22, nu = 16" in result.stdout
+    assert "friction 1" in result.stdout
+
+
+def test_run_writes_metrics_and_series(tmp_path: Path) -> None:
+    result = cqdc("run", "rotz_sphere", "--duration", "0.3", "--out", str(tmp_path / "run"))
+    assert result.returncode == 0, result.stderr[-2000:]
+    assert "rotation speed" in result.stdout and "real-time factor" in result.stdout
+    metrics = json.loads((tmp_path / "run" / "metrics.json").read_text())
+    assert all(key in metrics for key in REQUIRED)
+    assert set(metrics["mpc_solve_ms"]) == {"p50", "p95"}
+    assert (tmp_path / "run" / "timeseries.csv").stat().st_size > 0
+
+
+def test_view_without_a_replay_is_a_usage_error(tmp_path: Path) -> None:
+    result = cqdc("view", str(tmp_path))
+    assert result.returncode == 2 and "no replay.html" in result.stderr
