@@ -3,7 +3,7 @@
     cqdc run SYSTEM [--controller contact] [--plant pybullet] [--duration 10] [--seed 0] [--out DIR]
     cqdc demo [SYSTEM] [--live]  the main job: a run, its replay and its gaiting plot
     cqdc view RUN_DIR            open (or serve) a run's replay.html
-    cqdc experiment NAME ...     a paper result into a folder (table1, kappa, gaiting, robustness)
+    cqdc experiment NAME ...     a paper result into a folder (table1, kappa, gaiting, complex, robustness)
     cqdc bench [--out FILE]      the benchmarks of benchmarks/ into one JSON
     cqdc systems                 the systems, their sizes and parameters
 
@@ -225,7 +225,7 @@ def cmd_view(args: argparse.Namespace) -> int:
     return 0
 
 
-EXPERIMENTS = ("table1", "kappa", "gaiting", "robustness")
+EXPERIMENTS = ("table1", "kappa", "gaiting", "complex", "robustness")
 
 
 def _experiment_module(name: str):

@@ -33,7 +33,7 @@ def test_every_subcommand_has_help(command: list[str]) -> None:
     (["run", "rotz_sphere", "--controller", "pid"], "contact"),
     (["run", "rotz_sphere", "--plant", "mujoco"], "pybullet, cqdc"),
     (["demo", "cube"], "rotz_cuboid"),
-    (["experiment", "fig9"], "table1, kappa, gaiting, robustness"),
+    (["experiment", "fig9"], "table1, kappa, gaiting, complex, robustness"),
     (["experiment", "table1", "--controllers", "pid"], "ff-torque"),
 ])
 def test_unknown_names_are_one_line_errors(args: list[str], valid: str) -> None:
