@@ -55,8 +55,10 @@ class ContactFrames:
 def _shift(jac6: np.ndarray, p: np.ndarray) -> np.ndarray:
     """Translational Jacobian of point ``p`` from a WORLD-frame spatial Jacobian."""
     lin, ang = jac6[:3], jac6[3:]
-    # v_p = v_O + omega x p = v_O - p x omega
-    return lin - np.cross(p, ang.T).T
+    # v_p = v_O + omega x p = v_O - p x omega = v_O - [p]x omega (no np.cross: ~50 us a call)
+    x, y, z = p
+    skew = np.array([[0.0, -z, y], [z, 0.0, -x], [-y, x, 0.0]])
+    return lin - skew @ ang
 
 
 class ContactFrameComputer:
@@ -111,7 +113,8 @@ class ContactFrameComputer:
             f.p_object[i] = res.getNearestPoint1()
             f.p_finger[i] = res.getNearestPoint2()
             jf = pin.getJointJacobian(m, d, self.finger_joint[i], pin.WORLD)
-            f.J[i] = _shift(jf, f.p_finger[i])[:, self.hand_v]
-            jo = pin.getJointJacobian(m, d, self.object_joint, pin.WORLD)
-            f.G[i] = _shift(jo, f.p_object[i])[:, self.object_v]
+            f.J[i] = _shift(jf[:, self.hand_v], f.p_finger[i])
+            if i == 0:
+                jo = pin.getJointJacobian(m, d, self.object_joint, pin.WORLD)[:, self.object_v]
+            f.G[i] = _shift(jo, f.p_object[i])
         return f

@@ -76,6 +76,8 @@ class JointPD:
         over = {k: v for k, v in dict(kp=kp, kd=kd, dt=dt, mode=mode).items() if v is not None}
         self.params = JointPDParams(**{**base.__dict__, **over})
         self.dt = self.params.dt
+        self._mass: object = None
+        self._mass_inv: np.ndarray | None = None
 
     def torque(self, q: np.ndarray, v: np.ndarray, target: JointTarget, t: float,
                mass_matrix: np.ndarray | None = None, gravity: np.ndarray | None = None) -> np.ndarray:
@@ -94,10 +96,19 @@ class JointPD:
             raise ValueError("the implicit (stable) PD needs the hand's mass matrix")
         e = target.position(t + dt) - q - dt * v
         ed = target.qdot_d - v
-        lhs = np.asarray(mass_matrix, dtype=float) + (dt * D + dt * dt * K) * np.eye(np.size(q))
-        a = np.linalg.solve(lhs, K * e + D * ed + tau_ff)
+        a = self._inverse(mass_matrix) @ (K * e + D * ed + tau_ff)
         tau_pd = K * (e - dt * dt * a) + D * (ed - dt * a)
         return tau_g + tau_pd + tau_ff
+
+    def _inverse(self, mass_matrix) -> np.ndarray:
+        """``(M + dt D + dt^2 K)^-1``, computed once per mass matrix object (the loop fetches
+        M once per 100 Hz tick and uses it for the tick's ten 1 kHz steps)."""
+        if mass_matrix is not self._mass or self._mass_inv is None:
+            p = self.params
+            M = np.asarray(mass_matrix, dtype=float)
+            lhs = M + (p.dt * p.kd + p.dt * p.dt * p.kp) * np.eye(M.shape[0])
+            self._mass, self._mass_inv = mass_matrix, np.linalg.inv(lhs)
+        return self._mass_inv
 
     def closed_loop_matrix(self, mass_matrix: np.ndarray) -> np.ndarray:
         """State-transition matrix of ``[q; v]`` (target 0) for the plant ``M a = tau - tau_g``
