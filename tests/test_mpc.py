@@ -6,6 +6,8 @@ floors on all four systems are marked ``slow`` (``pytest -m slow``).
 
 from __future__ import annotations
 
+import time
+
 import crocoddyl
 import numpy as np
 import pinocchio as pin
@@ -154,6 +156,32 @@ def test_cubic_interpolator_has_continuous_velocities(rotz_sphere: cq.System) ->
                               "spline")  # type: ignore[arg-type]
 
 
+@pytest.mark.parametrize("method", ["linear", "cubic"])
+@pytest.mark.parametrize("name", ["free_sphere", "rotz_sphere"])
+def test_vectorized_interpolation_is_the_scalar_one_bit_for_bit(
+        name: str, method: Method, request: pytest.FixtureRequest) -> None:
+    system: cq.System = request.getfixturevalue(name)
+    rng = np.random.default_rng(5)
+    n, h, t0 = 10, 0.1, 1.3
+    times = t0 + h * np.arange(n + 1)
+    xs = np.array([pin.randomConfiguration(system.model, -np.ones(system.nq), np.ones(system.nq))
+                   for _ in range(n + 1)])
+    interp = ReferenceInterpolator(system.model, system.hand_q, times, xs,
+                                   rng.normal(size=(n, len(system.pair_names), 3)), method)
+    # Knots, the next step's knots (as the MPC's warm start asks), between knots, outside.
+    queries = np.concatenate([times, (t0 + h) + h * np.arange(n + 1), t0 + 0.05 + h * np.arange(n),
+                              [t0 - 1.0, times[-1] + 1.0], rng.uniform(t0, times[-1], 7)])
+    configurations, sample = interp.configurations(queries), interp.sample(queries)
+    for k, t in enumerate(queries):
+        np.testing.assert_array_equal(configurations[k], interp.q(t))
+        reference = interp(t)
+        for stacked, one in zip(sample, reference, strict=True):
+            np.testing.assert_array_equal(stacked[k], one)
+        np.testing.assert_array_equal(reference.q, interp.joint_positions(t))
+        np.testing.assert_array_equal(reference.v, interp.joint_velocities(t))
+        np.testing.assert_array_equal(reference.forces, interp.forces(t))
+
+
 # --- the MPC -----------------------------------------------------------------------------------
 
 
@@ -222,6 +250,18 @@ def test_steps_update_in_place_and_warm_start_by_shifting(rotz_sphere: cq.System
     assert mpc.step(q, 4.5 * h).times[0] == 4.5 * h
     mpc.reset()
     np.testing.assert_array_equal(mpc.shifted_inputs(5 * h), 0.0)
+
+
+def test_step_reports_where_its_time_goes(rotz_sphere: cq.System) -> None:
+    mpc = ContactImplicitMPC(rotz_sphere, YawRate(rotz_sphere, RATE), config=MPCConfig(nthreads=1))
+    for k in range(2):
+        start = time.perf_counter()
+        result = mpc.step(rotz_sphere.q0, 0.1 * k)
+        elapsed = time.perf_counter() - start
+        parts = mpc.timings
+        assert set(parts) == {"references", "warm_start", "solver", "result"}
+        assert all(v >= 0.0 for v in parts.values()) and sum(parts.values()) <= elapsed
+        assert result.solve_time == pytest.approx(parts["warm_start"] + parts["solver"], abs=1e-5)
 
 
 def test_result_is_plain_arrays_consistent_with_the_model(rotz_sphere: cq.System) -> None:
