@@ -72,8 +72,16 @@ class ContactControllerParams:
 
     sigma: float = 1e-3
     """Smoothing length of the compliant model, eq. 10 [m] (authors: 0.001)."""
-    k: float = 500.0
-    """Stiffness of the compliant model, eq. 10 [N/m] (authors: 500)."""
+    k: float = 1e6
+    """Stiffness of the compliant model, eq. 10 [N/m] (authors: 500), set from a measurement
+    of the plant: a fingertip pressed into the held sphere in PyBullet stays at a
+    penetration of 0.010 mm while its normal force rises from 1.1 to 10.1 N (joint offset
+    0.02 -> 0.06 rad), i.e. dF/dphi > 9e5 N/m: PyBullet's contact is rigid next to the
+    joint spring (K_r / |J|^2 ~ 4e4-8e4 N/m at the fingertip), and eq. 18's series
+    compliance is then the joint's, as in the plant. With the authors' 500 N/m the model
+    predicted ~12 N/rad of fingertip force where the plant gives thousands; the LQ
+    over-commanded, the contacts chattered and the sphere turned backwards (-0.1 to -0.3
+    rad/s)."""
     v_d: float = 0.1
     """Dissipation velocity of d_n, eq. 10 [m/s] (authors: 0.1)."""
     kp: float = 200.0
@@ -90,8 +98,16 @@ class ContactControllerParams:
     """Weight on q - qbar [1/rad^2] (authors: 1e-3)."""
     w_qd: float = 0.5
     """Weight on q_d - qbar_d [1/rad^2] (authors: 0.5)."""
-    w_F: float = 1.0
-    """Weight on F - Fbar per fingertip in contact [1/N^2] (authors: 1.0)."""
+    w_F: float = 1e-4
+    """Weight on F - Fbar per fingertip in contact [1/N^2] (authors: 1.0, with k = 500).
+    The authors' 1.0 balanced force against motion for a soft contact (1 N of error = 2-4
+    mm of displacement at k = 500); with the rigid contact (``k`` above) a force error is
+    corrected by micro-radians of q_d, so at 1.0 the force term (tens of N^2) outweighs the
+    set-point term (0.5 x (0.01 rad)^2) by ~1e5 and the LQ became a pure force loop that
+    pinned the joints at the torque limit and stopped the motion (0.02-0.19 rad/s). 1e-4
+    makes 1 N of force error cost as much as a 0.014 rad set-point error. Chosen from
+    {1, 1e-2, 1e-4} on two 4 s runs (0.10/0.14/0.42 rad/s mean): partly tuned, see the
+    report."""
     w_u: float = 0.5
     """Weight on u~ - ubar [s^2/rad^2] (authors: 0.5)."""
     terminal_scale: float = 1.0
@@ -104,6 +120,14 @@ class ContactControllerParams:
     """Discretization of the q row (eq. 21), see the module docstring."""
     qd_reference: Literal["setpoint", "planned"] = "setpoint"
     """Reference of q_d: the planned set-point q* + offset (default) or the planned q*."""
+    u_reference: Literal["setpoint_rate", "command"] = "setpoint_rate"
+    """Reference ``ubar`` of the input ``u~ = qdot_d``. ``"setpoint_rate"`` (default): the
+    rate of q_d's own reference, ``(qbar_d(t + dt) - qbar_d(t)) / dt``. ``"command"``:
+    ``u*/h`` (CONTROLLER.md's reading). The model's input is a displacement of the spring's
+    set-point RELATIVE to the current joints (set-point ``q + u``), not a set-point
+    increment, so ``u*/h`` is no velocity of anything: tracking it made q_d run away at up
+    to 0.5 rad/s per joint until the anti-windup clamp (``max_offset``) held it 0.05 rad
+    (10 N m on K_r = 200) from q, which saturated the 0.7 N m joints."""
     feedforward: bool = False
     """Add tau_ff = Jc' Fbar (eq. 24's feed-forward) to the PD, and model it in the q row
     (drift kd^-1 Jc' Fbar). The paper's eq. 15 has no feed-forward, so off by default."""
@@ -113,6 +137,16 @@ class ContactControllerParams:
     """Anti-windup: q_d is kept within q +- this [rad] (not in the paper). A finger that is
     blocked (or torque-limited: 0.7 N m is 0.0035 rad of K_r = 200) otherwise integrates
     q_d without bound while its measured force stays short of the plan."""
+
+    torque_limit: float | None = 0.7
+    """Actuator limit per joint [N m] that the force references must respect (None: no
+    limit). Each finger's planned force is scaled down, at every knot, so that the joint
+    torque producing it, ``|J_i' Fbar_i|``, is within this limit (statics with J frozen,
+    the paper's assumption 2). Physical reason: the CQDC plan squeezes with 30-130 N in
+    total (set-point offsets of up to 0.05 rad on K_r = 200), while 0.7 N m per joint (the
+    real Allegro, `PyBulletSettings.torque_limit`) holds at most ~14 N at a fingertip;
+    tracking an unreachable force saturates every joint of the finger and leaves no torque
+    for the planned motion. Set it to the plant's limit."""
 
     def __post_init__(self) -> None:
         for name in ("sigma", "k", "v_d", "kp", "kd", "dt"):
@@ -127,6 +161,8 @@ class ContactControllerParams:
             raise ValueError(f"w_u must be positive (the LQ problem needs it), got {self.w_u}")
         if self.discretization not in ("exact", "euler"):
             raise ValueError(f"discretization must be 'exact' or 'euler', got {self.discretization!r}")
+        if self.u_reference not in ("setpoint_rate", "command"):
+            raise ValueError(f"u_reference must be 'setpoint_rate' or 'command', got {self.u_reference!r}")
         if self.qd_reference not in ("setpoint", "planned"):
             raise ValueError(f"qd_reference must be 'setpoint' or 'planned', got {self.qd_reference!r}")
 
@@ -239,9 +275,18 @@ class ContactController:
                                                zero((nx, NH)), zero(nx), zero(nx), zero(NH))
                       for _ in range(p.horizon + 1)]
         self.problem = crocoddyl.ShootingProblem(zero(nx), self.nodes[:-1], self.nodes[-1])
+        # One thread: Crocoddyl's default (2 here) opens an OpenMP region per calc/calcDiff,
+        # which for six 1-us LQR nodes cost 12-25 ms per solve on a loaded two-core machine
+        # (measured: 26 ms per tick with 2 threads, 0.3-0.8 ms with 1).
+        self.problem.nthreads = 1
         self.solver = crocoddyl.SolverDDP(self.problem)
         self.solver.th_stop = 1e-16
         self.solver.reg_min = 1e-12
+        n0 = self.nodes[0]
+        self._GH, self._gh = (n0.G.copy(), n0.H.copy()), (n0.g.copy(), n0.h.copy())  # no constraints
+        self._R = p.w_u * np.eye(NH)
+        self._R0 = zero((NH, NH))
+        self._N = zero((nx, NH))
         self._xs = [zero(nx) for _ in range(p.horizon + 1)]
         self._us = [zero(NH) for _ in range(p.horizon)]
         self.q_d = np.array(system.q0)[self.hand_q].copy()
@@ -270,12 +315,14 @@ class ContactController:
         ref = self._plans(plan)
         times = t + p.dt * np.arange(p.horizon + 1)
         x0 = np.concatenate([q[self.hand_q], self.q_d, F])
-        self.set_problem(x0, model, *self.references(ref, times))
+        qbar, qbar_d, Fbar, ubar, F_ff = self.references(ref, times)
+        Fbar = self.limit_forces(Fbar, frames.J)
+        self.set_problem(x0, model, qbar, qbar_d, Fbar, ubar, Fbar[:-1])
         u0 = self.solve()
         u0 = np.clip(u0, -p.max_rate, p.max_rate)
-        tau_ff = model.Jc.T @ ref.forces(t).reshape(NF) if p.feedforward else np.zeros(NH)
+        tau_ff = model.Jc.T @ Fbar[0] if p.feedforward else np.zeros(NH)
         self.last = {"phi": frames.phi.copy(), "stiffness": stiff, "F": F.copy(),
-                     "Fbar": ref.forces(t).reshape(NF), "u0": u0.copy(), "active": model.active.copy()}
+                     "Fbar": Fbar[0].copy(), "u0": u0.copy(), "active": model.active.copy()}
         q_hand = q[self.hand_q]
         q_next = np.clip(self.q_d + p.dt * u0, q_hand - p.max_offset, q_hand + p.max_offset)
         self.qdot_d = (q_next - self.q_d) / p.dt
@@ -292,22 +339,37 @@ class ContactController:
         else:
             qbar_d = qbar.copy()
         Fbar = np.array([ref.forces(s).reshape(NF) for s in times])
-        ubar = np.array([ref.command_velocity(s) for s in times[:-1]])
+        if self.params.u_reference == "setpoint_rate":
+            ubar = np.diff(qbar_d, axis=0) / self.params.dt
+        else:
+            ubar = np.array([ref.command_velocity(s) for s in times[:-1]])
         return qbar, qbar_d, Fbar, ubar, Fbar[:-1]
+
+    def limit_forces(self, Fbar: np.ndarray, J: np.ndarray) -> np.ndarray:
+        """Scale each finger's planned force (knots x 12) so ``max |J_i' Fbar_i| <= torque_limit``."""
+        limit = self.params.torque_limit
+        if limit is None:
+            return Fbar
+        F = Fbar.reshape(Fbar.shape[0], N_FINGERS, 3)
+        tau = np.abs(np.einsum("fjk,nfj->nfk", J, F)).max(axis=2)  # (knots, fingers)
+        scale = np.minimum(1.0, limit / np.maximum(tau, 1e-12))
+        return (F * scale[:, :, None]).reshape(Fbar.shape)
 
     def set_problem(self, x0, model: ForceMotionModel, qbar, qbar_d, Fbar, ubar, F_ff) -> None:
         """Write eq. 23 into the LQR nodes in place (``setLQR``)."""
         p = self.params
         wF = np.repeat(np.where(model.active, p.w_F, 0.0), 3)
         wdiag = np.concatenate([np.full(NH, p.w_q), np.full(NH, p.w_qd), wF])
-        R = p.w_u * np.eye(NH)
-        N = np.zeros((self.nx, NH))
+        R = self._R
+        N = self._N
         self.lq = []  # (A, B, f, Q, q, R, r) per node, for tests and diagnostics
+        Qrun = np.diag(wdiag)
+        Qterm = Qrun if p.terminal_scale == 1.0 else np.diag(p.terminal_scale * wdiag)
         for k, node in enumerate(self.nodes):
             scale = 1.0 if k < p.horizon else p.terminal_scale
-            Q = np.diag(scale * wdiag)
+            Q = Qrun if k < p.horizon else Qterm
             xbar = np.concatenate([qbar[k], qbar_d[k], Fbar[k]])
-            qv = -Q @ xbar
+            qv = -(scale * wdiag) * xbar
             f = np.zeros(self.nx)
             if p.feedforward and k < p.horizon:
                 f[:NH] = model.drift_q @ F_ff[k]
@@ -315,8 +377,8 @@ class ContactController:
                 r = -R @ ubar[k]
                 Rk = R
             else:
-                r, Rk = np.zeros(NH), np.zeros((NH, NH))
-            node.setLQR(model.A, model.B, Q, Rk, N, node.G, node.H, f, qv, r, node.g, node.h)
+                r, Rk = np.zeros(NH), self._R0
+            node.setLQR(model.A, model.B, Q, Rk, N, *self._GH, f, qv, r, *self._gh)
             self.lq.append((model.A, model.B, f, Q, qv, Rk, r))
         self.problem.x0 = x0
 
