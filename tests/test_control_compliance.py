@@ -182,3 +182,36 @@ def test_synthetic_plan_references(sphere):
     np.testing.assert_allclose(ref.spring_offset(1.2), xs[1, sphere.hand_q] + us[1] - xs[2, sphere.hand_q])
     np.testing.assert_allclose(ref.joints(1.2), xs[2, sphere.hand_q])
     np.testing.assert_allclose(ref.forces(1.2), forces[1])
+
+
+def test_planned_forces_are_limited_to_the_actuators(sphere):
+    """A 100 N plan is scaled per finger so that |J_i' Fbar_i| <= torque_limit; small ones stay."""
+    ctrl = ContactController(sphere)
+    frames = ctrl.frames.compute(sphere.q0)
+    n = frames.normal
+    Fbar = np.tile(np.concatenate([-100.0 * n[0], -1e-3 * n[1], 0 * n[2], 0 * n[3]]), (3, 1))
+    limited = ctrl.limit_forces(Fbar, frames.J).reshape(3, 4, 3)
+    tau = np.abs(np.einsum("fjk,nfj->nfk", frames.J, limited)).max(axis=2)
+    assert tau[:, 0].max() == pytest.approx(ctrl.params.torque_limit)
+    np.testing.assert_allclose(limited[:, 1], Fbar.reshape(3, 4, 3)[:, 1])
+    assert np.allclose(limited[:, 0] / np.linalg.norm(limited[:, 0], axis=1, keepdims=True), -n[0])
+    free = ContactController(sphere, ContactControllerParams(torque_limit=None))
+    np.testing.assert_array_equal(free.limit_forces(Fbar, frames.J), Fbar)
+
+
+def test_input_reference_is_the_rate_of_the_qd_reference(sphere):
+    rng = np.random.default_rng(3)
+    N = 3
+    xs = np.tile(sphere.q0, (N + 1, 1))
+    xs[:, sphere.hand_q] += np.cumsum(0.01 * rng.standard_normal((N + 1, NH)), axis=0)
+    plan = synthetic_plan(sphere, xs, 0.03 * rng.standard_normal((N, NH)),
+                          np.zeros((N, len(sphere.pair_names), 3)))
+    ctrl = ContactController(sphere)
+    times = 0.05 + ctrl.params.dt * np.arange(ctrl.params.horizon + 1)
+    _, qbar_d, _, ubar, _ = ctrl.references(ctrl._plans(plan), times)
+    np.testing.assert_allclose(ubar, np.diff(qbar_d, axis=0) / ctrl.params.dt)
+    old = ContactController(sphere, ContactControllerParams(u_reference="command"))
+    _, _, _, ubar_cmd, _ = old.references(old._plans(plan), times)
+    np.testing.assert_allclose(ubar_cmd[0], plan.us[0] / 0.1)
+    with pytest.raises(ValueError, match="u_reference"):
+        ContactControllerParams(u_reference="u")

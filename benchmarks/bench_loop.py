@@ -1,0 +1,81 @@
+"""Real-time factor of the closed loop with the contact controller, and where the time goes.
+
+A 10 s ``rotz_sphere`` run (MPC 20 Hz, contact controller 100 Hz, stable PD
+and PyBullet 1 kHz) on ONE thread: ``OMP_NUM_THREADS=1`` (set here before
+anything is imported) and ``MPCConfig(nthreads=1)``. Reports the loop's
+wall time split into its parts (metrics.json's ``timing``: plant, controller,
+pd, mpc, python), the real-time factor (simulated / wall seconds, the setup
+of the system excluded and included), per-tick costs, and the process's CPU
+time: on a shared machine the wall time also counts other processes' use of
+the core, while the CPU time does not, so ``realtime_factor_cpu`` (simulated
+/ CPU seconds of the loop) is the load-independent figure.
+
+    python benchmarks/bench_loop.py [--duration 10] [--controller contact] [--out results/bench_loop.json]
+"""
+
+from __future__ import annotations
+
+import os
+
+os.environ["OMP_NUM_THREADS"] = "1"
+
+import argparse  # noqa: E402
+import json  # noqa: E402
+import platform  # noqa: E402
+import time  # noqa: E402
+from pathlib import Path  # noqa: E402
+
+
+def main() -> int:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--system", default="rotz_sphere")
+    parser.add_argument("--controller", default="contact")
+    parser.add_argument("--duration", type=float, default=10.0)
+    parser.add_argument("--seed", type=int, default=0)
+    parser.add_argument("--out", type=Path, default=Path("results/bench_loop.json"))
+    args = parser.parse_args()
+
+    from crocoddyl_cqdc.experiments import RunConfig, execute
+
+    config = RunConfig(system=args.system, controller=args.controller, duration=args.duration,
+                       seed=args.seed, mpc={"nthreads": 1})
+    cpu0, wall0 = time.process_time(), time.perf_counter()
+    metrics = execute(config, None)
+    cpu, wall = time.process_time() - cpu0, time.perf_counter() - wall0
+    timing = metrics["timing"]
+    simulated = metrics["simulated_s"]
+    loop = timing["total_s"]
+    ticks = simulated / 0.01
+    try:
+        load = os.getloadavg()
+    except OSError:
+        load = None
+    result = {
+        "system": args.system, "controller": args.controller, "duration_s": args.duration,
+        "status": metrics["status"], "simulated_s": simulated,
+        "threads": {"OMP_NUM_THREADS": os.environ["OMP_NUM_THREADS"], "mpc_nthreads": 1},
+        "timing_s": timing,
+        "share": {k.removesuffix("_s"): v / loop for k, v in timing.items() if k != "total_s"},
+        "per_tick_ms": {"controller": 1e3 * timing["controller_s"] / ticks,
+                        "plant_10_steps": 1e3 * timing["plant_s"] / ticks,
+                        "pd_10_steps": 1e3 * timing["pd_s"] / ticks,
+                        "python": 1e3 * timing["python_s"] / ticks},
+        "mpc_step_ms": metrics.get("mpc_solve_ms"),
+        "realtime_factor_loop": simulated / loop,
+        "realtime_factor_with_setup": simulated / wall,
+        "cpu_s_with_setup": cpu,
+        "realtime_factor_cpu": simulated / cpu,
+        "rotation_speed_rad_s": metrics.get("rotation_speed_rad_s"),
+        "load_average": load, "machine": platform.processor() or platform.machine(),
+        "cores": os.cpu_count(),
+    }
+    args.out.parent.mkdir(parents=True, exist_ok=True)
+    args.out.write_text(json.dumps(result, indent=2))
+    print(json.dumps({k: result[k] for k in ("timing_s", "realtime_factor_loop",
+                                             "realtime_factor_with_setup", "realtime_factor_cpu",
+                                             "load_average")}, indent=1))
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

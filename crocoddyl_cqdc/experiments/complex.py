@@ -1,0 +1,215 @@
+"""Complex tasks (Fig. 8): the valve turned by finger gaiting, the free sphere held at an SO(3) goal under disturbances.
+
+Two tasks, each with the contact controller and without it (open loop):
+
+- ``valve``: ``rotz_valve`` commanded at 0.79 rad/s for 20 s; the fingers
+  push the capsule aside and step over it (the valve's sinusoidal reset
+  reference). Reported: total rotation, turns, mean rate, contact events
+  per finger (makes/breaks: the pushing and stepping over), slippage.
+- ``sphere``: ``free_sphere`` with task ``"goal"`` (an SO(3) goal a quarter
+  turn about the vertical, held) while spatial force disturbances hit the
+  object during 2.0-2.5 s and the ring finger's distal link during
+  10.0-10.5 s (`crocoddyl_cqdc.loop.Disturbance`). Reported: orientation
+  and position errors (mean, final, max; and the mean over the last second
+  before each disturbance and over the last second of the run).
+
+Runs go through the trials engine (``OUT/trials.jsonl``, resumable, in
+parallel); every run keeps its folder ``OUT/<task>/<controller>``
+(metrics.json, timeseries.csv, log.npz). Writes ``OUT/complex.json`` and, for
+the sphere, the tracking-error plot of each controller
+(``OUT/tracking_<controller>.png``/``.pdf``, `viz.plots.tracking_errors`)
+and the valve's yaw and contacts (``OUT/valve_<controller>.png``,
+`viz.plots.finger_gaiting`).
+
+    cqdc experiment complex [--tasks valve sphere] [--controllers contact open-loop-setpoint]
+                            [--valve-duration 20] [--sphere-duration 15] [--workers 2] [--out DIR]
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from ..loop import Disturbance
+from .run import RunConfig, execute
+
+TASKS = ("valve", "sphere")
+CONTROLLERS = ("contact", "open-loop-knots", "open-loop-setpoint")
+"""With the contact controller, and the two open-loop executions of the plan ("w/o ctrl")."""
+
+OBJECT_FORCE = (0.5, 0.5, 0.0)
+"""Force on the free sphere during 2.0-2.5 s [N] (world frame): half the sphere's weight
+sideways (the model's 1 kg object would slide off under a larger push at its 10 1/s damping)."""
+OBJECT_TORQUE = (0.0, 0.0, 0.01)
+"""Torque on the free sphere during 2.0-2.5 s [N m]: the "spatial" part of the disturbance."""
+RING_FORCE = (0.0, 1.5, 0.0)
+"""Force on the ring finger's distal link during 10.0-10.5 s [N]: about twice the tip force
+the 0.7 N m joints hold at a 5 cm lever."""
+
+
+def disturbances(sphere_duration: float, object_window: tuple[float, float] = (2.0, 2.5),
+                 ring_window: tuple[float, float] = (10.0, 10.5)) -> tuple[Disturbance, ...]:
+    """The paper's two disturbances (those that start within the run)."""
+    out = [Disturbance("object", *object_window, OBJECT_FORCE, OBJECT_TORQUE),
+           Disturbance("ring", *ring_window, RING_FORCE)]
+    return tuple(d for d in out if d.start < sphere_duration)
+
+
+def configs(tasks: tuple[str, ...], controllers: tuple[str, ...], valve_duration: float,
+            sphere_duration: float, seed: int = 0, link_contacts: bool = False,
+            bullet: dict[str, Any] | None = None) -> dict[tuple[str, str], RunConfig]:
+    """(task, controller) -> the run's configuration."""
+    bullet = dict(bullet or {})
+    out: dict[tuple[str, str], RunConfig] = {}
+    for controller in controllers:
+        if "valve" in tasks:
+            out["valve", controller] = RunConfig(system="rotz_valve", controller=controller,
+                                                 duration=valve_duration, seed=seed, task="yaw",
+                                                 link_contacts=link_contacts, bullet=bullet)
+        if "sphere" in tasks:
+            out["sphere", controller] = RunConfig(system="free_sphere", controller=controller,
+                                                  duration=sphere_duration, seed=seed, task="goal",
+                                                  disturbances=disturbances(sphere_duration),
+                                                  link_contacts=link_contacts, bullet=bullet)
+    return out
+
+
+def _window_mean(times: np.ndarray, values: np.ndarray, start: float, end: float) -> float | None:
+    mask = (times >= start) & (times < end)
+    return float(values[mask].mean()) if mask.any() else None
+
+
+def summarize(task: str, config: RunConfig, folder: Path) -> dict[str, Any]:
+    """The task's numbers from the run's metrics and series."""
+    from ..metrics import object_yaw, orientation_errors
+    from ..systems import load_system
+
+    metrics = json.loads((folder / "metrics.json").read_text())
+    keep = ("status", "reason", "rotation_rad", "rotation_speed_rad_s", "avg_slippage",
+            "avg_joint_speed_rad_s", "contact_events", "orientation_error_rad", "position_error_m",
+            "peak_torque_nm", "rms_torque_nm", "realtime_factor", "simulated_s")
+    result = {key: metrics[key] for key in keep if key in metrics}
+    log = np.load(folder / "log.npz")
+    times = log["t"]
+    system = load_system(config.system, link_contacts=config.link_contacts)
+    if task == "valve" and "rotation_rad" in result:
+        result["turns"] = abs(result["rotation_rad"]) / (2.0 * np.pi)
+        yaw = object_yaw(system, log["q"])
+        result["yaw_at_s"] = {f"{s:g}": float(yaw[min(np.searchsorted(times, s), yaw.size - 1)] - yaw[0])
+                              for s in (5.0, 10.0, 15.0, 20.0) if s <= times[-1] + 1e-9}
+    if task == "sphere" and len(times):
+        from .run import make_task
+
+        target = make_task(system, config).quaternion
+        errors = orientation_errors(system, log["q"], np.array([target(t) for t in times]))
+        windows = {"before_object_1s": (1.0, 2.0), "before_ring_1s": (9.0, 10.0),
+                   "last_1s": (times[-1] - 1.0, times[-1] + 1.0)}
+        result["orientation_error_window_rad"] = {name: _window_mean(times, errors, *w)
+                                                  for name, w in windows.items()}
+    return result
+
+
+def plot(task: str, controller: str, config: RunConfig, folder: Path, out: Path) -> list[str]:
+    """The task's figure for one controller (PNG + PDF paths)."""
+    from ..metrics import object_yaw, orientation_errors
+    from ..systems import load_system
+    from ..viz import plots
+
+    log = np.load(folder / "log.npz")
+    times = log["t"]
+    if len(times) < 2:
+        return []
+    system = load_system(config.system, link_contacts=config.link_contacts)
+    if task == "sphere":
+        from .run import make_task
+
+        target = make_task(system, config).quaternion
+        errors = orientation_errors(system, log["q"], np.array([target(t) for t in times]))
+        positions = np.linalg.norm(log["q"][:, system.object_q[:3]] - system.q0[system.object_q[:3]],
+                                   axis=1)
+        paths = plots.tracking_errors(out, times, errors, positions,
+                                      disturbances=[(d.start, d.end) for d in config.disturbances],
+                                      name=f"tracking_{controller}",
+                                      title=f"Free sphere, SO(3) goal held: {controller}")
+    else:
+        paths = plots.finger_gaiting(out, times, log["phi"], object_yaw(system, log["q"]),
+                                     name=f"valve_{controller}",
+                                     title=f"Valve: finger gaiting ({controller})")
+    return [str(p) for p in paths]
+
+
+def run(tasks: tuple[str, ...], controllers: tuple[str, ...], out: Path, *,
+        valve_duration: float = 20.0, sphere_duration: float = 15.0, seed: int = 0,
+        workers: int | None = None, link_contacts: bool = False, make_plots: bool = True,
+        bullet: dict[str, Any] | None = None) -> dict[str, Any]:
+    """Run every (task, controller) not yet in ``out``; write ``out/complex.json``; return it."""
+    from concurrent.futures import ProcessPoolExecutor
+
+    out.mkdir(parents=True, exist_ok=True)
+    todo = configs(tasks, controllers, valve_duration, sphere_duration, seed, link_contacts, bullet)
+    folders = {key: out / key[0] / key[1] for key in todo}
+    pending = [key for key in todo if not (folders[key] / "metrics.json").is_file()]
+    if workers == 1 or len(pending) <= 1:
+        for key in pending:
+            execute(todo[key], folders[key])
+    else:
+        with ProcessPoolExecutor(max_workers=workers) as pool:
+            for future in [pool.submit(execute, todo[key], folders[key]) for key in pending]:
+                future.result()
+    report: dict[str, Any] = {"tasks": {}, "disturbances": [
+        {"target": d.target, "start": d.start, "end": d.end, "force": list(d.force),
+         "torque": None if d.torque is None else list(d.torque)}
+        for d in disturbances(sphere_duration)]}
+    for (task, controller), config in todo.items():
+        entry = summarize(task, config, folders[task, controller])
+        if make_plots:
+            entry["plots"] = plot(task, controller, config, folders[task, controller], out)
+        report["tasks"].setdefault(task, {})[controller] = entry
+    (out / "complex.json").write_text(json.dumps(report, indent=2))
+    return report
+
+
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("--tasks", nargs="+", default=list(TASKS), help="valve, sphere (default both)")
+    parser.add_argument("--controllers", nargs="+", default=list(CONTROLLERS))
+    parser.add_argument("--valve-duration", type=float, default=20.0)
+    parser.add_argument("--sphere-duration", type=float, default=15.0)
+    parser.add_argument("--seed", type=int, default=0)
+    parser.add_argument("--torque-limit", type=float, default=None,
+                        help="PyBulletSettings.torque_limit [N m] (default: the plant's, 0.7)")
+    parser.add_argument("--link-contacts", action="store_true",
+                        help="the model also pairs the object with the distal finger links")
+    parser.add_argument("--workers", type=int, default=None, help="local processes (default: cores)")
+    parser.add_argument("--no-plots", action="store_true")
+    parser.add_argument("--out", type=Path, default=Path("runs/complex"))
+
+
+def main(args: argparse.Namespace) -> int:
+    from ..cli import UsageError
+    from ..control import CONTROLLERS as KNOWN
+
+    for task in args.tasks:
+        if task not in TASKS:
+            raise UsageError(f"unknown task {task!r}; valid tasks: {', '.join(TASKS)}")
+    for controller in args.controllers:
+        if controller not in KNOWN:
+            raise UsageError(f"unknown controller {controller!r}; valid controllers: {', '.join(KNOWN)}")
+    bullet = {} if args.torque_limit is None else {"torque_limit": args.torque_limit}
+    report = run(tuple(args.tasks), tuple(args.controllers), args.out,
+                 valve_duration=args.valve_duration, sphere_duration=args.sphere_duration,
+                 seed=args.seed, workers=args.workers, link_contacts=args.link_contacts,
+                 make_plots=not args.no_plots, bullet=bullet)
+    for task, entries in report["tasks"].items():
+        for controller, e in entries.items():
+            if task == "valve":
+                print(f"valve/{controller}: {e.get('status')}, {e.get('turns', float('nan')):.2f} turns, "
+                      f"{e.get('rotation_speed_rad_s', float('nan')):.3f} rad/s")
+            else:
+                o = e.get("orientation_error_rad", {})
+                print(f"sphere/{controller}: {e.get('status')}, orientation error mean "
+                      f"{o.get('mean', float('nan')):.3f} rad, final {o.get('final', float('nan')):.3f} rad")
+    return 0
