@@ -21,6 +21,7 @@ import os
 import sys
 import time
 import traceback
+from collections import deque
 from collections.abc import Callable, Iterable, Iterator
 from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
 from concurrent.futures.process import BrokenProcessPool
@@ -141,41 +142,53 @@ def _local_results(trials: list[Trial], workers: int | None,
             yield run_trial(trial, summarize)
         return
     # Fresh interpreters: PyBullet and OpenMP state are not shared with the parent.
-    # A worker that dies (a crash in C++) breaks the pool: the trials in flight are
-    # rerun in a new pool, and one that was in flight at `MAX_ATTEMPTS` breaks is
-    # recorded as an error.
-    queue = list(trials)
-    attempts: dict[str, int] = {}
-    while queue:
-        pool = ProcessPoolExecutor(min(workers, len(queue)), mp_context=get_context("spawn"),
-                                   initializer=_worker_init)
-        broken, pending = False, {}
+    # At most `workers` trials are submitted at a time, so the ones in flight are the
+    # ones running. A worker that dies (a crash in C++) breaks the pool: the trials in
+    # flight then run again one by one, each alone in a new process, so the one that
+    # kills its process is recorded as an error and the others finish.
+    queue, suspects = deque(trials), deque()
+    while queue or suspects:
+        if suspects:
+            trial = suspects.popleft()
+            pool = _pool(1)
+            try:
+                record = pool.submit(run_trial, trial, summarize).result()
+            except BrokenProcessPool:
+                record = _crash_record(trial)
+            finally:
+                _stop_pool(pool, terminate=True)
+            yield record
+            continue
+        pool = _pool(min(workers, len(queue)))
+        pending: dict[Any, Trial] = {}
         try:
-            pending = {pool.submit(run_trial, trial, summarize): trial for trial in queue}
-            queue = []
-            while pending:
+            while queue or pending:
+                while queue and len(pending) < workers:
+                    trial = queue.popleft()
+                    pending[pool.submit(run_trial, trial, summarize)] = trial
                 finished, _ = wait(pending, return_when=FIRST_COMPLETED)
+                broken = False
                 for future in finished:
                     trial = pending.pop(future)
                     try:
                         record = future.result()
                     except BrokenProcessPool:
+                        suspects.append(trial)
                         broken = True
-                        attempts[trial.key] = attempts.get(trial.key, 0) + 1
-                        if attempts[trial.key] >= MAX_ATTEMPTS:
-                            yield _crash_record(trial)
-                        else:
-                            queue.append(trial)
                         continue
                     yield record
+                if broken:
+                    suspects.extend(pending.values())  # they failed with the pool
+                    pending = {}
+                    break
         finally:
             # Normal end, a broken pool, an interrupt (SIGINT) or the consumer closing
-            # the generator: do not start queued trials, stop the ones in flight.
-            _stop_pool(pool, terminate=broken or bool(pending))
+            # the generator: stop the trials in flight.
+            _stop_pool(pool, terminate=bool(pending) or bool(suspects))
 
 
-MAX_ATTEMPTS = 2
-"""How often a trial may be in flight when a local worker process dies."""
+def _pool(workers: int) -> ProcessPoolExecutor:
+    return ProcessPoolExecutor(workers, mp_context=get_context("spawn"), initializer=_worker_init)
 
 
 def _worker_init() -> None:
@@ -205,7 +218,7 @@ def _stop_pool(pool: ProcessPoolExecutor, terminate: bool) -> None:
 
 def _crash_record(trial: Trial) -> dict[str, Any]:
     return {"key": trial.key, **trial.labels, "seed": trial.config.seed, "status": "error",
-            "reason": f"worker process died {MAX_ATTEMPTS} times while running this trial",
+            "reason": "its worker process died while running it alone (a crash, or killed)",
             "wall_s": None}
 
 
