@@ -188,7 +188,7 @@ def test_killed_study_resumes_to_the_same_summary(tmp_path):
     assert len(keys) == len(set(keys)) == total  # the finished trials were not rerun
     assert records[:len(partial)] == partial
     assert (killed / rb.SUMMARY_FILE).read_text() == (full / rb.SUMMARY_FILE).read_text()
-    for name in ("robustness_rotation", "robustness_position", "robustness_dropped"):
+    for name in ("robustness", "robustness_dropped"):
         assert (killed / f"{name}.png").stat().st_size > 0 and (killed / f"{name}.pdf").is_file()
 
     # --summarize rewrites the same summary from trials.jsonl alone

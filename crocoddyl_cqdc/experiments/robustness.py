@@ -42,9 +42,10 @@ Per level and controller (``OUT/summary.json``, a pure function of
 trials' mean orientation and position errors (and of their final errors)
 over the trials that have errors (dropped ones included), the number of
 trials, errors, early ends and drops. ``OUT/timing.json`` has the wall
-times; the plots are ``OUT/robustness_rotation`` and
-``OUT/robustness_position`` (``.png``, ``.pdf``; mean line and +- half std
-band per controller, like Fig. 7) and ``OUT/robustness_dropped``.
+times; the plots are ``OUT/robustness.png`` and ``.pdf`` (rotation and
+position error vs level, mean line and +- half std band per controller,
+like Fig. 7; drawn by `crocoddyl_cqdc.viz.plots.robustness`) and
+``OUT/robustness_dropped`` (the fraction of dropped trials).
 
     cqdc experiment robustness --levels 0.1 0.2 ... 0.8 --trials 100 --steps 400 \\
         --controllers contact open-loop --workers N --out DIR [--ray-address ADDR]
@@ -261,20 +262,20 @@ def _plot_errors_with_viz(cells, out: Path, records) -> list[Path] | None:
         from ..viz.plots import robustness as figure
     except ImportError:
         return None
-    label = "disturbance std [rad] (noise: level / 0.1 x sigma)"
-    paths: list[Path] = []
+    panels = {}
+    for metric, error_label, scale in _PANELS:
+        levels, errors = _error_arrays(cells, records, metric)
+        panels[error_label] = {c: scale * e for c, e in errors.items()}
     try:
-        for metric, error_label, scale, name in _PANELS:
-            levels, errors = _error_arrays(cells, records, metric)
-            paths += figure(out, levels, {c: scale * e for c, e in errors.items()},
-                            level_label=label, error_label=error_label, name=name)
-    except (TypeError, AttributeError):  # its API changed: draw them here
+        paths = figure(out, levels, panels, level_label=LEVEL_LABEL, name="robustness")
+    except (TypeError, AttributeError, ValueError):  # its API changed: draw them here
         return None
     return [Path(p) for p in paths]
 
 
-_PANELS = (("orientation_error_rad", "mean rotation error [rad]", 1.0, "robustness_rotation"),
-           ("position_error_m", "mean position error [mm]", 1e3, "robustness_position"))
+LEVEL_LABEL = "disturbance std [rad] (noise: level / 0.1 x sigma)"
+_PANELS = (("orientation_error_rad", "mean rotation error [rad]", 1.0),
+           ("position_error_m", "mean position error [mm]", 1e3))
 
 
 def _plot_errors(cells: dict[str, list[dict[str, Any]]], out: Path) -> list[Path]:
@@ -283,9 +284,8 @@ def _plot_errors(cells: dict[str, list[dict[str, Any]]], out: Path) -> list[Path
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    paths: list[Path] = []
-    for metric, label, scale, name in _PANELS:
-        fig, ax = plt.subplots(figsize=(5, 3.4))
+    fig, axes = plt.subplots(1, len(_PANELS), figsize=(10.4, 3.8))
+    for ax, (metric, label, scale) in zip(axes, _PANELS):
         for k, (controller, rows) in enumerate(cells.items()):
             rows = [r for r in rows if r[metric]["mean"] is not None]
             levels = np.array([r["level"] for r in rows])
@@ -293,13 +293,13 @@ def _plot_errors(cells: dict[str, list[dict[str, Any]]], out: Path) -> list[Path
             half = 0.5 * scale * np.array([r[metric]["std"] for r in rows])
             ax.plot(levels, mean, "o-", color=f"C{k}", lw=1.8, ms=4, label=controller)
             ax.fill_between(levels, mean - half, mean + half, color=f"C{k}", alpha=0.25, lw=0)
-        ax.set_xlabel("disturbance std [rad] (noise: level / 0.1 x sigma)")
+        ax.set_xlabel(LEVEL_LABEL)
         ax.set_ylabel(label)
-        ax.set_title("mean over trials, band = +- half std", fontsize=9)
         ax.grid(alpha=0.3)
         ax.legend(fontsize=8)
-        paths += _save(fig, out, name)
-    return paths
+    fig.suptitle("Robustness: mean over trials (line), +- half std (band)")
+    fig.tight_layout()
+    return _save(fig, out, "robustness")
 
 
 def _plot_drops(cells: dict[str, list[dict[str, Any]]], out: Path) -> list[Path]:
