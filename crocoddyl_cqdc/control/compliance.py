@@ -128,9 +128,13 @@ class ContactControllerParams:
     increment, so ``u*/h`` is no velocity of anything: tracking it made q_d run away at up
     to 0.5 rad/s per joint until the anti-windup clamp (``max_offset``) held it 0.05 rad
     (10 N m on K_r = 200) from q, which saturated the 0.7 N m joints."""
-    feedforward: bool = False
+    feedforward: bool = True
     """Add tau_ff = Jc' Fbar (eq. 24's feed-forward) to the PD, and model it in the q row
-    (drift kd^-1 Jc' Fbar). The paper's eq. 15 has no feed-forward, so off by default."""
+    (drift kd^-1 Jc' Fbar). On by default: the paper's eq. 24 has it ("we add the
+    feed-forward torque used in baseline methods"), though its eq. 15 omits it. Fbar is the
+    actuator-limited reference (``torque_limit``). Measured on rotz_sphere (10 s, seeds 0
+    and 1): 0.46 / 0.39 rad/s with it, 0.43 / 0.26 without; slippage 0.23 / 0.51 vs 0.32 /
+    0.38 (x 1e-3)."""
     max_rate: float = 10.0
     """Clamp on |qdot_d| per joint [rad/s]: a safety net, not part of the paper."""
     max_offset: float = 0.05
