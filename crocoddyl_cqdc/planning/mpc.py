@@ -282,10 +282,6 @@ class ContactImplicitMPC:
 
     def _result(self, t: float, times: np.ndarray, solve_time: float) -> MPCResult:
         solver, datas = self.solver, self._datas
-        # Inside Crocoddyl's parallel loop a node records its error instead of raising.
-        errors = [f"node {i}: {d.error}" for i, d in enumerate(datas) if d.error]
-        if errors:
-            raise ValueError("the MPC problem could not be evaluated: " + "; ".join(errors))
         # Crocoddyl's vectors of states and inputs are slow to iterate: one list each.
         xs_arr, us_arr, cost = np.array(list(solver.xs)), np.array(list(solver.us)), solver.cost
         # A rejected line search leaves the datas of its last trial (and, with the
@@ -295,6 +291,13 @@ class ContactImplicitMPC:
             xs = self.problem.rollout(us)
             cost = self.problem.calc(xs, us)
             xs_arr = np.array(xs)
+        # Inside Crocoddyl's parallel loop a node records its error instead of raising;
+        # checked after the fallback, whose rollout and calc evaluate the nodes again.
+        errors = [f"node {i}: {d.error}" for i, d in enumerate(datas) if d.error]
+        if self.problem.terminalData.error:
+            errors.append(f"terminal node: {self.problem.terminalData.error}")
+        if errors:
+            raise ValueError("the MPC problem could not be evaluated: " + "; ".join(errors))
         # One pass over the contacts (each ``d.contacts`` copies them out of C++).
         fields = [_CONTACT_FIELDS(c) for d in datas for c in d.contacts]
         n, pairs = len(datas), len(self.pair_names)
