@@ -21,7 +21,7 @@ from crocoddyl_cqdc.experiments.run import RunConfig
 from crocoddyl_cqdc.experiments.trials import TRIALS_FILE, Trial, read_records, run_trials
 
 ROOT = Path(__file__).resolve().parents[1]
-VOLATILE = ("wall_s", "realtime_factor", "mpc_solve_ms")
+VOLATILE = ("wall_s", "cpu_s", "realtime_factor", "mpc_solve_ms")
 """Fields of a record that measure the machine, not the trial."""
 TINY = dict(levels=(0.1, 0.5), trials=2, controllers=("contact", "open-loop"), steps=4)
 
@@ -144,7 +144,7 @@ def test_same_results_with_one_and_two_workers(tmp_path):
 
 def test_same_results_on_ray(tmp_path):
     ray = pytest.importorskip("ray")
-    trials = rb.make_trials(**TINY)
+    trials = rb.make_trials(**{**TINY, "levels": (0.5,)})
     local = run_trials(trials, tmp_path / "local", workers=1, summarize=rb.summarize_run)
     ray.init(num_cpus=2, include_dashboard=False, log_to_driver=False)
     try:

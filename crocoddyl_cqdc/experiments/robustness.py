@@ -186,15 +186,20 @@ def summarize(records: list[dict[str, Any]], drop_distance: float = DROP_DISTANC
 
 
 def timing(records: list[dict[str, Any]]) -> dict[str, Any]:
-    """Wall time per trial by controller (machine-dependent, so not in summary.json)."""
+    """Wall and CPU time per trial and per MPC step by controller (machine-dependent, so
+    not in summary.json)."""
     out: dict[str, Any] = {}
     for controller in sorted({r["controller"] for r in records}):
-        walls = [r["wall_s"] for r in records if r["controller"] == controller and r.get("wall_s")]
-        steps = [r.get("mpc_steps", 0) for r in records if r["controller"] == controller
-                 and r.get("wall_s")]
-        out[controller] = {"trials": len(walls), **{f"wall_s_{k}": v for k, v in _stats(walls).items()},
-                           "wall_s_per_mpc_step": (float(np.sum(walls) / np.sum(steps))
-                                                   if walls and np.sum(steps) else None)}
+        runs = [r for r in records if r["controller"] == controller and r.get("wall_s")]
+        steps = float(sum(r.get("mpc_steps", 0) for r in runs))
+        cell: dict[str, Any] = {"trials": len(runs), "mpc_steps": int(steps)}
+        for field in ("wall_s", "cpu_s"):
+            values = [r[field] for r in runs if r.get(field) is not None]
+            cell.update({f"{field}_{k}": v for k, v in _stats(values).items()})
+            cell[f"{field}_per_mpc_step"] = (float(np.sum(values) / steps)
+                                             if values and steps and len(values) == len(runs)
+                                             else None)
+        out[controller] = cell
     return out
 
 

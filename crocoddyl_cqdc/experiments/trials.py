@@ -47,7 +47,7 @@ class Trial:
 def run_trial(trial: Trial, summarize: Callable[[dict[str, Any]], dict[str, Any]] | None = None
               ) -> dict[str, Any]:
     """Execute one trial; never raises: a failure becomes a record with status "error"."""
-    start = time.perf_counter()
+    start, cpu = time.perf_counter(), time.process_time()
     record: dict[str, Any] = {"key": trial.key, **trial.labels, "seed": trial.config.seed}
     try:
         metrics = execute(trial.config)
@@ -58,6 +58,7 @@ def run_trial(trial: Trial, summarize: Callable[[dict[str, Any]], dict[str, Any]
         record.update(status="error", reason=f"{type(error).__name__}: {error}",
                       traceback=traceback.format_exc(limit=5))
     record["wall_s"] = time.perf_counter() - start
+    record["cpu_s"] = time.process_time() - cpu  # this process's CPU time: robust to a busy machine
     return record
 
 
