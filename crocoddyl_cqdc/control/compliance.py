@@ -118,8 +118,13 @@ class ContactControllerParams:
     """Relative eigenvalue cutoff of the pseudo-inverse of K_o (eq. 13) [-]."""
     discretization: Literal["exact", "euler"] = "exact"
     """Discretization of the q row (eq. 21), see the module docstring."""
-    qd_reference: Literal["setpoint", "planned"] = "setpoint"
-    """Reference of q_d: the planned set-point q* + offset (default) or the planned q*."""
+    qd_reference: Literal["setpoint", "planned"] = "planned"
+    """Reference of q_d: the planned q* (default) or the planned set-point q* + offset.
+    With the feed-forward on, the set-point counts the planned squeeze twice: the model's
+    spring offset IS the torque that balances the planned forces (K_r (q + u - q+) = J'
+    lambda), and tau_ff = J' Fbar adds it again. "planned" + feed-forward is the FF+torque
+    baseline's target with the force feedback on top. Measured (rotz_sphere, 10 s, seeds
+    0/1): 0.42/0.31 rad/s, slippage 0.26/0.19 x 1e-3; set-point: 0.46/0.39, 0.23/0.51."""
     u_reference: Literal["setpoint_rate", "command"] = "setpoint_rate"
     """Reference ``ubar`` of the input ``u~ = qdot_d``. ``"setpoint_rate"`` (default): the
     rate of q_d's own reference, ``(qbar_d(t + dt) - qbar_d(t)) / dt``. ``"command"``:
