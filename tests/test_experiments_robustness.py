@@ -92,6 +92,17 @@ def test_summary_statistics_drops_errors_and_order_independence():
     assert rb.summarize(shuffled) == summary
 
 
+def test_an_early_end_holds_its_last_error_for_the_rest_of_the_steps():
+    record = _record("contact", 0.3, 0, 0.5, 0.01, status="diverged")  # final rot 1.0
+    record["simulated_s"] = 1.0  # 20 of 40 MPC steps
+    assert rb.held_mean(record, "orientation_error_rad", 40) == pytest.approx(0.75)
+    assert rb.held_mean(record, "orientation_error_rad", 20) == pytest.approx(0.5)  # ran all
+    assert rb.held_mean(record, "orientation_error_rad", None) == 0.5
+    row = rb.summarize([record], steps=40)["contact"][0]
+    assert row["orientation_error_rad"]["mean"] == pytest.approx(0.75)
+    assert row["orientation_error_rad_ran"]["mean"] == pytest.approx(0.5)
+
+
 # ---------------------------------------------------------------- the engine
 def test_failing_trial_is_recorded_and_not_rerun(tmp_path):
     bad = Trial("bad", RunConfig(system="free_sphere", controller="no-such-controller"),

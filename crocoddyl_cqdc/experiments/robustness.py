@@ -23,7 +23,9 @@ at 100 Hz and the PD and PyBullet at 1 kHz in between.
 Per trial (one record in ``OUT/trials.jsonl``): the orientation error
 (geodesic angle between the true and the target orientation) and the
 position error (distance of the object's centre from its target, the start
-position) as mean over the run's controller ticks, final and max; whether
+position) as mean over the run's controller ticks, final and max (Fig. 7
+plots each trial's mean over all the study's steps, the last error held
+after an early end: `held_mean`); whether
 the object was *dropped*: its centre got more than ``--drop-distance``
 (0.03 m, half the sphere's radius) from its start at any time, which
 includes the runs that the plant ended as diverged (0.1 m); the status
@@ -41,7 +43,8 @@ Per level and controller (``OUT/summary.json``, a pure function of
 ``trials.jsonl``): mean and standard deviation (population, ddof = 0) of the
 trials' mean orientation and position errors (and of their final errors)
 over the trials that have errors (dropped ones included), the number of
-trials, errors, early ends and drops. ``OUT/timing.json`` has the wall
+trials, errors, early ends and drops, and the MPC steps the trials ran (a
+trial that the plant ends when the object is 0.1 m away runs fewer). ``OUT/timing.json`` has the wall
 times; the plots are ``OUT/robustness.png`` and ``.pdf`` (rotation and
 position error vs level, mean line and +- half std band per controller,
 like Fig. 7; drawn by `crocoddyl_cqdc.viz.plots.robustness`) and
@@ -154,9 +157,31 @@ def _stats(values: list[float]) -> dict[str, float | None]:
     return {"mean": float(array.mean()), "std": float(array.std())}
 
 
-def summarize(records: list[dict[str, Any]], drop_distance: float = DROP_DISTANCE
-              ) -> dict[str, Any]:
-    """Per controller and level: error statistics and counts (independent of record order)."""
+def held_mean(record: dict[str, Any], metric: str, steps: int | None) -> float:
+    """A trial's mean error over all ``steps`` MPC steps, its last error held after an early end.
+
+    A run that the plant ends early (the object 0.1 m away) has errors over the part that
+    ran only; a dropped object stays dropped, so its final error stands for the rest
+    (weighted by time). Without ``steps`` (or for a full run) it is the recorded mean.
+    """
+    error = record[metric]
+    ran = record.get("simulated_s")
+    if steps is None or ran is None:
+        return error["mean"]
+    duration = steps * MPC_PERIOD
+    if ran >= duration - 1e-9:
+        return error["mean"]
+    return (error["mean"] * ran + error["final"] * (duration - ran)) / duration
+
+
+def summarize(records: list[dict[str, Any]], drop_distance: float = DROP_DISTANCE,
+              steps: int | None = None) -> dict[str, Any]:
+    """Per controller and level: error statistics and counts (independent of record order).
+
+    ``orientation_error_rad`` and ``position_error_m`` are over each trial's
+    `held_mean` (all ``steps`` MPC steps, the last error held after an early
+    end: Fig. 7's errors); the ``*_ran`` ones over the recorded part only.
+    """
     cells: dict[str, dict[float, list[dict[str, Any]]]] = {}
     for record in sorted(records, key=lambda r: (r["controller"], r["level"], r["trial"])):
         cells.setdefault(record["controller"], {}).setdefault(float(record["level"]), []).append(record)
@@ -174,11 +199,17 @@ def summarize(records: list[dict[str, Any]], drop_distance: float = DROP_DISTANC
                 "dropped": len(dropped),
                 "drop_rate": len(dropped) / len(measured) if measured else None,
                 "measured": len(measured),
-                "orientation_error_rad": _stats([r["orientation_error_rad"]["mean"] for r in measured]),
-                "position_error_m": _stats([r["position_error_m"]["mean"] for r in measured]),
+                "orientation_error_rad": _stats(
+                    [held_mean(r, "orientation_error_rad", steps) for r in measured]),
+                "position_error_m": _stats([held_mean(r, "position_error_m", steps)
+                                            for r in measured]),
+                "orientation_error_rad_ran": _stats(
+                    [r["orientation_error_rad"]["mean"] for r in measured]),
+                "position_error_m_ran": _stats([r["position_error_m"]["mean"] for r in measured]),
                 "final_orientation_error_rad": _stats(
                     [r["orientation_error_rad"]["final"] for r in measured]),
                 "final_position_error_m": _stats([r["position_error_m"]["final"] for r in measured]),
+                "mpc_steps_run": _stats([r["mpc_steps"] for r in measured if "mpc_steps" in r]),
                 "seeds": [r["seed"] for r in runs],
             })
         out[controller] = rows
@@ -217,19 +248,22 @@ def write_summary(out: Path | str, study: dict[str, Any] | None = None) -> dict[
                    "noise_multiple": f"level / {study.get('noise_unit', NOISE_UNIT)} x sigma "
                                      "(0.03 rad, 1 mm, 0.01) per controller tick",
                    "step": f"one MPC step, {MPC_PERIOD} s",
-                   "errors": "per trial: mean over the run's 100 Hz ticks; here mean and std "
-                             "(ddof 0) over the trials with errors",
+                   "errors": "per trial: mean over the run's 100 Hz ticks, over all the "
+                             "study's steps with the last error held after an early end "
+                             "(*_ran: over the part that ran); here mean and std (ddof 0) "
+                             "over the trials with errors",
                    "dropped": f"object centre more than {drop} m from its start at any time"},
                "trials_recorded": len(records),
-               "controllers": summarize(records, drop)}
+               "controllers": summarize(records, drop, study.get("steps"))}
     (out / SUMMARY_FILE).write_text(json.dumps(summary, indent=2, sort_keys=True) + "\n")
     (out / TIMING_FILE).write_text(json.dumps(timing(records), indent=2) + "\n")
-    summary["plots"] = [str(p) for p in plot(summary["controllers"], out, records)]
+    summary["plots"] = [str(p) for p in plot(summary["controllers"], out, records,
+                                              study.get("steps"))]
     return summary
 
 
 def plot(cells: dict[str, list[dict[str, Any]]], out: Path,
-         records: list[dict[str, Any]] | None = None) -> list[Path]:
+         records: list[dict[str, Any]] | None = None, steps: int | None = None) -> list[Path]:
     """Fig. 7 from a summary: error vs level per controller, mean and +- half std band.
 
     Uses `crocoddyl_cqdc.viz.plots.robustness` for the two error panels when it
@@ -238,14 +272,14 @@ def plot(cells: dict[str, list[dict[str, Any]]], out: Path,
     """
     if not cells:
         return []
-    paths = _plot_errors_with_viz(cells, out, records) if records is not None else None
+    paths = _plot_errors_with_viz(cells, out, records, steps) if records is not None else None
     if paths is None:
         paths = _plot_errors(cells, out)
     return paths + _plot_drops(cells, out)
 
 
 def _error_arrays(cells: dict[str, list[dict[str, Any]]], records: list[dict[str, Any]],
-                  metric: str) -> tuple[np.ndarray, dict[str, np.ndarray]]:
+                  metric: str, steps: int | None) -> tuple[np.ndarray, dict[str, np.ndarray]]:
     """(levels, {controller: (n_levels, n_trials) per-trial mean errors, NaN-padded})."""
     levels = np.array(sorted({row["level"] for rows in cells.values() for row in rows}))
     width = max(1, max(row["trials"] for rows in cells.values() for row in rows))
@@ -257,19 +291,19 @@ def _error_arrays(cells: dict[str, list[dict[str, Any]]], records: list[dict[str
                 row = int(np.searchsorted(levels, float(r["level"])))
                 column = np.where(np.isnan(array[row]))[0]
                 if column.size:
-                    array[row, column[0]] = r[metric]["mean"]
+                    array[row, column[0]] = held_mean(r, metric, steps)
         errors[controller] = array
     return levels, errors
 
 
-def _plot_errors_with_viz(cells, out: Path, records) -> list[Path] | None:
+def _plot_errors_with_viz(cells, out: Path, records, steps: int | None) -> list[Path] | None:
     try:
         from ..viz.plots import robustness as figure
     except ImportError:
         return None
     panels = {}
     for metric, error_label, scale in _PANELS:
-        levels, errors = _error_arrays(cells, records, metric)
+        levels, errors = _error_arrays(cells, records, metric, steps)
         panels[error_label] = {c: scale * e for c, e in errors.items()}
     try:
         paths = figure(out, levels, panels, level_label=LEVEL_LABEL, name="robustness")
