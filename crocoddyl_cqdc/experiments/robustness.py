@@ -406,9 +406,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         help="both (default), disturbance (Euler angles only) or noise (only)")
     parser.add_argument("--noise-unit", type=float, default=NOISE_UNIT,
                         help="level with 1 sigma of noise: multiple = level / this (default 0.1)")
-    parser.add_argument("--drop-distance", type=float, default=DROP_DISTANCE,
+    parser.add_argument("--drop-distance", type=float, default=None,
                         help="dropped: the object's centre this far from its start [m] "
-                             "(default 0.03)")
+                             "(default 0.03; with --summarize it overrides the study's)")
     parser.add_argument("--seed", type=int, default=0, help="trial i has seed SEED + i (default 0)")
     parser.add_argument("--mpc-threads", type=int, default=1,
                         help="OpenMP threads of each trial's MPC (default 1: parallel over trials)")
@@ -452,7 +452,12 @@ def _main(args: argparse.Namespace) -> int:
             raise UsageError("--summarize needs a folder: --summarize DIR or --out DIR")
         if not (out / TRIALS_FILE).is_file():
             raise UsageError(f"no {TRIALS_FILE} in {out}")
-        _report(write_summary(out), out)
+        study = None
+        if args.drop_distance is not None:
+            path = out / STUDY_FILE
+            study = {**(json.loads(path.read_text()) if path.is_file() else {}),
+                     "drop_distance": args.drop_distance}
+        _report(write_summary(out, study), out)
         return 0
     for controller in args.controllers:
         if controller not in KNOWN:
@@ -476,6 +481,8 @@ def _main(args: argparse.Namespace) -> int:
         if importlib.util.find_spec("ray") is None:
             raise UsageError("--ray-address needs Ray, an optional extra: pip install \".[ray]\"")
     out = args.out or Path(f"runs/robustness-{args.task}")
+    if args.drop_distance is None:
+        args.drop_distance = DROP_DISTANCE
     study = {"system": SYSTEM, "task": args.task, "steps": args.steps, "seed": args.seed,
              "perturbation": args.perturbation, "noise_unit": args.noise_unit,
              "drop_distance": args.drop_distance, "rate": args.rate,
