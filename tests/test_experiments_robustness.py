@@ -87,6 +87,10 @@ def test_summary_statistics_drops_errors_and_order_independence():
     assert summary["contact"][1]["ended_early"] == 1 and summary["contact"][1]["dropped"] == 1
     assert summary["open-loop"][0]["dropped"] == 1  # 31 mm > 30 mm from the start
     assert rb.summarize(records, drop_distance=0.05)["open-loop"][0]["dropped"] == 0
+    left = _record("contact", 0.2, 1, 0.5, 0.01, status="diverged", pos_max=0.101)
+    left["reason"] = "simulation diverged: object 0.101 m from its start (bound 0.1 m) at t = 1 s"
+    assert rb.is_dropped(left, drop_distance=0.5)  # the plant stopped it: dropped at any bound
+    assert rb.is_dropped(_record("contact", 0.2, 1, None, None, status="error")) is None
     shuffled = records[:]
     random.Random(3).shuffle(shuffled)
     assert rb.summarize(shuffled) == summary

@@ -27,8 +27,8 @@ position) as mean over the run's controller ticks, final and max (Fig. 7
 plots each trial's mean over all the study's steps, the last error held
 after an early end: `held_mean`); whether
 the object was *dropped*: its centre got more than ``--drop-distance``
-(0.03 m, half the sphere's radius) from its start at any time, which
-includes the runs that the plant ended as diverged (0.1 m); the status
+(0.03 m, half the sphere's radius) from its start at any time, or the
+plant ended the run because the object left its 0.1 m bound; the status
 (``ok``; ``diverged`` or ``mpc_error``: the run ended early, its errors are
 over the part that ran; ``error``: an exception, no errors); the seed and
 the wall time.
@@ -143,11 +143,13 @@ def summarize_run(metrics: dict[str, Any]) -> dict[str, Any]:
 
 
 def is_dropped(record: dict[str, Any], drop_distance: float = DROP_DISTANCE) -> bool | None:
-    """The object's centre got farther than ``drop_distance`` from its start (None: no errors)."""
+    """The object's centre got farther than ``drop_distance`` from its start, or the plant
+    ended the run because the object left its bound (0.1 m); None: no errors recorded."""
     position = record.get("position_error_m")
     if not position:
         return None
-    return bool(position["max"] > drop_distance)
+    left = record.get("status") == "diverged" and "from its start" in record.get("reason", "")
+    return bool(position["max"] > drop_distance or left)
 
 
 def _stats(values: list[float]) -> dict[str, float | None]:
