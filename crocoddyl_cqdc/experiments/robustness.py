@@ -514,8 +514,9 @@ def _main(args: argparse.Namespace) -> int:
             print(f"interrupted: {len(read_records(out))} trials are in {out}/{TRIALS_FILE}; "
                   "rerun the same command to resume")
             return 130
-        except RuntimeError as error:  # e.g. Ray missing or unreachable
-            raise UsageError(str(error)) from None
+        except (RuntimeError, ConnectionError) as error:  # e.g. Ray missing or unreachable
+            raise UsageError(f"{error} ({len(read_records(out))} trials are in "
+                             f"{out}/{TRIALS_FILE})".replace("\n", " ")) from None
     ran = len(todo) - done
     wall = time.perf_counter() - start
     if ran:
