@@ -142,10 +142,15 @@ class ContactControllerParams:
     0.38 (x 1e-3)."""
     max_rate: float = 10.0
     """Clamp on |qdot_d| per joint [rad/s]: a safety net, not part of the paper."""
-    max_offset: float = 0.05
+    max_offset: float | None = None
     """Anti-windup: q_d is kept within q +- this [rad] (not in the paper). A finger that is
-    blocked (or torque-limited: 0.7 N m is 0.0035 rad of K_r = 200) otherwise integrates
-    q_d without bound while its measured force stays short of the plan."""
+    blocked (or torque-limited) otherwise integrates q_d without bound while its measured
+    force stays short of the plan. None (default): ``torque_limit / kp`` (0.0035 rad for
+    0.7 N m on K_r = 200), the largest offset whose PD torque the actuator can deliver;
+    beyond it the torque saturates and a larger offset only adds windup (0.05 without a
+    torque limit). Measured on rotz_sphere (10 s, seeds 0/1/4): with 0.05 the joints sat at
+    the limit (RMS 0.25-0.37 N m), 0.18-0.42 rad/s, slippage 0.19-0.61 x 1e-3; with
+    0.0035: RMS 0.04 N m, 0.33 rad/s, slippage 0.04 x 1e-3."""
 
     torque_limit: float | None = 0.7
     """Actuator limit per joint [N m] that the force references must respect (None: no
@@ -300,6 +305,10 @@ class ContactController:
         self._us = [zero(NH) for _ in range(p.horizon)]
         self.q_d = np.array(system.q0)[self.hand_q].copy()
         self.qdot_d = zero(NH)
+        if p.max_offset is not None:
+            self.max_offset = p.max_offset
+        else:
+            self.max_offset = 0.05 if p.torque_limit is None else p.torque_limit / p.kp
         self.last: dict[str, np.ndarray] = {}
         self.model: ForceMotionModel | None = None
 
@@ -333,7 +342,8 @@ class ContactController:
         self.last = {"phi": frames.phi.copy(), "stiffness": stiff, "F": F.copy(),
                      "Fbar": Fbar[0].copy(), "u0": u0.copy(), "active": model.active.copy()}
         q_hand = q[self.hand_q]
-        q_next = np.clip(self.q_d + p.dt * u0, q_hand - p.max_offset, q_hand + p.max_offset)
+        offset = self.max_offset
+        q_next = np.clip(self.q_d + p.dt * u0, q_hand - offset, q_hand + offset)
         self.qdot_d = (q_next - self.q_d) / p.dt
         target = JointTarget(t, self.q_d.copy(), self.qdot_d.copy(), tau_ff)
         self.q_d = q_next
