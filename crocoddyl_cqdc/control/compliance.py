@@ -45,10 +45,17 @@ Cost per node k (time ``t + k dt``): ``|q - qbar|^2_{w_q} + |q_d - qbar_d|^2_{w_
 + |F - Fbar|^2_{w_F} + |u~ - ubar|^2_{w_u}`` (halved, as Crocoddyl's LQR
 writes it; the terminal node without ``u~``, weights times
 ``terminal_scale``). References from the latest plan (`PlanReference`):
-``qbar`` the planned joints X*, ``Fbar`` the planned fingertip forces,
-``ubar = u*/h`` the commanded set-point velocity, and ``qbar_d`` either the
-planned set-point ``qbar + spring_offset`` (default: where the model's joint
-spring is pulled, ``q + u``) or ``qbar`` (``qd_reference="planned"``).
+``qbar`` the planned joints X*, ``Fbar`` the planned fingertip forces
+scaled per finger to what the actuators can produce (``torque_limit``),
+``qbar_d`` the planned joints (default, ``qd_reference="planned"``) or the
+planned set-point ``qbar + spring_offset``, and ``ubar`` the rate of
+``qbar_d`` (``u_reference``). The PD gets eq. 24's feed-forward ``Jc' Fbar``
+(``feedforward``), and ``q_d`` stays within ``torque_limit / kp`` of the
+measured joints (``max_offset``).
+
+Defaults for the PyBullet plant, each from a measurement (see each
+parameter's docstring): ``k = 1e6`` (rigid contact), ``w_F = 1e-4``,
+``torque_limit = 0.7``; the authors' values are kept for the rest.
 """
 
 from __future__ import annotations
