@@ -44,7 +44,8 @@ Per level and controller (``OUT/summary.json``, a pure function of
 trials' mean orientation and position errors (and of their final errors)
 over the trials that have errors (dropped ones included), the number of
 trials, errors, early ends and drops, and the MPC steps the trials ran (a
-trial that the plant ends when the object is 0.1 m away runs fewer). ``OUT/timing.json`` has the wall
+trial that the plant ends when the object is 0.1 m away runs fewer).
+``OUT/timing.json`` has the wall
 times; the plots are ``OUT/robustness.png`` and ``.pdf`` (rotation and
 position error vs level, mean line and +- half std band per controller,
 like Fig. 7; drawn by `crocoddyl_cqdc.viz.plots.robustness`) and
@@ -103,7 +104,8 @@ def trial_config(controller: str, level: float, index: int, *, steps: int = STEP
                  **overrides: Any) -> RunConfig:
     """The run of one trial: ``steps`` MPC steps of ``controller`` at ``level``."""
     if perturbation not in PERTURBATIONS:
-        raise ValueError(f"unknown perturbation {perturbation!r}; valid: {', '.join(PERTURBATIONS)}")
+        raise ValueError(f"unknown perturbation {perturbation!r}; "
+                         f"valid: {', '.join(PERTURBATIONS)}")
     disturbance = level if perturbation in ("both", "disturbance") else 0.0
     noise = level / noise_unit if perturbation in ("both", "noise") else 0.0
     mpc = {} if mpc_threads is None else {"nthreads": mpc_threads}
@@ -186,7 +188,8 @@ def summarize(records: list[dict[str, Any]], drop_distance: float = DROP_DISTANC
     """
     cells: dict[str, dict[float, list[dict[str, Any]]]] = {}
     for record in sorted(records, key=lambda r: (r["controller"], r["level"], r["trial"])):
-        cells.setdefault(record["controller"], {}).setdefault(float(record["level"]), []).append(record)
+        levels = cells.setdefault(record["controller"], {})
+        levels.setdefault(float(record["level"]), []).append(record)
     out: dict[str, Any] = {}
     for controller, levels in cells.items():
         rows = []
@@ -210,7 +213,8 @@ def summarize(records: list[dict[str, Any]], drop_distance: float = DROP_DISTANC
                 "position_error_m_ran": _stats([r["position_error_m"]["mean"] for r in measured]),
                 "final_orientation_error_rad": _stats(
                     [r["orientation_error_rad"]["final"] for r in measured]),
-                "final_position_error_m": _stats([r["position_error_m"]["final"] for r in measured]),
+                "final_position_error_m": _stats(
+                    [r["position_error_m"]["final"] for r in measured]),
                 "mpc_steps_run": _stats([r["mpc_steps"] for r in measured if "mpc_steps" in r]),
                 "seeds": [r["seed"] for r in runs],
             })
