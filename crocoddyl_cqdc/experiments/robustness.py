@@ -30,8 +30,8 @@ the object was *dropped*: its centre got more than ``--drop-distance``
 (0.03 m, half the sphere's radius) from its start at any time, or the
 plant ended the run because the object left its 0.1 m bound; the status
 (``ok``; ``diverged`` or ``mpc_error``: the run ended early, its errors are
-over the part that ran; ``error``: an exception, no errors); the seed and
-the wall time.
+over the part that ran; ``error``: an exception, no errors); the seed, the
+wall and the CPU time.
 
 Seeds: trial i uses seed ``--seed + i`` at every level and for every
 controller (common random numbers): the same start posture perturbation,
@@ -45,8 +45,7 @@ trials' mean orientation and position errors (and of their final errors)
 over the trials that have errors (dropped ones included), the number of
 trials, errors, early ends and drops, and the MPC steps the trials ran (a
 trial that the plant ends when the object is 0.1 m away runs fewer).
-``OUT/timing.json`` has the wall
-times; the plots are ``OUT/robustness.png`` and ``.pdf`` (rotation and
+``OUT/timing.json`` has the wall and CPU times; the plots are ``OUT/robustness.png`` and ``.pdf`` (rotation and
 position error vs level, mean line and +- half std band per controller,
 like Fig. 7; drawn by `crocoddyl_cqdc.viz.plots.robustness`) and
 ``OUT/robustness_dropped`` (the fraction of dropped trials).
