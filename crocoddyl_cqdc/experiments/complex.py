@@ -13,9 +13,9 @@ Two tasks, each with the contact controller and without it (open loop):
   and position errors (mean, final, max; and the mean over the last second
   before each disturbance and over the last second of the run).
 
-Runs go through the trials engine (``OUT/trials.jsonl``, resumable, in
-parallel); every run keeps its folder ``OUT/<task>/<controller>``
-(metrics.json, timeseries.csv, log.npz). Writes ``OUT/complex.json`` and, for
+Runs go in parallel (``--workers``) and are resumable: every run keeps its
+folder ``OUT/<task>/<controller>`` (metrics.json, timeseries.csv, log.npz)
+and a run whose metrics.json exists is not run again. Writes ``OUT/complex.json`` and, for
 the sphere, the tracking-error plot of each controller
 (``OUT/tracking_<controller>.png``/``.pdf``, `viz.plots.tracking_errors`)
 and the valve's yaw and contacts (``OUT/valve_<controller>.png``,
