@@ -204,7 +204,9 @@ def _run_pybullet(system: System, mpc: ContactImplicitMPC, config: RunConfig, q0
     from ..sim.bullet import PyBulletEnv, PyBulletSettings
 
     settings = PyBulletSettings(**{"tactile_noise": config.tactile_noise, **config.bullet})
-    controller = make_controller(config.controller, system)
+    # The contact controller limits its force references to what the plant's actuators give.
+    actuators = {"torque_limit": settings.torque_limit} if config.controller == "contact" else {}
+    controller = make_controller(config.controller, system, **actuators)
     pd = JointPD()
 
     def tick(obs: Observation, plan: MPCResult, target: Any) -> None:

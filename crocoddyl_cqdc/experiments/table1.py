@@ -58,10 +58,12 @@ def summarize_run(metrics: dict[str, Any]) -> dict[str, Any]:
 
 
 def trials(system: str, controllers: tuple[str, ...], seeds: int, duration: float,
-           variants: tuple[str, ...], link_contacts: bool = False) -> list[Trial]:
+           variants: tuple[str, ...], link_contacts: bool = False,
+           torque_limit: float | None = None) -> list[Trial]:
+    limit = {} if torque_limit is None else {"torque_limit": torque_limit}
     return [Trial(key=f"{variant}/{controller}/{seed}",
                   config=RunConfig(system=system, controller=controller, duration=duration,
-                                   seed=seed, bullet=dict(VARIANTS[variant]),
+                                   seed=seed, bullet={**VARIANTS[variant], **limit},
                                    link_contacts=link_contacts),
                   labels={"variant": variant, "controller": controller})
             for variant in variants for controller in controllers for seed in range(seeds)]
@@ -133,6 +135,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         help=f"physics variants (default all: {', '.join(VARIANTS)})")
     parser.add_argument("--link-contacts", action="store_true",
                         help="the model also pairs the object with the distal finger links")
+    parser.add_argument("--torque-limit", type=float, default=None,
+                        help="joint torque limit of the simulated hand [N m] (default: "
+                             "PyBulletSettings.torque_limit, the real Allegro's 0.7)")
     parser.add_argument("--workers", type=int, default=None, help="local processes (default: cores)")
     parser.add_argument("--ray-address", default=None, help="run the trials on a Ray cluster")
     parser.add_argument("--out", type=Path, default=Path("runs/table1"))
@@ -152,7 +157,7 @@ def main(args: argparse.Namespace) -> int:
         if variant not in VARIANTS:
             raise UsageError(f"unknown variant {variant!r}; valid variants: {', '.join(VARIANTS)}")
     todo = trials(args.system, tuple(args.controllers), args.seeds, args.duration,
-                  tuple(args.variants), args.link_contacts)
+                  tuple(args.variants), args.link_contacts, args.torque_limit)
     with tqdm(total=len(todo), unit="run", desc="Table I") as bar:
         records = run_trials(todo, args.out, workers=args.workers, ray_address=args.ray_address,
                              summarize=summarize_run, on_record=lambda record: bar.update())
