@@ -39,6 +39,10 @@ from ..systems.allegro import fingertip_pairs
 
 PLANTS = ("pybullet", "cqdc")
 TASKS = ("yaw", "goal")
+NOISE_TARGETS = ("all", "mpc")
+"""Who sees the measurement noise: "all" (the MPC and the low-level controller, at
+every 100 Hz tick) or "mpc" (only the MPC's state x, at every MPC step: the paper's
+"we perturb ... object position, and quaternion in x at every time step")."""
 
 JOINT_NOISE = 0.03
 """Measurement noise unit of the hand joints [rad] (the paper's robustness study)."""
@@ -60,8 +64,11 @@ class RunConfig:
     measured hand joints, object position and quaternion (multiples of
     `JOINT_NOISE`, `POSITION_NOISE`, `QUATERNION_NOISE`); `euler_disturbance`
     is the standard deviation of a one-off perturbation of the free object's
-    Euler angles at the start [rad]. `bullet` overrides fields of
-    `PyBulletSettings`; `mpc` fields of the MPC's configuration.
+    Euler angles at the start [rad]. `noise_target` says who sees the
+    measurement noise (`NOISE_TARGETS`): "all" (default: the MPC and the
+    controller, every controller tick) or "mpc" (the MPC's state only, every
+    MPC step; the controller sees the true state). `bullet` overrides fields
+    of `PyBulletSettings`; `mpc` fields of the MPC's configuration.
     """
 
     system: str = "rotz_sphere"
@@ -75,6 +82,7 @@ class RunConfig:
     posture_noise: float = 0.01
     tactile_noise: float = 0.05
     measurement_noise: float = 0.0
+    noise_target: str = "all"
     euler_disturbance: float = 0.0
     link_contacts: bool = False
     disturbances: tuple[Disturbance, ...] = ()
@@ -86,7 +94,8 @@ class RunConfig:
         """Raise ValueError naming an unknown system, controller, plant or task."""
         for what, value, valid in (("system", self.system, SYSTEM_NAMES),
                                    ("controller", self.controller, tuple(CONTROLLERS)),
-                                   ("plant", self.plant, PLANTS), ("task", self.task, TASKS)):
+                                   ("plant", self.plant, PLANTS), ("task", self.task, TASKS),
+                                   ("noise_target", self.noise_target, NOISE_TARGETS)):
             if value not in valid:
                 raise ValueError(f"unknown {what} {value!r}; valid: {', '.join(valid)}")
         if self.duration <= 0.0:
@@ -136,23 +145,53 @@ def start_configuration(system: System, config: RunConfig, rng: np.random.Genera
     return q
 
 
+def configuration_noise(system: System, scale: float, rng: np.random.Generator
+                        ) -> Callable[[np.ndarray], np.ndarray]:
+    """Noise on a configuration: hand joints, object position and quaternion."""
+
+    def noisy(q: np.ndarray) -> np.ndarray:
+        q = np.array(q, dtype=float)
+        q[system.hand_q] += scale * JOINT_NOISE * rng.standard_normal(system.nu)
+        if system.free_object:
+            position, quaternion = system.object_q[:3], system.object_q[3:]
+            q[position] += scale * POSITION_NOISE * rng.standard_normal(3)
+            perturbed = q[quaternion] + scale * QUATERNION_NOISE * rng.standard_normal(4)
+            q[quaternion] = perturbed / np.linalg.norm(perturbed)
+        return q
+
+    return noisy
+
+
 def measurement(system: System, scale: float, rng: np.random.Generator
                 ) -> Callable[[Observation], Observation] | None:
     """Per-step noise on the measured hand joints, object position and quaternion."""
     if scale <= 0.0:
         return None
+    noisy = configuration_noise(system, scale, rng)
 
     def measure(obs: Observation) -> Observation:
-        q = obs.q.copy()
-        q[system.hand_q] += scale * JOINT_NOISE * rng.standard_normal(system.nu)
-        if system.free_object:
-            position, quaternion = system.object_q[:3], system.object_q[3:]
-            q[position] += scale * POSITION_NOISE * rng.standard_normal(3)
-            noisy = q[quaternion] + scale * QUATERNION_NOISE * rng.standard_normal(4)
-            q[quaternion] = noisy / np.linalg.norm(noisy)
-        return replace(obs, q=q)
+        return replace(obs, q=noisy(obs.q))
 
     return measure
+
+
+class NoisyStateMPC:
+    """The MPC, planning from a noisy copy of the measured configuration.
+
+    Delegates everything to ``mpc`` except `step`, which perturbs ``q`` with
+    `configuration_noise` first: noise on the MPC's state x only
+    (``noise_target="mpc"``), the controller keeps the true measurement.
+    """
+
+    def __init__(self, mpc: ContactImplicitMPC, noisy: Callable[[np.ndarray], np.ndarray]) -> None:
+        self._mpc = mpc
+        self._noisy = noisy
+
+    def step(self, q: np.ndarray, t: float) -> MPCResult:
+        return self._mpc.step(self._noisy(q), t)
+
+    def __getattr__(self, name: str) -> Any:
+        return getattr(self._mpc, name)
 
 
 def execute(config: RunConfig, out: Path | str | None = None, *,
@@ -215,10 +254,15 @@ def _run_pybullet(system: System, mpc: ContactImplicitMPC, config: RunConfig, q0
         if on_progress is not None:
             on_progress(obs.t)
 
+    planner: Any = mpc
+    measure = None
+    if config.measurement_noise > 0.0 and config.noise_target == "mpc":
+        planner = NoisyStateMPC(mpc, configuration_noise(system, config.measurement_noise, rng))
+    else:
+        measure = measurement(system, config.measurement_noise, rng)
     with PyBulletEnv(system, settings, gui=config.gui, seed=config.seed) as env:
-        return run_torque_loop(mpc, controller, pd, env, config.duration, q0=q0,
-                               disturbances=config.disturbances,
-                               measure=measurement(system, config.measurement_noise, rng),
+        return run_torque_loop(planner, controller, pd, env, config.duration, q0=q0,
+                               disturbances=config.disturbances, measure=measure,
                                recorder=recorder, on_tick=tick)
 
 
