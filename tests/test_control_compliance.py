@@ -215,3 +215,33 @@ def test_input_reference_is_the_rate_of_the_qd_reference(sphere):
     np.testing.assert_allclose(ubar_cmd[0], plan.us[0] / 0.1)
     with pytest.raises(ValueError, match="u_reference"):
         ContactControllerParams(u_reference="u")
+
+
+def test_surface_shift_closes_the_planned_gap_of_pushing_fingers_only(sphere):
+    """The shift moves a pushing finger's planned joints so that phi_hat (linearized) is 0."""
+    ctrl = ContactController(sphere, ContactControllerParams(contact_reference="surface"))
+    frames = ctrl.frames.compute(sphere.q0)
+    q = np.asarray(sphere.q0)[sphere.hand_q]
+    n = frames.normal
+    g0 = frames.J[0].T @ n[0]
+    qbar = np.tile(q + 0.01 * g0 / (g0 @ g0), (2, 1))  # 10 mm farther than q along n
+    Fbar = np.tile(np.concatenate([-5.0 * n[0], 5.0 * n[1], 0 * n[2], -0.01 * n[3]]), (2, 1))
+    shift = ctrl.surface_shift(frames, q, qbar, Fbar)
+    np.testing.assert_allclose(frames.phi[0] + (qbar + shift - q) @ g0, 0.0, atol=1e-12)
+    others = np.abs(frames.J[0]).sum(axis=0) == 0  # pulling, no force, below approach_force
+    assert np.all(shift[:, others] == 0.0)
+    with pytest.raises(ValueError, match="contact_reference"):
+        ContactControllerParams(contact_reference="x")
+
+
+def test_no_retract_removes_only_the_pull_off_component(sphere):
+    ctrl = ContactController(sphere, ContactControllerParams(no_retract=True))
+    frames = ctrl.frames.compute(sphere.q0)
+    q = np.asarray(sphere.q0)[sphere.hand_q]
+    n = frames.normal
+    g = frames.J[0].T @ n[0]
+    Fbar0 = np.concatenate([-5.0 * n[0], np.zeros(9)])
+    out = ctrl.no_retract(frames, q, q + 1e-3 * g / np.linalg.norm(g), Fbar0)
+    assert g @ (out - q) == pytest.approx(0.0, abs=1e-15)
+    push = q - 1e-3 * g / np.linalg.norm(g)
+    np.testing.assert_allclose(ctrl.no_retract(frames, q, push, Fbar0), push)

@@ -159,6 +159,32 @@ class ContactControllerParams:
     the limit (RMS 0.25-0.37 N m), 0.18-0.42 rad/s, slippage 0.19-0.61 x 1e-3; with
     0.0035: RMS 0.04 N m, 0.33 rad/s, slippage 0.04 x 1e-3."""
 
+    contact_reference: Literal["surface", "planned"] = "planned"
+    """What a fingertip with a planned contact tracks. ``"planned"`` (default): the planned
+    joints X* as they are. ``"surface"``: X* moved, per finger and knot, along the contact
+    normal until the fingertip touches the MEASURED object (`ContactController.surface_shift`)
+    when the finger's actuator-limited planned normal force exceeds ``approach_force``.
+    Motivation: the MPC's smoothed model (kappa = 100 /m) transmits force at a distance, so
+    X* holds the pushing fingertips 7-17 mm (median, plan's first knot, rotz_valve seed 0)
+    off the object, where the rigid plant transmits nothing; with X* as the reference a
+    finger that touches is pulled back: its q_d sits at q - 0.0035 rad (the ``max_offset``
+    bound) and its PD torque cancels the feed-forward (ring finger in contact: Fbar 9.8 N,
+    tau_ff up to 0.7 N m, net joint torque 0.1 N m, measured force 0.14 N). NOT the default
+    because it made the valve worse: rotz_valve 20 s seed 0, 3.81 rad with "planned", 0.70
+    rad with "surface" (approach_force 0.1 N) and 0.97 rad (1.0 N): the fingers then stay
+    on the valve (ring/thumb 1 make, 0 breaks), the MPC, seeing them close, keeps planning
+    large forces for them, and the valve is pinched instead of turned."""
+    approach_force: float = 0.1
+    """A finger has a planned contact (``contact_reference="surface"``, ``no_retract``) when
+    its planned normal force (after ``torque_limit``) exceeds this [N]: the tactile threshold
+    of the metrics' force-based contact events (`metrics.FORCE_THRESHOLD`)."""
+    no_retract: bool = False
+    """For a finger with a planned contact, drop the part of ``q_d - q`` that pulls the
+    fingertip off the object (``J_i' n_i`` direction), so the PD cannot cancel the planned
+    push. Off by default: rotz_valve 20 s seed 0 gave 0.51 rad (approach_force 0.1 N) and
+    1.15 rad (1.0 N) against 3.81 rad without it; same failure as ``"surface"`` (fingers
+    pinned on the valve, 0-1 breaks for three fingers)."""
+
     torque_limit: float | None = 0.7
     """Actuator limit per joint [N m] that the force references must respect (None: no
     limit). Each finger's planned force is scaled down, at every knot, so that the joint
@@ -184,6 +210,8 @@ class ContactControllerParams:
             raise ValueError(f"discretization must be 'exact' or 'euler', got {self.discretization!r}")
         if self.u_reference not in ("setpoint_rate", "command"):
             raise ValueError(f"u_reference must be 'setpoint_rate' or 'command', got {self.u_reference!r}")
+        if self.contact_reference not in ("surface", "planned"):
+            raise ValueError(f"contact_reference must be 'surface' or 'planned', got {self.contact_reference!r}")
         if self.qd_reference not in ("setpoint", "planned"):
             raise ValueError(f"qd_reference must be 'setpoint' or 'planned', got {self.qd_reference!r}")
 
@@ -342,15 +370,25 @@ class ContactController:
         x0 = np.concatenate([q[self.hand_q], self.q_d, F])
         qbar, qbar_d, Fbar, ubar, F_ff = self.references(ref, times)
         Fbar = self.limit_forces(Fbar, frames.J)
+        if p.contact_reference == "surface":
+            shift = self.surface_shift(frames, q[self.hand_q], qbar, Fbar)
+            qbar, qbar_d = qbar + shift, qbar_d + shift
+            if p.u_reference == "setpoint_rate":
+                ubar = np.diff(qbar_d, axis=0) / p.dt
+        else:
+            shift = np.zeros_like(qbar)
         self.set_problem(x0, model, qbar, qbar_d, Fbar, ubar, Fbar[:-1])
         u0 = self.solve()
         u0 = np.clip(u0, -p.max_rate, p.max_rate)
         tau_ff = model.Jc.T @ Fbar[0] if p.feedforward else np.zeros(NH)
         self.last = {"phi": frames.phi.copy(), "stiffness": stiff, "F": F.copy(),
-                     "Fbar": Fbar[0].copy(), "u0": u0.copy(), "active": model.active.copy()}
+                     "Fbar": Fbar[0].copy(), "u0": u0.copy(), "active": model.active.copy(),
+                     "shift": shift[0].copy()}
         q_hand = q[self.hand_q]
         offset = self.max_offset
         q_next = np.clip(self.q_d + p.dt * u0, q_hand - offset, q_hand + offset)
+        if p.no_retract:
+            q_next = self.no_retract(frames, q_hand, q_next, Fbar[0])
         self.qdot_d = (q_next - self.q_d) / p.dt
         target = JointTarget(t, self.q_d.copy(), self.qdot_d.copy(), tau_ff)
         self.q_d = q_next
@@ -370,6 +408,46 @@ class ContactController:
         else:
             ubar = np.array([ref.command_velocity(s) for s in times[:-1]])
         return qbar, qbar_d, Fbar, ubar, Fbar[:-1]
+
+    def surface_shift(self, frames: ContactFrames, q_hand: np.ndarray, qbar: np.ndarray,
+                      Fbar: np.ndarray) -> np.ndarray:
+        """Joint shift (knots x 16) that puts each planned contact's fingertip on the measured surface.
+
+        For finger ``i`` at knot ``k`` with an actuator-limited planned normal force ``-n_i'
+        Fbar_ik`` above ``approach_force``, the distance the fingertip would have at the
+        planned joints (measured object, geometry frozen: assumption 2) is ``phi_hat = phi_i +
+        g_i' (qbar_k - q)``, ``g_i = J_i' n_i``; if positive, the shift is the minimum-norm
+        joint motion that closes it, ``-g_i phi_hat / |g_i|^2`` (finger i's joints only, as
+        ``J_i`` is). Linear in ``qbar`` and independent of ``q`` to first order, so it is a
+        target, not a feedback on ``phi`` of gain -1 (which would oscillate)."""
+        p = self.params
+        shift = np.zeros_like(qbar)
+        F = Fbar.reshape(Fbar.shape[0], N_FINGERS, 3)
+        for i in range(N_FINGERS):
+            g = frames.J[i].T @ frames.normal[i]
+            gg = float(g @ g)
+            if gg < 1e-12:
+                continue
+            fn = -F[:, i] @ frames.normal[i]  # (knots,) planned push along -n
+            gap = frames.phi[i] + (qbar - q_hand) @ g
+            gap = np.where(fn > p.approach_force, np.maximum(gap, 0.0), 0.0)
+            shift -= np.outer(gap, g / gg)
+        return shift
+
+    def no_retract(self, frames: ContactFrames, q_hand, q_next, Fbar0) -> np.ndarray:
+        """Remove, for each finger with a planned push, the part of ``q_d - q`` that pulls the
+        fingertip off the object (``g_i' (q_d - q) < 0``, ``g_i = J_i' n_i``)."""
+        F = Fbar0.reshape(N_FINGERS, 3)
+        q_next = q_next.copy()
+        for i in range(N_FINGERS):
+            g = frames.J[i].T @ frames.normal[i]
+            gg = float(g @ g)
+            if gg < 1e-12 or -F[i] @ frames.normal[i] <= self.params.approach_force:
+                continue
+            c = float(g @ (q_next - q_hand))  # phi grows along +g: c > 0 retracts the fingertip
+            if c > 0.0:
+                q_next -= g * c / gg
+        return q_next
 
     def limit_forces(self, Fbar: np.ndarray, J: np.ndarray) -> np.ndarray:
         """Scale each finger's planned force (knots x 12) so ``max |J_i' Fbar_i| <= torque_limit``."""
