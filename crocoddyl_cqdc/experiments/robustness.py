@@ -67,7 +67,7 @@ from typing import Any
 
 import numpy as np
 
-from .run import TASKS, RunConfig
+from .run import NOISE_TARGETS, TASKS, RunConfig
 from .trials import TRIALS_FILE, Trial, read_records, run_trials
 
 SYSTEM = "free_sphere"
@@ -78,6 +78,11 @@ STEPS = 400
 MPC_PERIOD = 0.05
 """One MPC step [s] (20 Hz): ``steps`` MPC steps are ``steps * MPC_PERIOD`` seconds."""
 CONTROLLERS = ("contact", "open-loop")
+NOISE_TARGET = "mpc"
+"""The paper perturbs "the dimensions of hand, object position, and quaternion in x", the
+MPC's state: measured, noise on what the controller sees too (``"all"``) made the joint
+PD chase 0.12 rad of joint noise and throw the sphere within 2-5 s at level 0.4, while
+with ``"mpc"`` both tasks ran their 10 s."""
 NOISE_UNIT = 0.1
 """The level [rad] whose measurement noise is one sigma (noise multiple = level / NOISE_UNIT)."""
 DROP_DISTANCE = 0.03
@@ -87,8 +92,8 @@ STUDY_FILE = "study.json"
 SUMMARY_FILE = "summary.json"
 TIMING_FILE = "timing.json"
 
-_FIXED = ("system", "task", "steps", "seed", "perturbation", "noise_unit", "drop_distance",
-          "rate", "goal_angle")
+_FIXED = ("system", "task", "steps", "seed", "perturbation", "noise_unit", "noise_target",
+          "drop_distance", "rate", "goal_angle")
 """Study parameters that change results but are not in a trial's key: a resumed study must
 keep them (levels, trials and controllers may change: they only add or leave out trials)."""
 
@@ -100,7 +105,7 @@ def trial_key(controller: str, level: float, index: int) -> str:
 def trial_config(controller: str, level: float, index: int, *, steps: int = STEPS,
                  task: str = "yaw", seed: int = 0, perturbation: str = "both",
                  noise_unit: float = NOISE_UNIT, mpc_threads: int | None = 1,
-                 **overrides: Any) -> RunConfig:
+                 noise_target: str = NOISE_TARGET, **overrides: Any) -> RunConfig:
     """The run of one trial: ``steps`` MPC steps of ``controller`` at ``level``."""
     if perturbation not in PERTURBATIONS:
         raise ValueError(f"unknown perturbation {perturbation!r}; "
@@ -110,15 +115,15 @@ def trial_config(controller: str, level: float, index: int, *, steps: int = STEP
     mpc = {} if mpc_threads is None else {"nthreads": mpc_threads}
     return RunConfig(system=SYSTEM, controller=controller, plant="pybullet",
                      duration=steps * MPC_PERIOD, seed=seed + index, task=task,
-                     measurement_noise=noise, euler_disturbance=disturbance, mpc=mpc,
-                     **overrides)
+                     measurement_noise=noise, noise_target=noise_target,
+                     euler_disturbance=disturbance, mpc=mpc, **overrides)
 
 
 def make_trials(levels: Sequence[float] = LEVELS, trials: int = TRIALS,
                 controllers: Sequence[str] = CONTROLLERS, *, steps: int = STEPS,
                 task: str = "yaw", seed: int = 0, perturbation: str = "both",
                 noise_unit: float = NOISE_UNIT, mpc_threads: int | None = 1,
-                rate: float = 0.79) -> list[Trial]:
+                rate: float = 0.79, noise_target: str = NOISE_TARGET) -> list[Trial]:
     """Every trial of a study, level by level (the first levels finish first)."""
     out = []
     for level in levels:
@@ -126,7 +131,8 @@ def make_trials(levels: Sequence[float] = LEVELS, trials: int = TRIALS,
             for controller in controllers:
                 config = trial_config(controller, level, index, steps=steps, task=task, seed=seed,
                                       perturbation=perturbation, noise_unit=noise_unit,
-                                      mpc_threads=mpc_threads, rate=rate)
+                                      mpc_threads=mpc_threads, rate=rate,
+                                      noise_target=noise_target)
                 out.append(Trial(trial_key(controller, level, index), config,
                                  {"controller": controller, "level": float(level),
                                   "trial": index, "euler_disturbance_rad": config.euler_disturbance,
@@ -411,6 +417,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         help="both (default), disturbance (Euler angles only) or noise (only)")
     parser.add_argument("--noise-unit", type=float, default=NOISE_UNIT,
                         help="level with 1 sigma of noise: multiple = level / this (default 0.1)")
+    parser.add_argument("--noise-target", default=NOISE_TARGET,
+                        help="who sees the noise: mpc (default: the MPC's state x at each MPC "
+                             "step, the paper's) or all (the MPC and the controller, every tick)")
     parser.add_argument("--drop-distance", type=float, default=None,
                         help="dropped: the object's centre this far from its start [m] "
                              "(default 0.03; with --summarize it overrides the study's)")
@@ -473,6 +482,9 @@ def _main(args: argparse.Namespace) -> int:
     if args.perturbation not in PERTURBATIONS:
         raise UsageError(f"unknown perturbation {args.perturbation!r}; valid perturbations: "
                          f"{', '.join(PERTURBATIONS)}")
+    if args.noise_target not in NOISE_TARGETS:
+        raise UsageError(f"unknown noise target {args.noise_target!r}; valid noise targets: "
+                         f"{', '.join(NOISE_TARGETS)}")
     for name, value in (("--trials", args.trials), ("--steps", args.steps)):
         if value < 1:
             raise UsageError(f"{name} must be at least 1, got {value}")
@@ -490,13 +502,14 @@ def _main(args: argparse.Namespace) -> int:
         args.drop_distance = DROP_DISTANCE
     study = {"system": SYSTEM, "task": args.task, "steps": args.steps, "seed": args.seed,
              "perturbation": args.perturbation, "noise_unit": args.noise_unit,
-             "drop_distance": args.drop_distance, "rate": args.rate,
+             "noise_target": args.noise_target, "drop_distance": args.drop_distance, "rate": args.rate,
              "goal_angle": RunConfig.goal_angle, "levels": list(args.levels),
              "trials": args.trials, "controllers": list(args.controllers)}
     _check_study(out, study)
     todo = make_trials(args.levels, args.trials, args.controllers, steps=args.steps,
                        task=args.task, seed=args.seed, perturbation=args.perturbation,
-                       noise_unit=args.noise_unit, mpc_threads=args.mpc_threads, rate=args.rate)
+                       noise_unit=args.noise_unit, mpc_threads=args.mpc_threads, rate=args.rate,
+                       noise_target=args.noise_target)
     finished = {r["key"] for r in read_records(out)
                 if not (args.retry_errors and r.get("status") == "error")}
     done = sum(t.key in finished for t in todo)
