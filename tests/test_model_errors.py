@@ -61,11 +61,19 @@ def test_unknown_names() -> None:
 
 def test_bad_parameters(free_model) -> None:
     system, model = free_model
-    for name, value in [("kappa", 0.0), ("kappa", np.nan), ("h", -0.1), ("friction", -1.0), ("detection_distance", 0.0)]:
+    for name, value in [("kappa", 0.0), ("kappa", np.nan), ("h", -0.1)]:
         with pytest.raises(ValueError, match=name.split("_")[0]):
             setattr(model, name, value)
+    # The contact parameters are the system's: checked there, refused on the model.
+    for name, value in [("friction", -1.0), ("detection_distance", 0.0)]:
+        with pytest.raises(ValueError, match=name.split("_")[0]):
+            setattr(system, name, value)
     with pytest.raises(ValueError, match="stiffness has wrong dimension"):
-        model.stiffness = np.ones(3)
+        system.stiffness = np.ones(3)
+    for name, value in [("friction", 0.5), ("detection_distance", 0.1), ("stiffness", np.ones(system.nu))]:
+        with pytest.raises(ValueError, match=f"set model.system.{name} instead"):
+            setattr(model, name, value)
+    assert (model.friction, model.detection_distance) == (system.friction, system.detection_distance)
     with pytest.raises(ValueError, match="barrier tolerance"):
         model.barrier_tolerance = -1.0
     with pytest.raises(ValueError, match="reference has wrong dimension"):
@@ -164,3 +172,54 @@ def test_mpc_reports_a_bad_measured_state() -> None:
     q[3:7] *= 3.0  # not a unit quaternion
     with pytest.raises(ValueError, match="quaternion"):
         mpc.step(q, 0.1)
+
+
+def wall_system() -> tuple[cq.QuasiDynamicSystem, np.ndarray]:
+    """The hinged sphere with a fixed wall inside it: no step can separate them."""
+    import coal
+    import pinocchio as pin
+
+    scene = build_scene("rotz_sphere")
+    geometry = scene.collision_model.copy()
+    centre = scene.model.jointPlacements[scene.model.getJointId(scene.object_joint)].translation
+    wall = pin.GeometryObject("wall", 0, pin.SE3(np.eye(3), centre + [0.0, 0.0, 0.06 + 0.01 - 0.005]), coal.Box(0.2, 0.2, 0.02))
+    geometry.addGeometryObject(wall)
+    return cq.QuasiDynamicSystem(scene.model, geometry, scene.object_joint, [("sphere_0", "wall")]), scene.q0
+
+
+def test_failed_calc_keeps_its_message_through_calcDiff() -> None:
+    """In the parallel loop, calcDiff of a node whose calc failed keeps the
+    calc's cause (it was replaced by 'derivatives are not finite')."""
+    system, q0 = wall_system()
+    model = cq.ActionModelCQDC(system, crocoddyl.CostModelSum(system.state, system.nu))
+    problem = crocoddyl.ShootingProblem(q0, [model] * 4, model)
+    problem.nthreads = 2
+    xs, us = [q0] * 5, [np.zeros(system.nu)] * 4
+    problem.calc(xs, us)
+    problem.calcDiff(xs, us)
+    for data in problem.runningDatas:
+        assert "No strictly feasible velocity" in data.error and "sphere_0/wall" in data.error, data.error
+        assert data.cost == np.inf
+    # Outside the loop: the calc raises, and a calcDiff after it raises the same cause.
+    data = model.createData()
+    with pytest.raises(ValueError, match="No strictly feasible velocity"):
+        model.calc(data, q0, us[0])
+    with pytest.raises(ValueError, match="No strictly feasible velocity.*sphere_0/wall"):
+        model.calcDiff(data, q0, us[0])
+
+
+def test_crocoddyl_state_residual_is_refused_on_a_free_object(free_sphere: cq.System) -> None:
+    """crocoddyl.ResidualModelState takes an identity Jacobian on this state:
+    wrong on the object's SE(3) block, so it is refused by name."""
+    costs = crocoddyl.CostModelSum(free_sphere.state, free_sphere.nu)
+    residual = crocoddyl.ResidualModelState(free_sphere.state, free_sphere.q0, free_sphere.nu)
+    costs.addCost("posture", crocoddyl.CostModelResidual(free_sphere.state, residual), 1.0)
+    with pytest.raises(ValueError, match="'posture'.*ResidualModelState.*use ResidualModelConfiguration"):
+        cq.ActionModelCQDC(free_sphere, costs)
+    # A weighted-activation cost and a control residual do not trip the check.
+    ok = crocoddyl.CostModelSum(free_sphere.state, free_sphere.nu)
+    configuration = cq.ResidualModelConfiguration(free_sphere.state, free_sphere.q0, free_sphere.nu)
+    activation = crocoddyl.ActivationModelWeightedQuad(np.ones(free_sphere.nv))
+    ok.addCost("posture", crocoddyl.CostModelResidual(free_sphere.state, activation, configuration), 1.0)
+    ok.addCost("control", crocoddyl.CostModelResidual(free_sphere.state, crocoddyl.ResidualModelControl(free_sphere.state, free_sphere.nu)), 1.0)
+    cq.ActionModelCQDC(free_sphere, ok)

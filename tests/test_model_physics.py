@@ -168,3 +168,39 @@ def test_barrier_converges_to_exact_contact(rotz_sphere: cq.System) -> None:
     assert all(a > b for a, b in zip(errors_v, errors_v[1:]))
     assert all(a > b for a, b in zip(errors_f, errors_f[1:]))
     assert errors_v[-1] < 1e-3 and errors_f[-1] < 1e-2
+
+
+def test_direct_iterations_keep_a_converged_solution(rotz_sphere: cq.System) -> None:
+    """A direct Newton attempt that converges is the solution, not discarded
+    for the starting point (it was: |v| = 0 with status 'converged')."""
+    reference = make_model(rotz_sphere)
+    direct = make_model(rotz_sphere)
+    direct.barrier_direct_iterations = 50
+    u = np.zeros(rotz_sphere.nu)
+    expected, data = reference.createData(), direct.createData()
+    reference.calc(expected, rotz_sphere.q0, u)
+    direct.calc(data, rotz_sphere.q0, u)
+    assert np.linalg.norm(expected.v) > 1e-3  # the hinge does move at q0
+    assert data.barrier_status == "converged"
+    np.testing.assert_allclose(data.v, expected.v, rtol=1e-7, atol=1e-10)
+
+
+def test_lambda_in_the_exposed_tangent_basis(system: cq.System, rng: np.random.Generator) -> None:
+    """force = lambda_[0] normal + mu (lambda_[1] t1 + lambda_[2] t2), with
+    (normal, t1, t2) a right-handed orthonormal frame."""
+    model = make_model(system)
+    data = model.createData()
+    checked = 0
+    for _ in range(10):
+        q, u = random_point(system, rng)
+        model.calc(data, q, u)
+        for c in data.contacts:
+            if not c.active:
+                continue
+            frame = np.column_stack([c.normal, c.t1, c.t2])
+            np.testing.assert_allclose(frame.T @ frame, np.eye(3), atol=1e-12)
+            assert np.linalg.det(frame) > 0.0
+            rebuilt = c.lambda_[0] * c.normal + system.friction * (c.lambda_[1] * c.t1 + c.lambda_[2] * c.t2)
+            np.testing.assert_allclose(rebuilt, c.force, rtol=1e-10, atol=1e-12 * (1 + np.abs(c.force).max()))
+            checked += 1
+    assert checked > 0

@@ -77,3 +77,35 @@ def test_keyword_arguments(rotz_sphere: cq.System) -> None:
     assert (model.h, model.kappa) == (0.1, 1e3)
     model = cq.ActionModelCQDC(rotz_sphere, costs, h=0.05)
     assert (model.h, model.kappa) == (0.05, 100.0)
+
+
+def test_copy_and_deepcopy(free_sphere: cq.System) -> None:
+    """copy.copy / copy.deepcopy give working, independent models (as
+    Crocoddyl's own models do); the system, owner of the contact parameters,
+    stays shared."""
+    import copy
+
+    model = make_model(free_sphere)
+    model.barrier_direct_iterations = 3
+    model.custom_tag = "node"  # Python attributes travel with the copy
+    u = np.full(free_sphere.nu, 0.01)
+    expected = model.createData()
+    model.calc(expected, free_sphere.q0, u)
+    for duplicate in (copy.copy(model), copy.deepcopy(model)):
+        assert isinstance(duplicate, cq.ActionModelCQDC) and duplicate is not model
+        assert duplicate.custom_tag == "node" and duplicate.barrier_direct_iterations == 3
+        assert duplicate.system is not None and duplicate.system.friction == free_sphere.friction
+        data = duplicate.createData()
+        duplicate.calc(data, free_sphere.q0, u)
+        np.testing.assert_array_equal(data.xnext, expected.xnext)
+        duplicate.kappa = 1e3
+        duplicate.h = 0.05
+        duplicate.barrier_direct_iterations = 0
+        assert (model.kappa, model.h, model.barrier_direct_iterations) == (100.0, 0.1, 3)
+        problem = crocoddyl.ShootingProblem(free_sphere.q0, [duplicate, copy.copy(model)], duplicate)
+        problem.calc([free_sphere.q0] * 3, [u, u])
+        assert np.isfinite(problem.runningDatas[1].cost)
+    # deepcopy: the cost sum is its own, so switching a cost off stays local.
+    deep = copy.deepcopy(model)
+    deep.costs.changeCostStatus("control", False)
+    assert "control" in model.costs.active_set and "control" not in deep.costs.active_set

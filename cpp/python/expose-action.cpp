@@ -41,6 +41,53 @@ bp::object copyOf(const T& value) {
   return bp::object(value);
 }
 
+// The contact parameters belong to the system: a model's own copy could
+// silently disagree with it.
+template <typename T>
+void refuseParameter(ActionModelCQDC&, const T&, const char* name) {
+  CQDC_THROW("Invalid argument: "
+             << name << " is a parameter of the system, shared by every model "
+             << "built on it: set model.system." << name << " instead");
+}
+void setStiffness(ActionModelCQDC& m, const VectorXd& v) {
+  refuseParameter(m, v, "stiffness");
+}
+void setFriction(ActionModelCQDC& m, double v) {
+  refuseParameter(m, v, "friction");
+}
+void setDetectionDistance(ActionModelCQDC& m, double v) {
+  refuseParameter(m, v, "detection_distance");
+}
+
+// copy.copy: h, kappa and the solver settings are the copy's own; system and
+// costs are shared (as Crocoddyl's own models share theirs).
+bp::object copyModel(const bp::object& self) {
+  const ActionModelCQDC& m = bp::extract<const ActionModelCQDC&>(self);
+  bp::object result(std::allocate_shared<ActionModelCQDC>(
+      Eigen::aligned_allocator<ActionModelCQDC>(), m));
+  bp::extract<bp::dict>(result.attr("__dict__"))().update(
+      bp::object(self.attr("__dict__")));
+  return result;
+}
+
+// copy.deepcopy: also the cost sum is the copy's own (its cost items are
+// shared, as in crocoddyl.CostModelSum's deepcopy); the system stays shared,
+// being the one owner of the contact parameters.
+bp::object deepcopyModel(const bp::object& self, bp::dict memo) {
+  const ActionModelCQDC& m = bp::extract<const ActionModelCQDC&>(self);
+  std::shared_ptr<ActionModelCQDC> copy = std::allocate_shared<ActionModelCQDC>(
+      Eigen::aligned_allocator<ActionModelCQDC>(), m.get_system(),
+      std::make_shared<crocoddyl::CostModelSum>(*m.get_costs()), m.get_h(),
+      m.get_kappa());
+  copy->get_solver() = m.get_solver();
+  bp::object result(copy);
+  memo[reinterpret_cast<std::size_t>(self.ptr())] = result;
+  bp::object deepcopy = bp::import("copy").attr("deepcopy");
+  bp::extract<bp::dict>(result.attr("__dict__"))().update(
+      deepcopy(bp::object(self.attr("__dict__")), memo));
+  return result;
+}
+
 }  // namespace
 
 void exposeAction() {
@@ -89,14 +136,17 @@ void exposeAction() {
                     bp::make_function(&ActionModelCQDC::get_stiffness,
                                       bp::return_value_policy<
                                           bp::copy_const_reference>()),
-                    &ActionModelCQDC::set_stiffness,
-                    "Joint impedance K_r, one per control.")
-      .add_property("friction", &ActionModelCQDC::get_friction,
-                    &ActionModelCQDC::set_friction, "Friction coefficient.")
+                    &setStiffness,
+                    "Joint impedance K_r, one per control: the system's "
+                    "(read-only here, set system.stiffness).")
+      .add_property("friction", &ActionModelCQDC::get_friction, &setFriction,
+                    "Friction coefficient: the system's (read-only here, set "
+                    "system.friction).")
       .add_property("detection_distance",
                     &ActionModelCQDC::get_detection_distance,
-                    &ActionModelCQDC::set_detection_distance,
-                    "Pairs further apart are left out [m].")
+                    &setDetectionDistance,
+                    "Pairs further apart are left out [m]: the system's "
+                    "(read-only here, set system.detection_distance).")
       .add_property(
           "barrier_tolerance",
           +[](const ActionModelCQDC& m) {
@@ -135,11 +185,15 @@ void exposeAction() {
           },
           "(kappa_start, growth): path following starts at min(kappa, "
           "kappa_start) and reaches kappa in equal ratios of at most growth.")
-      .add_property("Q",
-                    bp::make_function(&ActionModelCQDC::get_Q,
-                                      bp::return_value_policy<
-                                          bp::copy_const_reference>()),
-                    "Quadratic term blkdiag(M_o/h, h K_r).")
+      .add_property("Q", &ActionModelCQDC::get_Q,
+                    "Quadratic term blkdiag(M_o/h, h K_r), at the system's "
+                    "current stiffness.")
+      .def("__copy__", &copyModel, bp::arg("self"),
+           "A copy sharing the system and the costs.")
+      .def("__deepcopy__", &deepcopyModel, bp::args("self", "memo"),
+           "A copy with its own cost sum, sharing the system (the owner of "
+           "the contact parameters).")
+      .def("copy", &copyModel, bp::arg("self"), "Returns a copy of *this.")
       .def(bp::self_ns::str(bp::self_ns::self));
 
   bp::class_<ActionDataCQDC, bp::bases<crocoddyl::ActionDataAbstract>,

@@ -45,11 +45,22 @@ void exposeContactPoint() {
                                     bp::return_value_policy<
                                         bp::return_by_value>()),
                     "Witness point on the other body (world).")
+      .add_property("t1",
+                    bp::make_getter(&ContactPoint::t1,
+                                    bp::return_value_policy<
+                                        bp::return_by_value>()),
+                    "First tangent (world) of the basis of lambda_[1:].")
+      .add_property("t2",
+                    bp::make_getter(&ContactPoint::t2,
+                                    bp::return_value_policy<
+                                        bp::return_by_value>()),
+                    "Second tangent (world): normal x t1.")
       .add_property("lambda_",
                     bp::make_getter(&ContactPoint::lambda,
                                     bp::return_value_policy<
                                         bp::return_by_value>()),
-                    "Dual solution [normal, tangent 1, tangent 2] (eq. 4).")
+                    "Dual solution [normal, t1, t2] (eq. 4): force = lambda_[0] normal "
+                    "+ mu (lambda_[1] t1 + lambda_[2] t2).")
       .add_property("force",
                     bp::make_getter(&ContactPoint::force,
                                     bp::return_value_policy<

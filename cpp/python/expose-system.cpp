@@ -119,14 +119,16 @@ void exposeSystem() {
                                       bp::return_value_policy<
                                           bp::copy_const_reference>()),
                     &QuasiDynamicSystem::set_stiffness,
-                    "Default joint impedance K_r (one per control).")
+                    "Joint impedance K_r (one per control), read by every model on "
+                    "this system at each calc.")
       .add_property("friction", &QuasiDynamicSystem::get_friction,
                     &QuasiDynamicSystem::set_friction,
-                    "Default friction coefficient mu.")
+                    "Friction coefficient mu, read by every model on this system.")
       .add_property("detection_distance",
                     &QuasiDynamicSystem::get_detection_distance,
                     &QuasiDynamicSystem::set_detection_distance,
-                    "Default distance beyond which a pair is left out [m].");
+                    "Distance beyond which a pair is left out [m], read by every "
+                    "model on this system.");
 }
 
 }  // namespace python

@@ -4,6 +4,8 @@
 #include <coal/distance.h>
 #include <omp.h>
 
+#include <cstring>
+#include <typeinfo>
 #include <cmath>
 #include <limits>
 #include <pinocchio/algorithm/jacobian.hpp>
@@ -31,6 +33,14 @@ inline Matrix3Xd pointJacobian(const Matrix6Xd& J, const Vector3d& p) {
   return J.topRows<3>() - skew(p) * J.bottomRows<3>();
 }
 
+// Whether r is a crocoddyl::ResidualModelState. Crocoddyl's multibody
+// headers do not compile against Pinocchio 4's, so the class is recognised
+// by its RTTI name (the comparison libstdc++'s dynamic_cast makes as well).
+inline bool isCrocoddylStateResidual(const crocoddyl::ResidualModelAbstract& r) {
+  return std::strcmp(typeid(r).name(),
+                     "N9crocoddyl21ResidualModelStateTplIdEE") == 0;
+}
+
 // A unit vector orthogonal to n.
 inline Vector3d tangentOf(const Vector3d& n) {
   const Vector3d e = std::abs(n(0)) < 0.9 ? Vector3d::UnitX() : Vector3d::UnitY();
@@ -46,10 +56,7 @@ ActionModelCQDC::ActionModelCQDC(std::shared_ptr<QuasiDynamicSystem> system,
       system_(system),
       costs_(costs),
       h_(h),
-      kappa_(kappa),
-      stiffness_(system->get_stiffness()),
-      mu_(system->get_friction()),
-      detection_distance_(system->get_detection_distance()) {
+      kappa_(kappa) {
   if (costs_->get_nu() != nu_) {
     CQDC_THROW("Invalid argument: the costs have nu = "
                << costs_->get_nu() << ", the system has nu = " << nu_);
@@ -60,6 +67,20 @@ ActionModelCQDC::ActionModelCQDC(std::shared_ptr<QuasiDynamicSystem> system,
                << costs_->get_state()->get_nx() << ", the system has nx = "
                << state_->get_nx() << " (use system.state)");
   }
+  // ResidualModelState takes its Jacobian as the identity on a state that is
+  // not multibody: wrong on the SE(3) block of a free object.
+  if (system_->get_object_nq() != system_->get_object_nv()) {
+    for (const auto& item : costs_->get_costs()) {
+      const auto& residual = item.second->cost->get_residual();
+      if (residual && isCrocoddylStateResidual(*residual)) {
+        CQDC_THROW("Invalid argument: cost '"
+                   << item.first
+                   << "' holds a crocoddyl.ResidualModelState, whose "
+                      "derivatives are wrong on the free object's SE(3) "
+                      "block; use ResidualModelConfiguration instead");
+      }
+    }
+  }
   set_h(h);
   set_kappa(kappa);
   const pinocchio::Model& model = *system_->get_model();
@@ -69,35 +90,44 @@ ActionModelCQDC::ActionModelCQDC(std::shared_ptr<QuasiDynamicSystem> system,
     contact_joints_[p.shape_joint] = 1;
   }
   contact_joints_[0] = 0;
-  updateQ();
 }
 
-void ActionModelCQDC::updateQ() {
-  const std::size_t nv = state_->get_ndx();
-  Q_.setZero(nv, nv);
+void ActionModelCQDC::computeQ(MatrixXd& Q) const {
+  Q.setZero();
   const int io = system_->get_object_idx_v(), no = system_->get_object_nv();
-  Q_.block(io, io, no, no) = system_->get_object_mass() / h_;
+  Q.block(io, io, no, no) = system_->get_object_mass() / h_;
+  const VectorXd& stiffness = system_->get_stiffness();
   const std::vector<int>& hand = system_->get_hand_idx_v();
   for (std::size_t i = 0; i < hand.size(); ++i)
-    Q_(hand[i], hand[i]) = h_ * stiffness_(static_cast<Eigen::Index>(i));
-  Q_llt_.compute(Q_);
+    Q(hand[i], hand[i]) = h_ * stiffness(static_cast<Eigen::Index>(i));
+}
+
+void ActionModelCQDC::updateQ(Data* d) const {
+  // Q lives in the data (nodes run in parallel) and follows the system's
+  // parameters: a revision check per calc, a recomputation when they change.
+  if (d->Q_revision == system_->get_revision() && d->Q_h == h_) return;
+  computeQ(d->Q);
+  d->Q_llt.compute(d->Q);
+  d->Q_revision = system_->get_revision();
+  d->Q_h = h_;
 }
 
 void ActionModelCQDC::fail(Data* d, const Eigen::Ref<const VectorXd>& x,
                            const std::string& message) const {
-  if (!omp_in_parallel()) throw std::invalid_argument(message);
-  d->error = message;
+  // Recorded also when thrown, so that a calcDiff after a failed calc
+  // reports the same cause.
+  if (&message != &d->error) d->error = message;
   d->cost = std::numeric_limits<double>::infinity();
   if (x.size() == d->xnext.size() && x.allFinite()) {
     d->xnext = x;
   } else {
     d->xnext = state_->zero();
   }
+  if (!omp_in_parallel()) throw std::invalid_argument(d->error);
 }
 
 bool ActionModelCQDC::validate(Data* d, const Eigen::Ref<const VectorXd>& x,
                                const Eigen::Ref<const VectorXd>* u) const {
-  d->error.clear();
   const bool x_size = static_cast<std::size_t>(x.size()) == state_->get_nx();
   const bool u_size = u == nullptr || static_cast<std::size_t>(u->size()) == nu_;
   if (x_size && u_size && x.allFinite() && (u == nullptr || u->allFinite()) &&
@@ -124,6 +154,18 @@ bool ActionModelCQDC::validate(Data* d, const Eigen::Ref<const VectorXd>& x,
   return false;
 }
 
+bool ActionModelCQDC::validateDiff(Data* d, const Eigen::Ref<const VectorXd>& x,
+                                   const Eigen::Ref<const VectorXd>* u) const {
+  // The data's error is that of the calc before (Crocoddyl calls calc at the
+  // same point first): differentiating a failed step would bury its cause.
+  if (!d->error.empty()) {
+    if (!validate(d, x, u)) return false;
+    fail(d, x, d->error);
+    return false;
+  }
+  return validate(d, x, u);
+}
+
 void ActionModelCQDC::computeContacts(Data* d) const {
   const pinocchio::Model& model = *system_->get_model();
   const pinocchio::GeometryModel& geometry = *system_->get_geometry();
@@ -133,6 +175,7 @@ void ActionModelCQDC::computeContacts(Data* d) const {
       pinocchio::getJointJacobian(model, pd, j, pinocchio::WORLD,
                                   d->joint_jacobians[j]);
   }
+  const double detection_distance = system_->get_detection_distance();
   coal::DistanceRequest request(true);
   request.enable_signed_distance = true;
   const std::vector<ContactPair>& pairs = system_->get_pairs();
@@ -148,7 +191,7 @@ void ActionModelCQDC::computeContacts(Data* d) const {
                    gs.geometry.get(), pinocchio::toCoalTransform3s(oMs),
                    request, result);
     c.phi = result.min_distance;
-    c.active = c.phi <= detection_distance_;
+    c.active = c.phi <= detection_distance;
     c.lambda.setZero();
     c.force.setZero();
     c.f.setZero();
@@ -178,7 +221,9 @@ void ActionModelCQDC::calc(const std::shared_ptr<ActionDataAbstract>& data,
                            const Eigen::Ref<const VectorXd>& x,
                            const Eigen::Ref<const VectorXd>& u) {
   Data* d = static_cast<Data*>(data.get());
+  d->error.clear();
   if (!validate(d, x, &u)) return;
+  updateQ(d);
   const pinocchio::Model& model = *system_->get_model();
   pinocchio::Data& pd = d->pinocchio;
   pinocchio::computeJointJacobians(model, pd, x);
@@ -188,14 +233,16 @@ void ActionModelCQDC::calc(const std::shared_ptr<ActionDataAbstract>& data,
   d->b.segment(io, no) = pinocchio::computeGeneralizedGravity(
       system_->get_object_model(), d->object,
       x.segment(system_->get_object_idx_q(), system_->get_object_nq()));
+  const VectorXd& stiffness = system_->get_stiffness();
   const std::vector<int>& hand = system_->get_hand_idx_v();
   for (std::size_t i = 0; i < hand.size(); ++i) {
     const Eigen::Index k = static_cast<Eigen::Index>(i);
-    d->b(hand[i]) = -stiffness_(k) * u(k);
+    d->b(hand[i]) = -stiffness(k) * u(k);
   }
   computeContacts(d);
+  const double mu = system_->get_friction();
   const BarrierStatus status =
-      solver_.solve(d->solver, Q_, Q_llt_, d->b, d->contacts, mu_, h_, kappa_);
+      solver_.solve(d->solver, d->Q, d->Q_llt, d->b, d->contacts, mu, h_, kappa_);
   if (status == BarrierStatus::Infeasible) {
     std::ostringstream msg;
     msg << "No strictly feasible velocity for the contact cones at this "
@@ -220,11 +267,11 @@ void ActionModelCQDC::calc(const std::shared_ptr<ActionDataAbstract>& data,
     ContactPoint& c = d->contacts[i];
     if (!c.active) continue;
     c.force = pairs[i].sphere_is_object ? c.f : Vector3d(-c.f);
-    const Vector3d t1 = tangentOf(c.normal);
-    const Vector3d t2 = c.normal.cross(t1);
+    c.t1 = tangentOf(c.normal);
+    c.t2 = c.normal.cross(c.t1);
     c.lambda(0) = c.force.dot(c.normal);
-    c.lambda(1) = mu_ > 0. ? c.force.dot(t1) / mu_ : 0.;
-    c.lambda(2) = mu_ > 0. ? c.force.dot(t2) / mu_ : 0.;
+    c.lambda(1) = mu > 0. ? c.force.dot(c.t1) / mu : 0.;
+    c.lambda(2) = mu > 0. ? c.force.dot(c.t2) / mu : 0.;
   }
   costs_->calc(d->costs, x, u);
   d->cost = d->costs->cost;
@@ -236,10 +283,14 @@ void ActionModelCQDC::calc(const std::shared_ptr<ActionDataAbstract>& data,
 void ActionModelCQDC::calc(const std::shared_ptr<ActionDataAbstract>& data,
                            const Eigen::Ref<const VectorXd>& x) {
   Data* d = static_cast<Data*>(data.get());
+  d->error.clear();
   if (!validate(d, x, nullptr)) return;
   d->xnext = x;
   costs_->calc(d->costs, x);
   d->cost = d->costs->cost;
+  if (!std::isfinite(d->cost)) {
+    fail(d, x, "The cost is not finite at this x: values out of range");
+  }
 }
 
 void ActionModelCQDC::addContactDerivatives(Data* d, const ContactPoint& c,
@@ -253,7 +304,7 @@ void ActionModelCQDC::addContactDerivatives(Data* d, const ContactPoint& c,
   const Matrix6Xd JX = d->joint_jacobians[pair.shape_joint](Eigen::all, dofs);
   const VectorXd v = d->solver.v(dofs);
   const double r = pair.sphere_radius;
-  const double mu2 = mu_ * mu_;
+  const double mu2 = system_->get_friction() * system_->get_friction();
 
   // How the contact frame moves with q (3 x k).
   const Matrix3Xd dc = pointJacobian(JS, c.c);
@@ -322,17 +373,18 @@ void ActionModelCQDC::calcDiff(const std::shared_ptr<ActionDataAbstract>& data,
                                const Eigen::Ref<const VectorXd>& x,
                                const Eigen::Ref<const VectorXd>& u) {
   Data* d = static_cast<Data*>(data.get());
-  if (!validate(d, x, &u)) return;
+  if (!validateDiff(d, x, &u)) return;
   const pinocchio::Model& model = *system_->get_model();
   pinocchio::Data& pd = d->pinocchio;
   const int io = system_->get_object_idx_v(), no = system_->get_object_nv();
 
   // dv*/du = H^-1 [0; K_r].
   d->dv_du.setZero();
+  const VectorXd& stiffness = system_->get_stiffness();
   const std::vector<int>& hand = system_->get_hand_idx_v();
   for (std::size_t i = 0; i < hand.size(); ++i) {
     const Eigen::Index k = static_cast<Eigen::Index>(i);
-    d->dv_du(hand[i], k) = stiffness_(k);
+    d->dv_du(hand[i], k) = stiffness(k);
   }
   d->solver.llt.solveInPlace(d->dv_du);
 
@@ -381,15 +433,24 @@ void ActionModelCQDC::calcDiff(const std::shared_ptr<ActionDataAbstract>& data,
   d->Lxx = d->costs->Lxx;
   d->Lxu = d->costs->Lxu;
   d->Luu = d->costs->Luu;
+  if (!d->Lx.allFinite() || !d->Lu.allFinite() || !d->Lxx.allFinite() ||
+      !d->Lxu.allFinite() || !d->Luu.allFinite()) {
+    fail(d, x, "The cost derivatives are not finite at this (x, u): values "
+               "out of range");
+  }
 }
 
 void ActionModelCQDC::calcDiff(const std::shared_ptr<ActionDataAbstract>& data,
                                const Eigen::Ref<const VectorXd>& x) {
   Data* d = static_cast<Data*>(data.get());
-  if (!validate(d, x, nullptr)) return;
+  if (!validateDiff(d, x, nullptr)) return;
   costs_->calcDiff(d->costs, x);
   d->Lx = d->costs->Lx;
   d->Lxx = d->costs->Lxx;
+  if (!d->Lx.allFinite() || !d->Lxx.allFinite()) {
+    fail(d, x, "The cost derivatives are not finite at this x: values out "
+               "of range");
+  }
 }
 
 std::shared_ptr<crocoddyl::ActionDataAbstract> ActionModelCQDC::createData() {
@@ -426,7 +487,6 @@ void ActionModelCQDC::set_h(const double h) {
   if (!(h > 0.) || !std::isfinite(h))
     CQDC_THROW("Invalid argument: h must be positive and finite, got " << h);
   h_ = h;
-  if (Q_.size() > 0) updateQ();
 }
 double ActionModelCQDC::get_kappa() const { return kappa_; }
 void ActionModelCQDC::set_kappa(const double kappa) {
@@ -435,32 +495,28 @@ void ActionModelCQDC::set_kappa(const double kappa) {
                << kappa);
   kappa_ = kappa;
 }
-const VectorXd& ActionModelCQDC::get_stiffness() const { return stiffness_; }
-void ActionModelCQDC::set_stiffness(const VectorXd& stiffness) {
-  checkStiffness(stiffness, nu_);
-  stiffness_ = stiffness;
-  updateQ();
+const VectorXd& ActionModelCQDC::get_stiffness() const {
+  return system_->get_stiffness();
 }
-double ActionModelCQDC::get_friction() const { return mu_; }
-void ActionModelCQDC::set_friction(const double mu) {
-  checkFriction(mu);
-  mu_ = mu;
+double ActionModelCQDC::get_friction() const {
+  return system_->get_friction();
 }
 double ActionModelCQDC::get_detection_distance() const {
-  return detection_distance_;
-}
-void ActionModelCQDC::set_detection_distance(const double distance) {
-  checkDetectionDistance(distance);
-  detection_distance_ = distance;
+  return system_->get_detection_distance();
 }
 const BarrierSolver& ActionModelCQDC::get_solver() const { return solver_; }
 BarrierSolver& ActionModelCQDC::get_solver() { return solver_; }
-const MatrixXd& ActionModelCQDC::get_Q() const { return Q_; }
+MatrixXd ActionModelCQDC::get_Q() const {
+  const Eigen::Index nv = static_cast<Eigen::Index>(state_->get_ndx());
+  MatrixXd Q(nv, nv);
+  computeQ(Q);
+  return Q;
+}
 
 void ActionModelCQDC::print(std::ostream& os) const {
   os << "ActionModelCQDC {nq=" << state_->get_nx()
      << ", nv=" << state_->get_ndx() << ", nu=" << nu_ << ", h=" << h_
-     << ", kappa=" << kappa_ << ", mu=" << mu_
+     << ", kappa=" << kappa_ << ", mu=" << system_->get_friction()
      << ", pairs=" << system_->get_pairs().size() << "}";
 }
 
@@ -469,7 +525,12 @@ ActionDataCQDC::ActionDataCQDC(ActionModelCQDC* const model)
       pinocchio(*model->get_system()->get_model()),
       object(model->get_system()->get_object_model()),
       costs(model->get_costs()->createData(&shared)),
-      solver(model->get_state()->get_ndx()) {
+      solver(model->get_state()->get_ndx()),
+      Q(MatrixXd::Zero(static_cast<Eigen::Index>(model->get_state()->get_ndx()),
+                       static_cast<Eigen::Index>(model->get_state()->get_ndx()))),
+      Q_llt(static_cast<Eigen::Index>(model->get_state()->get_ndx())),
+      Q_revision(std::numeric_limits<std::size_t>::max()),
+      Q_h(0.) {
   for (const ContactPair& p : model->get_system()->get_pairs())
     contacts.emplace_back(p.name, model->get_state()->get_ndx(), p.dofs);
   const std::size_t nv = model->get_state()->get_ndx();

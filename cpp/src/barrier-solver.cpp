@@ -254,7 +254,9 @@ BarrierStatus BarrierSolver::solve(BarrierSolverData& data, const MatrixXd& Q,
   if (direct_iterations_ > 0) {
     data.status = newton(data, Q, b, contacts, mu, h, kappa, tolerance_,
                          std::min(direct_iterations_, max_iterations_));
-    data.v = data.v_start;
+    // Path following restarts from the feasible start, not from where the
+    // direct attempt stopped (possibly close to a cone boundary).
+    if (data.status != BarrierStatus::Converged) data.v = data.v_start;
   }
   if (data.status != BarrierStatus::Converged) {
     // Path following: from a strongly smoothed problem (a central start, far

@@ -21,7 +21,8 @@ QuasiDynamicSystem::QuasiDynamicSystem(const pinocchio::Model& model,
       geometry_(std::make_shared<pinocchio::GeometryModel>(geometry)),
       state_(std::make_shared<StateConfiguration>(model_)),
       friction_(1.),
-      detection_distance_(0.05) {
+      detection_distance_(0.05),
+      revision_(0) {
   if (!model_->existJointName(object_joint)) {
     CQDC_THROW("Invalid argument: unknown object joint '" << object_joint
                                                           << "'");
@@ -100,16 +101,19 @@ QuasiDynamicSystem::QuasiDynamicSystem(const pinocchio::Model& model,
 void QuasiDynamicSystem::set_stiffness(const VectorXd& stiffness) {
   checkStiffness(stiffness, get_nu());
   stiffness_ = stiffness;
+  ++revision_;
 }
 
 void QuasiDynamicSystem::set_friction(const double mu) {
   checkFriction(mu);
   friction_ = mu;
+  ++revision_;
 }
 
 void QuasiDynamicSystem::set_detection_distance(const double distance) {
   checkDetectionDistance(distance);
   detection_distance_ = distance;
+  ++revision_;
 }
 
 }  // namespace cqdc

@@ -64,25 +64,31 @@ class ActionModelCQDC : public crocoddyl::ActionModelAbstract {
   void set_h(double h);
   double get_kappa() const;
   void set_kappa(double kappa);
+  /// The contact parameters are the system's (set them there): read at each
+  /// calc, so a change on the system applies to every model built on it.
   const VectorXd& get_stiffness() const;
-  void set_stiffness(const VectorXd& stiffness);
   double get_friction() const;
-  void set_friction(double mu);
   double get_detection_distance() const;
-  void set_detection_distance(double distance);
   const BarrierSolver& get_solver() const;
   BarrierSolver& get_solver();
-  /// Q = blkdiag(M_o / h, h K_r) in the ordering of v.
-  const MatrixXd& get_Q() const;
+  /// Q = blkdiag(M_o / h, h K_r) in the ordering of v, at the current
+  /// parameters of the system.
+  MatrixXd get_Q() const;
 
   void print(std::ostream& os) const override;
 
  private:
-  void updateQ();
+  void computeQ(MatrixXd& Q) const;
+  // Refreshes the data's Q when h or the system's parameters changed since.
+  void updateQ(Data* d) const;
   // Throws, or records the error when called from a parallel region (an
   // exception cannot cross OpenMP), and returns false on bad input.
   bool validate(Data* d, const Eigen::Ref<const VectorXd>& x,
                 const Eigen::Ref<const VectorXd>* u) const;
+  // calcDiff's check: validate, then refuse to differentiate a failed calc
+  // (keeping its message).
+  bool validateDiff(Data* d, const Eigen::Ref<const VectorXd>& x,
+                    const Eigen::Ref<const VectorXd>* u) const;
   void fail(Data* d, const Eigen::Ref<const VectorXd>& x,
             const std::string& message) const;
   void computeContacts(Data* d) const;
@@ -93,12 +99,7 @@ class ActionModelCQDC : public crocoddyl::ActionModelAbstract {
   std::shared_ptr<crocoddyl::CostModelSum> costs_;
   double h_;
   double kappa_;
-  VectorXd stiffness_;
-  double mu_;
-  double detection_distance_;
   BarrierSolver solver_;
-  MatrixXd Q_;
-  Eigen::LLT<MatrixXd> Q_llt_;
   std::vector<char> contact_joints_;          //!< joints carrying a contact
 };
 
@@ -116,6 +117,10 @@ struct ActionDataCQDC : public crocoddyl::ActionDataAbstract {
   std::shared_ptr<crocoddyl::CostDataSum> costs;
   std::vector<ContactPoint> contacts;  //!< one per contact pair
   BarrierSolverData solver;            //!< v*, Hessian, iterations
+  MatrixXd Q;                          //!< blkdiag(M_o / h, h K_r)
+  Eigen::LLT<MatrixXd> Q_llt;          //!< factorization of Q
+  std::size_t Q_revision;  //!< system revision Q was computed at
+  double Q_h;              //!< time step Q was computed at
   VectorXd b;                          //!< linear term of the step problem
   VectorXd dq;                         //!< h v*
   MatrixXd dv_dq;                      //!< dv*/dq (nv x nv)
@@ -126,7 +131,8 @@ struct ActionDataCQDC : public crocoddyl::ActionDataAbstract {
   MatrixXd Jv;          //!< d integrate / d(h v)
   std::vector<Matrix6Xd> joint_jacobians;  //!< WORLD Jacobians (contact joints)
   std::vector<Tensor3x> joint_hessians;    //!< WORLD kinematic Hessians
-  std::string error;  //!< why the last calc failed (empty if it did not)
+  std::string error;  //!< why the last calc or calcDiff failed (empty if
+                      //!< it did not)
 };
 
 }  // namespace cqdc

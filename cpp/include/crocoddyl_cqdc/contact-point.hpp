@@ -35,6 +35,8 @@ struct ContactPoint {
     normal.setZero();
     point_object.setZero();
     point_other.setZero();
+    t1.setZero();
+    t2.setZero();
     lambda.setZero();
     force.setZero();
     n.setZero();
@@ -53,7 +55,10 @@ struct ContactPoint {
   Vector3d normal;       //!< unit normal, from the other body to the object
   Vector3d point_object;  //!< witness point on the object (world)
   Vector3d point_other;   //!< witness point on the other body (world)
-  Vector3d lambda;  //!< dual: [normal; tangent 1; tangent 2] (paper eq. 4)
+  Vector3d t1;      //!< first tangent (world), orthonormal to normal
+  Vector3d t2;      //!< second tangent, normal x t1
+  Vector3d lambda;  //!< dual: [normal; t1; t2] (paper eq. 4):
+                    //!< force = lambda0 normal + mu (lambda1 t1 + lambda2 t2)
   Vector3d force;   //!< contact force on the object (world)
 
   Vector3d n;    //!< normal from X to S

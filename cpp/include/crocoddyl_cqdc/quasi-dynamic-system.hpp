@@ -52,13 +52,17 @@ class QuasiDynamicSystem {
   /// The object alone (hand joints locked): its gravity needs nothing else.
   const pinocchio::Model& get_object_model() const { return object_model_; }
 
-  /// Defaults copied by the action models built on this system.
+  /// Contact parameters. The system owns them: every action model built on
+  /// it reads them at each calc, so a change applies to all its models.
   const VectorXd& get_stiffness() const { return stiffness_; }
   void set_stiffness(const VectorXd& stiffness);
   double get_friction() const { return friction_; }
   void set_friction(double mu);
   double get_detection_distance() const { return detection_distance_; }
   void set_detection_distance(double distance);
+  /// Incremented by every parameter setter, so that models can refresh what
+  /// they derive from the parameters (Q depends on the stiffness).
+  std::size_t get_revision() const { return revision_; }
 
  private:
   std::shared_ptr<pinocchio::Model> model_;
@@ -73,6 +77,7 @@ class QuasiDynamicSystem {
   VectorXd stiffness_;
   double friction_;
   double detection_distance_;
+  std::size_t revision_;
 };
 
 }  // namespace cqdc
