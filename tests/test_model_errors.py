@@ -97,37 +97,96 @@ def test_bad_state_inside_a_parallel_problem(free_model) -> None:
     assert problem.runningDatas[1].error == ""
 
 
-def test_random_and_extreme_inputs(free_model, rng: np.random.Generator) -> None:
-    """10,000 random and extreme inputs: a finite result or a ValueError."""
-    system, model = free_model
-    data = model.createData()
-    state = system.state
+def random_input(system: cq.System, rng: np.random.Generator, trial: int) -> tuple[np.ndarray, np.ndarray]:
+    """A random or extreme (x, u): kinds cycle with the trial number."""
     extremes = [0.0, 1e-300, 1e300, -1e300, np.nan, np.inf, -np.inf, 1e6, -1e6]
-    outcomes = {"ok": 0, "error": 0}
-    for trial in range(10_000):
-        kind = trial % 5
-        q = state.rand()
-        u = rng.uniform(-system.u_bound, system.u_bound, system.nu)
-        if kind == 1:  # extreme values at random places
-            q[rng.integers(system.nq)] = rng.choice(extremes)
-            u[rng.integers(system.nu)] = rng.choice(extremes)
-        elif kind == 2:  # deep penetration: the object inside the fingers or the table
-            q[:3] = system.q0[:3] + rng.normal(0.0, 0.03, 3)
-            u = rng.uniform(-1.0, 1.0, system.nu)
-        elif kind == 3:  # wrong sizes
-            q = q[: rng.integers(system.nq + 5)] if rng.random() < 0.5 else np.concatenate([q, [0.0]])
-        elif kind == 4:  # unnormalized quaternions
-            q[3:7] *= rng.uniform(0.0, 2.0)
+    kind = trial % 6
+    q = system.state.rand()
+    u = rng.uniform(-system.u_bound, system.u_bound, system.nu)
+    if kind == 1:  # extreme values at random places
+        q[rng.integers(system.nq)] = rng.choice(extremes)
+        u[rng.integers(system.nu)] = rng.choice(extremes)
+    elif kind == 2:  # deep penetration: the object inside the fingers or the table
+        q[: system.object_nq] = system.q0[: system.object_nq]
+        q[: min(3, system.object_nq)] += rng.normal(0.0, 0.03, min(3, system.object_nq))
+        u = rng.uniform(-1.0, 1.0, system.nu)
+    elif kind == 3:  # wrong sizes
+        q = q[: rng.integers(system.nq + 5)] if rng.random() < 0.5 else np.concatenate([q, [0.0]])
+    elif kind == 4:  # unnormalized quaternions (a hinge has none: scaled angles then)
+        q[system.object_q[-4:]] *= rng.uniform(0.0, 2.0)
+    elif kind == 5:  # every entry extreme, as a whole (x = 1e300 everywhere)
+        value = rng.choice(extremes)
+        q = np.full(system.nq, value) if rng.random() < 0.5 else q
+        u = np.full(system.nu, rng.choice(extremes)) if rng.random() < 0.5 else u
+    return q, u
+
+
+def check_finite(data, terminal: bool) -> None:
+    """Whatever an entry point returns without raising is finite."""
+    fields = ["Lx", "Lxx"] if terminal else ["xnext", "Fx", "Fu", "Lx", "Lu", "Lxx", "Luu"]
+    assert np.isfinite(data.cost)
+    for name in fields:
+        assert np.all(np.isfinite(getattr(data, name))), name
+
+
+def fuzz(system: cq.System, model: cq.ActionModelCQDC, rng: np.random.Generator, calls: int,
+         terminal_share: float) -> dict[str, int]:
+    """Random and extreme calls, running and terminal: a finite result or a
+    ValueError; every 50th running input also inside Crocoddyl's parallel
+    loop, where the node records data.error instead."""
+    data = model.createData()
+    problem = crocoddyl.ShootingProblem(system.q0, [model] * 2, model)
+    problem.nthreads = 2
+    outcomes = {"ok": 0, "error": 0, "terminal_ok": 0, "terminal_error": 0, "parallel": 0}
+    for trial in range(calls):
+        q, u = random_input(system, rng, trial)
+        terminal = rng.random() < terminal_share
+        key = "terminal_" if terminal else ""
         try:
-            model.calc(data, q, u)
-            model.calcDiff(data, q, u)
+            if terminal:
+                model.calc(data, q)
+                model.calcDiff(data, q)
+            else:
+                model.calc(data, q, u)
+                model.calcDiff(data, q, u)
         except ValueError:
-            outcomes["error"] += 1
-            continue
-        outcomes["ok"] += 1
-        assert np.isfinite(data.cost) and np.all(np.isfinite(data.xnext))
-        assert np.all(np.isfinite(data.Fx)) and np.all(np.isfinite(data.Fu))
-    assert outcomes["ok"] > 3000 and outcomes["error"] > 3000, outcomes
+            outcomes[key + "error"] += 1
+        else:
+            outcomes[key + "ok"] += 1
+            check_finite(data, terminal)
+        if trial % 50 == 0 and q.size == system.nq and u.size == system.nu:
+            outcomes["parallel"] += 1
+            # The terminal node runs after the loop (it raises): keep it valid.
+            xs, us = [system.q0, q, system.q0], [u, u]
+            problem.calc(xs, us)
+            problem.calcDiff(xs, us)
+            node = problem.runningDatas[1]
+            if node.error == "":
+                check_finite(node, terminal=False)
+            else:
+                assert node.cost == np.inf
+    return outcomes
+
+
+def test_random_and_extreme_inputs(free_model, rng: np.random.Generator) -> None:
+    """10,000 random and extreme inputs, a third of them terminal calls: a
+    finite result or a ValueError."""
+    system, model = free_model
+    outcomes = fuzz(system, model, rng, 10_000, terminal_share=0.3)
+    assert outcomes["ok"] > 2000 and outcomes["error"] > 2000, outcomes
+    assert outcomes["terminal_ok"] > 1000 and outcomes["terminal_error"] > 1000, outcomes
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("kappa", [1.0, 100.0, 1e6])
+@pytest.mark.parametrize("name", cq.SYSTEM_NAMES)
+def test_random_and_extreme_inputs_everywhere(name: str, kappa: float, rng: np.random.Generator) -> None:
+    """100,000 calls over the four systems and three kappa, 10% terminal."""
+    system = cq.load_system(name)
+    model = make_model(system, kappa=kappa)
+    calls = -(-100_000 // (len(cq.SYSTEM_NAMES) * 3))
+    outcomes = fuzz(system, model, rng, calls, terminal_share=0.1)
+    assert outcomes["ok"] > calls // 5 and outcomes["terminal_ok"] > 0, outcomes
 
 
 def test_infeasible_step_is_reported() -> None:

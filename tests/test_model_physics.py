@@ -204,3 +204,51 @@ def test_lambda_in_the_exposed_tangent_basis(system: cq.System, rng: np.random.G
             np.testing.assert_allclose(rebuilt, c.force, rtol=1e-10, atol=1e-12 * (1 + np.abs(c.force).max()))
             checked += 1
     assert checked > 0
+
+
+def test_system_parameters_apply_to_built_models(rotz_sphere: cq.System) -> None:
+    """The system owns friction, stiffness and detection distance: a change
+    after a model is built is what its next calc uses (as if built after)."""
+    system = cq.load_system("rotz_sphere")
+    model = make_model(system)
+    data = model.createData()
+    q, u = system.q0, np.full(system.nu, 0.05)
+
+    def fresh(**parameters) -> np.ndarray:
+        other = cq.load_system("rotz_sphere")
+        for name, value in parameters.items():
+            setattr(other, name, value)
+        reference = make_model(other)
+        reference_data = reference.createData()
+        reference.calc(reference_data, q, u)
+        return reference_data.v
+
+    model.calc(data, q, u)
+    before = data.v.copy()
+    system.friction = 0.3
+    assert model.friction == 0.3
+    model.calc(data, q, u)
+    np.testing.assert_array_equal(data.v, fresh(friction=0.3))
+    assert np.abs(data.v - before).max() > 1e-4  # friction matters here
+    stiffness = np.linspace(100.0, 400.0, system.nu)
+    system.stiffness = stiffness
+    np.testing.assert_array_equal(model.stiffness, stiffness)
+    np.testing.assert_allclose(np.diag(model.Q)[system.hand_v], model.h * stiffness)
+    model.calc(data, q, u)
+    np.testing.assert_array_equal(data.v, fresh(friction=0.3, stiffness=stiffness))
+    model.calcDiff(data, q, u)
+    np.testing.assert_allclose(data.Fu, fresh_diff(system, q, u)[1], rtol=1e-12, atol=1e-14)
+    system.detection_distance = 1e-6
+    model.calc(data, q, u)
+    assert not any(c.active for c in data.contacts)
+
+
+def fresh_diff(system: cq.System, q: np.ndarray, u: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Fx, Fu of a model built now on a copy of system's parameters."""
+    other = cq.load_system(system.name)
+    other.friction, other.stiffness, other.detection_distance = system.friction, system.stiffness, system.detection_distance
+    model = make_model(other)
+    data = model.createData()
+    model.calc(data, q, u)
+    model.calcDiff(data, q, u)
+    return data.Fx, data.Fu

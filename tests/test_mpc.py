@@ -393,3 +393,22 @@ def test_closed_loop_refuses_a_plant_with_another_step(rotz_sphere: cq.System) -
     mpc = ContactImplicitMPC(rotz_sphere, YawRate(rotz_sphere, RATE))
     with pytest.raises(ValueError, match="h=mpc.config.h"):
         run_closed_loop(mpc, CQDCPlant(rotz_sphere, h=0.05), 1)
+
+
+def test_mpc_nodes_follow_the_system_parameters() -> None:
+    """system.friction set after the MPC is built reaches every node: the
+    next step is the one of an MPC built at that friction."""
+    system = cq.load_system("rotz_sphere")
+    mpc = ContactImplicitMPC(system, YawRate(system, RATE))
+    at_one = mpc.step(system.q0, 0.0)
+    mpc.reset()
+    system.friction = 0.3
+    models = [*mpc.problem.runningModels, mpc.problem.terminalModel]
+    assert all(model.friction == 0.3 for model in models)
+    changed = mpc.step(system.q0, 0.0)
+    other = cq.load_system("rotz_sphere")
+    other.friction = 0.3
+    expected = ContactImplicitMPC(other, YawRate(other, RATE)).step(other.q0, 0.0)
+    np.testing.assert_allclose(changed.xs, expected.xs, rtol=1e-9, atol=1e-12)
+    np.testing.assert_allclose(changed.us, expected.us, rtol=1e-9, atol=1e-12)
+    assert np.abs(changed.xs - at_one.xs).max() > 1e-6
