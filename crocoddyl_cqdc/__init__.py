@@ -18,6 +18,7 @@ import pinocchio  # noqa: F401
 from ._core import (
     ActionDataCQDC,
     ActionModelCQDC,
+    ContactData,
     ContactPoint,
     QuasiDynamicSystem,
     ResidualModelConfiguration,
@@ -41,6 +42,7 @@ __all__ = [
     "ActionModelCQDC",
     "CQDCPlant",
     "ClosedLoopLog",
+    "ContactData",
     "ContactImplicitMPC",
     "ContactPoint",
     "GoalPose",

@@ -32,7 +32,7 @@ void calcDiffTerminal(ActionModelCQDC& m, const DataPtr& d,
 
 bp::list contacts(const ActionDataCQDC& d) {
   bp::list out;
-  for (const ContactPoint& c : d.contacts) out.append(c);
+  for (const ContactData& c : d.contacts) out.append(c);
   return out;
 }
 
@@ -202,7 +202,7 @@ void exposeAction() {
       bp::init<ActionModelCQDC*>(
           bp::args("self", "model"))[bp::with_custodian_and_ward<1, 2>()])
       .add_property("contacts", &contacts,
-                    "List of ContactPoint, one per contact pair (a copy).")
+                    "List of ContactData, one per contact pair (a copy).")
       .add_property(
           "v", +[](const ActionDataCQDC& d) { return copyOf(d.solver.v); },
           "Solution v* = dq / h.")

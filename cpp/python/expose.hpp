@@ -7,7 +7,7 @@ namespace python {
 
 void exposeState();
 void exposeSystem();
-void exposeContactPoint();
+void exposeContactData();
 void exposeAction();
 void exposeResidual();
 

@@ -10,7 +10,10 @@ BOOST_PYTHON_MODULE(_core) {
   eigenpy::enableEigenPy();
   cqdc::python::exposeState();
   cqdc::python::exposeSystem();
-  cqdc::python::exposeContactPoint();
+  cqdc::python::exposeContactData();
+  // The class's former name, kept for existing code.
+  boost::python::scope().attr("ContactPoint") =
+      boost::python::scope().attr("ContactData");
   cqdc::python::exposeAction();
   cqdc::python::exposeResidual();
 }

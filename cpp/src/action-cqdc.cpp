@@ -1,19 +1,17 @@
 // BSD 3-Clause License.
 #include "crocoddyl_cqdc/action-cqdc.hpp"
 
-#include <coal/distance.h>
 #include <omp.h>
 
-#include <cstring>
-#include <typeinfo>
 #include <cmath>
+#include <cstring>
 #include <limits>
 #include <pinocchio/algorithm/jacobian.hpp>
 #include <pinocchio/algorithm/joint-configuration.hpp>
 #include <pinocchio/algorithm/kinematics-derivatives.hpp>
 #include <pinocchio/algorithm/rnea-derivatives.hpp>
 #include <pinocchio/algorithm/rnea.hpp>
-#include <pinocchio/collision/coal-pinocchio-conversions.hpp>
+#include <typeinfo>
 
 #include "crocoddyl_cqdc/parameters.hpp"
 
@@ -21,30 +19,12 @@ namespace cqdc {
 
 namespace {
 
-inline Matrix3d skew(const Vector3d& a) {
-  Matrix3d m;
-  m << 0., -a(2), a(1), a(2), 0., -a(0), -a(1), a(0), 0.;
-  return m;
-}
-
-// Linear-velocity Jacobian of the material point at p of a body whose WORLD
-// spatial Jacobian is J: v_p = v_O + omega x p.
-inline Matrix3Xd pointJacobian(const Matrix6Xd& J, const Vector3d& p) {
-  return J.topRows<3>() - skew(p) * J.bottomRows<3>();
-}
-
 // Whether r is a crocoddyl::ResidualModelState. Crocoddyl's multibody
 // headers do not compile against Pinocchio 4's, so the class is recognised
 // by its RTTI name (the comparison libstdc++'s dynamic_cast makes as well).
 inline bool isCrocoddylStateResidual(const crocoddyl::ResidualModelAbstract& r) {
   return std::strcmp(typeid(r).name(),
                      "N9crocoddyl21ResidualModelStateTplIdEE") == 0;
-}
-
-// A unit vector orthogonal to n.
-inline Vector3d tangentOf(const Vector3d& n) {
-  const Vector3d e = std::abs(n(0)) < 0.9 ? Vector3d::UnitX() : Vector3d::UnitY();
-  return n.cross(e).normalized();
 }
 
 }  // namespace
@@ -83,13 +63,6 @@ ActionModelCQDC::ActionModelCQDC(std::shared_ptr<QuasiDynamicSystem> system,
   }
   set_h(h);
   set_kappa(kappa);
-  const pinocchio::Model& model = *system_->get_model();
-  contact_joints_.assign(static_cast<std::size_t>(model.njoints), 0);
-  for (const ContactPair& p : system_->get_pairs()) {
-    contact_joints_[p.sphere_joint] = 1;
-    contact_joints_[p.shape_joint] = 1;
-  }
-  contact_joints_[0] = 0;
 }
 
 void ActionModelCQDC::computeQ(MatrixXd& Q) const {
@@ -166,57 +139,6 @@ bool ActionModelCQDC::validateDiff(Data* d, const Eigen::Ref<const VectorXd>& x,
   return validate(d, x, u);
 }
 
-void ActionModelCQDC::computeContacts(Data* d) const {
-  const pinocchio::Model& model = *system_->get_model();
-  const pinocchio::GeometryModel& geometry = *system_->get_geometry();
-  pinocchio::Data& pd = d->pinocchio;
-  for (std::size_t j = 1; j < contact_joints_.size(); ++j) {
-    if (contact_joints_[j])
-      pinocchio::getJointJacobian(model, pd, j, pinocchio::WORLD,
-                                  d->joint_jacobians[j]);
-  }
-  const double detection_distance = system_->get_detection_distance();
-  coal::DistanceRequest request(true);
-  request.enable_signed_distance = true;
-  const std::vector<ContactPair>& pairs = system_->get_pairs();
-  for (std::size_t i = 0; i < pairs.size(); ++i) {
-    const ContactPair& pair = pairs[i];
-    ContactPoint& c = d->contacts[i];
-    const auto& gs = geometry.geometryObjects[pair.sphere_geometry];
-    const auto& gx = geometry.geometryObjects[pair.shape_geometry];
-    const pinocchio::SE3 oMs = pd.oMi[pair.sphere_joint] * gs.placement;
-    const pinocchio::SE3 oMx = pd.oMi[pair.shape_joint] * gx.placement;
-    coal::DistanceResult result;
-    coal::distance(gx.geometry.get(), pinocchio::toCoalTransform3s(oMx),
-                   gs.geometry.get(), pinocchio::toCoalTransform3s(oMs),
-                   request, result);
-    c.phi = result.min_distance;
-    c.active = c.phi <= detection_distance;
-    c.lambda.setZero();
-    c.force.setZero();
-    c.f.setZero();
-    // Normal from X to S (coal's normal points from its first object).
-    c.n = result.normal.normalized();
-    c.c = oMs.translation();
-    const double r = pair.sphere_radius;
-    c.pS = c.c - r * c.n;
-    c.pX = c.c - (c.phi + r) * c.n;
-    const double sign = pair.sphere_is_object ? 1. : -1.;
-    c.normal = sign * c.n;
-    c.point_object = pair.sphere_is_object ? c.pS : c.pX;
-    c.point_other = pair.sphere_is_object ? c.pX : c.pS;
-    if (!c.active) continue;
-    const Matrix3d& R = oMx.rotation();
-    const Vector3d c_local = R.transpose() * (c.c - oMx.translation());
-    c.K = R * signedDistanceHessian(pair, c_local, R.transpose() * c.n) *
-          R.transpose();
-    c.W = pointJacobian(d->joint_jacobians[pair.sphere_joint], c.pS) -
-          pointJacobian(d->joint_jacobians[pair.shape_joint], c.pX);
-    for (std::size_t k = 0; k < c.dofs.size(); ++k)
-      c.Wd.col(static_cast<Eigen::Index>(k)) = c.W.col(c.dofs[k]);
-  }
-}
-
 void ActionModelCQDC::calc(const std::shared_ptr<ActionDataAbstract>& data,
                            const Eigen::Ref<const VectorXd>& x,
                            const Eigen::Ref<const VectorXd>& u) {
@@ -239,7 +161,8 @@ void ActionModelCQDC::calc(const std::shared_ptr<ActionDataAbstract>& data,
     const Eigen::Index k = static_cast<Eigen::Index>(i);
     d->b(hand[i]) = -stiffness(k) * u(k);
   }
-  computeContacts(d);
+  getContactJointJacobians(*system_, pd, d->joint_jacobians);
+  computeContactKinematics(*system_, pd, d->joint_jacobians, d->contacts);
   const double mu = system_->get_friction();
   const BarrierStatus status =
       solver_.solve(d->solver, d->Q, d->Q_llt, d->b, d->contacts, mu, h_, kappa_);
@@ -262,17 +185,7 @@ void ActionModelCQDC::calc(const std::shared_ptr<ActionDataAbstract>& data,
     return;
   }
   pinocchio::integrate(model, x, d->dq, d->xnext);
-  const std::vector<ContactPair>& pairs = system_->get_pairs();
-  for (std::size_t i = 0; i < pairs.size(); ++i) {
-    ContactPoint& c = d->contacts[i];
-    if (!c.active) continue;
-    c.force = pairs[i].sphere_is_object ? c.f : Vector3d(-c.f);
-    c.t1 = tangentOf(c.normal);
-    c.t2 = c.normal.cross(c.t1);
-    c.lambda(0) = c.force.dot(c.normal);
-    c.lambda(1) = mu > 0. ? c.force.dot(c.t1) / mu : 0.;
-    c.lambda(2) = mu > 0. ? c.force.dot(c.t2) / mu : 0.;
-  }
+  computeContactForces(*system_, mu, d->contacts);
   costs_->calc(d->costs, x, u);
   d->cost = d->costs->cost;
   if (!std::isfinite(d->cost)) {
@@ -291,82 +204,6 @@ void ActionModelCQDC::calc(const std::shared_ptr<ActionDataAbstract>& data,
   if (!std::isfinite(d->cost)) {
     fail(d, x, "The cost is not finite at this x: values out of range");
   }
-}
-
-void ActionModelCQDC::addContactDerivatives(Data* d, const ContactPoint& c,
-                                            const ContactPair& pair) const {
-  // Only the dofs that move S or X enter: every matrix below is restricted
-  // to them (k columns), and the contribution lands on dG_dq(dofs, dofs).
-  const std::vector<int>& dofs = c.dofs;
-  const Eigen::Index k = static_cast<Eigen::Index>(dofs.size());
-  const Eigen::Index nv = static_cast<Eigen::Index>(state_->get_ndx());
-  const Matrix6Xd JS = d->joint_jacobians[pair.sphere_joint](Eigen::all, dofs);
-  const Matrix6Xd JX = d->joint_jacobians[pair.shape_joint](Eigen::all, dofs);
-  const VectorXd v = d->solver.v(dofs);
-  const double r = pair.sphere_radius;
-  const double mu2 = system_->get_friction() * system_->get_friction();
-
-  // How the contact frame moves with q (3 x k).
-  const Matrix3Xd dc = pointJacobian(JS, c.c);
-  const Matrix3Xd Wc = dc - pointJacobian(JX, c.c);
-  const Eigen::RowVectorXd dphi = c.n.transpose() * Wc;
-  const Matrix3Xd dn = -skew(c.n) * JX.bottomRows<3>() + c.K * Wc;
-  const Matrix3Xd dpS = dc - r * dn;
-  const Matrix3Xd dpX = dc - (c.phi + r) * dn - c.n * dphi;
-
-  // A = d(W v)/dq at fixed v and B = d(W' f)/dq at fixed f, from the
-  // kinematic Hessians H(m, i, j) = dJ(m, i)/dq_j of both bodies.
-  Matrix3Xd A = Matrix3Xd::Zero(3, k);
-  MatrixXd B = MatrixXd::Zero(k, k);
-  const struct {
-    pinocchio::JointIndex joint;
-    const Matrix6Xd* J;
-    const Vector3d* p;
-    const Matrix3Xd* dp;
-    double sign;
-  } sides[2] = {{pair.sphere_joint, &JS, &c.pS, &dpS, 1.},
-                {pair.shape_joint, &JX, &c.pX, &dpX, -1.}};
-  Matrix6Xd dJv(6, k);
-  for (const auto& side : sides) {
-    if (side.joint == 0) continue;
-    const double* H = d->joint_hessians[side.joint].data();
-    const Vector3d& p = *side.p;
-    Eigen::Matrix<double, 6, 1> F;
-    F.head<3>() = c.f;
-    F.tail<3>() = p.cross(c.f);
-    const Vector3d omega = side.J->bottomRows<3>() * v;
-    dJv.setZero();
-    for (Eigen::Index b = 0; b < k; ++b) {
-      for (Eigen::Index a = 0; a < k; ++a) {
-        const Eigen::Map<const Eigen::Matrix<double, 6, 1>> h(
-            H + 6 * dofs[a] + 6 * nv * dofs[b]);
-        dJv.col(b) += h * v(a);
-        B(a, b) += side.sign * h.dot(F);
-      }
-    }
-    A += side.sign * (dJv.topRows<3>() - skew(p) * dJv.bottomRows<3>() +
-                      skew(omega) * (*side.dp));
-    B.noalias() -= side.sign * side.J->bottomRows<3>().transpose() *
-                   (skew(c.f) * (*side.dp));
-  }
-
-  // Partials of the contact force f(w, n, s) at the solution.
-  const double wn = c.n.dot(c.w);
-  const Vector3d tangential = c.w - wn * c.n;
-  const Vector3d a = c.s * c.n - mu2 * tangential;
-  const double scale = 2. / (kappa_ * c.alpha);
-  Matrix3d df_dw = c.n * c.n.transpose() -
-                   mu2 * (Matrix3d::Identity() - c.n * c.n.transpose()) -
-                   (2. / c.alpha) * a * a.transpose();
-  df_dw *= scale;
-  const Vector3d df_ds = scale * (c.n - (2. * c.s / c.alpha) * a);
-  const Matrix3d da_dn = (1. + mu2) * c.n * c.w.transpose() +
-                         (c.s + mu2 * wn) * Matrix3d::Identity();
-  const Matrix3d df_dn =
-      scale * (da_dn - (2. * (c.s + mu2 * wn) / c.alpha) * a * c.w.transpose());
-  const Matrix3Xd df_dq = df_dw * A + df_dn * dn + df_ds * (dphi / h_);
-  B.noalias() += c.Wd.transpose() * df_dq;
-  d->dG_dq(dofs, dofs) -= B;
 }
 
 void ActionModelCQDC::calcDiff(const std::shared_ptr<ActionDataAbstract>& data,
@@ -397,17 +234,16 @@ void ActionModelCQDC::calcDiff(const std::shared_ptr<ActionDataAbstract>& data,
   d->dG_dq.block(io, io, no, no) = d->gravity_dq;
   const std::vector<ContactPair>& pairs = system_->get_pairs();
   bool any_active = false;
-  for (const ContactPoint& c : d->contacts) any_active = any_active || c.active;
+  for (const ContactData& c : d->contacts) any_active = any_active || c.active;
   if (any_active) {
     pinocchio::computeJointKinematicHessians(model, pd, x);
-    for (std::size_t j = 1; j < contact_joints_.size(); ++j) {
-      if (contact_joints_[j])
-        pinocchio::getJointKinematicHessian(model, pd, j, pinocchio::WORLD,
-                                            d->joint_hessians[j]);
-    }
+    getContactJointKinematicHessians(*system_, pd, d->joint_hessians);
+    const double mu = system_->get_friction();
     for (std::size_t i = 0; i < pairs.size(); ++i) {
       if (d->contacts[i].active)
-        addContactDerivatives(d, d->contacts[i], pairs[i]);
+        addContactForceDerivatives(pairs[i], d->contacts[i], d->joint_jacobians,
+                                   d->joint_hessians, d->solver.v, mu, h_,
+                                   kappa_, d->dG_dq);
     }
   }
   d->dv_dq = -d->solver.llt.solve(d->dG_dq);
@@ -427,12 +263,7 @@ void ActionModelCQDC::calcDiff(const std::shared_ptr<ActionDataAbstract>& data,
     return;
   }
 
-  costs_->calcDiff(d->costs, x, u);
-  d->Lx = d->costs->Lx;
-  d->Lu = d->costs->Lu;
-  d->Lxx = d->costs->Lxx;
-  d->Lxu = d->costs->Lxu;
-  d->Luu = d->costs->Luu;
+  costs_->calcDiff(d->costs, x, u);  // writes Lx ... Luu (shared memory)
   if (!d->Lx.allFinite() || !d->Lu.allFinite() || !d->Lxx.allFinite() ||
       !d->Lxu.allFinite() || !d->Luu.allFinite()) {
     fail(d, x, "The cost derivatives are not finite at this (x, u): values "
@@ -444,9 +275,7 @@ void ActionModelCQDC::calcDiff(const std::shared_ptr<ActionDataAbstract>& data,
                                const Eigen::Ref<const VectorXd>& x) {
   Data* d = static_cast<Data*>(data.get());
   if (!validateDiff(d, x, nullptr)) return;
-  costs_->calcDiff(d->costs, x);
-  d->Lx = d->costs->Lx;
-  d->Lxx = d->costs->Lxx;
+  costs_->calcDiff(d->costs, x);  // writes Lx, Lxx (shared memory)
   if (!d->Lx.allFinite() || !d->Lxx.allFinite()) {
     fail(d, x, "The cost derivatives are not finite at this x: values out "
                "of range");
@@ -531,8 +360,11 @@ ActionDataCQDC::ActionDataCQDC(ActionModelCQDC* const model)
       Q_llt(static_cast<Eigen::Index>(model->get_state()->get_ndx())),
       Q_revision(std::numeric_limits<std::size_t>::max()),
       Q_h(0.) {
+  // The costs write their derivatives straight into this data.
+  costs->shareMemory(this);
   for (const ContactPair& p : model->get_system()->get_pairs())
     contacts.emplace_back(p.name, model->get_state()->get_ndx(), p.dofs);
+  solver.allocate(contacts);
   const std::size_t nv = model->get_state()->get_ndx();
   const std::size_t nu = model->get_nu();
   const pinocchio::Model& pm = *model->get_system()->get_model();

@@ -71,14 +71,14 @@ namespace {
 
 // Cone value alpha = s^2 - mu^2 |tangential w|^2 and s at velocity v;
 // returns false outside the cone.
-inline Vector3d relativeVelocity(const ContactPoint& c, const VectorXd& v) {
+inline Vector3d relativeVelocity(const ContactData& c, const VectorXd& v) {
   Vector3d w = Vector3d::Zero();
   for (std::size_t k = 0; k < c.dofs.size(); ++k)
     w += c.Wd.col(static_cast<Eigen::Index>(k)) * v(c.dofs[k]);
   return w;
 }
 
-inline bool coneValue(const ContactPoint& c, const VectorXd& v, double mu,
+inline bool coneValue(const ContactData& c, const VectorXd& v, double mu,
                       double h, double& s, double& alpha) {
   const Vector3d w = relativeVelocity(c, v);
   const double wn = c.n.dot(w);
@@ -87,10 +87,10 @@ inline bool coneValue(const ContactPoint& c, const VectorXd& v, double mu,
   return s > 0. && alpha > 0.;
 }
 
-bool isFeasible(const std::vector<ContactPoint>& contacts, const VectorXd& v,
+bool isFeasible(const std::vector<ContactData>& contacts, const VectorXd& v,
                 double mu, double h) {
   double s, alpha;
-  for (const ContactPoint& c : contacts) {
+  for (const ContactData& c : contacts) {
     if (c.active && !coneValue(c, v, mu, h, s, alpha)) return false;
   }
   return true;
@@ -100,11 +100,11 @@ bool isFeasible(const std::vector<ContactPoint>& contacts, const VectorXd& v,
 
 double BarrierSolver::objective(const VectorXd& v, const MatrixXd& Q,
                                 const VectorXd& b,
-                                const std::vector<ContactPoint>& contacts,
+                                const std::vector<ContactData>& contacts,
                                 double mu, double h, double kappa) const {
   double value = 0.5 * v.dot(Q * v) + b.dot(v);
   double s, alpha;
-  for (const ContactPoint& c : contacts) {
+  for (const ContactData& c : contacts) {
     if (!c.active) continue;
     if (!coneValue(c, v, mu, h, s, alpha))
       return std::numeric_limits<double>::infinity();
@@ -115,15 +115,18 @@ double BarrierSolver::objective(const VectorXd& v, const MatrixXd& Q,
 
 void BarrierSolver::evaluate(BarrierSolverData& data, const MatrixXd& Q,
                              const VectorXd& b,
-                             std::vector<ContactPoint>& contacts, double mu,
+                             std::vector<ContactData>& contacts, double mu,
                              double h, double kappa) const {
   const double mu2 = mu * mu;
   data.grad.noalias() = Q * data.v;
   data.grad += b;
   data.H = Q;
   Matrix3d D;
-  for (ContactPoint& c : contacts) {
+  for (std::size_t i = 0; i < contacts.size(); ++i) {
+    ContactData& c = contacts[i];
     if (!c.active) continue;
+    MatrixXd& WdD = data.WdD[i];
+    MatrixXd& block = data.block[i];
     c.w = relativeVelocity(c, data.v);
     const double wn = c.n.dot(c.w);
     c.s = wn + c.phi / h;
@@ -139,13 +142,13 @@ void BarrierSolver::evaluate(BarrierSolverData& data, const MatrixXd& Q,
     D *= scale;
     // W is nonzero on c.dofs only: assemble the small blocks.
     // Small products: coefficient-wise beats the blocked GEMM kernel.
-    c.WdD.noalias() = c.Wd.transpose().lazyProduct(D);
-    c.block.noalias() = c.WdD.lazyProduct(c.Wd);
+    WdD.noalias() = c.Wd.transpose().lazyProduct(D);
+    block.noalias() = WdD.lazyProduct(c.Wd);
     const Eigen::Index n = static_cast<Eigen::Index>(c.dofs.size());
     for (Eigen::Index a = 0; a < n; ++a) {
       data.grad(c.dofs[a]) -= c.Wd.col(a).dot(c.f);
       for (Eigen::Index k = 0; k < n; ++k)
-        data.H(c.dofs[a], c.dofs[k]) += c.block(a, k);
+        data.H(c.dofs[a], c.dofs[k]) += block(a, k);
     }
   }
 }
@@ -153,7 +156,7 @@ void BarrierSolver::evaluate(BarrierSolverData& data, const MatrixXd& Q,
 bool BarrierSolver::feasibleStart(BarrierSolverData& data,
                                   const Eigen::LLT<MatrixXd>& Q_llt,
                                   const VectorXd& b,
-                                  const std::vector<ContactPoint>& contacts,
+                                  const std::vector<ContactData>& contacts,
                                   double mu, double h, double) const {
   // 1. The contact-free minimizer, or the largest feasible part of it.
   data.v_trial = -Q_llt.solve(b);
@@ -175,7 +178,7 @@ bool BarrierSolver::feasibleStart(BarrierSolverData& data,
   // 2. Penetration: least-norm (in Q) v whose relative velocity at every
   // contact is purely normal and separating, W_i v = t_i n_i.
   std::size_t m = 0;
-  for (const ContactPoint& c : contacts)
+  for (const ContactData& c : contacts)
     if (c.active) ++m;
   const Eigen::Index nv = data.v.size();
   MatrixXd A(3 * m, nv);
@@ -183,7 +186,7 @@ bool BarrierSolver::feasibleStart(BarrierSolverData& data,
   double margin = 1e-3 / h;
   for (int attempt = 0; attempt < 6; ++attempt, margin *= 4.) {
     std::size_t k = 0;
-    for (const ContactPoint& c : contacts) {
+    for (const ContactData& c : contacts) {
       if (!c.active) continue;
       A.middleRows(3 * k, 3) = c.W;
       target.segment<3>(3 * k) = (std::max(0., -c.phi / h) + margin) * c.n;
@@ -200,7 +203,7 @@ bool BarrierSolver::feasibleStart(BarrierSolverData& data,
 
 BarrierStatus BarrierSolver::newton(BarrierSolverData& data, const MatrixXd& Q,
                                     const VectorXd& b,
-                                    std::vector<ContactPoint>& contacts,
+                                    std::vector<ContactData>& contacts,
                                     double mu, double h, double kappa,
                                     double tolerance, int max_iterations) const {
   double value = objective(data.v, Q, b, contacts, mu, h, kappa);
@@ -241,7 +244,7 @@ BarrierStatus BarrierSolver::newton(BarrierSolverData& data, const MatrixXd& Q,
 BarrierStatus BarrierSolver::solve(BarrierSolverData& data, const MatrixXd& Q,
                                    const Eigen::LLT<MatrixXd>& Q_llt,
                                    const VectorXd& b,
-                                   std::vector<ContactPoint>& contacts,
+                                   std::vector<ContactData>& contacts,
                                    double mu, double h, double kappa) const {
   data.iterations = 0;
   data.decrement = 0.;

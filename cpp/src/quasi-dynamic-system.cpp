@@ -77,6 +77,14 @@ QuasiDynamicSystem::QuasiDynamicSystem(const pinocchio::Model& model,
                  << object_joint << "'");
     }
   }
+  for (const ContactPair& p : pairs_) {
+    for (const pinocchio::JointIndex j : {p.sphere_joint, p.shape_joint})
+      if (j != 0) contact_joints_.push_back(j);
+  }
+  std::sort(contact_joints_.begin(), contact_joints_.end());
+  contact_joints_.erase(
+      std::unique(contact_joints_.begin(), contact_joints_.end()),
+      contact_joints_.end());
   pinocchio::Data data(*model_);
   pinocchio::crba(*model_, data, pinocchio::neutral(*model_));
   data.M.triangularView<Eigen::StrictlyLower>() =

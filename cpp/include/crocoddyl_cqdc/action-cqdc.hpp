@@ -9,7 +9,8 @@
 #include <vector>
 
 #include "crocoddyl_cqdc/barrier-solver.hpp"
-#include "crocoddyl_cqdc/contact-point.hpp"
+#include "crocoddyl_cqdc/contact-data.hpp"
+#include "crocoddyl_cqdc/contact-kinematics.hpp"
 #include "crocoddyl_cqdc/fwd.hpp"
 #include "crocoddyl_cqdc/quasi-dynamic-system.hpp"
 
@@ -91,22 +92,17 @@ class ActionModelCQDC : public crocoddyl::ActionModelAbstract {
                     const Eigen::Ref<const VectorXd>* u) const;
   void fail(Data* d, const Eigen::Ref<const VectorXd>& x,
             const std::string& message) const;
-  void computeContacts(Data* d) const;
-  void addContactDerivatives(Data* d, const ContactPoint& c,
-                             const ContactPair& pair) const;
 
   std::shared_ptr<QuasiDynamicSystem> system_;
   std::shared_ptr<crocoddyl::CostModelSum> costs_;
   double h_;
   double kappa_;
   BarrierSolver solver_;
-  std::vector<char> contact_joints_;          //!< joints carrying a contact
 };
 
 struct ActionDataCQDC : public crocoddyl::ActionDataAbstract {
   EIGEN_MAKE_ALIGNED_OPERATOR_NEW
   typedef crocoddyl::ActionDataAbstract Base;
-  typedef pinocchio::Data::Tensor3x Tensor3x;
 
   explicit ActionDataCQDC(ActionModelCQDC* const model);
   virtual ~ActionDataCQDC() = default;
@@ -115,7 +111,7 @@ struct ActionDataCQDC : public crocoddyl::ActionDataAbstract {
   pinocchio::Data object;                  //!< the object alone (gravity)
   crocoddyl::DataCollectorAbstract shared;  //!< shared with the costs
   std::shared_ptr<crocoddyl::CostDataSum> costs;
-  std::vector<ContactPoint> contacts;  //!< one per contact pair
+  std::vector<ContactData> contacts;  //!< one per contact pair
   BarrierSolverData solver;            //!< v*, Hessian, iterations
   MatrixXd Q;                          //!< blkdiag(M_o / h, h K_r)
   Eigen::LLT<MatrixXd> Q_llt;          //!< factorization of Q

@@ -5,7 +5,7 @@
 #include <Eigen/Cholesky>
 #include <vector>
 
-#include "crocoddyl_cqdc/contact-point.hpp"
+#include "crocoddyl_cqdc/contact-data.hpp"
 #include "crocoddyl_cqdc/fwd.hpp"
 
 namespace cqdc {
@@ -34,6 +34,17 @@ struct BarrierSolverData {
         decrement(0.),
         status(BarrierStatus::Converged) {}
 
+  /// Sizes the per-contact scratch (once, so that solves do not allocate).
+  void allocate(const std::vector<ContactData>& contacts) {
+    WdD.clear();
+    block.clear();
+    for (const ContactData& c : contacts) {
+      const Eigen::Index k = static_cast<Eigen::Index>(c.dofs.size());
+      WdD.emplace_back(MatrixXd::Zero(k, 3));
+      block.emplace_back(MatrixXd::Zero(k, k));
+    }
+  }
+
   VectorXd v;        //!< solution v* = dq / h
   VectorXd v_start;  //!< strictly feasible starting point
   VectorXd v_trial;  //!< line-search trial point
@@ -44,6 +55,8 @@ struct BarrierSolverData {
   int iterations;    //!< Newton iterations of the last solve (all stages)
   double decrement;  //!< squared Newton decrement at exit
   BarrierStatus status;
+  std::vector<MatrixXd> WdD;    //!< scratch per contact: Wd' D
+  std::vector<MatrixXd> block;  //!< scratch per contact: Wd' D Wd
 };
 
 /**
@@ -67,12 +80,12 @@ class BarrierSolver {
   /// Solves in place; returns the status (also stored in data).
   BarrierStatus solve(BarrierSolverData& data, const MatrixXd& Q,
                       const Eigen::LLT<MatrixXd>& Q_llt, const VectorXd& b,
-                      std::vector<ContactPoint>& contacts, double mu, double h,
+                      std::vector<ContactData>& contacts, double mu, double h,
                       double kappa) const;
 
   /// Gradient, Hessian and contact terms (s, alpha, w, f) at data.v.
   void evaluate(BarrierSolverData& data, const MatrixXd& Q, const VectorXd& b,
-                std::vector<ContactPoint>& contacts, double mu, double h,
+                std::vector<ContactData>& contacts, double mu, double h,
                 double kappa) const;
 
   double get_tolerance() const { return tolerance_; }
@@ -91,15 +104,15 @@ class BarrierSolver {
  private:
   // Barrier objective at v, +inf outside the cones.
   double objective(const VectorXd& v, const MatrixXd& Q, const VectorXd& b,
-                   const std::vector<ContactPoint>& contacts, double mu,
+                   const std::vector<ContactData>& contacts, double mu,
                    double h, double kappa) const;
   // Damped Newton at one kappa from data.v; counts into data.iterations.
   BarrierStatus newton(BarrierSolverData& data, const MatrixXd& Q,
-                       const VectorXd& b, std::vector<ContactPoint>& contacts,
+                       const VectorXd& b, std::vector<ContactData>& contacts,
                        double mu, double h, double kappa, double tolerance,
                        int max_iterations) const;
   bool feasibleStart(BarrierSolverData& data, const Eigen::LLT<MatrixXd>& Q_llt,
-                     const VectorXd& b, const std::vector<ContactPoint>& contacts,
+                     const VectorXd& b, const std::vector<ContactData>& contacts,
                      double mu, double h, double kappa) const;
 
   double tolerance_;    //!< on the squared Newton decrement

@@ -21,7 +21,7 @@ typedef Eigen::Matrix<double, 6, Eigen::Dynamic> Matrix6Xd;
 class StateConfiguration;
 class QuasiDynamicSystem;
 struct ContactPair;
-struct ContactPoint;
+struct ContactData;
 class BarrierSolver;
 struct BarrierSolverData;
 class ActionModelCQDC;

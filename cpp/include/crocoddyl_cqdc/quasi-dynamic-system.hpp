@@ -39,6 +39,10 @@ class QuasiDynamicSystem {
     return state_;
   }
   const std::vector<ContactPair>& get_pairs() const { return pairs_; }
+  /// The joints (not the universe) that carry a side of a contact pair.
+  const std::vector<pinocchio::JointIndex>& get_contact_joints() const {
+    return contact_joints_;
+  }
   pinocchio::JointIndex get_object_joint() const { return object_joint_; }
   int get_object_idx_q() const { return object_idx_q_; }
   int get_object_nq() const { return object_nq_; }
@@ -69,6 +73,7 @@ class QuasiDynamicSystem {
   std::shared_ptr<pinocchio::GeometryModel> geometry_;
   std::shared_ptr<StateConfiguration> state_;
   std::vector<ContactPair> pairs_;
+  std::vector<pinocchio::JointIndex> contact_joints_;
   pinocchio::JointIndex object_joint_;
   int object_idx_q_, object_nq_, object_idx_v_, object_nv_;
   std::vector<int> hand_idx_q_, hand_idx_v_;

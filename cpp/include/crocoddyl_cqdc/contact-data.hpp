@@ -1,6 +1,6 @@
 // BSD 3-Clause License.
-#ifndef CROCODDYL_CQDC_CONTACT_POINT_HPP_
-#define CROCODDYL_CQDC_CONTACT_POINT_HPP_
+#ifndef CROCODDYL_CQDC_CONTACT_DATA_HPP_
+#define CROCODDYL_CQDC_CONTACT_DATA_HPP_
 
 #include <string>
 #include <vector>
@@ -10,26 +10,26 @@
 namespace cqdc {
 
 /**
- * @brief What one contact pair is at one step: geometry, Jacobian, force.
+ * @brief What one contact pair is at one step: geometry, Jacobian, force
+ * (one per pair in the action data; Python name ContactData, alias
+ * ContactData).
  *
  * Internally the pair is sphere S against shape X: n points from X to S and
  * W maps v to the velocity of S's point pS relative to X's point pX. The
  * public fields are from the object's side: `normal` points from the other
  * body into the object and `force` is the force on the object.
  */
-struct ContactPoint {
+struct ContactData {
   EIGEN_MAKE_ALIGNED_OPERATOR_NEW
 
-  ContactPoint(const std::string& name, const std::size_t nv,
-               const std::vector<int>& dofs)
+  ContactData(const std::string& name, const std::size_t nv,
+              const std::vector<int>& dofs)
       : name(name),
         active(false),
         phi(0.),
         W(3, nv),
         dofs(dofs),
         Wd(3, dofs.size()),
-        WdD(dofs.size(), 3),
-        block(dofs.size(), dofs.size()),
         s(0.),
         alpha(0.) {
     normal.setZero();
@@ -45,10 +45,12 @@ struct ContactPoint {
     pX.setZero();
     K.setZero();
     W.setZero();
+    Wd.setZero();
     w.setZero();
     f.setZero();
   }
 
+  // Results, from the object's side.
   std::string name;      //!< name of the contact pair
   bool active;           //!< within the detection distance
   double phi;            //!< signed distance (negative: penetration)
@@ -61,6 +63,7 @@ struct ContactPoint {
                     //!< force = lambda0 normal + mu (lambda1 t1 + lambda2 t2)
   Vector3d force;   //!< contact force on the object (world)
 
+  // Kinematics of the pair (sphere S against shape X).
   Vector3d n;    //!< normal from X to S
   Vector3d c;    //!< centre of S
   Vector3d pS;   //!< witness point on S
@@ -69,14 +72,14 @@ struct ContactPoint {
   Matrix3Xd W;   //!< relative velocity Jacobian of pS w.r.t. pX
   std::vector<int> dofs;  //!< the columns of W that can be nonzero
   Matrix3Xd Wd;  //!< W restricted to dofs (the solver works on it)
-  MatrixXd WdD;  //!< scratch: Wd' D
-  MatrixXd block;  //!< scratch: Wd' D Wd
-  double s;      //!< J_n v + phi/h at the solution
-  double alpha;  //!< s^2 - mu^2 |J_t v|^2 at the solution
-  Vector3d w;    //!< W v at the solution
+
+  // Barrier terms at the solution (set by BarrierSolver::evaluate).
+  double s;      //!< J_n v + phi/h
+  double alpha;  //!< s^2 - mu^2 |J_t v|^2
+  Vector3d w;    //!< W v
   Vector3d f;    //!< force on S (world)
 };
 
 }  // namespace cqdc
 
-#endif  // CROCODDYL_CQDC_CONTACT_POINT_HPP_
+#endif  // CROCODDYL_CQDC_CONTACT_DATA_HPP_
