@@ -1,11 +1,16 @@
-"""Timings of ActionModelCQDC.calc / calcDiff along a real rotation.
+"""Timings of ActionModelCQDC.calc / calcDiff as a node of the MPC sees them.
 
-States are those of a real rotation: every node (x, u) that the
-contact-implicit MPC plans during a closed-loop run (yaw rate 0.79 rad/s,
-CQDC plant), so contacts make and break as in use. Each timing is one call
-in C++ (a one-node ShootingProblem, 1 thread), with the same model
-differentiated by crocoddyl.ActionModelNumDiff beside it (NumDiff also
-differentiates the cost Hessian numerically: (nv + nu)^2 calcs).
+States are those of a real rotation: the plans (x, u of every node) that the
+contact-implicit MPC makes during a closed-loop run (yaw rate 0.79 rad/s,
+CQDC plant), so contacts make and break as in use. They are replayed plan
+after plan through a ShootingProblem of the MPC's horizon (1 thread): node k
+of the problem sees node k of plan after plan, as in the MPC (what a data
+keeps from call to call is what a node keeps), and no state is evaluated
+twice in a row. Each timing is one problem.calc (or calcDiff) in
+C++ divided by the number of nodes (the terminal node's cost-only call is
+included). The same replay with the barrier's warm start on (off by
+default) shows what it gains on these sequences. The same model differentiated by crocoddyl.ActionModelNumDiff is
+timed beside it (NumDiff also differentiates the cost Hessian numerically).
 
     python benchmarks/bench_model.py [--calls 2000] [--output results/bench_model.json]
 """
@@ -32,18 +37,40 @@ def make_model(system: cq.System) -> cq.ActionModelCQDC:
     return cq.ActionModelCQDC(system, costs, h=0.1, kappa=100.0)
 
 
-def trajectory(system: cq.System, calls: int) -> tuple[list, list]:
-    """The (x, u) of every node planned along a closed-loop MPC rotation."""
+def plans(system: cq.System, calls: int) -> tuple[int, list, list]:
+    """The horizon and the (xs, us) of every plan of a closed-loop MPC rotation
+    (enough plans for `calls` node evaluations)."""
     mpc = cq.ContactImplicitMPC(system, cq.YawRate(system, 0.79))
-    xs: list[np.ndarray] = []
-    us: list[np.ndarray] = []
+    xs: list[list[np.ndarray]] = []
+    us: list[list[np.ndarray]] = []
 
     def record(_: int, result: cq.MPCResult) -> None:
-        xs.extend(result.xs[:-1])
-        us.extend(result.us)
+        xs.append(list(result.xs))
+        us.append(list(result.us))
 
     cq.run_closed_loop(mpc, cq.CQDCPlant(system), -(-calls // mpc.horizon), callback=record)
-    return xs[:calls], us[:calls]
+    return mpc.horizon, xs, us
+
+
+def replay(model: cq.ActionModelCQDC, system: cq.System, horizon: int, xs: list, us: list) -> dict:
+    """Per-node times of calc and calcDiff, plan after plan, and the Newton
+    iterations of every node's calc."""
+    problem = crocoddyl.ShootingProblem(system.q0, [model] * horizon, model)
+    problem.nthreads = 1
+    calc, calc_diff, iterations, warm, active = [], [], [], [], []
+    for x, u in zip(xs, us):
+        start = time.perf_counter()
+        problem.calc(x, u)
+        calc.append((time.perf_counter() - start) * 1e6 / horizon)
+        start = time.perf_counter()
+        problem.calcDiff(x, u)
+        calc_diff.append((time.perf_counter() - start) * 1e6 / horizon)
+        for data in problem.runningDatas:
+            iterations.append(data.iterations)
+            warm.append(getattr(data, "warm_started", False))
+            active.append(sum(c.active for c in data.contacts))
+    return {"calc": np.array(calc), "calcDiff": np.array(calc_diff), "iterations": np.array(iterations),
+            "warm": np.array(warm), "active": np.array(active)}
 
 
 def time_calls(function, args: list, repeat: int = 1) -> np.ndarray:
@@ -60,42 +87,43 @@ def summary(samples: np.ndarray) -> dict[str, float]:
     return {"median_us": float(np.median(samples)), "p95_us": float(np.percentile(samples, 95)), "calls": int(samples.size)}
 
 
+def iteration_summary(iterations: np.ndarray) -> dict:
+    return {"median": float(np.median(iterations)), "mean": float(np.mean(iterations)),
+            "p95": float(np.percentile(iterations, 95)), "max": int(iterations.max())}
+
+
 def bench_system(name: str, calls: int) -> dict:
     system = cq.load_system(name)
     model = make_model(system)
-    xs, us = trajectory(system, calls)
-    # One-node problems time the C++ call without Python in between.
-    problem = crocoddyl.ShootingProblem(system.q0, [model], model)
-    problem.nthreads = 1
-    pairs = [([x, x], [u]) for x, u in zip(xs, us)]
-    calc = time_calls(problem.calc, pairs, repeat=5)
-    problem_diff = []
-    for p in pairs:
-        problem.calc(*p)
-        start = time.perf_counter()
-        problem.calcDiff(*p)
-        problem_diff.append((time.perf_counter() - start) * 1e6)
-    calc_diff = np.array(problem_diff)
-    iterations, active = [], []
-    data = model.createData()
-    for x, u in zip(xs, us):
-        model.calc(data, x, u)
-        iterations.append(data.iterations)
-        active.append(sum(c.active for c in data.contacts))
+    horizon, xs, us = plans(system, calls)
+    default = replay(model, system, horizon, xs, us)
+    warm_model = make_model(system)
+    if hasattr(warm_model, "barrier_warm_start"):
+        warm_model.barrier_warm_start = True
+    warm = replay(warm_model, system, horizon, xs, us)
     numdiff = crocoddyl.ActionModelNumDiff(model, True)
     numdiff_data = numdiff.createData()
-    subset = list(zip(xs, us))[:: max(1, calls // 100)]
+    nodes = [(x[k], u[k]) for x, u in zip(xs, us) for k in range(horizon)]
+    subset = nodes[:: max(1, len(nodes) // 100)]
     nd = time_calls(lambda x, u: (numdiff.calc(numdiff_data, x, u), numdiff.calcDiff(numdiff_data, x, u)), subset)
     return {
         "system": name,
         "nq": system.nq,
         "nv": system.nv,
         "pairs": len(system.pair_names),
-        "calc": summary(calc),
-        "calcDiff": summary(calc_diff),
-        "calc_plus_calcDiff_median_us": float(np.median(calc) + np.median(calc_diff)),
-        "newton_iterations": {"median": float(np.median(iterations)), "p95": float(np.percentile(iterations, 95)), "max": int(max(iterations))},
-        "active_pairs_mean": float(np.mean(active)),
+        "horizon": horizon,
+        "calc": summary(default["calc"]),
+        "calcDiff": summary(default["calcDiff"]),
+        "calc_plus_calcDiff_median_us": float(np.median(default["calc"]) + np.median(default["calcDiff"])),
+        "newton_iterations": iteration_summary(default["iterations"]),
+        "barrier_warm_start": {
+            "calc": summary(warm["calc"]),
+            "calcDiff": summary(warm["calcDiff"]),
+            "calc_plus_calcDiff_median_us": float(np.median(warm["calc"]) + np.median(warm["calcDiff"])),
+            "newton_iterations": iteration_summary(warm["iterations"]),
+            "warm_started_share": float(np.mean(warm["warm"])),
+        },
+        "active_pairs_mean": float(np.mean(default["active"])),
         "numdiff_calc_plus_calcDiff": summary(nd),
     }
 
@@ -116,9 +144,13 @@ def main() -> None:
         report["results"].append(bench_system(name, args.calls))
         args.output.write_text(json.dumps(report, indent=2))  # written as it goes
         r = report["results"][-1]
+        w = r["barrier_warm_start"]
         print(f"{name}: calc {r['calc']['median_us']:.1f} us (p95 {r['calc']['p95_us']:.1f}), "
               f"calcDiff {r['calcDiff']['median_us']:.1f} us (p95 {r['calcDiff']['p95_us']:.1f}), "
-              f"Newton {r['newton_iterations']['median']:.0f} it, NumDiff {r['numdiff_calc_plus_calcDiff']['median_us']:.0f} us")
+              f"Newton {r['newton_iterations']['median']:.0f} it (mean {r['newton_iterations']['mean']:.1f}); "
+              f"with the barrier warm start: calc {w['calc']['median_us']:.1f} us, Newton "
+              f"{w['newton_iterations']['median']:.0f} it, {100 * w['warm_started_share']:.1f}% warm; "
+              f"NumDiff {r['numdiff_calc_plus_calcDiff']['median_us']:.0f} us")
     print(f"wrote {args.output}")
 
 

@@ -146,7 +146,7 @@ def socp_solution(Q: np.ndarray, b: np.ndarray, contacts: list, mu: float, h: fl
     return v, forces
 
 
-def test_barrier_converges_to_exact_contact(rotz_sphere: cq.System) -> None:
+def test_barrier_converges_to_exact_contact(rotz_sphere: cq.System, warm_start: bool = False) -> None:
     """As kappa grows from 1e2 to 1e6 the barrier step approaches the SOCP step."""
     q = rotz_sphere.q0.copy()
     u = np.zeros(rotz_sphere.nu)
@@ -155,8 +155,12 @@ def test_barrier_converges_to_exact_contact(rotz_sphere: cq.System) -> None:
     for kappa in [1e2, 1e3, 1e4, 1e5, 1e6]:
         model = no_cost_model(rotz_sphere, kappa)
         data = model.createData()
+        if warm_start:  # from the solution of a nearby problem
+            model.barrier_warm_start = True
+            model.calc(data, q, 0.99 * u)
         model.calc(data, q, u)
         assert data.barrier_status == "converged"
+        assert data.warm_started == warm_start or kappa > 1e4  # (large kappa may fall back cold)
         active = [c for c in data.contacts if c.active]
         v_exact, f_exact = socp_solution(model.Q, data.b, active, model.friction, model.h)
         errors_v.append(np.linalg.norm(data.v - v_exact) / np.linalg.norm(v_exact))
@@ -252,3 +256,8 @@ def fresh_diff(system: cq.System, q: np.ndarray, u: np.ndarray) -> tuple[np.ndar
     model.calc(data, q, u)
     model.calcDiff(data, q, u)
     return data.Fx, data.Fu
+
+
+def test_barrier_warm_start_converges_to_exact_contact(rotz_sphere: cq.System) -> None:
+    """The SOCP check of test_barrier_converges_to_exact_contact, warm started."""
+    test_barrier_converges_to_exact_contact(rotz_sphere, warm_start=True)

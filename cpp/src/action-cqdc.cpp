@@ -236,7 +236,8 @@ void ActionModelCQDC::calcDiff(const std::shared_ptr<ActionDataAbstract>& data,
   bool any_active = false;
   for (const ContactData& c : d->contacts) any_active = any_active || c.active;
   if (any_active) {
-    pinocchio::computeJointKinematicHessians(model, pd, x);
+    // The joint Jacobians are those of the calc at this x.
+    pinocchio::computeJointKinematicHessians(model, pd);
     getContactJointKinematicHessians(*system_, pd, d->joint_hessians);
     const double mu = system_->get_friction();
     for (std::size_t i = 0; i < pairs.size(); ++i) {

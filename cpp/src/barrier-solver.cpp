@@ -25,7 +25,17 @@ BarrierSolver::BarrierSolver()
       max_iterations_(300),
       direct_iterations_(0),
       path_start_(3.),
-      path_growth_(30.) {}
+      path_growth_(30.),
+      warm_start_(false),
+      warm_iterations_(8) {}
+
+void BarrierSolver::set_warm_iterations(const int iterations) {
+  if (iterations < 1) {
+    CQDC_THROW("Invalid argument: warm_iterations must be at least 1, got "
+               << iterations);
+  }
+  warm_iterations_ = iterations;
+}
 
 void BarrierSolver::set_direct_iterations(const int iterations) {
   if (iterations < 0) {
@@ -98,11 +108,10 @@ bool isFeasible(const std::vector<ContactData>& contacts, const VectorXd& v,
 
 }  // namespace
 
-double BarrierSolver::objective(const VectorXd& v, const MatrixXd& Q,
-                                const VectorXd& b,
-                                const std::vector<ContactData>& contacts,
-                                double mu, double h, double kappa) const {
-  double value = 0.5 * v.dot(Q * v) + b.dot(v);
+double BarrierSolver::barrier(const VectorXd& v,
+                              const std::vector<ContactData>& contacts,
+                              double mu, double h, double kappa) const {
+  double value = 0.;
   double s, alpha;
   for (const ContactData& c : contacts) {
     if (!c.active) continue;
@@ -111,6 +120,13 @@ double BarrierSolver::objective(const VectorXd& v, const MatrixXd& Q,
     value -= std::log(alpha) / kappa;
   }
   return value;
+}
+
+double BarrierSolver::objective(const VectorXd& v, const MatrixXd& Q,
+                                const VectorXd& b,
+                                const std::vector<ContactData>& contacts,
+                                double mu, double h, double kappa) const {
+  return 0.5 * v.dot(Q * v) + b.dot(v) + barrier(v, contacts, mu, h, kappa);
 }
 
 void BarrierSolver::evaluate(BarrierSolverData& data, const MatrixXd& Q,
@@ -205,13 +221,18 @@ BarrierStatus BarrierSolver::newton(BarrierSolverData& data, const MatrixXd& Q,
                                     const VectorXd& b,
                                     std::vector<ContactData>& contacts,
                                     double mu, double h, double kappa,
-                                    double tolerance, int max_iterations) const {
-  double value = objective(data.v, Q, b, contacts, mu, h, kappa);
+                                    double tolerance, int max_iterations,
+                                    bool keep_converged_start) const {
+  // The quadratic part 1/2 v'Qv + b'v, then updated along each step.
+  double quadratic = 0.5 * data.v.dot(Q * data.v) + b.dot(data.v);
+  double value = quadratic + barrier(data.v, contacts, mu, h, kappa);
   double previous = std::numeric_limits<double>::infinity();
   for (int it = 0; it < max_iterations; ++it) {
     evaluate(data, Q, b, contacts, mu, h, kappa);
     data.llt.compute(data.H);
-    data.dv = -data.llt.solve(data.grad);
+    data.dv = data.grad;
+    data.llt.solveInPlace(data.dv);
+    data.dv = -data.dv;
     data.decrement = -data.grad.dot(data.dv);
     ++data.iterations;
     // Converged, or stalled at the precision of double arithmetic: Newton's
@@ -219,14 +240,24 @@ BarrierStatus BarrierSolver::newton(BarrierSolverData& data, const MatrixXd& Q,
     const bool last = data.decrement <= tolerance ||
                       (data.decrement <= 1e-10 && data.decrement > 0.5 * previous);
     previous = data.decrement;
+    // A start that already meets the tolerance is the solution as it is
+    // (the same problem solved again gives the same v, bit for bit).
+    if (keep_converged_start && it == 0 && data.decrement <= tolerance)
+      return BarrierStatus::Converged;
     // Near the solution the objective cannot resolve the decrease any more
     // (relative precision 1e-16): take full steps, keeping feasibility only.
     const bool local = data.decrement <= 1e-8 * (1. + std::abs(value));
+    // Along v + t dv the quadratic part is q(v) + t (Qv + b)'dv +
+    // t^2/2 dv'Q dv: one product with Q per iteration, not one per trial.
+    data.Qdv.noalias() = Q * data.dv;
+    const double curvature = data.dv.dot(data.Qdv);
+    const double slope = data.Qdv.dot(data.v) + b.dot(data.dv);
     double step = 1.;
     double trial_value = std::numeric_limits<double>::infinity();
     for (int ls = 0; ls < 60; ++ls, step *= 0.5) {
       data.v_trial = data.v + step * data.dv;
-      trial_value = objective(data.v_trial, Q, b, contacts, mu, h, kappa);
+      trial_value = quadratic + step * slope + 0.5 * step * step * curvature +
+                    barrier(data.v_trial, contacts, mu, h, kappa);
       if (local && std::isfinite(trial_value)) break;
       if (trial_value <= value - 0.25 * step * data.decrement) break;
     }
@@ -236,6 +267,7 @@ BarrierStatus BarrierSolver::newton(BarrierSolverData& data, const MatrixXd& Q,
     }
     data.v = data.v_trial;
     value = trial_value;
+    quadratic += step * slope + 0.5 * step * step * curvature;
     if (last) return BarrierStatus::Converged;
   }
   return BarrierStatus::MaxIterations;
@@ -248,6 +280,18 @@ BarrierStatus BarrierSolver::solve(BarrierSolverData& data, const MatrixXd& Q,
                                    double mu, double h, double kappa) const {
   data.iterations = 0;
   data.decrement = 0.;
+  data.warm_started = false;
+  if (warm_start_ && data.warm && isFeasible(contacts, data.v, mu, h)) {
+    data.status = newton(data, Q, b, contacts, mu, h, kappa, tolerance_,
+                         std::min(warm_iterations_, max_iterations_), true);
+    if (data.status == BarrierStatus::Converged) {
+      data.warm_started = true;
+      evaluate(data, Q, b, contacts, mu, h, kappa);
+      data.llt.compute(data.H);
+      return data.status;
+    }
+  }
+  data.warm = false;
   if (!feasibleStart(data, Q_llt, b, contacts, mu, h, kappa)) {
     data.status = BarrierStatus::Infeasible;
     return data.status;
@@ -284,6 +328,7 @@ BarrierStatus BarrierSolver::solve(BarrierSolverData& data, const MatrixXd& Q,
   }
   evaluate(data, Q, b, contacts, mu, h, kappa);
   data.llt.compute(data.H);
+  data.warm = data.status == BarrierStatus::Converged && data.v.allFinite();
   return data.status;
 }
 

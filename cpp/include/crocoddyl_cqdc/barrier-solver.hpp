@@ -28,11 +28,14 @@ struct BarrierSolverData {
         v_trial(VectorXd::Zero(nv)),
         grad(VectorXd::Zero(nv)),
         dv(VectorXd::Zero(nv)),
+        Qdv(VectorXd::Zero(nv)),
         H(MatrixXd::Zero(nv, nv)),
         llt(static_cast<Eigen::Index>(nv)),
         iterations(0),
         decrement(0.),
-        status(BarrierStatus::Converged) {}
+        status(BarrierStatus::Converged),
+        warm(false),
+        warm_started(false) {}
 
   /// Sizes the per-contact scratch (once, so that solves do not allocate).
   void allocate(const std::vector<ContactData>& contacts) {
@@ -50,11 +53,14 @@ struct BarrierSolverData {
   VectorXd v_trial;  //!< line-search trial point
   VectorXd grad;     //!< gradient of the barrier objective at v
   VectorXd dv;       //!< Newton step
+  VectorXd Qdv;      //!< Q dv (the line search's quadratic term)
   MatrixXd H;        //!< Hessian of the barrier objective at v
   Eigen::LLT<MatrixXd> llt;  //!< factorization of H
   int iterations;    //!< Newton iterations of the last solve (all stages)
   double decrement;  //!< squared Newton decrement at exit
   BarrierStatus status;
+  bool warm;          //!< v holds a converged solution (a warm start)
+  bool warm_started;  //!< the last solve converged from the warm start
   std::vector<MatrixXd> WdD;    //!< scratch per contact: Wd' D
   std::vector<MatrixXd> block;  //!< scratch per contact: Wd' D Wd
 };
@@ -70,8 +76,16 @@ struct BarrierSolverData {
  * tangent basis. The line search keeps every iterate strictly inside the
  * cones. It follows the central path: Newton at a small kappa first (where
  * the start is well centred), then at growing kappa, warm-started, ending
- * at the requested kappa; 3, 17, 100 for kappa = 100. When the contacts penetrate, the start is the least-norm v that
- * gives every contact a purely normal separating velocity.
+ * at the requested kappa; 3, 17, 100 for kappa = 100. When the contacts
+ * penetrate, the start is the least-norm v that gives every contact a
+ * purely normal separating velocity.
+ *
+ * Warm start (off by default): a data keeps its last converged v, and
+ * Newton at kappa starts from it when it is strictly feasible; after
+ * warm_iterations without convergence the solve starts cold as above. The
+ * problem is strictly convex: both reach the same solution, to the
+ * tolerance. It pays for repeated, nearby problems; the plans an MPC node
+ * sees from step to step are too far apart (benchmarks/bench_model.py).
  */
 class BarrierSolver {
  public:
@@ -100,8 +114,17 @@ class BarrierSolver {
   double get_path_start() const { return path_start_; }
   double get_path_growth() const { return path_growth_; }
   void set_path(double start, double growth);
+  /// Newton from the data's last converged solution first (default false).
+  bool get_warm_start() const { return warm_start_; }
+  void set_warm_start(bool warm_start) { warm_start_ = warm_start; }
+  /// Iterations allowed from the warm start before starting cold.
+  int get_warm_iterations() const { return warm_iterations_; }
+  void set_warm_iterations(int iterations);
 
  private:
+  // Barrier term -1/kappa sum log(alpha) at v, +inf outside the cones.
+  double barrier(const VectorXd& v, const std::vector<ContactData>& contacts,
+                 double mu, double h, double kappa) const;
   // Barrier objective at v, +inf outside the cones.
   double objective(const VectorXd& v, const MatrixXd& Q, const VectorXd& b,
                    const std::vector<ContactData>& contacts, double mu,
@@ -110,7 +133,7 @@ class BarrierSolver {
   BarrierStatus newton(BarrierSolverData& data, const MatrixXd& Q,
                        const VectorXd& b, std::vector<ContactData>& contacts,
                        double mu, double h, double kappa, double tolerance,
-                       int max_iterations) const;
+                       int max_iterations, bool keep_converged_start = false) const;
   bool feasibleStart(BarrierSolverData& data, const Eigen::LLT<MatrixXd>& Q_llt,
                      const VectorXd& b, const std::vector<ContactData>& contacts,
                      double mu, double h, double kappa) const;
@@ -120,6 +143,8 @@ class BarrierSolver {
   int direct_iterations_;  //!< before falling back to path following
   double path_start_;      //!< first kappa of the path
   double path_growth_;     //!< largest kappa ratio between stages
+  bool warm_start_;        //!< try the data's last solution first
+  int warm_iterations_;    //!< before falling back to a cold start
 };
 
 }  // namespace cqdc
