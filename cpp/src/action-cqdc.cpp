@@ -247,17 +247,19 @@ void ActionModelCQDC::calcDiff(const std::shared_ptr<ActionDataAbstract>& data,
                                    kappa_, d->dG_dq);
     }
   }
-  d->dv_dq = -d->solver.llt.solve(d->dG_dq);
+  d->dv_dq = d->dG_dq;
+  d->solver.llt.solveInPlace(d->dv_dq);
+  d->dv_dq = -d->dv_dq;
 
   pinocchio::dIntegrate(model, x, d->dq, d->Jq, pinocchio::ARG0);
   pinocchio::dIntegrate(model, x, d->dq, d->Jv, pinocchio::ARG1);
   // d integrate / dv is the identity on the hand and a block on the object.
   d->Fx = h_ * d->dv_dq;
   d->Fu = h_ * d->dv_du;
-  d->Fx.middleRows(io, no) =
-      h_ * d->Jv.block(io, io, no, no) * d->dv_dq.middleRows(io, no);
-  d->Fu.middleRows(io, no) =
-      h_ * d->Jv.block(io, io, no, no) * d->dv_du.middleRows(io, no);
+  d->Fx.middleRows(io, no).noalias() =
+      h_ * d->Jv.block(io, io, no, no).lazyProduct(d->dv_dq.middleRows(io, no));
+  d->Fu.middleRows(io, no).noalias() =
+      h_ * d->Jv.block(io, io, no, no).lazyProduct(d->dv_du.middleRows(io, no));
   d->Fx += d->Jq;
   if (!d->Fx.allFinite() || !d->Fu.allFinite()) {
     fail(d, x, "The dynamics derivatives are not finite at this (x, u)");

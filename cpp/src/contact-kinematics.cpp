@@ -162,8 +162,9 @@ void addContactForceDerivatives(const ContactPair& pair, const ContactData& c,
     }
     A += side.sign * (dJv.topRows<3>() - pinocchio::skew(p) * dJv.bottomRows<3>() +
                       pinocchio::skew(omega) * (*side.dp));
-    B.noalias() -= side.sign * side.J->bottomRows<3>().transpose() *
-                   (pinocchio::skew(c.f) * (*side.dp));
+    // Small products: coefficient-wise beats the blocked GEMM kernel.
+    const Matrix3Xd fdp = pinocchio::skew(c.f).lazyProduct(*side.dp);
+    B.noalias() -= side.sign * side.J->bottomRows<3>().transpose().lazyProduct(fdp);
   }
 
   // Partials of the contact force f(w, n, s) at the solution.
@@ -180,8 +181,10 @@ void addContactForceDerivatives(const ContactPair& pair, const ContactData& c,
                          (c.s + mu2 * wn) * Matrix3d::Identity();
   const Matrix3d df_dn =
       scale * (da_dn - (2. * (c.s + mu2 * wn) / c.alpha) * a * c.w.transpose());
-  const Matrix3Xd df_dq = df_dw * A + df_dn * dn + df_ds * (dphi / h);
-  B.noalias() += c.Wd.transpose() * df_dq;
+  Matrix3Xd df_dq = df_dw.lazyProduct(A);
+  df_dq.noalias() += df_dn.lazyProduct(dn);
+  df_dq.noalias() += df_ds * (dphi / h);
+  B.noalias() += c.Wd.transpose().lazyProduct(df_dq);
   dG_dq(dofs, dofs) -= B;
 }
 
