@@ -61,11 +61,19 @@ def test_unknown_names() -> None:
 
 def test_bad_parameters(free_model) -> None:
     system, model = free_model
-    for name, value in [("kappa", 0.0), ("kappa", np.nan), ("h", -0.1), ("friction", -1.0), ("detection_distance", 0.0)]:
+    for name, value in [("kappa", 0.0), ("kappa", np.nan), ("h", -0.1)]:
         with pytest.raises(ValueError, match=name.split("_")[0]):
             setattr(model, name, value)
+    # The contact parameters are the system's: checked there, refused on the model.
+    for name, value in [("friction", -1.0), ("detection_distance", 0.0)]:
+        with pytest.raises(ValueError, match=name.split("_")[0]):
+            setattr(system, name, value)
     with pytest.raises(ValueError, match="stiffness has wrong dimension"):
-        model.stiffness = np.ones(3)
+        system.stiffness = np.ones(3)
+    for name, value in [("friction", 0.5), ("detection_distance", 0.1), ("stiffness", np.ones(system.nu))]:
+        with pytest.raises(ValueError, match=f"set model.system.{name} instead"):
+            setattr(model, name, value)
+    assert (model.friction, model.detection_distance) == (system.friction, system.detection_distance)
     with pytest.raises(ValueError, match="barrier tolerance"):
         model.barrier_tolerance = -1.0
     with pytest.raises(ValueError, match="reference has wrong dimension"):
@@ -89,37 +97,96 @@ def test_bad_state_inside_a_parallel_problem(free_model) -> None:
     assert problem.runningDatas[1].error == ""
 
 
-def test_random_and_extreme_inputs(free_model, rng: np.random.Generator) -> None:
-    """10,000 random and extreme inputs: a finite result or a ValueError."""
-    system, model = free_model
-    data = model.createData()
-    state = system.state
+def random_input(system: cq.System, rng: np.random.Generator, trial: int) -> tuple[np.ndarray, np.ndarray]:
+    """A random or extreme (x, u): kinds cycle with the trial number."""
     extremes = [0.0, 1e-300, 1e300, -1e300, np.nan, np.inf, -np.inf, 1e6, -1e6]
-    outcomes = {"ok": 0, "error": 0}
-    for trial in range(10_000):
-        kind = trial % 5
-        q = state.rand()
-        u = rng.uniform(-system.u_bound, system.u_bound, system.nu)
-        if kind == 1:  # extreme values at random places
-            q[rng.integers(system.nq)] = rng.choice(extremes)
-            u[rng.integers(system.nu)] = rng.choice(extremes)
-        elif kind == 2:  # deep penetration: the object inside the fingers or the table
-            q[:3] = system.q0[:3] + rng.normal(0.0, 0.03, 3)
-            u = rng.uniform(-1.0, 1.0, system.nu)
-        elif kind == 3:  # wrong sizes
-            q = q[: rng.integers(system.nq + 5)] if rng.random() < 0.5 else np.concatenate([q, [0.0]])
-        elif kind == 4:  # unnormalized quaternions
-            q[3:7] *= rng.uniform(0.0, 2.0)
+    kind = trial % 6
+    q = system.state.rand()
+    u = rng.uniform(-system.u_bound, system.u_bound, system.nu)
+    if kind == 1:  # extreme values at random places
+        q[rng.integers(system.nq)] = rng.choice(extremes)
+        u[rng.integers(system.nu)] = rng.choice(extremes)
+    elif kind == 2:  # deep penetration: the object inside the fingers or the table
+        q[: system.object_nq] = system.q0[: system.object_nq]
+        q[: min(3, system.object_nq)] += rng.normal(0.0, 0.03, min(3, system.object_nq))
+        u = rng.uniform(-1.0, 1.0, system.nu)
+    elif kind == 3:  # wrong sizes
+        q = q[: rng.integers(system.nq + 5)] if rng.random() < 0.5 else np.concatenate([q, [0.0]])
+    elif kind == 4:  # unnormalized quaternions (a hinge has none: scaled angles then)
+        q[system.object_q[-4:]] *= rng.uniform(0.0, 2.0)
+    elif kind == 5:  # every entry extreme, as a whole (x = 1e300 everywhere)
+        value = rng.choice(extremes)
+        q = np.full(system.nq, value) if rng.random() < 0.5 else q
+        u = np.full(system.nu, rng.choice(extremes)) if rng.random() < 0.5 else u
+    return q, u
+
+
+def check_finite(data, terminal: bool) -> None:
+    """Whatever an entry point returns without raising is finite."""
+    fields = ["Lx", "Lxx"] if terminal else ["xnext", "Fx", "Fu", "Lx", "Lu", "Lxx", "Luu"]
+    assert np.isfinite(data.cost)
+    for name in fields:
+        assert np.all(np.isfinite(getattr(data, name))), name
+
+
+def fuzz(system: cq.System, model: cq.ActionModelCQDC, rng: np.random.Generator, calls: int,
+         terminal_share: float) -> dict[str, int]:
+    """Random and extreme calls, running and terminal: a finite result or a
+    ValueError; every 50th running input also inside Crocoddyl's parallel
+    loop, where the node records data.error instead."""
+    data = model.createData()
+    problem = crocoddyl.ShootingProblem(system.q0, [model] * 2, model)
+    problem.nthreads = 2
+    outcomes = {"ok": 0, "error": 0, "terminal_ok": 0, "terminal_error": 0, "parallel": 0}
+    for trial in range(calls):
+        q, u = random_input(system, rng, trial)
+        terminal = rng.random() < terminal_share
+        key = "terminal_" if terminal else ""
         try:
-            model.calc(data, q, u)
-            model.calcDiff(data, q, u)
+            if terminal:
+                model.calc(data, q)
+                model.calcDiff(data, q)
+            else:
+                model.calc(data, q, u)
+                model.calcDiff(data, q, u)
         except ValueError:
-            outcomes["error"] += 1
-            continue
-        outcomes["ok"] += 1
-        assert np.isfinite(data.cost) and np.all(np.isfinite(data.xnext))
-        assert np.all(np.isfinite(data.Fx)) and np.all(np.isfinite(data.Fu))
-    assert outcomes["ok"] > 3000 and outcomes["error"] > 3000, outcomes
+            outcomes[key + "error"] += 1
+        else:
+            outcomes[key + "ok"] += 1
+            check_finite(data, terminal)
+        if trial % 50 == 0 and q.size == system.nq and u.size == system.nu:
+            outcomes["parallel"] += 1
+            # The terminal node runs after the loop (it raises): keep it valid.
+            xs, us = [system.q0, q, system.q0], [u, u]
+            problem.calc(xs, us)
+            problem.calcDiff(xs, us)
+            node = problem.runningDatas[1]
+            if node.error == "":
+                check_finite(node, terminal=False)
+            else:
+                assert node.cost == np.inf
+    return outcomes
+
+
+def test_random_and_extreme_inputs(free_model, rng: np.random.Generator) -> None:
+    """10,000 random and extreme inputs, a third of them terminal calls: a
+    finite result or a ValueError."""
+    system, model = free_model
+    outcomes = fuzz(system, model, rng, 10_000, terminal_share=0.3)
+    assert outcomes["ok"] > 2000 and outcomes["error"] > 2000, outcomes
+    assert outcomes["terminal_ok"] > 1000 and outcomes["terminal_error"] > 1000, outcomes
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("kappa", [1.0, 100.0, 1e6])
+@pytest.mark.parametrize("name", cq.SYSTEM_NAMES)
+def test_random_and_extreme_inputs_everywhere(name: str, kappa: float, rng: np.random.Generator) -> None:
+    """100,000 calls over the four systems and three kappa, 10% terminal."""
+    system = cq.load_system(name)
+    model = make_model(system, kappa=kappa)
+    calls = -(-100_000 // (len(cq.SYSTEM_NAMES) * 3))
+    outcomes = fuzz(system, model, rng, calls, terminal_share=0.1)
+    assert outcomes["ok"] > calls // 5 and outcomes["terminal_ok"] > 0, outcomes
 
 
 def test_infeasible_step_is_reported() -> None:
@@ -164,3 +231,54 @@ def test_mpc_reports_a_bad_measured_state() -> None:
     q[3:7] *= 3.0  # not a unit quaternion
     with pytest.raises(ValueError, match="quaternion"):
         mpc.step(q, 0.1)
+
+
+def wall_system() -> tuple[cq.QuasiDynamicSystem, np.ndarray]:
+    """The hinged sphere with a fixed wall inside it: no step can separate them."""
+    import coal
+    import pinocchio as pin
+
+    scene = build_scene("rotz_sphere")
+    geometry = scene.collision_model.copy()
+    centre = scene.model.jointPlacements[scene.model.getJointId(scene.object_joint)].translation
+    wall = pin.GeometryObject("wall", 0, pin.SE3(np.eye(3), centre + [0.0, 0.0, 0.06 + 0.01 - 0.005]), coal.Box(0.2, 0.2, 0.02))
+    geometry.addGeometryObject(wall)
+    return cq.QuasiDynamicSystem(scene.model, geometry, scene.object_joint, [("sphere_0", "wall")]), scene.q0
+
+
+def test_failed_calc_keeps_its_message_through_calcDiff() -> None:
+    """In the parallel loop, calcDiff of a node whose calc failed keeps the
+    calc's cause (it was replaced by 'derivatives are not finite')."""
+    system, q0 = wall_system()
+    model = cq.ActionModelCQDC(system, crocoddyl.CostModelSum(system.state, system.nu))
+    problem = crocoddyl.ShootingProblem(q0, [model] * 4, model)
+    problem.nthreads = 2
+    xs, us = [q0] * 5, [np.zeros(system.nu)] * 4
+    problem.calc(xs, us)
+    problem.calcDiff(xs, us)
+    for data in problem.runningDatas:
+        assert "No strictly feasible velocity" in data.error and "sphere_0/wall" in data.error, data.error
+        assert data.cost == np.inf
+    # Outside the loop: the calc raises, and a calcDiff after it raises the same cause.
+    data = model.createData()
+    with pytest.raises(ValueError, match="No strictly feasible velocity"):
+        model.calc(data, q0, us[0])
+    with pytest.raises(ValueError, match="No strictly feasible velocity.*sphere_0/wall"):
+        model.calcDiff(data, q0, us[0])
+
+
+def test_crocoddyl_state_residual_is_refused_on_a_free_object(free_sphere: cq.System) -> None:
+    """crocoddyl.ResidualModelState takes an identity Jacobian on this state:
+    wrong on the object's SE(3) block, so it is refused by name."""
+    costs = crocoddyl.CostModelSum(free_sphere.state, free_sphere.nu)
+    residual = crocoddyl.ResidualModelState(free_sphere.state, free_sphere.q0, free_sphere.nu)
+    costs.addCost("posture", crocoddyl.CostModelResidual(free_sphere.state, residual), 1.0)
+    with pytest.raises(ValueError, match="'posture'.*ResidualModelState.*use ResidualModelConfiguration"):
+        cq.ActionModelCQDC(free_sphere, costs)
+    # A weighted-activation cost and a control residual do not trip the check.
+    ok = crocoddyl.CostModelSum(free_sphere.state, free_sphere.nu)
+    configuration = cq.ResidualModelConfiguration(free_sphere.state, free_sphere.q0, free_sphere.nu)
+    activation = crocoddyl.ActivationModelWeightedQuad(np.ones(free_sphere.nv))
+    ok.addCost("posture", crocoddyl.CostModelResidual(free_sphere.state, activation, configuration), 1.0)
+    ok.addCost("control", crocoddyl.CostModelResidual(free_sphere.state, crocoddyl.ResidualModelControl(free_sphere.state, free_sphere.nu)), 1.0)
+    cq.ActionModelCQDC(free_sphere, ok)

@@ -146,7 +146,7 @@ def socp_solution(Q: np.ndarray, b: np.ndarray, contacts: list, mu: float, h: fl
     return v, forces
 
 
-def test_barrier_converges_to_exact_contact(rotz_sphere: cq.System) -> None:
+def test_barrier_converges_to_exact_contact(rotz_sphere: cq.System, warm_start: bool = False) -> None:
     """As kappa grows from 1e2 to 1e6 the barrier step approaches the SOCP step."""
     q = rotz_sphere.q0.copy()
     u = np.zeros(rotz_sphere.nu)
@@ -155,8 +155,12 @@ def test_barrier_converges_to_exact_contact(rotz_sphere: cq.System) -> None:
     for kappa in [1e2, 1e3, 1e4, 1e5, 1e6]:
         model = no_cost_model(rotz_sphere, kappa)
         data = model.createData()
+        if warm_start:  # from the solution of a nearby problem
+            model.barrier_warm_start = True
+            model.calc(data, q, 0.99 * u)
         model.calc(data, q, u)
         assert data.barrier_status == "converged"
+        assert data.warm_started == warm_start or kappa > 1e4  # (large kappa may fall back cold)
         active = [c for c in data.contacts if c.active]
         v_exact, f_exact = socp_solution(model.Q, data.b, active, model.friction, model.h)
         errors_v.append(np.linalg.norm(data.v - v_exact) / np.linalg.norm(v_exact))
@@ -168,3 +172,92 @@ def test_barrier_converges_to_exact_contact(rotz_sphere: cq.System) -> None:
     assert all(a > b for a, b in zip(errors_v, errors_v[1:]))
     assert all(a > b for a, b in zip(errors_f, errors_f[1:]))
     assert errors_v[-1] < 1e-3 and errors_f[-1] < 1e-2
+
+
+def test_direct_iterations_keep_a_converged_solution(rotz_sphere: cq.System) -> None:
+    """A direct Newton attempt that converges is the solution, not discarded
+    for the starting point (it was: |v| = 0 with status 'converged')."""
+    reference = make_model(rotz_sphere)
+    direct = make_model(rotz_sphere)
+    direct.barrier_direct_iterations = 50
+    u = np.zeros(rotz_sphere.nu)
+    expected, data = reference.createData(), direct.createData()
+    reference.calc(expected, rotz_sphere.q0, u)
+    direct.calc(data, rotz_sphere.q0, u)
+    assert np.linalg.norm(expected.v) > 1e-3  # the hinge does move at q0
+    assert data.barrier_status == "converged"
+    np.testing.assert_allclose(data.v, expected.v, rtol=1e-7, atol=1e-10)
+
+
+def test_lambda_in_the_exposed_tangent_basis(system: cq.System, rng: np.random.Generator) -> None:
+    """force = lambda_[0] normal + mu (lambda_[1] t1 + lambda_[2] t2), with
+    (normal, t1, t2) a right-handed orthonormal frame."""
+    model = make_model(system)
+    data = model.createData()
+    checked = 0
+    for _ in range(10):
+        q, u = random_point(system, rng)
+        model.calc(data, q, u)
+        for c in data.contacts:
+            if not c.active:
+                continue
+            frame = np.column_stack([c.normal, c.t1, c.t2])
+            np.testing.assert_allclose(frame.T @ frame, np.eye(3), atol=1e-12)
+            assert np.linalg.det(frame) > 0.0
+            rebuilt = c.lambda_[0] * c.normal + system.friction * (c.lambda_[1] * c.t1 + c.lambda_[2] * c.t2)
+            np.testing.assert_allclose(rebuilt, c.force, rtol=1e-10, atol=1e-12 * (1 + np.abs(c.force).max()))
+            checked += 1
+    assert checked > 0
+
+
+def test_system_parameters_apply_to_built_models(rotz_sphere: cq.System) -> None:
+    """The system owns friction, stiffness and detection distance: a change
+    after a model is built is what its next calc uses (as if built after)."""
+    system = cq.load_system("rotz_sphere")
+    model = make_model(system)
+    data = model.createData()
+    q, u = system.q0, np.full(system.nu, 0.05)
+
+    def fresh(**parameters) -> np.ndarray:
+        other = cq.load_system("rotz_sphere")
+        for name, value in parameters.items():
+            setattr(other, name, value)
+        reference = make_model(other)
+        reference_data = reference.createData()
+        reference.calc(reference_data, q, u)
+        return reference_data.v
+
+    model.calc(data, q, u)
+    before = data.v.copy()
+    system.friction = 0.3
+    assert model.friction == 0.3
+    model.calc(data, q, u)
+    np.testing.assert_array_equal(data.v, fresh(friction=0.3))
+    assert np.abs(data.v - before).max() > 1e-4  # friction matters here
+    stiffness = np.linspace(100.0, 400.0, system.nu)
+    system.stiffness = stiffness
+    np.testing.assert_array_equal(model.stiffness, stiffness)
+    np.testing.assert_allclose(np.diag(model.Q)[system.hand_v], model.h * stiffness)
+    model.calc(data, q, u)
+    np.testing.assert_array_equal(data.v, fresh(friction=0.3, stiffness=stiffness))
+    model.calcDiff(data, q, u)
+    np.testing.assert_allclose(data.Fu, fresh_diff(system, q, u)[1], rtol=1e-12, atol=1e-14)
+    system.detection_distance = 1e-6
+    model.calc(data, q, u)
+    assert not any(c.active for c in data.contacts)
+
+
+def fresh_diff(system: cq.System, q: np.ndarray, u: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Fx, Fu of a model built now on a copy of system's parameters."""
+    other = cq.load_system(system.name)
+    other.friction, other.stiffness, other.detection_distance = system.friction, system.stiffness, system.detection_distance
+    model = make_model(other)
+    data = model.createData()
+    model.calc(data, q, u)
+    model.calcDiff(data, q, u)
+    return data.Fx, data.Fu
+
+
+def test_barrier_warm_start_converges_to_exact_contact(rotz_sphere: cq.System) -> None:
+    """The SOCP check of test_barrier_converges_to_exact_contact, warm started."""
+    test_barrier_converges_to_exact_contact(rotz_sphere, warm_start=True)

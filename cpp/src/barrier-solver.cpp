@@ -25,7 +25,17 @@ BarrierSolver::BarrierSolver()
       max_iterations_(300),
       direct_iterations_(0),
       path_start_(3.),
-      path_growth_(30.) {}
+      path_growth_(30.),
+      warm_start_(false),
+      warm_iterations_(8) {}
+
+void BarrierSolver::set_warm_iterations(const int iterations) {
+  if (iterations < 1) {
+    CQDC_THROW("Invalid argument: warm_iterations must be at least 1, got "
+               << iterations);
+  }
+  warm_iterations_ = iterations;
+}
 
 void BarrierSolver::set_direct_iterations(const int iterations) {
   if (iterations < 0) {
@@ -71,14 +81,14 @@ namespace {
 
 // Cone value alpha = s^2 - mu^2 |tangential w|^2 and s at velocity v;
 // returns false outside the cone.
-inline Vector3d relativeVelocity(const ContactPoint& c, const VectorXd& v) {
+inline Vector3d relativeVelocity(const ContactData& c, const VectorXd& v) {
   Vector3d w = Vector3d::Zero();
   for (std::size_t k = 0; k < c.dofs.size(); ++k)
     w += c.Wd.col(static_cast<Eigen::Index>(k)) * v(c.dofs[k]);
   return w;
 }
 
-inline bool coneValue(const ContactPoint& c, const VectorXd& v, double mu,
+inline bool coneValue(const ContactData& c, const VectorXd& v, double mu,
                       double h, double& s, double& alpha) {
   const Vector3d w = relativeVelocity(c, v);
   const double wn = c.n.dot(w);
@@ -87,10 +97,10 @@ inline bool coneValue(const ContactPoint& c, const VectorXd& v, double mu,
   return s > 0. && alpha > 0.;
 }
 
-bool isFeasible(const std::vector<ContactPoint>& contacts, const VectorXd& v,
+bool isFeasible(const std::vector<ContactData>& contacts, const VectorXd& v,
                 double mu, double h) {
   double s, alpha;
-  for (const ContactPoint& c : contacts) {
+  for (const ContactData& c : contacts) {
     if (c.active && !coneValue(c, v, mu, h, s, alpha)) return false;
   }
   return true;
@@ -98,13 +108,12 @@ bool isFeasible(const std::vector<ContactPoint>& contacts, const VectorXd& v,
 
 }  // namespace
 
-double BarrierSolver::objective(const VectorXd& v, const MatrixXd& Q,
-                                const VectorXd& b,
-                                const std::vector<ContactPoint>& contacts,
-                                double mu, double h, double kappa) const {
-  double value = 0.5 * v.dot(Q * v) + b.dot(v);
+double BarrierSolver::barrier(const VectorXd& v,
+                              const std::vector<ContactData>& contacts,
+                              double mu, double h, double kappa) const {
+  double value = 0.;
   double s, alpha;
-  for (const ContactPoint& c : contacts) {
+  for (const ContactData& c : contacts) {
     if (!c.active) continue;
     if (!coneValue(c, v, mu, h, s, alpha))
       return std::numeric_limits<double>::infinity();
@@ -113,17 +122,27 @@ double BarrierSolver::objective(const VectorXd& v, const MatrixXd& Q,
   return value;
 }
 
+double BarrierSolver::objective(const VectorXd& v, const MatrixXd& Q,
+                                const VectorXd& b,
+                                const std::vector<ContactData>& contacts,
+                                double mu, double h, double kappa) const {
+  return 0.5 * v.dot(Q * v) + b.dot(v) + barrier(v, contacts, mu, h, kappa);
+}
+
 void BarrierSolver::evaluate(BarrierSolverData& data, const MatrixXd& Q,
                              const VectorXd& b,
-                             std::vector<ContactPoint>& contacts, double mu,
+                             std::vector<ContactData>& contacts, double mu,
                              double h, double kappa) const {
   const double mu2 = mu * mu;
   data.grad.noalias() = Q * data.v;
   data.grad += b;
   data.H = Q;
   Matrix3d D;
-  for (ContactPoint& c : contacts) {
+  for (std::size_t i = 0; i < contacts.size(); ++i) {
+    ContactData& c = contacts[i];
     if (!c.active) continue;
+    MatrixXd& WdD = data.WdD[i];
+    MatrixXd& block = data.block[i];
     c.w = relativeVelocity(c, data.v);
     const double wn = c.n.dot(c.w);
     c.s = wn + c.phi / h;
@@ -139,13 +158,13 @@ void BarrierSolver::evaluate(BarrierSolverData& data, const MatrixXd& Q,
     D *= scale;
     // W is nonzero on c.dofs only: assemble the small blocks.
     // Small products: coefficient-wise beats the blocked GEMM kernel.
-    c.WdD.noalias() = c.Wd.transpose().lazyProduct(D);
-    c.block.noalias() = c.WdD.lazyProduct(c.Wd);
+    WdD.noalias() = c.Wd.transpose().lazyProduct(D);
+    block.noalias() = WdD.lazyProduct(c.Wd);
     const Eigen::Index n = static_cast<Eigen::Index>(c.dofs.size());
     for (Eigen::Index a = 0; a < n; ++a) {
       data.grad(c.dofs[a]) -= c.Wd.col(a).dot(c.f);
       for (Eigen::Index k = 0; k < n; ++k)
-        data.H(c.dofs[a], c.dofs[k]) += c.block(a, k);
+        data.H(c.dofs[a], c.dofs[k]) += block(a, k);
     }
   }
 }
@@ -153,7 +172,7 @@ void BarrierSolver::evaluate(BarrierSolverData& data, const MatrixXd& Q,
 bool BarrierSolver::feasibleStart(BarrierSolverData& data,
                                   const Eigen::LLT<MatrixXd>& Q_llt,
                                   const VectorXd& b,
-                                  const std::vector<ContactPoint>& contacts,
+                                  const std::vector<ContactData>& contacts,
                                   double mu, double h, double) const {
   // 1. The contact-free minimizer, or the largest feasible part of it.
   data.v_trial = -Q_llt.solve(b);
@@ -175,7 +194,7 @@ bool BarrierSolver::feasibleStart(BarrierSolverData& data,
   // 2. Penetration: least-norm (in Q) v whose relative velocity at every
   // contact is purely normal and separating, W_i v = t_i n_i.
   std::size_t m = 0;
-  for (const ContactPoint& c : contacts)
+  for (const ContactData& c : contacts)
     if (c.active) ++m;
   const Eigen::Index nv = data.v.size();
   MatrixXd A(3 * m, nv);
@@ -183,7 +202,7 @@ bool BarrierSolver::feasibleStart(BarrierSolverData& data,
   double margin = 1e-3 / h;
   for (int attempt = 0; attempt < 6; ++attempt, margin *= 4.) {
     std::size_t k = 0;
-    for (const ContactPoint& c : contacts) {
+    for (const ContactData& c : contacts) {
       if (!c.active) continue;
       A.middleRows(3 * k, 3) = c.W;
       target.segment<3>(3 * k) = (std::max(0., -c.phi / h) + margin) * c.n;
@@ -200,15 +219,20 @@ bool BarrierSolver::feasibleStart(BarrierSolverData& data,
 
 BarrierStatus BarrierSolver::newton(BarrierSolverData& data, const MatrixXd& Q,
                                     const VectorXd& b,
-                                    std::vector<ContactPoint>& contacts,
+                                    std::vector<ContactData>& contacts,
                                     double mu, double h, double kappa,
-                                    double tolerance, int max_iterations) const {
-  double value = objective(data.v, Q, b, contacts, mu, h, kappa);
+                                    double tolerance, int max_iterations,
+                                    bool keep_converged_start) const {
+  // The quadratic part 1/2 v'Qv + b'v, then updated along each step.
+  double quadratic = 0.5 * data.v.dot(Q * data.v) + b.dot(data.v);
+  double value = quadratic + barrier(data.v, contacts, mu, h, kappa);
   double previous = std::numeric_limits<double>::infinity();
   for (int it = 0; it < max_iterations; ++it) {
     evaluate(data, Q, b, contacts, mu, h, kappa);
     data.llt.compute(data.H);
-    data.dv = -data.llt.solve(data.grad);
+    data.dv = data.grad;
+    data.llt.solveInPlace(data.dv);
+    data.dv = -data.dv;
     data.decrement = -data.grad.dot(data.dv);
     ++data.iterations;
     // Converged, or stalled at the precision of double arithmetic: Newton's
@@ -216,14 +240,24 @@ BarrierStatus BarrierSolver::newton(BarrierSolverData& data, const MatrixXd& Q,
     const bool last = data.decrement <= tolerance ||
                       (data.decrement <= 1e-10 && data.decrement > 0.5 * previous);
     previous = data.decrement;
+    // A start that already meets the tolerance is the solution as it is
+    // (the same problem solved again gives the same v, bit for bit).
+    if (keep_converged_start && it == 0 && data.decrement <= tolerance)
+      return BarrierStatus::Converged;
     // Near the solution the objective cannot resolve the decrease any more
     // (relative precision 1e-16): take full steps, keeping feasibility only.
     const bool local = data.decrement <= 1e-8 * (1. + std::abs(value));
+    // Along v + t dv the quadratic part is q(v) + t (Qv + b)'dv +
+    // t^2/2 dv'Q dv: one product with Q per iteration, not one per trial.
+    data.Qdv.noalias() = Q * data.dv;
+    const double curvature = data.dv.dot(data.Qdv);
+    const double slope = data.Qdv.dot(data.v) + b.dot(data.dv);
     double step = 1.;
     double trial_value = std::numeric_limits<double>::infinity();
     for (int ls = 0; ls < 60; ++ls, step *= 0.5) {
       data.v_trial = data.v + step * data.dv;
-      trial_value = objective(data.v_trial, Q, b, contacts, mu, h, kappa);
+      trial_value = quadratic + step * slope + 0.5 * step * step * curvature +
+                    barrier(data.v_trial, contacts, mu, h, kappa);
       if (local && std::isfinite(trial_value)) break;
       if (trial_value <= value - 0.25 * step * data.decrement) break;
     }
@@ -233,6 +267,7 @@ BarrierStatus BarrierSolver::newton(BarrierSolverData& data, const MatrixXd& Q,
     }
     data.v = data.v_trial;
     value = trial_value;
+    quadratic += step * slope + 0.5 * step * step * curvature;
     if (last) return BarrierStatus::Converged;
   }
   return BarrierStatus::MaxIterations;
@@ -241,10 +276,22 @@ BarrierStatus BarrierSolver::newton(BarrierSolverData& data, const MatrixXd& Q,
 BarrierStatus BarrierSolver::solve(BarrierSolverData& data, const MatrixXd& Q,
                                    const Eigen::LLT<MatrixXd>& Q_llt,
                                    const VectorXd& b,
-                                   std::vector<ContactPoint>& contacts,
+                                   std::vector<ContactData>& contacts,
                                    double mu, double h, double kappa) const {
   data.iterations = 0;
   data.decrement = 0.;
+  data.warm_started = false;
+  if (warm_start_ && data.warm && isFeasible(contacts, data.v, mu, h)) {
+    data.status = newton(data, Q, b, contacts, mu, h, kappa, tolerance_,
+                         std::min(warm_iterations_, max_iterations_), true);
+    if (data.status == BarrierStatus::Converged) {
+      data.warm_started = true;
+      evaluate(data, Q, b, contacts, mu, h, kappa);
+      data.llt.compute(data.H);
+      return data.status;
+    }
+  }
+  data.warm = false;
   if (!feasibleStart(data, Q_llt, b, contacts, mu, h, kappa)) {
     data.status = BarrierStatus::Infeasible;
     return data.status;
@@ -254,7 +301,9 @@ BarrierStatus BarrierSolver::solve(BarrierSolverData& data, const MatrixXd& Q,
   if (direct_iterations_ > 0) {
     data.status = newton(data, Q, b, contacts, mu, h, kappa, tolerance_,
                          std::min(direct_iterations_, max_iterations_));
-    data.v = data.v_start;
+    // Path following restarts from the feasible start, not from where the
+    // direct attempt stopped (possibly close to a cone boundary).
+    if (data.status != BarrierStatus::Converged) data.v = data.v_start;
   }
   if (data.status != BarrierStatus::Converged) {
     // Path following: from a strongly smoothed problem (a central start, far
@@ -279,6 +328,7 @@ BarrierStatus BarrierSolver::solve(BarrierSolverData& data, const MatrixXd& Q,
   }
   evaluate(data, Q, b, contacts, mu, h, kappa);
   data.llt.compute(data.H);
+  data.warm = data.status == BarrierStatus::Converged && data.v.allFinite();
   return data.status;
 }
 

@@ -21,7 +21,8 @@ QuasiDynamicSystem::QuasiDynamicSystem(const pinocchio::Model& model,
       geometry_(std::make_shared<pinocchio::GeometryModel>(geometry)),
       state_(std::make_shared<StateConfiguration>(model_)),
       friction_(1.),
-      detection_distance_(0.05) {
+      detection_distance_(0.05),
+      revision_(0) {
   if (!model_->existJointName(object_joint)) {
     CQDC_THROW("Invalid argument: unknown object joint '" << object_joint
                                                           << "'");
@@ -76,6 +77,14 @@ QuasiDynamicSystem::QuasiDynamicSystem(const pinocchio::Model& model,
                  << object_joint << "'");
     }
   }
+  for (const ContactPair& p : pairs_) {
+    for (const pinocchio::JointIndex j : {p.sphere_joint, p.shape_joint})
+      if (j != 0) contact_joints_.push_back(j);
+  }
+  std::sort(contact_joints_.begin(), contact_joints_.end());
+  contact_joints_.erase(
+      std::unique(contact_joints_.begin(), contact_joints_.end()),
+      contact_joints_.end());
   pinocchio::Data data(*model_);
   pinocchio::crba(*model_, data, pinocchio::neutral(*model_));
   data.M.triangularView<Eigen::StrictlyLower>() =
@@ -100,16 +109,19 @@ QuasiDynamicSystem::QuasiDynamicSystem(const pinocchio::Model& model,
 void QuasiDynamicSystem::set_stiffness(const VectorXd& stiffness) {
   checkStiffness(stiffness, get_nu());
   stiffness_ = stiffness;
+  ++revision_;
 }
 
 void QuasiDynamicSystem::set_friction(const double mu) {
   checkFriction(mu);
   friction_ = mu;
+  ++revision_;
 }
 
 void QuasiDynamicSystem::set_detection_distance(const double distance) {
   checkDetectionDistance(distance);
   detection_distance_ = distance;
+  ++revision_;
 }
 
 }  // namespace cqdc

@@ -39,6 +39,10 @@ class QuasiDynamicSystem {
     return state_;
   }
   const std::vector<ContactPair>& get_pairs() const { return pairs_; }
+  /// The joints (not the universe) that carry a side of a contact pair.
+  const std::vector<pinocchio::JointIndex>& get_contact_joints() const {
+    return contact_joints_;
+  }
   pinocchio::JointIndex get_object_joint() const { return object_joint_; }
   int get_object_idx_q() const { return object_idx_q_; }
   int get_object_nq() const { return object_nq_; }
@@ -52,19 +56,24 @@ class QuasiDynamicSystem {
   /// The object alone (hand joints locked): its gravity needs nothing else.
   const pinocchio::Model& get_object_model() const { return object_model_; }
 
-  /// Defaults copied by the action models built on this system.
+  /// Contact parameters. The system owns them: every action model built on
+  /// it reads them at each calc, so a change applies to all its models.
   const VectorXd& get_stiffness() const { return stiffness_; }
   void set_stiffness(const VectorXd& stiffness);
   double get_friction() const { return friction_; }
   void set_friction(double mu);
   double get_detection_distance() const { return detection_distance_; }
   void set_detection_distance(double distance);
+  /// Incremented by every parameter setter, so that models can refresh what
+  /// they derive from the parameters (Q depends on the stiffness).
+  std::size_t get_revision() const { return revision_; }
 
  private:
   std::shared_ptr<pinocchio::Model> model_;
   std::shared_ptr<pinocchio::GeometryModel> geometry_;
   std::shared_ptr<StateConfiguration> state_;
   std::vector<ContactPair> pairs_;
+  std::vector<pinocchio::JointIndex> contact_joints_;
   pinocchio::JointIndex object_joint_;
   int object_idx_q_, object_nq_, object_idx_v_, object_nv_;
   std::vector<int> hand_idx_q_, hand_idx_v_;
@@ -73,6 +82,7 @@ class QuasiDynamicSystem {
   VectorXd stiffness_;
   double friction_;
   double detection_distance_;
+  std::size_t revision_;
 };
 
 }  // namespace cqdc
