@@ -12,7 +12,7 @@ included). The same replay with the barrier's warm start on (off by
 default) shows what it gains on these sequences. The same model differentiated by crocoddyl.ActionModelNumDiff is
 timed beside it (NumDiff also differentiates the cost Hessian numerically).
 
-    python benchmarks/bench_model.py [--calls 2000] [--output results/bench_model.json]
+    python benchmarks/bench_model.py [--calls 2000] [--out results/bench_model.json]
 """
 
 from __future__ import annotations
@@ -132,17 +132,17 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--calls", type=int, default=2000)
     parser.add_argument("--systems", nargs="+", default=["rotz_sphere", "free_sphere"])
-    parser.add_argument("--output", type=Path, default=Path("results/bench_model.json"))
+    parser.add_argument("--out", type=Path, default=Path("results/bench_model.json"))
     args = parser.parse_args()
     report = {
         "benchmark": "ActionModelCQDC calc/calcDiff",
         "machine": {"processor": platform.processor() or platform.machine(), "python": platform.python_version()},
         "results": [],
     }
-    args.output.parent.mkdir(parents=True, exist_ok=True)
+    args.out.parent.mkdir(parents=True, exist_ok=True)
     for name in args.systems:
         report["results"].append(bench_system(name, args.calls))
-        args.output.write_text(json.dumps(report, indent=2))  # written as it goes
+        args.out.write_text(json.dumps(report, indent=2))  # written as it goes
         r = report["results"][-1]
         w = r["barrier_warm_start"]
         print(f"{name}: calc {r['calc']['median_us']:.1f} us (p95 {r['calc']['p95_us']:.1f}), "
@@ -151,7 +151,7 @@ def main() -> None:
               f"with the barrier warm start: calc {w['calc']['median_us']:.1f} us, Newton "
               f"{w['newton_iterations']['median']:.0f} it, {100 * w['warm_started_share']:.1f}% warm; "
               f"NumDiff {r['numdiff_calc_plus_calcDiff']['median_us']:.0f} us")
-    print(f"wrote {args.output}")
+    print(f"wrote {args.out}")
 
 
 if __name__ == "__main__":
