@@ -1,6 +1,6 @@
 """The contact-implicit MPC: references, interpolation, in-place updates, closed loop.
 
-The default tests take well under a minute; the 200-step runs of the issue's
+The default tests take well under a minute; the 200-step closed-loop
 floors on all four systems are marked ``slow`` (``pytest -m slow``).
 """
 
@@ -338,7 +338,7 @@ def test_short_rotation_in_the_cqdc_plant_goes_the_commanded_way(
     assert set(log.to_dict()) >= {"q", "u", "phi", "forces", "cost", "solve_time"}
 
 
-# --- the issue's floors (200 MPC steps, 20 s of simulated time) -----------------------------------
+# --- the closed-loop floors on the CQDC plant (200 MPC steps, 20 s of simulated time) -----------------------------------
 
 
 def long_run(name: str, rate: float, steps: int = 200) -> tuple[cq.System, ClosedLoopLog]:

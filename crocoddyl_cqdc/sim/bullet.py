@@ -60,13 +60,11 @@ import numpy as np
 import pinocchio as pin
 import pybullet as pb
 
-from ..systems.allegro import FINGERS, FINGERTIP_FRAMES
+from ..systems.allegro import DISTAL_LINKS, FINGERS, FINGERTIP_FRAMES
 from .plant import Observation, PlantInput
 
 FINGERTIP_LINKS = FINGERTIP_FRAMES
 """Fingertip links (12 mm spheres) of the index, middle, ring and thumb."""
-DISTAL_LINKS = ("link_3.0", "link_7.0", "link_11.0", "link_15.0")
-"""The last revolute link of each finger: where `apply_force` acts on a finger."""
 _ALLEGRO_URDF = "allegro_hand_description/urdf/allegro_right_hand.urdf"
 
 

@@ -32,6 +32,9 @@ FINGERTIP_FRAMES = ("link_3.0_tip", "link_7.0_tip", "link_11.0_tip", "link_15.0_
 FINGERTIP_GEOMETRIES = tuple(f"{frame}_0" for frame in FINGERTIP_FRAMES)
 """Fingertip collision spheres (radius 12 mm) of the index, middle, ring and thumb."""
 
+DISTAL_LINKS = tuple(f"link_{4 * k + 3}.0" for k in range(4))
+"""The last revolute link of each finger (index, middle, ring, thumb)."""
+
 DISTAL_LINK_GEOMETRIES = tuple(f"link_{4 * k + i}.0_0" for k in range(4) for i in (2, 3))
 """Collision boxes of the two distal links of each finger."""
 
