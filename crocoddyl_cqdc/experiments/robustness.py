@@ -273,20 +273,24 @@ def write_summary(out: Path | str, study: dict[str, Any] | None = None) -> dict[
     return summary
 
 
-def plot(cells: dict[str, list[dict[str, Any]]], out: Path,
-         records: list[dict[str, Any]] | None = None, steps: int | None = None) -> list[Path]:
-    """Fig. 7 from a summary: error vs level per controller, mean and +- half std band.
+def plot(cells: dict[str, list[dict[str, Any]]], out: Path, records: list[dict[str, Any]],
+         steps: int | None = None) -> list[Path]:
+    """Fig. 7 from a summary and its records: error vs level per controller (mean and
+    +- half std band, `viz.plots.robustness`) and the fraction of dropped trials."""
+    from ..viz import plots
 
-    Uses `crocoddyl_cqdc.viz.plots.robustness` for the two error panels when it
-    exists (and ``records`` are given), else draws them here; the drop rate is
-    drawn here.
-    """
     if not cells:
         return []
-    paths = _plot_errors_with_viz(cells, out, records, steps) if records is not None else None
-    if paths is None:
-        paths = _plot_errors(cells, out)
-    return paths + _plot_drops(cells, out)
+    panels = {}
+    for metric, error_label, scale in _PANELS:
+        levels, errors = _error_arrays(cells, records, metric, steps)
+        panels[error_label] = {c: scale * e for c, e in errors.items()}
+    paths = list(plots.robustness(out, levels, panels, level_label=LEVEL_LABEL, name="robustness"))
+    drops = {controller: ([r["level"] for r in rows if r["drop_rate"] is not None],
+                          [r["drop_rate"] for r in rows if r["drop_rate"] is not None])
+             for controller, rows in cells.items()}
+    return paths + list(plots.drop_rates(out, drops, level_label="disturbance std [rad]",
+                                         name="robustness_dropped"))
 
 
 def _error_arrays(cells: dict[str, list[dict[str, Any]]], records: list[dict[str, Any]],
@@ -307,79 +311,9 @@ def _error_arrays(cells: dict[str, list[dict[str, Any]]], records: list[dict[str
     return levels, errors
 
 
-def _plot_errors_with_viz(cells, out: Path, records, steps: int | None) -> list[Path] | None:
-    try:
-        from ..viz.plots import robustness as figure
-    except ImportError:
-        return None
-    panels = {}
-    for metric, error_label, scale in _PANELS:
-        levels, errors = _error_arrays(cells, records, metric, steps)
-        panels[error_label] = {c: scale * e for c, e in errors.items()}
-    try:
-        paths = figure(out, levels, panels, level_label=LEVEL_LABEL, name="robustness")
-    except (TypeError, AttributeError, ValueError):  # its API changed: draw them here
-        return None
-    return [Path(p) for p in paths]
-
-
 LEVEL_LABEL = "disturbance std [rad] (noise: level / 0.1 x sigma)"
 _PANELS = (("orientation_error_rad", "mean rotation error [rad]", 1.0),
            ("position_error_m", "mean position error [mm]", 1e3))
-
-
-def _plot_errors(cells: dict[str, list[dict[str, Any]]], out: Path) -> list[Path]:
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    fig, axes = plt.subplots(1, len(_PANELS), figsize=(10.4, 3.8))
-    for ax, (metric, label, scale) in zip(axes, _PANELS):
-        for k, (controller, rows) in enumerate(cells.items()):
-            rows = [r for r in rows if r[metric]["mean"] is not None]
-            levels = np.array([r["level"] for r in rows])
-            mean = scale * np.array([r[metric]["mean"] for r in rows])
-            half = 0.5 * scale * np.array([r[metric]["std"] for r in rows])
-            ax.plot(levels, mean, "o-", color=f"C{k}", lw=1.8, ms=4, label=controller)
-            ax.fill_between(levels, mean - half, mean + half, color=f"C{k}", alpha=0.25, lw=0)
-        ax.set_xlabel(LEVEL_LABEL)
-        ax.set_ylabel(label)
-        ax.grid(alpha=0.3)
-        ax.legend(fontsize=8)
-    fig.suptitle("Robustness: mean over trials (line), +- half std (band)")
-    fig.tight_layout()
-    return _save(fig, out, "robustness")
-
-
-def _plot_drops(cells: dict[str, list[dict[str, Any]]], out: Path) -> list[Path]:
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    fig, ax = plt.subplots(figsize=(5, 3.4))
-    for k, (controller, rows) in enumerate(cells.items()):
-        rows = [r for r in rows if r["drop_rate"] is not None]
-        ax.plot([r["level"] for r in rows], [r["drop_rate"] for r in rows], "o-", color=f"C{k}",
-                label=controller)
-    ax.set_xlabel("disturbance std [rad]")
-    ax.set_ylabel("dropped (fraction of trials)")
-    ax.set_ylim(-0.05, 1.05)
-    ax.grid(alpha=0.3)
-    ax.legend(fontsize=8)
-    return _save(fig, out, "robustness_dropped")
-
-
-def _save(fig, out: Path, name: str) -> list[Path]:
-    import matplotlib.pyplot as plt
-
-    out.mkdir(parents=True, exist_ok=True)
-    paths = [out / f"{name}.png", out / f"{name}.pdf"]
-    fig.savefig(paths[0], dpi=150, bbox_inches="tight")
-    fig.savefig(paths[1], bbox_inches="tight")
-    plt.close(fig)
-    return paths
 
 
 def _check_study(out: Path, study: dict[str, Any]) -> None:

@@ -197,3 +197,20 @@ def robustness(folder: Path | str, levels: np.ndarray,
     fig.suptitle("Robustness: mean over trials (line), +- half std (band)")
     fig.tight_layout()
     return _save(fig, folder, name)
+
+
+def drop_rates(folder: Path | str, rates: Mapping[str, tuple[Sequence[float], Sequence[float]]],
+               level_label: str = "disturbance level", name: str = "dropped") -> tuple[Path, Path]:
+    """The fraction of trials that dropped the object, per level, one line per controller.
+
+    `rates[controller] = (levels, fractions)`.
+    """
+    fig, ax = plt.subplots(figsize=(5, 3.4))
+    for k, (controller, (levels, fractions)) in enumerate(rates.items()):
+        ax.plot(levels, fractions, "o-", color=f"C{k}", label=controller)
+    ax.set_xlabel(level_label)
+    ax.set_ylabel("dropped (fraction of trials)")
+    ax.set_ylim(-0.05, 1.05)
+    ax.grid(alpha=0.3)
+    ax.legend(fontsize=8)
+    return _save(fig, folder, name)
