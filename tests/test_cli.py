@@ -14,7 +14,8 @@ REQUIRED = ("rotation_speed_rad_s", "avg_slippage", "avg_joint_speed_rad_s", "co
 
 
 def cqdc(*args: str, cwd: Path | None = None) -> subprocess.CompletedProcess:
-    return subprocess.run([sys.executable, "-m", "crocoddyl_cqdc.cli", *args], capture_output=True,
+    # -P: the source tree (the cwd of pytest) must not shadow the installed package.
+    return subprocess.run([sys.executable, "-P", "-m", "crocoddyl_cqdc.cli", *args], capture_output=True,
                           text=True, timeout=600, cwd=cwd)
 
 

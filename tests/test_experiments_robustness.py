@@ -31,7 +31,7 @@ def _stable(records: list[dict]) -> dict[str, dict]:
 
 
 def _cli(*args: str) -> list[str]:
-    return [sys.executable, "-m", "crocoddyl_cqdc.cli", "experiment", "robustness", *args]
+    return [sys.executable, "-P", "-m", "crocoddyl_cqdc.cli", "experiment", "robustness", *args]
 
 
 def _tiny_args(out: Path, workers: int = 2) -> list[str]:
