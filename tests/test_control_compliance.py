@@ -245,3 +245,57 @@ def test_no_retract_removes_only_the_pull_off_component(sphere):
     assert g @ (out - q) == pytest.approx(0.0, abs=1e-15)
     push = q - 1e-3 * g / np.linalg.norm(g)
     np.testing.assert_allclose(ctrl.no_retract(frames, q, push, Fbar0), push)
+
+
+def test_setpoint_relative_reference_of_pushing_fingers_only(sphere):
+    """``joint_reference="setpoint_relative"``: a finger with a planned push tracks the plan's
+    set-point x*_j + u*_j (measured joints at plan time plus the planned input) in qbar and
+    qbar_d; the others keep the absolute planned joints X*."""
+    rng = np.random.default_rng(5)
+    N = 3
+    xs = np.tile(sphere.q0, (N + 1, 1))
+    xs[:, sphere.hand_q] += np.cumsum(0.01 * rng.standard_normal((N + 1, NH)), axis=0)
+    us = 0.03 * rng.standard_normal((N, NH))
+    params = ContactControllerParams(joint_reference="setpoint_relative")
+    ctrl = ContactController(sphere, params)
+    frames = ctrl.frames.compute(sphere.q0)
+    n = frames.normal
+    forces = np.zeros((N, len(sphere.pair_names), 3))
+    forces[:, 0] = -5.0 * n[0]  # index pushes
+    forces[:, 1] = 5.0 * n[1]  # middle pulls: no push
+    forces[:, 3] = -0.01 * n[3]  # thumb below approach_force
+    plan = synthetic_plan(sphere, xs, us, forces)
+    ref = ctrl._plans(plan)
+    times = 0.05 + params.dt * np.arange(params.horizon + 1)  # knots 0.05 .. 0.10: steps 0 and 1
+    qbar, qbar_d, Fbar, _, _ = ctrl.references(ref, times)
+    Fbar = ctrl.limit_forces(Fbar, frames.J)
+    qs, qds, pushing = ctrl.setpoint_relative(ref, times, frames, qbar, qbar_d, Fbar[0])
+    np.testing.assert_array_equal(pushing, [True, False, False, False])
+    index = ctrl.finger_joints[0]
+    np.testing.assert_array_equal(index, np.flatnonzero(np.abs(frames.J[0]).sum(axis=0)))
+    hand = xs[:, sphere.hand_q]
+    for k, s in enumerate(times):
+        j = 0 if s < 0.1 - 1e-12 else 1
+        np.testing.assert_allclose(qs[k, index], hand[j, index] + us[j, index])
+        np.testing.assert_allclose(qds[k, index], hand[j, index] + us[j, index])
+    rest = np.setdiff1d(np.arange(NH), index)
+    np.testing.assert_array_equal(qs[:, rest], qbar[:, rest])
+    np.testing.assert_array_equal(qds[:, rest], qbar_d[:, rest])
+    # at plan time the set-point is the plan's first state (the measured joints) plus u*_0
+    np.testing.assert_allclose(ref.setpoint(0.0)[index], hand[0, index] + us[0, index])
+    # the controller's tick uses it: the LQ's q_d reference of the index is the set-point
+    q = sphere.q0.copy()
+    obs = Observation(0.05, q, np.zeros(sphere.nv), np.zeros((4, 3)))
+    ctrl.reset(obs)
+    ctrl.update(obs, plan)
+    assert ctrl.last["pushing"][0]
+    xbar0 = -ctrl.lq[0][4] / np.concatenate([np.full(NH, params.w_q), np.full(NH, params.w_qd),
+                                              np.full(NF, 1.0)])
+    np.testing.assert_allclose(xbar0[NH:2 * NH][index], hand[0, index] + us[0, index])
+    default = ContactController(sphere)
+    default.reset(obs)
+    default.update(obs, plan)
+    xbar0 = -default.lq[0][4][NH:2 * NH] / params.w_qd
+    np.testing.assert_allclose(xbar0[index], qbar_d[0, index])
+    with pytest.raises(ValueError, match="joint_reference"):
+        ContactControllerParams(joint_reference="x")
