@@ -66,7 +66,6 @@ from typing import Literal
 import crocoddyl
 import numpy as np
 
-from ..systems.allegro import FINGERS
 from .contact_frames import N_FINGERS, ContactFrameComputer, ContactFrames
 from .interface import JointTarget, PlanCache
 
@@ -179,26 +178,6 @@ class ContactControllerParams:
     """A finger has a planned contact (``contact_reference="surface"``, ``no_retract``) when
     its planned normal force (after ``torque_limit``) exceeds this [N]: the tactile threshold
     of the metrics' force-based contact events (`metrics.FORCE_THRESHOLD`)."""
-    joint_reference: Literal["planned", "setpoint_relative"] = "planned"
-    """Joint references (``qbar`` and ``qbar_d``) of a finger with a planned push (its
-    actuator-limited planned normal force at the first knot above ``approach_force``).
-    ``"planned"`` (default): the absolute planned joints X* (or ``qd_reference``'s set-point).
-    ``"setpoint_relative"``: the set-point in the relative form the model's input has and the
-    ``open-loop-setpoint`` baseline tracks, ``x*_j + u*_j`` for the plan step ``j`` holding the
-    knot (`PlanReference.setpoint`): the joints measured at plan time plus the planned
-    displacement, so the reference sits ``u*`` BEYOND where the finger was, not at X*
-    (`ContactController.setpoint_relative`). Fingers without a planned push keep X*.
-    Motivation: X* holds the pushing fingertips 7-17 mm off the capsule (rotz_valve), so a
-    finger that touches is pulled back toward X* and presses 0.1-0.5 N (planned 10-30 N);
-    the valve turned 0.53-0.64 turn in 20 s (seeds 0-2) with "planned", where
-    ``open-loop-setpoint`` turns it 1.55. NOT the default because it stops the valve:
-    rotz_valve 20 s, seeds 0/1/2: 0.037 / 0.002 / -0.038 rad (0.006 / 0.000 / -0.006 turn)
-    against 3.81 rad (seed 0) with "planned"; hand joint speed 0.016 rad/s (0.19 with
-    "planned"). The pushing fingers stay on the valve from the start (index / middle in
-    contact 100% of the run, 102 / 78 N mean measured force, peak joint torque 0.28 N m),
-    the MPC then plans ~0.1-0.3 N for them and the valve is pinched, not turned: the same
-    failure as ``contact_reference="surface"`` and ``no_retract``. rotz_sphere not measured
-    (the valve criterion failed first)."""
     no_retract: bool = False
     """For a finger with a planned contact, drop the part of ``q_d - q`` that pulls the
     fingertip off the object (``J_i' n_i`` direction), so the PD cannot cancel the planned
@@ -233,9 +212,6 @@ class ContactControllerParams:
             raise ValueError(f"u_reference must be 'setpoint_rate' or 'command', got {self.u_reference!r}")
         if self.contact_reference not in ("surface", "planned"):
             raise ValueError(f"contact_reference must be 'surface' or 'planned', got {self.contact_reference!r}")
-        if self.joint_reference not in ("planned", "setpoint_relative"):
-            raise ValueError("joint_reference must be 'planned' or 'setpoint_relative', "
-                             f"got {self.joint_reference!r}")
         if self.qd_reference not in ("setpoint", "planned"):
             raise ValueError(f"qd_reference must be 'setpoint' or 'planned', got {self.qd_reference!r}")
 
@@ -338,8 +314,6 @@ class ContactController:
         self.dt = p.dt
         self.frames = ContactFrameComputer(system)
         self.hand_q = np.asarray(system.hand_q)
-        fingers = system.fingers
-        self.finger_joints = [np.asarray(fingers[name]) for name in FINGERS]  # contact-frame order
         self.hand_v = np.asarray(system.hand_v)
         self.object_v = np.asarray(system.object_v)
         self._plans = PlanCache(self.hand_q)
@@ -403,18 +377,13 @@ class ContactController:
                 ubar = np.diff(qbar_d, axis=0) / p.dt
         else:
             shift = np.zeros_like(qbar)
-        pushing = np.zeros(N_FINGERS, dtype=bool)
-        if p.joint_reference == "setpoint_relative":
-            qbar, qbar_d, pushing = self.setpoint_relative(ref, times, frames, qbar, qbar_d, Fbar[0])
-            if p.u_reference == "setpoint_rate":
-                ubar = np.diff(qbar_d, axis=0) / p.dt
         self.set_problem(x0, model, qbar, qbar_d, Fbar, ubar, Fbar[:-1])
         u0 = self.solve()
         u0 = np.clip(u0, -p.max_rate, p.max_rate)
         tau_ff = model.Jc.T @ Fbar[0] if p.feedforward else np.zeros(NH)
         self.last = {"phi": frames.phi.copy(), "stiffness": stiff, "F": F.copy(),
                      "Fbar": Fbar[0].copy(), "u0": u0.copy(), "active": model.active.copy(),
-                     "shift": shift[0].copy(), "pushing": pushing}
+                     "shift": shift[0].copy()}
         q_hand = q[self.hand_q]
         offset = self.max_offset
         q_next = np.clip(self.q_d + p.dt * u0, q_hand - offset, q_hand + offset)
@@ -464,27 +433,6 @@ class ContactController:
             gap = np.where(fn > p.approach_force, np.maximum(gap, 0.0), 0.0)
             shift -= np.outer(gap, g / gg)
         return shift
-
-    def setpoint_relative(self, ref, times: np.ndarray, frames: ContactFrames, qbar: np.ndarray,
-                          qbar_d: np.ndarray, Fbar0: np.ndarray):
-        """``joint_reference="setpoint_relative"``: (qbar, qbar_d, pushing) with the joints of
-        each finger whose actuator-limited planned normal force at the first knot,
-        ``-n_i' Fbar_i``, exceeds ``approach_force`` replaced, at every knot, by the plan's
-        set-point ``x*_j + u*_j`` (`PlanReference.setpoint`, the step holding the knot). The
-        selection is made once per tick (first knot) so a finger's reference does not switch
-        form inside the horizon."""
-        F = Fbar0.reshape(N_FINGERS, 3)
-        pushing = np.array([-F[i] @ frames.normal[i] > self.params.approach_force
-                            for i in range(N_FINGERS)])
-        if not pushing.any():
-            return qbar, qbar_d, pushing
-        setpoints = np.array([ref.setpoint(s) for s in times])
-        qbar, qbar_d = qbar.copy(), qbar_d.copy()
-        for i in np.flatnonzero(pushing):
-            idx = self.finger_joints[i]
-            qbar[:, idx] = setpoints[:, idx]
-            qbar_d[:, idx] = setpoints[:, idx]
-        return qbar, qbar_d, pushing
 
     def no_retract(self, frames: ContactFrames, q_hand, q_next, Fbar0) -> np.ndarray:
         """Remove, for each finger with a planned push, the part of ``q_d - q`` that pulls the
