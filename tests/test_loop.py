@@ -77,3 +77,11 @@ def test_series_are_flushed_every_simulated_second(tmp_path) -> None:
     assert read_series_csv(tmp_path / "series.csv")["t"].size == 250
     with pytest.raises(ValueError, match="shapes differ"):
         writer.append(3.0, q=np.zeros(2), f=np.zeros((2, 2)))
+
+
+def test_the_cqdc_plant_run_writes_one_row_per_mpc_step(tmp_path) -> None:
+    metrics = execute(RunConfig(plant="cqdc", duration=0.5), tmp_path)
+    assert metrics["status"] == "ok" and metrics["simulated_s"] == pytest.approx(0.5)
+    series = read_series_csv(tmp_path / "timeseries.csv")
+    np.testing.assert_allclose(series["t"], 0.1 * np.arange(1, 6))
+    assert metrics["rotation_rad"] > 0.0

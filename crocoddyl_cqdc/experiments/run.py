@@ -30,7 +30,7 @@ import pinocchio as pin
 
 from .. import metrics
 from ..control import CONTROLLERS, JointPD, make_controller
-from ..loop import Disturbance, LoopOutcome, LoopTiming, run_closed_loop, run_torque_loop
+from ..loop import Disturbance, LoopOutcome, LoopTiming, run_torque_loop
 from ..planning import ContactImplicitMPC, GoalPose, MPCResult, Reference, YawRate, default_config
 from ..recording import SeriesWriter
 from ..sim import CQDCPlant, Observation
@@ -269,34 +269,38 @@ def _run_pybullet(system: System, mpc: ContactImplicitMPC, config: RunConfig, q0
 def _run_cqdc(system: System, mpc: ContactImplicitMPC, config: RunConfig, q0: np.ndarray,
               recorder: SeriesWriter, on_progress: Callable[[float], None] | None
               ) -> LoopOutcome:
-    """The MPC on its own model (kappa 1e4): no low-level controller, no sensing noise."""
-    plant = CQDCPlant(system, h=mpc.config.h)
-    steps = int(round(config.duration / mpc.config.h))
+    """The MPC on its own model (kappa 1e4): no low-level controller, no sensing noise.
+
+    One row per MPC step, written as it goes; a failing MPC or model step ends
+    the run with its status, keeping the rows before it.
+    """
+    h = mpc.config.h
+    plant = CQDCPlant(system, h=h)
     fingertips = fingertip_pairs(mpc.pair_names)
     plans: list[MPCResult] = []
+    timing = LoopTiming()
     start = time.perf_counter()
-
-    def record(k: int, result: MPCResult) -> None:
-        plans.append(result)
-        if on_progress is not None:
-            on_progress(k * mpc.config.h)
-
+    obs = plant.reset(q0)
     status, reason = "ok", ""
-    try:
-        log = run_closed_loop(mpc, plant, steps, q0=q0, callback=record)
-    except ValueError as error:
-        status, reason = "mpc_error", f"MPC or model failed: {error}"
-        log = None
-    if log is not None:
-        for k in range(steps):
-            recorder.append(log.times[k + 1], q=log.q[k + 1], tactile=log.forces[k][fingertips],
-                            planned_forces=plans[k].forces[0][fingertips], phi=log.phi[k][fingertips],
-                            u=log.u[k], solve_time=log.solve_time[k])
-    timing_total = time.perf_counter() - start
-    timing = LoopTiming(mpc=float(np.sum([p.solve_time for p in plans])), total=timing_total)
-    timing.plant = timing_total - timing.mpc
+    for k in range(int(round(config.duration / h))):
+        try:
+            plan = mpc.step(obs.q, obs.t)
+            t0 = time.perf_counter()
+            obs = plant.step(plan.u0)
+            timing.plant += time.perf_counter() - t0
+        except ValueError as error:
+            status, reason = "mpc_error", f"MPC or model failed at t = {k * h:.2f} s: {error}"
+            break
+        timing.mpc += plan.solve_time
+        plans.append(plan)
+        recorder.append(obs.t, q=obs.q, tactile=obs.tactile,
+                        planned_forces=plan.forces[0][fingertips], phi=plant.phi[fingertips],
+                        u=plan.u0, solve_time=plan.solve_time)
+        if on_progress is not None:
+            on_progress(obs.t)
+    timing.total = time.perf_counter() - start
     return LoopOutcome(status=status, reason=reason, ticks=len(recorder),
-                       simulated=len(recorder) * mpc.config.h, timing=timing, plans=plans,
+                       simulated=len(recorder) * h, timing=timing, plans=plans,
                        peak_torque=float("nan"), rms_torque=float("nan"))
 
 
