@@ -57,10 +57,15 @@ class ClosedLoopLog:
 
 def run_closed_loop(mpc: ContactImplicitMPC, plant: CQDCPlant, steps: int,
                     q0: np.ndarray | None = None, t0: float = 0.0,
-                    callback: Callable[[int, MPCResult], None] | None = None) -> ClosedLoopLog:
+                    callback: Callable[[int, MPCResult], None] | None = None,
+                    on_step: Callable[[int, MPCResult, np.ndarray], None] | None = None
+                    ) -> ClosedLoopLog:
     """Run ``steps`` MPC steps from ``q0`` (default ``system.q0``), one plant step each.
 
-    ``callback(k, result)``, if given, sees every MPC result (progress bars, viewers).
+    ``callback(k, result)``, if given, sees every MPC result (progress bars, viewers);
+    ``on_step(k, result, q)`` every finished step, with the plant's new
+    configuration (its `phi`, `forces`, `points` are the step's): a recorder
+    that writes as the run goes keeps what ran if a later step raises.
     """
     system = mpc.system
     h = mpc.config.h
@@ -89,6 +94,8 @@ def run_closed_loop(mpc: ContactImplicitMPC, plant: CQDCPlant, steps: int,
         forces[k] = plant.forces
         points[k] = plant.points
         qs[k + 1] = q
+        if on_step is not None:
+            on_step(k, result, q)
     return ClosedLoopLog(
         times=t0 + h * np.arange(steps + 1), q=qs, u=us, phi=phi, forces=forces, points=points,
         cost=cost, solve_time=solve_time, pair_names=plant.pair_names,
@@ -181,7 +188,6 @@ def run_torque_loop(mpc: ContactImplicitMPC, controller: LowLevelController, pd:
     plans: list[MPCResult] = []
     plan: MPCResult | None = None
     status, reason = "ok", ""
-    limit = plant.settings.torque_limit
     torque_peak, torque_square, torque_count = 0.0, 0.0, 0
     tick_count = 0
     for k in range(ticks):
@@ -216,7 +222,7 @@ def run_torque_loop(mpc: ContactImplicitMPC, controller: LowLevelController, pd:
             obs = plant.step(tau)
             timing.pd += t1 - t0
             timing.plant += time.perf_counter() - t1
-            applied = np.clip(tau, -limit, limit)
+            applied = plant.last_torque  # after the plant's clamp
             torque_peak = max(torque_peak, float(np.max(np.abs(applied))))
             torque_square += float(applied @ applied)
             torque_count += applied.size

@@ -7,7 +7,7 @@ import scipy.linalg
 import crocoddyl_cqdc as cq
 from crocoddyl_cqdc.control import ContactController, ContactControllerParams, held_plan, synthetic_plan
 from crocoddyl_cqdc.control.compliance import (
-    NF, NH, discretize, dissipation, force_motion_model, normal_force, normal_stiffness)
+    NF, NH, dissipation, force_motion_model, normal_force, normal_stiffness)
 from crocoddyl_cqdc.sim.plant import Observation
 
 P = ContactControllerParams()

@@ -412,3 +412,20 @@ def test_mpc_nodes_follow_the_system_parameters() -> None:
     np.testing.assert_allclose(changed.xs, expected.xs, rtol=1e-9, atol=1e-12)
     np.testing.assert_allclose(changed.us, expected.us, rtol=1e-9, atol=1e-12)
     assert np.abs(changed.xs - at_one.xs).max() > 1e-6
+
+
+def test_cqdc_plant_meets_the_plant_interface(rotz_sphere: cq.System) -> None:
+    from crocoddyl_cqdc.sim import Observation, PlantInput
+
+    plant = CQDCPlant(rotz_sphere)
+    assert plant.input is PlantInput.DISPLACEMENT and plant.dt == pytest.approx(0.1)
+    start = plant.reset(rotz_sphere.q0)
+    assert isinstance(start, Observation) and start.t == 0.0 and not start.v.any()
+    u = np.full(rotz_sphere.nu, 0.02)
+    obs = plant.step(u)
+    expected = CQDCPlant(rotz_sphere).transition(rotz_sphere.q0, u)
+    np.testing.assert_array_equal(obs.q, expected)
+    assert obs.t == pytest.approx(0.1)
+    np.testing.assert_allclose(obs.v * 0.1, pin.difference(rotz_sphere.model, rotz_sphere.q0, expected))
+    np.testing.assert_array_equal(obs.tactile, plant.forces[:4])
+    assert plant.divergence() is None

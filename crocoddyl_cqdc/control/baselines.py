@@ -34,7 +34,7 @@ from __future__ import annotations
 import numpy as np
 
 from .compliance import ContactController, ContactControllerParams
-from .contact_frames import N_FINGERS, ContactFrameComputer
+from .contact_frames import ContactFrameComputer
 from .interface import JointTarget, PlanCache
 
 NH = 16
@@ -64,7 +64,7 @@ class _PlanTracker:
         if self._frames is None:
             self._frames = ContactFrameComputer(self.system)
         frames = self._frames.compute(np.asarray(obs.q))
-        Fbar = ref.forces(t)[:N_FINGERS]
+        Fbar = ref.forces(t)
         self.last = {"Fbar": Fbar.reshape(-1).copy(), "phi": frames.phi.copy()}
         return np.einsum("ijk,ij->k", frames.J, Fbar)
 

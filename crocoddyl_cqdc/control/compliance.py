@@ -32,7 +32,7 @@ Per tick, from the measured configuration ``q`` and the tactile forces ``F``
 Discretization (J, K_c, M frozen over the horizon: the paper's assumption 2).
 The ``q_d`` and ``F`` rows are integrators (exact for a held input). The
 ``q`` row is a first-order lag of rate ``a = kp/kd`` driven by ``q_d``,
-``u~`` and ``F``; ``"euler"`` is CONTROLLER.md's explicit step (stable only
+``u~`` and ``F``; ``"euler"`` is the explicit Euler step (stable only
 for ``dt a < 2``), ``"exact"`` (default) the zero-order-hold solution with
 ``q_d`` and ``F`` ramping within the step: with ``alpha = exp(-a dt)``,
 ``beta = 1 - alpha``, ``g0 = beta/a``, ``g1 = dt beta/a - (beta - a dt
@@ -75,7 +75,7 @@ NF = 3 * N_FINGERS
 
 @dataclass(frozen=True)
 class ContactControllerParams:
-    """Parameters of `ContactController` (defaults: the paper / the authors' code, DESIGN.md sec. 3)."""
+    """Parameters of `ContactController` (defaults: the paper's and its authors' values where they give one)."""
 
     sigma: float = 1e-3
     """Smoothing length of the compliant model, eq. 10 [m] (authors: 0.001)."""
@@ -135,7 +135,7 @@ class ContactControllerParams:
     u_reference: Literal["setpoint_rate", "command"] = "setpoint_rate"
     """Reference ``ubar`` of the input ``u~ = qdot_d``. ``"setpoint_rate"`` (default): the
     rate of q_d's own reference, ``(qbar_d(t + dt) - qbar_d(t)) / dt``. ``"command"``:
-    ``u*/h`` (CONTROLLER.md's reading). The model's input is a displacement of the spring's
+    ``u*/h`` (a literal reading of eq. 23). The model's input is a displacement of the spring's
     set-point RELATIVE to the current joints (set-point ``q + u``), not a set-point
     increment, so ``u*/h`` is no velocity of anything: tracking it made q_d run away at up
     to 0.5 rad/s per joint until the anti-windup clamp (``max_offset``) held it 0.05 rad

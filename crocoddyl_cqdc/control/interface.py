@@ -93,13 +93,13 @@ class PlanReference:
         return j, (t - self.times[j]) / self.h[j]
 
     def joints(self, t: float) -> np.ndarray:
-        return np.asarray(self._interp(t)[0], dtype=float)
+        return self._interp.joint_positions(t)
 
     def joint_velocities(self, t: float) -> np.ndarray:
-        return np.asarray(self._interp(t)[1], dtype=float)
+        return self._interp.joint_velocities(t)
 
     def forces(self, t: float) -> np.ndarray:
-        return np.asarray(self._interp(t)[2], dtype=float)[:N_FINGERS]
+        return self._interp.forces(t)[:N_FINGERS]
 
     def command_velocity(self, t: float) -> np.ndarray:
         j, _ = self._step(t)

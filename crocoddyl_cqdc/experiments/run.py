@@ -30,7 +30,7 @@ import pinocchio as pin
 
 from .. import metrics
 from ..control import CONTROLLERS, JointPD, make_controller
-from ..loop import Disturbance, LoopOutcome, LoopTiming, run_torque_loop
+from ..loop import Disturbance, LoopOutcome, LoopTiming, run_closed_loop, run_torque_loop
 from ..planning import ContactImplicitMPC, GoalPose, MPCResult, Reference, YawRate, default_config
 from ..recording import SeriesWriter
 from ..sim import CQDCPlant, Observation
@@ -278,27 +278,25 @@ def _run_cqdc(system: System, mpc: ContactImplicitMPC, config: RunConfig, q0: np
     plant = CQDCPlant(system, h=h)
     fingertips = fingertip_pairs(mpc.pair_names)
     plans: list[MPCResult] = []
-    timing = LoopTiming()
     start = time.perf_counter()
-    obs = plant.reset(q0)
-    status, reason = "ok", ""
-    for k in range(int(round(config.duration / h))):
-        try:
-            plan = mpc.step(obs.q, obs.t)
-            t0 = time.perf_counter()
-            obs = plant.step(plan.u0)
-            timing.plant += time.perf_counter() - t0
-        except ValueError as error:
-            status, reason = "mpc_error", f"MPC or model failed at t = {k * h:.2f} s: {error}"
-            break
-        timing.mpc += plan.solve_time
+
+    def record(k: int, plan: MPCResult, q: np.ndarray) -> None:
         plans.append(plan)
-        recorder.append(obs.t, q=obs.q, tactile=obs.tactile,
+        recorder.append((k + 1) * h, q=q, tactile=plant.forces[fingertips],
                         planned_forces=plan.forces[0][fingertips], phi=plant.phi[fingertips],
                         u=plan.u0, solve_time=plan.solve_time)
         if on_progress is not None:
-            on_progress(obs.t)
-    timing.total = time.perf_counter() - start
+            on_progress((k + 1) * h)
+
+    status, reason = "ok", ""
+    try:
+        run_closed_loop(mpc, plant, int(round(config.duration / h)), q0=q0, on_step=record)
+    except ValueError as error:
+        status = "mpc_error"
+        reason = f"MPC or model failed at t = {len(plans) * h:.2f} s: {error}"
+    timing = LoopTiming(mpc=float(sum(p.solve_time for p in plans)),
+                        total=time.perf_counter() - start)
+    timing.plant = timing.total - timing.mpc
     return LoopOutcome(status=status, reason=reason, ticks=len(recorder),
                        simulated=len(recorder) * h, timing=timing, plans=plans,
                        peak_torque=float("nan"), rms_torque=float("nan"))

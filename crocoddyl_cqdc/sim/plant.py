@@ -3,7 +3,8 @@
 A plant is "the world" of a closed-loop run. Two kinds exist:
 
 - a torque plant (`PlantInput.TORQUE`, e.g. PyBullet at 1 kHz) takes the 16
-  hand joint torques for one step of ``dt`` seconds; the low-level
+  hand joint torques for one step of ``dt`` seconds (clamped to its
+  actuators' limit: ``last_torque`` holds what it applied); the low-level
   controller and the joint PD sit between it and the MPC;
 - a displacement plant (`PlantInput.DISPLACEMENT`, the CQDC model itself)
   takes the MPC's input directly: the commanded displacement of the hand
