@@ -30,3 +30,30 @@ def test_short_run_writes_metrics_and_plots(tmp_path):
     for task in ("valve", "sphere"):
         assert (tmp_path / task / "contact" / "metrics.json").is_file()
     assert (tmp_path / "tracking_contact.png").is_file() and (tmp_path / "valve_contact.png").is_file()
+
+
+def test_hinge_torques_are_lever_times_force_and_a_squeeze_has_no_net():
+    import numpy as np
+
+    from crocoddyl_cqdc.control.contact_frames import ContactFrameComputer
+    from crocoddyl_cqdc.systems import load_system
+    from crocoddyl_cqdc.systems.scenes import SPECS
+
+    system = load_system("rotz_valve")
+    q = system.q0.copy()
+    frames = ContactFrameComputer(system).compute(q)
+    centre, axis = np.array(SPECS["rotz_valve"].position), np.array([1.0, 0.0, 0.0])  # RotZ: up = +x
+    rng = np.random.default_rng(0)
+    forces = rng.normal(size=(1, 4, 3))
+    lever = frames.p_object - centre
+    expected = np.cross(lever, forces[0]) @ axis
+    torques = cx.hinge_torques(system, q[None], forces)
+    np.testing.assert_allclose(torques[0], expected, atol=1e-12)
+    assert np.abs(expected).min() > 1e-4  # every fingertip has a lever on the valve
+    # Index and ring push with equal and opposite torques: all squeeze, no net.
+    pair = np.zeros((1, 4, 3))
+    pair[0, 0] = forces[0, 0]
+    pair[0, 2] = forces[0, 2] * (-expected[0] / expected[2])
+    balance = cx.torque_balance(cx.hinge_torques(system, q[None], pair))
+    assert abs(balance["net"]) < 1e-12 and balance["squeeze"] == pytest.approx(2 * abs(expected[0]))
+    assert balance["net_share"] == pytest.approx(0.0, abs=1e-9)

@@ -78,6 +78,29 @@ def configs(tasks: tuple[str, ...], controllers: tuple[str, ...], valve_duration
     return out
 
 
+def hinge_torques(system, qs: np.ndarray, forces: np.ndarray) -> np.ndarray:
+    """Torque of each fingertip's force about the hinge [N m], (ticks, 4): ``G_i' F_i`` at
+    the configurations ``qs`` (ticks, nq), with ``forces`` (ticks, 4, 3) on the object, world
+    frame (planned or measured), applied at the fingertips' witness points on the object."""
+    from ..control.contact_frames import ContactFrameComputer
+
+    frames = ContactFrameComputer(system)
+    out = np.empty(forces.shape[:2])
+    for k, q in enumerate(qs):
+        G = frames.compute(q).G  # (4, 3, 1)
+        out[k] = np.einsum("ij,ij->i", G[:, :, 0], forces[k])
+    return out
+
+
+def torque_balance(torques: np.ndarray) -> dict[str, float]:
+    """``net``: mean of the summed torque; ``squeeze``: mean of the sum of the fingers'
+    |torques|; ``net_share``: net / squeeze (1: every finger turns the valve the same way; near 0:
+    the fingers' torques cancel, i.e. the force is an internal squeeze)."""
+    net = float(np.mean(torques.sum(axis=1)))
+    squeeze = float(np.mean(np.abs(torques).sum(axis=1)))
+    return {"net": net, "squeeze": squeeze, "net_share": net / squeeze if squeeze > 0.0 else 0.0}
+
+
 def _window_mean(times: np.ndarray, values: np.ndarray, start: float, end: float) -> float | None:
     mask = (times >= start) & (times < end)
     return float(values[mask].mean()) if mask.any() else None
@@ -101,6 +124,12 @@ def summarize(task: str, config: RunConfig, folder: Path) -> dict[str, Any]:
         yaw = object_yaw(system, log["q"])
         result["yaw_at_s"] = {f"{s:g}": float(yaw[min(np.searchsorted(times, s), yaw.size - 1)] - yaw[0])
                               for s in (5.0, 10.0, 15.0, 20.0) if s <= times[-1] + 1e-9}
+        # The plan's fingertip forces mostly cancel about the hinge (a squeeze the smoothed
+        # model exerts at a distance); the measured ones show what actually turned the valve.
+        result["hinge_torque_nm"] = {
+            name: torque_balance(hinge_torques(system, log["q"], log[key]))
+            for name, key in (("planned", "planned_forces"), ("measured", "tactile_true"))
+            if key in log.files}
     if task == "sphere" and len(times):
         from .run import make_task
 
