@@ -226,3 +226,24 @@ def test_unknown_scene_raises() -> None:
     with pytest.raises(ValueError, match="rotz_banana") as error:
         build_scene("rotz_banana")
     assert all(name in str(error.value) for name in SYSTEM_NAMES)
+
+
+def test_valve_low_reset_posture_passes_under_the_capsule() -> None:
+    """The valve's first reset posture takes every finger link well below the capsule,
+    at any hinge angle: more than 2 cm, beyond the MPC's smoothed-contact range (kappa =
+    100 /m), so a finger passing under the valve is not planned to push it. The second
+    posture holds the fingertips at the capsule's level, where they push its side."""
+    scene = build_scene("rotz_valve")
+    low, high = (allegro.posture_vector(scene.hand_joint_names, posture)
+                 for posture in allegro.VALVE_RESET_POSTURES)
+    hand = [g.name for g in scene.collision_model.geometryObjects if g.name != scene.object_geometry]
+    for angle in np.linspace(0.0, np.pi, 13):
+        q = np.concatenate([[angle], low])
+        clearance = min(signed_distance(scene, q, scene.object_geometry, g) for g in hand)
+        assert clearance > 0.02, (angle, clearance)
+    centre = scene.spec.position[0]  # height of the hinge (the capsule's axis)
+    radius = scene.collision_model.geometryObjects[
+        scene.collision_model.getGeometryId(scene.object_geometry)].geometry.radius
+    for tip in FINGERTIPS:
+        height = geometry_centre(scene, np.concatenate([[0.0], high]), tip)[0]
+        assert abs(height - centre) < radius, (tip, height)

@@ -68,10 +68,10 @@ VALVE_START_POSTURE: Posture = {
 
 VALVE_RESET_POSTURES: tuple[Posture, Posture] = (
     {
-        "index": (0.0, 0.35, 1.56, 0.55),
-        "middle": (0.0, 0.35, 1.56, 0.55),
-        "ring": (0.0, 0.35, 1.56, 0.55),
-        "thumb": (0.48, 1.42, 1.24, 1.22),
+        "index": (0.0, 0.13, 1.7, 1.07),
+        "middle": (0.0, 0.13, 1.7, 1.07),
+        "ring": (0.0, 0.13, 1.7, 1.07),
+        "thumb": (0.34, 1.38, 1.45, 1.47),
     },
     {
         "index": (0.0, 1.07, 0.77, 0.25),
@@ -81,8 +81,19 @@ VALVE_RESET_POSTURES: tuple[Posture, Posture] = (
     },
 )
 """The two valve reset postures: the first puts the fingertips below the
-capsule (height ~0.072 m; the capsule spans 0.09..0.13 m), the second at its
-level (~0.108 m), where they push it."""
+capsule (fingertip centres at height ~0.050 m, every finger link below
+~0.055 m; the capsule spans 0.09..0.13 m), the second at its level
+(~0.108 m), where they push it.
+
+The low posture clears the capsule by ~28 mm (fingertip radius 12 mm). The
+authors' low posture (index/middle/ring (0, 0.35, 1.56, 0.55), thumb (0.48,
+1.42, 1.24, 1.22), fingertips at ~0.072 m) cleared it by only 6 mm, within
+the range where the MPC's smoothed contact (kappa = 100 /m) still transmits
+force: the plan then "pushed" the valve from below with fingers that were
+meant to pass under it, which the rigid PyBullet contact does not reproduce.
+Measured, rotz_valve 20 s seed 0: CQDC plant 2.17 -> 2.55 turns,
+open-loop-setpoint in PyBullet 1.55 -> 2.06 turns; contact controller
+0.50 -> 0.56 (seeds 0-2, see README)."""
 
 VALVE_PHASES: Mapping[str, float] = {
     "index": 0.0, "middle": np.pi / 2, "ring": np.pi, "thumb": 3 * np.pi / 2,
