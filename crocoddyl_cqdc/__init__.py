@@ -18,6 +18,7 @@ import pinocchio  # noqa: F401
 from ._core import (
     ActionDataCQDC,
     ActionModelCQDC,
+    BlockArrowLLT,
     ContactData,
     ContactPoint,
     QuasiDynamicSystem,
@@ -40,6 +41,7 @@ from .systems import SYSTEM_NAMES, System, load_system
 __all__ = [
     "ActionDataCQDC",
     "ActionModelCQDC",
+    "BlockArrowLLT",
     "CQDCPlant",
     "ClosedLoopLog",
     "ContactData",

@@ -189,6 +189,25 @@ def test_direct_iterations_keep_a_converged_solution(rotz_sphere: cq.System) -> 
     np.testing.assert_allclose(data.v, expected.v, rtol=1e-7, atol=1e-10)
 
 
+def test_predictor_keeps_the_solution_and_saves_iterations(system: cq.System, rng: np.random.Generator) -> None:
+    """The tangent step between path stages changes where Newton starts, not
+    where it ends: the same v* to the tolerance, and fewer iterations."""
+    with_predictor, without = make_model(system), make_model(system)
+    assert with_predictor.barrier_predictor
+    without.barrier_predictor = False
+    a, b = with_predictor.createData(), without.createData()
+    iterations_a, iterations_b = 0, 0
+    for _ in range(20):
+        q, u = random_point(system, rng)
+        with_predictor.calc(a, q, u)
+        without.calc(b, q, u)
+        assert a.barrier_status == b.barrier_status == "converged"
+        np.testing.assert_allclose(a.v, b.v, rtol=1e-8, atol=1e-10)
+        iterations_a += a.iterations
+        iterations_b += b.iterations
+    assert iterations_a < iterations_b
+
+
 def test_lambda_in_the_exposed_tangent_basis(system: cq.System, rng: np.random.Generator) -> None:
     """force = lambda_[0] normal + mu (lambda_[1] t1 + lambda_[2] t2), with
     (normal, t1, t2) a right-handed orthonormal frame."""

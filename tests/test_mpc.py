@@ -14,6 +14,7 @@ import pinocchio as pin
 import pytest
 
 import crocoddyl_cqdc as cq
+from crocoddyl_cqdc._core import problem_contacts, solver_trajectory
 from crocoddyl_cqdc.loop import ClosedLoopLog, run_closed_loop
 from crocoddyl_cqdc.metrics import CONTACT_THRESHOLD, contact_events, object_yaw, pair_labels
 from crocoddyl_cqdc.planning.interpolation import Method, ReferenceInterpolator
@@ -286,6 +287,27 @@ def test_result_is_plain_arrays_consistent_with_the_model(rotz_sphere: cq.System
     assert isinstance(saved["xs"], np.ndarray) and saved["pair_names"] == list(rotz_sphere.pair_names)
     with pytest.raises(ValueError):
         mpc.step(rotz_sphere.q0[:-1], 0.0)
+
+
+@pytest.mark.parametrize("horizon", [1, 10])
+def test_bulk_reads_equal_the_nodes_one_by_one(free_sphere: cq.System, horizon: int) -> None:
+    """`solver_trajectory` and `problem_contacts` (one binding call each, used by
+    the MPC) return what reading each node and contact from Python gives."""
+    mpc = ContactImplicitMPC(free_sphere, YawRate(free_sphere, RATE),
+                             config=default_config(free_sphere, horizon=horizon))
+    result = mpc.step(free_sphere.q0, 0.0)
+    xs, us, cost, iterations = solver_trajectory(mpc.solver)
+    np.testing.assert_array_equal(np.reshape(xs, (horizon + 1, -1)), np.array(list(mpc.solver.xs)))
+    np.testing.assert_array_equal(np.reshape(us, (horizon, -1)), np.array(list(mpc.solver.us)))
+    assert cost == mpc.solver.cost and iterations == mpc.solver.iter
+    xnext, errors, terminal_error, forces, lambdas, phi = problem_contacts(mpc.problem)
+    datas = list(mpc.problem.runningDatas)
+    np.testing.assert_array_equal(np.reshape(xnext, (horizon, -1)), [d.xnext for d in datas])
+    assert errors == [] and terminal_error == ""
+    np.testing.assert_array_equal(forces, [c.force for d in datas for c in d.contacts])
+    np.testing.assert_array_equal(lambdas, [c.lambda_ for d in datas for c in d.contacts])
+    np.testing.assert_array_equal(np.reshape(phi, (horizon, -1)), [[c.phi for c in d.contacts] for d in datas])
+    np.testing.assert_array_equal(result.forces.reshape(-1, 3), forces)
 
 
 def test_plant_is_the_stiff_model(rotz_sphere: cq.System) -> None:

@@ -178,7 +178,14 @@ void exposeAction() {
           +[](const ActionModelCQDC& m) { return m.get_solver().get_warm_start(); },
           +[](ActionModelCQDC& m, bool w) { m.get_solver().set_warm_start(w); },
           "Newton from each data's last converged solution first, cold "
-          "start as fallback (default True).")
+          "start as fallback (default False).")
+      .add_property(
+          "barrier_predictor",
+          +[](const ActionModelCQDC& m) { return m.get_solver().get_predictor(); },
+          +[](ActionModelCQDC& m, bool p) { m.get_solver().set_predictor(p); },
+          "A tangent step along the central path between the stages of the "
+          "path following (default True): fewer Newton iterations, the same "
+          "solution to the tolerance.")
       .add_property(
           "barrier_warm_iterations",
           +[](const ActionModelCQDC& m) {

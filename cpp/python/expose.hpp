@@ -10,6 +10,7 @@ void exposeSystem();
 void exposeContactData();
 void exposeAction();
 void exposeResidual();
+void exposePlan();
 
 }  // namespace python
 }  // namespace cqdc

@@ -16,4 +16,5 @@ BOOST_PYTHON_MODULE(_core) {
       boost::python::scope().attr("ContactData");
   cqdc::python::exposeAction();
   cqdc::python::exposeResidual();
+  cqdc::python::exposePlan();
 }

@@ -27,7 +27,8 @@ BarrierSolver::BarrierSolver()
       path_start_(3.),
       path_growth_(30.),
       warm_start_(false),
-      warm_iterations_(8) {}
+      warm_iterations_(8),
+      predictor_(true) {}
 
 void BarrierSolver::set_warm_iterations(const int iterations) {
   if (iterations < 1) {
@@ -169,12 +170,14 @@ void BarrierSolver::evaluate(BarrierSolverData& data, const MatrixXd& Q,
   }
 }
 
-bool BarrierSolver::feasibleStart(BarrierSolverData& data,
+bool BarrierSolver::feasibleStart(BarrierSolverData& data, const MatrixXd& Q,
                                   const Eigen::LLT<MatrixXd>& Q_llt,
                                   const VectorXd& b,
                                   const std::vector<ContactData>& contacts,
-                                  double mu, double h, double) const {
-  // 1. The contact-free minimizer, or the largest feasible part of it.
+                                  double mu, double h, double kappa) const {
+  // 1. The contact-free minimizer, or the best point (the lowest barrier
+  // objective at kappa) on the way to it from zero: better centred than the
+  // first feasible one, which can lie on a cone's boundary.
   data.v_trial = -Q_llt.solve(b);
   if (isFeasible(contacts, data.v_trial, mu, h)) {
     data.v = data.v_trial;
@@ -182,13 +185,20 @@ bool BarrierSolver::feasibleStart(BarrierSolverData& data,
   }
   data.v.setZero();
   if (isFeasible(contacts, data.v, mu, h)) {
-    double theta = 0.5;
+    double best = objective(data.v, Q, b, contacts, mu, h, kappa);
+    double best_theta = 0.;
+    double theta = 1.;
     for (int i = 0; i < 20; ++i, theta *= 0.5) {
-      if (isFeasible(contacts, theta * data.v_trial, mu, h)) {
-        data.v = theta * data.v_trial;
-        break;
+      data.dv = theta * data.v_trial;
+      const double value = objective(data.dv, Q, b, contacts, mu, h, kappa);
+      if (value < best) {
+        best = value;
+        best_theta = theta;
+      } else if (best_theta > 0.) {
+        break;  // the objective is convex along the ray
       }
     }
+    data.v = best_theta * data.v_trial;
     return true;
   }
   // 2. Penetration: least-norm (in Q) v whose relative velocity at every
@@ -229,7 +239,9 @@ BarrierStatus BarrierSolver::newton(BarrierSolverData& data, const MatrixXd& Q,
   double previous = std::numeric_limits<double>::infinity();
   for (int it = 0; it < max_iterations; ++it) {
     evaluate(data, Q, b, contacts, mu, h, kappa);
-    data.llt.compute(data.H);
+    // H = Q + sum W'DW is positive definite (Q is, D is): a failure means
+    // values out of range.
+    if (!data.llt.compute(data.H)) return BarrierStatus::LineSearchFailed;
     data.dv = data.grad;
     data.llt.solveInPlace(data.dv);
     data.dv = -data.dv;
@@ -273,6 +285,33 @@ BarrierStatus BarrierSolver::newton(BarrierSolverData& data, const MatrixXd& Q,
   return BarrierStatus::MaxIterations;
 }
 
+void BarrierSolver::predict(BarrierSolverData& data, const MatrixXd& Q,
+                            const VectorXd& b,
+                            const std::vector<ContactData>& contacts,
+                            double mu, double h, double kappa,
+                            double next_kappa) const {
+  // The central path v(t), t = 1/kappa, is smooth in t: differentiating its
+  // stationarity Qv + b - t sum W'g(v) = 0 (where t sum W'g = Qv + b) gives
+  // dv/dt = kappa H^-1 (Qv + b). One step to t = 1/next_kappa, with the
+  // factorization of H the last Newton iteration left, starts the next stage
+  // close to its centre. The step is shortened until strictly feasible and
+  // kept only if it lowers the next stage's objective.
+  data.grad.noalias() = Q * data.v;
+  data.grad += b;
+  data.dv = data.grad;
+  data.llt.solveInPlace(data.dv);
+  data.dv *= -(1. - kappa / next_kappa);
+  const double current = objective(data.v, Q, b, contacts, mu, h, next_kappa);
+  double step = 1.;
+  for (int ls = 0; ls < 8; ++ls, step *= 0.5) {
+    data.v_trial = data.v + step * data.dv;
+    if (objective(data.v_trial, Q, b, contacts, mu, h, next_kappa) < current) {
+      data.v = data.v_trial;
+      return;
+    }
+  }
+}
+
 BarrierStatus BarrierSolver::solve(BarrierSolverData& data, const MatrixXd& Q,
                                    const Eigen::LLT<MatrixXd>& Q_llt,
                                    const VectorXd& b,
@@ -292,7 +331,8 @@ BarrierStatus BarrierSolver::solve(BarrierSolverData& data, const MatrixXd& Q,
     }
   }
   data.warm = false;
-  if (!feasibleStart(data, Q_llt, b, contacts, mu, h, kappa)) {
+  if (!feasibleStart(data, Q, Q_llt, b, contacts, mu, h,
+                     std::min(path_start_, kappa))) {
     data.status = BarrierStatus::Infeasible;
     return data.status;
   }
@@ -324,6 +364,9 @@ BarrierStatus BarrierSolver::solve(BarrierSolverData& data, const MatrixXd& Q,
       data.status = newton(data, Q, b, contacts, mu, h, k, tol,
                            max_iterations_ - data.iterations);
       if (data.iterations >= max_iterations_) break;
+      if (!final && predictor_ && data.status == BarrierStatus::Converged)
+        predict(data, Q, b, contacts, mu, h, k,
+                stage + 1 == stages ? kappa : k * growth);
     }
   }
   evaluate(data, Q, b, contacts, mu, h, kappa);

@@ -20,6 +20,7 @@ force of the first step is held.
 from __future__ import annotations
 
 from bisect import bisect_right
+from functools import cached_property
 from typing import Literal, NamedTuple
 
 import numpy as np
@@ -68,16 +69,24 @@ class ReferenceInterpolator:
         # Configuration spaces with nq == nv are vector spaces, where Pinocchio's
         # interpolate is q0 + s (q1 - q0) exactly: evaluated without Pinocchio.
         self._euclidean = model.nq == model.nv
+        # Hand joints per segment as p(s) = c0 + s (c1 + s (c2 + s c3)), s in [0, 1]:
+        # Hermite with end tangents m0, m1 (scaled by h), or linear (c2 = c3 = 0).
         joints = self.xs[:, self.hand_index]
-        self._joints = joints
-        slopes = (joints[1:] - joints[:-1]) / self.h[:, None]
+        p0, p1 = joints[:-1], joints[1:]
+        delta = p1 - p0
         if method == "linear":
-            self._tangents = slopes
+            c2 = c3 = np.zeros_like(delta)
+            c1 = delta
         else:
+            slopes = delta / self.h[:, None]
             tangents = np.empty_like(joints)
             tangents[0], tangents[-1] = slopes[0], slopes[-1]
             tangents[1:-1] = 0.5 * (slopes[:-1] + slopes[1:])
-            self._tangents = tangents
+            m0, m1 = tangents[:-1] * self.h[:, None], tangents[1:] * self.h[:, None]
+            c1 = m0
+            c2 = 3.0 * delta - 2.0 * m0 - m1
+            c3 = m0 + m1 - 2.0 * delta
+        self._c0, self._c1, self._c2, self._c3 = p0, c1, c2, c3
         # Force knots: the first step's force held from times[0] to times[1].
         self._force_knots = np.concatenate([self.step_forces[:1], self.step_forces])
 
@@ -90,8 +99,8 @@ class ReferenceInterpolator:
 
     def _locate_many(self, times: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """`_locate` of each of ``times``."""
-        t = np.clip(np.asarray(times, dtype=float), self.times[0], self.times[-1])
-        i = np.clip(np.searchsorted(self.times, t, side="right") - 1, 0, self._last)
+        t = np.minimum(np.maximum(np.asarray(times, dtype=float), self._times[0]), self._times[-1])
+        i = np.minimum(np.maximum(self.times.searchsorted(t, side="right") - 1, 0), self._last)
         return i, (t - self.times[i]) / self.h[i]
 
     def q(self, t: float) -> np.ndarray:
@@ -109,40 +118,35 @@ class ReferenceInterpolator:
         x0, x1 = self.xs[i], self.xs[i + 1]
         end = s >= 1.0
         if self._euclidean:
-            out = x0 + s[:, None] * (x1 - x0)
-            start = s == 0.0
-            out[start] = x0[start]
+            column = s[:, None]
+            out = x0 + column * (x1 - x0)
+            out[s == 0.0] = x0[s == 0.0]
             out[end] = x1[end]
         else:
             out = x1  # a copy (fancy indexing)
             model = self.model
             for k in np.flatnonzero(~end).tolist():
                 out[k] = pin.interpolate(model, x0[k], x1[k], s[k])
-        out[:, self.hand_index] = self._positions(i, s[:, None])
+            column = s[:, None]
+        out[:, self.hand_index] = self._positions(i, column)
         return out
 
     def _positions(self, i, s):
         """Hand joint positions in segment(s) ``i`` at fraction(s) ``s`` (scalars, or
         index arrays with ``s`` a column)."""
-        p0, p1 = self._joints[i], self._joints[i + 1]
-        if self.method == "linear":
-            return p0 + s * (p1 - p0)
-        h = self.h[i] if np.ndim(i) == 0 else self.h[i][:, None]
-        m0, m1 = self._tangents[i] * h, self._tangents[i + 1] * h
-        s2, s3 = s * s, s * s * s
-        return ((2 * s3 - 3 * s2 + 1) * p0 + (s3 - 2 * s2 + s) * m0
-                + (-2 * s3 + 3 * s2) * p1 + (s3 - s2) * m1)
+        return self._c0[i] + s * (self._c1[i] + s * (self._c2[i] + s * self._c3[i]))
+
+    @cached_property
+    def _velocity_coefficients(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """d p / dt = d1 + s (d2 + s d3) per segment (on first use: an MPC step
+        that only warm-starts from the plan does not need them)."""
+        h = self.h[:, None]
+        return self._c1 / h, 2.0 * self._c2 / h, 3.0 * self._c3 / h
 
     def _velocities(self, i, s):
         """Hand joint velocities in segment(s) ``i`` at fraction(s) ``s`` (as `_positions`)."""
-        if self.method == "linear":
-            return self._tangents[i].copy()
-        p0, p1 = self._joints[i], self._joints[i + 1]
-        h = self.h[i] if np.ndim(i) == 0 else self.h[i][:, None]
-        m0, m1 = self._tangents[i] * h, self._tangents[i + 1] * h
-        s2 = s * s
-        return ((6 * s2 - 6 * s) * p0 + (3 * s2 - 4 * s + 1) * m0
-                + (-6 * s2 + 6 * s) * p1 + (3 * s2 - 2 * s) * m1) / h
+        d1, d2, d3 = self._velocity_coefficients
+        return d1[i] + s * (d2[i] + s * d3[i])
 
     def _forces(self, i, s):
         """Contact forces in segment(s) ``i`` at fraction(s) ``s`` (``s`` (T, 1, 1) for arrays)."""

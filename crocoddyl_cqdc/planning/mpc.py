@@ -24,13 +24,13 @@ from __future__ import annotations
 
 import time
 from dataclasses import dataclass, field, replace
-from operator import attrgetter
 from typing import Any, Literal
 
 import crocoddyl
 import numpy as np
 
-from .._core import ActionModelCQDC, ResidualModelConfiguration
+from .._core import (ActionModelCQDC, ResidualModelConfiguration, problem_contacts,
+                     solver_trajectory)
 from ..systems import System
 from .interpolation import Method, ReferenceInterpolator
 from .references import Reference, default_hand_reference
@@ -38,7 +38,6 @@ from .references import Reference, default_hand_reference
 SolverName = Literal["BoxDDP", "BoxFDDP"]
 WarmStart = Literal["rollout", "shift"]
 _SOLVERS = {"BoxDDP": crocoddyl.SolverBoxDDP, "BoxFDDP": crocoddyl.SolverBoxFDDP}
-_CONTACT_FIELDS = attrgetter("force", "lambda_", "phi")
 
 
 def reset_weight_schedule(horizon: int, early: float = 1e-2,
@@ -281,39 +280,34 @@ class ContactImplicitMPC:
         return self._previous
 
     def _result(self, t: float, times: np.ndarray, solve_time: float) -> MPCResult:
-        solver, datas = self.solver, self._datas
-        # Crocoddyl's vectors of states and inputs are slow to iterate: one list each.
-        xs_arr, us_arr, cost = np.array(list(solver.xs)), np.array(list(solver.us)), solver.cost
+        solver, problem = self.solver, self.problem
+        # Bulk reads (one binding call each, not a loop over nodes and contacts).
+        n, nx, pairs = len(self._datas), self.system.nq, len(self.pair_names)
+        # (eigenpy gives a one-row matrix as a vector: the reshapes restore the rows.)
+        xs_arr, us_arr, cost, iterations = solver_trajectory(solver)
+        xs_arr, us_arr = xs_arr.reshape(n + 1, nx), us_arr.reshape(n, self.system.nu)
+        xnext, errors, terminal_error, forces, lambdas, phi = problem_contacts(problem)
         # A rejected line search leaves the datas of its last trial (and, with the
         # "shift" warm start, gaps in xs): the plan is then the rollout of us.
-        if not (np.array([d.xnext for d in datas]) == xs_arr[1:]).all():
+        if not np.array_equal(xnext.reshape(n, nx), xs_arr[1:]):
             us = list(us_arr)
-            xs = self.problem.rollout(us)
-            cost = self.problem.calc(xs, us)
+            xs = problem.rollout(us)
+            cost = problem.calc(xs, us)
             xs_arr = np.array(xs)
+            xnext, errors, terminal_error, forces, lambdas, phi = problem_contacts(problem)
         # Inside Crocoddyl's parallel loop a node records its error instead of raising;
         # checked after the fallback, whose rollout and calc evaluate the nodes again.
-        errors = [f"node {i}: {d.error}" for i, d in enumerate(datas) if d.error]
-        if self.problem.terminalData.error:
-            errors.append(f"terminal node: {self.problem.terminalData.error}")
-        if errors:
-            raise ValueError("the MPC problem could not be evaluated: " + "; ".join(errors))
-        # One pass over the contacts (each ``d.contacts`` copies them out of C++).
-        fields = [_CONTACT_FIELDS(c) for d in datas for c in d.contacts]
-        n, pairs = len(datas), len(self.pair_names)
-        if fields:
-            forces, lambdas, phi = zip(*fields, strict=True)
-            forces_arr = np.concatenate(forces).reshape(n, pairs, 3)
-            lambdas_arr = np.concatenate(lambdas).reshape(n, pairs, 3)
-            phi_arr = np.array(phi).reshape(n, pairs)
-        else:
-            forces_arr, lambdas_arr, phi_arr = (np.zeros((n, 0, 3)), np.zeros((n, 0, 3)),
-                                                np.zeros((n, 0)))
+        messages = [f"node {i}: {error}" for i, error in errors]
+        if terminal_error:
+            messages.append(f"terminal node: {terminal_error}")
+        if messages:
+            raise ValueError("the MPC problem could not be evaluated: " + "; ".join(messages))
+        forces_arr = forces.reshape(n, pairs, 3)
         return MPCResult(
             t=float(t), times=times, xs=xs_arr, us=us_arr, forces=forces_arr,
-            lambdas=lambdas_arr, phi=phi_arr,
+            lambdas=lambdas.reshape(n, pairs, 3), phi=phi.reshape(n, pairs),
             pair_names=self.pair_names, cost=float(cost),
-            iterations=int(solver.iter), solve_time=solve_time,
+            iterations=int(iterations), solve_time=solve_time,
             interpolator=ReferenceInterpolator(self.system.model, self.system.hand_q, times,
                                                xs_arr, forces_arr, self.config.interpolation),
         )

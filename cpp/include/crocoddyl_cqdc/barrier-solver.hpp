@@ -5,6 +5,7 @@
 #include <Eigen/Cholesky>
 #include <vector>
 
+#include "crocoddyl_cqdc/block-arrow-llt.hpp"
 #include "crocoddyl_cqdc/contact-data.hpp"
 #include "crocoddyl_cqdc/fwd.hpp"
 
@@ -30,22 +31,27 @@ struct BarrierSolverData {
         dv(VectorXd::Zero(nv)),
         Qdv(VectorXd::Zero(nv)),
         H(MatrixXd::Zero(nv, nv)),
-        llt(static_cast<Eigen::Index>(nv)),
         iterations(0),
         decrement(0.),
         status(BarrierStatus::Converged),
         warm(false),
         warm_started(false) {}
 
-  /// Sizes the per-contact scratch (once, so that solves do not allocate).
-  void allocate(const std::vector<ContactData>& contacts) {
+  /// Sizes the per-contact scratch (once, so that solves do not allocate)
+  /// and fixes the Hessian's pattern: the hub (the object's dofs) and the
+  /// dofs each contact couples.
+  void allocate(const std::vector<ContactData>& contacts,
+                const std::vector<int>& hub) {
     WdD.clear();
     block.clear();
+    std::vector<std::vector<int>> couplings;
     for (const ContactData& c : contacts) {
       const Eigen::Index k = static_cast<Eigen::Index>(c.dofs.size());
       WdD.emplace_back(MatrixXd::Zero(k, 3));
       block.emplace_back(MatrixXd::Zero(k, k));
+      couplings.push_back(c.dofs);
     }
+    llt.analyze(v.size(), hub, couplings);
   }
 
   VectorXd v;        //!< solution v* = dq / h
@@ -55,7 +61,7 @@ struct BarrierSolverData {
   VectorXd dv;       //!< Newton step
   VectorXd Qdv;      //!< Q dv (the line search's quadratic term)
   MatrixXd H;        //!< Hessian of the barrier objective at v
-  Eigen::LLT<MatrixXd> llt;  //!< factorization of H
+  BlockArrowLLT llt;  //!< factorization of H (block-arrow pattern)
   int iterations;    //!< Newton iterations of the last solve (all stages)
   double decrement;  //!< squared Newton decrement at exit
   BarrierStatus status;
@@ -120,6 +126,9 @@ class BarrierSolver {
   /// Iterations allowed from the warm start before starting cold.
   int get_warm_iterations() const { return warm_iterations_; }
   void set_warm_iterations(int iterations);
+  /// Tangent (predictor) step between the stages of the path (default true).
+  bool get_predictor() const { return predictor_; }
+  void set_predictor(bool predictor) { predictor_ = predictor; }
 
  private:
   // Barrier term -1/kappa sum log(alpha) at v, +inf outside the cones.
@@ -134,7 +143,12 @@ class BarrierSolver {
                        const VectorXd& b, std::vector<ContactData>& contacts,
                        double mu, double h, double kappa, double tolerance,
                        int max_iterations, bool keep_converged_start = false) const;
-  bool feasibleStart(BarrierSolverData& data, const Eigen::LLT<MatrixXd>& Q_llt,
+  // Moves data.v along the central path's tangent from kappa to next_kappa.
+  void predict(BarrierSolverData& data, const MatrixXd& Q, const VectorXd& b,
+               const std::vector<ContactData>& contacts, double mu, double h,
+               double kappa, double next_kappa) const;
+  bool feasibleStart(BarrierSolverData& data, const MatrixXd& Q,
+                     const Eigen::LLT<MatrixXd>& Q_llt,
                      const VectorXd& b, const std::vector<ContactData>& contacts,
                      double mu, double h, double kappa) const;
 
@@ -145,6 +159,7 @@ class BarrierSolver {
   double path_growth_;     //!< largest kappa ratio between stages
   bool warm_start_;        //!< try the data's last solution first
   int warm_iterations_;    //!< before falling back to a cold start
+  bool predictor_;         //!< tangent step between path stages
 };
 
 }  // namespace cqdc

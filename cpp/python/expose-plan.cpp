@@ -1,0 +1,140 @@
+// BSD 3-Clause License.
+// Bulk reads of a solved problem for the MPC: one call returns what a
+// Python loop over nodes and contacts would fetch one attribute at a time
+// (each access crosses the binding and copies).
+#include <boost/python.hpp>
+#include <crocoddyl/core/optctrl/shooting.hpp>
+#include <crocoddyl/core/solver-base.hpp>
+#include <eigenpy/eigenpy.hpp>
+
+#include "crocoddyl_cqdc/action-cqdc.hpp"
+#include "crocoddyl_cqdc/block-arrow-llt.hpp"
+#include "expose.hpp"
+
+namespace cqdc {
+namespace python {
+
+namespace bp = boost::python;
+
+namespace {
+
+bp::tuple solverTrajectory(const crocoddyl::SolverAbstract& solver) {
+  const std::vector<VectorXd>& xs = solver.get_xs();
+  const std::vector<VectorXd>& us = solver.get_us();
+  const Eigen::Index nx = xs.empty() ? 0 : xs.front().size();
+  const Eigen::Index nu = us.empty() ? 0 : us.front().size();
+  MatrixXd X(static_cast<Eigen::Index>(xs.size()), nx);
+  MatrixXd U(static_cast<Eigen::Index>(us.size()), nu);
+  for (std::size_t k = 0; k < xs.size(); ++k)
+    X.row(static_cast<Eigen::Index>(k)) = xs[k].transpose();
+  for (std::size_t k = 0; k < us.size(); ++k) {
+    if (us[k].size() != nu)
+      CQDC_THROW("Invalid argument: solver_trajectory needs inputs of one "
+                 "size, node " << k << " has " << us[k].size());
+    U.row(static_cast<Eigen::Index>(k)) = us[k].transpose();
+  }
+  return bp::make_tuple(X, U, solver.get_cost(), solver.get_iter());
+}
+
+bp::tuple problemContacts(const crocoddyl::ShootingProblem& problem) {
+  const auto& datas = problem.get_runningDatas();
+  const std::size_t n = datas.size();
+  std::vector<const ActionDataCQDC*> cqdc(n);
+  for (std::size_t k = 0; k < n; ++k) {
+    cqdc[k] = dynamic_cast<const ActionDataCQDC*>(datas[k].get());
+    if (cqdc[k] == nullptr)
+      CQDC_THROW("Invalid argument: running node " << k
+                 << " is not an ActionModelCQDC");
+  }
+  const std::size_t pairs = n == 0 ? 0 : cqdc.front()->contacts.size();
+  const Eigen::Index nx = n == 0 ? 0 : cqdc.front()->xnext.size();
+  MatrixXd xnext(static_cast<Eigen::Index>(n), nx);
+  MatrixXd forces(static_cast<Eigen::Index>(n * pairs), 3);
+  MatrixXd lambdas(static_cast<Eigen::Index>(n * pairs), 3);
+  MatrixXd phi(static_cast<Eigen::Index>(n), static_cast<Eigen::Index>(pairs));
+  bp::list errors;
+  for (std::size_t k = 0; k < n; ++k) {
+    const ActionDataCQDC& d = *cqdc[k];
+    if (d.contacts.size() != pairs || d.xnext.size() != nx)
+      CQDC_THROW("Invalid argument: running node " << k
+                 << " has another system than node 0");
+    const Eigen::Index row = static_cast<Eigen::Index>(k);
+    xnext.row(row) = d.xnext.transpose();
+    if (!d.error.empty()) errors.append(bp::make_tuple(k, d.error));
+    for (std::size_t i = 0; i < pairs; ++i) {
+      const Eigen::Index r = static_cast<Eigen::Index>(k * pairs + i);
+      forces.row(r) = d.contacts[i].force.transpose();
+      lambdas.row(r) = d.contacts[i].lambda.transpose();
+      phi(row, static_cast<Eigen::Index>(i)) = d.contacts[i].phi;
+    }
+  }
+  const auto* terminal =
+      dynamic_cast<const ActionDataCQDC*>(problem.get_terminalData().get());
+  const std::string terminal_error =
+      terminal != nullptr ? terminal->error : std::string();
+  return bp::make_tuple(xnext, errors, terminal_error, forces, lambdas, phi);
+}
+
+void analyzeArrow(BlockArrowLLT& llt, const int n, const bp::list& hub,
+                  const bp::list& couplings) {
+  std::vector<int> h;
+  for (bp::ssize_t i = 0; i < bp::len(hub); ++i) h.push_back(bp::extract<int>(hub[i]));
+  std::vector<std::vector<int>> c;
+  for (bp::ssize_t i = 0; i < bp::len(couplings); ++i) {
+    const bp::list l = bp::extract<bp::list>(couplings[i]);
+    c.emplace_back();
+    for (bp::ssize_t k = 0; k < bp::len(l); ++k) c.back().push_back(bp::extract<int>(l[k]));
+  }
+  llt.analyze(n, h, c);
+}
+
+MatrixXd solveArrow(BlockArrowLLT& llt, const MatrixXd& rhs) {
+  if (!llt.success())
+    CQDC_THROW("Invalid argument: BlockArrowLLT.solve needs a successful compute");
+  MatrixXd x = rhs;
+  llt.solveInPlace(Eigen::Ref<MatrixXd>(x));
+  return x;
+}
+
+bp::list groupsOf(const BlockArrowLLT& llt) {
+  bp::list out;
+  for (const std::vector<int>& g : llt.get_groups()) {
+    bp::list l;
+    for (const int i : g) l.append(i);
+    out.append(l);
+  }
+  return out;
+}
+
+}  // namespace
+
+void exposePlan() {
+  bp::class_<BlockArrowLLT>(
+      "BlockArrowLLT",
+      "Cholesky solve of a symmetric positive definite matrix with a "
+      "block-arrow pattern (the barrier Hessian's): dense groups coupled "
+      "only through a hub. The solver of ActionModelCQDC, exposed for tests.",
+      bp::init<>(bp::arg("self")))
+      .def("analyze", &analyzeArrow,
+           bp::args("self", "n", "hub", "couplings"),
+           "Fixes the pattern: the hub's indices and lists of indices that "
+           "may be coupled (merged into disjoint groups).")
+      .def("compute", &BlockArrowLLT::compute, bp::args("self", "H"),
+           "Factorizes H (entries outside the pattern are not read); False "
+           "if it is not positive definite.")
+      .def("solve", &solveArrow, bp::args("self", "rhs"),
+           "H^-1 rhs, for rhs of n rows (one column or many).")
+      .add_property("groups", &groupsOf, "The groups found by analyze.");
+
+  bp::def("solver_trajectory", &solverTrajectory, bp::arg("solver"),
+          "(xs, us, cost, iter) of a solver, xs and us stacked as arrays "
+          "(N + 1, nx) and (N, nu): one copy instead of a list of arrays.");
+  bp::def("problem_contacts", &problemContacts, bp::arg("problem"),
+          "What the running nodes of a problem of ActionModelCQDC hold after "
+          "its last calc, in one call: (xnext (N, nx), [(node, error)], "
+          "terminal error, forces (N * P, 3), lambdas (N * P, 3), phi (N, P)) "
+          "for P contact pairs, rows node-major.");
+}
+
+}  // namespace python
+}  // namespace cqdc
