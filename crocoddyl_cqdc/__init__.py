@@ -18,7 +18,6 @@ import pinocchio  # noqa: F401
 from ._core import (
     ActionDataCQDC,
     ActionModelCQDC,
-    BlockArrowLLT,
     ContactData,
     ContactPoint,
     QuasiDynamicSystem,
@@ -41,7 +40,6 @@ from .systems import SYSTEM_NAMES, System, load_system
 __all__ = [
     "ActionDataCQDC",
     "ActionModelCQDC",
-    "BlockArrowLLT",
     "CQDCPlant",
     "ClosedLoopLog",
     "ContactData",

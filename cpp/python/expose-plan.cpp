@@ -8,7 +8,6 @@
 #include <eigenpy/eigenpy.hpp>
 
 #include "crocoddyl_cqdc/action-cqdc.hpp"
-#include "crocoddyl_cqdc/block-arrow-llt.hpp"
 #include "expose.hpp"
 
 namespace cqdc {
@@ -75,57 +74,9 @@ bp::tuple problemContacts(const crocoddyl::ShootingProblem& problem) {
   return bp::make_tuple(xnext, errors, terminal_error, forces, lambdas, phi);
 }
 
-void analyzeArrow(BlockArrowLLT& llt, const int n, const bp::list& hub,
-                  const bp::list& couplings) {
-  std::vector<int> h;
-  for (bp::ssize_t i = 0; i < bp::len(hub); ++i) h.push_back(bp::extract<int>(hub[i]));
-  std::vector<std::vector<int>> c;
-  for (bp::ssize_t i = 0; i < bp::len(couplings); ++i) {
-    const bp::list l = bp::extract<bp::list>(couplings[i]);
-    c.emplace_back();
-    for (bp::ssize_t k = 0; k < bp::len(l); ++k) c.back().push_back(bp::extract<int>(l[k]));
-  }
-  llt.analyze(n, h, c);
-}
-
-MatrixXd solveArrow(BlockArrowLLT& llt, const MatrixXd& rhs) {
-  if (!llt.success())
-    CQDC_THROW("Invalid argument: BlockArrowLLT.solve needs a successful compute");
-  MatrixXd x = rhs;
-  llt.solveInPlace(Eigen::Ref<MatrixXd>(x));
-  return x;
-}
-
-bp::list groupsOf(const BlockArrowLLT& llt) {
-  bp::list out;
-  for (const std::vector<int>& g : llt.get_groups()) {
-    bp::list l;
-    for (const int i : g) l.append(i);
-    out.append(l);
-  }
-  return out;
-}
-
 }  // namespace
 
 void exposePlan() {
-  bp::class_<BlockArrowLLT>(
-      "BlockArrowLLT",
-      "Cholesky solve of a symmetric positive definite matrix with a "
-      "block-arrow pattern (the barrier Hessian's): dense groups coupled "
-      "only through a hub. The solver of ActionModelCQDC, exposed for tests.",
-      bp::init<>(bp::arg("self")))
-      .def("analyze", &analyzeArrow,
-           bp::args("self", "n", "hub", "couplings"),
-           "Fixes the pattern: the hub's indices and lists of indices that "
-           "may be coupled (merged into disjoint groups).")
-      .def("compute", &BlockArrowLLT::compute, bp::args("self", "H"),
-           "Factorizes H (entries outside the pattern are not read); False "
-           "if it is not positive definite.")
-      .def("solve", &solveArrow, bp::args("self", "rhs"),
-           "H^-1 rhs, for rhs of n rows (one column or many).")
-      .add_property("groups", &groupsOf, "The groups found by analyze.");
-
   bp::def("solver_trajectory", &solverTrajectory, bp::arg("solver"),
           "(xs, us, cost, iter) of a solver, xs and us stacked as arrays "
           "(N + 1, nx) and (N, nu): one copy instead of a list of arrays.");

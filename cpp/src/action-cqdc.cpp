@@ -6,7 +6,6 @@
 #include <cmath>
 #include <cstring>
 #include <limits>
-#include <numeric>
 #include <pinocchio/algorithm/jacobian.hpp>
 #include <pinocchio/algorithm/joint-configuration.hpp>
 #include <pinocchio/algorithm/kinematics-derivatives.hpp>
@@ -368,11 +367,7 @@ ActionDataCQDC::ActionDataCQDC(ActionModelCQDC* const model)
   costs->shareMemory(this);
   for (const ContactPair& p : model->get_system()->get_pairs())
     contacts.emplace_back(p.name, model->get_state()->get_ndx(), p.dofs);
-  // The object's dofs are the hub of the Hessian's block-arrow pattern
-  // (Q is diagonal on the hand, so only contacts couple hand dofs).
-  std::vector<int> hub(static_cast<std::size_t>(model->get_system()->get_object_nv()));
-  std::iota(hub.begin(), hub.end(), model->get_system()->get_object_idx_v());
-  solver.allocate(contacts, hub);
+  solver.allocate(contacts);
   const std::size_t nv = model->get_state()->get_ndx();
   const std::size_t nu = model->get_nu();
   const pinocchio::Model& pm = *model->get_system()->get_model();

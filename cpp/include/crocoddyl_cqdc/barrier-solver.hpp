@@ -5,7 +5,6 @@
 #include <Eigen/Cholesky>
 #include <vector>
 
-#include "crocoddyl_cqdc/block-arrow-llt.hpp"
 #include "crocoddyl_cqdc/contact-data.hpp"
 #include "crocoddyl_cqdc/fwd.hpp"
 
@@ -31,27 +30,22 @@ struct BarrierSolverData {
         dv(VectorXd::Zero(nv)),
         Qdv(VectorXd::Zero(nv)),
         H(MatrixXd::Zero(nv, nv)),
+        llt(static_cast<Eigen::Index>(nv)),
         iterations(0),
         decrement(0.),
         status(BarrierStatus::Converged),
         warm(false),
         warm_started(false) {}
 
-  /// Sizes the per-contact scratch (once, so that solves do not allocate)
-  /// and fixes the Hessian's pattern: the hub (the object's dofs) and the
-  /// dofs each contact couples.
-  void allocate(const std::vector<ContactData>& contacts,
-                const std::vector<int>& hub) {
+  /// Sizes the per-contact scratch (once, so that solves do not allocate).
+  void allocate(const std::vector<ContactData>& contacts) {
     WdD.clear();
     block.clear();
-    std::vector<std::vector<int>> couplings;
     for (const ContactData& c : contacts) {
       const Eigen::Index k = static_cast<Eigen::Index>(c.dofs.size());
       WdD.emplace_back(MatrixXd::Zero(k, 3));
       block.emplace_back(MatrixXd::Zero(k, k));
-      couplings.push_back(c.dofs);
     }
-    llt.analyze(v.size(), hub, couplings);
   }
 
   VectorXd v;        //!< solution v* = dq / h
@@ -61,7 +55,7 @@ struct BarrierSolverData {
   VectorXd dv;       //!< Newton step
   VectorXd Qdv;      //!< Q dv (the line search's quadratic term)
   MatrixXd H;        //!< Hessian of the barrier objective at v
-  BlockArrowLLT llt;  //!< factorization of H (block-arrow pattern)
+  Eigen::LLT<MatrixXd> llt;  //!< factorization of H
   int iterations;    //!< Newton iterations of the last solve (all stages)
   double decrement;  //!< squared Newton decrement at exit
   BarrierStatus status;
