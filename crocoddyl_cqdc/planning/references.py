@@ -70,12 +70,16 @@ class YawRate:
         q_object = np.asarray(q)[self.system.object_q]
         if not self.system.free_object:
             return (q_object[0] + angles)[:, None]
-        rotation = pin.Quaternion(q_object[3:]).normalized().toRotationMatrix()
+        # The measured orientation turned about the world's vertical: the
+        # quaternion product (sin(a/2) up, cos(a/2)) (x) (v, w), for every node at once.
+        quaternion = q_object[3:] / np.linalg.norm(q_object[3:])
+        v, w = quaternion[:3], quaternion[3]
+        s, c = np.sin(0.5 * angles)[:, None], np.cos(0.5 * angles)[:, None]
+        up = self._up
         rows = np.empty((angles.size, 7))
         rows[:, :3] = self.position
-        for row, angle in zip(rows, angles, strict=True):
-            turned = pin.exp3(angle * self._up) @ rotation
-            row[3:] = pin.Quaternion(turned).coeffs()
+        rows[:, 3:6] = c * v + s * (w * up + np.cross(up, v))
+        rows[:, 6] = c[:, 0] * w - s[:, 0] * (up @ v)
         return rows
 
 
