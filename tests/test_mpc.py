@@ -300,9 +300,15 @@ def test_bulk_reads_equal_the_nodes_one_by_one(free_sphere: cq.System, horizon: 
     np.testing.assert_array_equal(np.reshape(xs, (horizon + 1, -1)), np.array(list(mpc.solver.xs)))
     np.testing.assert_array_equal(np.reshape(us, (horizon, -1)), np.array(list(mpc.solver.us)))
     assert cost == mpc.solver.cost and iterations == mpc.solver.iter
-    xnext, errors, terminal_error, forces, lambdas, phi = problem_contacts(mpc.problem)
+    xs = np.reshape(xs, (horizon + 1, -1))
+    consistent, errors, terminal_error, forces, lambdas, phi = problem_contacts(mpc.problem, xs)
     datas = list(mpc.problem.runningDatas)
-    np.testing.assert_array_equal(np.reshape(xnext, (horizon, -1)), [d.xnext for d in datas])
+    assert consistent == all(np.array_equal(d.xnext, x) for d, x in zip(datas, xs[1:]))
+    shifted = xs.copy()
+    shifted[-1, 0] += 1e-9  # one entry off: not the trajectory the nodes were evaluated along
+    assert not problem_contacts(mpc.problem, shifted)[0]
+    with pytest.raises(ValueError, match="xs is"):
+        problem_contacts(mpc.problem, xs[1:])
     assert errors == [] and terminal_error == ""
     np.testing.assert_array_equal(forces, [c.force for d in datas for c in d.contacts])
     np.testing.assert_array_equal(lambdas, [c.lambda_ for d in datas for c in d.contacts])

@@ -35,7 +35,8 @@ bp::tuple solverTrajectory(const crocoddyl::SolverAbstract& solver) {
   return bp::make_tuple(X, U, solver.get_cost(), solver.get_iter());
 }
 
-bp::tuple problemContacts(const crocoddyl::ShootingProblem& problem) {
+bp::tuple problemContacts(const crocoddyl::ShootingProblem& problem,
+                          const Eigen::Ref<const MatrixXd>& xs) {
   const auto& datas = problem.get_runningDatas();
   const std::size_t n = datas.size();
   std::vector<const ActionDataCQDC*> cqdc(n);
@@ -47,7 +48,10 @@ bp::tuple problemContacts(const crocoddyl::ShootingProblem& problem) {
   }
   const std::size_t pairs = n == 0 ? 0 : cqdc.front()->contacts.size();
   const Eigen::Index nx = n == 0 ? 0 : cqdc.front()->xnext.size();
-  MatrixXd xnext(static_cast<Eigen::Index>(n), nx);
+  if (xs.rows() != static_cast<Eigen::Index>(n + 1) || xs.cols() != nx)
+    CQDC_THROW("Invalid argument: xs is " << xs.rows() << " x " << xs.cols()
+               << ", the problem needs " << n + 1 << " x " << nx);
+  bool consistent = true;
   MatrixXd forces(static_cast<Eigen::Index>(n * pairs), 3);
   MatrixXd lambdas(static_cast<Eigen::Index>(n * pairs), 3);
   MatrixXd phi(static_cast<Eigen::Index>(n), static_cast<Eigen::Index>(pairs));
@@ -58,7 +62,8 @@ bp::tuple problemContacts(const crocoddyl::ShootingProblem& problem) {
       CQDC_THROW("Invalid argument: running node " << k
                  << " has another system than node 0");
     const Eigen::Index row = static_cast<Eigen::Index>(k);
-    xnext.row(row) = d.xnext.transpose();
+    // Exact equality: a rejected line search leaves its last trial's nodes.
+    consistent = consistent && d.xnext == xs.row(row + 1).transpose();
     if (!d.error.empty()) errors.append(bp::make_tuple(k, d.error));
     for (std::size_t i = 0; i < pairs; ++i) {
       const Eigen::Index r = static_cast<Eigen::Index>(k * pairs + i);
@@ -71,7 +76,8 @@ bp::tuple problemContacts(const crocoddyl::ShootingProblem& problem) {
       dynamic_cast<const ActionDataCQDC*>(problem.get_terminalData().get());
   const std::string terminal_error =
       terminal != nullptr ? terminal->error : std::string();
-  return bp::make_tuple(xnext, errors, terminal_error, forces, lambdas, phi);
+  return bp::make_tuple(consistent, errors, terminal_error, forces, lambdas,
+                        phi);
 }
 
 }  // namespace
@@ -80,11 +86,13 @@ void exposePlan() {
   bp::def("solver_trajectory", &solverTrajectory, bp::arg("solver"),
           "(xs, us, cost, iter) of a solver, xs and us stacked as arrays "
           "(N + 1, nx) and (N, nu): one copy instead of a list of arrays.");
-  bp::def("problem_contacts", &problemContacts, bp::arg("problem"),
+  bp::def("problem_contacts", &problemContacts, bp::args("problem", "xs"),
           "What the running nodes of a problem of ActionModelCQDC hold after "
-          "its last calc, in one call: (xnext (N, nx), [(node, error)], "
+          "its last calc, in one call: (consistent, [(node, error)], "
           "terminal error, forces (N * P, 3), lambdas (N * P, 3), phi (N, P)) "
-          "for P contact pairs, rows node-major.");
+          "for P contact pairs, rows node-major; consistent: every node's "
+          "xnext is the next row of xs ((N + 1, nx), the trajectory they "
+          "were evaluated along).");
 }
 
 }  // namespace python

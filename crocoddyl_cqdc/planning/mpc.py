@@ -286,15 +286,15 @@ class ContactImplicitMPC:
         # (eigenpy gives a one-row matrix as a vector: the reshapes restore the rows.)
         xs_arr, us_arr, cost, iterations = solver_trajectory(solver)
         xs_arr, us_arr = xs_arr.reshape(n + 1, nx), us_arr.reshape(n, self.system.nu)
-        xnext, errors, terminal_error, forces, lambdas, phi = problem_contacts(problem)
+        consistent, errors, terminal_error, forces, lambdas, phi = problem_contacts(problem, xs_arr)
         # A rejected line search leaves the datas of its last trial (and, with the
         # "shift" warm start, gaps in xs): the plan is then the rollout of us.
-        if not np.array_equal(xnext.reshape(n, nx), xs_arr[1:]):
+        if not consistent:
             us = list(us_arr)
             xs = problem.rollout(us)
             cost = problem.calc(xs, us)
             xs_arr = np.array(xs)
-            xnext, errors, terminal_error, forces, lambdas, phi = problem_contacts(problem)
+            _, errors, terminal_error, forces, lambdas, phi = problem_contacts(problem, xs_arr)
         # Inside Crocoddyl's parallel loop a node records its error instead of raising;
         # checked after the fallback, whose rollout and calc evaluate the nodes again.
         messages = [f"node {i}: {error}" for i, error in errors]
