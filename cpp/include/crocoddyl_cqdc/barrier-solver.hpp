@@ -76,9 +76,12 @@ struct BarrierSolverData {
  * tangent basis. The line search keeps every iterate strictly inside the
  * cones. It follows the central path: Newton at a small kappa first (where
  * the start is well centred), then at growing kappa, warm-started, ending
- * at the requested kappa; 3, 17, 100 for kappa = 100. When the contacts
- * penetrate, the start is the least-norm v that gives every contact a
- * purely normal separating velocity.
+ * at the requested kappa; 3, 17, 100 for kappa = 100. Between stages a
+ * predictor step follows the path's tangent in 1/kappa (about one Newton
+ * iteration saved per stage). The start is the point of lowest objective
+ * on the segment from 0 to the contact-free minimizer; when the contacts
+ * penetrate, the least-norm v that gives every contact a purely normal
+ * separating velocity.
  *
  * Warm start (off by default): a data keeps its last converged v, and
  * Newton at kappa starts from it when it is strictly feasible; after
