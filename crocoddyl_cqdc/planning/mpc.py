@@ -281,9 +281,9 @@ class ContactImplicitMPC:
 
     def _result(self, t: float, times: np.ndarray, solve_time: float) -> MPCResult:
         solver, problem = self.solver, self.problem
-        # Bulk reads (one binding call each, not a loop over nodes and contacts).
         n, nx, pairs = len(self._datas), self.system.nq, len(self.pair_names)
-        # (eigenpy gives a one-row matrix as a vector: the reshapes restore the rows.)
+        # Bulk reads: one binding call each, not a loop over nodes and contacts
+        # (eigenpy gives a one-row matrix as a vector: the reshapes restore the rows).
         xs_arr, us_arr, cost, iterations = solver_trajectory(solver)
         xs_arr, us_arr = xs_arr.reshape(n + 1, nx), us_arr.reshape(n, self.system.nu)
         consistent, errors, terminal_error, forces, lambdas, phi = problem_contacts(problem, xs_arr)
