@@ -263,8 +263,11 @@ void exposeAction() {
           "converged, max_iterations, line_search_failed or infeasible.")
       .add_property(
           "error", +[](const ActionDataCQDC& d) { return d.error; },
-          "Why the last calc failed inside a parallel region (empty if it "
-          "did not).")
+          "Why the last calc or calcDiff failed (empty if it succeeded). "
+          "Recorded whether the call raised (outside a parallel region) or "
+          "not (inside Crocoddyl's parallel loop, where an exception cannot "
+          "cross OpenMP and the MPC reads this instead); a calcDiff after a "
+          "failed calc keeps the calc's message.")
       .add_property("pinocchio",
                     bp::make_getter(&ActionDataCQDC::pinocchio,
                                     bp::return_internal_reference<>()),
