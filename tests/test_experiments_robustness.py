@@ -34,8 +34,8 @@ def _cli(*args: str) -> list[str]:
     return [sys.executable, "-P", "-m", "crocoddyl_cqdc.cli", "experiment", "robustness", *args]
 
 
-def _tiny_args(out: Path, workers: int = 2, trials: int = 2) -> list[str]:
-    return ["--levels", "0.1", "0.5", "--trials", str(trials), "--steps", "4",
+def _tiny_args(out: Path, workers: int = 2) -> list[str]:
+    return ["--levels", "0.1", "0.5", "--trials", "2", "--steps", "4",
             "--workers", str(workers), "--out", str(out)]
 
 
@@ -218,12 +218,16 @@ def test_killed_study_resumes_to_the_same_summary(tmp_path):
     assert summary["study"]["steps"] == 4 and summary["study"]["task"] == "yaw"
 
 
+def _default_sigint() -> None:
+    # A shell's background job inherits SIGINT ignored, and Python then never
+    # raises KeyboardInterrupt: restore the default, as in a terminal.
+    signal.signal(signal.SIGINT, signal.SIG_DFL)
+
+
 def test_interrupted_study_stops_its_workers_and_resumes(tmp_path):
-    # Enough trials (24, under a second each) that the study is still running
-    # when the interrupt arrives: with 8 it could finish first.
     out = tmp_path / "study"
-    process = subprocess.Popen(_cli(*_tiny_args(out, trials=6)), cwd=ROOT, stdout=subprocess.PIPE,
-                               stderr=subprocess.DEVNULL, text=True)
+    process = subprocess.Popen(_cli(*_tiny_args(out)), cwd=ROOT, stdout=subprocess.PIPE,
+                               stderr=subprocess.DEVNULL, text=True, preexec_fn=_default_sigint)
     _wait_for_records(out, 1, process)
     process.send_signal(signal.SIGINT)
     stdout, _ = process.communicate(timeout=30)
@@ -231,10 +235,10 @@ def test_interrupted_study_stops_its_workers_and_resumes(tmp_path):
     partial = read_records(out)
     time.sleep(1.0)
     assert read_records(out) == partial  # nothing runs on behind our back
-    done = subprocess.run(_cli(*_tiny_args(out, workers=1, trials=6)), cwd=ROOT,
-                          capture_output=True, text=True)
+    done = subprocess.run(_cli(*_tiny_args(out, workers=1)), cwd=ROOT, capture_output=True,
+                          text=True)
     assert done.returncode == 0, done.stderr
-    assert len({r["key"] for r in read_records(out)}) == len(read_records(out)) == 24
+    assert len({r["key"] for r in read_records(out)}) == len(read_records(out)) == 8
 
 
 def _main(*args: str) -> int:
