@@ -67,7 +67,7 @@ def replay(model: cq.ActionModelCQDC, system: cq.System, horizon: int, xs: list,
         calc_diff.append((time.perf_counter() - start) * 1e6 / horizon)
         for data in problem.runningDatas:
             iterations.append(data.iterations)
-            warm.append(getattr(data, "warm_started", False))
+            warm.append(data.warm_started)
             active.append(sum(c.active for c in data.contacts))
     return {"calc": np.array(calc), "calcDiff": np.array(calc_diff), "iterations": np.array(iterations),
             "warm": np.array(warm), "active": np.array(active)}
@@ -98,8 +98,7 @@ def bench_system(name: str, calls: int) -> dict:
     horizon, xs, us = plans(system, calls)
     default = replay(model, system, horizon, xs, us)
     warm_model = make_model(system)
-    if hasattr(warm_model, "barrier_warm_start"):
-        warm_model.barrier_warm_start = True
+    warm_model.barrier_warm_start = True
     warm = replay(warm_model, system, horizon, xs, us)
     numdiff = crocoddyl.ActionModelNumDiff(model, True)
     numdiff_data = numdiff.createData()

@@ -64,32 +64,9 @@ def timed(fn, repeat: int) -> float:
     return float(np.median(times))
 
 
-class _TimedSolver:
-    """Delegates to a solver and times its ``solve`` (for an MPC without `timings`)."""
-
-    def __init__(self, solver: Any) -> None:
-        self._solver = solver
-        self.last = 0.0
-
-    def solve(self, *args: Any) -> bool:
-        start = time.perf_counter()
-        out = self._solver.solve(*args)
-        self.last = time.perf_counter() - start
-        return out
-
-    def __getattr__(self, name: str) -> Any:
-        return getattr(self._solver, name)
-
-
-def transition(plant: CQDCPlant):
-    """The plant's ``q, u -> q+`` (``transition`` in the Plant interface, else ``step``)."""
-    return getattr(plant, "transition", None) or plant.step
-
-
 def profile(mpc: ContactImplicitMPC, plans: list[MPCResult], repeat: int = 5) -> dict[str, Any]:
     """Median time of each part of a solver iteration over the recorded plans."""
     problem, solver = mpc.problem, mpc.solver
-    solver = getattr(solver, "_solver", solver)
     parts: dict[str, list[float]] = {k: [] for k in
                                      ("rollout", "calc", "calcDiff", "backwardPass", "forwardPass")}
     iterations: list[int] = []
@@ -114,10 +91,7 @@ def run(name: str, label: str, steps: int, **overrides: Any) -> dict[str, Any]:
     system = cq.load_system(name)
     config = default_config(system, **{"nthreads": 1, **overrides})
     mpc = ContactImplicitMPC(system, YawRate(system, RATE), config=config)
-    own_timings = hasattr(mpc, "timings")
-    if not own_timings:  # an MPC from before `timings`: time solver.solve from outside
-        mpc.solver = _TimedSolver(mpc.solver)
-    step_plant = transition(CQDCPlant(system, h=config.h))
+    step_plant = CQDCPlant(system, h=config.h).transition
     q = system.q0.copy()
     step_times, parts, step_lengths, iterations = [], {k: [] for k in PARTS}, [], []
     plans, qs = [], [q]
@@ -130,11 +104,8 @@ def run(name: str, label: str, steps: int, **overrides: Any) -> dict[str, Any]:
         if k < WARMUP:
             continue
         step_times.append(elapsed)
-        if own_timings:
-            for part in PARTS:
-                parts[part].append(mpc.timings[part])
-        else:
-            parts["solver"].append(mpc.solver.last)
+        for part in PARTS:
+            parts[part].append(mpc.timings[part])
         step_lengths.append(mpc.solver.stepLength)
         iterations.append(result.iterations)
         if k % 10 == 0:

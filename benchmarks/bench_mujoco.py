@@ -171,7 +171,7 @@ def mpc_states(system: cq.System, steps: int) -> list[tuple[np.ndarray, np.ndarr
     mpc = ContactImplicitMPC(system, YawRate(system, RATE),
                              config=default_config(system, nthreads=1))
     plant = CQDCPlant(system)
-    step = getattr(plant, "transition", None) or plant.step
+    step = plant.transition
     q, out = system.q0.copy(), []
     for k in range(steps):
         u = mpc.step(q, 0.1 * k).u0

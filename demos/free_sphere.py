@@ -14,8 +14,8 @@ import argparse
 from pathlib import Path
 
 from crocoddyl_cqdc.experiments import RunConfig, execute
+from crocoddyl_cqdc.experiments.complex import disturbances
 from crocoddyl_cqdc.experiments.run import write_views
-from crocoddyl_cqdc.loop import Disturbance
 
 
 def main() -> None:
@@ -24,8 +24,9 @@ def main() -> None:
     parser.add_argument("--out", type=Path, default=Path("runs/demo-free"))
     args = parser.parse_args()
 
-    pushes = (Disturbance("object", 2.0, 2.5, (0.0, 3.0, 0.0)),
-              Disturbance("ring", 10.0, 10.5, (0.0, 0.0, 2.0)))
+    # The Fig. 8 experiment's pushes (`cqdc experiment complex`): the object at
+    # 2.0-2.5 s, the ring finger at 10.0-10.5 s (those that start within the run).
+    pushes = disturbances(args.duration)
     for controller in ("contact", "open-loop-setpoint"):
         out = args.out / controller
         metrics = execute(RunConfig(system="free_sphere", controller=controller, task="goal",

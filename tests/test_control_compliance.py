@@ -208,10 +208,10 @@ def test_input_reference_is_the_rate_of_the_qd_reference(sphere):
                           np.zeros((N, len(sphere.pair_names), 3)))
     ctrl = ContactController(sphere)
     times = 0.05 + ctrl.params.dt * np.arange(ctrl.params.horizon + 1)
-    _, qbar_d, _, ubar, _ = ctrl.references(ctrl._plans(plan), times)
+    _, qbar_d, _, ubar = ctrl.references(ctrl._plans(plan), times)
     np.testing.assert_allclose(ubar, np.diff(qbar_d, axis=0) / ctrl.params.dt)
     old = ContactController(sphere, ContactControllerParams(u_reference="command"))
-    _, _, _, ubar_cmd, _ = old.references(old._plans(plan), times)
+    _, _, _, ubar_cmd = old.references(old._plans(plan), times)
     np.testing.assert_allclose(ubar_cmd[0], plan.us[0] / 0.1)
     with pytest.raises(ValueError, match="u_reference"):
         ContactControllerParams(u_reference="u")

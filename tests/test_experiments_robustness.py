@@ -18,7 +18,8 @@ import pytest
 
 from crocoddyl_cqdc.experiments import robustness as rb
 from crocoddyl_cqdc.experiments.run import RunConfig
-from crocoddyl_cqdc.experiments.trials import TRIALS_FILE, Trial, read_records, run_trials
+from crocoddyl_cqdc.experiments.trials import (TRIALS_FILE, Trial, latest_records, read_records,
+                                              run_trials)
 
 ROOT = Path(__file__).resolve().parents[1]
 VOLATILE = ("wall_s", "cpu_s", "realtime_factor", "mpc_solve_ms")
@@ -292,3 +293,11 @@ def test_paper_length_trial_runs_both_controllers(tmp_path):
     assert all(r["status"] in ("ok", "diverged") for r in records)
     assert all(r["mpc_steps"] <= rb.STEPS for r in records)
     assert np.isfinite([r["orientation_error_rad"]["mean"] for r in records]).all()
+
+
+def test_summaries_read_the_last_record_of_a_retried_trial(tmp_path):
+    lines = [{"key": "a", "status": "error"}, {"key": "b", "status": "ok"},
+             {"key": "a", "status": "ok"}]
+    (tmp_path / TRIALS_FILE).write_text("".join(json.dumps(r) + "\n" for r in lines))
+    assert [r["key"] for r in read_records(tmp_path)] == ["a", "b", "a"]  # the log, as written
+    assert latest_records(tmp_path) == [lines[2], lines[1]]

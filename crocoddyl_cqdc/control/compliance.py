@@ -176,8 +176,7 @@ class ContactControllerParams:
     large forces for them, and the valve is pinched instead of turned."""
     approach_force: float = 0.1
     """A finger has a planned contact (``contact_reference="surface"``, ``no_retract``) when
-    its planned normal force (after ``torque_limit``) exceeds this [N]: the tactile threshold
-    of the metrics' force-based contact events (`metrics.FORCE_THRESHOLD`)."""
+    its planned normal force (after ``torque_limit``) exceeds this [N]."""
     no_retract: bool = False
     """For a finger with a planned contact, drop the part of ``q_d - q`` that pulls the
     fingertip off the object (``J_i' n_i`` direction), so the PD cannot cancel the planned
@@ -368,7 +367,7 @@ class ContactController:
         ref = self._plans(plan)
         times = t + p.dt * np.arange(p.horizon + 1)
         x0 = np.concatenate([q[self.hand_q], self.q_d, F])
-        qbar, qbar_d, Fbar, ubar, F_ff = self.references(ref, times)
+        qbar, qbar_d, Fbar, ubar = self.references(ref, times)
         Fbar = self.limit_forces(Fbar, frames.J)
         if p.contact_reference == "surface":
             shift = self.surface_shift(frames, q[self.hand_q], qbar, Fbar)
@@ -396,7 +395,7 @@ class ContactController:
 
     # -- the LQ problem ---------------------------------------------------------
     def references(self, ref, times: np.ndarray):
-        """(qbar, qbar_d, Fbar, ubar, F_ff) at the horizon's knots ``times``."""
+        """(qbar, qbar_d, Fbar, ubar) at the horizon's knots ``times``."""
         qbar = np.array([ref.joints(s) for s in times])
         if self.params.qd_reference == "setpoint":
             qbar_d = qbar + np.array([ref.spring_offset(s) for s in times])
@@ -407,7 +406,7 @@ class ContactController:
             ubar = np.diff(qbar_d, axis=0) / self.params.dt
         else:
             ubar = np.array([ref.command_velocity(s) for s in times[:-1]])
-        return qbar, qbar_d, Fbar, ubar, Fbar[:-1]
+        return qbar, qbar_d, Fbar, ubar
 
     def surface_shift(self, frames: ContactFrames, q_hand: np.ndarray, qbar: np.ndarray,
                       Fbar: np.ndarray) -> np.ndarray:
@@ -491,6 +490,5 @@ class ContactController:
         x0 = self.problem.x0
         for x in self._xs:
             x[:] = x0
-        us = [np.zeros(NH) for _ in range(self.params.horizon)]
-        self.solver.solve(self._xs, us, 1, False, 1e-12)
+        self.solver.solve(self._xs, self._us, 1, False, 1e-12)
         return np.array(self.solver.us[0])

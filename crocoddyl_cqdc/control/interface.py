@@ -76,21 +76,13 @@ class PlanReference:
     """
 
     def __init__(self, plan, hand_q: np.ndarray) -> None:
-        self.plan = plan
-        self.times = np.asarray(plan.times, dtype=float)
-        self.h = np.diff(self.times)
+        self.h = np.diff(np.asarray(plan.times, dtype=float))
         hand = np.asarray(plan.xs)[:, hand_q]
         self.us = np.asarray(plan.us, dtype=float)
-        self._hand = hand
         self._setpoints = hand[:-1] + self.us
         offsets = self._setpoints - hand[1:]
         self._offset_knots = np.concatenate([offsets[:1], offsets])
         self._interp = plan.interpolator
-
-    def _step(self, t: float) -> tuple[int, float]:
-        t = float(np.clip(t, self.times[0], self.times[-1]))
-        j = int(np.clip(np.searchsorted(self.times, t, side="right") - 1, 0, self.h.size - 1))
-        return j, (t - self.times[j]) / self.h[j]
 
     def joints(self, t: float) -> np.ndarray:
         return self._interp.joint_positions(t)
@@ -102,15 +94,15 @@ class PlanReference:
         return self._interp.forces(t)[:N_FINGERS]
 
     def command_velocity(self, t: float) -> np.ndarray:
-        j, _ = self._step(t)
+        j, _ = self._interp.segment(t)
         return self.us[j] / self.h[j]
 
     def setpoint(self, t: float) -> np.ndarray:
-        j, _ = self._step(t)
+        j, _ = self._interp.segment(t)
         return self._setpoints[j].copy()
 
     def spring_offset(self, t: float) -> np.ndarray:
-        j, s = self._step(t)
+        j, s = self._interp.segment(t)
         return (1.0 - s) * self._offset_knots[j] + s * self._offset_knots[j + 1]
 
 

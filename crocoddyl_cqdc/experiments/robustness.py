@@ -68,7 +68,7 @@ from typing import Any
 import numpy as np
 
 from .run import NOISE_TARGETS, TASKS, RunConfig
-from .trials import TRIALS_FILE, Trial, read_records, run_trials
+from .trials import TRIALS_FILE, Trial, latest_records, read_records, run_trials
 
 SYSTEM = "free_sphere"
 LEVELS = (0.1, 0.2, 0.3, 0.4, 0.5, 0.6, 0.7, 0.8)
@@ -251,7 +251,7 @@ def write_summary(out: Path | str, study: dict[str, Any] | None = None) -> dict[
     if study is None:
         path = out / STUDY_FILE
         study = json.loads(path.read_text()) if path.is_file() else {}
-    records = [r for r in read_records(out) if "controller" in r and "level" in r]
+    records = [r for r in latest_records(out) if "controller" in r and "level" in r]
     drop = float(study.get("drop_distance", DROP_DISTANCE))
     summary = {"study": {key: study[key] for key in sorted(study) if key in _FIXED},
                "definitions": {

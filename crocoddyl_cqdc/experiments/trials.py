@@ -25,7 +25,7 @@ from collections import deque
 from collections.abc import Callable, Iterable, Iterator
 from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
 from concurrent.futures.process import BrokenProcessPool
-from dataclasses import asdict, dataclass, field
+from dataclasses import dataclass, field
 from multiprocessing import get_context
 from pathlib import Path
 from typing import Any
@@ -74,6 +74,15 @@ def read_records(out: Path | str) -> list[dict[str, Any]]:
         except json.JSONDecodeError:
             continue
     return records
+
+
+def latest_records(out: Path | str) -> list[dict[str, Any]]:
+    """`read_records` with one record per trial key, its last (a trial retried with
+    ``retry_errors`` is appended again), in the order the trials first ran."""
+    latest: dict[Any, dict[str, Any]] = {}
+    for number, record in enumerate(read_records(out)):
+        latest[record.get("key", number)] = record
+    return list(latest.values())
 
 
 class _Appender:
@@ -245,7 +254,3 @@ def _ray_results(trials: list[Trial], address: str, summarize: Callable | None
         for ref in pending:  # an interrupt: do not leave the rest running on the cluster
             ray.cancel(ref, force=True)
 
-
-def config_record(config: RunConfig) -> dict[str, Any]:
-    """A JSON-friendly copy of a config (for summaries)."""
-    return json.loads(json.dumps(asdict(config), default=str))

@@ -90,22 +90,22 @@ class ReferenceInterpolator:
         # Force knots: the first step's force held from times[0] to times[1].
         self._force_knots = np.concatenate([self.step_forces[:1], self.step_forces])
 
-    def _locate(self, t: float) -> tuple[int, float]:
-        """The segment holding ``t`` (clamped) and the fraction of it elapsed."""
+    def segment(self, t: float) -> tuple[int, float]:
+        """The segment holding ``t`` (clamped to the plan's span) and the fraction of it elapsed."""
         times = self._times
         t = min(max(float(t), times[0]), times[-1])
         i = min(max(bisect_right(times, t) - 1, 0), self._last)
         return i, (t - times[i]) / self._h[i]
 
     def _locate_many(self, times: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """`_locate` of each of ``times``."""
+        """`segment` of each of ``times``."""
         t = np.minimum(np.maximum(np.asarray(times, dtype=float), self._times[0]), self._times[-1])
         i = np.minimum(np.maximum(self.times.searchsorted(t, side="right") - 1, 0), self._last)
         return i, (t - self.times[i]) / self.h[i]
 
     def q(self, t: float) -> np.ndarray:
         """Full configuration at ``t``: hand joints as `joint_positions`, the object on the geodesic."""
-        i, s = self._locate(t)
+        i, s = self.segment(t)
         # At the end pick the knot itself: the geodesic may reach it as -quaternion.
         out = (self.xs[i + 1].copy() if s >= 1.0
                else pin.interpolate(self.model, self.xs[i], self.xs[i + 1], s))
@@ -154,20 +154,20 @@ class ReferenceInterpolator:
 
     def joint_positions(self, t: float) -> np.ndarray:
         """Hand joint positions at ``t``."""
-        return self._positions(*self._locate(t))
+        return self._positions(*self.segment(t))
 
     def joint_velocities(self, t: float) -> np.ndarray:
         """Hand joint velocities at ``t`` [rad/s]; with the linear method, at a knot, the
         velocity of the step that starts there (of the last step at the end)."""
-        return self._velocities(*self._locate(t))
+        return self._velocities(*self.segment(t))
 
     def forces(self, t: float) -> np.ndarray:
         """Contact forces on the object at ``t``, (n_pairs, 3), world frame [N]."""
-        return self._forces(*self._locate(t))
+        return self._forces(*self.segment(t))
 
     def __call__(self, t: float) -> JointReference:
         """Joint positions, velocities and contact forces at ``t``."""
-        i, s = self._locate(t)
+        i, s = self.segment(t)
         return JointReference(self._positions(i, s), self._velocities(i, s), self._forces(i, s))
 
     def sample(self, times: np.ndarray) -> JointReference:

@@ -174,10 +174,8 @@ class ContactImplicitMPC:
         self.pair_names = tuple(system.pair_names)
         self._references = np.tile(system.q0, (cfg.horizon + 1, 1))
         self._previous: MPCResult | None = None
-        # Fixed for the MPC's life (nothing is rebuilt): the nodes' datas (the
-        # problem's list is a C++ vector, slow to iterate from Python), the knot
-        # offsets, the index slices of the object and the hand in q.
-        self._datas = list(self.problem.runningDatas)
+        # Fixed for the MPC's life (nothing is rebuilt): the knot offsets, the
+        # index slices of the object and the hand in q.
         self._offsets = cfg.h * np.arange(cfg.horizon + 1)
         self._object_q = _as_slice(system.object_q)
         self._hand_q = _as_slice(system.hand_q)
@@ -244,9 +242,7 @@ class ContactImplicitMPC:
         knots[:n] = previous.us
         shift = (t - previous.t) / self.config.h
         if abs(shift - round(shift)) < 1e-9:  # a whole number of steps, up to rounding
-            # fraction 0: (1 - 0) a + 0 b = a + 0 b, the same numbers without the floors.
-            first = np.minimum(self._positions + round(shift), n)
-            return knots[first] + 0.0 * knots[np.minimum(first + 1, n)]
+            shift = round(shift)
         position = self._positions + shift
         first = np.minimum(np.floor(position).astype(int), n)
         fraction = (position - np.floor(position))[:, None]
@@ -281,7 +277,7 @@ class ContactImplicitMPC:
 
     def _result(self, t: float, times: np.ndarray, solve_time: float) -> MPCResult:
         solver, problem = self.solver, self.problem
-        n, nx, pairs = len(self._datas), self.system.nq, len(self.pair_names)
+        n, nx, pairs = self.config.horizon, self.system.nq, len(self.pair_names)
         # Bulk reads: one binding call each, not a loop over nodes and contacts
         # (eigenpy gives a one-row matrix as a vector: the reshapes restore the rows).
         xs_arr, us_arr, cost, iterations = solver_trajectory(solver)

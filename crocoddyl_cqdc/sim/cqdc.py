@@ -20,7 +20,7 @@ import pinocchio as pin
 
 from .._core import ActionModelCQDC
 from ..systems import System
-from ..systems.allegro import FINGERTIP_GEOMETRIES
+from ..systems.allegro import fingertip_pairs
 from .plant import Observation, PlantInput
 
 PLANT_KAPPA = 1e4
@@ -59,8 +59,7 @@ class CQDCPlant:
         self.points = np.zeros((len(self.pair_names), 3))
         self.barrier_status = ""
         self.input = PlantInput.DISPLACEMENT
-        fingertip_pairs = {name.split("/")[-1]: k for k, name in enumerate(self.pair_names)}
-        self._fingertips = np.array([fingertip_pairs[g] for g in FINGERTIP_GEOMETRIES])
+        self._fingertips = fingertip_pairs(self.pair_names)
         self._q = system.q0.copy()
         self._v = np.zeros(system.nv)
         self._t = 0.0

@@ -164,17 +164,6 @@ def keep_samples(times: np.ndarray, fps: float | None) -> np.ndarray:
     return np.array(kept)
 
 
-def geometry_placements(model: pin.Model, geometry_model: pin.GeometryModel,
-                        qs: np.ndarray) -> np.ndarray:
-    """World placements ``oMg`` of every geometry at each q, (T, n_geometries, 4, 4)."""
-    data, geometry_data = model.createData(), geometry_model.createData()
-    placements = np.empty((len(qs), geometry_model.ngeoms, 4, 4))
-    for k, q in enumerate(qs):
-        pin.updateGeometryPlacements(model, data, geometry_model, geometry_data, q)
-        placements[k] = [placement.homogeneous for placement in geometry_data.oMg]
-    return placements
-
-
 def _check_array(name: str, value: np.ndarray, shape: tuple[int, ...]) -> np.ndarray:
     """`value` as a float array of `shape`, with only finite entries."""
     array = np.asarray(value, dtype=float)
