@@ -13,7 +13,6 @@
 #include <pinocchio/algorithm/rnea.hpp>
 #include <typeinfo>
 
-#include "crocoddyl_cqdc/parameters.hpp"
 
 namespace cqdc {
 

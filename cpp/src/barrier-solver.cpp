@@ -123,11 +123,13 @@ double BarrierSolver::barrier(const VectorXd& v,
   return value;
 }
 
-double BarrierSolver::objective(const VectorXd& v, const MatrixXd& Q,
+double BarrierSolver::objective(BarrierSolverData& data, const VectorXd& v,
+                                const MatrixXd& Q,
                                 const VectorXd& b,
                                 const std::vector<ContactData>& contacts,
                                 double mu, double h, double kappa) const {
-  return 0.5 * v.dot(Q * v) + b.dot(v) + barrier(v, contacts, mu, h, kappa);
+  data.Qdv.noalias() = Q * v;  // scratch: no temporary per call
+  return 0.5 * v.dot(data.Qdv) + b.dot(v) + barrier(v, contacts, mu, h, kappa);
 }
 
 void BarrierSolver::evaluate(BarrierSolverData& data, const MatrixXd& Q,
@@ -178,19 +180,21 @@ bool BarrierSolver::feasibleStart(BarrierSolverData& data, const MatrixXd& Q,
   // 1. The contact-free minimizer, or the best point (the lowest barrier
   // objective at kappa) on the way to it from zero: better centred than the
   // first feasible one, which can lie on a cone's boundary.
-  data.v_trial = -Q_llt.solve(b);
+  data.v_trial = b;
+  Q_llt.solveInPlace(data.v_trial);
+  data.v_trial = -data.v_trial;
   if (isFeasible(contacts, data.v_trial, mu, h)) {
     data.v = data.v_trial;
     return true;
   }
   data.v.setZero();
   if (isFeasible(contacts, data.v, mu, h)) {
-    double best = objective(data.v, Q, b, contacts, mu, h, kappa);
+    double best = objective(data, data.v, Q, b, contacts, mu, h, kappa);
     double best_theta = 0.;
     double theta = 1.;
     for (int i = 0; i < 20; ++i, theta *= 0.5) {
       data.dv = theta * data.v_trial;
-      const double value = objective(data.dv, Q, b, contacts, mu, h, kappa);
+      const double value = objective(data, data.dv, Q, b, contacts, mu, h, kappa);
       if (value < best) {
         best = value;
         best_theta = theta;
@@ -234,7 +238,8 @@ BarrierStatus BarrierSolver::newton(BarrierSolverData& data, const MatrixXd& Q,
                                     double tolerance, int max_iterations,
                                     bool keep_converged_start) const {
   // The quadratic part 1/2 v'Qv + b'v, then updated along each step.
-  double quadratic = 0.5 * data.v.dot(Q * data.v) + b.dot(data.v);
+  data.Qdv.noalias() = Q * data.v;
+  double quadratic = 0.5 * data.v.dot(data.Qdv) + b.dot(data.v);
   double value = quadratic + barrier(data.v, contacts, mu, h, kappa);
   double previous = std::numeric_limits<double>::infinity();
   for (int it = 0; it < max_iterations; ++it) {
@@ -302,11 +307,11 @@ void BarrierSolver::predict(BarrierSolverData& data, const MatrixXd& Q,
   data.dv = data.grad;
   data.llt.solveInPlace(data.dv);
   data.dv *= -(1. - kappa / next_kappa);
-  const double current = objective(data.v, Q, b, contacts, mu, h, next_kappa);
+  const double current = objective(data, data.v, Q, b, contacts, mu, h, next_kappa);
   double step = 1.;
   for (int ls = 0; ls < 8; ++ls, step *= 0.5) {
     data.v_trial = data.v + step * data.dv;
-    if (objective(data.v_trial, Q, b, contacts, mu, h, next_kappa) < current) {
+    if (objective(data, data.v_trial, Q, b, contacts, mu, h, next_kappa) < current) {
       data.v = data.v_trial;
       return;
     }

@@ -131,8 +131,9 @@ class BarrierSolver {
   // Barrier term -1/kappa sum log(alpha) at v, +inf outside the cones.
   double barrier(const VectorXd& v, const std::vector<ContactData>& contacts,
                  double mu, double h, double kappa) const;
-  // Barrier objective at v, +inf outside the cones.
-  double objective(const VectorXd& v, const MatrixXd& Q, const VectorXd& b,
+  // Barrier objective at v, +inf outside the cones (data.Qdv is its scratch).
+  double objective(BarrierSolverData& data, const VectorXd& v,
+                   const MatrixXd& Q, const VectorXd& b,
                    const std::vector<ContactData>& contacts, double mu,
                    double h, double kappa) const;
   // Damped Newton at one kappa from data.v; counts into data.iterations.

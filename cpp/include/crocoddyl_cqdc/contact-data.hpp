@@ -12,7 +12,7 @@ namespace cqdc {
 /**
  * @brief What one contact pair is at one step: geometry, Jacobian, force
  * (one per pair in the action data; Python name ContactData, alias
- * ContactData).
+ * ContactPoint).
  *
  * Internally the pair is sphere S against shape X: n points from X to S and
  * W maps v to the velocity of S's point pS relative to X's point pX. The
