@@ -52,9 +52,9 @@ def _run_arguments(parser: argparse.ArgumentParser, system_default: str | None) 
     parser.add_argument("--plant", default="pybullet", help="pybullet or cqdc (default pybullet)")
     parser.add_argument("--duration", type=float, default=10.0, help="simulated seconds (default 10)")
     parser.add_argument("--seed", type=int, default=0, help="perturbation and noise seed (default 0)")
-    parser.add_argument("--task", default="yaw",
-                        help="yaw (commanded yaw rate) or goal (free_sphere: SO(3) goal held; "
-                             "the demo's default on free_sphere)")
+    parser.add_argument("--task", default=None,
+                        help="yaw (commanded yaw rate; the default) or goal (free_sphere: SO(3) "
+                             "goal held; the demo's default on free_sphere)")
     parser.add_argument("--rate", type=float, default=0.79, help="commanded yaw rate [rad/s]")
     parser.add_argument("--link-contacts", action="store_true",
                         help="the model also pairs the object with the distal finger links")
@@ -75,11 +75,12 @@ def _config(args: argparse.Namespace):
     _choice("system", args.system, SYSTEM_NAMES)
     _choice("controller", args.controller, tuple(CONTROLLERS))
     _choice("plant", args.plant, PLANTS)
-    _choice("task", args.task, TASKS)
+    task = "yaw" if args.task is None else args.task
+    _choice("task", task, TASKS)
     if args.duration <= 0:
         raise UsageError(f"--duration must be positive, got {args.duration}")
     return RunConfig(system=args.system, controller=args.controller, plant=args.plant,
-                     duration=args.duration, seed=args.seed, task=args.task, rate=args.rate,
+                     duration=args.duration, seed=args.seed, task=task, rate=args.rate,
                      link_contacts=args.link_contacts, gui=args.gui)
 
 
@@ -170,7 +171,10 @@ def cmd_demo(args: argparse.Namespace) -> int:
     """A run, then its replay and plots: what a newcomer runs first."""
     from .experiments.run import write_views
 
-    if args.system == "free_sphere" and args.task == "yaw" and not args.task_given:
+    from .systems import SPECS
+
+    spec = SPECS.get(args.system)
+    if args.task is None and spec is not None and spec.free_object:
         args.task = "goal"  # the paper's SO(3) task
     config = _config(args)
     out = args.out if args.out is not None else Path("runs") / f"demo-{args.system}"
@@ -331,7 +335,6 @@ def main(argv: Sequence[str] | None = None) -> int:
               f"{', '.join(EXPERIMENTS)}", file=sys.stderr)
         return EXIT_USAGE
     args = parser.parse_args(argv)
-    args.task_given = "--task" in argv
     try:
         return args.func(args)
     except UsageError as error:

@@ -65,3 +65,15 @@ def test_run_writes_metrics_and_series(tmp_path: Path) -> None:
 def test_view_without_a_replay_is_a_usage_error(tmp_path: Path) -> None:
     result = cqdc("view", str(tmp_path))
     assert result.returncode == 2 and "no replay.html" in result.stderr
+
+
+@pytest.mark.parametrize("task, expected", [(["--task=yaw"], "yaw"), (["--task", "yaw"], "yaw"),
+                                            ([], "goal")])
+def test_demo_on_the_free_sphere_defaults_to_the_goal_task(tmp_path: Path, task: list[str],
+                                                          expected: str) -> None:
+    """An explicit task is kept in either spelling (``--task=yaw`` was turned into goal)."""
+    result = cqdc("demo", "free_sphere", *task, "--plant", "cqdc", "--duration", "0.2",
+                  "--out", str(tmp_path / "demo"))
+    assert result.returncode == 0, result.stderr[-2000:]
+    metrics = json.loads((tmp_path / "demo" / "metrics.json").read_text())
+    assert metrics["config"]["task"] == expected
