@@ -6,6 +6,7 @@ floors on all four systems are marked ``slow`` (``pytest -m slow``).
 
 from __future__ import annotations
 
+import gc
 import time
 
 import crocoddyl
@@ -14,7 +15,7 @@ import pinocchio as pin
 import pytest
 
 import crocoddyl_cqdc as cq
-from crocoddyl_cqdc._core import problem_contacts, solver_trajectory
+from crocoddyl_cqdc._core import PlanInterpolator, problem_contacts, shift_rows, solve_step, solver_trajectory
 from crocoddyl_cqdc.loop import ClosedLoopLog, run_closed_loop
 from crocoddyl_cqdc.metrics import CONTACT_THRESHOLD, contact_events, object_yaw, pair_labels
 from crocoddyl_cqdc.planning.interpolation import Method, ReferenceInterpolator
@@ -181,6 +182,86 @@ def test_vectorized_interpolation_is_the_scalar_one_bit_for_bit(
         np.testing.assert_array_equal(reference.q, interp.joint_positions(t))
         np.testing.assert_array_equal(reference.v, interp.joint_velocities(t))
         np.testing.assert_array_equal(reference.forces, interp.forces(t))
+
+
+def test_plan_interpolator_checks_its_plan_and_keeps_its_model(rotz_sphere: cq.System) -> None:
+    times = 0.1 * np.arange(4)
+    xs = np.tile(rotz_sphere.q0, (4, 1))
+    forces = np.zeros((3, 12))
+    hand = np.asarray(rotz_sphere.hand_q, dtype=np.int64)
+    model = pin.Model(rotz_sphere.model)  # a model only the interpolator will hold
+    interp = PlanInterpolator(model, hand, times, xs, forces, "cubic")
+    del model
+    gc.collect()
+    np.testing.assert_array_equal(interp.q(0.15), rotz_sphere.q0)
+    replanned = interp.replan(times + 1.0, xs + 0.1, forces + 1.0)
+    np.testing.assert_array_equal(replanned.q(1.15), rotz_sphere.q0 + 0.1)
+    np.testing.assert_array_equal(replanned.flat_forces(1.15), np.ones(12))
+    assert replanned.method == "cubic"
+    bad = {"times": (times[::-1], xs, forces, hand, "increase"),
+           "nan": (times, np.where(np.eye(4, rotz_sphere.nq) > 0, np.nan, xs), forces, hand, "NaN"),
+           "columns": (times, xs[:, :-1], forces, hand, "columns"),
+           "forces": (times, xs, forces[:2], hand, "N steps"),
+           "index": (times, xs, forces, hand + 100, "hand index")}
+    for name, (t, x, f, index, message) in bad.items():
+        with pytest.raises(ValueError, match=message):
+            PlanInterpolator(rotz_sphere.model, index, t, x, f, "cubic")
+
+
+def test_shift_rows_reads_between_rows_and_zero_past_the_end() -> None:
+    rows = np.arange(12.0).reshape(4, 3)
+    np.testing.assert_array_equal(shift_rows(rows, 0.0), rows)
+    np.testing.assert_array_equal(shift_rows(rows, 1.0), np.vstack([rows[1:], np.zeros(3)]))
+    np.testing.assert_array_equal(shift_rows(rows, 2.5)[0], 0.5 * (rows[2] + rows[3]))
+    np.testing.assert_array_equal(shift_rows(rows, 2.5)[1], 0.5 * rows[3])
+    np.testing.assert_array_equal(shift_rows(rows, 9.0), 0.0)
+    # One row (eigenpy maps a (1, n) C-order array as an Eigen::Ref with the
+    # wrong stride: the binding takes its own copy).
+    np.testing.assert_array_equal(np.ravel(shift_rows(np.arange(16.0).reshape(1, 16), 0.0)), np.arange(16.0))
+    with pytest.raises(ValueError, match="shift"):
+        shift_rows(rows, -1.0)
+
+
+def test_solve_step_is_the_step_written_with_crocoddyls_api(rotz_sphere: cq.System) -> None:
+    """The C++ step (references, x0, warm start, solve, plan) gives, bit for bit,
+    what the same calls through Crocoddyl's Python API give."""
+    mpc = ContactImplicitMPC(rotz_sphere, YawRate(rotz_sphere, RATE), config=MPCConfig(nthreads=1))
+    twin = ContactImplicitMPC(rotz_sphere, YawRate(rotz_sphere, RATE), config=MPCConfig(nthreads=1))
+    plant = CQDCPlant(rotz_sphere)
+    q, previous = rotz_sphere.q0.copy(), None
+    for k in range(4):
+        t = 0.1 * k
+        result = mpc.step(q, t)
+        times = t + 0.1 * np.arange(11)
+        for residual, reference in zip(twin._residuals, mpc.references, strict=True):
+            residual.reference = reference
+        twin.problem.x0 = q
+        us = list(shift_rows(previous.us, 1.0)) if previous is not None else [np.zeros(16)] * 10
+        xs = ([q, *previous.interpolator.configurations(times[1:])] if previous is not None
+              else twin.problem.rollout(us))
+        twin.solver.solve(xs, us, 1, previous is None, 1.0)
+        np.testing.assert_array_equal(result.xs, np.array(twin.solver.xs))
+        np.testing.assert_array_equal(result.us, np.array(twin.solver.us))
+        assert result.cost == twin.solver.cost
+        interp = ReferenceInterpolator(rotz_sphere.model, rotz_sphere.hand_q, times, result.xs,
+                                       result.forces)
+        for s in times[:-1] + 0.037:
+            np.testing.assert_array_equal(result.interpolator.q(s), interp.q(s))
+            np.testing.assert_array_equal(result.interpolator.forces(s), interp.forces(s))
+        q, previous = plant.transition(q, result.u0), result
+    refs = mpc.references
+    with pytest.raises(ValueError, match="us is"):
+        solve_step(mpc.solver, mpc._residuals, refs, q, np.zeros((9, 16)), None, 1, 1.0, times,
+                   mpc._interpolation)
+    with pytest.raises(ValueError, match="guess is"):
+        solve_step(mpc.solver, mpc._residuals, refs, q, np.zeros((10, 16)), np.zeros((3, 17)), 1,
+                   1.0, times, mpc._interpolation)
+    with pytest.raises(ValueError, match="iterations"):
+        solve_step(mpc.solver, mpc._residuals, refs, q, np.zeros((10, 16)), None, 0, 1.0, times,
+                   mpc._interpolation)
+    with pytest.raises(ValueError, match="rows of references"):
+        solve_step(mpc.solver, mpc._residuals, refs[:3], q, np.zeros((10, 16)), None, 1, 1.0, times,
+                   mpc._interpolation)
 
 
 # --- the MPC -----------------------------------------------------------------------------------

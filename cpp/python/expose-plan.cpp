@@ -2,12 +2,16 @@
 // Bulk reads of a solved problem for the MPC: one call returns what a
 // Python loop over nodes and contacts would fetch one attribute at a time
 // (each access crosses the binding and copies).
+#include <algorithm>
 #include <boost/python.hpp>
+#include <cmath>
 #include <crocoddyl/core/optctrl/shooting.hpp>
 #include <crocoddyl/core/solver-base.hpp>
 #include <eigenpy/eigenpy.hpp>
 
 #include "crocoddyl_cqdc/action-cqdc.hpp"
+#include "crocoddyl_cqdc/plan-interpolator.hpp"
+#include "crocoddyl_cqdc/residual-configuration.hpp"
 #include "expose.hpp"
 
 namespace cqdc {
@@ -17,26 +21,36 @@ namespace bp = boost::python;
 
 namespace {
 
-bp::tuple solverTrajectory(const crocoddyl::SolverAbstract& solver) {
-  const std::vector<VectorXd>& xs = solver.get_xs();
-  const std::vector<VectorXd>& us = solver.get_us();
-  const Eigen::Index nx = xs.empty() ? 0 : xs.front().size();
-  const Eigen::Index nu = us.empty() ? 0 : us.front().size();
-  MatrixXd X(static_cast<Eigen::Index>(xs.size()), nx);
-  MatrixXd U(static_cast<Eigen::Index>(us.size()), nu);
-  for (std::size_t k = 0; k < xs.size(); ++k)
-    X.row(static_cast<Eigen::Index>(k)) = xs[k].transpose();
-  for (std::size_t k = 0; k < us.size(); ++k) {
-    if (us[k].size() != nu)
-      CQDC_THROW("Invalid argument: solver_trajectory needs inputs of one "
-                 "size, node " << k << " has " << us[k].size());
-    U.row(static_cast<Eigen::Index>(k)) = us[k].transpose();
+MatrixXd stackRows(const std::vector<VectorXd>& rows, const char* what) {
+  const Eigen::Index cols = rows.empty() ? 0 : rows.front().size();
+  MatrixXd out(static_cast<Eigen::Index>(rows.size()), cols);
+  for (std::size_t k = 0; k < rows.size(); ++k) {
+    if (rows[k].size() != cols)
+      CQDC_THROW("Invalid argument: solver_trajectory needs " << what
+                 << " of one size, node " << k << " has " << rows[k].size());
+    out.row(static_cast<Eigen::Index>(k)) = rows[k].transpose();
   }
-  return bp::make_tuple(X, U, solver.get_cost(), solver.get_iter());
+  return out;
 }
 
-bp::tuple problemContacts(const crocoddyl::ShootingProblem& problem,
-                          const Eigen::Ref<const MatrixXd>& xs) {
+bp::tuple solverTrajectory(const crocoddyl::SolverAbstract& solver) {
+  return bp::make_tuple(stackRows(solver.get_xs(), "states"),
+                        stackRows(solver.get_us(), "inputs"), solver.get_cost(),
+                        solver.get_iter());
+}
+
+// What the running nodes hold after the problem's last calc.
+struct NodeContacts {
+  bool consistent;  //!< every node's xnext is the next row of xs
+  bp::list errors;  //!< (node, error) of the nodes that failed
+  std::string terminal_error;
+  MatrixXd forces;   //!< (N * P, 3), node-major
+  MatrixXd lambdas;  //!< (N * P, 3)
+  MatrixXd phi;      //!< (N, P)
+};
+
+NodeContacts readContacts(const crocoddyl::ShootingProblem& problem,
+                          const MatrixXd& xs) {
   const auto& datas = problem.get_runningDatas();
   const std::size_t n = datas.size();
   std::vector<const ActionDataCQDC*> cqdc(n);
@@ -51,11 +65,16 @@ bp::tuple problemContacts(const crocoddyl::ShootingProblem& problem,
   if (xs.rows() != static_cast<Eigen::Index>(n + 1) || xs.cols() != nx)
     CQDC_THROW("Invalid argument: xs is " << xs.rows() << " x " << xs.cols()
                << ", the problem needs " << n + 1 << " x " << nx);
-  bool consistent = true;
-  MatrixXd forces(static_cast<Eigen::Index>(n * pairs), 3);
-  MatrixXd lambdas(static_cast<Eigen::Index>(n * pairs), 3);
-  MatrixXd phi(static_cast<Eigen::Index>(n), static_cast<Eigen::Index>(pairs));
-  bp::list errors;
+  NodeContacts out;
+  bool& consistent = out.consistent;
+  consistent = true;
+  MatrixXd& forces = out.forces;
+  MatrixXd& lambdas = out.lambdas;
+  MatrixXd& phi = out.phi;
+  forces.resize(static_cast<Eigen::Index>(n * pairs), 3);
+  lambdas.resize(static_cast<Eigen::Index>(n * pairs), 3);
+  phi.resize(static_cast<Eigen::Index>(n), static_cast<Eigen::Index>(pairs));
+  bp::list& errors = out.errors;
   for (std::size_t k = 0; k < n; ++k) {
     const ActionDataCQDC& d = *cqdc[k];
     if (d.contacts.size() != pairs || d.xnext.size() != nx)
@@ -74,10 +93,111 @@ bp::tuple problemContacts(const crocoddyl::ShootingProblem& problem,
   }
   const auto* terminal =
       dynamic_cast<const ActionDataCQDC*>(problem.get_terminalData().get());
-  const std::string terminal_error =
-      terminal != nullptr ? terminal->error : std::string();
-  return bp::make_tuple(consistent, errors, terminal_error, forces, lambdas,
-                        phi);
+  out.terminal_error = terminal != nullptr ? terminal->error : std::string();
+  return out;
+}
+
+bp::tuple problemContacts(const crocoddyl::ShootingProblem& problem,
+                          const MatrixXd& xs) {
+  const NodeContacts c = readContacts(problem, xs);
+  return bp::make_tuple(c.consistent, c.errors, c.terminal_error, c.forces,
+                        c.lambdas, c.phi);
+}
+
+void setReferences(const bp::list& residuals,
+                   const MatrixXd& references) {
+  const long n = bp::len(residuals);
+  if (references.rows() != n)
+    CQDC_THROW("Invalid argument: " << references.rows()
+               << " rows of references for " << n << " residuals");
+  for (long k = 0; k < n; ++k) {
+    ResidualModelConfiguration& residual =
+        bp::extract<ResidualModelConfiguration&>(residuals[k]);
+    // set_reference checks the size and the configuration.
+    residual.set_reference(references.row(k).transpose());
+  }
+}
+
+MatrixXd shiftRows(const MatrixXd& rows, const double shift) {
+  // Row i of the result is rows at position i + shift, linear between rows,
+  // zero past the last one (as if followed by a zero row).
+  if (!(shift >= 0.) || !std::isfinite(shift))
+    CQDC_THROW("Invalid argument: the shift must be finite and non-negative, got "
+               << shift);
+  const Eigen::Index n = rows.rows();
+  MatrixXd out(n, rows.cols());
+  for (Eigen::Index i = 0; i < n; ++i) {
+    const double position = static_cast<double>(i) + shift;
+    const double floor = std::floor(position);
+    const double fraction = position - floor;
+    const Eigen::Index first =
+        floor >= static_cast<double>(n) ? n : static_cast<Eigen::Index>(floor);
+    const Eigen::Index second = std::min(first + 1, n);
+    out.row(i).setZero();
+    if (first < n) out.row(i) = (1. - fraction) * rows.row(first);
+    if (second < n) out.row(i) += fraction * rows.row(second);
+  }
+  return out;
+}
+
+bp::tuple solveStep(crocoddyl::SolverAbstract& solver, const bp::list& residuals,
+                    const MatrixXd& references,
+                    const VectorXd& x0, const MatrixXd& us,
+                    const bp::object& guess, const int iterations,
+                    const double regularization, const VectorXd& times,
+                    const PlanInterpolator& interpolation) {
+  crocoddyl::ShootingProblem& problem = *solver.get_problem();
+  const Eigen::Index n = static_cast<Eigen::Index>(problem.get_T());
+  const Eigen::Index nx = static_cast<Eigen::Index>(problem.get_nx());
+  if (iterations < 1)
+    CQDC_THROW("Invalid argument: iterations must be at least 1, got " << iterations);
+  const Eigen::Index nu =
+      n == 0 ? 0 : static_cast<Eigen::Index>(problem.get_runningModels()[0]->get_nu());
+  if (us.rows() != n || us.cols() != nu)
+    CQDC_THROW("Invalid argument: us is " << us.rows() << " x " << us.cols()
+               << ", the problem needs " << n << " x " << nu);
+  setReferences(residuals, references);
+  problem.set_x0(x0);  // checks the size
+  std::vector<VectorXd> init_us(static_cast<std::size_t>(n));
+  std::vector<VectorXd> init_xs(static_cast<std::size_t>(n + 1));
+  for (Eigen::Index k = 0; k < n; ++k)
+    init_us[static_cast<std::size_t>(k)] = us.row(k).transpose();
+  bool feasible = guess.is_none();
+  if (feasible) {
+    problem.rollout(init_us, init_xs);
+  } else {
+    const MatrixXd rows = bp::extract<MatrixXd>(guess);
+    if (rows.rows() != n || rows.cols() != nx)
+      CQDC_THROW("Invalid argument: the guess is " << rows.rows() << " x "
+                 << rows.cols() << ", the problem needs " << n << " x " << nx
+                 << " (nodes 1 .. N)");
+    init_xs[0] = x0;
+    for (Eigen::Index k = 0; k < n; ++k)
+      init_xs[static_cast<std::size_t>(k + 1)] = rows.row(k).transpose();
+  }
+  solver.solve(init_xs, init_us, static_cast<std::size_t>(iterations), feasible,
+               regularization);
+  MatrixXd X = stackRows(solver.get_xs(), "states");
+  MatrixXd U = stackRows(solver.get_us(), "inputs");
+  double cost = solver.get_cost();
+  NodeContacts c = readContacts(problem, X);
+  // A rejected line search leaves the datas of its last trial (and a
+  // multiple-shooting guess, gaps in xs): the plan is then the rollout of us.
+  if (!c.consistent) {
+    problem.rollout(solver.get_us(), init_xs);
+    cost = problem.calc(init_xs, solver.get_us());
+    X = stackRows(init_xs, "states");
+    c = readContacts(problem, X);
+  }
+  // The interpolator takes one row of forces per step (P x 3 flattened).
+  const Eigen::Index pairs = n == 0 ? 0 : c.forces.rows() / n;
+  MatrixXd steps(n, 3 * pairs);
+  for (Eigen::Index k = 0; k < n; ++k)
+    for (Eigen::Index i = 0; i < pairs; ++i)
+      steps.block<1, 3>(k, 3 * i) = c.forces.row(k * pairs + i);
+  return bp::make_tuple(X, U, cost, solver.get_iter(), c.errors, c.terminal_error,
+                        c.forces, c.lambdas, c.phi,
+                        interpolation.replan(times, X, steps));
 }
 
 }  // namespace
@@ -93,6 +213,22 @@ void exposePlan() {
           "for P contact pairs, rows node-major; consistent: every node's "
           "xnext is the next row of xs ((N + 1, nx), the trajectory they "
           "were evaluated along).");
+  bp::def("solve_step", &solveStep,
+          bp::args("solver", "residuals", "references", "x0", "us", "guess",
+                   "iterations", "regularization", "times", "interpolation"),
+          "One MPC step in C++: writes references (N + 1 rows, one per "
+          "residual) and x0 into the solver's problem, solves from the inputs "
+          "us (N, nu) and the states [x0, guess] (guess (N, nx): nodes 1 .. N, "
+          "a multiple-shooting start) or, if guess is None, their rollout, "
+          "and reads the plan: (xs, us, cost, iterations, [(node, error)], "
+          "terminal error, forces, lambdas, phi) as problem_contacts, and the "
+          "plan's interpolator at times (N + 1), interpolation.replan's. If "
+          "the nodes hold a rejected trial, the plan is the rollout of us, "
+          "evaluated again.");
+  bp::def("shift_rows", &shiftRows, bp::args("rows", "shift"),
+          "Rows (N, m) read at positions i + shift (shift >= 0): linear "
+          "between rows, zero past the last one (a horizon's inputs shifted "
+          "by the elapsed steps).");
 }
 
 }  // namespace python

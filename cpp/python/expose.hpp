@@ -11,6 +11,7 @@ void exposeContactData();
 void exposeAction();
 void exposeResidual();
 void exposePlan();
+void exposeInterpolator();
 
 }  // namespace python
 }  // namespace cqdc

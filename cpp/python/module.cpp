@@ -17,4 +17,5 @@ BOOST_PYTHON_MODULE(_core) {
   cqdc::python::exposeAction();
   cqdc::python::exposeResidual();
   cqdc::python::exposePlan();
+  cqdc::python::exposeInterpolator();
 }

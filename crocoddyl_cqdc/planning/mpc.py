@@ -29,8 +29,7 @@ from typing import Any, Literal
 import crocoddyl
 import numpy as np
 
-from .._core import (ActionModelCQDC, ResidualModelConfiguration, problem_contacts,
-                     solver_trajectory)
+from .._core import ActionModelCQDC, ResidualModelConfiguration, shift_rows, solve_step
 from ..systems import System
 from .interpolation import Method, ReferenceInterpolator
 from .references import Reference, default_hand_reference
@@ -162,7 +161,7 @@ class ContactImplicitMPC:
             raise ValueError(f"reset_weights has {len(reset_weights)} entries, "
                              f"the horizon has {cfg.horizon} running nodes")
         bound = system.u_bound if cfg.u_bound is None else cfg.u_bound
-        self._residuals: list[ResidualModelConfiguration] = []
+        self._residuals: list[ResidualModelConfiguration] = []  # a list: solve_step takes one
         running = [
             self._node(cfg.object_weight, weight, True, bound) for weight in reset_weights
         ]
@@ -179,13 +178,16 @@ class ContactImplicitMPC:
         self._offsets = cfg.h * np.arange(cfg.horizon + 1)
         self._object_q = _as_slice(system.object_q)
         self._hand_q = _as_slice(system.hand_q)
-        self._knots = np.zeros((cfg.horizon + 1, system.nu))
-        self._positions = np.arange(cfg.horizon)
+        # The plans' interpolators are made in C++ by solve_step, as replans of this one.
+        self._interpolation = ReferenceInterpolator(
+            system.model, system.hand_q, self._offsets, self._references,
+            np.zeros((cfg.horizon, len(system.pair_names), 3)), cfg.interpolation).core
         self.timings: dict[str, float] = {}
-        """Wall times of the last `step`'s parts [s]: ``references`` (references and
-        x0 written into the problem), ``warm_start`` (shifted inputs and initial
-        states), ``solver`` (inside ``solver.solve``), ``result`` (the plan's
-        arrays and interpolator)."""
+        """Wall times of the last `step`'s parts [s]: ``references`` (the object and
+        hand references evaluated), ``warm_start`` (shifted inputs and initial
+        states), ``solver`` (the C++ call `solve_step`: references and x0 written
+        into the problem, ``solver.solve``, the plan read out), ``result`` (the
+        `MPCResult` and its interpolator)."""
 
     def _node(self, object_weight: float | tuple[float, ...], reset_weight: float,
               running: bool, bound: float) -> ActionModelCQDC:
@@ -224,29 +226,17 @@ class ContactImplicitMPC:
         """Forget the previous solution: the next `step` starts from zero inputs."""
         self._previous = None
 
-    def _update_references(self, q: np.ndarray, times: np.ndarray) -> None:
-        refs = self._references
-        refs[:, self._object_q] = self.object_reference(q, times)
-        refs[:, self._hand_q] = self.hand_reference(q, times)
-        for residual, ref in zip(self._residuals, refs, strict=True):
-            residual.reference = ref
-
     def shifted_inputs(self, t: float) -> np.ndarray:
         """The inputs a `step` at time ``t`` starts from: the previous solution shifted
         by the elapsed time (linear between knots, zero past its end); zeros at a
         cold start or if time went backwards."""
-        n, nu, previous = self.horizon, self.system.nu, self._previous
+        previous = self._previous
         if previous is None or t < previous.t:
-            return np.zeros((n, nu))
-        knots = self._knots  # previous.us, then zeros
-        knots[:n] = previous.us
+            return np.zeros((self.horizon, self.system.nu))
         shift = (t - previous.t) / self.config.h
         if abs(shift - round(shift)) < 1e-9:  # a whole number of steps, up to rounding
             shift = round(shift)
-        position = self._positions + shift
-        first = np.minimum(np.floor(position).astype(int), n)
-        fraction = (position - np.floor(position))[:, None]
-        return (1.0 - fraction) * knots[first] + fraction * knots[np.minimum(first + 1, n)]
+        return shift_rows(previous.us, float(shift)).reshape(self.horizon, self.system.nu)
 
     def step(self, q: np.ndarray, t: float) -> MPCResult:
         """Plan from the measured configuration ``q`` at time ``t`` [s]."""
@@ -256,57 +246,43 @@ class ContactImplicitMPC:
         if q.shape != (self.system.nq,):
             raise ValueError(f"q has shape {q.shape}, expected ({self.system.nq},)")
         times = t + self._offsets
-        self._update_references(q, times)
-        self.problem.x0 = q
+        refs = self._references
+        refs[:, self._object_q] = self.object_reference(q, times)
+        refs[:, self._hand_q] = self.hand_reference(q, times)
         start = clock()
-        us = list(self.shifted_inputs(t))
+        us = self.shifted_inputs(t)
         previous = self._previous
+        guess = None  # None: solve from the rollout of us
         if self.config.warm_start == "shift" and previous is not None and t >= previous.t:
-            xs = [q, *previous.interpolator.configurations(times[1:])]
-            feasible = False
-        else:
-            xs = self.problem.rollout(us)
-            feasible = True
+            guess = previous.interpolator.configurations(times[1:])
         solve = clock()
-        self.solver.solve(xs, us, self.config.iterations, feasible, self.config.regularization)
+        # References, x0, the solve, the plan's arrays, its interpolator and the
+        # fallback rollout (if the nodes hold a rejected trial) in one C++ call.
+        (xs, us, cost, iterations, errors, terminal_error, forces, lambdas, phi,
+         interpolator) = solve_step(self.solver, self._residuals, refs, q, us, guess,
+                                    self.config.iterations, self.config.regularization, times,
+                                    self._interpolation)
         solved = clock()
-        self._previous = self._result(t, times, solved - start)
-        self.timings = {"references": start - begin, "warm_start": solve - start,
-                        "solver": solved - solve, "result": clock() - solved}
-        return self._previous
-
-    def _result(self, t: float, times: np.ndarray, solve_time: float) -> MPCResult:
-        solver, problem = self.solver, self.problem
-        n, nx, pairs = self.config.horizon, self.system.nq, len(self.pair_names)
-        # Bulk reads: one binding call each, not a loop over nodes and contacts
-        # (eigenpy gives a one-row matrix as a vector: the reshapes restore the rows).
-        xs_arr, us_arr, cost, iterations = solver_trajectory(solver)
-        xs_arr, us_arr = xs_arr.reshape(n + 1, nx), us_arr.reshape(n, self.system.nu)
-        consistent, errors, terminal_error, forces, lambdas, phi = problem_contacts(problem, xs_arr)
-        # A rejected line search leaves the datas of its last trial (and, with the
-        # "shift" warm start, gaps in xs): the plan is then the rollout of us.
-        if not consistent:
-            us = list(us_arr)
-            xs = problem.rollout(us)
-            cost = problem.calc(xs, us)
-            xs_arr = np.array(xs)
-            _, errors, terminal_error, forces, lambdas, phi = problem_contacts(problem, xs_arr)
-        # Inside Crocoddyl's parallel loop a node records its error instead of raising;
-        # checked after the fallback, whose rollout and calc evaluate the nodes again.
+        # Inside Crocoddyl's parallel loop a node records its error instead of raising.
         messages = [f"node {i}: {error}" for i, error in errors]
         if terminal_error:
             messages.append(f"terminal node: {terminal_error}")
         if messages:
             raise ValueError("the MPC problem could not be evaluated: " + "; ".join(messages))
-        forces_arr = forces.reshape(n, pairs, 3)
-        return MPCResult(
-            t=float(t), times=times, xs=xs_arr, us=us_arr, forces=forces_arr,
+        n, pairs = self.config.horizon, len(self.pair_names)
+        # eigenpy gives a one-row matrix as a vector: the reshapes restore the rows.
+        xs, us = xs.reshape(n + 1, self.system.nq), us.reshape(n, self.system.nu)
+        forces = forces.reshape(n, pairs, 3)
+        self._previous = MPCResult(
+            t=float(t), times=times, xs=xs, us=us, forces=forces,
             lambdas=lambdas.reshape(n, pairs, 3), phi=phi.reshape(n, pairs),
-            pair_names=self.pair_names, cost=float(cost),
-            iterations=int(iterations), solve_time=solve_time,
-            interpolator=ReferenceInterpolator(self.system.model, self.system.hand_q, times,
-                                               xs_arr, forces_arr, self.config.interpolation),
+            pair_names=self.pair_names, cost=float(cost), iterations=int(iterations),
+            solve_time=solved - start,
+            interpolator=ReferenceInterpolator.wrap(interpolator, pairs),
         )
+        self.timings = {"references": start - begin, "warm_start": solve - start,
+                        "solver": solved - solve, "result": clock() - solved}
+        return self._previous
 
 
 def _as_slice(index: Any) -> slice | np.ndarray:

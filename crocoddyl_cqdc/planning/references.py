@@ -122,13 +122,22 @@ class GoalPose:
 
 
 class ConstantPosture:
-    """The same hand posture at every node (the finger reset posture)."""
+    """The same hand posture at every node (the finger reset posture).
+
+    The rows are built once per horizon length and returned read-only (the MPC
+    calls this at every step).
+    """
 
     def __init__(self, posture: np.ndarray) -> None:
         self.posture = np.array(posture, dtype=float)
+        self._rows = np.empty((0, self.posture.size))
 
     def __call__(self, q: np.ndarray, times: np.ndarray) -> np.ndarray:
-        return np.tile(self.posture, (np.size(times), 1))
+        n = np.size(times)
+        if self._rows.shape[0] != n:
+            self._rows = np.tile(self.posture, (n, 1))
+            self._rows.flags.writeable = False
+        return self._rows
 
 
 class SinusoidalPostures:
