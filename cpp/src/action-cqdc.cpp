@@ -161,7 +161,8 @@ void ActionModelCQDC::calc(const std::shared_ptr<ActionDataAbstract>& data,
     d->b(hand[i]) = -stiffness(k) * u(k);
   }
   getContactJointJacobians(*system_, pd, d->joint_jacobians);
-  computeContactKinematics(*system_, pd, d->joint_jacobians, d->contacts);
+  computeContactKinematics(*system_, pd, d->joint_jacobians, d->distances,
+                           d->contacts);
   const double mu = system_->get_friction();
   const BarrierStatus status =
       solver_.solve(d->solver, d->Q, d->Q_llt, d->b, d->contacts, mu, h_, kappa_);
@@ -243,7 +244,7 @@ void ActionModelCQDC::calcDiff(const std::shared_ptr<ActionDataAbstract>& data,
       if (d->contacts[i].active)
         addContactForceDerivatives(pairs[i], d->contacts[i], d->joint_jacobians,
                                    d->joint_hessians, d->solver.v, mu, h_,
-                                   kappa_, d->dG_dq);
+                                   kappa_, d->contact_derivatives[i], d->dG_dq);
     }
   }
   d->dv_dq = d->dG_dq;
@@ -356,6 +357,7 @@ ActionDataCQDC::ActionDataCQDC(ActionModelCQDC* const model)
       pinocchio(*model->get_system()->get_model()),
       object(model->get_system()->get_object_model()),
       costs(model->get_costs()->createData(&shared)),
+      distances(makeContactDistances(*model->get_system())),
       solver(model->get_state()->get_ndx()),
       Q(MatrixXd::Zero(static_cast<Eigen::Index>(model->get_state()->get_ndx()),
                        static_cast<Eigen::Index>(model->get_state()->get_ndx()))),
@@ -364,8 +366,10 @@ ActionDataCQDC::ActionDataCQDC(ActionModelCQDC* const model)
       Q_h(0.) {
   // The costs write their derivatives straight into this data.
   costs->shareMemory(this);
-  for (const ContactPair& p : model->get_system()->get_pairs())
+  for (const ContactPair& p : model->get_system()->get_pairs()) {
     contacts.emplace_back(p.name, model->get_state()->get_ndx(), p.dofs);
+    contact_derivatives.emplace_back(static_cast<Eigen::Index>(p.dofs.size()));
+  }
   solver.allocate(contacts);
   const std::size_t nv = model->get_state()->get_ndx();
   const std::size_t nu = model->get_nu();

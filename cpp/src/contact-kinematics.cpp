@@ -19,6 +19,13 @@ inline Matrix3Xd pointJacobian(const Jacobian& J, const Vector3d& p) {
   return J.template topRows<3>() - pinocchio::skew(p) * J.template bottomRows<3>();
 }
 
+// The same into out (3 x cols of J), without a temporary.
+template <typename Jacobian>
+inline void pointJacobian(const Jacobian& J, const Vector3d& p, Matrix3Xd& out) {
+  out.noalias() = pinocchio::skew(p) * J.template bottomRows<3>();
+  out = J.template topRows<3>() - out;
+}
+
 // A unit vector orthogonal to n.
 inline Vector3d tangentOf(const Vector3d& n) {
   const Vector3d e = std::abs(n(0)) < 0.9 ? Vector3d::UnitX() : Vector3d::UnitY();
@@ -43,9 +50,20 @@ void getContactJointKinematicHessians(const QuasiDynamicSystem& system,
                                         pinocchio::WORLD, hessians[j]);
 }
 
+ContactDistanceVector makeContactDistances(const QuasiDynamicSystem& system) {
+  const pinocchio::GeometryModel& geometry = *system.get_geometry();
+  ContactDistanceVector distances;
+  for (const ContactPair& pair : system.get_pairs())
+    distances.emplace_back(
+        geometry.geometryObjects[pair.shape_geometry].geometry.get(),
+        geometry.geometryObjects[pair.sphere_geometry].geometry.get());
+  return distances;
+}
+
 void computeContactKinematics(const QuasiDynamicSystem& system,
                               const pinocchio::Data& pd,
                               const std::vector<Matrix6Xd>& jacobians,
+                              ContactDistanceVector& distances,
                               std::vector<ContactData>& contacts) {
   const pinocchio::GeometryModel& geometry = *system.get_geometry();
   const double detection_distance = system.get_detection_distance();
@@ -59,10 +77,12 @@ void computeContactKinematics(const QuasiDynamicSystem& system,
     const auto& gx = geometry.geometryObjects[pair.shape_geometry];
     const pinocchio::SE3 oMs = pd.oMi[pair.sphere_joint] * gs.placement;
     const pinocchio::SE3 oMx = pd.oMi[pair.shape_joint] * gx.placement;
+    ContactDistance& query = distances[i];
+    if (query.shape != gx.geometry.get() || query.sphere != gs.geometry.get())
+      query = ContactDistance(gx.geometry.get(), gs.geometry.get());
     coal::DistanceResult result;
-    coal::distance(gx.geometry.get(), pinocchio::toCoalTransform3s(oMx),
-                   gs.geometry.get(), pinocchio::toCoalTransform3s(oMs),
-                   request, result);
+    query.compute(pinocchio::toCoalTransform3s(oMx),
+                  pinocchio::toCoalTransform3s(oMs), request, result);
     c.phi = result.min_distance;
     c.active = c.phi <= detection_distance;
     c.lambda.setZero();
@@ -85,8 +105,14 @@ void computeContactKinematics(const QuasiDynamicSystem& system,
     const Vector3d c_local = R.transpose() * (c.c - oMx.translation());
     c.K = R * signedDistanceHessian(pair, c_local, R.transpose() * c.n) *
           R.transpose();
-    c.W = pointJacobian(jacobians[pair.sphere_joint], c.pS) -
-          pointJacobian(jacobians[pair.shape_joint], c.pX);
+    // W = (velocity of pS on S) - (velocity of pX on X), without temporaries.
+    pointJacobian(jacobians[pair.sphere_joint], c.pS, c.W);
+    const Matrix6Xd& JX = jacobians[pair.shape_joint];
+    const Matrix3d skew_pX = pinocchio::skew(c.pX);
+    for (Eigen::Index j = 0; j < c.W.cols(); ++j) {
+      const Vector3d vX = JX.col(j).head<3>() - skew_pX * JX.col(j).tail<3>();
+      c.W.col(j) -= vX;
+    }
     for (std::size_t k = 0; k < c.dofs.size(); ++k)
       c.Wd.col(static_cast<Eigen::Index>(k)) = c.W.col(c.dofs[k]);
   }
@@ -110,39 +136,44 @@ void addContactForceDerivatives(const ContactPair& pair, const ContactData& c,
                                 const std::vector<Tensor3x>& hessians,
                                 const VectorXd& v_full, const double mu,
                                 const double h, const double kappa,
-                                MatrixXd& dG_dq) {
+                                ContactDerivativeData& d, MatrixXd& dG_dq) {
   // Only the dofs that move S or X enter: every matrix below is restricted
   // to them (k columns), and the contribution lands on dG_dq(dofs, dofs).
   const std::vector<int>& dofs = c.dofs;
   const Eigen::Index k = static_cast<Eigen::Index>(dofs.size());
   const Eigen::Index nv = v_full.size();
-  const Matrix6Xd JS = jacobians[pair.sphere_joint](Eigen::all, dofs);
-  const Matrix6Xd JX = jacobians[pair.shape_joint](Eigen::all, dofs);
-  const VectorXd v = v_full(dofs);
+  for (Eigen::Index a = 0; a < k; ++a) {
+    d.JS.col(a) = jacobians[pair.sphere_joint].col(dofs[a]);
+    d.JX.col(a) = jacobians[pair.shape_joint].col(dofs[a]);
+    d.v(a) = v_full(dofs[a]);
+  }
   const double r = pair.sphere_radius;
   const double mu2 = mu * mu;
 
   // How the contact frame moves with q (3 x k).
-  const Matrix3Xd dc = pointJacobian(JS, c.c);
-  const Matrix3Xd Wc = dc - pointJacobian(JX, c.c);
-  const Eigen::RowVectorXd dphi = c.n.transpose() * Wc;
-  const Matrix3Xd dn = -pinocchio::skew(c.n) * JX.bottomRows<3>() + c.K * Wc;
-  const Matrix3Xd dpS = dc - r * dn;
-  const Matrix3Xd dpX = dc - (c.phi + r) * dn - c.n * dphi;
+  pointJacobian(d.JS, c.c, d.dc);
+  pointJacobian(d.JX, c.c, d.Wc);
+  d.Wc = d.dc - d.Wc;
+  d.dphi.noalias() = c.n.transpose() * d.Wc;
+  d.dn.noalias() = -pinocchio::skew(c.n) * d.JX.bottomRows<3>();
+  d.df_dq.noalias() = c.K * d.Wc;  // scratch until df_dq is computed below
+  d.dn += d.df_dq;
+  d.dpS = d.dc - r * d.dn;
+  d.dpX = d.dc - (c.phi + r) * d.dn;
+  d.dpX.noalias() -= c.n * d.dphi;
 
   // A = d(W v)/dq at fixed v and B = d(W' f)/dq at fixed f, from the
   // kinematic Hessians H(m, i, j) = dJ(m, i)/dq_j of both bodies.
-  Matrix3Xd A = Matrix3Xd::Zero(3, k);
-  MatrixXd B = MatrixXd::Zero(k, k);
+  d.A.setZero();
+  d.B.setZero();
   const struct {
     pinocchio::JointIndex joint;
     const Matrix6Xd* J;
     const Vector3d* p;
     const Matrix3Xd* dp;
     double sign;
-  } sides[2] = {{pair.sphere_joint, &JS, &c.pS, &dpS, 1.},
-                {pair.shape_joint, &JX, &c.pX, &dpX, -1.}};
-  Matrix6Xd dJv(6, k);
+  } sides[2] = {{pair.sphere_joint, &d.JS, &c.pS, &d.dpS, 1.},
+                {pair.shape_joint, &d.JX, &c.pX, &d.dpX, -1.}};
   for (const auto& side : sides) {
     if (side.joint == 0) continue;
     const double* H = hessians[side.joint].data();
@@ -150,21 +181,25 @@ void addContactForceDerivatives(const ContactPair& pair, const ContactData& c,
     Eigen::Matrix<double, 6, 1> F;
     F.head<3>() = c.f;
     F.tail<3>() = p.cross(c.f);
-    const Vector3d omega = side.J->bottomRows<3>() * v;
-    dJv.setZero();
+    const Vector3d omega = side.J->bottomRows<3>() * d.v;
+    d.dJv.setZero();
     for (Eigen::Index b = 0; b < k; ++b) {
       for (Eigen::Index a = 0; a < k; ++a) {
-        const Eigen::Map<const Eigen::Matrix<double, 6, 1>> h(
+        const Eigen::Map<const Eigen::Matrix<double, 6, 1>> hab(
             H + 6 * dofs[a] + 6 * nv * dofs[b]);
-        dJv.col(b) += h * v(a);
-        B(a, b) += side.sign * h.dot(F);
+        d.dJv.col(b) += hab * d.v(a);
+        d.B(a, b) += side.sign * hab.dot(F);
       }
     }
-    A += side.sign * (dJv.topRows<3>() - pinocchio::skew(p) * dJv.bottomRows<3>() +
-                      pinocchio::skew(omega) * (*side.dp));
+    // A += sign (dJv_lin - [p] dJv_ang + [omega] dp), term by term.
+    d.fdp.noalias() = pinocchio::skew(p) * d.dJv.bottomRows<3>();
+    d.fdp = d.dJv.topRows<3>() - d.fdp;
+    d.df_dq.noalias() = pinocchio::skew(omega) * (*side.dp);
+    d.fdp += d.df_dq;
+    d.A += side.sign * d.fdp;
     // Small products: coefficient-wise beats the blocked GEMM kernel.
-    const Matrix3Xd fdp = pinocchio::skew(c.f).lazyProduct(*side.dp);
-    B.noalias() -= side.sign * side.J->bottomRows<3>().transpose().lazyProduct(fdp);
+    d.fdp.noalias() = pinocchio::skew(c.f).lazyProduct(*side.dp);
+    d.B.noalias() -= side.sign * side.J->bottomRows<3>().transpose().lazyProduct(d.fdp);
   }
 
   // Partials of the contact force f(w, n, s) at the solution.
@@ -181,11 +216,13 @@ void addContactForceDerivatives(const ContactPair& pair, const ContactData& c,
                          (c.s + mu2 * wn) * Matrix3d::Identity();
   const Matrix3d df_dn =
       scale * (da_dn - (2. * (c.s + mu2 * wn) / c.alpha) * a * c.w.transpose());
-  Matrix3Xd df_dq = df_dw.lazyProduct(A);
-  df_dq.noalias() += df_dn.lazyProduct(dn);
-  df_dq.noalias() += df_ds * (dphi / h);
-  B.noalias() += c.Wd.transpose().lazyProduct(df_dq);
-  dG_dq(dofs, dofs) -= B;
+  d.df_dq.noalias() = df_dw.lazyProduct(d.A);
+  d.df_dq.noalias() += df_dn.lazyProduct(d.dn);
+  d.dphi_h = d.dphi / h;
+  d.df_dq.noalias() += df_ds * d.dphi_h;
+  d.B.noalias() += c.Wd.transpose().lazyProduct(d.df_dq);
+  for (Eigen::Index b = 0; b < k; ++b)
+    for (Eigen::Index a = 0; a < k; ++a) dG_dq(dofs[a], dofs[b]) -= d.B(a, b);
 }
 
 }  // namespace cqdc

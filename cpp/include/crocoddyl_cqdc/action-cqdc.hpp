@@ -111,6 +111,7 @@ struct ActionDataCQDC : public crocoddyl::ActionDataAbstract {
   pinocchio::Data object;                  //!< the object alone (gravity)
   crocoddyl::DataCollectorAbstract shared;  //!< shared with the costs
   std::shared_ptr<crocoddyl::CostDataSum> costs;
+  ContactDistanceVector distances;    //!< one distance query per pair
   std::vector<ContactData> contacts;  //!< one per contact pair
   BarrierSolverData solver;            //!< v*, Hessian, iterations
   MatrixXd Q;                          //!< blkdiag(M_o / h, h K_r)
@@ -127,6 +128,7 @@ struct ActionDataCQDC : public crocoddyl::ActionDataAbstract {
   MatrixXd Jv;          //!< d integrate / d(h v)
   std::vector<Matrix6Xd> joint_jacobians;  //!< WORLD Jacobians (contact joints)
   std::vector<Tensor3x> joint_hessians;    //!< WORLD kinematic Hessians
+  std::vector<ContactDerivativeData> contact_derivatives;  //!< per pair
   std::string error;  //!< why the last calc or calcDiff failed (empty if
                       //!< it did not)
 };

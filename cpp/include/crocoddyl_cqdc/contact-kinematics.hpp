@@ -2,6 +2,8 @@
 #ifndef CROCODDYL_CQDC_CONTACT_KINEMATICS_HPP_
 #define CROCODDYL_CQDC_CONTACT_KINEMATICS_HPP_
 
+#include <coal/distance.h>
+
 #include <pinocchio/multibody.hpp>
 #include <vector>
 
@@ -35,17 +37,56 @@ void getContactJointKinematicHessians(const QuasiDynamicSystem& system,
                                       const pinocchio::Data& pd,
                                       std::vector<Tensor3x>& hessians);
 
+/// The distance query of one pair, built once: coal::distance sets up a
+/// GJK/EPA solver (about 8 heap allocations) at every call.
+struct ContactDistance {
+  EIGEN_MAKE_ALIGNED_OPERATOR_NEW
+  ContactDistance(const coal::CollisionGeometry* shape,
+                  const coal::CollisionGeometry* sphere)
+      : shape(shape), sphere(sphere), compute(shape, sphere) {}
+
+  const coal::CollisionGeometry* shape;   //!< X, the query's first object
+  const coal::CollisionGeometry* sphere;  //!< S
+  coal::ComputeDistance compute;
+};
+typedef std::vector<ContactDistance, Eigen::aligned_allocator<ContactDistance>>
+    ContactDistanceVector;
+
+/// One query per pair of the system (in the action data).
+ContactDistanceVector makeContactDistances(const QuasiDynamicSystem& system);
+
 /// Signed distance, frame, witness points and, for the pairs within the
 /// system's detection distance (active), the Jacobian W; clears the forces.
+/// A query whose geometries the system no longer holds is rebuilt.
 void computeContactKinematics(const QuasiDynamicSystem& system,
                               const pinocchio::Data& pd,
                               const std::vector<Matrix6Xd>& jacobians,
+                              ContactDistanceVector& distances,
                               std::vector<ContactData>& contacts);
 
 /// Force on the object and its duals lambda in the basis (normal, t1, t2),
 /// from the barrier's force f on the sphere side (after the solve).
 void computeContactForces(const QuasiDynamicSystem& system, double mu,
                           std::vector<ContactData>& contacts);
+
+/// Scratch of addContactForceDerivatives for one pair with k dofs, sized
+/// once (in the action data) so that calcDiff does not allocate.
+struct ContactDerivativeData {
+  explicit ContactDerivativeData(const Eigen::Index k)
+      : JS(6, k), JX(6, k), dJv(6, k), v(k), dc(3, k), Wc(3, k), dn(3, k),
+        dpS(3, k), dpX(3, k), A(3, k), fdp(3, k), df_dq(3, k), dphi(k),
+        dphi_h(k), B(k, k) {}
+
+  Matrix6Xd JS, JX;  //!< the bodies' Jacobians on the pair's dofs
+  Matrix6Xd dJv;     //!< d(J v)/dq of one body
+  VectorXd v;        //!< v on the pair's dofs
+  Matrix3Xd dc, Wc, dn, dpS, dpX;  //!< motion of the contact frame in q
+  Matrix3Xd A;       //!< d(W v)/dq at fixed v
+  Matrix3Xd fdp, df_dq;
+  Eigen::RowVectorXd dphi;  //!< d phi / dq
+  Eigen::RowVectorXd dphi_h;  //!< d phi / dq / h
+  MatrixXd B;        //!< d(W' f)/dq, on the pair's dofs
+};
 
 /**
  * @brief Adds the partial in q of the optimality condition's contact term,
@@ -59,7 +100,8 @@ void addContactForceDerivatives(const ContactPair& pair, const ContactData& c,
                                 const std::vector<Matrix6Xd>& jacobians,
                                 const std::vector<Tensor3x>& hessians,
                                 const VectorXd& v, double mu, double h,
-                                double kappa, MatrixXd& dG_dq);
+                                double kappa, ContactDerivativeData& scratch,
+                                MatrixXd& dG_dq);
 
 }  // namespace cqdc
 
