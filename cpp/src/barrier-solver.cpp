@@ -210,9 +210,12 @@ bool BarrierSolver::feasibleStart(BarrierSolverData& data, const MatrixXd& Q,
   std::size_t m = 0;
   for (const ContactData& c : contacts)
     if (c.active) ++m;
-  const Eigen::Index nv = data.v.size();
-  MatrixXd A(3 * m, nv);
-  VectorXd target(3 * m);
+  const Eigen::Index rows = 3 * static_cast<Eigen::Index>(m);
+  auto A = data.separating_A.topRows(rows);
+  auto target = data.separating_target.head(rows);
+  auto QinvAt = data.separating_QinvAt.leftCols(rows);
+  auto S = data.separating_S.topLeftCorner(rows, rows);
+  auto y = data.separating_y.head(rows);
   double margin = 1e-3 / h;
   for (int attempt = 0; attempt < 6; ++attempt, margin *= 4.) {
     std::size_t k = 0;
@@ -222,10 +225,13 @@ bool BarrierSolver::feasibleStart(BarrierSolverData& data, const MatrixXd& Q,
       target.segment<3>(3 * k) = (std::max(0., -c.phi / h) + margin) * c.n;
       ++k;
     }
-    const MatrixXd QinvAt = Q_llt.solve(A.transpose());
-    MatrixXd S = A * QinvAt;
+    QinvAt = A.transpose();
+    Q_llt.solveInPlace(QinvAt);
+    S.noalias() = A * QinvAt;
     S.diagonal().array() += 1e-12 * (1. + S.diagonal().maxCoeff());
-    data.v.noalias() = QinvAt * S.ldlt().solve(target);
+    data.separating_ldlt.compute(S);
+    y = data.separating_ldlt.solve(target);
+    data.v.noalias() = QinvAt * y;
     if (isFeasible(contacts, data.v, mu, h)) return true;
   }
   return false;

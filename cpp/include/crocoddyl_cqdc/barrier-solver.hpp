@@ -39,6 +39,13 @@ struct BarrierSolverData {
 
   /// Sizes the per-contact scratch (once, so that solves do not allocate).
   void allocate(const std::vector<ContactData>& contacts) {
+    const Eigen::Index rows = 3 * static_cast<Eigen::Index>(contacts.size());
+    const Eigen::Index nv = v.size();
+    separating_A = MatrixXd::Zero(rows, nv);
+    separating_QinvAt = MatrixXd::Zero(nv, rows);
+    separating_S = MatrixXd::Zero(rows, rows);
+    separating_target = VectorXd::Zero(rows);
+    separating_y = VectorXd::Zero(rows);
     WdD.clear();
     block.clear();
     for (const ContactData& c : contacts) {
@@ -63,6 +70,15 @@ struct BarrierSolverData {
   bool warm_started;  //!< the last solve converged from the warm start
   std::vector<MatrixXd> WdD;    //!< scratch per contact: Wd' D
   std::vector<MatrixXd> block;  //!< scratch per contact: Wd' D Wd
+  // Scratch of the separating start (penetrating contacts), for all pairs:
+  // the solve uses the top rows of the active ones.
+  MatrixXd separating_A;       //!< stacked W of the active contacts
+  MatrixXd separating_QinvAt;  //!< Q^-1 A'
+  MatrixXd separating_S;       //!< A Q^-1 A'
+  VectorXd separating_target;  //!< the normal velocities asked for
+  VectorXd separating_y;       //!< S^-1 target
+  Eigen::LDLT<MatrixXd> separating_ldlt;  //!< of S (resized when the number
+                                          //!< of active contacts changes)
 };
 
 /**
