@@ -303,7 +303,7 @@ def build_parser() -> argparse.ArgumentParser:
                                             "JSON) and merge them into one file.")
     bench.add_argument("--out", type=Path, default=Path("results/bench.json"))
     bench.add_argument("--only", nargs="+", default=None,
-                       help="some of the benchmarks (model, mpc, mujoco, loop)")
+                       help="some of the benchmarks (allocations, model, mpc, mujoco, loop)")
     bench.set_defaults(func=cmd_bench)
 
     experiment = commands.add_parser("experiment", help="reproduce a result of the paper",
