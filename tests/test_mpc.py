@@ -6,7 +6,9 @@ floors on all four systems are marked ``slow`` (``pytest -m slow``).
 
 from __future__ import annotations
 
+import copy
 import gc
+import pickle
 import time
 
 import crocoddyl
@@ -206,6 +208,18 @@ def test_plan_interpolator_checks_its_plan_and_keeps_its_model(rotz_sphere: cq.S
     for name, (t, x, f, index, message) in bad.items():
         with pytest.raises(ValueError, match=message):
             PlanInterpolator(rotz_sphere.model, index, t, x, f, "cubic")
+
+
+def test_plan_pickles_and_copies(free_sphere: cq.System) -> None:
+    mpc = ContactImplicitMPC(free_sphere, YawRate(free_sphere, RATE))
+    result = mpc.step(free_sphere.q0, 0.0)
+    for clone in (copy.deepcopy(result), pickle.loads(pickle.dumps(result))):
+        np.testing.assert_array_equal(clone.xs, result.xs)
+        for t in result.times[:-1] + 0.043:
+            np.testing.assert_array_equal(clone.interpolator.q(t), result.interpolator.q(t))
+            np.testing.assert_array_equal(clone.interpolator.forces(t), result.interpolator.forces(t))
+            np.testing.assert_array_equal(clone.interpolator.joint_velocities(t),
+                                          result.interpolator.joint_velocities(t))
 
 
 def test_shift_rows_reads_between_rows_and_zero_past_the_end() -> None:

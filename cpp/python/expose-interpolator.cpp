@@ -49,6 +49,12 @@ bp::tuple sample(const PlanInterpolator& p, const VectorXd& times) {
   return bp::make_tuple(positions, velocities, forces);
 }
 
+bp::list handIndices(const PlanInterpolator& p) {
+  bp::list out;
+  for (const int k : p.get_hand_q()) out.append(k);
+  return out;
+}
+
 std::string method(const PlanInterpolator& p) {
   return p.get_method() == PlanInterpolator::Method::Linear ? "linear"
                                                             : "cubic";
@@ -97,6 +103,14 @@ void exposeInterpolator() {
       .add_property("xs",
                     bp::make_function(&PlanInterpolator::get_xs,
                                       bp::return_value_policy<bp::copy_const_reference>()))
+      .add_property("step_forces",
+                    bp::make_function(&PlanInterpolator::get_step_forces,
+                                      bp::return_value_policy<bp::copy_const_reference>()),
+                    "The plan's forces, one flattened row per step.")
+      .add_property("model",
+                    bp::make_function(&PlanInterpolator::get_model,
+                                      bp::return_internal_reference<>()))
+      .add_property("hand_q", &handIndices, "The hand joints' columns of xs.")
       .add_property("method", &method);
 }
 

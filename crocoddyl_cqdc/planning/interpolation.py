@@ -66,6 +66,14 @@ class ReferenceInterpolator:
         interpolator.core, interpolator._pairs = core, pairs
         return interpolator
 
+    def __reduce__(self) -> tuple:
+        """Pickles (and deep-copies) as the arrays it was made from."""
+        core = self.core
+        steps = np.reshape(core.step_forces, (core.times.size - 1, self._pairs, 3))
+        return (ReferenceInterpolator, (core.model, np.array(core.hand_q), core.times,
+                                        np.reshape(core.xs, (core.times.size, -1)), steps,
+                                        core.method))
+
     @property
     def times(self) -> np.ndarray:
         """Knot times [s]."""
