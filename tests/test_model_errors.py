@@ -223,9 +223,13 @@ def test_unreachable_barrier_tolerance(free_model) -> None:
         model.barrier_tolerance = 1e-30
 
 
-def test_mpc_reports_a_bad_measured_state() -> None:
+@pytest.mark.parametrize("nthreads", [1, 2])
+def test_mpc_reports_a_bad_measured_state(nthreads: int) -> None:
+    """Also with one thread: Crocoddyl's loop is then an inactive parallel region,
+    which an exception must not leave either (it aborted the process)."""
     system = cq.load_system("free_sphere")
-    mpc = cq.ContactImplicitMPC(system, cq.YawRate(system, 0.79))
+    mpc = cq.ContactImplicitMPC(system, cq.YawRate(system, 0.79),
+                                config=cq.default_config(system, nthreads=nthreads))
     mpc.step(system.q0, 0.0)
     q = system.q0.copy()
     q[3:7] *= 3.0  # not a unit quaternion

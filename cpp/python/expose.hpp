@@ -12,6 +12,7 @@ void exposeAction();
 void exposeResidual();
 void exposePlan();
 void exposeInterpolator();
+void exposeControl();
 
 }  // namespace python
 }  // namespace cqdc

@@ -18,4 +18,5 @@ BOOST_PYTHON_MODULE(_core) {
   cqdc::python::exposeResidual();
   cqdc::python::exposePlan();
   cqdc::python::exposeInterpolator();
+  cqdc::python::exposeControl();
 }

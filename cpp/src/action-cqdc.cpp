@@ -95,7 +95,10 @@ void ActionModelCQDC::fail(Data* d, const Eigen::Ref<const VectorXd>& x,
   } else {
     d->xnext = state_->zero();
   }
-  if (!omp_in_parallel()) throw std::invalid_argument(d->error);
+  // Inside any OpenMP parallel construct, also a one-thread (inactive) one:
+  // an exception must not leave it (std::terminate). omp_in_parallel() is
+  // false in Crocoddyl's loop with nthreads = 1; omp_get_level() is not.
+  if (omp_get_level() == 0) throw std::invalid_argument(d->error);
 }
 
 bool ActionModelCQDC::validate(Data* d, const Eigen::Ref<const VectorXd>& x,

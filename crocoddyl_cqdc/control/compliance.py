@@ -66,6 +66,7 @@ from typing import Literal
 import crocoddyl
 import numpy as np
 
+from .._core import set_lqr_nodes
 from .contact_frames import N_FINGERS, ContactFrameComputer, ContactFrames
 from .interface import JointTarget, PlanCache
 
@@ -335,6 +336,9 @@ class ContactController:
         self._R = p.w_u * np.eye(NH)
         self._R0 = zero((NH, NH))
         self._N = zero((nx, NH))
+        self._f = zero((p.horizon + 1, nx))  # rows of f, q, r per node (set_problem)
+        self._q = zero((p.horizon + 1, nx))
+        self._r = zero((p.horizon + 1, NH))
         self._xs = [zero(nx) for _ in range(p.horizon + 1)]
         self._us = [zero(NH) for _ in range(p.horizon)]
         self.q_d = np.array(system.q0)[self.hand_q].copy()
@@ -465,24 +469,29 @@ class ContactController:
         wdiag = np.concatenate([np.full(NH, p.w_q), np.full(NH, p.w_qd), wF])
         R = self._R
         N = self._N
-        self.lq = []  # (A, B, f, Q, q, R, r) per node, for tests and diagnostics
+        # (A, B, f, Q, q, R, r) per node, for tests and diagnostics (f, q, r are rows
+        # of buffers: valid until the next call).
+        self.lq = []
         Qrun = np.diag(wdiag)
         Qterm = Qrun if p.terminal_scale == 1.0 else np.diag(p.terminal_scale * wdiag)
-        for k, node in enumerate(self.nodes):
+        f, qv, r = self._f, self._q, self._r
+        f[:] = 0.0
+        r[-1] = 0.0
+        for k in range(len(self.nodes)):
             scale = 1.0 if k < p.horizon else p.terminal_scale
             Q = Qrun if k < p.horizon else Qterm
-            xbar = np.concatenate([qbar[k], qbar_d[k], Fbar[k]])
-            qv = -(scale * wdiag) * xbar
-            f = np.zeros(self.nx)
+            qv[k, :NH] = qbar[k]
+            qv[k, NH:2 * NH] = qbar_d[k]
+            qv[k, 2 * NH:] = Fbar[k]
+            qv[k] *= -(scale * wdiag)
             if p.feedforward and k < p.horizon:
-                f[:NH] = model.drift_q @ F_ff[k]
+                f[k, :NH] = model.drift_q @ F_ff[k]
             if k < p.horizon:
-                r = -R @ ubar[k]
-                Rk = R
-            else:
-                r, Rk = np.zeros(NH), self._R0
-            node.setLQR(model.A, model.B, Q, Rk, N, *self._GH, f, qv, r, *self._gh)
-            self.lq.append((model.A, model.B, f, Q, qv, Rk, r))
+                r[k] = -R @ ubar[k]
+            self.lq.append((model.A, model.B, f[k], Q, qv[k], R if k < p.horizon else self._R0, r[k]))
+        # One binding call for the horizon (setLQR per node converted every matrix again).
+        set_lqr_nodes(self.nodes, model.A, model.B, N, *self._GH, *self._gh, Qrun, R, Qterm,
+                      self._R0, f, qv, r)
         self.problem.x0 = x0
 
     def solve(self) -> np.ndarray:

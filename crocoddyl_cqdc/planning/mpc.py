@@ -57,7 +57,11 @@ class MPCConfig:
     in the free object's local frame). `reset_weights` holds one ``W_r`` per
     running node (None: `reset_weight_schedule` of `reset_weight` and
     `reset_weight_late`). `u_bound` None means
-    ``system.u_bound``; `nthreads` None keeps Crocoddyl's default.
+    ``system.u_bound``; `nthreads` None keeps Crocoddyl's default (the number of
+    cores). The default is one thread: a horizon of 10 nodes of 20-90 us gains
+    little from two, and on a loaded two-core machine an OpenMP region per
+    calc made a step of about 1 ms take 14 ms (measured on the demo beside the
+    test suite).
 
     `warm_start`: both start from the previous solution shifted by the
     elapsed time. ``"shift"`` (default) shifts its states and inputs and
@@ -84,7 +88,7 @@ class MPCConfig:
     control_weight: float = 0.04
     u_bound: float | None = None
     regularization: float = 1.0
-    nthreads: int | None = None
+    nthreads: int | None = 1
     interpolation: Method = "cubic"
     warm_start: WarmStart = "shift"
 

@@ -560,8 +560,8 @@ class PyBulletEnv:
             on_finger[k], on_object[k] = point[5], point[6]
             normal[k] = point[7]  # from the object (B) towards the fingertip (A)
             state = states[k]
-            v_finger = np.asarray(state[6]) + np.cross(state[7], on_finger[k] - state[0])
-            v_object = linear + np.cross(angular, on_object[k] - com)
+            v_finger = np.asarray(state[6]) + _cross(state[7], on_finger[k] - state[0])
+            v_object = linear + _cross(angular, on_object[k] - com)
             velocity[k] = v_finger - v_object
             tangential[k] = velocity[k] - (velocity[k] @ normal[k]) * normal[k]
         return FingertipContacts(phi, on_finger, on_object, normal, velocity, tangential)
@@ -613,3 +613,11 @@ class PyBulletEnv:
 
     def __exit__(self, *exc: object) -> None:
         self.close()
+
+
+def _cross(a, b) -> np.ndarray:
+    """``a x b`` of two 3-vectors: np.cross's arithmetic (the same numbers) without its
+    axis handling, which costs about 50 us a call (8 calls a controller tick)."""
+    a0, a1, a2 = a
+    b0, b1, b2 = b
+    return np.array([a1 * b2 - a2 * b1, a2 * b0 - a0 * b2, a0 * b1 - a1 * b0])
