@@ -100,12 +100,8 @@ void exposeInterpolator() {
       .add_property("times",
                     bp::make_function(&PlanInterpolator::get_times,
                                       bp::return_value_policy<bp::copy_const_reference>()))
-      .add_property("xs",
-                    bp::make_function(&PlanInterpolator::get_xs,
-                                      bp::return_value_policy<bp::copy_const_reference>()))
-      .add_property("step_forces",
-                    bp::make_function(&PlanInterpolator::get_step_forces,
-                                      bp::return_value_policy<bp::copy_const_reference>()),
+      .add_property("xs", &PlanInterpolator::get_xs, "The knots, one row each.")
+      .add_property("step_forces", &PlanInterpolator::get_step_forces,
                     "The plan's forces, one flattened row per step.")
       .add_property("model",
                     bp::make_function(&PlanInterpolator::get_model,

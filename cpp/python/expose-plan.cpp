@@ -1,7 +1,7 @@
 // BSD 3-Clause License.
-// Bulk reads of a solved problem for the MPC: one call returns what a
-// Python loop over nodes and contacts would fetch one attribute at a time
-// (each access crosses the binding and copies).
+// The MPC's step in C++ and bulk reads of a solved problem: one call does
+// what a Python loop over nodes and contacts would do one attribute at a
+// time (each access crosses the binding and copies).
 #include <algorithm>
 #include <boost/python.hpp>
 #include <cmath>
@@ -66,15 +66,10 @@ NodeContacts readContacts(const crocoddyl::ShootingProblem& problem,
     CQDC_THROW("Invalid argument: xs is " << xs.rows() << " x " << xs.cols()
                << ", the problem needs " << n + 1 << " x " << nx);
   NodeContacts out;
-  bool& consistent = out.consistent;
-  consistent = true;
-  MatrixXd& forces = out.forces;
-  MatrixXd& lambdas = out.lambdas;
-  MatrixXd& phi = out.phi;
-  forces.resize(static_cast<Eigen::Index>(n * pairs), 3);
-  lambdas.resize(static_cast<Eigen::Index>(n * pairs), 3);
-  phi.resize(static_cast<Eigen::Index>(n), static_cast<Eigen::Index>(pairs));
-  bp::list& errors = out.errors;
+  out.consistent = true;
+  out.forces.resize(static_cast<Eigen::Index>(n * pairs), 3);
+  out.lambdas.resize(static_cast<Eigen::Index>(n * pairs), 3);
+  out.phi.resize(static_cast<Eigen::Index>(n), static_cast<Eigen::Index>(pairs));
   for (std::size_t k = 0; k < n; ++k) {
     const ActionDataCQDC& d = *cqdc[k];
     if (d.contacts.size() != pairs || d.xnext.size() != nx)
@@ -82,13 +77,13 @@ NodeContacts readContacts(const crocoddyl::ShootingProblem& problem,
                  << " has another system than node 0");
     const Eigen::Index row = static_cast<Eigen::Index>(k);
     // Exact equality: a rejected line search leaves its last trial's nodes.
-    consistent = consistent && d.xnext == xs.row(row + 1).transpose();
-    if (!d.error.empty()) errors.append(bp::make_tuple(k, d.error));
+    out.consistent = out.consistent && d.xnext == xs.row(row + 1).transpose();
+    if (!d.error.empty()) out.errors.append(bp::make_tuple(k, d.error));
     for (std::size_t i = 0; i < pairs; ++i) {
       const Eigen::Index r = static_cast<Eigen::Index>(k * pairs + i);
-      forces.row(r) = d.contacts[i].force.transpose();
-      lambdas.row(r) = d.contacts[i].lambda.transpose();
-      phi(row, static_cast<Eigen::Index>(i)) = d.contacts[i].phi;
+      out.forces.row(r) = d.contacts[i].force.transpose();
+      out.lambdas.row(r) = d.contacts[i].lambda.transpose();
+      out.phi(row, static_cast<Eigen::Index>(i)) = d.contacts[i].phi;
     }
   }
   const auto* terminal =

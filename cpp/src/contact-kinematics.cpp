@@ -14,12 +14,7 @@ namespace {
 
 // Linear-velocity Jacobian of the material point at p of a body whose WORLD
 // spatial Jacobian is J: v_p = v_O + omega x p.
-template <typename Jacobian>
-inline Matrix3Xd pointJacobian(const Jacobian& J, const Vector3d& p) {
-  return J.template topRows<3>() - pinocchio::skew(p) * J.template bottomRows<3>();
-}
-
-// The same into out (3 x cols of J), without a temporary.
+// Written into out (3 x cols of J), without a temporary.
 template <typename Jacobian>
 inline void pointJacobian(const Jacobian& J, const Vector3d& p, Matrix3Xd& out) {
   out.noalias() = pinocchio::skew(p) * J.template bottomRows<3>();

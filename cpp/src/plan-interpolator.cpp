@@ -13,8 +13,7 @@ PlanInterpolator::PlanInterpolator(std::shared_ptr<const pinocchio::Model> model
     : model_(std::move(model_ptr)),
       hand_q_(hand_q),
       times_(times),
-      xs_(xs),
-      step_forces_(forces),
+      knots_(xs.transpose()),
       method_(method) {
   if (model_ == nullptr) CQDC_THROW("Invalid argument: the model is null");
   const pinocchio::Model& model = *model_;
@@ -35,7 +34,6 @@ PlanInterpolator::PlanInterpolator(std::shared_ptr<const pinocchio::Model> model
   }
   if (!times.allFinite() || !xs.allFinite() || !forces.allFinite())
     CQDC_THROW("Invalid argument: the plan contains NaN or infinite values");
-  knots_ = xs.transpose();
   h_ = times.tail(n) - times.head(n);
   if ((h_.array() <= 0.).any())
     CQDC_THROW("Invalid argument: knot times must increase");

@@ -54,8 +54,10 @@ class PlanInterpolator {
               MatrixXd& velocities, MatrixXd& forces) const;
 
   const VectorXd& get_times() const { return times_; }
-  const MatrixXd& get_xs() const { return xs_; }
-  const MatrixXd& get_step_forces() const { return step_forces_; }
+  MatrixXd get_xs() const { return knots_.transpose(); }
+  MatrixXd get_step_forces() const {
+    return force_knots_.rightCols(force_knots_.cols() - 1).transpose();
+  }
   Method get_method() const { return method_; }
   const pinocchio::Model& get_model() const { return *model_; }
   const std::vector<int>& get_hand_q() const { return hand_q_; }
@@ -73,15 +75,14 @@ class PlanInterpolator {
   std::vector<int> hand_q_;
   VectorXd times_;
   VectorXd h_;           //!< segment durations
-  MatrixXd xs_;          //!< knots, one row each
   MatrixXd knots_;       //!< knots, one column each (contiguous, as
                          //!< Pinocchio's quaternion maps need)
-  MatrixXd step_forces_;  //!< one row per step
   Method method_;
   // Per segment (one column each): p(s) = c0 + s (c1 + s (c2 + s c3)) and
   // dp/dt = d1 + s (d2 + s d3).
   MatrixXd c0_, c1_, c2_, c3_, d1_, d2_, d3_;
-  MatrixXd force_knots_;  //!< one column per knot
+  MatrixXd force_knots_;  //!< one column per knot: the steps' forces, the
+                          //!< first one held before t_1
 };
 
 }  // namespace cqdc
