@@ -58,6 +58,9 @@ def _run_arguments(parser: argparse.ArgumentParser, system_default: str | None) 
     parser.add_argument("--rate", type=float, default=0.79, help="commanded yaw rate [rad/s]")
     parser.add_argument("--link-contacts", action="store_true",
                         help="the model also pairs the object with the distal finger links")
+    parser.add_argument("--pd-prediction", default="free", choices=("free", "contact"),
+                        help="the joint PD's predicted state: free motion (default) or fingertips "
+                             "kept on the object they touch (JointPDParams.prediction)")
     parser.add_argument("--out", type=Path, default=None,
                         help="run folder (default runs/SYSTEM-CONTROLLER-PLANT-seedN)")
     parser.add_argument("--gui", action="store_true", help="open PyBullet's GUI")
@@ -81,7 +84,8 @@ def _config(args: argparse.Namespace):
         raise UsageError(f"--duration must be positive, got {args.duration}")
     return RunConfig(system=args.system, controller=args.controller, plant=args.plant,
                      duration=args.duration, seed=args.seed, task=task, rate=args.rate,
-                     link_contacts=args.link_contacts, gui=args.gui)
+                     link_contacts=args.link_contacts, gui=args.gui,
+                     pd={"prediction": args.pd_prediction})
 
 
 def _out(args: argparse.Namespace) -> Path:

@@ -214,7 +214,8 @@ def run_torque_loop(mpc: ContactImplicitMPC, controller: LowLevelController, pd:
         for j in range(plant_steps):
             t_step = t + j * plant.dt
             t0 = time.perf_counter()
-            tau = pd.torque(obs.q[hand_q], obs.v[hand_v], target, t_step, mass, gravity)
+            blocked = plant.blocked_directions(obs.q) if pd.needs_contacts else None
+            tau = pd.torque(obs.q[hand_q], obs.v[hand_v], target, t_step, mass, gravity, blocked)
             t1 = time.perf_counter()
             for disturbance in disturbances:
                 if disturbance.active(t_step):

@@ -53,11 +53,13 @@ def test_systems_lists_sizes_and_parameters() -> None:
 
 
 def test_run_writes_metrics_and_series(tmp_path: Path) -> None:
-    result = cqdc("run", "rotz_sphere", "--duration", "0.3", "--out", str(tmp_path / "run"))
+    result = cqdc("run", "rotz_sphere", "--duration", "0.3", "--pd-prediction", "contact",
+                  "--out", str(tmp_path / "run"))
     assert result.returncode == 0, result.stderr[-2000:]
     assert "rotation speed" in result.stdout and "real-time factor" in result.stdout
     metrics = json.loads((tmp_path / "run" / "metrics.json").read_text())
     assert all(key in metrics for key in REQUIRED)
+    assert metrics["config"]["pd"] == {"prediction": "contact"}
     assert set(metrics["mpc_solve_ms"]) == {"p50", "p95"}
     assert (tmp_path / "run" / "timeseries.csv").stat().st_size > 0
 

@@ -80,3 +80,61 @@ def test_implicit_needs_the_mass_matrix():
     target = JointTarget(0.0, np.zeros(16), np.zeros(16), np.zeros(16))
     with pytest.raises(ValueError, match="mass matrix"):
         JointPD().torque(np.zeros(16), np.zeros(16), target, 0.0, None, None)
+
+
+def _pushing_target(g: np.ndarray, depth: float) -> JointTarget:
+    """A set-point ``depth`` rad into the surface along the blocked direction ``g``."""
+    return JointTarget(0.0, -depth * g / np.linalg.norm(g), np.zeros(16), np.zeros(16))
+
+
+def test_free_prediction_gives_a_blocked_joint_a_fraction_of_its_spring_torque(hand_mass):
+    """At rest against a surface the free prediction applies M (M + c)^-1 (K e): the defect
+    that ``prediction="contact"`` removes."""
+    M, _ = hand_mass
+    g = np.zeros(16)
+    g[3] = 1.0  # the index's distal joint blocked (its smallest inertia)
+    target = _pushing_target(g, 0.01)
+    free = JointPD(prediction="free").torque(np.zeros(16), np.zeros(16), target, 0.0, M, None,
+                                             g[None])
+    c = 1e-3 * 2.0 + 1e-6 * 200.0
+    expected = M @ np.linalg.solve(M + c * np.eye(16), 200.0 * target.q_d)
+    np.testing.assert_allclose(free, expected, atol=1e-12)
+    assert abs(free[3]) < 0.05 * 200.0 * 0.01  # under 5 % of K e on that joint
+
+
+def test_contact_prediction_gives_a_blocked_direction_its_full_spring_torque(hand_mass):
+    """Along the blocked direction the torque is eq. 24's K e; the predicted motion keeps
+    g' (v + dt a) = 0; directions the prediction pulls away from stay free."""
+    M, _ = hand_mass
+    rng = np.random.default_rng(0)
+    g = np.zeros(16)
+    g[:4] = rng.normal(size=4)  # one finger's fingertip against the object
+    target = _pushing_target(g, 0.01)
+    target.q_d[:8] += 0.003 * rng.normal(size=8)  # and some motion in free directions
+    pd = JointPD(prediction="contact")
+    tau = pd.torque(np.zeros(16), np.zeros(16), target, 0.0, M, None, g[None])
+    spring = 200.0 * target.q_d
+    assert g @ tau == pytest.approx(g @ spring, rel=1e-9)
+    # the predicted acceleration behind tau (tau = K e - (dt D + dt^2 K) a) keeps the
+    # fingertip on the surface, and is not zero
+    a = (spring - tau) / (2e-3 + 2e-4)
+    assert np.linalg.norm(a) > 1.0
+    assert abs(g @ a) < 1e-9 * np.linalg.norm(g) * np.linalg.norm(a)
+    # pulling away from the surface: the contact does not hold, the free prediction applies
+    away = JointTarget(0.0, -target.q_d, np.zeros(16), np.zeros(16))
+    np.testing.assert_allclose(
+        pd.torque(np.zeros(16), np.zeros(16), away, 0.0, M, None, g[None]),
+        JointPD(prediction="free").torque(np.zeros(16), np.zeros(16), away, 0.0, M, None),
+        atol=1e-12)
+    # no contact, or the same direction twice (redundant rows): well defined
+    np.testing.assert_allclose(pd.torque(np.zeros(16), np.zeros(16), target, 0.0, M, None,
+                                         np.zeros((0, 16))),
+                               JointPD(prediction="free").torque(np.zeros(16), np.zeros(16),
+                                                                 target, 0.0, M, None))
+    twice = pd.torque(np.zeros(16), np.zeros(16), target, 0.0, M, None, np.stack([g, 2 * g]))
+    np.testing.assert_allclose(twice, tau, atol=1e-9)
+
+
+def test_unknown_prediction_is_refused():
+    with pytest.raises(ValueError, match="prediction"):
+        JointPD(prediction="rigid")

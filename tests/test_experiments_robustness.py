@@ -301,3 +301,15 @@ def test_summaries_read_the_last_record_of_a_retried_trial(tmp_path):
     (tmp_path / TRIALS_FILE).write_text("".join(json.dumps(r) + "\n" for r in lines))
     assert [r["key"] for r in read_records(tmp_path)] == ["a", "b", "a"]  # the log, as written
     assert latest_records(tmp_path) == [lines[2], lines[1]]
+
+
+def test_a_folder_is_not_reused_for_another_configuration(tmp_path):
+    """Resuming matches records by key: a study rerun with other settings into the same folder
+    must raise, not silently keep the old results."""
+    bad = Trial("bad", RunConfig(system="free_sphere", controller="no-such-controller"))
+    run_trials([bad], tmp_path, workers=1)
+    run_trials([bad], tmp_path, workers=1)  # the same configuration resumes
+    other = Trial("bad", RunConfig(system="free_sphere", controller="no-such-controller",
+                                   pd={"prediction": "contact"}))
+    with pytest.raises(ValueError, match="another configuration"):
+        run_trials([other], tmp_path, workers=1)

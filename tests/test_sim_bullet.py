@@ -318,3 +318,37 @@ def test_ten_seconds_faster_than_real_time(systems):
         elapsed = time.perf_counter() - start
         assert env.divergence() is None
     assert elapsed < 10.0
+
+
+def test_blocked_directions_are_the_fingertips_separating_directions(systems):
+    """A fingertip pressed on the held sphere gives one row g with g' qdot the rate at which it
+    leaves the surface: equal to the model's J' n there, and the contact-aware PD presses
+    that fingertip several times harder than the free-motion prediction."""
+    from crocoddyl_cqdc.control import ContactFrameComputer, JointPD, JointTarget
+
+    system = systems["rotz_sphere"]
+    frames = ContactFrameComputer(system)
+    forces = {}
+    for prediction in ("free", "contact"):
+        with PyBulletEnv(system, PyBulletSettings(hinge_damping=1e3)) as env:
+            obs = env.reset(system.q0)
+            frame = frames.compute(obs.q)
+            g = frame.J[1].T @ frame.normal[1]  # the middle fingertip, 0-2 mm off the sphere
+            target = JointTarget(0.0, obs.q[system.hand_q] - 0.02 * g / np.linalg.norm(g),
+                                 np.zeros(16), np.zeros(16))
+            pd = JointPD(prediction=prediction)
+            rows = np.zeros((0, 16))
+            for _ in range(300):
+                rows = env.blocked_directions(obs.q)
+                tau = pd.torque(obs.q[system.hand_q], obs.v[system.hand_v], target, obs.t,
+                                env.hand_mass_matrix(), env.hand_gravity(), rows)
+                obs = env.step(tau)
+            forces[prediction] = np.linalg.norm(obs.tactile[1])
+            if prediction == "contact":
+                assert rows.shape[1] == 16 and len(rows) >= 1
+                frame = frames.compute(obs.q)
+                model_row = frame.J[1].T @ frame.normal[1]
+                match = max(rows, key=lambda row: abs(row @ model_row))
+                np.testing.assert_allclose(match, model_row, atol=2e-3 * np.linalg.norm(model_row))
+    assert forces["free"] > 0.5
+    assert forces["contact"] > 4.0 * forces["free"]

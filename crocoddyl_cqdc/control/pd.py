@@ -23,6 +23,25 @@ tau_g`` this is backward Euler of the spring-damper: unconditionally stable
 the left-hand side; it is then stable for ``dt K < D`` roughly, which the
 default gains meet too, but the form above needs no condition.
 
+What the prediction leaves out: a link blocked by a contact does not move,
+while the prediction lets it (free motion), so for a blocked finger
+``tau - tau_g = M (M + dt D + dt^2 K)^-1 (K e + D ed + tau_ff)``: at ``dt D
+= 2e-3`` against the hand's ``M`` of 5e-6 to 9e-4 kg m^2, a fraction of the
+spring torque ``K e`` (and of the feed-forward) that eq. 24 means. Measured
+(rotz_sphere, a fingertip pushed into the held sphere by a 0.02 rad
+set-point offset): 0.38 N m applied for ``K |e|`` = 5.2 N m, 1.5 N at the
+fingertip. ``prediction="contact"`` keeps every fingertip that touches the
+object (`PyBulletEnv.blocked_directions`, rows ``g = J(p)' n``) on it in
+the prediction when the free prediction would push it in: the least change
+of ``a`` (in the metric of ``M + dt D + dt^2 K``) with ``g' (v + dt a) =
+0``. Along a blocked direction the PD then gives eq. 24's torque as
+written (the same push: 12.2 N at the fingertip); free directions keep the
+stable form. ``"free"`` (Tan et al.'s prediction) stays the default, on
+which the README's results were measured; the README compares the two:
+with ``"contact"`` the contact controller keeps its Table I rates with less
+slippage, the baselines' slippage rises to the paper's order (5-13 x 1e-3),
+and the free sphere, pressed harder, rolls out from under the hand.
+
 Gains: ``K_r = kp I`` with ``kp = 200`` N m/rad (the model's joint stiffness,
 so that a set-point offset produces the torque the MPC planned with), ``D_r
 = kd I`` with ``kd = 2`` N m s/rad (the contact controller's eq. 21 value;
@@ -59,32 +78,47 @@ class JointPDParams:
     """PD and plant step [s] (1 kHz)."""
     mode: Literal["implicit", "explicit"] = "implicit"
     """``implicit``: stable PD with the mass matrix; ``explicit``: eq. 24 as written."""
+    prediction: Literal["free", "contact"] = "free"
+    """Implicit mode's predicted next state: ``"free"`` (default: free motion, Tan et al.)
+    or ``"contact"`` (fingertips touching the object stay on it); see the module docstring."""
 
     def __post_init__(self) -> None:
         if not (self.kp >= 0 and self.kd >= 0 and self.dt > 0):
             raise ValueError(f"need kp, kd >= 0 and dt > 0, got {self.kp}, {self.kd}, {self.dt}")
         if self.mode not in ("implicit", "explicit"):
             raise ValueError(f"mode must be 'implicit' or 'explicit', got {self.mode!r}")
+        if self.prediction not in ("free", "contact"):
+            raise ValueError(f"prediction must be 'free' or 'contact', got {self.prediction!r}")
 
 
 class JointPD:
     """Eq. 24 at 1 kHz; `torque(q, v, target, t, mass_matrix, gravity)` -> 16 torques [N m]."""
 
     def __init__(self, params: JointPDParams | None = None, *, kp: float | None = None,
-                 kd: float | None = None, dt: float | None = None, mode: str | None = None) -> None:
+                 kd: float | None = None, dt: float | None = None, mode: str | None = None,
+                 prediction: str | None = None) -> None:
         base = params if params is not None else JointPDParams()
-        over = {k: v for k, v in dict(kp=kp, kd=kd, dt=dt, mode=mode).items() if v is not None}
+        over = {k: v for k, v in dict(kp=kp, kd=kd, dt=dt, mode=mode,
+                                      prediction=prediction).items() if v is not None}
         self.params = JointPDParams(**{**base.__dict__, **over})
         self.dt = self.params.dt
         self._mass: object = None
         self._mass_inv: np.ndarray | None = None
 
+    @property
+    def needs_contacts(self) -> bool:
+        """Whether `torque` uses the blocked directions (``prediction="contact"``)."""
+        return self.params.mode == "implicit" and self.params.prediction == "contact"
+
     def torque(self, q: np.ndarray, v: np.ndarray, target: JointTarget, t: float,
-               mass_matrix: np.ndarray | None = None, gravity: np.ndarray | None = None) -> np.ndarray:
+               mass_matrix: np.ndarray | None = None, gravity: np.ndarray | None = None,
+               blocked: np.ndarray | None = None) -> np.ndarray:
         """Joint torques at time ``t`` from the hand's ``q``, ``v`` (16 each).
 
         ``mass_matrix`` (16 x 16, required in implicit mode) and ``gravity``
         (16, the generalized gravity torque ``tau_g`` to compensate; zeros if None).
+        ``blocked`` (m x 16, `PyBulletEnv.blocked_directions`) is used with
+        ``prediction="contact"`` only.
         """
         p = self.params
         K, D, dt = p.kp, p.kd, p.dt
@@ -96,9 +130,27 @@ class JointPD:
             raise ValueError("the implicit (stable) PD needs the hand's mass matrix")
         e = target.position(t + dt) - q - dt * v
         ed = target.qdot_d - v
-        a = self._inverse(mass_matrix) @ (K * e + D * ed + tau_ff)
+        inverse = self._inverse(mass_matrix)
+        a = inverse @ (K * e + D * ed + tau_ff)
+        if p.prediction == "contact" and blocked is not None and len(blocked):
+            a = self._keep_contacts(a, v, np.asarray(blocked, dtype=float), inverse)
         tau_pd = K * (e - dt * dt * a) + D * (ed - dt * a)
         return tau_g + tau_pd + tau_ff
+
+    def _keep_contacts(self, a: np.ndarray, v: np.ndarray, blocked: np.ndarray,
+                       inverse: np.ndarray) -> np.ndarray:
+        """``a`` changed least (metric ``inverse^-1``) so the links the free prediction
+        pushes into their surfaces keep ``g' (v + dt a) = 0``."""
+        dt = self.params.dt
+        rate = blocked @ (v + dt * a)
+        into = rate < 0.0
+        if not into.any():
+            return a
+        G = blocked[into]
+        # Redundant rows (several links along one direction) make S singular: least squares.
+        S = G @ inverse @ G.T
+        multiplier = np.linalg.lstsq(S, rate[into] / dt, rcond=1e-12)[0]
+        return a - inverse @ (G.T @ multiplier)
 
     def _inverse(self, mass_matrix) -> np.ndarray:
         """``(M + dt D + dt^2 K)^-1``, computed once per mass matrix object (the loop fetches

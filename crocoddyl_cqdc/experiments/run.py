@@ -29,7 +29,7 @@ import numpy as np
 import pinocchio as pin
 
 from .. import metrics
-from ..control import CONTROLLERS, JointPD, make_controller
+from ..control import CONTROLLERS, JointPD, JointPDParams, make_controller
 from ..loop import Disturbance, LoopOutcome, LoopTiming, run_closed_loop, run_torque_loop
 from ..planning import ContactImplicitMPC, GoalPose, MPCResult, Reference, YawRate, default_config
 from ..recording import SeriesWriter
@@ -68,7 +68,8 @@ class RunConfig:
     measurement noise (`NOISE_TARGETS`): "all" (default: the MPC and the
     controller, every controller tick) or "mpc" (the MPC's state only, every
     MPC step; the controller sees the true state). `bullet` overrides fields
-    of `PyBulletSettings`; `mpc` fields of the MPC's configuration.
+    of `PyBulletSettings`; `pd` of the joint PD's `JointPDParams` (e.g.
+    ``{"prediction": "contact"}``); `mpc` fields of the MPC's configuration.
     """
 
     system: str = "rotz_sphere"
@@ -87,6 +88,7 @@ class RunConfig:
     link_contacts: bool = False
     disturbances: tuple[Disturbance, ...] = ()
     bullet: dict[str, Any] = field(default_factory=dict)
+    pd: dict[str, Any] = field(default_factory=dict)
     mpc: dict[str, Any] = field(default_factory=dict)
     gui: bool = False
 
@@ -246,7 +248,7 @@ def _run_pybullet(system: System, mpc: ContactImplicitMPC, config: RunConfig, q0
     # The contact controller limits its force references to what the plant's actuators give.
     actuators = {"torque_limit": settings.torque_limit} if config.controller == "contact" else {}
     controller = make_controller(config.controller, system, **actuators)
-    pd = JointPD()
+    pd = JointPD(JointPDParams(**config.pd))
 
     def tick(obs: Observation, plan: MPCResult, target: Any) -> None:
         if on_tick is not None:

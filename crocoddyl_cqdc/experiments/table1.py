@@ -59,12 +59,13 @@ def summarize_run(metrics: dict[str, Any]) -> dict[str, Any]:
 
 def trials(system: str, controllers: tuple[str, ...], seeds: int, duration: float,
            variants: tuple[str, ...], link_contacts: bool = False,
-           torque_limit: float | None = None) -> list[Trial]:
+           torque_limit: float | None = None, pd_prediction: str = "free") -> list[Trial]:
     limit = {} if torque_limit is None else {"torque_limit": torque_limit}
     return [Trial(key=f"{variant}/{controller}/{seed}",
                   config=RunConfig(system=system, controller=controller, duration=duration,
                                    seed=seed, bullet={**VARIANTS[variant], **limit},
-                                   link_contacts=link_contacts),
+                                   link_contacts=link_contacts,
+                                   pd={"prediction": pd_prediction}),
                   labels={"variant": variant, "controller": controller})
             for variant in variants for controller in controllers for seed in range(seeds)]
 
@@ -138,6 +139,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--torque-limit", type=float, default=None,
                         help="joint torque limit of the simulated hand [N m] (default: "
                              "PyBulletSettings.torque_limit, the real Allegro's 0.7)")
+    parser.add_argument("--pd-prediction", default="free", choices=("free", "contact"),
+                        help="the joint PD's predicted state (JointPDParams.prediction)")
     parser.add_argument("--workers", type=int, default=None, help="local processes (default: cores)")
     parser.add_argument("--ray-address", default=None, help="run the trials on a Ray cluster")
     parser.add_argument("--out", type=Path, default=Path("runs/table1"))
@@ -157,7 +160,7 @@ def main(args: argparse.Namespace) -> int:
         if variant not in VARIANTS:
             raise UsageError(f"unknown variant {variant!r}; valid variants: {', '.join(VARIANTS)}")
     todo = trials(args.system, tuple(args.controllers), args.seeds, args.duration,
-                  tuple(args.variants), args.link_contacts, args.torque_limit)
+                  tuple(args.variants), args.link_contacts, args.torque_limit, args.pd_prediction)
     with tqdm(total=len(todo), unit="run", desc="Table I") as bar:
         records = run_trials(todo, args.out, workers=args.workers, ray_address=args.ray_address,
                              summarize=summarize_run, on_record=lambda record: bar.update())

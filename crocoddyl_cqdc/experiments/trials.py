@@ -5,7 +5,9 @@ level, index...). `run_trials(trials, out)` runs the ones not yet finished
 in ``out/trials.jsonl`` and appends each result to that file as soon as it
 finishes (one JSON object a line, flushed and synced), so a study that is
 killed loses at most the trials in flight, and rerunning it runs only the
-missing ones. A trial that raises is recorded with status ``"error"`` and
+missing ones. Each record carries a `fingerprint` of its config: rerunning
+a study with other settings into the same folder raises instead of reusing
+the old results. A trial that raises is recorded with status ``"error"`` and
 its message, not retried, and does not stop the study.
 
 Trials run in local worker processes (``workers``, default one per core) or,
@@ -16,6 +18,8 @@ seed, so the results do not depend on where or in which order it ran.
 
 from __future__ import annotations
 
+import dataclasses
+import hashlib
 import json
 import os
 import sys
@@ -44,11 +48,18 @@ class Trial:
     labels: dict[str, Any] = field(default_factory=dict)
 
 
+def fingerprint(config: RunConfig) -> str:
+    """A short hash of everything in ``config``: a record is only reused for the same one."""
+    text = json.dumps(dataclasses.asdict(config), sort_keys=True, default=repr)
+    return hashlib.sha1(text.encode()).hexdigest()[:16]
+
+
 def run_trial(trial: Trial, summarize: Callable[[dict[str, Any]], dict[str, Any]] | None = None
               ) -> dict[str, Any]:
     """Execute one trial; never raises: a failure becomes a record with status "error"."""
     start, cpu = time.perf_counter(), time.process_time()
-    record: dict[str, Any] = {"key": trial.key, **trial.labels, "seed": trial.config.seed}
+    record: dict[str, Any] = {"key": trial.key, **trial.labels, "seed": trial.config.seed,
+                              "config": fingerprint(trial.config)}
     try:
         metrics = execute(trial.config)
         record.update(summarize(metrics) if summarize is not None else metrics)
@@ -125,6 +136,11 @@ def run_trials(trials: Iterable[Trial], out: Path | str, *, workers: int | None 
     done = {record["key"]: record for record in read_records(out)}
     if retry_errors:
         done = {key: record for key, record in done.items() if record.get("status") != "error"}
+    for trial in trials:
+        recorded = done.get(trial.key, {}).get("config")
+        if recorded is not None and recorded != fingerprint(trial.config):
+            raise ValueError(f"{out / TRIALS_FILE} holds trial {trial.key!r} run with another "
+                             "configuration; write this study to another folder")
     missing = [trial for trial in trials if trial.key not in done]
     appender = _Appender(out / TRIALS_FILE)
     results = (_ray_results(missing, ray_address, summarize) if ray_address is not None

@@ -271,6 +271,9 @@ class PyBulletEnv:
         pb.setJointMotorControlArray(self.hand, self._hand_joints, pb.VELOCITY_CONTROL,
                                      targetVelocities=[0.0] * n, forces=[0.0] * n,
                                      physicsClientId=c)
+        self._link_frame = {i: model.getFrameId(name) for i, name in self.link_name.items()
+                            if i >= 0 and model.existFrame(name)}
+        self._kinematics = model.createData()
         self._lower = model.lowerPositionLimit[self.system.hand_q]
         self._upper = model.upperPositionLimit[self.system.hand_q]
 
@@ -530,6 +533,43 @@ class PyBulletEnv:
                     normal=normal, distance=point[8], normal_force=point[9],
                     friction=friction, force=-point[9] * normal + friction))
         return result
+
+    def blocked_directions(self, q: np.ndarray) -> np.ndarray:
+        """(m, 16): one row ``g = J(p)' n`` per fingertip touching the object.
+
+        ``p`` and ``n`` are the fingertip's contact point and normal (towards
+        the fingertip) of the last step, averaged over its points with their
+        normal forces as weights; ``J(p)`` (3 x 16) is the Jacobian of ``p``
+        fixed to the fingertip, from Pinocchio at the system configuration
+        ``q``. So ``g' qdot`` is the rate at which the fingertip leaves the
+        surface: the direction the object blocks (`JointPD`'s
+        ``prediction="contact"``). Fingertips only, the links the tactile
+        sensors cover: with every link's box contacts as well, which come and
+        go from step to step, the PD flung a finger 0.9 rad off its target.
+        """
+        c = self._client
+        touching: dict[int, list[np.ndarray]] = {}
+        for point in pb.getContactPoints(self.hand, self.object, physicsClientId=c):
+            force = point[9]
+            if force <= 0.0 or point[3] not in self._tip_slot:
+                continue
+            # contactNormalOnB points from the object (B) towards the fingertip (A).
+            sums = touching.setdefault(point[3], [0.0, np.zeros(3), np.zeros(3)])
+            sums[0] += force
+            sums[1] += force * np.asarray(point[5])
+            sums[2] += force * np.asarray(point[7])
+        if not touching:
+            return np.zeros((0, len(self._hand_joints)))
+        model, data = self.system.model, self._kinematics
+        pin.computeJointJacobians(model, data, q)
+        rows = []
+        for link, (force, moment, normal) in touching.items():
+            joint = model.frames[self._link_frame[link]].parentJoint
+            jac = pin.getJointJacobian(model, data, joint, pin.WORLD)[:, self.system.hand_v]
+            point = moment / force
+            n = normal / np.linalg.norm(normal)
+            rows.append((jac[:3] - pin.skew(point) @ jac[3:]).T @ n)  # v_p = v_O + w x p
+        return np.array(rows)
 
     def fingertip_contacts(self, threshold: float = 0.05) -> FingertipContacts:
         """Signed distance, nearest points and contact-point velocities of the four fingertips.
