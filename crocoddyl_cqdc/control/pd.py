@@ -139,15 +139,15 @@ class JointPD:
 
     def _keep_contacts(self, a: np.ndarray, v: np.ndarray, blocked: np.ndarray,
                        inverse: np.ndarray) -> np.ndarray:
-        """``a`` changed least (metric ``inverse^-1``) so the links the free prediction
-        pushes into their surfaces keep ``g' (v + dt a) = 0``."""
+        """``a`` changed least (metric ``inverse^-1``) so that the fingertips the free
+        prediction pushes into the object keep ``g' (v + dt a) = 0``."""
         dt = self.params.dt
         rate = blocked @ (v + dt * a)
         into = rate < 0.0
         if not into.any():
             return a
         G = blocked[into]
-        # Redundant rows (several links along one direction) make S singular: least squares.
+        # Parallel rows (fingertips blocked along one joint direction) make S singular.
         S = G @ inverse @ G.T
         multiplier = np.linalg.lstsq(S, rate[into] / dt, rcond=1e-12)[0]
         return a - inverse @ (G.T @ multiplier)

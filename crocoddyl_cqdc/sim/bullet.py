@@ -261,6 +261,8 @@ class PyBulletEnv:
         self._to_bullet = np.argsort(self._bullet_order)  # system order -> bullet order
         self._fingertips = [links[name] for name in FINGERTIP_LINKS]
         self._tip_slot = {link: k for k, link in enumerate(self._fingertips)}
+        self._tip_joint = {links[name]: model.frames[model.getFrameId(name)].parentJoint
+                           for name in FINGERTIP_LINKS}
         self._distal = {finger: links[name] for finger, name in zip(FINGERS, DISTAL_LINKS)}
         for i in range(-1, pb.getNumJoints(self.hand, physicsClientId=c)):
             pb.changeDynamics(self.hand, i, lateralFriction=1.0, spinningFriction=0.0,
@@ -271,8 +273,6 @@ class PyBulletEnv:
         pb.setJointMotorControlArray(self.hand, self._hand_joints, pb.VELOCITY_CONTROL,
                                      targetVelocities=[0.0] * n, forces=[0.0] * n,
                                      physicsClientId=c)
-        self._link_frame = {i: model.getFrameId(name) for i, name in self.link_name.items()
-                            if i >= 0 and model.existFrame(name)}
         self._kinematics = model.createData()
         self._lower = model.lowerPositionLimit[self.system.hand_q]
         self._upper = model.upperPositionLimit[self.system.hand_q]
@@ -564,8 +564,8 @@ class PyBulletEnv:
         pin.computeJointJacobians(model, data, q)
         rows = []
         for link, (force, moment, normal) in touching.items():
-            joint = model.frames[self._link_frame[link]].parentJoint
-            jac = pin.getJointJacobian(model, data, joint, pin.WORLD)[:, self.system.hand_v]
+            jac = pin.getJointJacobian(model, data, self._tip_joint[link], pin.WORLD)
+            jac = jac[:, self.system.hand_v]
             point = moment / force
             n = normal / np.linalg.norm(normal)
             rows.append((jac[:3] - pin.skew(point) @ jac[3:]).T @ n)  # v_p = v_O + w x p
