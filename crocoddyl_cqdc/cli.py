@@ -19,6 +19,7 @@ from __future__ import annotations
 import argparse
 import importlib
 import importlib.util
+import json
 import sys
 from collections.abc import Sequence
 from pathlib import Path
@@ -58,6 +59,11 @@ def _run_arguments(parser: argparse.ArgumentParser, system_default: str | None) 
     parser.add_argument("--rate", type=float, default=0.79, help="commanded yaw rate [rad/s]")
     parser.add_argument("--link-contacts", action="store_true",
                         help="the model also pairs the object with the distal finger links")
+    parser.add_argument("--set", dest="controller_params", action="append", default=[],
+                        metavar="NAME=VALUE",
+                        help="a parameter of the controller (repeatable; for contact, a field of "
+                             "ContactControllerParams), e.g. --set w_qd=5 --set torque_limit=null; "
+                             "VALUE is read as JSON, else as a string")
     parser.add_argument("--pd-prediction", default="free", choices=("free", "contact"),
                         help="the joint PD's predicted state: free motion (default) or fingertips "
                              "kept on the object they touch (JointPDParams.prediction)")
@@ -82,10 +88,30 @@ def _config(args: argparse.Namespace):
     _choice("task", task, TASKS)
     if args.duration <= 0:
         raise UsageError(f"--duration must be positive, got {args.duration}")
-    return RunConfig(system=args.system, controller=args.controller, plant=args.plant,
-                     duration=args.duration, seed=args.seed, task=task, rate=args.rate,
-                     link_contacts=args.link_contacts, gui=args.gui,
-                     pd={"prediction": args.pd_prediction})
+    config = RunConfig(system=args.system, controller=args.controller, plant=args.plant,
+                       duration=args.duration, seed=args.seed, task=task, rate=args.rate,
+                       link_contacts=args.link_contacts, gui=args.gui,
+                       pd={"prediction": args.pd_prediction},
+                       controller_params=_assignments(args.controller_params))
+    try:
+        config.validate()
+    except ValueError as error:
+        raise UsageError(str(error)) from None
+    return config
+
+
+def _assignments(items: Sequence[str]) -> dict[str, Any]:
+    """``["w_qd=5", "torque_limit=null"]`` -> ``{"w_qd": 5, "torque_limit": None}``."""
+    values: dict[str, Any] = {}
+    for item in items:
+        name, sep, text = item.partition("=")
+        if not sep or not name:
+            raise UsageError(f"--set wants NAME=VALUE, got {item!r}")
+        try:
+            values[name] = json.loads(text)
+        except json.JSONDecodeError:
+            values[name] = text
+    return values
 
 
 def _out(args: argparse.Namespace) -> Path:

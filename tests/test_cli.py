@@ -36,6 +36,8 @@ def test_every_subcommand_has_help(command: list[str]) -> None:
     (["demo", "cube"], "rotz_cuboid"),
     (["experiment", "fig9"], "table1, kappa, gaiting, complex, robustness"),
     (["experiment", "table1", "--controllers", "pid"], "ff-torque"),
+    (["run", "rotz_sphere", "--set", "wqd=5"], "w_qd"),
+    (["run", "rotz_sphere", "--set", "w_qd"], "NAME=VALUE"),
 ])
 def test_unknown_names_are_one_line_errors(args: list[str], valid: str) -> None:
     result = cqdc(*args)

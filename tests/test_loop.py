@@ -85,3 +85,19 @@ def test_the_cqdc_plant_run_writes_one_row_per_mpc_step(tmp_path) -> None:
     series = read_series_csv(tmp_path / "timeseries.csv")
     np.testing.assert_allclose(series["t"], 0.1 * np.arange(1, 6))
     assert metrics["rotation_rad"] > 0.0
+
+
+def test_controller_and_pd_parameters_reach_the_run_and_unknown_ones_are_refused() -> None:
+    """`RunConfig.controller_params` and `pd` are passed on (the contact controller's
+    feed-forward switched off), and a misspelt name is a ValueError listing the valid ones."""
+    for params, on in (({}, True), ({"feedforward": False}, False)):
+        feedforward = []
+        execute(RunConfig(duration=0.2, controller_params=params, pd={"prediction": "contact"}),
+                on_tick=lambda obs, plan, target: feedforward.append(np.abs(target.tau_ff).max()))
+        assert len(feedforward) == 20 and (max(feedforward) > 0.0) == on
+    with pytest.raises(ValueError, match="unknown contact controller parameter.*w_qd"):
+        RunConfig(controller_params={"wqd": 1.0}).validate()
+    with pytest.raises(ValueError, match="unknown joint PD parameter.*prediction"):
+        RunConfig(pd={"predict": "contact"}).validate()
+    with pytest.raises(ValueError, match="unknown ff-pos controller parameter.*k_ctrl"):
+        RunConfig(controller="ff-pos", controller_params={"w_qd": 1.0}).validate()

@@ -9,7 +9,7 @@
 """
 
 from .baselines import (CONTROLLERS, FeedForwardPosition, FeedForwardTorque, OpenLoopKnots,
-                        OpenLoopSetpoint, make_controller)
+                        OpenLoopSetpoint, controller_parameters, make_controller)
 from .compliance import ContactController, ContactControllerParams, normal_force, normal_stiffness
 from .contact_frames import ContactFrameComputer, ContactFrames
 from .pd import JointPD, JointPDParams, PinocchioHandDynamics
@@ -21,6 +21,7 @@ __all__ = [
     "FeedForwardTorque",
     "OpenLoopKnots",
     "OpenLoopSetpoint",
+    "controller_parameters",
     "make_controller",
     "ContactController",
     "ContactControllerParams",

@@ -31,6 +31,9 @@ is the registry.
 
 from __future__ import annotations
 
+import inspect
+from dataclasses import fields
+
 import numpy as np
 
 from .compliance import ContactController, ContactControllerParams
@@ -131,6 +134,16 @@ CONTROLLERS = {
     "ff-pos": FeedForwardPosition,
 }
 """Registry name -> factory ``(system, **kwargs)``; ``"open-loop"`` is ``"open-loop-knots"``."""
+
+
+def controller_parameters(name: str) -> tuple[str, ...]:
+    """The keyword arguments `make_controller` takes for controller ``name``."""
+    if name == "contact":
+        return tuple(f.name for f in fields(ContactControllerParams))
+    factory = CONTROLLERS.get(name)
+    if factory is None:
+        return ()
+    return tuple(p for p in inspect.signature(factory).parameters if p != "system")
 
 
 def make_controller(name: str, system, **kwargs):

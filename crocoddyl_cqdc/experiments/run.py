@@ -21,7 +21,7 @@ import json
 import platform
 import time
 from collections.abc import Callable
-from dataclasses import asdict, dataclass, field, replace
+from dataclasses import asdict, dataclass, field, fields, replace
 from pathlib import Path
 from typing import Any
 
@@ -29,7 +29,7 @@ import numpy as np
 import pinocchio as pin
 
 from .. import metrics
-from ..control import CONTROLLERS, JointPD, JointPDParams, make_controller
+from ..control import CONTROLLERS, JointPD, JointPDParams, controller_parameters, make_controller
 from ..loop import Disturbance, LoopOutcome, LoopTiming, run_closed_loop, run_torque_loop
 from ..planning import ContactImplicitMPC, GoalPose, MPCResult, Reference, YawRate, default_config
 from ..recording import SeriesWriter
@@ -69,7 +69,10 @@ class RunConfig:
     controller, every controller tick) or "mpc" (the MPC's state only, every
     MPC step; the controller sees the true state). `bullet` overrides fields
     of `PyBulletSettings`; `pd` of the joint PD's `JointPDParams` (e.g.
-    ``{"prediction": "contact"}``); `mpc` fields of the MPC's configuration.
+    ``{"prediction": "contact"}``); `controller_params` are the low-level
+    controller's keyword arguments (for "contact", fields of
+    `ContactControllerParams`, e.g. ``{"w_qd": 5.0}``; its ``torque_limit``
+    defaults to the plant's); `mpc` fields of the MPC's configuration.
     """
 
     system: str = "rotz_sphere"
@@ -89,6 +92,7 @@ class RunConfig:
     disturbances: tuple[Disturbance, ...] = ()
     bullet: dict[str, Any] = field(default_factory=dict)
     pd: dict[str, Any] = field(default_factory=dict)
+    controller_params: dict[str, Any] = field(default_factory=dict)
     mpc: dict[str, Any] = field(default_factory=dict)
     gui: bool = False
 
@@ -102,6 +106,17 @@ class RunConfig:
                 raise ValueError(f"unknown {what} {value!r}; valid: {', '.join(valid)}")
         if self.duration <= 0.0:
             raise ValueError(f"duration must be positive, got {self.duration}")
+        for what, given, valid in (("joint PD", self.pd, _field_names(JointPDParams)),
+                                   (f"{self.controller} controller", self.controller_params,
+                                    controller_parameters(self.controller))):
+            unknown = sorted(set(given) - set(valid))
+            if unknown:
+                raise ValueError(f"unknown {what} parameter(s) {', '.join(unknown)}; "
+                                 f"valid: {', '.join(valid)}")
+
+
+def _field_names(cls: type) -> tuple[str, ...]:
+    return tuple(f.name for f in fields(cls))
 
 
 @dataclass(frozen=True)
@@ -247,7 +262,8 @@ def _run_pybullet(system: System, mpc: ContactImplicitMPC, config: RunConfig, q0
     settings = PyBulletSettings(**{"tactile_noise": config.tactile_noise, **config.bullet})
     # The contact controller limits its force references to what the plant's actuators give.
     actuators = {"torque_limit": settings.torque_limit} if config.controller == "contact" else {}
-    controller = make_controller(config.controller, system, **actuators)
+    controller = make_controller(config.controller, system,
+                                 **{**actuators, **config.controller_params})
     pd = JointPD(JointPDParams(**config.pd))
 
     def tick(obs: Observation, plan: MPCResult, target: Any) -> None:
