@@ -221,3 +221,77 @@ def test_dynamics_derivatives_with_the_warm_start(rotz_sphere: cq.System, rng: n
     model = make_model(rotz_sphere)
     model.barrier_warm_start = True
     check_random_points(rotz_sphere, model, rng, 5)
+
+
+def _stacked_forces(data: cq.ActionDataCQDC) -> np.ndarray:
+    return np.concatenate([c.force for c in data.contacts if c.active] or [np.zeros(0)])
+
+
+def test_force_regularization_and_its_derivatives(system: cq.System, rng: np.random.Generator) -> None:
+    """force_weight adds 1/2 w sum |f_i|^2 to the running cost: its Lx, Lu match central
+    differences of the cost, and its Hessian increments are w J'J with J the finite-difference
+    Jacobian of the stacked contact forces (Gauss-Newton)."""
+    weight = 1e-3
+    plain, regularized = make_model(system), make_model(system)
+    regularized.force_weight = weight
+    assert plain.force_weight == 0.0
+    d0, d1 = plain.createData(), regularized.createData()
+    checked = 0
+    for _ in range(8):
+        q, u = random_point(system, rng)
+        for model, data in ((plain, d0), (regularized, d1)):
+            model.calc(data, q, u)
+            model.calcDiff(data, q, u)
+        forces = _stacked_forces(d1)
+        if forces.size == 0:
+            continue
+        assert d1.cost - d0.cost == pytest.approx(0.5 * weight * forces @ forces, rel=1e-12)
+        active = [c.active for c in d1.contacts]
+        nv, nu = system.nv, system.nu
+        Lx, Lu = np.zeros(nv), np.zeros(nu)
+        Jx, Ju = np.zeros((forces.size, nv)), np.zeros((forces.size, nu))
+        same = True
+        for k in range(nv + nu):
+            values = []
+            for sign in (1.0, -1.0):
+                if k < nv:
+                    dx = np.zeros(nv)
+                    dx[k] = sign * EPS
+                    regularized.calc(d1, system.state.integrate(q, dx), u)
+                else:
+                    du = np.zeros(nu)
+                    du[k - nv] = sign * EPS
+                    regularized.calc(d1, q, u + du)
+                same = same and [c.active for c in d1.contacts] == active
+                values.append((d1.cost, _stacked_forces(d1)))
+            if not same:
+                break
+            (cp, fp), (cm, fm) = values
+            if k < nv:
+                Lx[k], Jx[:, k] = (cp - cm) / (2 * EPS), (fp - fm) / (2 * EPS)
+            else:
+                Lu[k - nv], Ju[:, k - nv] = (cp - cm) / (2 * EPS), (fp - fm) / (2 * EPS)
+        if not same:
+            continue
+        regularized.calc(d1, q, u)
+        regularized.calcDiff(d1, q, u)
+        scale_x = 1e-8 + 1e-6 * np.abs(Lx).max()
+        np.testing.assert_allclose(d1.Lx, Lx, rtol=1e-5, atol=scale_x)
+        np.testing.assert_allclose(d1.Lu, Lu, rtol=1e-5, atol=1e-8 + 1e-6 * np.abs(Lu).max())
+        for mine, plain_term, expected in ((d1.Lxx, d0.Lxx, Jx.T @ Jx), (d1.Lxu, d0.Lxu, Jx.T @ Ju),
+                                           (d1.Luu, d0.Luu, Ju.T @ Ju)):
+            assert relative_error(mine - plain_term, weight * expected) < 1e-5
+        checked += 1
+    assert checked >= 3
+
+
+def test_force_weight_is_checked_and_copied(rotz_sphere: cq.System) -> None:
+    import copy
+
+    model = make_model(rotz_sphere)
+    for bad in (-1.0, float("nan"), float("inf")):
+        with pytest.raises(ValueError, match="force_weight"):
+            model.force_weight = bad
+    model.force_weight = 0.5
+    assert copy.copy(model).force_weight == 0.5
+    assert copy.deepcopy(model).force_weight == 0.5

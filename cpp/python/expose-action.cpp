@@ -80,6 +80,7 @@ bp::object deepcopyModel(const bp::object& self, bp::dict memo) {
       std::make_shared<crocoddyl::CostModelSum>(*m.get_costs()), m.get_h(),
       m.get_kappa());
   copy->get_solver() = m.get_solver();
+  copy->set_force_weight(m.get_force_weight());
   bp::object result(copy);
   memo[reinterpret_cast<std::size_t>(self.ptr())] = result;
   bp::object deepcopy = bp::import("copy").attr("deepcopy");
@@ -132,6 +133,11 @@ void exposeAction() {
                     "Time step [s].")
       .add_property("kappa", &ActionModelCQDC::get_kappa,
                     &ActionModelCQDC::set_kappa, "Barrier parameter.")
+      .add_property("force_weight", &ActionModelCQDC::get_force_weight,
+                    &ActionModelCQDC::set_force_weight,
+                    "Weight w of the contact-force regularization 1/2 w "
+                    "sum_i |f_i|^2 in the running cost (default 0). Its "
+                    "gradient is exact, its Hessian Gauss-Newton.")
       .add_property("stiffness",
                     bp::make_function(&ActionModelCQDC::get_stiffness,
                                       bp::return_value_policy<

@@ -35,7 +35,8 @@ ActionModelCQDC::ActionModelCQDC(std::shared_ptr<QuasiDynamicSystem> system,
       system_(system),
       costs_(costs),
       h_(h),
-      kappa_(kappa) {
+      kappa_(kappa),
+      force_weight_(0.) {
   if (costs_->get_nu() != nu_) {
     CQDC_THROW("Invalid argument: the costs have nu = "
                << costs_->get_nu() << ", the system has nu = " << nu_);
@@ -191,6 +192,10 @@ void ActionModelCQDC::calc(const std::shared_ptr<ActionDataAbstract>& data,
   computeContactForces(*system_, mu, d->contacts);
   costs_->calc(d->costs, x, u);
   d->cost = d->costs->cost;
+  if (force_weight_ > 0.) {
+    for (const ContactData& c : d->contacts)
+      if (c.active) d->cost += 0.5 * force_weight_ * c.f.squaredNorm();
+  }
   if (!std::isfinite(d->cost)) {
     fail(d, x, "The cost is not finite at this (x, u): values out of range");
   }
@@ -270,10 +275,36 @@ void ActionModelCQDC::calcDiff(const std::shared_ptr<ActionDataAbstract>& data,
   }
 
   costs_->calcDiff(d->costs, x, u);  // writes Lx ... Luu (shared memory)
+  if (force_weight_ > 0.) addForceCostDerivatives(d);
   if (!d->Lx.allFinite() || !d->Lu.allFinite() || !d->Lxx.allFinite() ||
       !d->Lxu.allFinite() || !d->Luu.allFinite()) {
     fail(d, x, "The cost derivatives are not finite at this (x, u): values "
                "out of range");
+  }
+}
+
+void ActionModelCQDC::addForceCostDerivatives(Data* d) const {
+  // f_i = f(W_i v*(x, u), n_i(x), phi_i(x)): its partial in q at fixed v (on
+  // the pair's dofs, from addContactForceDerivatives) plus df/dw W dv*/dx.
+  for (std::size_t i = 0; i < d->contacts.size(); ++i) {
+    const ContactData& c = d->contacts[i];
+    if (!c.active) continue;
+    const ContactDerivativeData& cd = d->contact_derivatives[i];
+    d->force_dx.setZero();
+    d->force_du.setZero();
+    for (std::size_t a = 0; a < c.dofs.size(); ++a) {
+      const Eigen::Index k = static_cast<Eigen::Index>(a);
+      const Vector3d column = cd.df_dw * c.Wd.col(k);  // df/dv of dof a
+      d->force_dx.col(c.dofs[a]) += cd.df_dq.col(k);
+      d->force_dx.noalias() += column * d->dv_dq.row(c.dofs[a]);
+      d->force_du.noalias() += column * d->dv_du.row(c.dofs[a]);
+    }
+    const double w = force_weight_;
+    d->Lx.noalias() += w * d->force_dx.transpose() * c.f;
+    d->Lu.noalias() += w * d->force_du.transpose() * c.f;
+    d->Lxx.noalias() += w * d->force_dx.transpose() * d->force_dx;
+    d->Lxu.noalias() += w * d->force_dx.transpose() * d->force_du;
+    d->Luu.noalias() += w * d->force_du.transpose() * d->force_du;
   }
 }
 
@@ -322,6 +353,13 @@ void ActionModelCQDC::set_h(const double h) {
   if (!(h > 0.) || !std::isfinite(h))
     CQDC_THROW("Invalid argument: h must be positive and finite, got " << h);
   h_ = h;
+}
+double ActionModelCQDC::get_force_weight() const { return force_weight_; }
+void ActionModelCQDC::set_force_weight(const double weight) {
+  if (!(weight >= 0.) || !std::isfinite(weight))
+    CQDC_THROW("Invalid argument: force_weight must be non-negative and "
+               "finite, got " << weight);
+  force_weight_ = weight;
 }
 double ActionModelCQDC::get_kappa() const { return kappa_; }
 void ActionModelCQDC::set_kappa(const double kappa) {
@@ -382,6 +420,8 @@ ActionDataCQDC::ActionDataCQDC(ActionModelCQDC* const model)
   dv_dq = MatrixXd::Zero(nv, nv);
   dv_du = MatrixXd::Zero(nv, nu);
   dG_dq = MatrixXd::Zero(nv, nv);
+  force_dx = MatrixXd::Zero(3, nv);
+  force_du = MatrixXd::Zero(3, nu);
   const Eigen::Index no = model->get_system()->get_object_nv();
   gravity_dq = MatrixXd::Zero(no, no);
   Jq = MatrixXd::Zero(nv, nv);

@@ -202,9 +202,10 @@ void addContactForceDerivatives(const ContactPair& pair, const ContactData& c,
   const Vector3d tangential = c.w - wn * c.n;
   const Vector3d a = c.s * c.n - mu2 * tangential;
   const double scale = 2. / (kappa * c.alpha);
-  Matrix3d df_dw = c.n * c.n.transpose() -
-                   mu2 * (Matrix3d::Identity() - c.n * c.n.transpose()) -
-                   (2. / c.alpha) * a * a.transpose();
+  Matrix3d& df_dw = d.df_dw;
+  df_dw = c.n * c.n.transpose() -
+          mu2 * (Matrix3d::Identity() - c.n * c.n.transpose()) -
+          (2. / c.alpha) * a * a.transpose();
   df_dw *= scale;
   const Vector3d df_ds = scale * (c.n - (2. * c.s / c.alpha) * a);
   const Matrix3d da_dn = (1. + mu2) * c.n * c.w.transpose() +

@@ -63,6 +63,10 @@ class MPCConfig:
     calc made a step of about 1 ms take 14 ms (measured on the demo beside the
     test suite).
 
+    `force_weight` is the running nodes' contact-force regularization
+    (`ActionModelCQDC.force_weight`, ``1/2 w sum |f_i|^2``; 0 by default):
+    it penalizes plans that squeeze the object harder than the motion needs.
+
     `warm_start`: both start from the previous solution shifted by the
     elapsed time. ``"shift"`` (default) shifts its states and inputs and
     starts from the measured q: a multiple-shooting guess whose gaps the
@@ -86,6 +90,7 @@ class MPCConfig:
     reset_weights: tuple[float, ...] | None = None
     reset_terminal_weight: float = 1e3
     control_weight: float = 0.04
+    force_weight: float = 0.0
     u_bound: float | None = None
     regularization: float = 1.0
     nthreads: int | None = 1
@@ -213,6 +218,8 @@ class ContactImplicitMPC:
             costs.addCost("control", crocoddyl.CostModelResidual(system.state, control),
                           cfg.control_weight)
         model = ActionModelCQDC(system, costs, cfg.h, cfg.kappa)
+        if running:
+            model.force_weight = cfg.force_weight
         model.u_lb = np.full(system.nu, -bound)
         model.u_ub = np.full(system.nu, bound)
         return model

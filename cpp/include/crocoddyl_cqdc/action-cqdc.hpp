@@ -65,6 +65,10 @@ class ActionModelCQDC : public crocoddyl::ActionModelAbstract {
   void set_h(double h);
   double get_kappa() const;
   void set_kappa(double kappa);
+  /// Weight w of the contact-force regularization 1/2 w sum_i |f_i|^2 added
+  /// to the running cost (default 0: none). Its Hessian is Gauss-Newton.
+  double get_force_weight() const;
+  void set_force_weight(double weight);
   /// The contact parameters are the system's (set them there): read at each
   /// calc, so a change on the system applies to every model built on it.
   const VectorXd& get_stiffness() const;
@@ -95,8 +99,12 @@ class ActionModelCQDC : public crocoddyl::ActionModelAbstract {
 
   std::shared_ptr<QuasiDynamicSystem> system_;
   std::shared_ptr<crocoddyl::CostModelSum> costs_;
+  // Adds the force regularization's derivatives (after the costs').
+  void addForceCostDerivatives(Data* d) const;
+
   double h_;
   double kappa_;
+  double force_weight_;
   BarrierSolver solver_;
 };
 
@@ -129,6 +137,8 @@ struct ActionDataCQDC : public crocoddyl::ActionDataAbstract {
   std::vector<Matrix6Xd> joint_jacobians;  //!< WORLD Jacobians (contact joints)
   std::vector<Tensor3x> joint_hessians;    //!< WORLD kinematic Hessians
   std::vector<ContactDerivativeData> contact_derivatives;  //!< per pair
+  MatrixXd force_dx;  //!< d f_i / dx of one pair (3 x nv), scratch
+  MatrixXd force_du;  //!< d f_i / du of one pair (3 x nu), scratch
   std::string error;  //!< why the last calc or calcDiff failed (empty if
                       //!< it did not)
 };

@@ -75,7 +75,7 @@ struct ContactDerivativeData {
   explicit ContactDerivativeData(const Eigen::Index k)
       : JS(6, k), JX(6, k), dJv(6, k), v(k), dc(3, k), Wc(3, k), dn(3, k),
         dpS(3, k), dpX(3, k), A(3, k), fdp(3, k), df_dq(3, k), dphi(k),
-        dphi_h(k), B(k, k) {}
+        dphi_h(k), B(k, k), df_dw(Matrix3d::Zero()) {}
 
   Matrix6Xd JS, JX;  //!< the bodies' Jacobians on the pair's dofs
   Matrix6Xd dJv;     //!< d(J v)/dq of one body
@@ -86,6 +86,9 @@ struct ContactDerivativeData {
   Eigen::RowVectorXd dphi;  //!< d phi / dq
   Eigen::RowVectorXd dphi_h;  //!< d phi / dq / h
   MatrixXd B;        //!< d(W' f)/dq, on the pair's dofs
+  // Kept for the force's total derivative, df/dx = df_dq + df_dw W dv/dx:
+  // df_dq (above) is its partial in q at fixed v, on the pair's dofs.
+  Matrix3d df_dw;    //!< partial of f in the relative velocity w
 };
 
 /**
