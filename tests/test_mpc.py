@@ -386,8 +386,9 @@ def test_result_is_plain_arrays_consistent_with_the_model(rotz_sphere: cq.System
 
 @pytest.mark.parametrize("horizon", [1, 10])
 def test_bulk_reads_equal_the_nodes_one_by_one(free_sphere: cq.System, horizon: int) -> None:
-    """`solver_trajectory` and `problem_contacts` (one binding call each, used by
-    the MPC) return what reading each node and contact from Python gives."""
+    """`solver_trajectory` and `problem_contacts` (one binding call each; the
+    MPC's `solve_step` reads the nodes the same way) return what reading each
+    node and contact from Python gives."""
     mpc = ContactImplicitMPC(free_sphere, YawRate(free_sphere, RATE),
                              config=default_config(free_sphere, horizon=horizon))
     result = mpc.step(free_sphere.q0, 0.0)

@@ -219,6 +219,7 @@ class PyBulletEnv:
         self._pending: list[tuple[int, int, np.ndarray, np.ndarray | None]] = []
         self.t = 0.0
         self.last_torque = np.zeros(len(system.hand_q))  # the clamped torques of the last step
+        self._hand_points: tuple = ()  # hand-object contact points of the last `tactile`
         try:
             self._build()
         except Exception:
@@ -447,7 +448,10 @@ class PyBulletEnv:
         """(4, 3): the force of each fingertip on the object, world frame, noise-free [N]."""
         forces = np.zeros((4, 3))
         sign = self._friction_sign(self.hand)
-        for point in pb.getContactPoints(self.hand, self.object, physicsClientId=self._client):
+        # Kept for `blocked_directions`: the points change only when the simulation steps.
+        self._hand_points = pb.getContactPoints(self.hand, self.object,
+                                                physicsClientId=self._client)
+        for point in self._hand_points:
             slot = self._tip_slot.get(point[3])
             if slot is None:
                 continue
@@ -547,9 +551,8 @@ class PyBulletEnv:
         sensors cover: with every link's box contacts as well, which come and
         go from step to step, the PD flung a finger 0.9 rad off its target.
         """
-        c = self._client
         touching: dict[int, list[np.ndarray]] = {}
-        for point in pb.getContactPoints(self.hand, self.object, physicsClientId=c):
+        for point in self._hand_points:  # those of the last observation (each step makes one)
             force = point[9]
             if force <= 0.0 or point[3] not in self._tip_slot:
                 continue

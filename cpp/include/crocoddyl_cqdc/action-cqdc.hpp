@@ -97,11 +97,11 @@ class ActionModelCQDC : public crocoddyl::ActionModelAbstract {
   void fail(Data* d, const Eigen::Ref<const VectorXd>& x,
             const std::string& message) const;
 
-  std::shared_ptr<QuasiDynamicSystem> system_;
-  std::shared_ptr<crocoddyl::CostModelSum> costs_;
   // Adds the force regularization's derivatives (after the costs').
   void addForceCostDerivatives(Data* d) const;
 
+  std::shared_ptr<QuasiDynamicSystem> system_;
+  std::shared_ptr<crocoddyl::CostModelSum> costs_;
   double h_;
   double kappa_;
   double force_weight_;
