@@ -313,3 +313,41 @@ def test_a_folder_is_not_reused_for_another_configuration(tmp_path):
                                    pd={"prediction": "contact"}))
     with pytest.raises(ValueError, match="another configuration"):
         run_trials([other], tmp_path, workers=1)
+
+
+def test_a_pool_broken_between_two_submits_loses_no_trial(tmp_path, monkeypatch):
+    """A worker can die after one trial is submitted and before the next: `submit` then
+    raises. The trial not yet started runs in the next pool, the study goes on."""
+    from concurrent.futures import Future
+    from concurrent.futures.process import BrokenProcessPool
+
+    import crocoddyl_cqdc.experiments.trials as engine
+
+    class BreaksAtSecondSubmit:
+        def __init__(self) -> None:
+            self.submits = 0
+
+        def submit(self, fn, *args):
+            self.submits += 1
+            if self.submits == 2:
+                raise BrokenProcessPool("a worker died")
+            future = Future()
+            future.set_result(fn(*args))
+            return future
+
+        def shutdown(self, wait=True, cancel_futures=False) -> None:
+            pass
+
+    real_pool, pools = engine._pool, []
+
+    def first_pool_breaks(workers: int):
+        pools.append(BreaksAtSecondSubmit() if not pools else real_pool(workers))
+        return pools[-1]
+
+    monkeypatch.setattr(engine, "_pool", first_pool_breaks)
+    trials = [Trial(f"t{k}", RunConfig(system="free_sphere", controller="no-such-controller",
+                                       seed=k)) for k in range(3)]
+    records = run_trials(trials, tmp_path, workers=2)
+    assert [r["key"] for r in records] == ["t0", "t1", "t2"]
+    assert all("no-such-controller" in r["reason"] for r in records)  # each ran, none crashed
+    assert len(pools) == 2

@@ -189,11 +189,16 @@ def _local_results(trials: list[Trial], workers: int | None,
         pending: dict[Any, Trial] = {}
         try:
             while queue or pending:
+                broken = False
                 while queue and len(pending) < workers:
                     trial = queue.popleft()
-                    pending[pool.submit(run_trial, trial, summarize)] = trial
+                    try:
+                        pending[pool.submit(run_trial, trial, summarize)] = trial
+                    except BrokenProcessPool:  # a worker died since the last wait
+                        queue.appendleft(trial)  # not started: it goes to the next pool
+                        broken = True
+                        break
                 finished, _ = wait(pending, return_when=FIRST_COMPLETED)
-                broken = False
                 for future in finished:
                     trial = pending.pop(future)
                     try:
