@@ -27,6 +27,8 @@ from typing import Any
 
 import numpy as np
 
+from .cli_options import add_link_contacts, add_pd_prediction
+
 EXIT_USAGE = 2
 
 
@@ -57,16 +59,13 @@ def _run_arguments(parser: argparse.ArgumentParser, system_default: str | None) 
                         help="yaw (commanded yaw rate; the default) or goal (free_sphere: SO(3) "
                              "goal held; the demo's default on free_sphere)")
     parser.add_argument("--rate", type=float, default=0.79, help="commanded yaw rate [rad/s]")
-    parser.add_argument("--link-contacts", action="store_true",
-                        help="the model also pairs the object with the distal finger links")
+    add_link_contacts(parser)
     parser.add_argument("--set", dest="controller_params", action="append", default=[],
                         metavar="NAME=VALUE",
                         help="a parameter of the controller (repeatable; for contact, a field of "
                              "ContactControllerParams), e.g. --set w_qd=5 --set torque_limit=null; "
                              "VALUE is read as JSON, else as a string")
-    parser.add_argument("--pd-prediction", default="free", choices=("free", "contact"),
-                        help="the joint PD's predicted state: free motion (default) or fingertips "
-                             "kept on the object they touch (JointPDParams.prediction)")
+    add_pd_prediction(parser)
     parser.add_argument("--out", type=Path, default=None,
                         help="run folder (default runs/SYSTEM-CONTROLLER-PLANT-seedN)")
     parser.add_argument("--gui", action="store_true", help="open PyBullet's GUI")

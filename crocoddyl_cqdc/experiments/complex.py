@@ -34,6 +34,7 @@ from typing import Any
 
 import numpy as np
 
+from ..cli_options import add_link_contacts, add_torque_limit, add_workers
 from ..loop import Disturbance
 from .run import RunConfig, execute
 
@@ -208,11 +209,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--valve-duration", type=float, default=20.0)
     parser.add_argument("--sphere-duration", type=float, default=15.0)
     parser.add_argument("--seed", type=int, default=0)
-    parser.add_argument("--torque-limit", type=float, default=None,
-                        help="PyBulletSettings.torque_limit [N m] (default: the plant's, 0.7)")
-    parser.add_argument("--link-contacts", action="store_true",
-                        help="the model also pairs the object with the distal finger links")
-    parser.add_argument("--workers", type=int, default=None, help="local processes (default: cores)")
+    add_torque_limit(parser)
+    add_link_contacts(parser)
+    add_workers(parser)
     parser.add_argument("--no-plots", action="store_true")
     parser.add_argument("--out", type=Path, default=Path("runs/complex"))
 

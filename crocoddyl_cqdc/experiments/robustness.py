@@ -67,6 +67,7 @@ from typing import Any
 
 import numpy as np
 
+from ..cli_options import add_workers
 from .run import NOISE_TARGETS, TASKS, RunConfig
 from .trials import TRIALS_FILE, Trial, latest_records, read_records, run_trials
 
@@ -360,8 +361,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--seed", type=int, default=0, help="trial i has seed SEED + i (default 0)")
     parser.add_argument("--mpc-threads", type=int, default=1,
                         help="OpenMP threads of each trial's MPC (default 1: parallel over trials)")
-    parser.add_argument("--workers", type=int, default=None,
-                        help="local worker processes (default: one per core)")
+    add_workers(parser)
     parser.add_argument("--ray-address", default=None,
                         help="run the trials as Ray tasks: a cluster address, auto or local")
     parser.add_argument("--retry-errors", action="store_true",

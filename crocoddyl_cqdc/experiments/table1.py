@@ -18,6 +18,7 @@ from typing import Any
 
 import numpy as np
 
+from ..cli_options import add_link_contacts, add_pd_prediction, add_torque_limit, add_workers
 from .run import RunConfig
 from .trials import Trial, run_trials
 
@@ -134,14 +135,10 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--duration", type=float, default=10.0, help="simulated seconds (default 10)")
     parser.add_argument("--variants", nargs="+", default=list(VARIANTS),
                         help=f"physics variants (default all: {', '.join(VARIANTS)})")
-    parser.add_argument("--link-contacts", action="store_true",
-                        help="the model also pairs the object with the distal finger links")
-    parser.add_argument("--torque-limit", type=float, default=None,
-                        help="joint torque limit of the simulated hand [N m] (default: "
-                             "PyBulletSettings.torque_limit, the real Allegro's 0.7)")
-    parser.add_argument("--pd-prediction", default="free", choices=("free", "contact"),
-                        help="the joint PD's predicted state (JointPDParams.prediction)")
-    parser.add_argument("--workers", type=int, default=None, help="local processes (default: cores)")
+    add_link_contacts(parser)
+    add_torque_limit(parser)
+    add_pd_prediction(parser)
+    add_workers(parser)
     parser.add_argument("--ray-address", default=None, help="run the trials on a Ray cluster")
     parser.add_argument("--out", type=Path, default=Path("runs/table1"))
 
