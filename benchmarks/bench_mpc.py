@@ -17,8 +17,9 @@ contact forces and interpolator read out) and the Python around it:
 (shifted inputs and initial states), ``result`` (the `MPCResult`). A profile
 then replays planned trajectories of the run through the solver's parts
 (rollout, the problem's calc and calcDiff, backward pass, one forward pass)
-and counts the model's Newton iterations per calc; ``line_search`` counts the
-step lengths the solver accepted. The JSON file is rewritten after every run.
+and counts the model's Newton iterations per calc; ``accepted_step_length``
+counts the step lengths the solver accepted in each step's last iteration and
+``last_iteration_line_search_trials`` the forward passes that took. The JSON file is rewritten after every run.
 
     python benchmarks/bench_mpc.py [--steps 200] [--variants] [--out results/bench_mpc.json]
 """
@@ -53,6 +54,17 @@ def stats(seconds: list[float] | np.ndarray) -> dict[str, float]:
     median = float(np.median(ms))
     return {"median_ms": median, "p95_ms": float(np.percentile(ms, 95)),
             "mean_ms": float(np.mean(ms)), "median_hz": 1e3 / median if median > 0 else None}
+
+
+def trials(alphas, accepted: float) -> int:
+    """Line-search trials until the step length ``accepted`` (its place in ``alphas``)."""
+    return int(np.argmin(np.abs(np.asarray(alphas) - accepted))) + 1
+
+
+def stats_count(counts: list[int]) -> dict[str, float]:
+    """Median, mean and largest of a count."""
+    return {"median": float(np.median(counts)), "mean": float(np.mean(counts)),
+            "max": int(np.max(counts))}
 
 
 def timed(fn, repeat: int) -> float:
@@ -129,6 +141,9 @@ def run(name: str, label: str, steps: int, **overrides: Any) -> dict[str, Any]:
         "solver_iterations_median": float(np.median(iterations)),
         "accepted_step_length": {str(a): int(np.sum(np.isclose(step_lengths, a)))
                                  for a in sorted(set(step_lengths), reverse=True)},
+        # Forward passes the last iteration's line search ran (each a rollout of the horizon).
+        "last_iteration_line_search_trials": stats_count(
+            [trials(mpc.solver.alphas, a) for a in step_lengths]),
         "profile": profile(mpc, plans),
     }
 

@@ -193,7 +193,14 @@ class ContactControllerParams:
     total (set-point offsets of up to 0.05 rad on K_r = 200), while 0.7 N m per joint (the
     real Allegro, `PyBulletSettings.torque_limit`) holds at most ~14 N at a fingertip;
     tracking an unreachable force saturates every joint of the finger and leaves no torque
-    for the planned motion. Set it to the plant's limit."""
+    for the planned motion. Set it to the plant's limit. The per-finger scaling changes the
+    net force on the object: on rotz_valve (20 s, seed 0) the plan's fingertip forces give
+    the hinge +0.009 N m (mean over the controller ticks) out of 0.35 N m of per-finger
+    torques, the scaled ones -0.070 N m, against the motion. A limit that kept the net
+    wrench (the internal squeeze cut to the friction cones first, then one factor for all
+    fingers) was tried and dropped: valve 0.49 turn (seeds 0-9, against 0.56), rotz_sphere
+    0.30 rad/s (seeds 0-4, against 0.33); the fingers that the plan loads are mostly not
+    touching (0.1 N measured), so the references' net torque is not what limits the valve."""
 
     def __post_init__(self) -> None:
         for name in ("sigma", "k", "v_d", "kp", "kd", "dt"):
