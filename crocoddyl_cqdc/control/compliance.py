@@ -24,9 +24,10 @@ Per tick, from the measured configuration ``q`` and the tactile forces ``F``
 5. linear-quadratic problem (eq. 23) over ``horizon`` steps of ``dt``, state
    ``x = [q; q_d; F]`` (16 + 16 + 12: all four fingertips always, zero
    force weight for those out of contact), input ``u~ = qdot_d``, solved by
-   one DDP iteration on a `crocoddyl.ShootingProblem` of
-   `crocoddyl.ActionModelLQR` nodes built once and updated in place
-   (`setLQR`); one Newton step solves an LQ problem exactly;
+   one DDP iteration on a `crocoddyl.ShootingProblem` of `ActionModelLQ`
+   nodes built once and rewritten in place (`set_lq_nodes`: Crocoddyl's
+   `ActionModelLQR` numbers, without its positive-semidefiniteness check per
+   write); one Newton step solves an LQ problem exactly;
 6. ``q_d <- q_d + dt u~_0``, ``qdot_d = u~_0``.
 
 Discretization (J, K_c, M frozen over the horizon: the paper's assumption 2).
@@ -66,7 +67,7 @@ from typing import Literal
 import crocoddyl
 import numpy as np
 
-from .._core import set_lqr_nodes
+from .._core import ActionModelLQ, set_lq_nodes
 from .contact_frames import N_FINGERS, ContactFrameComputer, ContactFrames
 from .interface import JointTarget, PlanCache
 
@@ -327,9 +328,7 @@ class ContactController:
         nx = 2 * NH + NF
         self.nx = nx
         zero = np.zeros
-        self.nodes = [crocoddyl.ActionModelLQR(np.eye(nx), zero((nx, NH)), np.eye(nx), np.eye(NH),
-                                               zero((nx, NH)), zero(nx), zero(nx), zero(NH))
-                      for _ in range(p.horizon + 1)]
+        self.nodes = [ActionModelLQ(nx, NH) for _ in range(p.horizon + 1)]
         self.problem = crocoddyl.ShootingProblem(zero(nx), self.nodes[:-1], self.nodes[-1])
         # One thread: Crocoddyl's default (2 here) opens an OpenMP region per calc/calcDiff,
         # which for six 1-us LQR nodes cost 12-25 ms per solve on a loaded two-core machine
@@ -338,8 +337,6 @@ class ContactController:
         self.solver = crocoddyl.SolverDDP(self.problem)
         self.solver.th_stop = 1e-16
         self.solver.reg_min = 1e-12
-        n0 = self.nodes[0]
-        self._GH, self._gh = (n0.G.copy(), n0.H.copy()), (n0.g.copy(), n0.h.copy())  # no constraints
         self._R = p.w_u * np.eye(NH)
         self._R0 = zero((NH, NH))
         self._N = zero((nx, NH))
@@ -470,7 +467,7 @@ class ContactController:
         return (F * scale[:, :, None]).reshape(Fbar.shape)
 
     def set_problem(self, x0, model: ForceMotionModel, qbar, qbar_d, Fbar, ubar, F_ff) -> None:
-        """Write eq. 23 into the LQR nodes in place (``setLQR``)."""
+        """Write eq. 23 into the LQ nodes in place (`set_lq_nodes`)."""
         p = self.params
         wF = np.repeat(np.where(model.active, p.w_F, 0.0), 3)
         wdiag = np.concatenate([np.full(NH, p.w_q), np.full(NH, p.w_qd), wF])
@@ -496,9 +493,8 @@ class ContactController:
             if k < p.horizon:
                 r[k] = -R @ ubar[k]
             self.lq.append((model.A, model.B, f[k], Q, qv[k], R if k < p.horizon else self._R0, r[k]))
-        # One binding call for the horizon (setLQR per node converted every matrix again).
-        set_lqr_nodes(self.nodes, model.A, model.B, N, *self._GH, *self._gh, Qrun, R, Qterm,
-                      self._R0, f, qv, r)
+        # One binding call for the horizon (a call per node converted every matrix again).
+        set_lq_nodes(self.nodes, model.A, model.B, N, Qrun, R, Qterm, self._R0, f, qv, r)
         self.problem.x0 = x0
 
     def solve(self) -> np.ndarray:
