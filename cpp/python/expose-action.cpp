@@ -3,6 +3,7 @@
 #include <eigenpy/eigenpy.hpp>
 
 #include "crocoddyl_cqdc/action-cqdc.hpp"
+#include "action-calls.hpp"
 #include "expose.hpp"
 
 namespace cqdc {
@@ -12,23 +13,6 @@ namespace bp = boost::python;
 
 namespace {
 
-typedef std::shared_ptr<crocoddyl::ActionDataAbstract> DataPtr;
-
-void calc(ActionModelCQDC& m, const DataPtr& d, const VectorXd& x,
-          const VectorXd& u) {
-  m.calc(d, x, u);
-}
-void calcTerminal(ActionModelCQDC& m, const DataPtr& d, const VectorXd& x) {
-  m.calc(d, x);
-}
-void calcDiff(ActionModelCQDC& m, const DataPtr& d, const VectorXd& x,
-              const VectorXd& u) {
-  m.calcDiff(d, x, u);
-}
-void calcDiffTerminal(ActionModelCQDC& m, const DataPtr& d,
-                      const VectorXd& x) {
-  m.calcDiff(d, x);
-}
 
 bp::list contacts(const ActionDataCQDC& d) {
   bp::list out;
@@ -110,13 +94,17 @@ void exposeAction() {
                std::shared_ptr<crocoddyl::CostModelSum>, double, double>(
           (bp::arg("self"), bp::arg("system"), bp::arg("costs"),
            bp::arg("h") = 0.1, bp::arg("kappa") = 100.)))
-      .def("calc", &calc, bp::args("self", "data", "x", "u"),
+      .def("calc", &calc<ActionModelCQDC>,
+           bp::args("self", "data", "x", "u"),
            "Next configuration, contact forces and cost.")
-      .def("calc", &calcTerminal, bp::args("self", "data", "x"),
+      .def("calc", &calcTerminal<ActionModelCQDC>,
+           bp::args("self", "data", "x"),
            "Terminal cost (xnext = x).")
-      .def("calcDiff", &calcDiff, bp::args("self", "data", "x", "u"),
+      .def("calcDiff", &calcDiff<ActionModelCQDC>,
+           bp::args("self", "data", "x", "u"),
            "Fx, Fu and cost derivatives at the point of the last calc.")
-      .def("calcDiff", &calcDiffTerminal, bp::args("self", "data", "x"),
+      .def("calcDiff", &calcDiffTerminal<ActionModelCQDC>,
+           bp::args("self", "data", "x"),
            "Terminal cost derivatives.")
       .def("createData", &ActionModelCQDC::createData, bp::arg("self"),
            "Create the data of this model.")

@@ -5,6 +5,7 @@
 #include <eigenpy/eigenpy.hpp>
 
 #include "crocoddyl_cqdc/action-lq.hpp"
+#include "action-calls.hpp"
 #include "expose.hpp"
 
 namespace cqdc {
@@ -37,22 +38,6 @@ void set(ActionModelLQ& self, const MatrixXd& A, const MatrixXd& B,
   self.set(A, B, Q, R, N, f, q, r);
 }
 
-typedef std::shared_ptr<crocoddyl::ActionDataAbstract> DataPtr;
-
-void calc(ActionModelLQ& m, const DataPtr& d, const VectorXd& x,
-          const VectorXd& u) {
-  m.calc(d, x, u);
-}
-void calcTerminal(ActionModelLQ& m, const DataPtr& d, const VectorXd& x) {
-  m.calc(d, x);
-}
-void calcDiff(ActionModelLQ& m, const DataPtr& d, const VectorXd& x,
-              const VectorXd& u) {
-  m.calcDiff(d, x, u);
-}
-void calcDiffTerminal(ActionModelLQ& m, const DataPtr& d, const VectorXd& x) {
-  m.calcDiff(d, x);
-}
 
 template <const MatrixXd& (ActionModelLQ::*get)() const>
 MatrixXd matrix(const ActionModelLQ& self) {
@@ -84,13 +69,17 @@ void exposeControl() {
            bp::args("self", "A", "B", "Q", "R", "N", "f", "q", "r"),
            "Writes every matrix and vector (a ValueError names a wrong shape "
            "or a value that is not finite).")
-      .def("calc", &calc, bp::args("self", "data", "x", "u"),
+      .def("calc", &calc<ActionModelLQ>,
+           bp::args("self", "data", "x", "u"),
            "Next state and cost.")
-      .def("calc", &calcTerminal, bp::args("self", "data", "x"),
+      .def("calc", &calcTerminal<ActionModelLQ>,
+           bp::args("self", "data", "x"),
            "Terminal cost (xnext = x).")
-      .def("calcDiff", &calcDiff, bp::args("self", "data", "x", "u"),
+      .def("calcDiff", &calcDiff<ActionModelLQ>,
+           bp::args("self", "data", "x", "u"),
            "Derivatives of the next state and the cost.")
-      .def("calcDiff", &calcDiffTerminal, bp::args("self", "data", "x"),
+      .def("calcDiff", &calcDiffTerminal<ActionModelLQ>,
+           bp::args("self", "data", "x"),
            "Terminal cost derivatives.")
       .def("createData", &ActionModelLQ::createData, bp::arg("self"),
            "Create the data of this node.")

@@ -151,7 +151,8 @@ void ActionModelLQ::print(std::ostream& os) const {
 
 ActionDataLQ::ActionDataLQ(ActionModelLQ* const model)
     : Base(model),
-      Q_x_tmp(VectorXd::Zero(static_cast<Eigen::Index>(model->get_state()->get_nx()))),
+      Q_x_tmp(VectorXd::Zero(
+          static_cast<Eigen::Index>(model->get_state()->get_nx()))),
       R_u_tmp(VectorXd::Zero(static_cast<Eigen::Index>(model->get_nu()))),
       version(0),
       terminal_version(0) {}

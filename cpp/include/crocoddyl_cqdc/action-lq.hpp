@@ -54,8 +54,10 @@ class ActionModelLQ : public crocoddyl::ActionModelAbstract {
 
   /// Writes every matrix and vector (sizes checked, values finite).
   void set(const MatrixXd& A, const MatrixXd& B, const MatrixXd& Q,
-           const MatrixXd& R, const MatrixXd& N, const Eigen::Ref<const VectorXd>& f,
-           const Eigen::Ref<const VectorXd>& q, const Eigen::Ref<const VectorXd>& r);
+           const MatrixXd& R, const MatrixXd& N,
+           const Eigen::Ref<const VectorXd>& f,
+           const Eigen::Ref<const VectorXd>& q,
+           const Eigen::Ref<const VectorXd>& r);
 
   const MatrixXd& get_A() const { return A_; }
   const MatrixXd& get_B() const { return B_; }

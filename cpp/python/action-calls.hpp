@@ -1,0 +1,41 @@
+// BSD 3-Clause License.
+// calc and calcDiff of an action model as plain functions, one per overload
+// (running and terminal): Boost.Python binds functions, not overload sets.
+#ifndef CROCODDYL_CQDC_PYTHON_ACTION_CALLS_HPP_
+#define CROCODDYL_CQDC_PYTHON_ACTION_CALLS_HPP_
+
+#include <crocoddyl/core/action-base.hpp>
+#include <memory>
+
+#include "crocoddyl_cqdc/fwd.hpp"
+
+namespace cqdc {
+namespace python {
+
+typedef std::shared_ptr<crocoddyl::ActionDataAbstract> DataPtr;
+
+template <typename Model>
+void calc(Model& m, const DataPtr& d, const VectorXd& x, const VectorXd& u) {
+  m.calc(d, x, u);
+}
+
+template <typename Model>
+void calcTerminal(Model& m, const DataPtr& d, const VectorXd& x) {
+  m.calc(d, x);
+}
+
+template <typename Model>
+void calcDiff(Model& m, const DataPtr& d, const VectorXd& x,
+              const VectorXd& u) {
+  m.calcDiff(d, x, u);
+}
+
+template <typename Model>
+void calcDiffTerminal(Model& m, const DataPtr& d, const VectorXd& x) {
+  m.calcDiff(d, x);
+}
+
+}  // namespace python
+}  // namespace cqdc
+
+#endif  // CROCODDYL_CQDC_PYTHON_ACTION_CALLS_HPP_
