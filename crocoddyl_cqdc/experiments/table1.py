@@ -131,7 +131,9 @@ def chart(controllers: dict[str, dict[str, Any]], folder: Path, name: str) -> tu
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--system", default="rotz_sphere", help="rotz_sphere (the paper's) or rotz_cuboid")
     parser.add_argument("--controllers", nargs="+", default=list(CONTROLLERS))
-    parser.add_argument("--seeds", type=int, default=5, help="seeds per cell (default 5)")
+    parser.add_argument("--seeds", type=int, default=10,
+                        help="seeds per cell (default 10: a 5-seed mean moves by about 0.05 rad/s "
+                             "with rounding)")
     parser.add_argument("--duration", type=float, default=10.0, help="simulated seconds (default 10)")
     parser.add_argument("--variants", nargs="+", default=list(VARIANTS),
                         help=f"physics variants (default all: {', '.join(VARIANTS)})")
