@@ -88,17 +88,21 @@ def test_a_new_set_reaches_data_that_was_differentiated_before():
 def test_bad_input_names_what_is_wrong():
     m = random_lq(np.random.default_rng(3))
     node = ActionModelLQ(NX, NU)
-    with pytest.raises(ValueError, match=r"B has shape \(7, 2\), expected \(7, 3\)"):
+    with pytest.raises(ValueError, match=r"B has wrong dimension \(it is 7 x 2, it should be 7 x 3\)"):
         node.set(m["A"], m["B"][:, :2], m["Q"], m["R"], m["N"], m["f"], m["q"], m["r"])
     bad = m["q"].copy()
     bad[2] = np.nan
     with pytest.raises(ValueError, match="finite"):
         node.set(m["A"], m["B"], m["Q"], m["R"], m["N"], m["f"], bad, m["r"])
     data = node.createData()
-    with pytest.raises(ValueError, match="x has size 6, expected 7"):
+    with pytest.raises(ValueError, match=r"x has wrong dimension \(it is 6, it should be 7\)"):
         node.calc(data, np.zeros(NX - 1), np.zeros(NU))
-    with pytest.raises(ValueError, match="u has size 4, expected 3"):
+    with pytest.raises(ValueError, match=r"u has wrong dimension \(it is 4, it should be 3\)"):
         node.calcDiff(data, np.zeros(NX), np.zeros(NU + 1))
+    for wrong in (crocoddyl.ActionModelLQR(NX, NU).createData(), ActionModelLQ(NX + 1, NU).createData(),
+                  None):
+        with pytest.raises(ValueError, match="data was not created by this model"):
+            node.calc(wrong, np.zeros(NX), np.zeros(NU))
 
 
 def test_set_lq_nodes_writes_row_k_on_node_k():

@@ -286,3 +286,22 @@ def test_crocoddyl_state_residual_is_refused_on_a_free_object(free_sphere: cq.Sy
     ok.addCost("posture", crocoddyl.CostModelResidual(free_sphere.state, activation, configuration), 1.0)
     ok.addCost("control", crocoddyl.CostModelResidual(free_sphere.state, crocoddyl.ResidualModelControl(free_sphere.state, free_sphere.nu)), 1.0)
     cq.ActionModelCQDC(free_sphere, ok)
+
+
+def test_a_data_not_made_by_the_model_is_a_value_error(free_model) -> None:
+    """The model casts its data statically: another model's data was read as its own
+    (a segmentation fault with crocoddyl.ActionModelLQR's data, boost::bad_get with a
+    free_sphere data on rotz_sphere)."""
+    free_system, free = free_model
+    rotz = cq.load_system("rotz_sphere")
+    model = make_model(rotz)
+    cuboid = make_model(cq.load_system("rotz_cuboid"))
+    u = np.zeros(rotz.nu)
+    for wrong in (crocoddyl.ActionModelLQR(rotz.nq, rotz.nu).createData(), free.createData(),
+                  cuboid.createData(), None):
+        for call in (lambda d: model.calc(d, rotz.q0, u), lambda d: model.calcDiff(d, rotz.q0, u),
+                     lambda d: model.calc(d, rotz.q0), lambda d: model.calcDiff(d, rotz.q0)):
+            with pytest.raises(ValueError, match="data was not created by this model"):
+                call(wrong)
+    # A data of an equal model (same system and costs) is still accepted.
+    model.calc(make_model(rotz).createData(), rotz.q0, u)

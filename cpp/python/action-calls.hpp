@@ -14,24 +14,38 @@ namespace python {
 
 typedef std::shared_ptr<crocoddyl::ActionDataAbstract> DataPtr;
 
+// The models cast their data statically: another model's data (or None)
+// would be read as theirs. Crocoddyl's solvers pass each model its own; a
+// Python caller is checked here.
+template <typename Model>
+void checkOwnData(Model& m, const DataPtr& d) {
+  if (!d || !m.checkData(d))
+    CQDC_THROW("Invalid argument: data was not created by this model (use "
+               "model.createData())");
+}
+
 template <typename Model>
 void calc(Model& m, const DataPtr& d, const VectorXd& x, const VectorXd& u) {
+  checkOwnData(m, d);
   m.calc(d, x, u);
 }
 
 template <typename Model>
 void calcTerminal(Model& m, const DataPtr& d, const VectorXd& x) {
+  checkOwnData(m, d);
   m.calc(d, x);
 }
 
 template <typename Model>
 void calcDiff(Model& m, const DataPtr& d, const VectorXd& x,
               const VectorXd& u) {
+  checkOwnData(m, d);
   m.calcDiff(d, x, u);
 }
 
 template <typename Model>
 void calcDiffTerminal(Model& m, const DataPtr& d, const VectorXd& x) {
+  checkOwnData(m, d);
   m.calcDiff(d, x);
 }
 

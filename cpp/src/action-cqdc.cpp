@@ -325,7 +325,23 @@ std::shared_ptr<crocoddyl::ActionDataAbstract> ActionModelCQDC::createData() {
 
 bool ActionModelCQDC::checkData(
     const std::shared_ptr<ActionDataAbstract>& data) {
-  return std::dynamic_pointer_cast<Data>(data) != nullptr;
+  // A data of this class made by a model of another system (or other costs)
+  // has other sizes: calc would index past them.
+  const std::shared_ptr<Data> d = std::dynamic_pointer_cast<Data>(data);
+  if (!d) return false;
+  const std::vector<ContactPair>& pairs = system_->get_pairs();
+  if (d->contacts.size() != pairs.size() ||
+      d->pinocchio.oMi.size() !=
+          static_cast<std::size_t>(system_->get_model()->njoints) ||
+      d->dv_du.rows() != static_cast<Eigen::Index>(state_->get_ndx()) ||
+      d->dv_du.cols() != static_cast<Eigen::Index>(nu_) ||
+      d->costs->costs.size() != costs_->get_costs().size())
+    return false;
+  for (std::size_t i = 0; i < pairs.size(); ++i)
+    if (d->contacts[i].name != pairs[i].name ||
+        d->contacts[i].dofs != pairs[i].dofs)
+      return false;
+  return true;
 }
 
 std::shared_ptr<crocoddyl::ActionModelBase> ActionModelCQDC::cloneAsDouble()

@@ -28,9 +28,10 @@ void ActionModelLQ::set(const MatrixXd& A, const MatrixXd& B,
                         const Eigen::Index cols, const Eigen::Index want_rows,
                         const Eigen::Index want_cols) {
     if (rows != want_rows || cols != want_cols)
-      CQDC_THROW("Invalid argument: " << name << " has shape (" << rows << ", "
-                                      << cols << "), expected (" << want_rows
-                                      << ", " << want_cols << ")");
+      CQDC_THROW("Invalid argument: " << name << " has wrong dimension (it is "
+                                      << rows << " x " << cols
+                                      << ", it should be " << want_rows
+                                      << " x " << want_cols << ")");
   };
   check("A", A.rows(), A.cols(), nx, nx);
   check("B", B.rows(), B.cols(), nx, nu);
@@ -58,11 +59,11 @@ void ActionModelLQ::set(const MatrixXd& A, const MatrixXd& B,
 void ActionModelLQ::checkSizes(const Eigen::Ref<const VectorXd>& x,
                                const Eigen::Ref<const VectorXd>* u) const {
   if (static_cast<std::size_t>(x.size()) != state_->get_nx())
-    CQDC_THROW("Invalid argument: x has size " << x.size() << ", expected "
-                                               << state_->get_nx());
+    CQDC_THROW("Invalid argument: x has wrong dimension (it is "
+               << x.size() << ", it should be " << state_->get_nx() << ")");
   if (u != nullptr && static_cast<std::size_t>(u->size()) != nu_)
-    CQDC_THROW("Invalid argument: u has size " << u->size() << ", expected "
-                                               << nu_);
+    CQDC_THROW("Invalid argument: u has wrong dimension (it is "
+               << u->size() << ", it should be " << nu_ << ")");
 }
 
 void ActionModelLQ::calc(const std::shared_ptr<ActionDataAbstract>& data,
@@ -131,7 +132,8 @@ std::shared_ptr<crocoddyl::ActionDataAbstract> ActionModelLQ::createData() {
 }
 
 bool ActionModelLQ::checkData(const std::shared_ptr<ActionDataAbstract>& data) {
-  return std::dynamic_pointer_cast<Data>(data) != nullptr;
+  const std::shared_ptr<Data> d = std::dynamic_pointer_cast<Data>(data);
+  return d && d->Q_x_tmp.size() == A_.rows() && d->R_u_tmp.size() == B_.cols();
 }
 
 std::shared_ptr<crocoddyl::ActionModelBase> ActionModelLQ::cloneAsDouble()
