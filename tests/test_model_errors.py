@@ -305,3 +305,12 @@ def test_a_data_not_made_by_the_model_is_a_value_error(free_model) -> None:
                 call(wrong)
     # A data of an equal model (same system and costs) is still accepted.
     model.calc(make_model(rotz).createData(), rotz.q0, u)
+
+
+def test_residual_with_no_data_is_a_value_error(free_model) -> None:
+    """None as the residual's data was dereferenced (a segmentation fault)."""
+    system, _ = free_model
+    residual = cq.ResidualModelConfiguration(system.state, system.q0, system.nu)
+    for call in (residual.calc, residual.calcDiff):
+        with pytest.raises(ValueError, match="data is None"):
+            call(None, system.q0, np.zeros(system.nu))

@@ -10,8 +10,21 @@ namespace python {
 
 namespace bp = boost::python;
 
+namespace {
+
+typedef std::shared_ptr<crocoddyl::ResidualDataAbstract> DataPtr;
+
+// The residual writes into the data's r and Rx, whose sizes the state's
+// difference and Jacobians check; None would be dereferenced.
+void checkData(const DataPtr& d) {
+  if (!d)
+    CQDC_THROW("Invalid argument: data is None (use "
+               "residual.createData(shared))");
+}
+
+}  // namespace
+
 void exposeResidual() {
-  typedef std::shared_ptr<crocoddyl::ResidualDataAbstract> DataPtr;
   bp::class_<ResidualModelConfiguration, bp::bases<crocoddyl::ResidualModelAbstract>,
              std::shared_ptr<ResidualModelConfiguration>>(
       "ResidualModelConfiguration",
@@ -23,12 +36,18 @@ void exposeResidual() {
       .def(
           "calc",
           +[](ResidualModelConfiguration& m, const DataPtr& d,
-              const VectorXd& x, const VectorXd& u) { m.calc(d, x, u); },
+              const VectorXd& x, const VectorXd& u) {
+            checkData(d);
+            m.calc(d, x, u);
+          },
           bp::args("self", "data", "x", "u"))
       .def(
           "calcDiff",
           +[](ResidualModelConfiguration& m, const DataPtr& d,
-              const VectorXd& x, const VectorXd& u) { m.calcDiff(d, x, u); },
+              const VectorXd& x, const VectorXd& u) {
+            checkData(d);
+            m.calcDiff(d, x, u);
+          },
           bp::args("self", "data", "x", "u"))
       .def(
           "createData",
