@@ -208,6 +208,11 @@ def test_plan_interpolator_checks_its_plan_and_keeps_its_model(rotz_sphere: cq.S
     for name, (t, x, f, index, message) in bad.items():
         with pytest.raises(ValueError, match=message):
             PlanInterpolator(rotz_sphere.model, index, t, x, f, "cubic")
+    # A NaN time went through the clamp to the plan and came out as NaN.
+    for query in (interp.q, interp.joint_positions, interp.joint_velocities, interp.flat_forces,
+                  lambda t: interp.flat_sample(np.array([0.0, t])), lambda t: interp.configurations(np.array([t]))):
+        with pytest.raises(ValueError, match="the time nan is not finite"):
+            query(np.nan)
 
 
 def test_plan_pickles_and_copies(free_sphere: cq.System) -> None:

@@ -2,6 +2,7 @@
 #include "crocoddyl_cqdc/plan-interpolator.hpp"
 
 #include <algorithm>
+#include <cmath>
 #include <pinocchio/algorithm/joint-configuration.hpp>
 
 namespace cqdc {
@@ -78,6 +79,9 @@ std::shared_ptr<PlanInterpolator> PlanInterpolator::replan(
 }
 
 std::pair<Eigen::Index, double> PlanInterpolator::segment(double t) const {
+  // Clamping lets NaN through (every comparison is false).
+  if (!std::isfinite(t))
+    CQDC_THROW("Invalid argument: the time " << t << " is not finite");
   const Eigen::Index n = h_.size();
   t = std::min(std::max(t, times_(0)), times_(n));
   // The last knot time not after t (bisect_right - 1), within [0, n - 1].
