@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import numpy as np
+import pytest
 import pinocchio as pin
 
 import crocoddyl_cqdc as cq
@@ -43,3 +44,26 @@ def test_random_configurations_are_valid(free_sphere: cq.System) -> None:
         assert pin.isNormalized(free_sphere.model, x)
         hand = x[free_sphere.hand_q]
         assert np.all(hand >= free_sphere.model.lowerPositionLimit[free_sphere.hand_q])
+
+
+def test_bad_values_from_python_are_a_value_error(free_sphere: cq.System) -> None:
+    """NaN came out of diff and integrate as NaN, a zero quaternion as NaN and a
+    non-unit one as another rotation, without an error."""
+    state, q = free_sphere.state, free_sphere.q0
+    nan = q.copy()
+    nan[0] = np.nan
+    zero_quaternion, long_quaternion = q.copy(), q.copy()
+    zero_quaternion[free_sphere.object_q[3:]] = 0.0
+    long_quaternion[free_sphere.object_q[3:]] = [0.0, 0.0, 0.0, 2.0]
+    dx = np.zeros(state.ndx)
+    for x, message in ((nan, "x1 contains NaN"), (zero_quaternion, "x1 is not a valid configuration"),
+                       (long_quaternion, "x1 is not a valid configuration")):
+        for call in (state.diff, state.Jdiff):
+            with pytest.raises(ValueError, match=message):
+                call(q, x)
+    for call in (state.integrate, state.Jintegrate):
+        with pytest.raises(ValueError, match="x is not a valid configuration"):
+            call(long_quaternion, dx)
+        with pytest.raises(ValueError, match="dx contains NaN"):
+            call(q, np.full(state.ndx, np.inf))
+    np.testing.assert_allclose(state.diff(q, state.integrate(q, dx + 0.1)), dx + 0.1, atol=1e-12)

@@ -1,6 +1,7 @@
 // BSD 3-Clause License.
 #include <boost/python.hpp>
 #include <eigenpy/eigenpy.hpp>
+#include <pinocchio/algorithm/joint-configuration.hpp>
 
 #include "crocoddyl_cqdc/state-configuration.hpp"
 #include "expose.hpp"
@@ -21,8 +22,33 @@ crocoddyl::Jcomponent toComponent(const std::string& which) {
              << which << "'");
 }
 
+// The values a Python caller gives are checked here, not in the state (the
+// solver's states come from integrate): NaN, or a quaternion off the unit
+// sphere, came out as NaN or as another rotation, silently. Sizes are
+// checked first (isNormalized reads the quaternions where the model has
+// them); the state's own check names a wrong size.
+void checkConfiguration(const StateConfiguration& s, const VectorXd& x,
+                        const char* name) {
+  if (static_cast<std::size_t>(x.size()) != s.get_nx()) return;
+  if (!x.allFinite())
+    CQDC_THROW("Invalid argument: " << name
+                                    << " contains NaN or infinite values");
+  if (!pinocchio::isNormalized(*s.get_pinocchio(), x, 1e-6))
+    CQDC_THROW("Invalid argument: " << name
+                                    << " is not a valid configuration (a "
+                                       "quaternion is not of unit norm)");
+}
+
+void checkTangent(const VectorXd& dx, const char* name) {
+  if (!dx.allFinite())
+    CQDC_THROW("Invalid argument: " << name
+                                    << " contains NaN or infinite values");
+}
+
 VectorXd diff(const StateConfiguration& s, const VectorXd& x0,
               const VectorXd& x1) {
+  checkConfiguration(s, x0, "x0");
+  checkConfiguration(s, x1, "x1");
   VectorXd dx(s.get_ndx());
   s.diff(x0, x1, dx);
   return dx;
@@ -30,6 +56,8 @@ VectorXd diff(const StateConfiguration& s, const VectorXd& x0,
 
 VectorXd integrate(const StateConfiguration& s, const VectorXd& x,
                    const VectorXd& dx) {
+  checkConfiguration(s, x, "x");
+  checkTangent(dx, "dx");
   VectorXd xout(s.get_nx());
   s.integrate(x, dx, xout);
   return xout;
@@ -51,6 +79,8 @@ bp::list jacobians(const StateConfiguration& s, const std::string& which,
 
 bp::list Jdiff(const StateConfiguration& s, const VectorXd& x0,
                const VectorXd& x1, const std::string& which) {
+  checkConfiguration(s, x0, "x0");
+  checkConfiguration(s, x1, "x1");
   return jacobians(s, which, [&](MatrixXd& J0, MatrixXd& J1,
                                  crocoddyl::Jcomponent c) {
     s.Jdiff(x0, x1, J0, J1, c);
@@ -59,6 +89,8 @@ bp::list Jdiff(const StateConfiguration& s, const VectorXd& x0,
 
 bp::list Jintegrate(const StateConfiguration& s, const VectorXd& x,
                     const VectorXd& dx, const std::string& which) {
+  checkConfiguration(s, x, "x");
+  checkTangent(dx, "dx");
   return jacobians(s, which, [&](MatrixXd& J0, MatrixXd& J1,
                                  crocoddyl::Jcomponent c) {
     s.Jintegrate(x, dx, J0, J1, c);
