@@ -101,3 +101,16 @@ def test_controller_and_pd_parameters_reach_the_run_and_unknown_ones_are_refused
         RunConfig(pd={"predict": "contact"}).validate()
     with pytest.raises(ValueError, match="unknown ff-pos controller parameter.*k_ctrl"):
         RunConfig(controller="ff-pos", controller_params={"w_qd": 1.0}).validate()
+
+
+def test_bad_run_values_are_refused_before_the_run() -> None:
+    """NaN durations failed deep in the loop ('cannot convert float NaN to integer'); a
+    NaN rate or goal and a negative noise ran to the end."""
+    for field, value, message in (("duration", float("nan"), "duration must be positive and finite"),
+                                  ("duration", 0.0, "duration must be positive and finite"),
+                                  ("rate", float("inf"), "rate must be finite"),
+                                  ("goal_angle", float("nan"), "goal_angle must be finite"),
+                                  ("tactile_noise", -0.1, "tactile_noise must be >= 0"),
+                                  ("posture_noise", float("nan"), "posture_noise must be >= 0")):
+        with pytest.raises(ValueError, match=message):
+            RunConfig(**{field: value}).validate()

@@ -558,3 +558,23 @@ def test_cqdc_plant_meets_the_plant_interface(rotz_sphere: cq.System) -> None:
     np.testing.assert_allclose(obs.v * 0.1, pin.difference(rotz_sphere.model, rotz_sphere.q0, expected))
     np.testing.assert_array_equal(obs.tactile, plant.forces[:4])
     assert plant.divergence() is None
+
+
+def test_bad_mpc_config_names_the_field(free_sphere: cq.System) -> None:
+    """A horizon of 0 crashed the process; negative or NaN weights and bounds ran."""
+    for overrides, message in (({"horizon": 0}, "horizon must be an integer >= 1"),
+                               ({"iterations": 0}, "iterations must be an integer >= 1"),
+                               ({"h": float("nan")}, "h must be positive and finite"),
+                               ({"kappa": -1.0}, "kappa must be positive and finite"),
+                               ({"u_bound": float("nan")}, "u_bound must be None or positive"),
+                               ({"object_weight": -1.0}, "object_weight must be >= 0"),
+                               ({"object_weight": (1.0, 2.0)}, "object_weight must be a scalar or 6 weights"),
+                               ({"object_terminal_weight": (np.nan,) * 6}, "object_terminal_weight"),
+                               ({"control_weight": -0.1}, "control_weight must be >= 0"),
+                               ({"reset_weights": (1.0,) * 9 + (-1.0,)}, "reset_weights must be >= 0"),
+                               ({"nthreads": 0}, "nthreads must be None or an integer >= 1"),
+                               ({"solver": "FDDP"}, "solver must be one of BoxDDP, BoxFDDP"),
+                               ({"warm_start": "none"}, "warm_start must be one of shift, rollout")):
+        with pytest.raises(ValueError, match="MPCConfig." + message):
+            ContactImplicitMPC(free_sphere, YawRate(free_sphere, RATE),
+                               config=default_config(free_sphere, **overrides))

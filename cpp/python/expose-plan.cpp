@@ -146,8 +146,10 @@ bp::tuple solveStep(crocoddyl::SolverAbstract& solver, const bp::list& residuals
   const Eigen::Index nx = static_cast<Eigen::Index>(problem.get_nx());
   if (iterations < 1)
     CQDC_THROW("Invalid argument: iterations must be at least 1, got " << iterations);
+  if (n == 0)
+    CQDC_THROW("Invalid argument: the problem has no running node (horizon 0)");
   const Eigen::Index nu =
-      n == 0 ? 0 : static_cast<Eigen::Index>(problem.get_runningModels()[0]->get_nu());
+      static_cast<Eigen::Index>(problem.get_runningModels()[0]->get_nu());
   if (us.rows() != n || us.cols() != nu)
     CQDC_THROW("Invalid argument: us is " << us.rows() << " x " << us.cols()
                << ", the problem needs " << n << " x " << nu);
@@ -185,7 +187,7 @@ bp::tuple solveStep(crocoddyl::SolverAbstract& solver, const bp::list& residuals
     c = readContacts(problem, X);
   }
   // The interpolator takes one row of forces per step (P x 3 flattened).
-  const Eigen::Index pairs = n == 0 ? 0 : c.forces.rows() / n;
+  const Eigen::Index pairs = c.forces.rows() / n;
   MatrixXd steps(n, 3 * pairs);
   for (Eigen::Index k = 0; k < n; ++k)
     for (Eigen::Index i = 0; i < pairs; ++i)

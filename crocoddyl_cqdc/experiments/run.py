@@ -104,8 +104,15 @@ class RunConfig:
                                    ("noise_target", self.noise_target, NOISE_TARGETS)):
             if value not in valid:
                 raise ValueError(f"unknown {what} {value!r}; valid: {', '.join(valid)}")
-        if self.duration <= 0.0:
-            raise ValueError(f"duration must be positive, got {self.duration}")
+        if not (np.isfinite(self.duration) and self.duration > 0.0):
+            raise ValueError(f"duration must be positive and finite, got {self.duration}")
+        for name in ("rate", "goal_angle"):
+            if not np.isfinite(getattr(self, name)):
+                raise ValueError(f"{name} must be finite, got {getattr(self, name)}")
+        for name in ("posture_noise", "tactile_noise", "measurement_noise", "euler_disturbance"):
+            value = getattr(self, name)
+            if not (np.isfinite(value) and value >= 0.0):
+                raise ValueError(f"{name} must be >= 0 and finite, got {value}")
         for what, given, valid in (("joint PD", self.pd, _field_names(JointPDParams)),
                                    (f"{self.controller} controller", self.controller_params,
                                     controller_parameters(self.controller))):

@@ -97,6 +97,45 @@ class MPCConfig:
     interpolation: Method = "cubic"
     warm_start: WarmStart = "shift"
 
+    def validate(self, system: System) -> None:
+        """Raise ValueError naming the first field that ``system``'s MPC cannot use."""
+        def fail(name: str, value: Any, need: str) -> None:
+            raise ValueError(f"MPCConfig.{name} must be {need}, got {value!r}")
+
+        if not isinstance(self.horizon, (int, np.integer)) or self.horizon < 1:
+            fail("horizon", self.horizon, "an integer >= 1")
+        if not isinstance(self.iterations, (int, np.integer)) or self.iterations < 1:
+            fail("iterations", self.iterations, "an integer >= 1")
+        for name in ("h", "kappa"):
+            value = getattr(self, name)
+            if not (np.isfinite(value) and value > 0.0):
+                fail(name, value, "positive and finite")
+        if self.u_bound is not None and not (np.isfinite(self.u_bound) and self.u_bound > 0.0):
+            fail("u_bound", self.u_bound, "None or positive and finite")
+        for name in ("reset_weight", "reset_weight_late", "reset_terminal_weight",
+                     "control_weight", "force_weight", "regularization"):
+            value = getattr(self, name)
+            if not (np.isfinite(value) and value >= 0.0):
+                fail(name, value, ">= 0 and finite")
+        for name in ("object_weight", "object_terminal_weight"):
+            weights = np.atleast_1d(np.asarray(getattr(self, name), dtype=float))
+            if weights.ndim != 1 or weights.size not in (1, system.object_nv):
+                fail(name, getattr(self, name),
+                     f"a scalar or {system.object_nv} weights (system.object_nv of {system.name})")
+            if not (np.all(np.isfinite(weights)) and np.all(weights >= 0.0)):
+                fail(name, getattr(self, name), ">= 0 and finite")
+        if self.reset_weights is not None:
+            weights = np.asarray(self.reset_weights, dtype=float)
+            if not (np.all(np.isfinite(weights)) and np.all(weights >= 0.0)):
+                fail("reset_weights", self.reset_weights, ">= 0 and finite")
+        if self.nthreads is not None and (not isinstance(self.nthreads, (int, np.integer))
+                                          or self.nthreads < 1):
+            fail("nthreads", self.nthreads, "None or an integer >= 1")
+        for name, valid in (("solver", tuple(_SOLVERS)), ("interpolation", ("linear", "cubic")),
+                            ("warm_start", ("shift", "rollout"))):
+            if getattr(self, name) not in valid:
+                fail(name, getattr(self, name), "one of " + ", ".join(valid))
+
 
 def default_config(system: System, **overrides: Any) -> MPCConfig:
     """The MPC's parameters for ``system``: `MPCConfig`'s defaults (the authors'
@@ -158,6 +197,7 @@ class ContactImplicitMPC:
         self.system = system
         self.config = config if config is not None else default_config(system)
         cfg = self.config
+        cfg.validate(system)
         self.object_reference = object_reference
         self.hand_reference = (
             hand_reference if hand_reference is not None else default_hand_reference(system, cfg.h)
