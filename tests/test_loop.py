@@ -114,3 +114,20 @@ def test_bad_run_values_are_refused_before_the_run() -> None:
                                   ("posture_noise", float("nan"), "posture_noise must be >= 0")):
         with pytest.raises(ValueError, match=message):
             RunConfig(**{field: value}).validate()
+
+
+def test_bad_plant_and_controller_settings_are_refused() -> None:
+    """Negative or NaN PyBullet settings and controller parameters ran (a zero time step
+    divided by zero, a NaN one failed converting to an integer); an unknown PyBullet
+    setting was a TypeError without the valid names."""
+    for bullet, message in (({"time_step": 0.0}, "PyBulletSettings.time_step must be positive"),
+                            ({"torque_limit": -1.0}, "PyBulletSettings.torque_limit must be positive"),
+                            ({"tactile_noise": float("nan")}, "PyBulletSettings.tactile_noise must be >= 0"),
+                            ({"frition": 1.0}, "unknown PyBullet parameter.*friction")):
+        with pytest.raises(ValueError, match=message):
+            RunConfig(bullet=bullet).validate()
+    for params, message in (({"w_F": float("nan")}, "w_F must be >= 0 and finite"),
+                            ({"max_offset": -1.0}, "max_offset must be positive"),
+                            ({"contact_distance": 0.0}, "contact_distance must be positive")):
+        with pytest.raises(ValueError, match=message):
+            make_controller("contact", cq.load_system("rotz_sphere"), **params)

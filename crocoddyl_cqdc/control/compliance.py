@@ -204,16 +204,18 @@ class ContactControllerParams:
     touching (0.1 N measured), so the references' net torque is not what limits the valve."""
 
     def __post_init__(self) -> None:
-        for name in ("sigma", "k", "v_d", "kp", "kd", "dt"):
-            if not getattr(self, name) > 0.0:
-                raise ValueError(f"{name} must be positive, got {getattr(self, name)}")
+        optional = [name for name in ("max_offset", "torque_limit") if getattr(self, name) is not None]
+        for name in ("sigma", "k", "v_d", "kp", "kd", "dt", "contact_distance", "rcond",
+                     "max_rate", *optional):
+            if not (np.isfinite(getattr(self, name)) and getattr(self, name) > 0.0):
+                raise ValueError(f"{name} must be positive and finite, got {getattr(self, name)}")
         if self.horizon < 1:
             raise ValueError(f"horizon must be >= 1, got {self.horizon}")
-        for name in ("w_q", "w_qd", "w_F", "terminal_scale"):
-            if getattr(self, name) < 0.0:
-                raise ValueError(f"{name} must be >= 0, got {getattr(self, name)}")
-        if not self.w_u > 0.0:
-            raise ValueError(f"w_u must be positive (the LQ problem needs it), got {self.w_u}")
+        for name in ("w_q", "w_qd", "w_F", "terminal_scale", "approach_force"):
+            if not (np.isfinite(getattr(self, name)) and getattr(self, name) >= 0.0):
+                raise ValueError(f"{name} must be >= 0 and finite, got {getattr(self, name)}")
+        if not (np.isfinite(self.w_u) and self.w_u > 0.0):
+            raise ValueError(f"w_u must be positive and finite (the LQ problem needs it), got {self.w_u}")
         if self.discretization not in ("exact", "euler"):
             raise ValueError(f"discretization must be 'exact' or 'euler', got {self.discretization!r}")
         if self.u_reference not in ("setpoint_rate", "command"):

@@ -113,13 +113,19 @@ class RunConfig:
             value = getattr(self, name)
             if not (np.isfinite(value) and value >= 0.0):
                 raise ValueError(f"{name} must be >= 0 and finite, got {value}")
-        for what, given, valid in (("joint PD", self.pd, _field_names(JointPDParams)),
+        from ..sim.bullet import PyBulletSettings  # pybullet only when a run asks for it
+
+        for what, given, valid in (("PyBullet", self.bullet, _field_names(PyBulletSettings)),
+                                   ("joint PD", self.pd, _field_names(JointPDParams)),
                                    (f"{self.controller} controller", self.controller_params,
                                     controller_parameters(self.controller))):
             unknown = sorted(set(given) - set(valid))
             if unknown:
                 raise ValueError(f"unknown {what} parameter(s) {', '.join(unknown)}; "
                                  f"valid: {', '.join(valid)}")
+        # Their values too, before anything is built (each raises ValueError naming one).
+        PyBulletSettings(**self.bullet)
+        JointPDParams(**self.pd)
 
 
 def _field_names(cls: type) -> tuple[str, ...]:

@@ -132,6 +132,23 @@ class PyBulletSettings:
     joint_limit_margin: float = 0.2
     max_joint_speed: float = 100.0
 
+    def __post_init__(self) -> None:
+        positive = ("time_step", "friction", "object_mass_scale", "torque_limit",
+                    "object_distance_bound", "max_joint_speed")
+        non_negative = ("erp", "contact_erp", "friction_erp", "restitution",
+                        "free_object_damping", "joint_damping", "tactile_noise",
+                        "joint_limit_margin")
+        for name in positive + non_negative + (("hinge_damping",) if self.hinge_damping is not None
+                                                else ()):
+            value = getattr(self, name)
+            low_ok = value > 0.0 if name in positive else value >= 0.0
+            if not (np.isfinite(value) and low_ok):
+                need = "positive" if name in positive else ">= 0"
+                raise ValueError(f"PyBulletSettings.{name} must be {need} and finite, got {value}")
+        if not isinstance(self.solver_iterations, (int, np.integer)) or self.solver_iterations < 1:
+            raise ValueError("PyBulletSettings.solver_iterations must be an integer >= 1, "
+                             f"got {self.solver_iterations}")
+
 
 @dataclass(frozen=True)
 class Contact:
