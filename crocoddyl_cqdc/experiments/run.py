@@ -34,6 +34,7 @@ from ..loop import Disturbance, LoopOutcome, LoopTiming, run_closed_loop, run_to
 from ..planning import ContactImplicitMPC, GoalPose, MPCResult, Reference, YawRate, default_config
 from ..recording import SeriesWriter
 from ..sim import CQDCPlant, Observation
+from ..sim.settings import PyBulletSettings
 from ..systems import SYSTEM_NAMES, System, load_system
 from ..systems.allegro import fingertip_pairs
 
@@ -113,8 +114,6 @@ class RunConfig:
             value = getattr(self, name)
             if not (np.isfinite(value) and value >= 0.0):
                 raise ValueError(f"{name} must be >= 0 and finite, got {value}")
-        from ..sim.bullet import PyBulletSettings  # pybullet only when a run asks for it
-
         for what, given, valid in (("PyBullet", self.bullet, _field_names(PyBulletSettings)),
                                    ("joint PD", self.pd, _field_names(JointPDParams)),
                                    (f"{self.controller} controller", self.controller_params,
@@ -270,7 +269,7 @@ def _run_pybullet(system: System, mpc: ContactImplicitMPC, config: RunConfig, q0
                   rng: np.random.Generator, recorder: SeriesWriter,
                   on_tick: Callable | None, on_progress: Callable[[float], None] | None
                   ) -> LoopOutcome:
-    from ..sim.bullet import PyBulletEnv, PyBulletSettings
+    from ..sim.bullet import PyBulletEnv
 
     settings = PyBulletSettings(**{"tactile_noise": config.tactile_noise, **config.bullet})
     # The contact controller limits its force references to what the plant's actuators give.
