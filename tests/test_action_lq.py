@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import copy
+
 import crocoddyl
 import numpy as np
 import pytest
@@ -118,3 +120,30 @@ def test_set_lq_nodes_writes_row_k_on_node_k():
     assert np.array_equal(nodes[-1].Q, Q_last) and np.array_equal(nodes[0].Q, m["Q"])
     with pytest.raises(ValueError, match="one row per node"):
         set_lq_nodes(nodes, m["A"], m["B"], m["N"], m["Q"], m["R"], Q_last, R_last, f[:2], q, r)
+
+
+def test_copies_are_nodes_of_their_own():
+    """copy.copy and copy.deepcopy work as for crocoddyl.ActionModelLQR (they raised), and
+    a data used with a copy (equal sizes are accepted) takes the copy's matrices even when
+    the two are set the same number of times."""
+    rng = np.random.default_rng(5)
+    first, second, third = random_lq(rng), random_lq(rng), random_lq(rng)
+    node = lq_node(first)
+    data = node.createData()
+    x, u = rng.standard_normal(NX), rng.standard_normal(NU)
+    node.calcDiff(data, x, u)
+    for duplicate in (copy.copy(node), copy.deepcopy(node), node.copy()):
+        assert np.array_equal(duplicate.A, first["A"])
+        duplicate.set(second["A"], second["B"], second["Q"], second["R"], second["N"],
+                      second["f"], second["q"], second["r"])
+        assert np.array_equal(node.A, first["A"])  # the original is untouched
+        node.set(third["A"], third["B"], third["Q"], third["R"], third["N"],
+                 third["f"], third["q"], third["r"])
+        node.calcDiff(data, x, u)  # the data holds the third set of the original ...
+        assert np.array_equal(data.Fx, third["A"])
+        duplicate.calcDiff(data, x, u)  # ... and the copy, set as often, has its own
+        assert np.array_equal(data.Fx, second["A"]) and np.array_equal(data.Lxx, second["Q"])
+        node.set(first["A"], first["B"], first["Q"], first["R"], first["N"],
+                 first["f"], first["q"], first["r"])
+        node.calcDiff(data, x, u)
+        assert np.array_equal(data.Fx, first["A"])

@@ -1,9 +1,21 @@
 // BSD 3-Clause License.
 #include "crocoddyl_cqdc/action-lq.hpp"
 
+#include <atomic>
 #include <crocoddyl/core/states/euclidean.hpp>
 
 namespace cqdc {
+
+namespace {
+
+// Versions are unique over all nodes: a data used with a copy of its model
+// (equal sizes pass checkData) never takes another node's matrices for its own.
+std::uint64_t nextVersion() {
+  static std::atomic<std::uint64_t> counter{0};
+  return ++counter;
+}
+
+}  // namespace
 
 ActionModelLQ::ActionModelLQ(const std::size_t nx, const std::size_t nu)
     : Base(std::make_shared<crocoddyl::StateVector>(nx), nu, 0),
@@ -15,7 +27,7 @@ ActionModelLQ::ActionModelLQ(const std::size_t nx, const std::size_t nu)
       f_(VectorXd::Zero(nx)),
       q_(VectorXd::Zero(nx)),
       r_(VectorXd::Zero(nu)),
-      version_(1) {}
+      version_(nextVersion()) {}
 
 void ActionModelLQ::set(const MatrixXd& A, const MatrixXd& B,
                         const MatrixXd& Q, const MatrixXd& R,
@@ -53,7 +65,7 @@ void ActionModelLQ::set(const MatrixXd& A, const MatrixXd& B,
   f_ = f;
   q_ = q;
   r_ = r;
-  ++version_;
+  version_ = nextVersion();
 }
 
 void ActionModelLQ::checkSizes(const Eigen::Ref<const VectorXd>& x,

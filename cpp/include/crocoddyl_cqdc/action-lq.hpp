@@ -82,7 +82,7 @@ class ActionModelLQ : public crocoddyl::ActionModelAbstract {
   VectorXd f_;
   VectorXd q_;
   VectorXd r_;
-  std::uint64_t version_;  //!< counts the calls to set()
+  std::uint64_t version_;  //!< unique per set() over all nodes
 };
 
 struct ActionDataLQ : public crocoddyl::ActionDataAbstract {
