@@ -85,8 +85,6 @@ def _config(args: argparse.Namespace):
     _choice("plant", args.plant, PLANTS)
     task = "yaw" if args.task is None else args.task
     _choice("task", task, TASKS)
-    if args.duration <= 0:
-        raise UsageError(f"--duration must be positive, got {args.duration}")
     config = RunConfig(system=args.system, controller=args.controller, plant=args.plant,
                        duration=args.duration, seed=args.seed, task=task, rate=args.rate,
                        link_contacts=args.link_contacts, gui=args.gui,

@@ -1,9 +1,12 @@
 // BSD 3-Clause License.
-// calc and calcDiff of an action model as plain functions, one per overload
-// (running and terminal): Boost.Python binds functions, not overload sets.
+// What the bindings of the action models share: calc and calcDiff as plain
+// functions, one per overload (running and terminal: Boost.Python binds
+// functions, not overload sets), and the Python side of copy.copy and
+// copy.deepcopy.
 #ifndef CROCODDYL_CQDC_PYTHON_ACTION_CALLS_HPP_
 #define CROCODDYL_CQDC_PYTHON_ACTION_CALLS_HPP_
 
+#include <boost/python.hpp>
 #include <crocoddyl/core/action-base.hpp>
 #include <memory>
 
@@ -47,6 +50,31 @@ template <typename Model>
 void calcDiffTerminal(Model& m, const DataPtr& d, const VectorXd& x) {
   checkOwnData(m, d);
   m.calcDiff(d, x);
+}
+
+// copy.copy of a model held by shared_ptr: its copy constructor, and the
+// instance __dict__ shared as Python's own shallow copy does.
+template <typename Model>
+boost::python::object copyModel(const boost::python::object& self) {
+  const Model& m = boost::python::extract<const Model&>(self);
+  boost::python::object result(
+      std::allocate_shared<Model>(Eigen::aligned_allocator<Model>(), m));
+  boost::python::extract<boost::python::dict>(result.attr("__dict__"))()
+      .update(boost::python::object(self.attr("__dict__")));
+  return result;
+}
+
+// The end of copy.deepcopy once the C++ copy is made: recorded in the memo,
+// then the instance __dict__ deep-copied into it.
+inline boost::python::object finishDeepcopy(const boost::python::object& self,
+                                            boost::python::object result,
+                                            boost::python::dict memo) {
+  memo[reinterpret_cast<std::size_t>(self.ptr())] = result;
+  boost::python::object deepcopy =
+      boost::python::import("copy").attr("deepcopy");
+  boost::python::extract<boost::python::dict>(result.attr("__dict__"))()
+      .update(deepcopy(boost::python::object(self.attr("__dict__")), memo));
+  return result;
 }
 
 }  // namespace python

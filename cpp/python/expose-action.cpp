@@ -13,7 +13,6 @@ namespace bp = boost::python;
 
 namespace {
 
-
 bp::list contacts(const ActionDataCQDC& d) {
   bp::list out;
   for (const ContactData& c : d.contacts) out.append(c);
@@ -43,17 +42,6 @@ void setDetectionDistance(ActionModelCQDC& m, double v) {
   refuseParameter(m, v, "detection_distance");
 }
 
-// copy.copy: h, kappa and the solver settings are the copy's own; system and
-// costs are shared (as Crocoddyl's own models share theirs).
-bp::object copyModel(const bp::object& self) {
-  const ActionModelCQDC& m = bp::extract<const ActionModelCQDC&>(self);
-  bp::object result(std::allocate_shared<ActionModelCQDC>(
-      Eigen::aligned_allocator<ActionModelCQDC>(), m));
-  bp::extract<bp::dict>(result.attr("__dict__"))().update(
-      bp::object(self.attr("__dict__")));
-  return result;
-}
-
 // copy.deepcopy: also the cost sum is the copy's own (its cost items are
 // shared, as in crocoddyl.CostModelSum's deepcopy); the system stays shared,
 // being the one owner of the contact parameters.
@@ -65,12 +53,7 @@ bp::object deepcopyModel(const bp::object& self, bp::dict memo) {
       m.get_kappa());
   copy->get_solver() = m.get_solver();
   copy->set_force_weight(m.get_force_weight());
-  bp::object result(copy);
-  memo[reinterpret_cast<std::size_t>(self.ptr())] = result;
-  bp::object deepcopy = bp::import("copy").attr("deepcopy");
-  bp::extract<bp::dict>(result.attr("__dict__"))().update(
-      deepcopy(bp::object(self.attr("__dict__")), memo));
-  return result;
+  return finishDeepcopy(self, bp::object(copy), memo);
 }
 
 }  // namespace
@@ -204,12 +187,14 @@ void exposeAction() {
       .add_property("Q", &ActionModelCQDC::get_Q,
                     "Quadratic term blkdiag(M_o/h, h K_r), at the system's "
                     "current stiffness.")
-      .def("__copy__", &copyModel, bp::arg("self"),
-           "A copy sharing the system and the costs.")
+      .def("__copy__", &copyModel<ActionModelCQDC>, bp::arg("self"),
+           "A copy sharing the system and the costs (h, kappa and the solver "
+           "settings are its own).")
       .def("__deepcopy__", &deepcopyModel, bp::args("self", "memo"),
            "A copy with its own cost sum, sharing the system (the owner of "
            "the contact parameters).")
-      .def("copy", &copyModel, bp::arg("self"), "Returns a copy of *this.")
+      .def("copy", &copyModel<ActionModelCQDC>, bp::arg("self"),
+           "Returns a copy of *this.")
       .def(bp::self_ns::str(bp::self_ns::self));
 
   bp::class_<ActionDataCQDC, bp::bases<crocoddyl::ActionDataAbstract>,

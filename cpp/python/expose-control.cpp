@@ -38,27 +38,16 @@ void set(ActionModelLQ& self, const MatrixXd& A, const MatrixXd& B,
   self.set(A, B, Q, R, N, f, q, r);
 }
 
-
-// copy.copy and copy.deepcopy: the matrices are values, so both give a node
-// of its own (the Euclidean state, which does not change, is shared).
-bp::object copyNode(const bp::object& self) {
-  const ActionModelLQ& m = bp::extract<const ActionModelLQ&>(self);
-  bp::object result(std::allocate_shared<ActionModelLQ>(
-      Eigen::aligned_allocator<ActionModelLQ>(), m));
-  bp::extract<bp::dict>(result.attr("__dict__"))().update(
-      bp::object(self.attr("__dict__")));
-  return result;
-}
-
+// copy.deepcopy: the matrices are values, so the copy constructor already
+// gives a node of its own (the Euclidean state, which does not change, is
+// shared, as copy.copy shares it).
 bp::object deepcopyNode(const bp::object& self, bp::dict memo) {
   const ActionModelLQ& m = bp::extract<const ActionModelLQ&>(self);
-  bp::object result(std::allocate_shared<ActionModelLQ>(
-      Eigen::aligned_allocator<ActionModelLQ>(), m));
-  memo[reinterpret_cast<std::size_t>(self.ptr())] = result;
-  bp::object deepcopy = bp::import("copy").attr("deepcopy");
-  bp::extract<bp::dict>(result.attr("__dict__"))().update(
-      deepcopy(bp::object(self.attr("__dict__")), memo));
-  return result;
+  return finishDeepcopy(
+      self,
+      bp::object(std::allocate_shared<ActionModelLQ>(
+          Eigen::aligned_allocator<ActionModelLQ>(), m)),
+      memo);
 }
 
 template <const MatrixXd& (ActionModelLQ::*get)() const>
@@ -105,10 +94,12 @@ void exposeControl() {
            "Terminal cost derivatives.")
       .def("createData", &ActionModelLQ::createData, bp::arg("self"),
            "Create the data of this node.")
-      .def("__copy__", &copyNode, bp::arg("self"), "A node of its own.")
+      .def("__copy__", &copyModel<ActionModelLQ>, bp::arg("self"),
+           "A node of its own.")
       .def("__deepcopy__", &deepcopyNode, bp::args("self", "memo"),
            "A node of its own.")
-      .def("copy", &copyNode, bp::arg("self"), "Returns a copy of *this.")
+      .def("copy", &copyModel<ActionModelLQ>, bp::arg("self"),
+           "Returns a copy of *this.")
       .add_property("A", &matrix<&ActionModelLQ::get_A>, "State matrix.")
       .add_property("B", &matrix<&ActionModelLQ::get_B>, "Input matrix.")
       .add_property("Q", &matrix<&ActionModelLQ::get_Q>, "State weight.")

@@ -32,6 +32,8 @@ from dataclasses import dataclass
 import numpy as np
 import pinocchio as pin
 
+from ..systems.kinematics import point_jacobian
+
 N_FINGERS = 4
 
 
@@ -50,15 +52,6 @@ class ContactFrames:
         """``phidot[i] = n_i' (J_i v_hand - G_i v_object)`` [m/s] (positive = separating)."""
         rel = self.J @ v_hand - self.G @ v_object
         return np.einsum("ij,ij->i", self.normal, rel)
-
-
-def _shift(jac6: np.ndarray, p: np.ndarray) -> np.ndarray:
-    """Translational Jacobian of point ``p`` from a WORLD-frame spatial Jacobian."""
-    lin, ang = jac6[:3], jac6[3:]
-    # v_p = v_O + omega x p = v_O - p x omega = v_O - [p]x omega (no np.cross: ~50 us a call)
-    x, y, z = p
-    skew = np.array([[0.0, -z, y], [z, 0.0, -x], [-y, x, 0.0]])
-    return lin - skew @ ang
 
 
 class ContactFrameComputer:
@@ -113,8 +106,8 @@ class ContactFrameComputer:
             f.p_object[i] = res.getNearestPoint1()
             f.p_finger[i] = res.getNearestPoint2()
             jf = pin.getJointJacobian(m, d, self.finger_joint[i], pin.WORLD)
-            f.J[i] = _shift(jf[:, self.hand_v], f.p_finger[i])
+            f.J[i] = point_jacobian(jf[:, self.hand_v], f.p_finger[i])
             if i == 0:
                 jo = pin.getJointJacobian(m, d, self.object_joint, pin.WORLD)[:, self.object_v]
-            f.G[i] = _shift(jo, f.p_object[i])
+            f.G[i] = point_jacobian(jo, f.p_object[i])
         return f

@@ -61,6 +61,7 @@ import pinocchio as pin
 import pybullet as pb
 
 from ..systems.allegro import DISTAL_LINKS, FINGERS, FINGERTIP_FRAMES
+from ..systems.kinematics import point_jacobian
 from .plant import Observation, PlantInput
 from .settings import PyBulletSettings
 
@@ -507,7 +508,7 @@ class PyBulletEnv:
             jac = jac[:, self.system.hand_v]
             point = moment / force
             n = normal / np.linalg.norm(normal)
-            rows.append((jac[:3] - pin.skew(point) @ jac[3:]).T @ n)  # v_p = v_O + w x p
+            rows.append(point_jacobian(jac, point).T @ n)
         return np.array(rows)
 
     def fingertip_contacts(self, threshold: float = 0.05) -> FingertipContacts:
