@@ -186,6 +186,36 @@ def test_dynamics_derivatives_with_link_contacts(name: str, rng: np.random.Gener
                         wanted=lambda contacts: any(c.active for c in contacts[-8:]))
 
 
+@pytest.mark.parametrize("link_contacts", [False, True])
+@pytest.mark.parametrize("name", ["rotz_sphere", "free_sphere"])
+def test_structured_factorization_equals_a_dense_solve(name: str, link_contacts: bool,
+                                                       rng: np.random.Generator) -> None:
+    """The barrier's Hessian is factorized by its sparsity (the object's
+    coordinates couple with every finger, the fingers only through the
+    object): dv*/du = H^-1 [0; K_r], read off Fu's hand rows, equals a dense
+    solve of the H that the data exposes."""
+    system = cq.load_system(name, link_contacts=link_contacts)
+    model = make_model(system)
+    data = model.createData()
+    hand = np.asarray(system.hand_v)
+    rhs = np.zeros((system.nv, system.nu))
+    rhs[hand, np.arange(system.nu)] = system.stiffness
+    touching = 0
+    for _ in range(10):
+        q, u = random_point(system, rng)
+        model.calc(data, q, u)
+        model.calcDiff(data, q, u)
+        active = sum(c.active for c in data.contacts)
+        touching += active >= 2  # two fingers coupled through the object
+        H = data.H
+        assert np.allclose(H, H.T, rtol=0, atol=1e-12 * np.abs(H).max())
+        dense = np.linalg.solve(H, rhs)
+        np.testing.assert_allclose(data.Fu[hand], model.h * dense[hand], rtol=1e-10,
+                                   atol=1e-12 * np.abs(dense).max())
+        assert data.barrier_status == "converged"
+    assert touching >= 3
+
+
 def test_link_contacts_need_a_sphere_object() -> None:
     with pytest.raises(ValueError, match="must be a sphere"):
         cq.load_system("rotz_cuboid", link_contacts=True)

@@ -6,6 +6,7 @@
 #include <cmath>
 #include <cstring>
 #include <limits>
+#include <numeric>
 #include <pinocchio/algorithm/jacobian.hpp>
 #include <pinocchio/algorithm/joint-configuration.hpp>
 #include <pinocchio/algorithm/kinematics-derivatives.hpp>
@@ -427,7 +428,12 @@ ActionDataCQDC::ActionDataCQDC(ActionModelCQDC* const model)
     contacts.emplace_back(p.name, model->get_state()->get_ndx(), p.dofs);
     contact_derivatives.emplace_back(static_cast<Eigen::Index>(p.dofs.size()));
   }
-  solver.allocate(contacts);
+  // The object's coordinates couple with every finger in the barrier's
+  // Hessian; the fingers' joints only through it.
+  const QuasiDynamicSystem& system = *model->get_system();
+  std::vector<int> object_dofs(static_cast<std::size_t>(system.get_object_nv()));
+  std::iota(object_dofs.begin(), object_dofs.end(), system.get_object_idx_v());
+  solver.allocate(contacts, object_dofs);
   const std::size_t nv = model->get_state()->get_ndx();
   const std::size_t nu = model->get_nu();
   const pinocchio::Model& pm = *model->get_system()->get_model();

@@ -3,8 +3,46 @@
 
 #include <cmath>
 #include <limits>
+#include <numeric>
 
 namespace cqdc {
+
+void BarrierSolverData::setHessianPattern(
+    const std::vector<ContactData>& contacts,
+    const std::vector<int>& separator) {
+  const std::size_t nv = static_cast<std::size_t>(v.size());
+  std::vector<bool> in_separator(nv, false);
+  for (const int i : separator) in_separator[static_cast<std::size_t>(i)] = true;
+  // Union-find: coordinates outside the separator that one contact moves
+  // share a block.
+  std::vector<std::size_t> parent(nv);
+  std::iota(parent.begin(), parent.end(), 0);
+  const auto root = [&](std::size_t i) {
+    while (parent[i] != i) i = parent[i] = parent[parent[i]];
+    return i;
+  };
+  for (const ContactData& c : contacts) {
+    std::size_t first = nv;
+    for (const int dof : c.dofs) {
+      const std::size_t i = static_cast<std::size_t>(dof);
+      if (in_separator[i]) continue;
+      if (first == nv) first = i;
+      parent[root(i)] = root(first);
+    }
+  }
+  std::vector<std::vector<int>> blocks;
+  std::vector<std::size_t> block_of(nv, nv);
+  for (std::size_t i = 0; i < nv; ++i) {
+    if (in_separator[i]) continue;
+    const std::size_t r = root(i);
+    if (block_of[r] == nv) {
+      block_of[r] = blocks.size();
+      blocks.emplace_back();
+    }
+    blocks[block_of[r]].push_back(static_cast<int>(i));
+  }
+  llt.setPattern(static_cast<Eigen::Index>(nv), blocks, separator);
+}
 
 const char* toString(const BarrierStatus status) {
   switch (status) {
@@ -98,6 +136,18 @@ inline bool coneValue(const ContactData& c, const VectorXd& v, double mu,
   return s > 0. && alpha > 0.;
 }
 
+// out = Q v for a Q that is diagonal outside the Hessian's separator (the
+// contract of BarrierSolverData::allocate): 40 multiplications where the
+// dense product takes 484 (free_sphere).
+void multiplyQ(const BarrierSolverData& data, const MatrixXd& Q,
+               const VectorXd& v, VectorXd& out) {
+  out = Q.diagonal().cwiseProduct(v);
+  const std::vector<int>& separator = data.llt.get_separator();
+  for (const int r : separator)
+    for (const int c : separator)
+      if (r != c) out(r) += Q(r, c) * v(c);
+}
+
 bool isFeasible(const std::vector<ContactData>& contacts, const VectorXd& v,
                 double mu, double h) {
   double s, alpha;
@@ -128,7 +178,7 @@ double BarrierSolver::objective(BarrierSolverData& data, const VectorXd& v,
                                 const VectorXd& b,
                                 const std::vector<ContactData>& contacts,
                                 double mu, double h, double kappa) const {
-  data.Qdv.noalias() = Q * v;  // scratch: no temporary per call
+  multiplyQ(data, Q, v, data.Qdv);  // scratch: no temporary per call
   return 0.5 * v.dot(data.Qdv) + b.dot(v) + barrier(v, contacts, mu, h, kappa);
 }
 
@@ -137,15 +187,12 @@ void BarrierSolver::evaluate(BarrierSolverData& data, const MatrixXd& Q,
                              std::vector<ContactData>& contacts, double mu,
                              double h, double kappa) const {
   const double mu2 = mu * mu;
-  data.grad.noalias() = Q * data.v;
+  multiplyQ(data, Q, data.v, data.grad);
   data.grad += b;
   data.H = Q;
-  Matrix3d D;
   for (std::size_t i = 0; i < contacts.size(); ++i) {
     ContactData& c = contacts[i];
     if (!c.active) continue;
-    MatrixXd& WdD = data.WdD[i];
-    MatrixXd& block = data.block[i];
     c.w = relativeVelocity(c, data.v);
     const double wn = c.n.dot(c.w);
     c.s = wn + c.phi / h;
@@ -154,20 +201,23 @@ void BarrierSolver::evaluate(BarrierSolverData& data, const MatrixXd& Q,
     const Vector3d a = c.s * c.n - mu2 * tangential;
     const double scale = 2. / (kappa * c.alpha);
     c.f = scale * a;
-    // D = -df/dw, the Hessian of the cone barrier in w (positive definite).
-    D.noalias() = (2. / c.alpha) * a * a.transpose();
-    D.noalias() -= c.n * c.n.transpose();
-    D += mu2 * (Matrix3d::Identity() - c.n * c.n.transpose());
-    D *= scale;
-    // W is nonzero on c.dofs only: assemble the small blocks.
-    // Small products: coefficient-wise beats the blocked GEMM kernel.
-    WdD.noalias() = c.Wd.transpose().lazyProduct(D);
-    block.noalias() = WdD.lazyProduct(c.Wd);
+    // The barrier's Hessian in w is D = scale (2/alpha aa' - (1 + mu^2) nn'
+    // + mu^2 I) (positive definite), so W'DW = scale (2/alpha pa pa' -
+    // (1 + mu^2) pn pn' + mu^2 W'W) with pa = W'a, pn = W'n: rank-two
+    // updates of the solve's fixed Gram matrix, on the pair's dofs only.
+    VectorXd& pa = data.cone_map[i];
+    const VectorXd& pn = data.normal_map[i];
+    const MatrixXd& gram = data.gram[i];
     const Eigen::Index n = static_cast<Eigen::Index>(c.dofs.size());
-    for (Eigen::Index a = 0; a < n; ++a) {
-      data.grad(c.dofs[a]) -= c.Wd.col(a).dot(c.f);
-      for (Eigen::Index k = 0; k < n; ++k)
-        data.H(c.dofs[a], c.dofs[k]) += block(a, k);
+    for (Eigen::Index k = 0; k < n; ++k) pa(k) = c.Wd.col(k).dot(a);
+    const double ca = scale * 2. / c.alpha, cn = scale * (1. + mu2),
+                 cg = scale * mu2;
+    for (Eigen::Index k = 0; k < n; ++k) {
+      const int col = c.dofs[k];
+      data.grad(col) -= scale * pa(k);
+      const double pak = ca * pa(k), pnk = cn * pn(k);
+      for (Eigen::Index r = 0; r < n; ++r)
+        data.H(c.dofs[r], col) += pa(r) * pak - pn(r) * pnk + cg * gram(r, k);
     }
   }
 }
@@ -244,7 +294,7 @@ BarrierStatus BarrierSolver::newton(BarrierSolverData& data, const MatrixXd& Q,
                                     double tolerance, int max_iterations,
                                     bool keep_converged_start) const {
   // The quadratic part 1/2 v'Qv + b'v, then updated along each step.
-  data.Qdv.noalias() = Q * data.v;
+  multiplyQ(data, Q, data.v, data.Qdv);
   double quadratic = 0.5 * data.v.dot(data.Qdv) + b.dot(data.v);
   double value = quadratic + barrier(data.v, contacts, mu, h, kappa);
   double previous = std::numeric_limits<double>::infinity();
@@ -273,7 +323,7 @@ BarrierStatus BarrierSolver::newton(BarrierSolverData& data, const MatrixXd& Q,
     const bool local = data.decrement <= 1e-8 * (1. + std::abs(value));
     // Along v + t dv the quadratic part is q(v) + t (Qv + b)'dv +
     // t^2/2 dv'Q dv: one product with Q per iteration, not one per trial.
-    data.Qdv.noalias() = Q * data.dv;
+    multiplyQ(data, Q, data.dv, data.Qdv);
     const double curvature = data.dv.dot(data.Qdv);
     const double slope = data.Qdv.dot(data.v) + b.dot(data.dv);
     double step = 1.;
@@ -308,7 +358,7 @@ void BarrierSolver::predict(BarrierSolverData& data, const MatrixXd& Q,
   // factorization of H the last Newton iteration left, starts the next stage
   // close to its centre. The step is shortened until strictly feasible and
   // kept only if it lowers the next stage's objective.
-  data.grad.noalias() = Q * data.v;
+  multiplyQ(data, Q, data.v, data.grad);
   data.grad += b;
   data.dv = data.grad;
   data.llt.solveInPlace(data.dv);
@@ -332,6 +382,12 @@ BarrierStatus BarrierSolver::solve(BarrierSolverData& data, const MatrixXd& Q,
   data.iterations = 0;
   data.decrement = 0.;
   data.warm_started = false;
+  for (std::size_t i = 0; i < contacts.size(); ++i) {
+    const ContactData& c = contacts[i];
+    if (!c.active) continue;
+    data.gram[i].noalias() = c.Wd.transpose().lazyProduct(c.Wd);
+    data.normal_map[i].noalias() = c.Wd.transpose() * c.n;
+  }
   if (warm_start_ && data.warm && isFeasible(contacts, data.v, mu, h)) {
     data.status = newton(data, Q, b, contacts, mu, h, kappa, tolerance_,
                          std::min(warm_iterations_, max_iterations_), true);

@@ -5,6 +5,7 @@
 #include <Eigen/Cholesky>
 #include <vector>
 
+#include "crocoddyl_cqdc/arrowhead-llt.hpp"
 #include "crocoddyl_cqdc/contact-data.hpp"
 #include "crocoddyl_cqdc/fwd.hpp"
 
@@ -30,15 +31,22 @@ struct BarrierSolverData {
         dv(VectorXd::Zero(nv)),
         Qdv(VectorXd::Zero(nv)),
         H(MatrixXd::Zero(nv, nv)),
-        llt(static_cast<Eigen::Index>(nv)),
         iterations(0),
         decrement(0.),
         status(BarrierStatus::Converged),
         warm(false),
-        warm_started(false) {}
+        warm_started(false) {
+    std::vector<int> all(nv);
+    for (std::size_t i = 0; i < nv; ++i) all[i] = static_cast<int>(i);
+    llt.setPattern(static_cast<Eigen::Index>(nv), {}, all);  // dense
+  }
 
-  /// Sizes the per-contact scratch (once, so that solves do not allocate).
-  void allocate(const std::vector<ContactData>& contacts) {
+  /// Sizes the per-contact scratch (once, so that solves do not allocate)
+  /// and sets the Hessian's sparsity: the separator's coordinates (the
+  /// object's) couple with all, the others only within the groups that the
+  /// contacts join (Q must be diagonal outside the separator).
+  void allocate(const std::vector<ContactData>& contacts,
+                const std::vector<int>& separator) {
     const Eigen::Index rows = 3 * static_cast<Eigen::Index>(contacts.size());
     const Eigen::Index nv = v.size();
     separating_A = MatrixXd::Zero(rows, nv);
@@ -46,13 +54,16 @@ struct BarrierSolverData {
     separating_S = MatrixXd::Zero(rows, rows);
     separating_target = VectorXd::Zero(rows);
     separating_y = VectorXd::Zero(rows);
-    WdD.clear();
-    block.clear();
+    gram.clear();
+    normal_map.clear();
+    cone_map.clear();
     for (const ContactData& c : contacts) {
       const Eigen::Index k = static_cast<Eigen::Index>(c.dofs.size());
-      WdD.emplace_back(MatrixXd::Zero(k, 3));
-      block.emplace_back(MatrixXd::Zero(k, k));
+      gram.emplace_back(MatrixXd::Zero(k, k));
+      normal_map.emplace_back(VectorXd::Zero(k));
+      cone_map.emplace_back(VectorXd::Zero(k));
     }
+    setHessianPattern(contacts, separator);
   }
 
   VectorXd v;        //!< solution v* = dq / h
@@ -62,14 +73,17 @@ struct BarrierSolverData {
   VectorXd dv;       //!< Newton step
   VectorXd Qdv;      //!< Q dv (the line search's quadratic term)
   MatrixXd H;        //!< Hessian of the barrier objective at v
-  Eigen::LLT<MatrixXd> llt;  //!< factorization of H
+  ArrowheadLLT llt;  //!< factorization of H (exploits its sparsity)
   int iterations;    //!< Newton iterations of the last solve (all stages)
   double decrement;  //!< squared Newton decrement at exit
   BarrierStatus status;
   bool warm;          //!< v holds a converged solution (a warm start)
   bool warm_started;  //!< the last solve converged from the warm start
-  std::vector<MatrixXd> WdD;    //!< scratch per contact: Wd' D
-  std::vector<MatrixXd> block;  //!< scratch per contact: Wd' D Wd
+  // Per contact, fixed during a solve (W is): Wd'Wd and Wd'n; and the
+  // Newton iteration's Wd'a (a = s n - mu^2 w_t, the cone's gradient).
+  std::vector<MatrixXd> gram;        //!< Wd' Wd
+  std::vector<VectorXd> normal_map;  //!< Wd' n
+  std::vector<VectorXd> cone_map;    //!< Wd' a
   // Scratch of the separating start (penetrating contacts), for all pairs:
   // the solve uses the top rows of the active ones.
   MatrixXd separating_A;       //!< stacked W of the active contacts
@@ -79,6 +93,10 @@ struct BarrierSolverData {
   VectorXd separating_y;       //!< S^-1 target
   Eigen::LDLT<MatrixXd> separating_ldlt;  //!< of S (resized when the number
                                           //!< of active contacts changes)
+
+ private:
+  void setHessianPattern(const std::vector<ContactData>& contacts,
+                         const std::vector<int>& separator);
 };
 
 /**
@@ -110,16 +128,12 @@ class BarrierSolver {
  public:
   BarrierSolver();
 
-  /// Solves in place; returns the status (also stored in data).
+  /// Solves in place; returns the status (also stored in data). Q must be
+  /// diagonal outside the separator that data was allocated with.
   BarrierStatus solve(BarrierSolverData& data, const MatrixXd& Q,
                       const Eigen::LLT<MatrixXd>& Q_llt, const VectorXd& b,
                       std::vector<ContactData>& contacts, double mu, double h,
                       double kappa) const;
-
-  /// Gradient, Hessian and contact terms (s, alpha, w, f) at data.v.
-  void evaluate(BarrierSolverData& data, const MatrixXd& Q, const VectorXd& b,
-                std::vector<ContactData>& contacts, double mu, double h,
-                double kappa) const;
 
   double get_tolerance() const { return tolerance_; }
   void set_tolerance(double tolerance);
@@ -144,6 +158,11 @@ class BarrierSolver {
   void set_predictor(bool predictor) { predictor_ = predictor; }
 
  private:
+  // Gradient, Hessian and contact terms (s, alpha, w, f) at data.v, with
+  // the Gram matrices that solve computed for these contacts.
+  void evaluate(BarrierSolverData& data, const MatrixXd& Q, const VectorXd& b,
+                std::vector<ContactData>& contacts, double mu, double h,
+                double kappa) const;
   // Barrier term -1/kappa sum log(alpha) at v, +inf outside the cones.
   double barrier(const VectorXd& v, const std::vector<ContactData>& contacts,
                  double mu, double h, double kappa) const;

@@ -1,0 +1,212 @@
+// BSD 3-Clause License.
+#include "crocoddyl_cqdc/arrowhead-llt.hpp"
+
+#include <algorithm>
+#include <cmath>
+
+namespace cqdc {
+
+namespace {
+
+// In-place lower Cholesky factor of the leading k x k block of A (the upper
+// triangle is not read), its diagonal inverted; false when a pivot is not
+// positive. The blocks are 1 to 6 wide: plain loops on raw columns beat
+// Eigen's dynamic-size kernels there (measured: 3 times).
+bool choleskyInPlace(double* A, const Eigen::Index lda, const Eigen::Index k) {
+  for (Eigen::Index j = 0; j < k; ++j) {
+    double* col_j = A + j * lda;
+    double d = col_j[j];
+    for (Eigen::Index c = 0; c < j; ++c) d -= A[c * lda + j] * A[c * lda + j];
+    if (!(d > 0.)) return false;
+    const double inv = 1. / std::sqrt(d);
+    col_j[j] = inv;
+    for (Eigen::Index i = j + 1; i < k; ++i) {
+      double value = col_j[i];
+      for (Eigen::Index c = 0; c < j; ++c) value -= A[c * lda + i] * A[c * lda + j];
+      col_j[i] = value * inv;
+    }
+  }
+  return true;
+}
+
+// y <- L^-1 y and y <- L^-T y for a factor of choleskyInPlace.
+void forward(const double* L, const Eigen::Index lda, const Eigen::Index k,
+             double* y) {
+  for (Eigen::Index i = 0; i < k; ++i) {
+    double value = y[i];
+    for (Eigen::Index c = 0; c < i; ++c) value -= L[c * lda + i] * y[c];
+    y[i] = value * L[i * lda + i];
+  }
+}
+
+void backward(const double* L, const Eigen::Index lda, const Eigen::Index k,
+              double* y) {
+  for (Eigen::Index i = k - 1; i >= 0; --i) {
+    const double* col_i = L + i * lda;
+    double value = y[i];
+    for (Eigen::Index c = i + 1; c < k; ++c) value -= col_i[c] * y[c];
+    y[i] = value * col_i[i];
+  }
+}
+
+}  // namespace
+
+void ArrowheadLLT::setPattern(const Eigen::Index n,
+                              const std::vector<std::vector<int>>& blocks,
+                              const std::vector<int>& separator) {
+  std::vector<int> seen(static_cast<std::size_t>(n), 0);
+  std::size_t count = 0;
+  const auto mark = [&](const std::vector<int>& indices) {
+    for (const int i : indices) {
+      if (i < 0 || i >= n || seen[static_cast<std::size_t>(i)]++)
+        CQDC_THROW("Invalid argument: the arrowhead pattern's index "
+                   << i << " is out of range or repeated (n = " << n << ")");
+      ++count;
+    }
+  };
+  for (const std::vector<int>& block : blocks) {
+    if (block.empty()) CQDC_THROW("Invalid argument: an arrowhead block is empty");
+    mark(block);
+  }
+  mark(separator);
+  if (count != static_cast<std::size_t>(n))
+    CQDC_THROW("Invalid argument: the arrowhead pattern covers " << count
+               << " of " << n << " indices");
+  n_ = n;
+  blocks_ = blocks;
+  separator_ = separator;
+  const Eigen::Index ns = static_cast<Eigen::Index>(separator.size());
+  Eigen::Index largest = 0;
+  block_factor_.clear();
+  coupling_.clear();
+  for (const std::vector<int>& block : blocks) {
+    const Eigen::Index k = static_cast<Eigen::Index>(block.size());
+    largest = std::max(largest, k);
+    block_factor_.emplace_back(MatrixXd::Zero(k, k));
+    coupling_.emplace_back(MatrixXd::Zero(k, ns));
+  }
+  separator_factor_ = MatrixXd::Zero(ns, ns);
+  y_ = VectorXd::Zero(largest);
+  z_ = VectorXd::Zero(ns);
+  Y_ = MatrixXd::Zero(largest, n);
+  Z_ = MatrixXd::Zero(ns, n);
+  info_ = Eigen::Success;
+}
+
+bool ArrowheadLLT::compute(const MatrixXd& H) {
+  info_ = Eigen::NumericalIssue;
+  if (H.rows() != n_ || H.cols() != n_) return false;
+  const Eigen::Index ns = static_cast<Eigen::Index>(separator_.size());
+  double* S = separator_factor_.data();
+  for (Eigen::Index b = 0; b < ns; ++b)
+    for (Eigen::Index a = b; a < ns; ++a)
+      S[b * ns + a] = H(separator_[a], separator_[b]);
+  for (std::size_t g = 0; g < blocks_.size(); ++g) {
+    const std::vector<int>& block = blocks_[g];
+    const Eigen::Index k = static_cast<Eigen::Index>(block.size());
+    double* L = block_factor_[g].data();
+    double* E = coupling_[g].data();
+    for (Eigen::Index b = 0; b < k; ++b)
+      for (Eigen::Index a = b; a < k; ++a) L[b * k + a] = H(block[a], block[b]);
+    if (!choleskyInPlace(L, k, k)) return false;
+    // E = L^-1 C, column by column; S -= E'E on its lower triangle.
+    for (Eigen::Index s = 0; s < ns; ++s) {
+      double* column = E + s * k;
+      for (Eigen::Index a = 0; a < k; ++a) column[a] = H(block[a], separator_[s]);
+      forward(L, k, k, column);
+    }
+    for (Eigen::Index t = 0; t < ns; ++t) {
+      const double* et = E + t * k;
+      for (Eigen::Index s = t; s < ns; ++s) {
+        const double* es = E + s * k;
+        double value = 0.;
+        for (Eigen::Index a = 0; a < k; ++a) value += es[a] * et[a];
+        S[t * ns + s] -= value;
+      }
+    }
+  }
+  if (!choleskyInPlace(S, ns, ns)) return false;
+  info_ = Eigen::Success;
+  return true;
+}
+
+void ArrowheadLLT::solveInPlace(Eigen::Ref<MatrixXd> X) {
+  if (X.cols() == 1) {
+    solveColumn(X.data());
+    return;
+  }
+  // Many right-hand sides (the implicit-function derivatives): one pass per
+  // block over all columns, the couplings applied as matrix products.
+  const Eigen::Index m = X.cols();
+  const Eigen::Index ns = static_cast<Eigen::Index>(separator_.size());
+  if (Z_.cols() < m) {
+    Y_.resize(Y_.rows(), m);
+    Z_.resize(ns, m);
+  }
+  auto Z = Z_.leftCols(m);
+  for (Eigen::Index a = 0; a < ns; ++a) Z.row(a) = X.row(separator_[a]);
+  for (std::size_t g = 0; g < blocks_.size(); ++g) {
+    const std::vector<int>& block = blocks_[g];
+    const Eigen::Index k = static_cast<Eigen::Index>(block.size());
+    auto Y = Y_.topLeftCorner(k, m);
+    for (Eigen::Index a = 0; a < k; ++a) Y.row(a) = X.row(block[a]);
+    for (Eigen::Index j = 0; j < m; ++j)
+      forward(block_factor_[g].data(), k, k, Y.col(j).data());
+    for (Eigen::Index a = 0; a < k; ++a) X.row(block[a]) = Y.row(a);
+    Z.noalias() -= coupling_[g].transpose() * Y;
+  }
+  const double* S = separator_factor_.data();
+  for (Eigen::Index j = 0; j < m; ++j) {
+    forward(S, ns, ns, Z.col(j).data());
+    backward(S, ns, ns, Z.col(j).data());
+  }
+  for (Eigen::Index a = 0; a < ns; ++a) X.row(separator_[a]) = Z.row(a);
+  for (std::size_t g = 0; g < blocks_.size(); ++g) {
+    const std::vector<int>& block = blocks_[g];
+    const Eigen::Index k = static_cast<Eigen::Index>(block.size());
+    auto Y = Y_.topLeftCorner(k, m);
+    for (Eigen::Index a = 0; a < k; ++a) Y.row(a) = X.row(block[a]);
+    Y.noalias() -= coupling_[g] * Z;
+    for (Eigen::Index j = 0; j < m; ++j)
+      backward(block_factor_[g].data(), k, k, Y.col(j).data());
+    for (Eigen::Index a = 0; a < k; ++a) X.row(block[a]) = Y.row(a);
+  }
+}
+
+void ArrowheadLLT::solveColumn(double* x) {
+  const Eigen::Index ns = static_cast<Eigen::Index>(separator_.size());
+  const double* S = separator_factor_.data();
+  double* y = y_.data();
+  double* z = z_.data();
+  // Forward: y_g = L_g^-1 x_g, z = L_s^-1 (x_s - sum E_g' y_g).
+  for (Eigen::Index s = 0; s < ns; ++s) z[s] = x[separator_[s]];
+  for (std::size_t g = 0; g < blocks_.size(); ++g) {
+    const std::vector<int>& block = blocks_[g];
+    const Eigen::Index k = static_cast<Eigen::Index>(block.size());
+    const double* E = coupling_[g].data();
+    for (Eigen::Index a = 0; a < k; ++a) y[a] = x[block[a]];
+    forward(block_factor_[g].data(), k, k, y);
+    for (Eigen::Index a = 0; a < k; ++a) x[block[a]] = y[a];
+    for (Eigen::Index s = 0; s < ns; ++s) {
+      double value = 0.;
+      for (Eigen::Index a = 0; a < k; ++a) value += E[s * k + a] * y[a];
+      z[s] -= value;
+    }
+  }
+  forward(S, ns, ns, z);
+  // Backward: x_s = L_s^-T z, x_g = L_g^-T (y_g - E_g x_s).
+  backward(S, ns, ns, z);
+  for (Eigen::Index s = 0; s < ns; ++s) x[separator_[s]] = z[s];
+  for (std::size_t g = 0; g < blocks_.size(); ++g) {
+    const std::vector<int>& block = blocks_[g];
+    const Eigen::Index k = static_cast<Eigen::Index>(block.size());
+    const double* E = coupling_[g].data();
+    for (Eigen::Index a = 0; a < k; ++a) y[a] = x[block[a]];
+    for (Eigen::Index s = 0; s < ns; ++s)
+      for (Eigen::Index a = 0; a < k; ++a) y[a] -= E[s * k + a] * z[s];
+    backward(block_factor_[g].data(), k, k, y);
+    for (Eigen::Index a = 0; a < k; ++a) x[block[a]] = y[a];
+  }
+}
+
+}  // namespace cqdc
