@@ -137,7 +137,7 @@ inline bool coneValue(const ContactData& c, const VectorXd& v, double mu,
 }
 
 // out = Q v for a Q that is diagonal outside the Hessian's separator (the
-// contract of BarrierSolverData::allocate): 40 multiplications where the
+// contract of BarrierSolverData::allocate): 52 multiplications where the
 // dense product takes 484 (free_sphere).
 void multiplyQ(const BarrierSolverData& data, const MatrixXd& Q,
                const VectorXd& v, VectorXd& out) {

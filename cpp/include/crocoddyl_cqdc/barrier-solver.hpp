@@ -117,6 +117,10 @@ struct BarrierSolverData {
  * penetrate, the least-norm v that gives every contact a purely normal
  * separating velocity.
  *
+ * The Newton systems are solved by ArrowheadLLT on the Hessian's sparsity
+ * (the separator given to BarrierSolverData::allocate couples with all
+ * coordinates, the others only within the groups that contacts join).
+ *
  * Warm start (off by default): a data keeps its last converged v, and
  * Newton at kappa starts from it when it is strictly feasible; after
  * warm_iterations without convergence the solve starts cold as above. The
