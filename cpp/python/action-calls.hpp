@@ -1,8 +1,8 @@
 // BSD 3-Clause License.
 // What the bindings of the action models share: calc and calcDiff as plain
 // functions, one per overload (running and terminal: Boost.Python binds
-// functions, not overload sets), and the Python side of copy.copy and
-// copy.deepcopy.
+// functions, not overload sets), a visitor that adds them, and the Python
+// side of copy.copy and copy.deepcopy.
 #ifndef CROCODDYL_CQDC_PYTHON_ACTION_CALLS_HPP_
 #define CROCODDYL_CQDC_PYTHON_ACTION_CALLS_HPP_
 
@@ -51,6 +51,32 @@ void calcDiffTerminal(Model& m, const DataPtr& d, const VectorXd& x) {
   checkOwnData(m, d);
   m.calcDiff(d, x);
 }
+
+// Adds calc and calcDiff, running and terminal, checked as above; the
+// docstrings of the running calls are the model's.
+template <typename Model>
+class ActionCallsVisitor
+    : public boost::python::def_visitor<ActionCallsVisitor<Model>> {
+ public:
+  ActionCallsVisitor(const char* calc_doc, const char* calc_diff_doc)
+      : calc_doc_(calc_doc), calc_diff_doc_(calc_diff_doc) {}
+
+  template <class PyClass>
+  void visit(PyClass& cl) const {
+    namespace bp = boost::python;
+    cl.def("calc", &calc<Model>, bp::args("self", "data", "x", "u"), calc_doc_)
+        .def("calc", &calcTerminal<Model>, bp::args("self", "data", "x"),
+             "Terminal cost (xnext = x).")
+        .def("calcDiff", &calcDiff<Model>, bp::args("self", "data", "x", "u"),
+             calc_diff_doc_)
+        .def("calcDiff", &calcDiffTerminal<Model>,
+             bp::args("self", "data", "x"), "Terminal cost derivatives.");
+  }
+
+ private:
+  const char* calc_doc_;
+  const char* calc_diff_doc_;
+};
 
 // copy.copy of a model held by shared_ptr: its copy constructor, and the
 // instance __dict__ shared as Python's own shallow copy does.

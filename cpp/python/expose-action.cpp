@@ -77,18 +77,9 @@ void exposeAction() {
                std::shared_ptr<crocoddyl::CostModelSum>, double, double>(
           (bp::arg("self"), bp::arg("system"), bp::arg("costs"),
            bp::arg("h") = 0.1, bp::arg("kappa") = 100.)))
-      .def("calc", &calc<ActionModelCQDC>,
-           bp::args("self", "data", "x", "u"),
-           "Next configuration, contact forces and cost.")
-      .def("calc", &calcTerminal<ActionModelCQDC>,
-           bp::args("self", "data", "x"),
-           "Terminal cost (xnext = x).")
-      .def("calcDiff", &calcDiff<ActionModelCQDC>,
-           bp::args("self", "data", "x", "u"),
-           "Fx, Fu and cost derivatives at the point of the last calc.")
-      .def("calcDiff", &calcDiffTerminal<ActionModelCQDC>,
-           bp::args("self", "data", "x"),
-           "Terminal cost derivatives.")
+      .def(ActionCallsVisitor<ActionModelCQDC>(
+          "Next configuration, contact forces and cost.",
+          "Fx, Fu and cost derivatives at the point of the last calc."))
       .def("createData", &ActionModelCQDC::createData, bp::arg("self"),
            "Create the data of this model.")
       .add_property("system",

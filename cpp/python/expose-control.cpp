@@ -80,18 +80,9 @@ void exposeControl() {
            bp::args("self", "A", "B", "Q", "R", "N", "f", "q", "r"),
            "Writes every matrix and vector (a ValueError names a wrong shape "
            "or a value that is not finite).")
-      .def("calc", &calc<ActionModelLQ>,
-           bp::args("self", "data", "x", "u"),
-           "Next state and cost.")
-      .def("calc", &calcTerminal<ActionModelLQ>,
-           bp::args("self", "data", "x"),
-           "Terminal cost (xnext = x).")
-      .def("calcDiff", &calcDiff<ActionModelLQ>,
-           bp::args("self", "data", "x", "u"),
-           "Derivatives of the next state and the cost.")
-      .def("calcDiff", &calcDiffTerminal<ActionModelLQ>,
-           bp::args("self", "data", "x"),
-           "Terminal cost derivatives.")
+      .def(ActionCallsVisitor<ActionModelLQ>(
+          "Next state and cost.",
+          "Derivatives of the next state and the cost."))
       .def("createData", &ActionModelLQ::createData, bp::arg("self"),
            "Create the data of this node.")
       .def("__copy__", &copyModel<ActionModelLQ>, bp::arg("self"),
