@@ -90,11 +90,9 @@ void ArrowheadLLT::setPattern(const Eigen::Index n,
   z_ = VectorXd::Zero(ns);
   Y_ = MatrixXd::Zero(largest, n);
   Z_ = MatrixXd::Zero(ns, n);
-  info_ = Eigen::Success;
 }
 
 bool ArrowheadLLT::compute(const MatrixXd& H) {
-  info_ = Eigen::NumericalIssue;
   if (H.rows() != n_ || H.cols() != n_) return false;
   const Eigen::Index ns = static_cast<Eigen::Index>(separator_.size());
   double* S = separator_factor_.data();
@@ -125,9 +123,7 @@ bool ArrowheadLLT::compute(const MatrixXd& H) {
       }
     }
   }
-  if (!choleskyInPlace(S, ns, ns)) return false;
-  info_ = Eigen::Success;
-  return true;
+  return choleskyInPlace(S, ns, ns);
 }
 
 void ArrowheadLLT::solveInPlace(Eigen::Ref<MatrixXd> X) {

@@ -302,8 +302,7 @@ BarrierStatus BarrierSolver::newton(BarrierSolverData& data, const MatrixXd& Q,
     evaluate(data, Q, b, contacts, mu, h, kappa);
     // H = Q + sum W'DW is positive definite (Q is, D is): a failure means
     // values out of range.
-    data.llt.compute(data.H);
-    if (data.llt.info() != Eigen::Success) return BarrierStatus::LineSearchFailed;
+    if (!data.llt.compute(data.H)) return BarrierStatus::LineSearchFailed;
     data.dv = data.grad;
     data.llt.solveInPlace(data.dv);
     data.dv = -data.dv;

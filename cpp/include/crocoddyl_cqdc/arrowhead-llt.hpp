@@ -31,23 +31,21 @@ namespace cqdc {
  */
 class ArrowheadLLT {
  public:
-  ArrowheadLLT() : n_(0), info_(Eigen::Success) {}
+  ArrowheadLLT() : n_(0) {}
 
   /// The pattern: the blocks' indices (disjoint) and the separator's; all
   /// together a permutation of 0 .. n-1.
   void setPattern(Eigen::Index n, const std::vector<std::vector<int>>& blocks,
                   const std::vector<int>& separator);
 
-  /// Factorizes H on the pattern; false (and info() NumericalIssue) when a
-  /// pivot is not positive.
+  /// Factorizes H on the pattern; false when a pivot is not positive (or
+  /// H is not n x n).
   bool compute(const MatrixXd& H);
-  Eigen::ComputationInfo info() const { return info_; }
 
   /// Overwrites X (n rows, one or more columns) with H^-1 X; more than n
   /// columns resize the scratch.
   void solveInPlace(Eigen::Ref<MatrixXd> X);
 
-  const std::vector<std::vector<int>>& get_blocks() const { return blocks_; }
   const std::vector<int>& get_separator() const { return separator_; }
 
  private:
@@ -64,7 +62,6 @@ class ArrowheadLLT {
   VectorXd z_;  //!< scratch: the separator's rows
   MatrixXd Y_;  //!< scratch: one block's rows of up to n right-hand sides
   MatrixXd Z_;  //!< scratch: the separator's rows of them
-  Eigen::ComputationInfo info_;
 };
 
 }  // namespace cqdc
