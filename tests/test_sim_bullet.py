@@ -174,36 +174,52 @@ def test_gravity_compensation_is_exact():
         assert np.allclose(M, M.T) and np.linalg.eigvalsh(M).min() > 0
 
 
-def test_hinge_friction_moment_balances_an_applied_torque(systems):
-    """Static test of the friction signs: on a sphere on its hinge the normal forces
-    pass through the axis, so only friction resists a torque about it."""
-    system = systems["rotz_sphere"]
-    axis = system.model.jointPlacements[system.object_joint_id].rotation[:, 2]
-    centre = system.model.jointPlacements[system.object_joint_id].translation
+@pytest.mark.parametrize("name", ("rotz_sphere", "rotz_cuboid", "rotz_valve"))
+def test_hinge_moment_of_the_contact_forces_balances_the_motion(name):
+    """The signs of the reported forces, on each hinge object: pressed by the fingers
+    and driven by a torque about its hinge, the object's angular momentum changes by
+    the impulse of the applied torque, of the hinge damping and of the moment of the
+    contact forces (normal and friction) that `contacts` reports, step by step. The
+    friction's part is checked to matter, so its sign is tested; the valve's shape is rotated in
+    its frame (the case where PyBullet reported friction with the other sign when the
+    rotation was the shape's collision frame)."""
+    system = cq.load_system(name)
+    jid = system.object_joint_id
+    axis = system.model.jointPlacements[jid].rotation[:, 2]
+    centre = system.model.jointPlacements[jid].translation
+    inertia = float(system.model.inertias[jid].inertia[2, 2])
     torque = 0.03
     with PyBulletEnv(system) as env:
         q_target = pressing_posture(env)
-        obs = env.reset(system.q0)
-        for _ in range(1500):
+        obs = start = env.reset(system.q0)
+        contact_impulse = friction_impulse = 0.0
+        for _ in range(1000):
             env.apply_force("object", np.zeros(3), torque * axis)
             obs = env.step(implicit_pd(env, obs, q_target))
-        contacts = env.contacts()
-        moment = sum(np.cross(c.position_on_object - centre, c.force) @ axis for c in contacts)
+            contacts = env.contacts()
+            contact_impulse += env.dt * sum(
+                np.cross(c.position_on_object - centre, c.force) @ axis for c in contacts)
+            friction_impulse += env.dt * sum(
+                np.cross(c.position_on_object - centre, c.friction) @ axis for c in contacts)
+            _check_tactile_is_the_contact_report(env, contacts, obs.tactile, touching=False)
+        angle = obs.q[system.object_q][0] - start.q[system.object_q][0]
         rate = obs.v[system.object_v][0]
-        assert abs(rate) < 1e-2
-        assert moment - env.hinge_damping * rate == pytest.approx(-torque, rel=2e-2)
-        assert any(np.linalg.norm(c.friction) > 0.5 for c in contacts)
-        _check_tactile_is_the_contact_report(env, contacts, obs.tactile)
+        momentum_change = inertia * rate + env.hinge_damping * angle
+        impulse = 1000 * env.dt * torque + contact_impulse
+        # Friction takes 3-100% of the torque's impulse; a flipped sign is off by twice that.
+        assert abs(friction_impulse) > 0.02 * 1000 * env.dt * torque
+        assert impulse == pytest.approx(momentum_change, abs=0.05 * abs(friction_impulse))
 
 
-def _check_tactile_is_the_contact_report(env, contacts, tactile):
+def _check_tactile_is_the_contact_report(env, contacts, tactile, touching=True):
     per_link = {name: np.zeros(3) for name in FINGERTIP_LINKS}
     for c in contacts:
         if c.link in per_link:
             per_link[c.link] += c.force
     np.testing.assert_allclose(tactile, np.array([per_link[n] for n in FINGERTIP_LINKS]),
                                atol=1e-12)
-    assert np.abs(tactile).sum() > 0.5  # at least one fingertip pushes
+    if touching:
+        assert np.abs(tactile).sum() > 0.5  # at least one fingertip pushes
 
 
 def test_free_sphere_contact_forces_balance_weight_and_push(systems):
@@ -352,3 +368,14 @@ def test_blocked_directions_are_the_fingertips_separating_directions(systems):
                 np.testing.assert_allclose(match, model_row, atol=2e-3 * np.linalg.norm(model_row))
     assert forces["free"] > 0.5
     assert forces["contact"] > 4.0 * forces["free"]
+
+
+def test_object_that_would_need_a_compound_shape_is_refused():
+    """An object geometry away from its joint's origin would be a compound shape in
+    PyBullet, whose friction is reported with the other sign: refused, not mis-sensed."""
+    system = cq.load_system("rotz_sphere")
+    collision = system.scene.collision_model
+    geometry = collision.geometryObjects[collision.getGeometryId(system.scene.object_geometry)]
+    geometry.placement = pin.SE3(np.eye(3), np.array([0.01, 0.0, 0.0]))
+    with pytest.raises(NotImplementedError, match="compound shape"):
+        PyBulletEnv(system)

@@ -34,7 +34,13 @@ PyBullet facts this module relies on (pybullet 3.2.7, checked by
 - ``getContactPoints`` forces are impulses over the step divided by the step:
   no substeps. ``contactNormalOnB`` points from B to A; the friction
   ``lateralFriction1 * dir1 + lateralFriction2 * dir2`` acts on the body
-  created first, whatever the query order (signs checked by a static test);
+  that comes first in Bullet's contact manifold, whatever the query order:
+  the one created first, unless exactly one of the two has a compound shape
+  (a collision shape with a non-identity frame, as PyBullet makes them),
+  which then comes first. The object is built without one (a hinge
+  object's geometry rotation goes into its link frame), so the friction
+  acts on the hand, created first, and on the object against the table
+  (signs checked by a static test and by the hinges' torque balance);
 - link inertias: ``URDF_USE_INERTIA_FROM_FILE`` gives zero inertia tensors in
   this PyBullet, so PyBullet computes them from the collision boxes and the
   URDF masses; the joint-space inertia is 10-20 % below Pinocchio's, which
@@ -219,21 +225,24 @@ class PyBulletEnv:
         self._build_table()
 
     def _object_shape(self, geometry: pin.GeometryObject) -> int:
-        """The collision shape of `geometry`, placed in its joint's frame."""
+        """The collision shape of `geometry` in its own frame.
+
+        No collision frame: PyBullet would make a compound shape of it, and a
+        compound body comes first in its contact manifolds, which flips the
+        reported friction against the fingertips (see `_friction_sign`).
+        """
         shape, c = geometry.geometry, self._client
-        frame = dict(collisionFramePosition=list(geometry.placement.translation),
-                     collisionFrameOrientation=_quat_xyzw(geometry.placement.rotation),
-                     physicsClientId=c)
         if isinstance(shape, coal.Sphere):
-            return pb.createCollisionShape(pb.GEOM_SPHERE, radius=shape.radius, **frame)
+            return pb.createCollisionShape(pb.GEOM_SPHERE, radius=shape.radius, physicsClientId=c)
         if isinstance(shape, coal.Box):
-            return pb.createCollisionShape(pb.GEOM_BOX, halfExtents=list(shape.halfSide), **frame)
+            return pb.createCollisionShape(pb.GEOM_BOX, halfExtents=list(shape.halfSide),
+                                           physicsClientId=c)
         if isinstance(shape, coal.Capsule):  # both along z; PyBullet's height = 2 halfLength
             return pb.createCollisionShape(pb.GEOM_CAPSULE, radius=shape.radius,
-                                           height=2 * shape.halfLength, **frame)
+                                           height=2 * shape.halfLength, physicsClientId=c)
         if isinstance(shape, coal.Cylinder):
             return pb.createCollisionShape(pb.GEOM_CYLINDER, radius=shape.radius,
-                                           height=2 * shape.halfLength, **frame)
+                                           height=2 * shape.halfLength, physicsClientId=c)
         raise NotImplementedError(f"no PyBullet shape for {type(shape).__name__}")
 
     def _build_object(self) -> None:
@@ -242,19 +251,26 @@ class PyBulletEnv:
         geometry = collision.geometryObjects[collision.getGeometryId(system.scene.object_geometry)]
         jid = system.object_joint_id
         inertia = model.inertias[jid]
-        principal, axes = np.linalg.eigh(inertia.inertia)
-        principal = s.object_mass_scale * principal
+        placement = geometry.placement
+        # PyBullet places a link's collider at its inertial frame: the object's
+        # shape is no compound only if that frame, the link frame and the
+        # geometry's frame are one (see `_object_shape`).
+        rotation = placement.rotation
+        inertia_local = rotation.T @ inertia.inertia @ rotation
+        if (np.linalg.norm(placement.translation) > 1e-12 or np.linalg.norm(inertia.lever) > 1e-12
+                or np.abs(inertia_local - np.diag(np.diag(inertia_local))).max() > 1e-12):
+            raise NotImplementedError(
+                f"object geometry {geometry.name!r}: PyBullet needs its frame at the object's "
+                "COM, on the joint's origin, with the principal axes of inertia (else it makes "
+                "a compound shape, whose reported friction has the other sign)")
+        principal = s.object_mass_scale * np.diag(inertia_local)
         mass = s.object_mass_scale * inertia.mass
-        if np.linalg.det(axes) < 0:
-            axes[:, 0] *= -1
         shape = self._object_shape(geometry)
         self.free_object = system.object_nq == 7
         if self.free_object:
-            # PyBullet's base frame is the COM frame: the collision shape is
-            # placed relative to it.
-            if np.linalg.norm(inertia.lever) > 1e-12 or np.abs(axes - np.eye(3)).max() > 1e-12:
-                raise NotImplementedError("a free object needs its COM and principal axes "
-                                          "at its frame")
+            if np.abs(rotation - np.eye(3)).max() > 1e-12:
+                raise NotImplementedError(f"a free object's geometry ({geometry.name!r}) "
+                                          "must be placed at its frame")
             self.object = pb.createMultiBody(
                 baseMass=mass, baseCollisionShapeIndex=shape,
                 baseVisualShapeIndex=-1,
@@ -270,16 +286,20 @@ class PyBulletEnv:
             damping = s.hinge_damping
             if damping is None:
                 damping = float(np.asarray(system.object_mass).reshape(-1)[0]) / 0.1
+            # The link frame is the geometry's, R from the hinge frame; the
+            # hinge axis, z of the hinge frame, is R'z in it, and the link's
+            # pose at angle theta is hinge Rz(theta) R, as in the model.
             self.object = pb.createMultiBody(
                 baseMass=0.0, basePosition=list(hinge.translation),
                 baseOrientation=_quat_xyzw(hinge.rotation),
                 linkMasses=[mass], linkCollisionShapeIndices=[shape],
                 linkVisualShapeIndices=[-1],
-                linkPositions=[[0, 0, 0]], linkOrientations=[[0, 0, 0, 1]],
-                linkInertialFramePositions=[list(inertia.lever)],
-                linkInertialFrameOrientations=[_quat_xyzw(axes)],
+                linkPositions=[[0, 0, 0]], linkOrientations=[_quat_xyzw(rotation)],
+                linkInertialFramePositions=[[0, 0, 0]],
+                linkInertialFrameOrientations=[[0, 0, 0, 1]],
                 linkParentIndices=[0], linkJointTypes=[pb.JOINT_REVOLUTE],
-                linkJointAxis=[[0, 0, 1]], useMaximalCoordinates=False, physicsClientId=c)
+                linkJointAxis=[list(rotation.T[:, 2])], useMaximalCoordinates=False,
+                physicsClientId=c)
             self._object_link = 0
             pb.changeDynamics(self.object, 0, localInertiaDiagonal=list(principal),
                               linearDamping=0.0, angularDamping=0.0, jointDamping=damping,
@@ -401,7 +421,8 @@ class PyBulletEnv:
     def _friction_sign(self, other: int) -> float:
         """Sign of PyBullet's reported friction as a force on the object, against `other`.
 
-        PyBullet's friction acts on the body created first (the smaller id).
+        PyBullet's friction acts on the body created first (the smaller id),
+        since no compound shape meets the object's (`_object_shape`).
         """
         return 1.0 if self.object < other else -1.0
 
