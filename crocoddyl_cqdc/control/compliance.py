@@ -175,7 +175,9 @@ class ContactControllerParams:
     because it made the valve worse: rotz_valve 20 s seed 0, 3.81 rad with "planned", 0.70
     rad with "surface" (approach_force 0.1 N) and 0.97 rad (1.0 N): the fingers then stay
     on the valve (ring/thumb 1 make, 0 breaks), the MPC, seeing them close, keeps planning
-    large forces for them, and the valve is pinched instead of turned."""
+    large forces for them, and the valve is pinched instead of turned. (Measured before the
+    valve's tactile friction sign was corrected; with it, seeds 0-9: 0.34 turn against
+    0.57.)"""
     approach_force: float = 0.1
     """A finger has a planned contact (``contact_reference="surface"``, ``no_retract``) when
     its planned normal force (after ``torque_limit``) exceeds this [N]."""
@@ -184,7 +186,8 @@ class ContactControllerParams:
     fingertip off the object (``J_i' n_i`` direction), so the PD cannot cancel the planned
     push. Off by default: rotz_valve 20 s seed 0 gave 0.51 rad (approach_force 0.1 N) and
     1.15 rad (1.0 N) against 3.81 rad without it; same failure as ``"surface"`` (fingers
-    pinned on the valve, 0-1 breaks for three fingers)."""
+    pinned on the valve, 0-1 breaks for three fingers). With the valve's corrected tactile
+    friction sign, seeds 0-9: 0.19 turn against 0.57."""
 
     torque_limit: float | None = 0.7
     """Actuator limit per joint [N m] that the force references must respect (None: no
@@ -200,8 +203,11 @@ class ContactControllerParams:
     torques, the scaled ones -0.070 N m, against the motion. A limit that kept the net
     wrench (the internal squeeze cut to the friction cones first, then one factor for all
     fingers) was tried and dropped: valve 0.49 turn (seeds 0-9, against 0.56), rotz_sphere
-    0.30 rad/s (seeds 0-4, against 0.33); the fingers that the plan loads are mostly not
-    touching (0.1 N measured), so the references' net torque is not what limits the valve."""
+    0.30 rad/s (seeds 0-4, against 0.33), measured while the valve's tactile friction had
+    the wrong sign. With it corrected, no limit (and ``max_offset=0.0035``) turns the valve
+    0.99 / 0.79 turn (seeds 0-9 / 10-19) against 0.57 / 0.63 with the limit, with 10 times
+    the slippage, and slips more than ff-pos on rotz_sphere (0.18e-3 m^2/s^2): the limit
+    stays the default (README, complex tasks)."""
 
     def __post_init__(self) -> None:
         optional = [name for name in ("max_offset", "torque_limit") if getattr(self, name) is not None]

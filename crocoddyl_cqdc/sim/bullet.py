@@ -421,8 +421,9 @@ class PyBulletEnv:
     def _friction_sign(self, other: int) -> float:
         """Sign of PyBullet's reported friction as a force on the object, against `other`.
 
-        PyBullet's friction acts on the body created first (the smaller id),
-        since no compound shape meets the object's (`_object_shape`).
+        PyBullet's friction acts on the body created first (the smaller id)
+        or on the one with a compound shape: the object's never is one
+        (`_object_shape`), and the hand, whose links may be, is created first.
         """
         return 1.0 if self.object < other else -1.0
 
