@@ -77,14 +77,22 @@ def test_fingertips_match_pinocchio_fk(system):
     assert worst < 2e-8
 
 
-def test_fingertip_distances_match_the_model(system):
-    """Signed distances of the fingertip-object pairs at q0: PyBullet vs Pinocchio/coal."""
+@pytest.mark.parametrize("moved", (False, True))
+def test_fingertip_distances_match_the_model(system, moved):
+    """Signed distances of the fingertip-object pairs, PyBullet vs Pinocchio/coal, at q0
+    and with the object turned on its hinge (0.7 rad) or moved (free object): the
+    object's frame, shape placement and hinge axis agree with the model's."""
+    q = system.q0.copy()
+    if moved and system.object_nq == 1:
+        q[system.object_q] += 0.7
+    elif moved:
+        q[system.object_q[:3]] += np.array([0.004, -0.003, 0.002])
     data = system.model.createData()
     geometry_data = pin.GeometryData(system.scene.collision_model)
-    pin.computeDistances(system.model, data, system.scene.collision_model, geometry_data,
-                         system.q0)
+    pin.computeDistances(system.model, data, system.scene.collision_model, geometry_data, q)
     expected = np.array([r.min_distance for r in geometry_data.distanceResults[:4]])
     with PyBulletEnv(system) as env:
+        env.reset(q)
         phi = env.fingertip_contacts(threshold=0.05).phi
     near = expected < 0.01  # the box's corners are rounded by Bullet's margin further away
     assert np.allclose(phi[near], expected[near], atol=1e-6)
