@@ -387,3 +387,33 @@ def test_object_that_would_need_a_compound_shape_is_refused():
     geometry.placement = pin.SE3(np.eye(3), np.array([0.01, 0.0, 0.0]))
     with pytest.raises(NotImplementedError, match="compound shape"):
         PyBulletEnv(system)
+
+
+@pytest.mark.parametrize("compound_box", (False, True))
+def test_pybullet_reports_friction_on_the_first_body_of_the_manifold(compound_box):
+    """The PyBullet fact behind `_friction_sign`: a ball rolls on a fixed box, pushed
+    sideways, so the friction on the ball opposes the push. The reported friction acts on
+    the body created first (the ball here), unless the other has a compound shape (a
+    collision frame), which then comes first."""
+    c = pb.connect(pb.DIRECT)
+    try:
+        pb.setGravity(0, 0, -9.81, physicsClientId=c)
+        pb.setTimeStep(1e-3, physicsClientId=c)
+        ball_shape = pb.createCollisionShape(pb.GEOM_SPHERE, radius=0.05, physicsClientId=c)
+        ball = pb.createMultiBody(0.1, ball_shape, -1, [0, 0, 0.0999], physicsClientId=c)
+        frame = {"collisionFrameOrientation": pb.getQuaternionFromEuler([1e-3, 0, 0])}
+        box_shape = pb.createCollisionShape(pb.GEOM_BOX, halfExtents=[0.2, 0.2, 0.05],
+                                            physicsClientId=c, **(frame if compound_box else {}))
+        box = pb.createMultiBody(0.0, box_shape, -1, [0, 0, 0], physicsClientId=c)
+        for _ in range(200):
+            position = pb.getBasePositionAndOrientation(ball, physicsClientId=c)[0]
+            pb.applyExternalForce(ball, -1, [0.05, 0, 0], position, pb.WORLD_FRAME,
+                                  physicsClientId=c)
+            pb.stepSimulation(physicsClientId=c)
+        for first, second in ((box, ball), (ball, box)):  # the query order does not matter
+            (point,) = pb.getContactPoints(first, second, physicsClientId=c)
+            friction = point[10] * np.asarray(point[11]) + point[12] * np.asarray(point[13])
+            on_ball = -friction if compound_box else friction
+            assert on_ball[0] < -1e-3  # opposes the push
+    finally:
+        pb.disconnect(c)

@@ -40,7 +40,8 @@ PyBullet facts this module relies on (pybullet 3.2.7, checked by
   which then comes first. The object is built without one (a hinge
   object's geometry rotation goes into its link frame), so the friction
   acts on the hand, created first, and on the object against the table
-  (signs checked by a static test and by the hinges' torque balance);
+  (signs checked by a static test, by the hinges' torque balance and by
+  a probe of the rule itself);
 - link inertias: ``URDF_USE_INERTIA_FROM_FILE`` gives zero inertia tensors in
   this PyBullet, so PyBullet computes them from the collision boxes and the
   URDF masses; the joint-space inertia is 10-20 % below Pinocchio's, which
