@@ -189,6 +189,12 @@ void ActionModelCQDC::calc(const std::shared_ptr<ActionDataAbstract>& data,
          "|u| or the configuration too large?)");
     return;
   }
+  if (!d->solver.factorized) {
+    fail(d, x,
+         "The barrier's Hessian at the solution is not positive definite "
+         "(values out of range): no derivatives at this (x, u)");
+    return;
+  }
   pinocchio::integrate(model, x, d->dq, d->xnext);
   computeContactForces(*system_, mu, d->contacts);
   costs_->calc(d->costs, x, u);

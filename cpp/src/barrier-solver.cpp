@@ -381,6 +381,7 @@ BarrierStatus BarrierSolver::solve(BarrierSolverData& data, const MatrixXd& Q,
   data.iterations = 0;
   data.decrement = 0.;
   data.warm_started = false;
+  data.factorized = false;
   for (std::size_t i = 0; i < contacts.size(); ++i) {
     const ContactData& c = contacts[i];
     if (!c.active) continue;
@@ -392,8 +393,7 @@ BarrierStatus BarrierSolver::solve(BarrierSolverData& data, const MatrixXd& Q,
                          std::min(warm_iterations_, max_iterations_), true);
     if (data.status == BarrierStatus::Converged) {
       data.warm_started = true;
-      evaluate(data, Q, b, contacts, mu, h, kappa);
-      data.llt.compute(data.H);
+      finish(data, Q, b, contacts, mu, h, kappa);
       return data.status;
     }
   }
@@ -436,10 +436,16 @@ BarrierStatus BarrierSolver::solve(BarrierSolverData& data, const MatrixXd& Q,
                 stage + 1 == stages ? kappa : k * growth);
     }
   }
-  evaluate(data, Q, b, contacts, mu, h, kappa);
-  data.llt.compute(data.H);
+  finish(data, Q, b, contacts, mu, h, kappa);
   data.warm = data.status == BarrierStatus::Converged && data.v.allFinite();
   return data.status;
+}
+
+void BarrierSolver::finish(BarrierSolverData& data, const MatrixXd& Q,
+                           const VectorXd& b, std::vector<ContactData>& contacts,
+                           double mu, double h, double kappa) const {
+  evaluate(data, Q, b, contacts, mu, h, kappa);
+  data.factorized = data.llt.compute(data.H);
 }
 
 }  // namespace cqdc

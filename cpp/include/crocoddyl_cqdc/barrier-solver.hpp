@@ -3,6 +3,7 @@
 #define CROCODDYL_CQDC_BARRIER_SOLVER_HPP_
 
 #include <Eigen/Cholesky>
+#include <numeric>
 #include <vector>
 
 #include "crocoddyl_cqdc/arrowhead-llt.hpp"
@@ -35,9 +36,10 @@ struct BarrierSolverData {
         decrement(0.),
         status(BarrierStatus::Converged),
         warm(false),
-        warm_started(false) {
+        warm_started(false),
+        factorized(false) {
     std::vector<int> all(nv);
-    for (std::size_t i = 0; i < nv; ++i) all[i] = static_cast<int>(i);
+    std::iota(all.begin(), all.end(), 0);
     llt.setPattern(static_cast<Eigen::Index>(nv), {}, all);  // dense
   }
 
@@ -79,6 +81,8 @@ struct BarrierSolverData {
   BarrierStatus status;
   bool warm;          //!< v holds a converged solution (a warm start)
   bool warm_started;  //!< the last solve converged from the warm start
+  bool factorized;    //!< llt holds H at the solution (what the implicit
+                      //!< derivatives solve with)
   // Per contact, fixed during a solve (W is): Wd'Wd and Wd'n; and the
   // Newton iteration's Wd'a (a = s n - mu^2 w_t, the cone's gradient).
   std::vector<MatrixXd> gram;        //!< Wd' Wd
@@ -167,6 +171,10 @@ class BarrierSolver {
   void evaluate(BarrierSolverData& data, const MatrixXd& Q, const VectorXd& b,
                 std::vector<ContactData>& contacts, double mu, double h,
                 double kappa) const;
+  // evaluate at the solution and factorize H there (data.factorized).
+  void finish(BarrierSolverData& data, const MatrixXd& Q, const VectorXd& b,
+              std::vector<ContactData>& contacts, double mu, double h,
+              double kappa) const;
   // Barrier term -1/kappa sum log(alpha) at v, +inf outside the cones.
   double barrier(const VectorXd& v, const std::vector<ContactData>& contacts,
                  double mu, double h, double kappa) const;
