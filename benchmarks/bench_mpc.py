@@ -6,6 +6,9 @@ CQDC plant (yaw rate 0.79 rad/s, one Crocoddyl thread) with
 - ``default``: ``default_config(system)`` as shipped (``free_sphere``: two
   BoxDDP iterations per step, the setting behind the SO(3) results;
   ``rotz_sphere``: one),
+- ``line_search=full``: the same with Crocoddyl's line search from step
+  length 1 at every iteration (the default starts where recent steps
+  accepted, `SolverBoxDDPRecentStep`),
 - ``iterations=1``: the same with one BoxDDP iteration,
 
 and, with ``--variants``, the other warm start (``"rollout"``) and two
@@ -19,7 +22,8 @@ then replays planned trajectories of the run through the solver's parts
 (rollout, the problem's calc and calcDiff, backward pass, one forward pass)
 and counts the model's Newton iterations per calc; ``accepted_step_length``
 counts the step lengths the solver accepted in each step's last iteration and
-``last_iteration_line_search_trials`` the forward passes that took. The JSON file is rewritten after every run.
+``last_iteration_line_search_trials`` the forward passes that took (from
+where the search started). The JSON file is rewritten after every run.
 
     python benchmarks/bench_mpc.py [--steps 200] [--variants] [--out results/bench_mpc.json]
 """
@@ -56,9 +60,10 @@ def stats(seconds: list[float] | np.ndarray) -> dict[str, float]:
             "mean_ms": float(np.mean(ms)), "median_hz": 1e3 / median if median > 0 else None}
 
 
-def trials(alphas, accepted: float) -> int:
-    """Line-search trials until the step length ``accepted`` (its place in ``alphas``)."""
-    return int(np.argmin(np.abs(np.asarray(alphas) - accepted))) + 1
+def trials(alphas, start: float, accepted: float) -> int:
+    """Line-search trials from the step length ``start`` down ``alphas`` to ``accepted``."""
+    alphas = np.asarray(alphas)
+    return int(np.argmin(np.abs(alphas - accepted)) - np.argmin(np.abs(alphas - start))) + 1
 
 
 def stats_count(counts: list[int]) -> dict[str, float]:
@@ -107,6 +112,9 @@ def run(name: str, label: str, steps: int, **overrides: Any) -> dict[str, Any]:
     step_plant = CQDCPlant(system, h=config.h).transition
     q = system.q0.copy()
     step_times, parts, step_lengths, iterations = [], {k: [] for k in PARTS}, [], []
+    starts = []  # where the last iteration's line search started
+    plain = crocoddyl.SolverBoxDDP(mpc.problem)  # kept alive: alphas refers into it
+    full_alphas = [float(a) for a in plain.alphas]
     plans, qs = [], [q]
     for k in range(WARMUP + steps):
         start = time.perf_counter()
@@ -120,6 +128,7 @@ def run(name: str, label: str, steps: int, **overrides: Any) -> dict[str, Any]:
         for part in PARTS:
             parts[part].append(mpc.timings[part])
         step_lengths.append(mpc.solver.stepLength)
+        starts.append(mpc.solver.starts[-1] if hasattr(mpc.solver, "starts") else full_alphas[0])
         iterations.append(result.iterations)
         if k % 10 == 0:
             plans.append(result)
@@ -129,7 +138,8 @@ def run(name: str, label: str, steps: int, **overrides: Any) -> dict[str, Any]:
     return {
         "system": name, "config": label, "overrides": overrides,
         "nthreads": config.nthreads, "iterations": config.iterations,
-        "warm_start": config.warm_start, "horizon": config.horizon, "steps": steps,
+        "warm_start": config.warm_start, "line_search": type(mpc.solver).__name__,
+        "horizon": config.horizon, "steps": steps,
         "step": stats(step_times),
         "solver": stats(parts["solver"]),
         "python_outside_solver": stats(python),
@@ -143,7 +153,7 @@ def run(name: str, label: str, steps: int, **overrides: Any) -> dict[str, Any]:
                                  for a in sorted(set(step_lengths), reverse=True)},
         # Forward passes the last iteration's line search ran (each a rollout of the horizon).
         "last_iteration_line_search_trials": stats_count(
-            [trials(mpc.solver.alphas, a) for a in step_lengths]),
+            [trials(full_alphas, s, a) for s, a in zip(starts, step_lengths)]),
         "profile": profile(mpc, plans),
     }
 
@@ -156,7 +166,8 @@ def main() -> None:
                         help="also the 'rollout' warm start and two threads")
     parser.add_argument("--out", type=Path, default=Path("results/bench_mpc.json"))
     args = parser.parse_args()
-    cases: list[tuple[str, dict[str, Any]]] = [("default", {}), ("iterations=1", {"iterations": 1})]
+    cases: list[tuple[str, dict[str, Any]]] = [("default", {}), ("line_search=full", {"line_search": "full"}),
+                                               ("iterations=1", {"iterations": 1})]
     if args.variants:
         cases += [("warm_start=rollout", {"warm_start": "rollout"}),
                   ("nthreads=2", {"nthreads": 2})]

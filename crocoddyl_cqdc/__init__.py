@@ -22,6 +22,7 @@ from ._core import (
     ContactPoint,
     QuasiDynamicSystem,
     ResidualModelConfiguration,
+    SolverBoxDDPRecentStep,
     StateConfiguration,
 )
 from .loop import ClosedLoopLog, run_closed_loop
@@ -52,6 +53,7 @@ __all__ = [
     "QuasiDynamicSystem",
     "ReferenceInterpolator",
     "ResidualModelConfiguration",
+    "SolverBoxDDPRecentStep",
     "StateConfiguration",
     "SYSTEM_NAMES",
     "System",

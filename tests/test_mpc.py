@@ -290,7 +290,9 @@ def test_problem_structure_and_defaults(rotz_sphere: cq.System) -> None:
     mpc = ContactImplicitMPC(rotz_sphere, YawRate(rotz_sphere, RATE))
     cfg = mpc.config
     assert (cfg.horizon, cfg.h, cfg.kappa, cfg.iterations) == (10, 0.1, 100.0, 1)
-    assert (cfg.solver, cfg.warm_start) == ("BoxDDP", "shift")
+    assert (cfg.solver, cfg.warm_start, cfg.line_search) == ("BoxDDP", "shift", None)
+    # BoxDDP whose later iterations start their line search where recent steps accepted.
+    assert type(mpc.solver) is cq.SolverBoxDDPRecentStep
     assert isinstance(mpc.solver, crocoddyl.SolverBoxDDP)
     assert mpc.problem.T == 10
     models = mpc.problem.runningModels

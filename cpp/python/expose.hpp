@@ -13,6 +13,7 @@ void exposeResidual();
 void exposePlan();
 void exposeInterpolator();
 void exposeControl();
+void exposeSolver();
 
 }  // namespace python
 }  // namespace cqdc

@@ -19,4 +19,5 @@ BOOST_PYTHON_MODULE(_core) {
   cqdc::python::exposePlan();
   cqdc::python::exposeInterpolator();
   cqdc::python::exposeControl();
+  cqdc::python::exposeSolver();
 }

@@ -29,13 +29,15 @@ from typing import Any, Literal
 import crocoddyl
 import numpy as np
 
-from .._core import ActionModelCQDC, ResidualModelConfiguration, shift_rows, solve_step
+from .._core import (ActionModelCQDC, ResidualModelConfiguration, SolverBoxDDPRecentStep, shift_rows,
+                     solve_step)
 from ..systems import System
 from .interpolation import Method, ReferenceInterpolator
 from .references import Reference, default_hand_reference
 
 SolverName = Literal["BoxDDP", "BoxFDDP"]
 WarmStart = Literal["rollout", "shift"]
+LineSearch = Literal["recent", "full"]
 _SOLVERS = {"BoxDDP": crocoddyl.SolverBoxDDP, "BoxFDDP": crocoddyl.SolverBoxFDDP}
 
 
@@ -76,6 +78,14 @@ class MPCConfig:
     line search): one more rollout and, here, typically 3 rejected
     line-search trials per iteration; it also turns the objects more slowly
     in closed loop (measured on the CQDC plant).
+
+    `line_search`: ``"recent"`` (BoxDDP only; None, the default, is it for
+    BoxDDP and ``"full"`` for BoxFDDP) starts each
+    iteration's line search at the step length the last 10 steps accepted
+    there (`SolverBoxDDPRecentStep`); ``"full"`` tries Crocoddyl's step
+    lengths from 1 down every time. They differ only past the first
+    iteration (the shifted warm start takes its first trial): on the free
+    sphere's second one, about 2.9 rollouts of the horizon instead of 4.7.
     """
 
     horizon: int = 10
@@ -96,6 +106,7 @@ class MPCConfig:
     nthreads: int | None = 1
     interpolation: Method = "cubic"
     warm_start: WarmStart = "shift"
+    line_search: LineSearch | None = None
 
     def validate(self, system: System) -> None:
         """Raise ValueError naming the first field that ``system``'s MPC cannot use."""
@@ -132,9 +143,11 @@ class MPCConfig:
                                           or self.nthreads < 1):
             fail("nthreads", self.nthreads, "None or an integer >= 1")
         for name, valid in (("solver", tuple(_SOLVERS)), ("interpolation", ("linear", "cubic")),
-                            ("warm_start", ("shift", "rollout"))):
+                            ("warm_start", ("shift", "rollout")), ("line_search", (None, "recent", "full"))):
             if getattr(self, name) not in valid:
-                fail(name, getattr(self, name), "one of " + ", ".join(valid))
+                fail(name, getattr(self, name), "one of " + ", ".join(map(str, valid)))
+        if self.line_search == "recent" and self.solver != "BoxDDP":
+            fail("line_search", self.line_search, "'full' with solver " + repr(self.solver))
 
 
 def default_config(system: System, **overrides: Any) -> MPCConfig:
@@ -218,7 +231,8 @@ class ContactImplicitMPC:
         self.problem = crocoddyl.ShootingProblem(system.q0.copy(), running, terminal)
         if cfg.nthreads is not None:
             self.problem.nthreads = cfg.nthreads
-        self.solver = _SOLVERS[cfg.solver](self.problem)
+        recent = cfg.line_search == "recent" or (cfg.line_search is None and cfg.solver == "BoxDDP")
+        self.solver = SolverBoxDDPRecentStep(self.problem) if recent else _SOLVERS[cfg.solver](self.problem)
         self.pair_names = tuple(system.pair_names)
         self._references = np.tile(system.q0, (cfg.horizon + 1, 1))
         self._previous: MPCResult | None = None

@@ -1,0 +1,70 @@
+// BSD 3-Clause License.
+#ifndef CROCODDYL_CQDC_SOLVER_BOX_DDP_RECENT_STEP_HPP_
+#define CROCODDYL_CQDC_SOLVER_BOX_DDP_RECENT_STEP_HPP_
+
+#include <crocoddyl/core/solvers/box-ddp.hpp>
+#include <vector>
+
+#include "crocoddyl_cqdc/fwd.hpp"
+
+namespace cqdc {
+
+/**
+ * SolverBoxDDP whose line search, at each iteration of a solve, starts at the
+ * step length that recent solves accepted at that iteration.
+ *
+ * In receding horizon the solves follow each other on close problems, and
+ * Crocoddyl's line search tries its step lengths from 1 down every time: on
+ * the free sphere the second iteration accepts 1/4 to 1/32, after 3 to 6
+ * rollouts of the horizon. Here iteration i of a solve starts at the largest
+ * step length accepted at iteration i over the last `window` solves, one
+ * step of the list longer if the last of them accepted its first trial (the
+ * start then grows back), and goes down the solver's list (`alphas`) from
+ * there. A line search that cannot reject (the candidate is infeasible, as
+ * the MPC's shifted warm start is: the first descent step is taken) keeps
+ * the whole list and is not recorded. Without history the solver is
+ * SolverBoxDDP.
+ */
+class SolverBoxDDPRecentStep : public crocoddyl::SolverBoxDDP {
+ public:
+  explicit SolverBoxDDPRecentStep(
+      std::shared_ptr<crocoddyl::ShootingProblem> problem,
+      std::size_t window = 10);
+  virtual ~SolverBoxDDPRecentStep() = default;
+
+  /// Sets the iteration's step lengths, then Crocoddyl's search direction.
+  virtual void computeDirection(const bool recalc = true) override;
+  /// Records the iteration's accepted step length, then Crocoddyl's test.
+  virtual double stoppingCriteria() override;
+
+  /// The step length a line search at `iteration` starts at, from the
+  /// solves so far (the first of `alphas` without history).
+  double lineSearchStart(std::size_t iteration) const;
+  /// The step lengths the last solve's line searches started at, one per
+  /// iteration run.
+  const std::vector<double>& get_starts() const { return starts_; }
+  std::size_t get_window() const { return window_; }
+  void set_window(std::size_t window);
+  /// Forgets the recorded step lengths.
+  void reset();
+
+ private:
+  // Position in full_ of the start of a line search at this iteration.
+  std::size_t startIndex(std::size_t iteration) const;
+
+  std::size_t window_;
+  std::vector<double> full_;  //!< the solver's step lengths, longest first
+  std::vector<double> set_;   //!< the list last given to the line search
+  // Per iteration: positions in full_ of the accepted step lengths of the
+  // recent solves (oldest first), and whether the last one was a first trial.
+  std::vector<std::vector<std::size_t>> accepted_;
+  std::vector<bool> first_trial_;
+  std::vector<double> starts_;
+  std::size_t offset_;  //!< position in full_ of the running search's first
+  bool armijo_;         //!< the running search can reject (feasible start)
+  std::size_t last_iter_;  //!< iteration whose list is set (retries reuse it)
+};
+
+}  // namespace cqdc
+
+#endif  // CROCODDYL_CQDC_SOLVER_BOX_DDP_RECENT_STEP_HPP_

@@ -1,0 +1,95 @@
+// BSD 3-Clause License.
+#include "crocoddyl_cqdc/solver-box-ddp-recent-step.hpp"
+
+#include <algorithm>
+#include <limits>
+
+namespace cqdc {
+
+SolverBoxDDPRecentStep::SolverBoxDDPRecentStep(
+    std::shared_ptr<crocoddyl::ShootingProblem> problem, const std::size_t window)
+    : crocoddyl::SolverBoxDDP(problem),
+      window_(1),
+      full_(alphas_),
+      set_(alphas_),
+      offset_(0),
+      armijo_(false),
+      last_iter_(std::numeric_limits<std::size_t>::max()) {
+  set_window(window);
+}
+
+void SolverBoxDDPRecentStep::set_window(const std::size_t window) {
+  if (window < 1)
+    CQDC_THROW("Invalid argument: the window must hold at least one solve, got "
+               << window);
+  window_ = window;
+  for (std::vector<std::size_t>& recent : accepted_)
+    if (recent.size() > window_)
+      recent.erase(recent.begin(), recent.end() - static_cast<long>(window_));
+}
+
+void SolverBoxDDPRecentStep::reset() {
+  accepted_.clear();
+  first_trial_.clear();
+}
+
+std::size_t SolverBoxDDPRecentStep::startIndex(const std::size_t iteration) const {
+  if (iteration >= accepted_.size() || accepted_[iteration].empty()) return 0;
+  const std::vector<std::size_t>& recent = accepted_[iteration];
+  const std::size_t longest = *std::min_element(recent.begin(), recent.end());
+  // A first trial accepted last time may pass longer: one step back up.
+  if (first_trial_[iteration]) {
+    const std::size_t last = recent.back();
+    return std::min(longest, last > 0 ? last - 1 : 0);
+  }
+  return longest;
+}
+
+double SolverBoxDDPRecentStep::lineSearchStart(const std::size_t iteration) const {
+  // A list set by the user since the last search replaces the history.
+  if (alphas_ != set_) return alphas_.empty() ? 1. : alphas_.front();
+  return full_[std::min(startIndex(iteration), full_.size() - 1)];
+}
+
+void SolverBoxDDPRecentStep::computeDirection(const bool recalc) {
+  // Once per iteration: a retry after a failed direction (recalc false, the
+  // same iteration) keeps the list; a new solve starts with recalc true.
+  if (iter_ != last_iter_ || (iter_ == 0 && recalc)) {
+    // The user's set_alphas since the last search: a new list, no history.
+    if (alphas_ != set_) {
+      full_ = alphas_;
+      reset();
+    }
+    if (iter_ == 0) starts_.clear();
+    armijo_ = is_feasible_;
+    offset_ = armijo_ ? std::min(startIndex(iter_), full_.size() - 1) : 0;
+    alphas_.assign(full_.begin() + static_cast<long>(offset_), full_.end());
+    set_ = alphas_;
+    if (starts_.size() == iter_) starts_.push_back(alphas_.front());
+    last_iter_ = iter_;
+  }
+  crocoddyl::SolverBoxDDP::computeDirection(recalc);
+}
+
+double SolverBoxDDPRecentStep::stoppingCriteria() {
+  if (armijo_ && last_iter_ == iter_) {
+    // steplength_ is the accepted trial, or the last one if none passed.
+    const std::size_t position = static_cast<std::size_t>(
+        std::find(alphas_.begin(), alphas_.end(), steplength_) - alphas_.begin());
+    if (position < alphas_.size()) {
+      if (accepted_.size() <= iter_) {
+        accepted_.resize(iter_ + 1);
+        first_trial_.resize(iter_ + 1, false);
+      }
+      std::vector<std::size_t>& recent = accepted_[iter_];
+      recent.push_back(offset_ + position);
+      if (recent.size() > window_) recent.erase(recent.begin());
+      first_trial_[iter_] = position == 0;
+    }
+  }
+  // The next iteration (or the next solve) sets its own list.
+  last_iter_ = std::numeric_limits<std::size_t>::max();
+  return crocoddyl::SolverBoxDDP::stoppingCriteria();
+}
+
+}  // namespace cqdc

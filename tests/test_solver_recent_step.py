@@ -1,0 +1,123 @@
+"""SolverBoxDDPRecentStep: Crocoddyl's BoxDDP whose line search starts where recent solves accepted."""
+
+from __future__ import annotations
+
+import crocoddyl
+import numpy as np
+import pytest
+
+import crocoddyl_cqdc as cq
+from crocoddyl_cqdc.planning.mpc import ContactImplicitMPC, MPCConfig, default_config
+from crocoddyl_cqdc.planning.references import YawRate
+from crocoddyl_cqdc.sim import CQDCPlant
+
+RATE = 0.79
+WINDOW = 10
+
+
+def closed_loop(system: cq.System, steps: int, **overrides) -> tuple[ContactImplicitMPC, list, list]:
+    """The MPC on the CQDC plant: per step, the line searches' starts and the last step length."""
+    mpc = ContactImplicitMPC(system, YawRate(system, RATE), config=default_config(system, **overrides))
+    plant = CQDCPlant(system).transition
+    q, starts, accepted = system.q0.copy(), [], []
+    for k in range(steps):
+        result = mpc.step(q, k * mpc.config.h)
+        starts.append(list(getattr(mpc.solver, "starts", [1.0] * result.iterations)))
+        accepted.append(mpc.solver.stepLength)
+        q = plant(q, result.u0)
+    return mpc, starts, accepted
+
+
+def expected_start(history: list[tuple[int, bool]], full: list[float]) -> float:
+    """The documented rule: the longest step length accepted over the window, one step of
+    the list longer if the last solve took its first trial."""
+    if not history:
+        return full[0]
+    recent = history[-WINDOW:]
+    longest = min(index for index, _ in recent)
+    last, first_trial = recent[-1]
+    if first_trial:
+        longest = min(longest, max(last - 1, 0))
+    return full[longest]
+
+
+@pytest.fixture(scope="module")
+def full_alphas(free_sphere: cq.System) -> list[float]:
+    solver = crocoddyl.SolverBoxDDP(ContactImplicitMPC(free_sphere, YawRate(free_sphere, RATE)).problem)
+    return [float(a) for a in solver.alphas]
+
+
+def test_without_history_it_is_boxddp(free_sphere: cq.System) -> None:
+    mpc = ContactImplicitMPC(free_sphere, YawRate(free_sphere, RATE))
+    xs = [free_sphere.q0.copy() for _ in range(mpc.horizon + 1)]
+    us = [np.zeros(free_sphere.nu) for _ in range(mpc.horizon)]
+    recent, plain = cq.SolverBoxDDPRecentStep(mpc.problem), crocoddyl.SolverBoxDDP(mpc.problem)
+    recent.solve(xs, us, 3, False)
+    solved = [x.copy() for x in recent.xs], [u.copy() for u in recent.us], recent.cost, recent.stepLength
+    plain.solve(xs, us, 3, False)
+    assert all(np.array_equal(a, b) for a, b in zip(solved[0], plain.xs))
+    assert all(np.array_equal(a, b) for a, b in zip(solved[1], plain.us))
+    assert (solved[2], solved[3]) == (plain.cost, plain.stepLength)
+    assert recent.starts == [1.0] * recent.iter
+
+
+def test_line_search_starts_where_recent_steps_accepted(free_sphere: cq.System,
+                                                        full_alphas: list[float]) -> None:
+    mpc, starts, accepted = closed_loop(free_sphere, 40)
+    assert isinstance(mpc.solver, cq.SolverBoxDDPRecentStep) and mpc.config.iterations == 2
+    history: list[tuple[int, bool]] = []
+    for step_starts, step_length in zip(starts, accepted):
+        # The first iteration starts from the shifted, infeasible guess: whole list, not recorded.
+        assert step_starts[0] == 1.0
+        assert step_starts[1] == expected_start(history, full_alphas)
+        history.append((full_alphas.index(step_length), step_length == step_starts[1]))
+    assert mpc.solver.line_search_start(1) == expected_start(history, full_alphas)
+    assert len(set(s[1] for s in starts)) > 1  # the start moved
+
+
+def test_fewer_rollouts_than_the_full_line_search(free_sphere: cq.System,
+                                                  full_alphas: list[float]) -> None:
+    def rollouts(starts: list, accepted: list) -> float:
+        return float(np.mean([full_alphas.index(a) - full_alphas.index(s[-1]) + 1
+                              for s, a in zip(starts, accepted)]))
+
+    full = rollouts(*closed_loop(free_sphere, 40, line_search="full")[1:])
+    recent = rollouts(*closed_loop(free_sphere, 40)[1:])
+    assert full >= 3.5 and recent <= full - 1.0, (full, recent)
+
+
+def test_one_iteration_systems_keep_the_whole_list(rotz_sphere: cq.System) -> None:
+    _, starts, _ = closed_loop(rotz_sphere, 10)
+    assert all(s == [1.0] for s in starts)
+
+
+def test_assigning_alphas_sets_the_list_and_forgets(free_sphere: cq.System) -> None:
+    mpc, _, _ = closed_loop(free_sphere, 5)
+    solver = mpc.solver
+    assert solver.line_search_start(1) < 1.0
+    solver.alphas = [1.0, 0.5, 0.25]
+    assert solver.line_search_start(1) == 1.0
+    mpc.step(free_sphere.q0, 1.0)
+    assert solver.starts[1] == 1.0 and solver.stepLength in (1.0, 0.5, 0.25)
+    assert solver.line_search_start(1) in (1.0, 0.5, 0.25)
+    solver.reset()
+    assert solver.line_search_start(1) == 1.0
+
+
+def test_bad_settings_are_refused(free_sphere: cq.System) -> None:
+    problem = ContactImplicitMPC(free_sphere, YawRate(free_sphere, RATE)).problem
+    with pytest.raises(ValueError, match="window"):
+        cq.SolverBoxDDPRecentStep(problem, 0)
+    solver = cq.SolverBoxDDPRecentStep(problem, 3)
+    assert solver.window == 3
+    with pytest.raises(ValueError, match="window"):
+        solver.window = 0
+    with pytest.raises(ValueError, match="line_search"):
+        ContactImplicitMPC(free_sphere, YawRate(free_sphere, RATE),
+                           config=MPCConfig(solver="BoxFDDP", line_search="recent"))
+    with pytest.raises(ValueError, match="line_search"):
+        MPCConfig(line_search="backtrack").validate(free_sphere)
+    fddp = ContactImplicitMPC(free_sphere, YawRate(free_sphere, RATE), config=MPCConfig(solver="BoxFDDP"))
+    assert type(fddp.solver) is crocoddyl.SolverBoxFDDP
+    plain = ContactImplicitMPC(free_sphere, YawRate(free_sphere, RATE), config=MPCConfig(line_search="full"))
+    assert type(plain.solver) is crocoddyl.SolverBoxDDP
