@@ -63,6 +63,7 @@ def test_run_writes_metrics_and_series(tmp_path: Path) -> None:
     assert all(key in metrics for key in REQUIRED)
     assert metrics["config"]["pd"] == {"prediction": "contact"}
     assert set(metrics["mpc_solve_ms"]) == {"p50", "p95"}
+    assert "blas_kernel" in metrics  # what the run repeats bit for bit on
     assert (tmp_path / "run" / "timeseries.csv").stat().st_size > 0
 
 

@@ -29,6 +29,7 @@ import numpy as np
 import pinocchio as pin
 
 from .. import metrics
+from ..blas import blas_kernel
 from ..control import CONTROLLERS, JointPD, JointPDParams, controller_parameters, make_controller
 from ..loop import Disturbance, LoopOutcome, LoopTiming, run_closed_loop, run_torque_loop
 from ..planning import ContactImplicitMPC, GoalPose, MPCResult, Reference, YawRate, default_config
@@ -344,7 +345,9 @@ def run_metrics(system: System, config: RunConfig, task: Task, series: dict[str,
                                   [p.solve_time for p in outcome.plans]),
                               "peak_torque_nm": outcome.peak_torque,
                               "rms_torque_nm": outcome.rms_torque,
-                              "machine": platform.processor() or platform.machine()}
+                              "machine": platform.processor() or platform.machine(),
+                              # Runs repeat bit for bit on one BLAS kernel (see blas.py).
+                              "blas_kernel": blas_kernel()}
     if len(series.get("t", ())) < 2:
         return result
     times, qs = series["t"], series["q"]
