@@ -180,6 +180,8 @@ def _print_metrics(metrics: dict[str, Any], out: Path) -> None:
         rows.append(("torque", f"peak {metrics['peak_torque_nm']:.2f} N m, "
                                f"RMS {metrics['rms_torque_nm']:.3f} N m"))
     rows.append(("real-time factor", f"{metrics['realtime_factor']:.2f} (simulated / wall time)"))
+    if metrics.get("blas_kernel"):
+        rows.append(("BLAS kernel", f"{metrics['blas_kernel']} (runs repeat on the same kernel)"))
     width = max(len(name) for name, _ in rows)
     for name, value in rows:
         print(f"  {name:<{width}}  {value}")

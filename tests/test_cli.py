@@ -59,6 +59,8 @@ def test_run_writes_metrics_and_series(tmp_path: Path) -> None:
                   "--out", str(tmp_path / "run"))
     assert result.returncode == 0, result.stderr[-2000:]
     assert "rotation speed" in result.stdout and "real-time factor" in result.stdout
+    if metrics_kernel := json.loads((tmp_path / "run" / "metrics.json").read_text())["blas_kernel"]:
+        assert f"BLAS kernel                        {metrics_kernel}" in result.stdout
     metrics = json.loads((tmp_path / "run" / "metrics.json").read_text())
     assert all(key in metrics for key in REQUIRED)
     assert metrics["config"]["pd"] == {"prediction": "contact"}
