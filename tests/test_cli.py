@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import re
 import subprocess
 import sys
 from pathlib import Path
@@ -60,7 +61,7 @@ def test_run_writes_metrics_and_series(tmp_path: Path) -> None:
     assert result.returncode == 0, result.stderr[-2000:]
     assert "rotation speed" in result.stdout and "real-time factor" in result.stdout
     if metrics_kernel := json.loads((tmp_path / "run" / "metrics.json").read_text())["blas_kernel"]:
-        assert f"BLAS kernel                        {metrics_kernel}" in result.stdout
+        assert re.search(rf"BLAS kernel\s+{metrics_kernel} ", result.stdout)
     metrics = json.loads((tmp_path / "run" / "metrics.json").read_text())
     assert all(key in metrics for key in REQUIRED)
     assert metrics["config"]["pd"] == {"prediction": "contact"}
