@@ -10,7 +10,8 @@ nodes, each its own C++ `ActionModelCQDC` with C++ costs
   ``W_r`` growing near the end of the horizon),
 - ``"control"``: ``C_u = W_u ||u||^2`` (running nodes only),
 
-and a `SolverBoxDDP` (or `SolverBoxFDDP`). Each `step` writes the measured
+and a `SolverBoxDDP` (`SolverBoxDDPRecentStep` by default, see
+`MPCConfig.line_search`; or `SolverBoxFDDP`). Each `step` writes the measured
 configuration and the new references into the existing models, warm-starts
 from the previous solution shifted by the elapsed time (`MPCConfig.warm_start`
 says how),
@@ -79,13 +80,14 @@ class MPCConfig:
     line-search trials per iteration; it also turns the objects more slowly
     in closed loop (measured on the CQDC plant).
 
-    `line_search`: ``"recent"`` (BoxDDP only; None, the default, is it for
-    BoxDDP and ``"full"`` for BoxFDDP) starts each
-    iteration's line search at the step length the last 10 steps accepted
-    there (`SolverBoxDDPRecentStep`); ``"full"`` tries Crocoddyl's step
-    lengths from 1 down every time. They differ only past the first
-    iteration (the shifted warm start takes its first trial): on the free
-    sphere's second one, about 2.9 rollouts of the horizon instead of 4.7.
+    `line_search`: ``"recent"`` (`SolverBoxDDPRecentStep`, BoxDDP only)
+    starts each iteration's line search at the step length the last 10
+    steps accepted there; ``"full"`` tries Crocoddyl's step lengths from 1
+    down every time; None (default) is ``"recent"`` for BoxDDP and
+    ``"full"`` for BoxFDDP. They differ only past the first iteration (from
+    the shifted warm start BoxDDP takes its first trial): on the free
+    sphere's second one, 3.0 rollouts of the horizon instead of 4.7, with
+    the SO(3) goal held as well in PyBullet (README).
     """
 
     horizon: int = 10
