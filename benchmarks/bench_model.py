@@ -12,7 +12,7 @@ included). The same replay with the barrier's warm start on (off by
 default) shows what it gains on these sequences. The same model differentiated by crocoddyl.ActionModelNumDiff is
 timed beside it (NumDiff also differentiates the cost Hessian numerically).
 
-    python benchmarks/bench_model.py [--calls 2000] [--out results/bench_model.json]
+    python benchmarks/bench_model.py [--calls 2000] [--passes 3] [--out results/bench_model.json]
 """
 
 from __future__ import annotations
@@ -52,24 +52,32 @@ def plans(system: cq.System, calls: int) -> tuple[int, list, list]:
     return mpc.horizon, xs, us
 
 
-def replay(model: cq.ActionModelCQDC, system: cq.System, horizon: int, xs: list, us: list) -> dict:
+def replay(model: cq.ActionModelCQDC, system: cq.System, horizon: int, xs: list, us: list,
+           passes: int = 1) -> dict:
     """Per-node times of calc and calcDiff, plan after plan, and the Newton
-    iterations of every node's calc."""
+    iterations of every node's calc; with ``passes`` > 1 the replay is run
+    again and ``fastest`` holds each plan's fastest pass (on a shared or
+    virtual machine the other work is then mostly left out)."""
     problem = crocoddyl.ShootingProblem(system.q0, [model] * horizon, model)
     problem.nthreads = 1
-    calc, calc_diff, iterations, warm, active = [], [], [], [], []
-    for x, u in zip(xs, us):
-        start = time.perf_counter()
-        problem.calc(x, u)
-        calc.append((time.perf_counter() - start) * 1e6 / horizon)
-        start = time.perf_counter()
-        problem.calcDiff(x, u)
-        calc_diff.append((time.perf_counter() - start) * 1e6 / horizon)
-        for data in problem.runningDatas:
-            iterations.append(data.iterations)
-            warm.append(data.warm_started)
-            active.append(sum(c.active for c in data.contacts))
-    return {"calc": np.array(calc), "calcDiff": np.array(calc_diff), "iterations": np.array(iterations),
+    times = np.empty((passes, len(xs), 2))
+    iterations, warm, active = [], [], []
+    for p in range(passes):
+        for k, (x, u) in enumerate(zip(xs, us)):
+            start = time.perf_counter()
+            problem.calc(x, u)
+            middle = time.perf_counter()
+            problem.calcDiff(x, u)
+            times[p, k] = (middle - start, time.perf_counter() - middle)
+            if p == 0:
+                for data in problem.runningDatas:
+                    iterations.append(data.iterations)
+                    warm.append(data.warm_started)
+                    active.append(sum(c.active for c in data.contacts))
+    times *= 1e6 / horizon
+    fastest = times.min(axis=0)
+    return {"calc": times[0, :, 0], "calcDiff": times[0, :, 1], "fastest_calc": fastest[:, 0],
+            "fastest_calcDiff": fastest[:, 1], "iterations": np.array(iterations),
             "warm": np.array(warm), "active": np.array(active)}
 
 
@@ -92,11 +100,11 @@ def iteration_summary(iterations: np.ndarray) -> dict:
             "p95": float(np.percentile(iterations, 95)), "max": int(iterations.max())}
 
 
-def bench_system(name: str, calls: int) -> dict:
+def bench_system(name: str, calls: int, passes: int) -> dict:
     system = cq.load_system(name)
     model = make_model(system)
     horizon, xs, us = plans(system, calls)
-    default = replay(model, system, horizon, xs, us)
+    default = replay(model, system, horizon, xs, us, passes)
     warm_model = make_model(system)
     warm_model.barrier_warm_start = True
     warm = replay(warm_model, system, horizon, xs, us)
@@ -114,6 +122,11 @@ def bench_system(name: str, calls: int) -> dict:
         "calc": summary(default["calc"]),
         "calcDiff": summary(default["calcDiff"]),
         "calc_plus_calcDiff_median_us": float(np.median(default["calc"]) + np.median(default["calcDiff"])),
+        "fastest_of_passes": {
+            "passes": passes,
+            "calc_median_us": float(np.median(default["fastest_calc"])),
+            "calcDiff_median_us": float(np.median(default["fastest_calcDiff"])),
+        },
         "newton_iterations": iteration_summary(default["iterations"]),
         "barrier_warm_start": {
             "calc": summary(warm["calc"]),
@@ -131,6 +144,8 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--calls", type=int, default=2000)
     parser.add_argument("--systems", nargs="+", default=["rotz_sphere", "free_sphere"])
+    parser.add_argument("--passes", type=int, default=3,
+                        help="replays of the same plans; each plan's fastest is reported beside the first")
     parser.add_argument("--out", type=Path, default=Path("results/bench_model.json"))
     args = parser.parse_args()
     report = {
@@ -140,12 +155,14 @@ def main() -> None:
     }
     args.out.parent.mkdir(parents=True, exist_ok=True)
     for name in args.systems:
-        report["results"].append(bench_system(name, args.calls))
+        report["results"].append(bench_system(name, args.calls, args.passes))
         args.out.write_text(json.dumps(report, indent=2))  # written as it goes
         r = report["results"][-1]
         w = r["barrier_warm_start"]
         print(f"{name}: calc {r['calc']['median_us']:.1f} us (p95 {r['calc']['p95_us']:.1f}), "
               f"calcDiff {r['calcDiff']['median_us']:.1f} us (p95 {r['calcDiff']['p95_us']:.1f}), "
+              f"fastest of {args.passes} passes {r['fastest_of_passes']['calc_median_us']:.1f} + "
+              f"{r['fastest_of_passes']['calcDiff_median_us']:.1f} us, "
               f"Newton {r['newton_iterations']['median']:.0f} it (mean {r['newton_iterations']['mean']:.1f}); "
               f"with the barrier warm start: calc {w['calc']['median_us']:.1f} us, Newton "
               f"{w['newton_iterations']['median']:.0f} it, {100 * w['warm_started_share']:.1f}% warm; "
