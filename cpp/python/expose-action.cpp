@@ -205,7 +205,7 @@ void exposeAction() {
           "b", +[](const ActionDataCQDC& d) { return copyOf(d.b); },
           "Linear term b = -[tau_o; K_r u].")
       .add_property(
-          "H", +[](const ActionDataCQDC& d) { return copyOf(d.solver.H); },
+          "H", +[](const ActionDataCQDC& d) { return copyOf(d.solver.symmetricHessian()); },
           "Hessian of the barrier objective at v*.")
       .add_property(
           "dv_dq", +[](const ActionDataCQDC& d) { return copyOf(d.dv_dq); },

@@ -85,6 +85,21 @@ void ArrowheadLLT::setPattern(const Eigen::Index n,
     block_factor_.emplace_back(MatrixXd::Zero(k, k));
     coupling_.emplace_back(MatrixXd::Zero(k, ns));
   }
+  // What compute reads: the lower triangles of the blocks and the separator
+  // (in pattern order) and the couplings' block rows.
+  read_.assign(static_cast<std::size_t>(n * n), 0);
+  const auto mark_read = [&](const int row, const int col) {
+    read_[static_cast<std::size_t>(col * n + row)] = 1;
+  };
+  for (const std::vector<int>& block : blocks) {
+    for (std::size_t b = 0; b < block.size(); ++b) {
+      for (std::size_t a = b; a < block.size(); ++a) mark_read(block[a], block[b]);
+      for (const int s : separator) mark_read(block[b], s);
+    }
+  }
+  for (std::size_t b = 0; b < separator.size(); ++b)
+    for (std::size_t a = b; a < separator.size(); ++a)
+      mark_read(separator[a], separator[b]);
   separator_factor_ = MatrixXd::Zero(ns, ns);
   y_ = VectorXd::Zero(largest);
   z_ = VectorXd::Zero(ns);

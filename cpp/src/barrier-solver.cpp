@@ -212,13 +212,12 @@ void BarrierSolver::evaluate(BarrierSolverData& data, const MatrixXd& Q,
     for (Eigen::Index k = 0; k < n; ++k) pa(k) = c.Wd.col(k).dot(a);
     const double ca = scale * 2. / c.alpha, cn = scale * (1. + mu2),
                  cg = scale * mu2;
-    for (Eigen::Index k = 0; k < n; ++k) {
-      const int col = c.dofs[k];
-      data.grad(col) -= scale * pa(k);
-      const double pak = ca * pa(k), pnk = cn * pn(k);
-      for (Eigen::Index r = 0; r < n; ++r)
-        data.H(c.dofs[r], col) += pa(r) * pak - pn(r) * pnk + cg * gram(r, k);
-    }
+    for (Eigen::Index k = 0; k < n; ++k) data.grad(c.dofs[k]) -= scale * pa(k);
+    // Only the entries the factorization reads (symmetricHessian fills the
+    // mirror ones for a reader of the whole matrix).
+    for (const auto& [r, k] : data.hessian_entries[i])
+      data.H(c.dofs[r], c.dofs[k]) +=
+          pa(r) * (ca * pa(k)) - pn(r) * (cn * pn(k)) + cg * gram(r, k);
   }
 }
 

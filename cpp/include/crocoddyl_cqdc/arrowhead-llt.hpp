@@ -47,6 +47,11 @@ class ArrowheadLLT {
   void solveInPlace(Eigen::Ref<MatrixXd> X);
 
   const std::vector<int>& get_separator() const { return separator_; }
+  /// Whether compute reads H(row, col): one entry of each symmetric pair on
+  /// the pattern, the other is not read.
+  bool reads(const Eigen::Index row, const Eigen::Index col) const {
+    return read_[static_cast<std::size_t>(col * n_ + row)] != 0;
+  }
 
  private:
   void solveColumn(double* x);
@@ -54,6 +59,7 @@ class ArrowheadLLT {
   Eigen::Index n_;
   std::vector<std::vector<int>> blocks_;
   std::vector<int> separator_;
+  std::vector<char> read_;  //!< n x n, column-major: the entries compute reads
   // Factors in the lower triangle, their diagonals inverted.
   std::vector<MatrixXd> block_factor_;  //!< L_g
   std::vector<MatrixXd> coupling_;      //!< E_g = L_g^-1 C_g

@@ -4,6 +4,7 @@
 
 #include <Eigen/Cholesky>
 #include <numeric>
+#include <utility>
 #include <vector>
 
 #include "crocoddyl_cqdc/arrowhead-llt.hpp"
@@ -66,6 +67,27 @@ struct BarrierSolverData {
       cone_map.emplace_back(VectorXd::Zero(k));
     }
     setHessianPattern(contacts, separator);
+    // The (r, k) of a contact's dofs whose H entry the factorization reads:
+    // about half of the pair's square (the rest mirrors it).
+    hessian_entries.clear();
+    for (const ContactData& c : contacts) {
+      hessian_entries.emplace_back();
+      for (std::size_t k = 0; k < c.dofs.size(); ++k)
+        for (std::size_t r = 0; r < c.dofs.size(); ++r)
+          if (llt.reads(c.dofs[r], c.dofs[k]))
+            hessian_entries.back().emplace_back(static_cast<Eigen::Index>(r),
+                                                static_cast<Eigen::Index>(k));
+    }
+  }
+
+  /// H with both entries of each symmetric pair (a solve sets the ones its
+  /// factorization reads).
+  MatrixXd symmetricHessian() const {
+    MatrixXd out = H;
+    for (Eigen::Index c = 0; c < out.cols(); ++c)
+      for (Eigen::Index r = 0; r < out.rows(); ++r)
+        if (r != c && llt.reads(r, c)) out(c, r) = out(r, c);
+    return out;
   }
 
   VectorXd v;        //!< solution v* = dq / h
@@ -88,6 +110,8 @@ struct BarrierSolverData {
   std::vector<MatrixXd> gram;        //!< Wd' Wd
   std::vector<VectorXd> normal_map;  //!< Wd' n
   std::vector<VectorXd> cone_map;    //!< Wd' a
+  /// Per contact, the (r, k) of its dofs whose H entry the factorization reads.
+  std::vector<std::vector<std::pair<Eigen::Index, Eigen::Index>>> hessian_entries;
   // Scratch of the separating start (penetrating contacts), for all pairs:
   // the solve uses the top rows of the active ones.
   MatrixXd separating_A;       //!< stacked W of the active contacts
