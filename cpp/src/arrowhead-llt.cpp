@@ -11,8 +11,12 @@ namespace {
 // In-place lower Cholesky factor of the leading k x k block of A (the upper
 // triangle is not read), its diagonal inverted; false when a pivot is not
 // positive. The blocks are 1 to 6 wide: plain loops on raw columns beat
-// Eigen's dynamic-size kernels there (measured: 3 times).
-bool choleskyInPlace(double* A, const Eigen::Index lda, const Eigen::Index k) {
+// Eigen's dynamic-size kernels there (measured: 3 times). K > 0 fixes k at
+// compile time (the loops unroll; the arithmetic and its order are those
+// of K = 0, so the results are bit for bit the same).
+template <int K>
+bool choleskyInPlace(double* A, const Eigen::Index lda, const Eigen::Index size) {
+  const Eigen::Index k = K > 0 ? K : size;
   for (Eigen::Index j = 0; j < k; ++j) {
     double* col_j = A + j * lda;
     double d = col_j[j];
@@ -30,8 +34,10 @@ bool choleskyInPlace(double* A, const Eigen::Index lda, const Eigen::Index k) {
 }
 
 // y <- L^-1 y and y <- L^-T y for a factor of choleskyInPlace.
-void forward(const double* L, const Eigen::Index lda, const Eigen::Index k,
+template <int K>
+void forward(const double* L, const Eigen::Index lda, const Eigen::Index size,
              double* y) {
+  const Eigen::Index k = K > 0 ? K : size;
   for (Eigen::Index i = 0; i < k; ++i) {
     double value = y[i];
     for (Eigen::Index c = 0; c < i; ++c) value -= L[c * lda + i] * y[c];
@@ -39,14 +45,64 @@ void forward(const double* L, const Eigen::Index lda, const Eigen::Index k,
   }
 }
 
-void backward(const double* L, const Eigen::Index lda, const Eigen::Index k,
+template <int K>
+void backward(const double* L, const Eigen::Index lda, const Eigen::Index size,
               double* y) {
+  const Eigen::Index k = K > 0 ? K : size;
   for (Eigen::Index i = k - 1; i >= 0; --i) {
     const double* col_i = L + i * lda;
     double value = y[i];
     for (Eigen::Index c = i + 1; c < k; ++c) value -= col_i[c] * y[c];
     y[i] = value * col_i[i];
   }
+}
+
+// One block's part of compute: its factor L = chol(H_gg), its coupling
+// E = L^-1 H_gs and the update S -= E'E of the separator's lower triangle.
+template <int K>
+bool factorBlock(const MatrixXd& H, const std::vector<int>& block,
+                 const std::vector<int>& separator, double* L, double* E,
+                 double* S) {
+  const Eigen::Index k = K > 0 ? K : static_cast<Eigen::Index>(block.size());
+  const Eigen::Index ns = static_cast<Eigen::Index>(separator.size());
+  for (Eigen::Index b = 0; b < k; ++b)
+    for (Eigen::Index a = b; a < k; ++a) L[b * k + a] = H(block[a], block[b]);
+  if (!choleskyInPlace<K>(L, k, k)) return false;
+  for (Eigen::Index s = 0; s < ns; ++s) {
+    double* column = E + s * k;
+    for (Eigen::Index a = 0; a < k; ++a) column[a] = H(block[a], separator[s]);
+    forward<K>(L, k, k, column);
+  }
+  for (Eigen::Index t = 0; t < ns; ++t) {
+    const double* et = E + t * k;
+    for (Eigen::Index s = t; s < ns; ++s) {
+      const double* es = E + s * k;
+      double value = 0.;
+      for (Eigen::Index a = 0; a < k; ++a) value += es[a] * et[a];
+      S[t * ns + s] -= value;
+    }
+  }
+  return true;
+}
+
+// The four-joint fingers' blocks at a compile-time size, others at run time.
+bool factorBlockAnySize(const MatrixXd& H, const std::vector<int>& block,
+                        const std::vector<int>& separator, double* L, double* E,
+                        double* S) {
+  if (block.size() == 4) return factorBlock<4>(H, block, separator, L, E, S);
+  return factorBlock<0>(H, block, separator, L, E, S);
+}
+
+void forwardAnySize(const double* L, const Eigen::Index k, double* y) {
+  if (k == 4) return forward<4>(L, 4, 4, y);
+  if (k == 6) return forward<6>(L, 6, 6, y);
+  forward<0>(L, k, k, y);
+}
+
+void backwardAnySize(const double* L, const Eigen::Index k, double* y) {
+  if (k == 4) return backward<4>(L, 4, 4, y);
+  if (k == 6) return backward<6>(L, 6, 6, y);
+  backward<0>(L, k, k, y);
 }
 
 }  // namespace
@@ -115,30 +171,12 @@ bool ArrowheadLLT::compute(const MatrixXd& H) {
     for (Eigen::Index a = b; a < ns; ++a)
       S[b * ns + a] = H(separator_[a], separator_[b]);
   for (std::size_t g = 0; g < blocks_.size(); ++g) {
-    const std::vector<int>& block = blocks_[g];
-    const Eigen::Index k = static_cast<Eigen::Index>(block.size());
-    double* L = block_factor_[g].data();
-    double* E = coupling_[g].data();
-    for (Eigen::Index b = 0; b < k; ++b)
-      for (Eigen::Index a = b; a < k; ++a) L[b * k + a] = H(block[a], block[b]);
-    if (!choleskyInPlace(L, k, k)) return false;
-    // E = L^-1 C, column by column; S -= E'E on its lower triangle.
-    for (Eigen::Index s = 0; s < ns; ++s) {
-      double* column = E + s * k;
-      for (Eigen::Index a = 0; a < k; ++a) column[a] = H(block[a], separator_[s]);
-      forward(L, k, k, column);
-    }
-    for (Eigen::Index t = 0; t < ns; ++t) {
-      const double* et = E + t * k;
-      for (Eigen::Index s = t; s < ns; ++s) {
-        const double* es = E + s * k;
-        double value = 0.;
-        for (Eigen::Index a = 0; a < k; ++a) value += es[a] * et[a];
-        S[t * ns + s] -= value;
-      }
-    }
+    if (!factorBlockAnySize(H, blocks_[g], separator_, block_factor_[g].data(),
+                            coupling_[g].data(), S))
+      return false;
   }
-  return choleskyInPlace(S, ns, ns);
+  if (ns == 6) return choleskyInPlace<6>(S, ns, ns);
+  return choleskyInPlace<0>(S, ns, ns);
 }
 
 void ArrowheadLLT::solveInPlace(Eigen::Ref<MatrixXd> X) {
@@ -162,14 +200,14 @@ void ArrowheadLLT::solveInPlace(Eigen::Ref<MatrixXd> X) {
     auto Y = Y_.topLeftCorner(k, m);
     for (Eigen::Index a = 0; a < k; ++a) Y.row(a) = X.row(block[a]);
     for (Eigen::Index j = 0; j < m; ++j)
-      forward(block_factor_[g].data(), k, k, Y.col(j).data());
+      forwardAnySize(block_factor_[g].data(), k, Y.col(j).data());
     for (Eigen::Index a = 0; a < k; ++a) X.row(block[a]) = Y.row(a);
     Z.noalias() -= coupling_[g].transpose() * Y;
   }
   const double* S = separator_factor_.data();
   for (Eigen::Index j = 0; j < m; ++j) {
-    forward(S, ns, ns, Z.col(j).data());
-    backward(S, ns, ns, Z.col(j).data());
+    forwardAnySize(S, ns, Z.col(j).data());
+    backwardAnySize(S, ns, Z.col(j).data());
   }
   for (Eigen::Index a = 0; a < ns; ++a) X.row(separator_[a]) = Z.row(a);
   for (std::size_t g = 0; g < blocks_.size(); ++g) {
@@ -179,7 +217,7 @@ void ArrowheadLLT::solveInPlace(Eigen::Ref<MatrixXd> X) {
     for (Eigen::Index a = 0; a < k; ++a) Y.row(a) = X.row(block[a]);
     Y.noalias() -= coupling_[g] * Z;
     for (Eigen::Index j = 0; j < m; ++j)
-      backward(block_factor_[g].data(), k, k, Y.col(j).data());
+      backwardAnySize(block_factor_[g].data(), k, Y.col(j).data());
     for (Eigen::Index a = 0; a < k; ++a) X.row(block[a]) = Y.row(a);
   }
 }
@@ -196,7 +234,7 @@ void ArrowheadLLT::solveColumn(double* x) {
     const Eigen::Index k = static_cast<Eigen::Index>(block.size());
     const double* E = coupling_[g].data();
     for (Eigen::Index a = 0; a < k; ++a) y[a] = x[block[a]];
-    forward(block_factor_[g].data(), k, k, y);
+    forwardAnySize(block_factor_[g].data(), k, y);
     for (Eigen::Index a = 0; a < k; ++a) x[block[a]] = y[a];
     for (Eigen::Index s = 0; s < ns; ++s) {
       double value = 0.;
@@ -204,9 +242,9 @@ void ArrowheadLLT::solveColumn(double* x) {
       z[s] -= value;
     }
   }
-  forward(S, ns, ns, z);
+  forwardAnySize(S, ns, z);
   // Backward: x_s = L_s^-T z, x_g = L_g^-T (y_g - E_g x_s).
-  backward(S, ns, ns, z);
+  backwardAnySize(S, ns, z);
   for (Eigen::Index s = 0; s < ns; ++s) x[separator_[s]] = z[s];
   for (std::size_t g = 0; g < blocks_.size(); ++g) {
     const std::vector<int>& block = blocks_[g];
@@ -215,7 +253,7 @@ void ArrowheadLLT::solveColumn(double* x) {
     for (Eigen::Index a = 0; a < k; ++a) y[a] = x[block[a]];
     for (Eigen::Index s = 0; s < ns; ++s)
       for (Eigen::Index a = 0; a < k; ++a) y[a] -= E[s * k + a] * z[s];
-    backward(block_factor_[g].data(), k, k, y);
+    backwardAnySize(block_factor_[g].data(), k, y);
     for (Eigen::Index a = 0; a < k; ++a) x[block[a]] = y[a];
   }
 }
