@@ -142,10 +142,9 @@ inline bool coneValue(const ContactData& c, const VectorXd& v, double mu,
 void multiplyQ(const BarrierSolverData& data, const MatrixXd& Q,
                const VectorXd& v, VectorXd& out) {
   out = Q.diagonal().cwiseProduct(v);
-  const std::vector<int>& separator = data.llt.get_separator();
-  for (const int r : separator)
-    for (const int c : separator)
-      if (r != c) out(r) += Q(r, c) * v(c);
+  const double* q = Q.data();
+  for (const BarrierSolverData::Entry& e : data.separator_entries)
+    out(e.r) += q[e.h] * v(e.k);
 }
 
 bool isFeasible(const std::vector<ContactData>& contacts, const VectorXd& v,
@@ -215,9 +214,10 @@ void BarrierSolver::evaluate(BarrierSolverData& data, const MatrixXd& Q,
     for (Eigen::Index k = 0; k < n; ++k) data.grad(c.dofs[k]) -= scale * pa(k);
     // Only the entries the factorization reads (symmetricHessian fills the
     // mirror ones for a reader of the whole matrix).
-    for (const auto& [r, k] : data.hessian_entries[i])
-      data.H(c.dofs[r], c.dofs[k]) +=
-          pa(r) * (ca * pa(k)) - pn(r) * (cn * pn(k)) + cg * gram(r, k);
+    double* H = data.H.data();
+    const double* g = gram.data();
+    for (const BarrierSolverData::Entry& e : data.hessian_entries[i])
+      H[e.h] += pa(e.r) * (ca * pa(e.k)) - pn(e.r) * (cn * pn(e.k)) + cg * g[e.g];
   }
 }
 

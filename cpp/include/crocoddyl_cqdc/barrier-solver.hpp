@@ -4,7 +4,6 @@
 
 #include <Eigen/Cholesky>
 #include <numeric>
-#include <utility>
 #include <vector>
 
 #include "crocoddyl_cqdc/arrowhead-llt.hpp"
@@ -71,14 +70,26 @@ struct BarrierSolverData {
     // about half of the pair's square (the rest mirrors it).
     hessian_entries.clear();
     for (const ContactData& c : contacts) {
+      const Eigen::Index n = static_cast<Eigen::Index>(c.dofs.size());
       hessian_entries.emplace_back();
-      for (std::size_t k = 0; k < c.dofs.size(); ++k)
-        for (std::size_t r = 0; r < c.dofs.size(); ++r)
+      for (Eigen::Index k = 0; k < n; ++k)
+        for (Eigen::Index r = 0; r < n; ++r)
           if (llt.reads(c.dofs[r], c.dofs[k]))
-            hessian_entries.back().emplace_back(static_cast<Eigen::Index>(r),
-                                                static_cast<Eigen::Index>(k));
+            hessian_entries.back().push_back(
+                {r, k, c.dofs[k] * nv + c.dofs[r], k * n + r});
     }
+    // The separator's off-diagonal entries of Q, row by row (Q v's order).
+    separator_entries.clear();
+    for (const int r : separator)
+      for (const int c : separator)
+        if (r != c) separator_entries.push_back({r, c, c * nv + r, 0});
   }
+
+  /// An entry of a contact's block of H: its dofs' local (r, k), the
+  /// entry's position in H and in the contact's Gram matrix (column-major).
+  struct Entry {
+    Eigen::Index r, k, h, g;
+  };
 
   /// H with both entries of each symmetric pair (a solve sets the ones its
   /// factorization reads).
@@ -110,8 +121,10 @@ struct BarrierSolverData {
   std::vector<MatrixXd> gram;        //!< Wd' Wd
   std::vector<VectorXd> normal_map;  //!< Wd' n
   std::vector<VectorXd> cone_map;    //!< Wd' a
-  /// Per contact, the (r, k) of its dofs whose H entry the factorization reads.
-  std::vector<std::vector<std::pair<Eigen::Index, Eigen::Index>>> hessian_entries;
+  /// Per contact, the entries of H the factorization reads.
+  std::vector<std::vector<Entry>> hessian_entries;
+  /// (row, column, position) of the off-diagonal entries of Q's separator.
+  std::vector<Entry> separator_entries;
   // Scratch of the separating start (penetrating contacts), for all pairs:
   // the solve uses the top rows of the active ones.
   MatrixXd separating_A;       //!< stacked W of the active contacts
