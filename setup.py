@@ -143,6 +143,7 @@ setup(
         "matplotlib>=3.8",
         "meshcat==0.3.2",
         "pybullet==3.2.7",
+        "threadpoolctl>=3.1",
         "tqdm>=4.66",
     ],
     extras_require={

@@ -28,11 +28,11 @@ def kernel_in_subprocess(coretype: str) -> str:
     return result.stdout.strip()
 
 
-@pytest.mark.skipif(not sys.platform.startswith("linux"), reason="reads /proc/self/maps")
+@pytest.mark.skipif(not sys.platform.startswith("linux"), reason="reads the CPU flags in /proc/cpuinfo")
 def test_blas_kernel_is_the_one_openblas_was_told_to_use() -> None:
     kernel = blas_kernel()
     if kernel is None:
-        pytest.skip("numpy's BLAS here is not an OpenBLAS found in the process's maps")
+        pytest.skip("threadpoolctl finds no BLAS loaded by numpy here")
     assert kernel.isidentifier()
     # The override users reproduce runs with: reported as given (where the CPU runs it).
     if {"avx2", "fma"} <= cpu_flags():

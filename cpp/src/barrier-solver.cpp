@@ -143,8 +143,8 @@ void multiplyQ(const BarrierSolverData& data, const MatrixXd& Q,
                const VectorXd& v, VectorXd& out) {
   out = Q.diagonal().cwiseProduct(v);
   const double* q = Q.data();
-  for (const BarrierSolverData::Entry& e : data.separator_entries)
-    out(e.r) += q[e.h] * v(e.k);
+  for (const BarrierSolverData::MatrixEntry& e : data.separator_entries)
+    out(e.row) += q[e.position] * v(e.col);
 }
 
 bool isFeasible(const std::vector<ContactData>& contacts, const VectorXd& v,

@@ -11,7 +11,6 @@ SolverBoxDDPRecentStep::SolverBoxDDPRecentStep(
     : crocoddyl::SolverBoxDDP(problem),
       window_(1),
       full_(alphas_),
-      set_(alphas_),
       offset_(0),
       armijo_(false),
       last_iter_(std::numeric_limits<std::size_t>::max()) {
@@ -45,9 +44,15 @@ std::size_t SolverBoxDDPRecentStep::startIndex(const std::size_t iteration) cons
   return longest;
 }
 
+bool SolverBoxDDPRecentStep::ownsAlphas() const {
+  return alphas_.size() + offset_ == full_.size() &&
+         std::equal(alphas_.begin(), alphas_.end(),
+                    full_.begin() + static_cast<long>(offset_));
+}
+
 double SolverBoxDDPRecentStep::lineSearchStart(const std::size_t iteration) const {
   // A list set by the user since the last search replaces the history.
-  if (alphas_ != set_) return alphas_.empty() ? 1. : alphas_.front();
+  if (!ownsAlphas()) return alphas_.empty() ? 1. : alphas_.front();
   return full_[std::min(startIndex(iteration), full_.size() - 1)];
 }
 
@@ -56,15 +61,15 @@ void SolverBoxDDPRecentStep::computeDirection(const bool recalc) {
   // same iteration) keeps the list; a new solve starts with recalc true.
   if (iter_ != last_iter_ || (iter_ == 0 && recalc)) {
     // The user's set_alphas since the last search: a new list, no history.
-    if (alphas_ != set_) {
+    if (!ownsAlphas()) {
       full_ = alphas_;
+      offset_ = 0;
       reset();
     }
     if (iter_ == 0) starts_.clear();
     armijo_ = is_feasible_;
     offset_ = armijo_ ? std::min(startIndex(iter_), full_.size() - 1) : 0;
     alphas_.assign(full_.begin() + static_cast<long>(offset_), full_.end());
-    set_ = alphas_;
     if (starts_.size() == iter_) starts_.push_back(alphas_.front());
     last_iter_ = iter_;
   }

@@ -82,13 +82,17 @@ struct BarrierSolverData {
     separator_entries.clear();
     for (const int r : separator)
       for (const int c : separator)
-        if (r != c) separator_entries.push_back({r, c, c * nv + r, 0});
+        if (r != c) separator_entries.push_back({r, c, c * nv + r});
   }
 
   /// An entry of a contact's block of H: its dofs' local (r, k), the
   /// entry's position in H and in the contact's Gram matrix (column-major).
   struct Entry {
     Eigen::Index r, k, h, g;
+  };
+  /// An entry of Q: its row, column and position (column-major).
+  struct MatrixEntry {
+    Eigen::Index row, col, position;
   };
 
   /// H with both entries of each symmetric pair (a solve sets the ones its
@@ -123,8 +127,8 @@ struct BarrierSolverData {
   std::vector<VectorXd> cone_map;    //!< Wd' a
   /// Per contact, the entries of H the factorization reads.
   std::vector<std::vector<Entry>> hessian_entries;
-  /// (row, column, position) of the off-diagonal entries of Q's separator.
-  std::vector<Entry> separator_entries;
+  /// The off-diagonal entries of Q's separator block.
+  std::vector<MatrixEntry> separator_entries;
   // Scratch of the separating start (penetrating contacts), for all pairs:
   // the solve uses the top rows of the active ones.
   MatrixXd separating_A;       //!< stacked W of the active contacts

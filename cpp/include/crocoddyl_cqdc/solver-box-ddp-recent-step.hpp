@@ -51,10 +51,12 @@ class SolverBoxDDPRecentStep : public crocoddyl::SolverBoxDDP {
  private:
   // Position in full_ of the start of a line search at this iteration.
   std::size_t startIndex(std::size_t iteration) const;
+  // Whether alphas_ is still the tail of full_ this class set (not a list
+  // the user assigned since).
+  bool ownsAlphas() const;
 
   std::size_t window_;
   std::vector<double> full_;  //!< the solver's step lengths, longest first
-  std::vector<double> set_;   //!< the list last given to the line search
   // Per iteration: positions in full_ of the accepted step lengths of the
   // recent solves (oldest first), and whether the last one was a first trial.
   std::vector<std::vector<std::size_t>> accepted_;
