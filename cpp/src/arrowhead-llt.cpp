@@ -197,12 +197,38 @@ void ArrowheadLLT::solveInPlace(Eigen::Ref<MatrixXd> X) {
   for (std::size_t g = 0; g < blocks_.size(); ++g) {
     const std::vector<int>& block = blocks_[g];
     const Eigen::Index k = static_cast<Eigen::Index>(block.size());
-    auto Y = Y_.topLeftCorner(k, m);
-    for (Eigen::Index a = 0; a < k; ++a) Y.row(a) = X.row(block[a]);
-    for (Eigen::Index j = 0; j < m; ++j)
-      forwardAnySize(block_factor_[g].data(), k, Y.col(j).data());
-    for (Eigen::Index a = 0; a < k; ++a) X.row(block[a]) = Y.row(a);
-    Z.noalias() -= coupling_[g].transpose() * Y;
+    const double* L = block_factor_[g].data();
+    const double* E = coupling_[g].data();
+    double* y = y_.data();
+    // A column that is zero on the block stays zero through its forward
+    // substitution and adds nothing to Z: skipped. The derivatives' right-
+    // hand sides are mostly such columns (a finger's joints reach only its
+    // own block and the object's rows).
+    for (Eigen::Index j = 0; j < m; ++j) {
+      bool zero = true;
+      for (Eigen::Index a = 0; a < k; ++a) {
+        y[a] = X(block[a], j);
+        zero = zero && y[a] == 0.;
+      }
+      if (zero) continue;
+      forwardAnySize(L, k, y);
+      for (Eigen::Index a = 0; a < k; ++a) X(block[a], j) = y[a];
+      if (ns == 1) continue;  // below, with the product Eigen uses there
+      // Summed in the order of Eigen's matrix product (bit for bit).
+      double* z = Z.col(j).data();
+      for (Eigen::Index s = 0; s < ns; ++s) {
+        double value = 0.;
+        for (Eigen::Index a = 0; a < k; ++a) value += E[s * k + a] * y[a];
+        z[s] -= value;
+      }
+    }
+    // One separator row (a hinged object): Eigen's row product sums in
+    // another order, and it is cheap on all columns.
+    if (ns == 1) {
+      auto Y = Y_.topLeftCorner(k, m);
+      for (Eigen::Index a = 0; a < k; ++a) Y.row(a) = X.row(block[a]);
+      Z.noalias() -= coupling_[g].transpose() * Y;
+    }
   }
   const double* S = separator_factor_.data();
   for (Eigen::Index j = 0; j < m; ++j) {

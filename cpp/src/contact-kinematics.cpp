@@ -167,8 +167,9 @@ void addContactForceDerivatives(const ContactPair& pair, const ContactData& c,
     const Vector3d* p;
     const Matrix3Xd* dp;
     double sign;
-  } sides[2] = {{pair.sphere_joint, &d.JS, &c.pS, &d.dpS, 1.},
-                {pair.shape_joint, &d.JX, &c.pX, &d.dpX, -1.}};
+    const std::vector<int>* support;
+  } sides[2] = {{pair.sphere_joint, &d.JS, &c.pS, &d.dpS, 1., &pair.sphere_dofs},
+                {pair.shape_joint, &d.JX, &c.pX, &d.dpX, -1., &pair.shape_dofs}};
   for (const auto& side : sides) {
     if (side.joint == 0) continue;
     const double* H = hessians[side.joint].data();
@@ -178,8 +179,9 @@ void addContactForceDerivatives(const ContactPair& pair, const ContactData& c,
     F.tail<3>() = p.cross(c.f);
     const Vector3d omega = side.J->bottomRows<3>() * d.v;
     d.dJv.setZero();
-    for (Eigen::Index b = 0; b < k; ++b) {
-      for (Eigen::Index a = 0; a < k; ++a) {
+    // The Hessian is zero unless both coordinates move the body.
+    for (const int b : *side.support) {
+      for (const int a : *side.support) {
         const Eigen::Map<const Eigen::Matrix<double, 6, 1>> hab(
             H + 6 * dofs[a] + 6 * nv * dofs[b]);
         d.dJv.col(b) += hab * d.v(a);

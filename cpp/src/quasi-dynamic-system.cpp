@@ -70,6 +70,18 @@ QuasiDynamicSystem::QuasiDynamicSystem(const pinocchio::Model& model,
     }
     std::sort(p.dofs.begin(), p.dofs.end());
     p.dofs.erase(std::unique(p.dofs.begin(), p.dofs.end()), p.dofs.end());
+    for (const bool sphere : {true, false}) {
+      const pinocchio::JointIndex j = sphere ? p.sphere_joint : p.shape_joint;
+      std::vector<int>& local = sphere ? p.sphere_dofs : p.shape_dofs;
+      for (std::size_t a = 0; a < p.dofs.size(); ++a) {
+        for (const pinocchio::JointIndex s : model_->supports[j]) {
+          const int first = s == 0 ? 0 : model_->joints[s].idx_v();
+          if (s != 0 && p.dofs[a] >= first &&
+              p.dofs[a] < first + model_->joints[s].nv())
+            local.push_back(static_cast<int>(a));
+        }
+      }
+    }
     const auto& go = geometry_->geometryObjects[p.object_geometry];
     if (go.parentJoint != object_joint_) {
       CQDC_THROW("Invalid argument: the first geometry of contact pair '"

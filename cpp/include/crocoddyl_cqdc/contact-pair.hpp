@@ -36,6 +36,9 @@ struct ContactPair {
   Vector3d shape_size;  //!< X: radius (sphere), half sides (box),
                         //!< (radius, half length, 0) (capsule)
   std::vector<int> dofs;  //!< tangent coordinates that move S or X (sorted)
+  /// Positions in dofs of the coordinates that move S, and X: outside them
+  /// a body's Jacobian column and kinematic Hessian are zero.
+  std::vector<int> sphere_dofs, shape_dofs;
 };
 
 /// Builds a pair from geometry names, or throws naming what is unsupported.
