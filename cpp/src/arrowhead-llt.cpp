@@ -8,24 +8,33 @@ namespace cqdc {
 
 namespace {
 
+// Unrolls the loop that follows completely when its trip count is known at
+// compile time (-O2 does not by itself): a reordering of nothing, the
+// arithmetic stays as written.
+#define CQDC_UNROLL _Pragma("GCC unroll 8")
+
 // In-place lower Cholesky factor of the leading k x k block of A (the upper
 // triangle is not read), its diagonal inverted; false when a pivot is not
 // positive. The blocks are 1 to 6 wide: plain loops on raw columns beat
 // Eigen's dynamic-size kernels there (measured: 3 times). K > 0 fixes k at
-// compile time (the loops unroll; the arithmetic and its order are those
-// of K = 0, so the results are bit for bit the same).
+// compile time (the loops unroll, CQDC_UNROLL; the arithmetic and its
+// order are those of K = 0, so the results are bit for bit the same).
 template <int K>
 bool choleskyInPlace(double* A, const Eigen::Index lda, const Eigen::Index size) {
   const Eigen::Index k = K > 0 ? K : size;
+  CQDC_UNROLL
   for (Eigen::Index j = 0; j < k; ++j) {
     double* col_j = A + j * lda;
     double d = col_j[j];
+    CQDC_UNROLL
     for (Eigen::Index c = 0; c < j; ++c) d -= A[c * lda + j] * A[c * lda + j];
     if (!(d > 0.)) return false;
     const double inv = 1. / std::sqrt(d);
     col_j[j] = inv;
+    CQDC_UNROLL
     for (Eigen::Index i = j + 1; i < k; ++i) {
       double value = col_j[i];
+      CQDC_UNROLL
       for (Eigen::Index c = 0; c < j; ++c) value -= A[c * lda + i] * A[c * lda + j];
       col_j[i] = value * inv;
     }
@@ -35,23 +44,27 @@ bool choleskyInPlace(double* A, const Eigen::Index lda, const Eigen::Index size)
 
 // y <- L^-1 y and y <- L^-T y for a factor of choleskyInPlace.
 template <int K>
-void forward(const double* L, const Eigen::Index lda, const Eigen::Index size,
+EIGEN_ALWAYS_INLINE void forward(const double* L, const Eigen::Index lda, const Eigen::Index size,
              double* y) {
   const Eigen::Index k = K > 0 ? K : size;
+  CQDC_UNROLL
   for (Eigen::Index i = 0; i < k; ++i) {
     double value = y[i];
+    CQDC_UNROLL
     for (Eigen::Index c = 0; c < i; ++c) value -= L[c * lda + i] * y[c];
     y[i] = value * L[i * lda + i];
   }
 }
 
 template <int K>
-void backward(const double* L, const Eigen::Index lda, const Eigen::Index size,
+EIGEN_ALWAYS_INLINE void backward(const double* L, const Eigen::Index lda, const Eigen::Index size,
               double* y) {
   const Eigen::Index k = K > 0 ? K : size;
+  CQDC_UNROLL
   for (Eigen::Index i = k - 1; i >= 0; --i) {
     const double* col_i = L + i * lda;
     double value = y[i];
+    CQDC_UNROLL
     for (Eigen::Index c = i + 1; c < k; ++c) value -= col_i[c] * y[c];
     y[i] = value * col_i[i];
   }
@@ -59,17 +72,20 @@ void backward(const double* L, const Eigen::Index lda, const Eigen::Index size,
 
 // One block's part of compute: its factor L = chol(H_gg), its coupling
 // E = L^-1 H_gs and the update S -= E'E of the separator's lower triangle.
-template <int K>
+// NS > 0 fixes the separator's size as K does the block's.
+template <int K, int NS>
 bool factorBlock(const MatrixXd& H, const std::vector<int>& block,
                  const std::vector<int>& separator, double* L, double* E,
                  double* S) {
   const Eigen::Index k = K > 0 ? K : static_cast<Eigen::Index>(block.size());
-  const Eigen::Index ns = static_cast<Eigen::Index>(separator.size());
+  const Eigen::Index ns =
+      NS > 0 ? NS : static_cast<Eigen::Index>(separator.size());
   for (Eigen::Index b = 0; b < k; ++b)
     for (Eigen::Index a = b; a < k; ++a) L[b * k + a] = H(block[a], block[b]);
   if (!choleskyInPlace<K>(L, k, k)) return false;
   for (Eigen::Index s = 0; s < ns; ++s) {
     double* column = E + s * k;
+    CQDC_UNROLL
     for (Eigen::Index a = 0; a < k; ++a) column[a] = H(block[a], separator[s]);
     forward<K>(L, k, k, column);
   }
@@ -78,6 +94,7 @@ bool factorBlock(const MatrixXd& H, const std::vector<int>& block,
     for (Eigen::Index s = t; s < ns; ++s) {
       const double* es = E + s * k;
       double value = 0.;
+      CQDC_UNROLL
       for (Eigen::Index a = 0; a < k; ++a) value += es[a] * et[a];
       S[t * ns + s] -= value;
     }
@@ -85,12 +102,16 @@ bool factorBlock(const MatrixXd& H, const std::vector<int>& block,
   return true;
 }
 
-// The four-joint fingers' blocks at a compile-time size, others at run time.
+// The four-joint fingers' blocks and the free object's (6) or a hinge's (1)
+// separator at compile-time sizes, others at run time.
 bool factorBlockAnySize(const MatrixXd& H, const std::vector<int>& block,
                         const std::vector<int>& separator, double* L, double* E,
                         double* S) {
-  if (block.size() == 4) return factorBlock<4>(H, block, separator, L, E, S);
-  return factorBlock<0>(H, block, separator, L, E, S);
+  if (block.size() == 4 && separator.size() == 6)
+    return factorBlock<4, 6>(H, block, separator, L, E, S);
+  if (block.size() == 4 && separator.size() == 1)
+    return factorBlock<4, 1>(H, block, separator, L, E, S);
+  return factorBlock<0, 0>(H, block, separator, L, E, S);
 }
 
 void forwardAnySize(const double* L, const Eigen::Index k, double* y) {
@@ -103,6 +124,21 @@ void backwardAnySize(const double* L, const Eigen::Index k, double* y) {
   if (k == 4) return backward<4>(L, 4, 4, y);
   if (k == 6) return backward<6>(L, 6, 6, y);
   backward<0>(L, k, k, y);
+}
+
+// forward<K> at a compile-time size, or at run time (K = 0) as AnySize.
+template <int K>
+EIGEN_ALWAYS_INLINE void forwardFixed(const double* L, const Eigen::Index k,
+                                      double* y) {
+  if (K > 0) return forward<K>(L, K, K, y);
+  forwardAnySize(L, k, y);
+}
+
+template <int K>
+EIGEN_ALWAYS_INLINE void backwardFixed(const double* L, const Eigen::Index k,
+                                       double* y) {
+  if (K > 0) return backward<K>(L, K, K, y);
+  backwardAnySize(L, k, y);
 }
 
 }  // namespace
@@ -130,6 +166,9 @@ void ArrowheadLLT::setPattern(const Eigen::Index n,
                << " of " << n << " indices");
   n_ = n;
   blocks_ = blocks;
+  uniform_block_ = blocks.empty() ? 0 : static_cast<int>(blocks.front().size());
+  for (const std::vector<int>& block : blocks)
+    if (static_cast<int>(block.size()) != uniform_block_) uniform_block_ = 0;
   separator_ = separator;
   const Eigen::Index ns = static_cast<Eigen::Index>(separator.size());
   Eigen::Index largest = 0;
@@ -249,7 +288,15 @@ void ArrowheadLLT::solveInPlace(Eigen::Ref<MatrixXd> X) {
 }
 
 void ArrowheadLLT::solveColumn(double* x) {
-  const Eigen::Index ns = static_cast<Eigen::Index>(separator_.size());
+  if (uniform_block_ == 4 && separator_.size() == 6) return solveColumn<4, 6>(x);
+  if (uniform_block_ == 4 && separator_.size() == 1) return solveColumn<4, 1>(x);
+  solveColumn<0, 0>(x);
+}
+
+template <int K, int NS>
+void ArrowheadLLT::solveColumn(double* x) {
+  const Eigen::Index ns =
+      NS > 0 ? NS : static_cast<Eigen::Index>(separator_.size());
   const double* S = separator_factor_.data();
   double* y = y_.data();
   double* z = z_.data();
@@ -257,29 +304,31 @@ void ArrowheadLLT::solveColumn(double* x) {
   for (Eigen::Index s = 0; s < ns; ++s) z[s] = x[separator_[s]];
   for (std::size_t g = 0; g < blocks_.size(); ++g) {
     const std::vector<int>& block = blocks_[g];
-    const Eigen::Index k = static_cast<Eigen::Index>(block.size());
+    const Eigen::Index k = K > 0 ? K : static_cast<Eigen::Index>(block.size());
     const double* E = coupling_[g].data();
     for (Eigen::Index a = 0; a < k; ++a) y[a] = x[block[a]];
-    forwardAnySize(block_factor_[g].data(), k, y);
+    forwardFixed<K>(block_factor_[g].data(), k, y);
     for (Eigen::Index a = 0; a < k; ++a) x[block[a]] = y[a];
     for (Eigen::Index s = 0; s < ns; ++s) {
       double value = 0.;
+      CQDC_UNROLL
       for (Eigen::Index a = 0; a < k; ++a) value += E[s * k + a] * y[a];
       z[s] -= value;
     }
   }
-  forwardAnySize(S, ns, z);
+  forwardFixed<NS>(S, ns, z);
   // Backward: x_s = L_s^-T z, x_g = L_g^-T (y_g - E_g x_s).
-  backwardAnySize(S, ns, z);
+  backwardFixed<NS>(S, ns, z);
   for (Eigen::Index s = 0; s < ns; ++s) x[separator_[s]] = z[s];
   for (std::size_t g = 0; g < blocks_.size(); ++g) {
     const std::vector<int>& block = blocks_[g];
-    const Eigen::Index k = static_cast<Eigen::Index>(block.size());
+    const Eigen::Index k = K > 0 ? K : static_cast<Eigen::Index>(block.size());
     const double* E = coupling_[g].data();
     for (Eigen::Index a = 0; a < k; ++a) y[a] = x[block[a]];
     for (Eigen::Index s = 0; s < ns; ++s)
+      CQDC_UNROLL
       for (Eigen::Index a = 0; a < k; ++a) y[a] -= E[s * k + a] * z[s];
-    backwardAnySize(block_factor_[g].data(), k, y);
+    backwardFixed<K>(block_factor_[g].data(), k, y);
     for (Eigen::Index a = 0; a < k; ++a) x[block[a]] = y[a];
   }
 }

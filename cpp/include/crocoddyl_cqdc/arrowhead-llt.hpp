@@ -31,7 +31,7 @@ namespace cqdc {
  */
 class ArrowheadLLT {
  public:
-  ArrowheadLLT() : n_(0) {}
+  ArrowheadLLT() : n_(0), uniform_block_(0) {}
 
   /// The pattern: the blocks' indices (disjoint) and the separator's; all
   /// together a permutation of 0 .. n-1.
@@ -55,8 +55,13 @@ class ArrowheadLLT {
 
  private:
   void solveColumn(double* x);
+  /// solveColumn with blocks of K and a separator of NS at compile time
+  /// (0: at run time); the same arithmetic in the same order.
+  template <int K, int NS>
+  void solveColumn(double* x);
 
   Eigen::Index n_;
+  int uniform_block_;  //!< the blocks' common size (0: they differ)
   std::vector<std::vector<int>> blocks_;
   std::vector<int> separator_;
   std::vector<char> read_;  //!< n x n, column-major: the entries compute reads
