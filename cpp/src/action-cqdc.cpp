@@ -276,15 +276,15 @@ void ActionModelCQDC::calcDiff(const std::shared_ptr<ActionDataAbstract>& data,
   d->Fu.middleRows(io, no).noalias() =
       h_ * d->Jv.block(io, io, no, no).lazyProduct(d->dv_du.middleRows(io, no));
   d->Fx += d->Jq;
-  if (!d->Fx.allFinite() || !d->Fu.allFinite()) {
+  if (!isFinite(d->Fx) || !isFinite(d->Fu)) {
     fail(d, x, "The dynamics derivatives are not finite at this (x, u)");
     return;
   }
 
   costs_->calcDiff(d->costs, x, u);  // writes Lx ... Luu (shared memory)
   if (force_weight_ > 0.) addForceCostDerivatives(d);
-  if (!d->Lx.allFinite() || !d->Lu.allFinite() || !d->Lxx.allFinite() ||
-      !d->Lxu.allFinite() || !d->Luu.allFinite()) {
+  if (!isFinite(d->Lx) || !isFinite(d->Lu) || !isFinite(d->Lxx) ||
+      !isFinite(d->Lxu) || !isFinite(d->Luu)) {
     fail(d, x, "The cost derivatives are not finite at this (x, u): values "
                "out of range");
   }
@@ -320,7 +320,7 @@ void ActionModelCQDC::calcDiff(const std::shared_ptr<ActionDataAbstract>& data,
   Data* d = static_cast<Data*>(data.get());
   if (!validateDiff(d, x, nullptr)) return;
   costs_->calcDiff(d->costs, x);  // writes Lx, Lxx (shared memory)
-  if (!d->Lx.allFinite() || !d->Lxx.allFinite()) {
+  if (!isFinite(d->Lx) || !isFinite(d->Lxx)) {
     fail(d, x, "The cost derivatives are not finite at this x: values out "
                "of range");
   }

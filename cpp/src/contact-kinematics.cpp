@@ -194,9 +194,12 @@ void addContactForceDerivatives(const ContactPair& pair, const ContactData& c,
     d.df_dq.noalias() = pinocchio::skew(omega) * (*side.dp);
     d.fdp += d.df_dq;
     d.A += side.sign * d.fdp;
-    // Small products: coefficient-wise beats the blocked GEMM kernel.
+    // Small products: coefficient-wise beats the blocked GEMM kernel. Rows
+    // of the body's Jacobian outside its support are zero: skipped.
     d.fdp.noalias() = pinocchio::skew(c.f).lazyProduct(*side.dp);
-    d.B.noalias() -= side.sign * side.J->bottomRows<3>().transpose().lazyProduct(d.fdp);
+    for (const int a : *side.support)
+      d.B.row(a).noalias() -=
+          side.sign * side.J->col(a).tail<3>().transpose().lazyProduct(d.fdp);
   }
 
   // Partials of the contact force f(w, n, s) at the solution.

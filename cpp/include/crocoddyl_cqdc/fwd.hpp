@@ -27,6 +27,14 @@ struct BarrierSolverData;
 class ActionModelCQDC;
 struct ActionDataCQDC;
 
+/// Whether every entry is finite: x * 0 is 0 for finite x and NaN for inf or
+/// NaN, and Eigen's vectorized sum carries a NaN through (Eigen's own
+/// allFinite reduces with a branch per entry, 2% of a node's calcDiff).
+template <typename Derived>
+inline bool isFinite(const Eigen::DenseBase<Derived>& m) {
+  return (m.derived().array() * 0.).sum() == 0.;
+}
+
 // Builds an std::invalid_argument (ValueError in Python) from streamed parts.
 #define CQDC_THROW(msg)                          \
   {                                              \
