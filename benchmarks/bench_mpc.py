@@ -10,6 +10,8 @@ CQDC plant (yaw rate 0.79 rad/s, one Crocoddyl thread) with
   length 1 at every iteration (the default starts where recent steps
   accepted, `SolverBoxDDPRecentStep`),
 - ``iterations=1``: the same with one BoxDDP iteration,
+- ``th_stop=1000``: the same, the second iteration skipped when the first
+  leaves Crocoddyl's stopping criterion below 1000 (`MPCConfig.th_stop`),
 
 and, with ``--variants``, the other warm start (``"rollout"``) and two
 threads. Every ``mpc.step`` is timed (median, 95th percentile) and split, with
@@ -167,7 +169,8 @@ def main() -> None:
     parser.add_argument("--out", type=Path, default=Path("results/bench_mpc.json"))
     args = parser.parse_args()
     cases: list[tuple[str, dict[str, Any]]] = [("default", {}), ("line_search=full", {"line_search": "full"}),
-                                               ("iterations=1", {"iterations": 1})]
+                                               ("iterations=1", {"iterations": 1}),
+                                               ("th_stop=1000", {"th_stop": 1000.0})]
     if args.variants:
         cases += [("warm_start=rollout", {"warm_start": "rollout"}),
                   ("nthreads=2", {"nthreads": 2})]

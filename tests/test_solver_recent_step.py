@@ -121,3 +121,23 @@ def test_bad_settings_are_refused(free_sphere: cq.System) -> None:
     assert type(fddp.solver) is crocoddyl.SolverBoxFDDP
     plain = ContactImplicitMPC(free_sphere, YawRate(free_sphere, RATE), config=MPCConfig(line_search="full"))
     assert type(plain.solver) is crocoddyl.SolverBoxDDP
+
+
+def test_th_stop_ends_a_step_after_its_first_iteration(free_sphere: cq.System) -> None:
+    """With MPCConfig.th_stop above the first iteration's stopping criterion the
+    solve stops there; by default every free-sphere step runs its two iterations."""
+    def iterations(**overrides) -> list[int]:
+        mpc = ContactImplicitMPC(free_sphere, YawRate(free_sphere, RATE),
+                                 config=default_config(free_sphere, **overrides))
+        plant = CQDCPlant(free_sphere).transition
+        q, done = free_sphere.q0.copy(), []
+        for k in range(8):
+            result = mpc.step(q, k * mpc.config.h)
+            done.append(result.iterations)
+            q = plant(q, result.u0)
+        return done
+
+    assert iterations() == [2] * 8
+    assert iterations(th_stop=1e12) == [1] * 8
+    with pytest.raises(ValueError, match="th_stop"):
+        MPCConfig(th_stop=-1.0).validate(free_sphere)

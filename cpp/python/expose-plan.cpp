@@ -172,8 +172,12 @@ bp::tuple solveStep(crocoddyl::SolverAbstract& solver, const bp::list& residuals
     for (Eigen::Index k = 0; k < n; ++k)
       init_xs[static_cast<std::size_t>(k + 1)] = rows.row(k).transpose();
   }
-  solver.solve(init_xs, init_us, static_cast<std::size_t>(iterations), feasible,
-               regularization);
+  // A solve that stops on th_stop returns true with iter the index of its
+  // last iteration; one that runs out returns false with iter = maxiter.
+  const bool stopped = solver.solve(init_xs, init_us,
+                                    static_cast<std::size_t>(iterations),
+                                    feasible, regularization);
+  const std::size_t done = solver.get_iter() + (stopped ? 1 : 0);
   MatrixXd X = stackRows(solver.get_xs(), "states");
   MatrixXd U = stackRows(solver.get_us(), "inputs");
   double cost = solver.get_cost();
@@ -192,7 +196,7 @@ bp::tuple solveStep(crocoddyl::SolverAbstract& solver, const bp::list& residuals
   for (Eigen::Index k = 0; k < n; ++k)
     for (Eigen::Index i = 0; i < pairs; ++i)
       steps.block<1, 3>(k, 3 * i) = c.forces.row(k * pairs + i);
-  return bp::make_tuple(X, U, cost, solver.get_iter(), c.errors, c.terminal_error,
+  return bp::make_tuple(X, U, cost, done, c.errors, c.terminal_error,
                         c.forces, c.lambdas, c.phi,
                         interpolation.replan(times, X, steps));
 }

@@ -94,6 +94,11 @@ double SolverBoxDDPRecentStep::stoppingCriteria() {
   }
   // The next iteration (or the next solve) sets its own list.
   last_iter_ = std::numeric_limits<std::size_t>::max();
+  // A full step from an infeasible guess closes its gaps (the nonlinear
+  // rollout): the iterate is feasible now, so th_stop may end the solve
+  // here. Crocoddyl updates was_feasible_ only at the next acceptance, which
+  // kept th_stop from acting after the MPC's first iteration.
+  was_feasible_ = is_feasible_;
   return crocoddyl::SolverBoxDDP::stoppingCriteria();
 }
 

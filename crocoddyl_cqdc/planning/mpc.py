@@ -88,6 +88,13 @@ class MPCConfig:
     the shifted warm start BoxDDP takes its first trial): on the free
     sphere's second one, 3.0 rollouts of the horizon instead of 4.7, with
     the SO(3) goal held as well in PyBullet (README).
+
+    `th_stop`: Crocoddyl's stopping threshold on the solver's criterion (the
+    squared norm of the free subspace's ``Qu``, summed over the nodes); None
+    keeps Crocoddyl's 1e-9, which no step reaches. With ``"recent"`` and
+    more than one iteration, a step whose first iteration leaves the
+    criterion below it skips the rest: on the free sphere 1000 skips the
+    second iteration at 44% of the steps (README).
     """
 
     horizon: int = 10
@@ -109,6 +116,7 @@ class MPCConfig:
     interpolation: Method = "cubic"
     warm_start: WarmStart = "shift"
     line_search: LineSearch | None = None
+    th_stop: float | None = None
 
     def validate(self, system: System) -> None:
         """Raise ValueError naming the first field that ``system``'s MPC cannot use."""
@@ -150,6 +158,8 @@ class MPCConfig:
                 fail(name, getattr(self, name), "one of " + ", ".join(map(str, valid)))
         if self.line_search == "recent" and self.solver != "BoxDDP":
             fail("line_search", self.line_search, "'full' with solver " + repr(self.solver))
+        if self.th_stop is not None and not (np.isfinite(self.th_stop) and self.th_stop > 0.0):
+            fail("th_stop", self.th_stop, "None or positive and finite")
 
 
 def default_config(system: System, **overrides: Any) -> MPCConfig:
@@ -235,6 +245,8 @@ class ContactImplicitMPC:
             self.problem.nthreads = cfg.nthreads
         recent = cfg.line_search == "recent" or (cfg.line_search is None and cfg.solver == "BoxDDP")
         self.solver = SolverBoxDDPRecentStep(self.problem) if recent else _SOLVERS[cfg.solver](self.problem)
+        if cfg.th_stop is not None:
+            self.solver.th_stop = cfg.th_stop
         self.pair_names = tuple(system.pair_names)
         self._references = np.tile(system.q0, (cfg.horizon + 1, 1))
         self._previous: MPCResult | None = None

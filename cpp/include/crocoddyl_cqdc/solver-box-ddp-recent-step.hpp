@@ -24,6 +24,11 @@ namespace cqdc {
  * the MPC's shifted warm start is: the first descent step is taken) keeps
  * the whole list and is not recorded. Without history the solver is
  * SolverBoxDDP.
+ *
+ * After a full step from an infeasible guess the iterate counts as
+ * feasible at once, so that th_stop can end a solve after its first
+ * iteration (in SolverBoxDDP it cannot: the flag follows one acceptance
+ * late).
  */
 class SolverBoxDDPRecentStep : public crocoddyl::SolverBoxDDP {
  public:
