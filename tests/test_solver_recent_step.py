@@ -141,3 +141,5 @@ def test_th_stop_ends_a_step_after_its_first_iteration(free_sphere: cq.System) -
     assert iterations(th_stop=1e12) == [1] * 8
     with pytest.raises(ValueError, match="th_stop"):
         MPCConfig(th_stop=-1.0).validate(free_sphere)
+    with pytest.raises(ValueError, match="th_stop"):
+        MPCConfig(th_stop=1000.0, line_search="full").validate(free_sphere)

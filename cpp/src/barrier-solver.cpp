@@ -212,21 +212,12 @@ void BarrierSolver::evaluate(BarrierSolverData& data, const MatrixXd& Q,
     const double ca = scale * 2. / c.alpha, cn = scale * (1. + mu2),
                  cg = scale * mu2;
     for (Eigen::Index k = 0; k < n; ++k) data.grad(c.dofs[k]) -= scale * pa(k);
-    // The rank-two factors scaled once per contact, not once per entry.
-    double* ua = data.cone_scaled[i].data();
-    double* un = data.normal_scaled[i].data();
-    for (Eigen::Index k = 0; k < n; ++k) {
-      ua[k] = ca * pa(k);
-      un[k] = cn * pn(k);
-    }
     // Only the entries the factorization reads (symmetricHessian fills the
     // mirror ones for a reader of the whole matrix).
     double* H = data.H.data();
     const double* g = gram.data();
-    const double* a_r = pa.data();
-    const double* n_r = pn.data();
     for (const BarrierSolverData::Entry& e : data.hessian_entries[i])
-      H[e.h] += a_r[e.r] * ua[e.k] - n_r[e.r] * un[e.k] + cg * g[e.g];
+      H[e.h] += pa(e.r) * (ca * pa(e.k)) - pn(e.r) * (cn * pn(e.k)) + cg * g[e.g];
   }
 }
 

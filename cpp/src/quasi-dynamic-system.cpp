@@ -70,18 +70,22 @@ QuasiDynamicSystem::QuasiDynamicSystem(const pinocchio::Model& model,
     }
     std::sort(p.dofs.begin(), p.dofs.end());
     p.dofs.erase(std::unique(p.dofs.begin(), p.dofs.end()), p.dofs.end());
-    for (const bool sphere : {true, false}) {
-      const pinocchio::JointIndex j = sphere ? p.sphere_joint : p.shape_joint;
-      std::vector<int>& local = sphere ? p.sphere_dofs : p.shape_dofs;
-      for (std::size_t a = 0; a < p.dofs.size(); ++a) {
-        for (const pinocchio::JointIndex s : model_->supports[j]) {
-          const int first = s == 0 ? 0 : model_->joints[s].idx_v();
-          if (s != 0 && p.dofs[a] >= first &&
-              p.dofs[a] < first + model_->joints[s].nv())
-            local.push_back(static_cast<int>(a));
-        }
+    // Where in dofs the coordinates of a body's supporting joints are.
+    const auto positions = [&](const pinocchio::JointIndex j) {
+      std::vector<int> local;
+      for (const pinocchio::JointIndex s : model_->supports[j]) {
+        if (s == 0) continue;
+        for (int k = 0; k < model_->joints[s].nv(); ++k)
+          local.push_back(static_cast<int>(
+              std::lower_bound(p.dofs.begin(), p.dofs.end(),
+                               model_->joints[s].idx_v() + k) -
+              p.dofs.begin()));
       }
-    }
+      std::sort(local.begin(), local.end());
+      return local;
+    };
+    p.sphere_dofs = positions(p.sphere_joint);
+    p.shape_dofs = positions(p.shape_joint);
     const auto& go = geometry_->geometryObjects[p.object_geometry];
     if (go.parentJoint != object_joint_) {
       CQDC_THROW("Invalid argument: the first geometry of contact pair '"

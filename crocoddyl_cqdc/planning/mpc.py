@@ -91,9 +91,9 @@ class MPCConfig:
 
     `th_stop`: Crocoddyl's stopping threshold on the solver's criterion (the
     squared norm of the free subspace's ``Qu``, summed over the nodes); None
-    keeps Crocoddyl's 1e-9, which no step reaches. With ``"recent"`` and
-    more than one iteration, a step whose first iteration leaves the
-    criterion below it skips the rest: on the free sphere 1000 skips the
+    keeps Crocoddyl's 1e-9, which no step reaches. It needs ``"recent"``
+    (a ValueError otherwise); with more than one iteration, a step whose
+    first iteration leaves the criterion below it skips the rest: on the free sphere 1000 skips the
     second iteration at 44% of the steps (README).
     """
 
@@ -160,6 +160,11 @@ class MPCConfig:
             fail("line_search", self.line_search, "'full' with solver " + repr(self.solver))
         if self.th_stop is not None and not (np.isfinite(self.th_stop) and self.th_stop > 0.0):
             fail("th_stop", self.th_stop, "None or positive and finite")
+        if self.th_stop is not None and (self.line_search == "full" or self.solver != "BoxDDP"):
+            # Crocoddyl's own solvers mark the MPC's first iterate feasible one
+            # iteration late, so th_stop could never end a step after it.
+            fail("th_stop", self.th_stop, "None with line_search 'full' or solver "
+                 + repr(self.solver) + " (it needs SolverBoxDDPRecentStep)")
 
 
 def default_config(system: System, **overrides: Any) -> MPCConfig:

@@ -59,15 +59,11 @@ struct BarrierSolverData {
     gram.clear();
     normal_map.clear();
     cone_map.clear();
-    cone_scaled.clear();
-    normal_scaled.clear();
     for (const ContactData& c : contacts) {
       const Eigen::Index k = static_cast<Eigen::Index>(c.dofs.size());
       gram.emplace_back(MatrixXd::Zero(k, k));
       normal_map.emplace_back(VectorXd::Zero(k));
       cone_map.emplace_back(VectorXd::Zero(k));
-      cone_scaled.emplace_back(VectorXd::Zero(k));
-      normal_scaled.emplace_back(VectorXd::Zero(k));
     }
     setHessianPattern(contacts, separator);
     // The (r, k) of a contact's dofs whose H entry the factorization reads:
@@ -129,8 +125,6 @@ struct BarrierSolverData {
   std::vector<MatrixXd> gram;        //!< Wd' Wd
   std::vector<VectorXd> normal_map;  //!< Wd' n
   std::vector<VectorXd> cone_map;    //!< Wd' a
-  std::vector<VectorXd> cone_scaled;    //!< 2 scale / alpha Wd' a
-  std::vector<VectorXd> normal_scaled;  //!< scale (1 + mu^2) Wd' n
   /// Per contact, the entries of H the factorization reads.
   std::vector<std::vector<Entry>> hessian_entries;
   /// The off-diagonal entries of Q's separator block.
