@@ -63,7 +63,12 @@ class YawRate:
         self.position = (
             np.array(system.q0[system.object_q[:3]]) if position is None else np.array(position)
         )
-        self._up = system.up
+        up = np.asarray(system.up, dtype=float)
+        self._up = up
+        # cross(up, v) as a matrix product: np.cross costs ~20 us a call, a
+        # third of a free-sphere step's Python.
+        self._up_cross = np.array([[0.0, -up[2], up[1]], [up[2], 0.0, -up[0]],
+                                   [-up[1], up[0], 0.0]])
 
     def __call__(self, q: np.ndarray, times: np.ndarray) -> np.ndarray:
         angles = self.rate * _steps_ahead(times, self.lead)
@@ -72,13 +77,13 @@ class YawRate:
             return (q_object[0] + angles)[:, None]
         # The measured orientation turned about the world's vertical: the
         # quaternion product (sin(a/2) up, cos(a/2)) (x) (v, w), for every node at once.
-        quaternion = q_object[3:] / np.linalg.norm(q_object[3:])
+        quaternion = q_object[3:] / np.sqrt(q_object[3:] @ q_object[3:])
         v, w = quaternion[:3], quaternion[3]
         s, c = np.sin(0.5 * angles)[:, None], np.cos(0.5 * angles)[:, None]
         up = self._up
         rows = np.empty((angles.size, 7))
         rows[:, :3] = self.position
-        rows[:, 3:6] = c * v + s * (w * up + np.cross(up, v))
+        rows[:, 3:6] = c * v + s * (w * up + self._up_cross @ v)
         rows[:, 6] = c[:, 0] * w - s[:, 0] * (up @ v)
         return rows
 
