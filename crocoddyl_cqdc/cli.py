@@ -65,6 +65,11 @@ def _run_arguments(parser: argparse.ArgumentParser, system_default: str | None) 
                         help="a parameter of the controller (repeatable; for contact, a field of "
                              "ContactControllerParams), e.g. --set w_qd=5 --set torque_limit=null; "
                              "VALUE is read as JSON, else as a string")
+    parser.add_argument("--mpc", dest="mpc_params", action="append", default=[],
+                        metavar="NAME=VALUE",
+                        help="a field of the MPC's configuration (repeatable; MPCConfig, over "
+                             "the system's defaults), e.g. --mpc iterations=1 --mpc th_stop=null; "
+                             "VALUE is read as JSON, else as a string")
     add_pd_prediction(parser)
     parser.add_argument("--out", type=Path, default=None,
                         help="run folder (default runs/SYSTEM-CONTROLLER-PLANT-seedN)")
@@ -89,7 +94,8 @@ def _config(args: argparse.Namespace):
                        duration=args.duration, seed=args.seed, task=task, rate=args.rate,
                        link_contacts=args.link_contacts, gui=args.gui,
                        pd={"prediction": args.pd_prediction},
-                       controller_params=_assignments(args.controller_params))
+                       controller_params=_assignments(args.controller_params, "--set"),
+                       mpc=_assignments(args.mpc_params, "--mpc"))
     try:
         config.validate()
     except ValueError as error:
@@ -97,13 +103,13 @@ def _config(args: argparse.Namespace):
     return config
 
 
-def _assignments(items: Sequence[str]) -> dict[str, Any]:
+def _assignments(items: Sequence[str], option: str) -> dict[str, Any]:
     """``["w_qd=5", "torque_limit=null"]`` -> ``{"w_qd": 5, "torque_limit": None}``."""
     values: dict[str, Any] = {}
     for item in items:
         name, sep, text = item.partition("=")
         if not sep or not name:
-            raise UsageError(f"--set wants NAME=VALUE, got {item!r}")
+            raise UsageError(f"{option} wants NAME=VALUE, got {item!r}")
         try:
             values[name] = json.loads(text)
         except json.JSONDecodeError:

@@ -39,6 +39,9 @@ def test_every_subcommand_has_help(command: list[str]) -> None:
     (["experiment", "table1", "--controllers", "pid"], "ff-torque"),
     (["run", "rotz_sphere", "--set", "wqd=5"], "w_qd"),
     (["run", "rotz_sphere", "--set", "w_qd"], "NAME=VALUE"),
+    (["run", "free_sphere", "--mpc", "th_stp=1"], "th_stop"),
+    (["run", "free_sphere", "--mpc", "th_stop=-1"], "MPCConfig.th_stop"),
+    (["run", "free_sphere", "--mpc", "iterations"], "NAME=VALUE"),
 ])
 def test_unknown_names_are_one_line_errors(args: list[str], valid: str) -> None:
     result = cqdc(*args)
@@ -57,7 +60,7 @@ def test_systems_lists_sizes_and_parameters() -> None:
 
 def test_run_writes_metrics_and_series(tmp_path: Path) -> None:
     result = cqdc("run", "rotz_sphere", "--duration", "0.3", "--pd-prediction", "contact",
-                  "--out", str(tmp_path / "run"))
+                  "--mpc", "iterations=2", "--out", str(tmp_path / "run"))
     assert result.returncode == 0, result.stderr[-2000:]
     assert "rotation speed" in result.stdout and "real-time factor" in result.stdout
     if metrics_kernel := json.loads((tmp_path / "run" / "metrics.json").read_text())["blas_kernel"]:
@@ -65,6 +68,9 @@ def test_run_writes_metrics_and_series(tmp_path: Path) -> None:
     metrics = json.loads((tmp_path / "run" / "metrics.json").read_text())
     assert all(key in metrics for key in REQUIRED)
     assert metrics["config"]["pd"] == {"prediction": "contact"}
+    assert metrics["config"]["mpc"] == {"iterations": 2} and metrics["mpc_config"]["iterations"] == 2
+    assert metrics["mpc_config"]["horizon"] == 10 and metrics["mpc_config"]["th_stop"] is None
+    assert 1.0 <= metrics["mpc_iterations"]["mean"] <= metrics["mpc_iterations"]["max"] <= 2.0
     assert set(metrics["mpc_solve_ms"]) == {"p50", "p95"}
     assert "blas_kernel" in metrics  # what the run repeats bit for bit on
     assert (tmp_path / "run" / "timeseries.csv").stat().st_size > 0

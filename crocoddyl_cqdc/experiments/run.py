@@ -32,7 +32,8 @@ from .. import metrics
 from ..blas import blas_kernel
 from ..control import CONTROLLERS, JointPD, JointPDParams, controller_parameters, make_controller
 from ..loop import Disturbance, LoopOutcome, LoopTiming, run_closed_loop, run_torque_loop
-from ..planning import ContactImplicitMPC, GoalPose, MPCResult, Reference, YawRate, default_config
+from ..planning import (ContactImplicitMPC, GoalPose, MPCConfig, MPCResult, Reference, YawRate,
+                        default_config)
 from ..recording import SeriesWriter
 from ..sim import CQDCPlant, Observation
 from ..sim.settings import PyBulletSettings
@@ -117,6 +118,7 @@ class RunConfig:
                 raise ValueError(f"{name} must be >= 0 and finite, got {value}")
         for what, given, valid in (("PyBullet", self.bullet, _field_names(PyBulletSettings)),
                                    ("joint PD", self.pd, _field_names(JointPDParams)),
+                                   ("MPC", self.mpc, _field_names(MPCConfig)),
                                    (f"{self.controller} controller", self.controller_params,
                                     controller_parameters(self.controller))):
             unknown = sorted(set(given) - set(valid))
@@ -126,6 +128,9 @@ class RunConfig:
         # Their values too, before anything is built (each raises ValueError naming one).
         PyBulletSettings(**self.bullet)
         JointPDParams(**self.pd)
+        if self.mpc:
+            system = load_system(self.system, link_contacts=self.link_contacts)
+            default_config(system, **self.mpc).validate(system)
 
 
 def _field_names(cls: type) -> tuple[str, ...]:
@@ -255,6 +260,7 @@ def execute(config: RunConfig, out: Path | str | None = None, *,
     wall = time.perf_counter() - start
     series = recorder.arrays()
     result = run_metrics(system, config, task, series, outcome, wall)
+    result["mpc_config"] = _jsonable(asdict(mpc.config))  # as run: the system's defaults included
     if out is not None:
         plans = outcome.plans
         recorder.save_npz(out / "log.npz",
@@ -333,6 +339,15 @@ def _run_cqdc(system: System, mpc: ContactImplicitMPC, config: RunConfig, q0: np
                        peak_torque=float("nan"), rms_torque=float("nan"))
 
 
+def _iteration_counts(plans: list[MPCResult]) -> dict[str, float]:
+    """The solver iterations of the MPC's steps: mean, largest, share of steps with more than one."""
+    counts = np.array([p.iterations for p in plans], dtype=float)
+    if counts.size == 0:
+        return {"mean": float("nan"), "max": float("nan"), "share_above_one": float("nan")}
+    return {"mean": float(counts.mean()), "max": float(counts.max()),
+            "share_above_one": float(np.mean(counts > 1))}
+
+
 def run_metrics(system: System, config: RunConfig, task: Task, series: dict[str, np.ndarray],
                 outcome: LoopOutcome, wall: float) -> dict[str, Any]:
     """The metrics of one run (see the README for each one's definition)."""
@@ -343,6 +358,7 @@ def run_metrics(system: System, config: RunConfig, task: Task, series: dict[str,
                               "timing": outcome.timing.to_dict(),
                               "mpc_solve_ms": metrics.percentiles_ms(
                                   [p.solve_time for p in outcome.plans]),
+                              "mpc_iterations": _iteration_counts(outcome.plans),
                               "peak_torque_nm": outcome.peak_torque,
                               "rms_torque_nm": outcome.rms_torque,
                               "machine": platform.processor() or platform.machine(),
