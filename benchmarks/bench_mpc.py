@@ -4,16 +4,14 @@ For ``rotz_sphere`` and ``free_sphere``, the MPC runs in closed loop on the
 CQDC plant (yaw rate 0.79 rad/s, one Crocoddyl thread) with
 
 - ``default``: ``default_config(system)`` as shipped (``free_sphere``: two
-  BoxDDP iterations per step, the second skipped when the first leaves
-  Crocoddyl's stopping criterion below ``th_stop`` = 1000, the setting behind
-  the SO(3) results; ``rotz_sphere``: one),
+  BoxDDP iterations per step, the setting behind the SO(3) results;
+  ``rotz_sphere``: one),
 - ``line_search=full``: the same with Crocoddyl's line search from step
   length 1 at every iteration (the default starts where recent steps
-  accepted, `SolverBoxDDPRecentStep`; Crocoddyl's line search cannot stop
-  after the first iteration, so ``th_stop`` is off there),
+  accepted, `SolverBoxDDPRecentStep`),
 - ``iterations=1``: the same with one BoxDDP iteration,
-- ``th_stop=None``: the same with Crocoddyl's threshold, which no step
-  reaches: every iteration runs,
+- ``th_stop=1000``: the same, the second iteration skipped when the first
+  leaves Crocoddyl's stopping criterion below 1000 (`MPCConfig.th_stop`),
 
 and, with ``--variants``, the other warm start (``"rollout"``) and two
 threads. Every ``mpc.step`` is timed (median, 95th percentile) and split, with
@@ -172,7 +170,7 @@ def main() -> None:
     args = parser.parse_args()
     cases: list[tuple[str, dict[str, Any]]] = [("default", {}), ("line_search=full", {"line_search": "full"}),
                                                ("iterations=1", {"iterations": 1}),
-                                               ("th_stop=None", {"th_stop": None})]
+                                               ("th_stop=1000", {"th_stop": 1000.0})]
     if args.variants:
         cases += [("warm_start=rollout", {"warm_start": "rollout"}),
                   ("nthreads=2", {"nthreads": 2})]

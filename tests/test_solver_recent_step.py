@@ -63,8 +63,7 @@ def test_without_history_it_is_boxddp(free_sphere: cq.System) -> None:
 
 def test_line_search_starts_where_recent_steps_accepted(free_sphere: cq.System,
                                                         full_alphas: list[float]) -> None:
-    # th_stop=None: every step runs its second iteration, whose line search is tested.
-    mpc, starts, accepted = closed_loop(free_sphere, 40, th_stop=None)
+    mpc, starts, accepted = closed_loop(free_sphere, 40)
     assert isinstance(mpc.solver, cq.SolverBoxDDPRecentStep) and mpc.config.iterations == 2
     history: list[tuple[int, bool]] = []
     for step_starts, step_length in zip(starts, accepted):
@@ -83,7 +82,7 @@ def test_fewer_rollouts_than_the_full_line_search(free_sphere: cq.System,
                               for s, a in zip(starts, accepted)]))
 
     full = rollouts(*closed_loop(free_sphere, 40, line_search="full")[1:])
-    recent = rollouts(*closed_loop(free_sphere, 40, th_stop=None)[1:])
+    recent = rollouts(*closed_loop(free_sphere, 40)[1:])
     assert full >= 3.5 and recent <= full - 1.0, (full, recent)
 
 
@@ -93,7 +92,7 @@ def test_one_iteration_systems_keep_the_whole_list(rotz_sphere: cq.System) -> No
 
 
 def test_assigning_alphas_sets_the_list_and_forgets(free_sphere: cq.System) -> None:
-    mpc, _, _ = closed_loop(free_sphere, 5, th_stop=None)
+    mpc, _, _ = closed_loop(free_sphere, 5)
     solver = mpc.solver
     assert solver.line_search_start(1) < 1.0
     solver.alphas = [1.0, 0.5, 0.25]
@@ -126,8 +125,7 @@ def test_bad_settings_are_refused(free_sphere: cq.System) -> None:
 
 def test_th_stop_ends_a_step_after_its_first_iteration(free_sphere: cq.System) -> None:
     """With MPCConfig.th_stop above the first iteration's stopping criterion the
-    solve stops there; with Crocoddyl's threshold every free-sphere step runs its
-    two iterations; the free sphere's default is 1000, dropped where it cannot act."""
+    solve stops there; by default every free-sphere step runs its two iterations."""
     def iterations(**overrides) -> list[int]:
         mpc = ContactImplicitMPC(free_sphere, YawRate(free_sphere, RATE),
                                  config=default_config(free_sphere, **overrides))
@@ -139,11 +137,8 @@ def test_th_stop_ends_a_step_after_its_first_iteration(free_sphere: cq.System) -
             q = plant(q, result.u0)
         return done
 
-    assert iterations(th_stop=None) == [2] * 8
+    assert iterations() == [2] * 8
     assert iterations(th_stop=1e12) == [1] * 8
-    assert default_config(free_sphere).th_stop == 1000.0
-    assert default_config(free_sphere, line_search="full").th_stop is None
-    assert default_config(free_sphere, solver="BoxFDDP").th_stop is None
     with pytest.raises(ValueError, match="th_stop"):
         MPCConfig(th_stop=-1.0).validate(free_sphere)
     with pytest.raises(ValueError, match="th_stop"):

@@ -93,9 +93,8 @@ class MPCConfig:
     squared norm of the free subspace's ``Qu``, summed over the nodes); None
     keeps Crocoddyl's 1e-9, which no step reaches. It needs ``"recent"``
     (a ValueError otherwise); with more than one iteration, a step whose
-    first iteration leaves the criterion below it skips the rest. The free
-    sphere's default is 1000 (`default_config`), which skips its second
-    iteration at 44% of the steps of the PyBullet goal task (README).
+    first iteration leaves the criterion below it skips the rest: on the free sphere 1000 skips the
+    second iteration at 44% of the steps (README).
     """
 
     horizon: int = 10
@@ -171,16 +170,8 @@ class MPCConfig:
 def default_config(system: System, **overrides: Any) -> MPCConfig:
     """The MPC's parameters for ``system``: `MPCConfig`'s defaults (the authors'
     RotZ setting: 1 BoxDDP iteration per step, ``W_o`` = 10 / 100 terminal),
-    then the system's own (``system.spec.mpc_defaults``), then ``overrides``.
-
-    A system's `th_stop` is dropped when ``overrides`` choose a solver or line
-    search it cannot act with (``line_search="full"``, BoxFDDP) without naming
-    `th_stop` themselves; named, the combination is refused by `validate`."""
-    fields = {**system.spec.mpc_defaults, **overrides}
-    if "th_stop" not in overrides and (fields.get("line_search") == "full"
-                                       or fields.get("solver", "BoxDDP") != "BoxDDP"):
-        fields.pop("th_stop", None)
-    return replace(MPCConfig(), **fields)
+    then the system's own (``system.spec.mpc_defaults``), then ``overrides``."""
+    return replace(MPCConfig(), **{**system.spec.mpc_defaults, **overrides})
 
 
 @dataclass(frozen=True)

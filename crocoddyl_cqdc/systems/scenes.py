@@ -114,9 +114,7 @@ SPECS: dict[str, SceneSpec] = {
     # The authors' SO(3) task: 2 BoxDDP iterations, orientation weights 50 / 1e3
     # (terminal), W_r 3e-2 / 3 / 3e3. Position weights 3e3 / 6e4 are ours: they
     # keep the rolling sphere within 2 cm of its start, where the authors
-    # damped the object instead. th_stop 1000 skips the second iteration where
-    # the first leaves the gradient small (about half the steps in PyBullet):
-    # the goal is held as well at about half the solve time (README).
+    # damped the object instead.
     "free_sphere": SceneSpec("Free", "free_sphere.urdf", "sphere_freeflyer", (0.072, 0.0, -0.035),
                              free_object=True, table=True,
                              start_posture=allegro.START_POSTURE, u_bound=0.2,
@@ -127,7 +125,6 @@ SPECS: dict[str, SceneSpec] = {
                                  "reset_weight": 3e-2,
                                  "reset_weight_late": 3.0,
                                  "reset_terminal_weight": 3e3,
-                                 "th_stop": 1000.0,
                              }),
 }
 
