@@ -93,8 +93,10 @@ class MPCConfig:
     squared norm of the free subspace's ``Qu``, summed over the nodes); None
     keeps Crocoddyl's 1e-9, which no step reaches. It needs ``"recent"``
     (a ValueError otherwise); with more than one iteration, a step whose
-    first iteration leaves the criterion below it skips the rest: on the free sphere 1000 skips the
-    second iteration at 44% of the steps (README).
+    first iteration leaves the criterion below it skips the rest. On the
+    free sphere 1000 skips the second iteration at 44% of the steps of the
+    PyBullet goal task and about halves the solve time, but leaves the
+    sphere 0.05 rad further from its SO(3) goal on average (README).
     """
 
     horizon: int = 10
