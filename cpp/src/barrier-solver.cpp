@@ -213,11 +213,25 @@ void BarrierSolver::evaluate(BarrierSolverData& data, const MatrixXd& Q,
                  cg = scale * mu2;
     for (Eigen::Index k = 0; k < n; ++k) data.grad(c.dofs[k]) -= scale * pa(k);
     // Only the entries the factorization reads (symmetricHessian fills the
-    // mirror ones for a reader of the whole matrix).
+    // mirror ones for a reader of the whole matrix), a column's run at a time.
     double* H = data.H.data();
     const double* g = gram.data();
-    for (const BarrierSolverData::Entry& e : data.hessian_entries[i])
-      H[e.h] += pa(e.r) * (ca * pa(e.k)) - pn(e.r) * (cn * pn(e.k)) + cg * g[e.g];
+    for (const BarrierSolverData::EntryRun& e : data.hessian_runs[i]) {
+      const double sa = ca * pa(e.k), sn = cn * pn(e.k);
+      double* __restrict out = H + e.h;
+      const double* __restrict cone = pa.data() + e.r;
+      const double* __restrict normal = pn.data() + e.r;
+      const double* __restrict gram_column = g + e.g;
+      // Two rows at a time in one SIMD register (Eigen's packets), the same
+      // operations per entry as one at a time.
+      Eigen::Index j = 0;
+      for (; j + 1 < e.length; j += 2) {
+        using Pair = Eigen::Map<const Eigen::Vector2d>;
+        Eigen::Map<Eigen::Vector2d>(out + j) +=
+            Pair(cone + j) * sa - Pair(normal + j) * sn + cg * Pair(gram_column + j);
+      }
+      if (j < e.length) out[j] += cone[j] * sa - normal[j] * sn + cg * gram_column[j];
+    }
   }
 }
 

@@ -67,16 +67,24 @@ struct BarrierSolverData {
     }
     setHessianPattern(contacts, separator);
     // The (r, k) of a contact's dofs whose H entry the factorization reads:
-    // about half of the pair's square (the rest mirrors it).
-    hessian_entries.clear();
+    // about half of the pair's square (the rest mirrors it), as runs of
+    // consecutive rows of one column (consecutive in H and in the Gram
+    // matrix too), which the assembly updates as vectors.
+    hessian_runs.clear();
     for (const ContactData& c : contacts) {
       const Eigen::Index n = static_cast<Eigen::Index>(c.dofs.size());
-      hessian_entries.emplace_back();
+      std::vector<EntryRun>& runs = hessian_runs.emplace_back();
       for (Eigen::Index k = 0; k < n; ++k)
-        for (Eigen::Index r = 0; r < n; ++r)
-          if (llt.reads(c.dofs[r], c.dofs[k]))
-            hessian_entries.back().push_back(
-                {r, k, c.dofs[k] * nv + c.dofs[r], k * n + r});
+        for (Eigen::Index r = 0; r < n; ++r) {
+          if (!llt.reads(c.dofs[r], c.dofs[k])) continue;
+          const Eigen::Index h = c.dofs[k] * nv + c.dofs[r];
+          if (!runs.empty() && runs.back().k == k &&
+              runs.back().r + runs.back().length == r &&
+              runs.back().h + runs.back().length == h)
+            ++runs.back().length;
+          else
+            runs.push_back({r, k, h, k * n + r, 1});
+        }
     }
     // The separator's off-diagonal entries of Q, row by row (Q v's order).
     separator_entries.clear();
@@ -85,10 +93,11 @@ struct BarrierSolverData {
         if (r != c) separator_entries.push_back({r, c, c * nv + r});
   }
 
-  /// An entry of a contact's block of H: its dofs' local (r, k), the
-  /// entry's position in H and in the contact's Gram matrix (column-major).
-  struct Entry {
-    Eigen::Index r, k, h, g;
+  /// Consecutive entries of one column of a contact's block of H: the first
+  /// one's local (r, k) in the contact's dofs, its position in H and in the
+  /// contact's Gram matrix (column-major), and how many rows follow.
+  struct EntryRun {
+    Eigen::Index r, k, h, g, length;
   };
   /// An entry of Q: its row, column and position (column-major).
   struct MatrixEntry {
@@ -126,7 +135,7 @@ struct BarrierSolverData {
   std::vector<VectorXd> normal_map;  //!< Wd' n
   std::vector<VectorXd> cone_map;    //!< Wd' a
   /// Per contact, the entries of H the factorization reads.
-  std::vector<std::vector<Entry>> hessian_entries;
+  std::vector<std::vector<EntryRun>> hessian_runs;
   /// The off-diagonal entries of Q's separator block.
   std::vector<MatrixEntry> separator_entries;
   // Scratch of the separating start (penetrating contacts), for all pairs:
