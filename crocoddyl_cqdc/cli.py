@@ -68,7 +68,7 @@ def _run_arguments(parser: argparse.ArgumentParser, system_default: str | None) 
     parser.add_argument("--mpc", dest="mpc_params", action="append", default=[],
                         metavar="NAME=VALUE",
                         help="a field of the MPC's configuration (repeatable; MPCConfig, over "
-                             "the system's defaults), e.g. --mpc iterations=1 --mpc th_stop=null; "
+                             "the system's defaults), e.g. --mpc iterations=1 --mpc th_stop=1000; "
                              "VALUE is read as JSON, else as a string")
     add_pd_prediction(parser)
     parser.add_argument("--out", type=Path, default=None,

@@ -63,12 +63,10 @@ class YawRate:
         self.position = (
             np.array(system.q0[system.object_q[:3]]) if position is None else np.array(position)
         )
-        up = np.asarray(system.up, dtype=float)
-        self._up = up
-        # cross(up, v) as a matrix product: np.cross costs ~20 us a call, a
-        # third of a free-sphere step's Python.
-        self._up_cross = np.array([[0.0, -up[2], up[1]], [up[2], 0.0, -up[0]],
-                                   [-up[1], up[0], 0.0]])
+        self._up = np.asarray(system.up, dtype=float)
+        # cross(up, v) as a product with Pinocchio's skew matrix: np.cross
+        # costs ~20 us a call, a third of a free-sphere step's Python.
+        self._up_cross = pin.skew(self._up)
 
     def __call__(self, q: np.ndarray, times: np.ndarray) -> np.ndarray:
         angles = self.rate * _steps_ahead(times, self.lead)
