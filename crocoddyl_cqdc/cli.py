@@ -236,6 +236,11 @@ def cmd_systems(args: argparse.Namespace) -> int:
         print(f"  stiffness {system.stiffness[0]:g} N m/rad, friction {system.friction:g}, "
               f"detection distance {system.detection_distance:g} m, input bound "
               f"{system.u_bound:g} rad/step")
+        if spec.mpc_defaults:
+            print("  MPC defaults: " + ", ".join(f"{k}={v}" for k, v in spec.mpc_defaults.items()))
+        for controller, defaults in spec.controller_defaults.items():
+            print(f"  {controller} controller defaults: "
+                  + ", ".join(f"{k}={v}" for k, v in defaults.items()))
     return 0
 
 

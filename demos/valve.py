@@ -3,7 +3,9 @@
 The valve's finger reset reference is part of its system specification: each
 finger oscillates between a posture below the capsule and one at its level
 (`default_hand_reference`), which lets the MPC find side pushes and steps
-over the valve within a 1 s horizon. This demo prints that reference, runs
+over the valve within a 1 s horizon. Its contact controller starts each
+plan's joint reference on the plan's set-point (`SceneSpec.controller_defaults`,
+`ContactControllerParams.qd_anchor`). This demo prints that reference, runs
 the closed loop in PyBullet and writes the replay and the gaiting plot.
 
     python demos/valve.py [--duration 20] [--out runs/demo-valve]

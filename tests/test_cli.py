@@ -70,6 +70,9 @@ def test_run_writes_metrics_and_series(tmp_path: Path) -> None:
     assert metrics["config"]["pd"] == {"prediction": "contact"}
     assert metrics["config"]["mpc"] == {"iterations": 2} and metrics["mpc_config"]["iterations"] == 2
     assert metrics["mpc_config"]["horizon"] == 10 and metrics["mpc_config"]["th_stop"] is None
+    # the controller's parameters as run: the plant's torque limit, the sphere's paper form
+    assert metrics["controller_params"]["torque_limit"] == 0.7
+    assert metrics["controller_params"]["qd_anchor"] is False
     assert 1.0 <= metrics["mpc_iterations"]["mean"] <= metrics["mpc_iterations"]["max"] <= 2.0
     assert set(metrics["mpc_solve_ms"]) == {"p50", "p95"}
     assert "blas_kernel" in metrics  # what the run repeats bit for bit on

@@ -245,3 +245,43 @@ def test_no_retract_removes_only_the_pull_off_component(sphere):
     assert g @ (out - q) == pytest.approx(0.0, abs=1e-15)
     push = q - 1e-3 * g / np.linalg.norm(g)
     np.testing.assert_allclose(ctrl.no_retract(frames, q, push, Fbar0), push)
+
+
+def test_qd_anchor_starts_each_plan_on_its_setpoint(sphere):
+    """With qd_anchor, a new plan moves q_d to the plan's set-point q* + u* at once (within
+    max_offset of q); the same plan again does not; without the anchor q_d starts at q."""
+    q = sphere.q0.copy()
+    hand = sphere.hand_q
+    obs = Observation(0.0, q, np.zeros(sphere.nv), np.zeros((4, 3)))
+    N = 3
+    us = np.zeros((N, NH))
+    us[:, 0], us[:, 5] = 0.02, -0.08  # one input beyond the 0.05 rad offset bound
+    plan = synthetic_plan(sphere, np.tile(q, (N + 1, 1)), us, np.zeros((N, len(sphere.pair_names), 3)))
+    params = dict(qd_reference="setpoint", feedforward=False, max_offset=0.05)
+    anchored = ContactController(sphere, ContactControllerParams(qd_anchor=True, **params))
+    plain = ContactController(sphere, ContactControllerParams(**params))
+    for ctrl in (anchored, plain):
+        ctrl.reset(obs)
+    first = anchored.update(obs, plan)
+    expected = q[hand].copy()
+    expected[0] += 0.02
+    expected[5] -= 0.05
+    np.testing.assert_allclose(first.q_d, expected, atol=1e-12)
+    np.testing.assert_allclose(plain.update(obs, plan).q_d, q[hand])
+    # the same plan: q_d moves on from where the LQ took it, not back to the set-point
+    anchored.q_d = q[hand].copy()
+    again = anchored.update(Observation(0.01, q, np.zeros(sphere.nv), np.zeros((4, 3))), plan)
+    assert abs(again.q_d[0] - q[hand][0]) < 0.01
+
+
+def test_valve_contact_controller_defaults_and_overrides():
+    from crocoddyl_cqdc.control import make_controller
+
+    valve = cq.load_system("rotz_valve")
+    params = make_controller("contact", valve).params
+    assert (params.qd_anchor, params.qd_reference, params.feedforward, params.max_offset) == (
+        True, "setpoint", False, 0.05)
+    assert make_controller("contact", valve, qd_anchor=False).params.qd_anchor is False
+    explicit = ContactControllerParams()
+    assert make_controller("contact", valve, params=explicit).params is explicit
+    assert make_controller("contact", cq.load_system("rotz_sphere")).params == ContactControllerParams()

@@ -147,9 +147,17 @@ def controller_parameters(name: str) -> tuple[str, ...]:
 
 
 def make_controller(name: str, system, **kwargs):
-    """The low-level controller ``name`` (see `CONTROLLERS`) for ``system``; ValueError if unknown."""
+    """The low-level controller ``name`` (see `CONTROLLERS`) for ``system``; ValueError if unknown.
+
+    ``kwargs`` go over the system's own defaults for that controller
+    (``system.spec.controller_defaults``; ``rotz_valve``'s contact controller
+    anchors ``q_d`` on the plan's set-point), which an explicit ``params`` replaces."""
     try:
         factory = CONTROLLERS[name]
     except KeyError:
         raise ValueError(f"unknown controller {name!r}; valid names: {', '.join(CONTROLLERS)}") from None
-    return factory(system, **kwargs)
+    spec = getattr(system, "spec", None)
+    defaults = dict(spec.controller_defaults.get(name, {})) if spec is not None else {}
+    if name == "contact" and kwargs.get("params") is not None:
+        defaults = {}
+    return factory(system, **{**defaults, **kwargs})

@@ -134,6 +134,20 @@ class ContactControllerParams:
     lambda), and tau_ff = J' Fbar adds it again. "planned" + feed-forward is the FF+torque
     baseline's target with the force feedback on top. Measured (rotz_sphere, 10 s, seeds
     0/1): 0.42/0.31 rad/s, slippage 0.26/0.19 x 1e-3; set-point: 0.46/0.39, 0.23/0.51."""
+    qd_anchor: bool = False
+    """When a new plan arrives, set q_d to its reference ``qbar_d`` at that time (within
+    ``max_offset`` of q), and let the LQ move it from there (not in the paper). The model's
+    input is a set-point relative to the joints measured at the plan's start (the spring
+    pulled toward ``q + u*_0``), so with ``qd_reference="setpoint"`` q_d's reference steps
+    by up to ``u_bound`` at every plan; the LQ's rate cost (``w_u`` on ``u~ - ubar``, ``ubar``
+    the reference's rate within the plan) does not follow such steps, and without the anchor
+    q_d lags the set-point the plan's pushes need. Off by default (``rotz_valve`` turns it
+    on, `SceneSpec.controller_defaults`). Measured with ``qd_reference="setpoint"``, no
+    feed-forward (the set-point already holds the squeeze) and ``max_offset=0.05``: rotz_valve
+    20 s, seeds 0-19: 1.10 turns (0.69-1.41) with the anchor; seeds 0-4: 1.05 with it, 0.66
+    without it (these defaults: 0.57 over seeds 0-9). 10 s, seeds 0-9: rotz_sphere 0.59 rad/s
+    slipping 0.15e-3 m^2/s^2 (these defaults: 0.31, 0.04e-3), rotz_cuboid 0.54 rad/s, 0.36e-3
+    (0.26, 0.15e-3), free_sphere's SO(3) goal 0.71 rad off at the end (0.34)."""
     u_reference: Literal["setpoint_rate", "command"] = "setpoint_rate"
     """Reference ``ubar`` of the input ``u~ = qdot_d``. ``"setpoint_rate"`` (default): the
     rate of q_d's own reference, ``(qbar_d(t + dt) - qbar_d(t)) / dt``. ``"command"``:
@@ -361,12 +375,14 @@ class ContactController:
             self.max_offset = 0.05 if p.torque_limit is None else p.torque_limit / p.kp
         self.last: dict[str, np.ndarray] = {}
         self.model: ForceMotionModel | None = None
+        self._anchored: object | None = None  # the plan reference q_d was last anchored on
 
     # -- the protocol ---------------------------------------------------------
     def reset(self, obs) -> JointTarget:
         self.q_d = np.asarray(obs.q)[self.hand_q].copy()
         self.qdot_d = np.zeros(NH)
         self.last = {}
+        self._anchored = None
         return JointTarget(float(obs.t), self.q_d.copy(), self.qdot_d.copy(), np.zeros(NH))
 
     def update(self, obs, plan) -> JointTarget:
@@ -382,16 +398,21 @@ class ContactController:
         self.model = model = force_motion_model(frames, stiff, p)
         ref = self._plans(plan)
         times = t + p.dt * np.arange(p.horizon + 1)
-        x0 = np.concatenate([q[self.hand_q], self.q_d, F])
         qbar, qbar_d, Fbar, ubar = self.references(ref, times)
+        q_hand = q[self.hand_q]
+        offset = self.max_offset
         Fbar = self.limit_forces(Fbar, frames.J)
         if p.contact_reference == "surface":
-            shift = self.surface_shift(frames, q[self.hand_q], qbar, Fbar)
+            shift = self.surface_shift(frames, q_hand, qbar, Fbar)
             qbar, qbar_d = qbar + shift, qbar_d + shift
             if p.u_reference == "setpoint_rate":
                 ubar = np.diff(qbar_d, axis=0) / p.dt
         else:
             shift = np.zeros_like(qbar)
+        if p.qd_anchor and ref is not self._anchored:
+            self._anchored = ref
+            self.q_d = np.clip(qbar_d[0], q_hand - offset, q_hand + offset)
+        x0 = np.concatenate([q_hand, self.q_d, F])
         self.set_problem(x0, model, qbar, qbar_d, Fbar, ubar, Fbar[:-1])
         u0 = self.solve()
         u0 = np.clip(u0, -p.max_rate, p.max_rate)
@@ -399,8 +420,6 @@ class ContactController:
         self.last = {"phi": frames.phi.copy(), "stiffness": stiff, "F": F.copy(),
                      "Fbar": Fbar[0].copy(), "u0": u0.copy(), "active": model.active.copy(),
                      "shift": shift[0].copy()}
-        q_hand = q[self.hand_q]
-        offset = self.max_offset
         q_next = np.clip(self.q_d + p.dt * u0, q_hand - offset, q_hand + offset)
         if p.no_retract:
             q_next = self.no_retract(frames, q_hand, q_next, Fbar[0])

@@ -4,8 +4,11 @@ Two tasks, each with the contact controller and without it (open loop):
 
 - ``valve``: ``rotz_valve`` commanded at 0.79 rad/s for 20 s; the fingers
   push the capsule aside and step over it (the valve's sinusoidal reset
-  reference). Reported: total rotation, turns, mean rate, contact events
-  per finger (makes/breaks: the pushing and stepping over), slippage.
+  reference). The valve's contact controller starts each plan's ``q_d`` on
+  the plan's set-point (its `SceneSpec.controller_defaults`); ``contact-paper``
+  runs it in the paper's form. Reported: total rotation, turns, mean rate,
+  contact events per finger (makes/breaks: the pushing and stepping over),
+  slippage, the hinge torques of planned and measured fingertip forces.
 - ``sphere``: ``free_sphere`` with task ``"goal"`` (an SO(3) goal a quarter
   turn about the vertical, held) while spatial force disturbances hit the
   object during 2.0-2.5 s and the ring finger's distal link during
@@ -21,7 +24,7 @@ the sphere, the tracking-error plot of each controller
 and the valve's yaw and contacts (``OUT/valve_<controller>.png``,
 `viz.plots.finger_gaiting`).
 
-    cqdc experiment complex [--tasks valve sphere] [--controllers contact open-loop-setpoint]
+    cqdc experiment complex [--tasks valve sphere] [--controllers contact contact-paper ...]
                             [--valve-duration 20] [--sphere-duration 15] [--workers 2] [--out DIR]
 """
 
@@ -39,8 +42,14 @@ from ..loop import Disturbance
 from .run import RunConfig, execute
 
 TASKS = ("valve", "sphere")
-CONTROLLERS = ("contact", "open-loop-knots", "open-loop-setpoint")
-"""With the contact controller, and the two open-loop executions of the plan ("w/o ctrl")."""
+CONTROLLERS = ("contact", "contact-paper", "open-loop-knots", "open-loop-setpoint")
+"""With the contact controller, and the two open-loop executions of the plan ("w/o ctrl").
+``contact-paper`` is the contact controller in the paper's form on the valve, without the
+valve's own defaults (`SceneSpec.controller_defaults`); on the sphere it is ``contact``."""
+
+VARIANTS = {"contact-paper": ("contact", {"qd_reference": "planned", "qd_anchor": False,
+                                          "feedforward": True, "max_offset": None})}
+"""Run labels that are a registered controller with parameters: label -> (controller, params)."""
 
 OBJECT_FORCE = (0.5, 0.5, 0.0)
 """Force on the free sphere during 2.0-2.5 s [N] (world frame): half the sphere's weight
@@ -66,13 +75,15 @@ def configs(tasks: tuple[str, ...], controllers: tuple[str, ...], valve_duration
     """(task, controller) -> the run's configuration."""
     bullet = dict(bullet or {})
     out: dict[tuple[str, str], RunConfig] = {}
-    for controller in controllers:
+    for label in controllers:
+        controller, params = VARIANTS.get(label, (label, {}))
         if "valve" in tasks:
-            out["valve", controller] = RunConfig(system="rotz_valve", controller=controller,
-                                                 duration=valve_duration, seed=seed, task="yaw",
-                                                 link_contacts=link_contacts, bullet=bullet)
-        if "sphere" in tasks:
-            out["sphere", controller] = RunConfig(system="free_sphere", controller=controller,
+            out["valve", label] = RunConfig(system="rotz_valve", controller=controller,
+                                            duration=valve_duration, seed=seed, task="yaw",
+                                            link_contacts=link_contacts, bullet=bullet,
+                                            controller_params=dict(params))
+        if "sphere" in tasks and label not in VARIANTS:
+            out["sphere", label] = RunConfig(system="free_sphere", controller=controller,
                                                   duration=sphere_duration, seed=seed, task="goal",
                                                   disturbances=disturbances(sphere_duration),
                                                   link_contacts=link_contacts, bullet=bullet)
@@ -224,8 +235,9 @@ def main(args: argparse.Namespace) -> int:
         if task not in TASKS:
             raise UsageError(f"unknown task {task!r}; valid tasks: {', '.join(TASKS)}")
     for controller in args.controllers:
-        if controller not in KNOWN:
-            raise UsageError(f"unknown controller {controller!r}; valid controllers: {', '.join(KNOWN)}")
+        if controller not in KNOWN and controller not in VARIANTS:
+            raise UsageError(f"unknown controller {controller!r}; valid controllers: "
+                             f"{', '.join([*KNOWN, *VARIANTS])}")
     bullet = {} if args.torque_limit is None else {"torque_limit": args.torque_limit}
     report = run(tuple(args.tasks), tuple(args.controllers), args.out,
                  valve_duration=args.valve_duration, sphere_duration=args.sphere_duration,

@@ -21,7 +21,7 @@ import json
 import platform
 import time
 from collections.abc import Callable
-from dataclasses import asdict, dataclass, field, fields, replace
+from dataclasses import asdict, dataclass, field, fields, is_dataclass, replace
 from pathlib import Path
 from typing import Any
 
@@ -249,10 +249,12 @@ def execute(config: RunConfig, out: Path | str | None = None, *,
                              config=default_config(system, **config.mpc))
     q0 = start_configuration(system, config, rng)
     recorder = SeriesWriter(None if out is None else out / "timeseries.csv")
+    controller = run_controller(system, config) if config.plant == "pybullet" else None
     start = time.perf_counter()
     try:
         if config.plant == "pybullet":
-            outcome = _run_pybullet(system, mpc, config, q0, rng, recorder, on_tick, on_progress)
+            outcome = _run_pybullet(system, mpc, controller, config, q0, rng, recorder, on_tick,
+                                    on_progress)
         else:
             outcome = _run_cqdc(system, mpc, config, q0, recorder, on_progress)
     finally:
@@ -261,6 +263,8 @@ def execute(config: RunConfig, out: Path | str | None = None, *,
     series = recorder.arrays()
     result = run_metrics(system, config, task, series, outcome, wall)
     result["mpc_config"] = _jsonable(asdict(mpc.config))  # as run: the system's defaults included
+    if is_dataclass(getattr(controller, "params", None)):
+        result["controller_params"] = _jsonable(asdict(controller.params))  # as run, likewise
     if out is not None:
         plans = outcome.plans
         recorder.save_npz(out / "log.npz",
@@ -272,17 +276,27 @@ def execute(config: RunConfig, out: Path | str | None = None, *,
     return result
 
 
-def _run_pybullet(system: System, mpc: ContactImplicitMPC, config: RunConfig, q0: np.ndarray,
+def bullet_settings(config: RunConfig) -> PyBulletSettings:
+    """The PyBullet plant's settings of a run."""
+    return PyBulletSettings(**{"tactile_noise": config.tactile_noise, **config.bullet})
+
+
+def run_controller(system: System, config: RunConfig):
+    """The low-level controller of a PyBullet run: the system's defaults, then ``config``'s."""
+    # The contact controller limits its force references to what the plant's actuators give.
+    actuators = ({"torque_limit": bullet_settings(config).torque_limit}
+                 if config.controller == "contact" else {})
+    return make_controller(config.controller, system, **{**actuators, **config.controller_params})
+
+
+def _run_pybullet(system: System, mpc: ContactImplicitMPC, controller: Any, config: RunConfig,
+                  q0: np.ndarray,
                   rng: np.random.Generator, recorder: SeriesWriter,
                   on_tick: Callable | None, on_progress: Callable[[float], None] | None
                   ) -> LoopOutcome:
     from ..sim.bullet import PyBulletEnv
 
-    settings = PyBulletSettings(**{"tactile_noise": config.tactile_noise, **config.bullet})
-    # The contact controller limits its force references to what the plant's actuators give.
-    actuators = {"torque_limit": settings.torque_limit} if config.controller == "contact" else {}
-    controller = make_controller(config.controller, system,
-                                 **{**actuators, **config.controller_params})
+    settings = bullet_settings(config)
     pd = JointPD(JointPDParams(**config.pd))
 
     def tick(obs: Observation, plan: MPCResult, target: Any) -> None:

@@ -81,7 +81,9 @@ class SceneSpec:
     reference: one posture (held), or two between which each finger
     oscillates with `reset_phases` and a period of `reset_period_steps` MPC
     steps. `mpc_defaults` overrides fields of the MPC's configuration
-    (`crocoddyl_cqdc.planning.MPCConfig`) for this system.
+    (`crocoddyl_cqdc.planning.MPCConfig`) for this system, and
+    `controller_defaults` the keyword arguments of its low-level controllers
+    (controller name -> arguments of `crocoddyl_cqdc.control.make_controller`).
     """
 
     kind: str
@@ -96,6 +98,7 @@ class SceneSpec:
     reset_phases: Mapping[str, float] = field(default_factory=dict)
     reset_period_steps: int = 0
     mpc_defaults: Mapping[str, Any] = field(default_factory=dict)
+    controller_defaults: Mapping[str, Mapping[str, Any]] = field(default_factory=dict)
 
 
 SPECS: dict[str, SceneSpec] = {
@@ -110,7 +113,14 @@ SPECS: dict[str, SceneSpec] = {
                             start_posture=allegro.VALVE_START_POSTURE, u_bound=0.05,
                             reset_postures=allegro.VALVE_RESET_POSTURES,
                             reset_phases=allegro.VALVE_PHASES,
-                            reset_period_steps=allegro.VALVE_PERIOD_STEPS),
+                            reset_period_steps=allegro.VALVE_PERIOD_STEPS,
+                            # The valve is turned by the plan's pushing set-points: the
+                            # contact controller's q_d starts each plan on the set-point
+                            # (`ContactControllerParams.qd_anchor`), whose squeeze then
+                            # needs no feed-forward and an offset up to the input bound.
+                            controller_defaults={"contact": {
+                                "qd_reference": "setpoint", "qd_anchor": True,
+                                "feedforward": False, "max_offset": 0.05}}),
     # The authors' SO(3) task: 2 BoxDDP iterations, orientation weights 50 / 1e3
     # (terminal), W_r 3e-2 / 3 / 3e3. Position weights 3e3 / 6e4 are ours: they
     # keep the rolling sphere within 2 cm of its start, where the authors
