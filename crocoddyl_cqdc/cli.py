@@ -22,6 +22,7 @@ import importlib.util
 import json
 import sys
 from collections.abc import Sequence
+from dataclasses import asdict
 from pathlib import Path
 from typing import Any
 
@@ -162,6 +163,14 @@ def _execute(config, out: Path, live: bool = False, url: str | None = None) -> d
 def _print_metrics(metrics: dict[str, Any], out: Path) -> None:
     rows: list[tuple[str, str]] = [("status", metrics["status"] + (f": {metrics['reason']}"
                                                                    if metrics["reason"] else ""))]
+    if "controller_params" in metrics:
+        from .control import ContactControllerParams
+
+        defaults = asdict(ContactControllerParams())
+        changed = {k: v for k, v in metrics["controller_params"].items() if defaults.get(k, v) != v}
+        if changed:
+            rows.append(("controller settings", ", ".join(f"{k}={v}" for k, v in changed.items())
+                         + " (over ContactControllerParams' defaults)"))
     if "rotation_speed_rad_s" in metrics:
         rows.append(("rotation speed", f"{metrics['rotation_speed_rad_s']:.3f} rad/s "
                                        f"({metrics['rotation_rad']:.2f} rad)"))

@@ -73,10 +73,17 @@ def test_run_writes_metrics_and_series(tmp_path: Path) -> None:
     # the controller's parameters as run: the plant's torque limit, the sphere's paper form
     assert metrics["controller_params"]["torque_limit"] == 0.7
     assert metrics["controller_params"]["qd_anchor"] is False
+    assert "controller settings" not in result.stdout  # the sphere runs the defaults
     assert 1.0 <= metrics["mpc_iterations"]["mean"] <= metrics["mpc_iterations"]["max"] <= 2.0
     assert set(metrics["mpc_solve_ms"]) == {"p50", "p95"}
     assert "blas_kernel" in metrics  # what the run repeats bit for bit on
     assert (tmp_path / "run" / "timeseries.csv").stat().st_size > 0
+
+
+def test_run_prints_the_valves_own_controller_settings(tmp_path: Path) -> None:
+    result = cqdc("run", "rotz_valve", "--duration", "0.2", "--out", str(tmp_path / "run"))
+    assert result.returncode == 0, result.stderr[-2000:]
+    assert re.search(r"controller settings\s+qd_reference=setpoint, qd_anchor=True", result.stdout)
 
 
 def test_view_without_a_replay_is_a_usage_error(tmp_path: Path) -> None:
