@@ -284,4 +284,6 @@ def test_valve_contact_controller_defaults_and_overrides():
     assert make_controller("contact", valve, qd_anchor=False).params.qd_anchor is False
     explicit = ContactControllerParams()
     assert make_controller("contact", valve, params=explicit).params is explicit
+    with pytest.raises(ValueError, match="not both"):
+        make_controller("contact", valve, params=explicit, w_qd=5.0)
     assert make_controller("contact", cq.load_system("rotz_sphere")).params == ContactControllerParams()

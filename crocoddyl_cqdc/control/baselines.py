@@ -122,6 +122,8 @@ class FeedForwardPosition(_PlanTracker):
 def _contact(system, dt: float = 0.01, params: ContactControllerParams | None = None, **kw):
     if params is None:
         params = ContactControllerParams(dt=dt, **kw)
+    elif kw:
+        raise ValueError(f"give the contact controller either params or fields, not both: {sorted(kw)}")
     return ContactController(system, params)
 
 
@@ -151,13 +153,13 @@ def make_controller(name: str, system, **kwargs):
 
     ``kwargs`` go over the system's own defaults for that controller
     (``system.spec.controller_defaults``; ``rotz_valve``'s contact controller
-    anchors ``q_d`` on the plan's set-point), which an explicit ``params`` replaces."""
+    anchors ``q_d`` on the plan's set-point); an explicit ``params`` object is
+    complete and takes none of them."""
     try:
         factory = CONTROLLERS[name]
     except KeyError:
         raise ValueError(f"unknown controller {name!r}; valid names: {', '.join(CONTROLLERS)}") from None
     spec = getattr(system, "spec", None)
-    defaults = dict(spec.controller_defaults.get(name, {})) if spec is not None else {}
-    if name == "contact" and kwargs.get("params") is not None:
-        defaults = {}
-    return factory(system, **{**defaults, **kwargs})
+    if spec is not None and kwargs.get("params") is None:
+        kwargs = {**spec.controller_defaults.get(name, {}), **kwargs}
+    return factory(system, **kwargs)

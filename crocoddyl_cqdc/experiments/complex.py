@@ -38,7 +38,9 @@ from typing import Any
 import numpy as np
 
 from ..cli_options import add_link_contacts, add_torque_limit, add_workers
+from ..control import ContactControllerParams
 from ..loop import Disturbance
+from ..systems.scenes import SPECS
 from .run import RunConfig, execute
 
 TASKS = ("valve", "sphere")
@@ -47,8 +49,13 @@ CONTROLLERS = ("contact", "contact-paper", "open-loop-knots", "open-loop-setpoin
 ``contact-paper`` is the contact controller in the paper's form on the valve, without the
 valve's own defaults (`SceneSpec.controller_defaults`); on the sphere it is ``contact``."""
 
-VARIANTS = {"contact-paper": ("contact", {"qd_reference": "planned", "qd_anchor": False,
-                                          "feedforward": True, "max_offset": None})}
+def _paper_form() -> dict[str, Any]:
+    """The valve's contact-controller defaults reset to `ContactControllerParams`' own."""
+    paper = ContactControllerParams()
+    return {name: getattr(paper, name) for name in SPECS["rotz_valve"].controller_defaults["contact"]}
+
+
+VARIANTS = {"contact-paper": ("contact", _paper_form())}
 """Run labels that are a registered controller with parameters: label -> (controller, params)."""
 
 OBJECT_FORCE = (0.5, 0.5, 0.0)
