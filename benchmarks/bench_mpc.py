@@ -12,6 +12,9 @@ CQDC plant (yaw rate 0.79 rad/s, one Crocoddyl thread) with
 - ``iterations=1``: the same with one BoxDDP iteration,
 - ``th_stop=1000``: the same, the second iteration skipped when the first
   leaves Crocoddyl's stopping criterion below 1000 (`MPCConfig.th_stop`),
+- ``regularization_min=2``: the same with the regularization 2 and floored
+  there (`MPCConfig.regularization_min`; Crocoddyl's tenth of it after the
+  first iteration's full step otherwise),
 
 and, with ``--variants``, the other warm start (``"rollout"``) and two
 threads. Every ``mpc.step`` is timed (median, 95th percentile) and split, with
@@ -170,7 +173,9 @@ def main() -> None:
     args = parser.parse_args()
     cases: list[tuple[str, dict[str, Any]]] = [("default", {}), ("line_search=full", {"line_search": "full"}),
                                                ("iterations=1", {"iterations": 1}),
-                                               ("th_stop=1000", {"th_stop": 1000.0})]
+                                               ("th_stop=1000", {"th_stop": 1000.0}),
+                                               ("regularization_min=2",
+                                                {"regularization": 2.0, "regularization_min": 2.0})]
     if args.variants:
         cases += [("warm_start=rollout", {"warm_start": "rollout"}),
                   ("nthreads=2", {"nthreads": 2})]

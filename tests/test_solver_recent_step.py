@@ -143,3 +143,35 @@ def test_th_stop_ends_a_step_after_its_first_iteration(free_sphere: cq.System) -
         MPCConfig(th_stop=-1.0).validate(free_sphere)
     with pytest.raises(ValueError, match="th_stop"):
         MPCConfig(th_stop=1000.0, line_search="full").validate(free_sphere)
+
+
+def test_regularization_floor_keeps_the_second_iteration_regularized(free_sphere: cq.System) -> None:
+    """Crocoddyl divides the regularization by 10 after the first iteration's full
+    step, so the second runs at a tenth of MPCConfig.regularization; with
+    regularization_min it stays at the floor."""
+    def regularizations(**overrides) -> list[float]:
+        mpc = ContactImplicitMPC(free_sphere, YawRate(free_sphere, RATE),
+                                 config=default_config(free_sphere, **overrides))
+        plant = CQDCPlant(free_sphere).transition
+        q, out = free_sphere.q0.copy(), []
+        for k in range(6):
+            result = mpc.step(q, k * mpc.config.h)
+            out.append(mpc.solver.preg)
+            q = plant(q, result.u0)
+        return out
+
+    assert min(regularizations()) < 1.0
+    floored = regularizations(regularization=2.0, regularization_min=2.0)
+    assert min(floored) >= 2.0
+    for bad in (0.0, -1.0, float("nan"), float("inf")):
+        with pytest.raises(ValueError, match="regularization_min"):
+            MPCConfig(regularization_min=bad).validate(free_sphere)
+
+
+def test_line_search_window_reaches_the_solver(free_sphere: cq.System) -> None:
+    mpc = ContactImplicitMPC(free_sphere, YawRate(free_sphere, RATE),
+                             config=default_config(free_sphere, line_search_window=3))
+    assert mpc.solver.window == 3
+    for bad in (0, 2.5, None):
+        with pytest.raises(ValueError, match="line_search_window"):
+            MPCConfig(line_search_window=bad).validate(free_sphere)

@@ -89,6 +89,15 @@ class MPCConfig:
     sphere's second one, 3.0 rollouts of the horizon instead of 4.7, with
     the SO(3) goal held as well in PyBullet (README).
 
+    `line_search_window`: how many recent solves ``"recent"`` looks back
+    over (it starts at the longest step accepted among them; 1: the last
+    one's).
+
+    `regularization` is the solver's initial regularization at each step;
+    Crocoddyl divides it by 10 after a step of length 1/2 or more, so after
+    the first iteration's full step the second runs at a tenth of it.
+    `regularization_min` (None: Crocoddyl's 1e-9) floors it there.
+
     `th_stop`: Crocoddyl's stopping threshold on the solver's criterion (the
     squared norm of the free subspace's ``Qu``, summed over the nodes); None
     keeps Crocoddyl's 1e-9, which no step reaches. It needs ``"recent"``
@@ -114,10 +123,12 @@ class MPCConfig:
     force_weight: float = 0.0
     u_bound: float | None = None
     regularization: float = 1.0
+    regularization_min: float | None = None
     nthreads: int | None = 1
     interpolation: Method = "cubic"
     warm_start: WarmStart = "shift"
     line_search: LineSearch | None = None
+    line_search_window: int = 10
     th_stop: float | None = None
 
     def validate(self, system: System) -> None:
@@ -127,8 +138,10 @@ class MPCConfig:
 
         if not isinstance(self.horizon, (int, np.integer)) or self.horizon < 1:
             fail("horizon", self.horizon, "an integer >= 1")
-        if not isinstance(self.iterations, (int, np.integer)) or self.iterations < 1:
-            fail("iterations", self.iterations, "an integer >= 1")
+        for name in ("iterations", "line_search_window"):
+            value = getattr(self, name)
+            if not isinstance(value, (int, np.integer)) or value < 1:
+                fail(name, value, "an integer >= 1")
         for name in ("h", "kappa"):
             value = getattr(self, name)
             if not (np.isfinite(value) and value > 0.0):
@@ -160,6 +173,9 @@ class MPCConfig:
                 fail(name, getattr(self, name), "one of " + ", ".join(map(str, valid)))
         if self.line_search == "recent" and self.solver != "BoxDDP":
             fail("line_search", self.line_search, "'full' with solver " + repr(self.solver))
+        if self.regularization_min is not None and not (
+                np.isfinite(self.regularization_min) and self.regularization_min > 0.0):
+            fail("regularization_min", self.regularization_min, "None or positive and finite")
         if self.th_stop is not None and not (np.isfinite(self.th_stop) and self.th_stop > 0.0):
             fail("th_stop", self.th_stop, "None or positive and finite")
         if self.th_stop is not None and (self.line_search == "full" or self.solver != "BoxDDP"):
@@ -251,9 +267,12 @@ class ContactImplicitMPC:
         if cfg.nthreads is not None:
             self.problem.nthreads = cfg.nthreads
         recent = cfg.line_search == "recent" or (cfg.line_search is None and cfg.solver == "BoxDDP")
-        self.solver = SolverBoxDDPRecentStep(self.problem) if recent else _SOLVERS[cfg.solver](self.problem)
+        self.solver = (SolverBoxDDPRecentStep(self.problem, cfg.line_search_window) if recent
+                       else _SOLVERS[cfg.solver](self.problem))
         if cfg.th_stop is not None:
             self.solver.th_stop = cfg.th_stop
+        if cfg.regularization_min is not None:
+            self.solver.reg_min = cfg.regularization_min
         self.pair_names = tuple(system.pair_names)
         self._references = np.tile(system.q0, (cfg.horizon + 1, 1))
         self._previous: MPCResult | None = None
