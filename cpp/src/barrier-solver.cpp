@@ -127,13 +127,17 @@ inline Vector3d relativeVelocity(const ContactData& c, const VectorXd& v) {
   return w;
 }
 
-inline bool coneValue(const ContactData& c, const VectorXd& v, double mu,
-                      double h, double& s, double& alpha) {
-  const Vector3d w = relativeVelocity(c, v);
+inline bool coneValueAt(const ContactData& c, const Vector3d& w, double mu,
+                        double h, double& s, double& alpha) {
   const double wn = c.n.dot(w);
   s = wn + c.phi / h;
   alpha = s * s - mu * mu * (w.squaredNorm() - wn * wn);
   return s > 0. && alpha > 0.;
+}
+
+inline bool coneValue(const ContactData& c, const VectorXd& v, double mu,
+                      double h, double& s, double& alpha) {
+  return coneValueAt(c, relativeVelocity(c, v), mu, h, s, alpha);
 }
 
 // out = Q v for a Q that is diagonal outside the Hessian's separator (the
@@ -143,7 +147,7 @@ void multiplyQ(const BarrierSolverData& data, const MatrixXd& Q,
                const VectorXd& v, VectorXd& out) {
   out = Q.diagonal().cwiseProduct(v);
   const double* q = Q.data();
-  for (const BarrierSolverData::MatrixEntry& e : data.separator_entries)
+  for (const BarrierSolverData::MatrixEntry& e : data.separator_nonzero)
     out(e.row) += q[e.position] * v(e.col);
 }
 
@@ -160,12 +164,31 @@ bool isFeasible(const std::vector<ContactData>& contacts, const VectorXd& v,
 
 double BarrierSolver::barrier(const VectorXd& v,
                               const std::vector<ContactData>& contacts,
-                              double mu, double h, double kappa) const {
+                              double mu, double h, double kappa,
+                              std::vector<Vector3d>& w) const {
   double value = 0.;
   double s, alpha;
-  for (const ContactData& c : contacts) {
+  for (std::size_t i = 0; i < contacts.size(); ++i) {
+    const ContactData& c = contacts[i];
     if (!c.active) continue;
-    if (!coneValue(c, v, mu, h, s, alpha))
+    w[i] = relativeVelocity(c, v);
+    if (!coneValueAt(c, w[i], mu, h, s, alpha))
+      return std::numeric_limits<double>::infinity();
+    value -= std::log(alpha) / kappa;
+  }
+  return value;
+}
+
+double BarrierSolver::barrierAt(const std::vector<Vector3d>& w,
+                                const double theta,
+                                const std::vector<ContactData>& contacts,
+                                double mu, double h, double kappa) const {
+  double value = 0.;
+  double s, alpha;
+  for (std::size_t i = 0; i < contacts.size(); ++i) {
+    const ContactData& c = contacts[i];
+    if (!c.active) continue;
+    if (!coneValueAt(c, theta * w[i], mu, h, s, alpha))
       return std::numeric_limits<double>::infinity();
     value -= std::log(alpha) / kappa;
   }
@@ -178,13 +201,14 @@ double BarrierSolver::objective(BarrierSolverData& data, const VectorXd& v,
                                 const std::vector<ContactData>& contacts,
                                 double mu, double h, double kappa) const {
   multiplyQ(data, Q, v, data.Qdv);  // scratch: no temporary per call
-  return 0.5 * v.dot(data.Qdv) + b.dot(v) + barrier(v, contacts, mu, h, kappa);
+  return 0.5 * v.dot(data.Qdv) + b.dot(v) +
+         barrier(v, contacts, mu, h, kappa, data.trial_w);
 }
 
 void BarrierSolver::evaluate(BarrierSolverData& data, const MatrixXd& Q,
                              const VectorXd& b,
                              std::vector<ContactData>& contacts, double mu,
-                             double h, double kappa) const {
+                             double h, double kappa, const bool trial_w) const {
   const double mu2 = mu * mu;
   multiplyQ(data, Q, data.v, data.grad);
   data.grad += b;
@@ -192,7 +216,7 @@ void BarrierSolver::evaluate(BarrierSolverData& data, const MatrixXd& Q,
   for (std::size_t i = 0; i < contacts.size(); ++i) {
     ContactData& c = contacts[i];
     if (!c.active) continue;
-    c.w = relativeVelocity(c, data.v);
+    c.w = trial_w ? data.trial_w[i] : relativeVelocity(c, data.v);
     const double wn = c.n.dot(c.w);
     c.s = wn + c.phi / h;
     const Vector3d tangential = c.w - wn * c.n;
@@ -254,10 +278,20 @@ bool BarrierSolver::feasibleStart(BarrierSolverData& data, const MatrixXd& Q,
   if (isFeasible(contacts, data.v, mu, h)) {
     double best = objective(data, data.v, Q, b, contacts, mu, h, kappa);
     double best_theta = 0.;
+    // theta is a power of two (at least 2^-19), so Q (theta v) = theta Q v
+    // and W (theta v) = theta W v without rounding: the products are formed
+    // once, and each point's objective is the one computed at theta v, bit
+    // for bit.
+    multiplyQ(data, Q, data.v_trial, data.Qdv);
+    const double curvature = data.v_trial.dot(data.Qdv);
+    const double slope = b.dot(data.v_trial);
+    for (std::size_t i = 0; i < contacts.size(); ++i)
+      if (contacts[i].active)
+        data.trial_w[i] = relativeVelocity(contacts[i], data.v_trial);
     double theta = 1.;
     for (int i = 0; i < 20; ++i, theta *= 0.5) {
-      data.dv = theta * data.v_trial;
-      const double value = objective(data, data.dv, Q, b, contacts, mu, h, kappa);
+      const double value = 0.5 * (theta * theta * curvature) + theta * slope +
+                           barrierAt(data.trial_w, theta, contacts, mu, h, kappa);
       if (value < best) {
         best = value;
         best_theta = theta;
@@ -309,10 +343,12 @@ BarrierStatus BarrierSolver::newton(BarrierSolverData& data, const MatrixXd& Q,
   // The quadratic part 1/2 v'Qv + b'v, then updated along each step.
   multiplyQ(data, Q, data.v, data.Qdv);
   double quadratic = 0.5 * data.v.dot(data.Qdv) + b.dot(data.v);
-  double value = quadratic + barrier(data.v, contacts, mu, h, kappa);
+  double value = quadratic + barrier(data.v, contacts, mu, h, kappa, data.trial_w);
   double previous = std::numeric_limits<double>::infinity();
   for (int it = 0; it < max_iterations; ++it) {
-    evaluate(data, Q, b, contacts, mu, h, kappa);
+    // data.trial_w holds W v: from the barrier at the start, then from the
+    // accepted trial (the line search's last barrier).
+    evaluate(data, Q, b, contacts, mu, h, kappa, std::isfinite(value));
     // H = Q + sum W'DW is positive definite (Q is, D is): a failure means
     // values out of range.
     if (!data.llt.compute(data.H)) return BarrierStatus::LineSearchFailed;
@@ -343,7 +379,7 @@ BarrierStatus BarrierSolver::newton(BarrierSolverData& data, const MatrixXd& Q,
     for (int ls = 0; ls < 60; ++ls, step *= 0.5) {
       data.v_trial = data.v + step * data.dv;
       trial_value = quadratic + step * slope + 0.5 * step * step * curvature +
-                    barrier(data.v_trial, contacts, mu, h, kappa);
+                    barrier(data.v_trial, contacts, mu, h, kappa, data.trial_w);
       if (local && std::isfinite(trial_value)) break;
       if (trial_value <= value - 0.25 * step * data.decrement) break;
     }
@@ -395,6 +431,9 @@ BarrierStatus BarrierSolver::solve(BarrierSolverData& data, const MatrixXd& Q,
   data.decrement = 0.;
   data.warm_started = false;
   data.factorized = false;
+  data.separator_nonzero.clear();  // capacity reserved: no allocation
+  for (const BarrierSolverData::MatrixEntry& e : data.separator_entries)
+    if (Q.data()[e.position] != 0.) data.separator_nonzero.push_back(e);
   for (std::size_t i = 0; i < contacts.size(); ++i) {
     const ContactData& c = contacts[i];
     if (!c.active) continue;

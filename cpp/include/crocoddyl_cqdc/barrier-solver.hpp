@@ -59,6 +59,7 @@ struct BarrierSolverData {
     gram.clear();
     normal_map.clear();
     cone_map.clear();
+    trial_w.assign(contacts.size(), Vector3d::Zero());
     for (const ContactData& c : contacts) {
       const Eigen::Index k = static_cast<Eigen::Index>(c.dofs.size());
       gram.emplace_back(MatrixXd::Zero(k, k));
@@ -91,6 +92,7 @@ struct BarrierSolverData {
     for (const int r : separator)
       for (const int c : separator)
         if (r != c) separator_entries.push_back({r, c, c * nv + r});
+    separator_nonzero.reserve(separator_entries.size());
   }
 
   /// Consecutive entries of one column of a contact's block of H: the first
@@ -138,6 +140,12 @@ struct BarrierSolverData {
   std::vector<std::vector<EntryRun>> hessian_runs;
   /// The off-diagonal entries of Q's separator block.
   std::vector<MatrixEntry> separator_entries;
+  /// Those of them that are not zero in the Q of the current solve (Q v's
+  /// terms; a sphere's inertia is diagonal).
+  std::vector<MatrixEntry> separator_nonzero;
+  /// Per contact, W v at the last line-search trial (or ray point) whose
+  /// barrier was evaluated: the next iteration's W v when it was accepted.
+  std::vector<Vector3d> trial_w;
   // Scratch of the separating start (penetrating contacts), for all pairs:
   // the solve uses the top rows of the active ones.
   MatrixXd separating_A;       //!< stacked W of the active contacts
@@ -217,17 +225,24 @@ class BarrierSolver {
 
  private:
   // Gradient, Hessian and contact terms (s, alpha, w, f) at data.v, with
-  // the Gram matrices that solve computed for these contacts.
+  // the Gram matrices that solve computed for these contacts; W v is read
+  // from data.trial_w when trial_w holds it (the accepted trial).
   void evaluate(BarrierSolverData& data, const MatrixXd& Q, const VectorXd& b,
                 std::vector<ContactData>& contacts, double mu, double h,
-                double kappa) const;
+                double kappa, bool trial_w = false) const;
   // evaluate at the solution and factorize H there (data.factorized).
   void finish(BarrierSolverData& data, const MatrixXd& Q, const VectorXd& b,
               std::vector<ContactData>& contacts, double mu, double h,
               double kappa) const;
-  // Barrier term -1/kappa sum log(alpha) at v, +inf outside the cones.
+  // Barrier term -1/kappa sum log(alpha) at v, +inf outside the cones;
+  // W v of each contact into w (sized as contacts) as it goes.
   double barrier(const VectorXd& v, const std::vector<ContactData>& contacts,
-                 double mu, double h, double kappa) const;
+                 double mu, double h, double kappa,
+                 std::vector<Vector3d>& w) const;
+  // The same from the contacts' W v, scaled by theta.
+  double barrierAt(const std::vector<Vector3d>& w, double theta,
+                   const std::vector<ContactData>& contacts, double mu,
+                   double h, double kappa) const;
   // Barrier objective at v, +inf outside the cones (data.Qdv is its scratch).
   double objective(BarrierSolverData& data, const VectorXd& v,
                    const MatrixXd& Q, const VectorXd& b,
