@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from typing import Any, Callable
+
 import crocoddyl
 import numpy as np
 import pytest
@@ -26,6 +28,19 @@ def closed_loop(system: cq.System, steps: int, **overrides) -> tuple[ContactImpl
         accepted.append(mpc.solver.stepLength)
         q = plant(q, result.u0)
     return mpc, starts, accepted
+
+
+def per_step(system: cq.System, steps: int, read: Callable[[ContactImplicitMPC, Any], Any],
+             **overrides) -> list:
+    """``read(mpc, result)`` after each step of the MPC in closed loop on the CQDC plant."""
+    mpc = ContactImplicitMPC(system, YawRate(system, RATE), config=default_config(system, **overrides))
+    plant = CQDCPlant(system).transition
+    q, out = system.q0.copy(), []
+    for k in range(steps):
+        result = mpc.step(q, k * mpc.config.h)
+        out.append(read(mpc, result))
+        q = plant(q, result.u0)
+    return out
 
 
 def expected_start(history: list[tuple[int, bool]], full: list[float]) -> float:
@@ -127,15 +142,7 @@ def test_th_stop_ends_a_step_after_its_first_iteration(free_sphere: cq.System) -
     """With MPCConfig.th_stop above the first iteration's stopping criterion the
     solve stops there; by default every free-sphere step runs its two iterations."""
     def iterations(**overrides) -> list[int]:
-        mpc = ContactImplicitMPC(free_sphere, YawRate(free_sphere, RATE),
-                                 config=default_config(free_sphere, **overrides))
-        plant = CQDCPlant(free_sphere).transition
-        q, done = free_sphere.q0.copy(), []
-        for k in range(8):
-            result = mpc.step(q, k * mpc.config.h)
-            done.append(result.iterations)
-            q = plant(q, result.u0)
-        return done
+        return per_step(free_sphere, 8, lambda mpc, result: result.iterations, **overrides)
 
     assert iterations() == [2] * 8
     assert iterations(th_stop=1e12) == [1] * 8
@@ -150,15 +157,7 @@ def test_regularization_floor_keeps_the_second_iteration_regularized(free_sphere
     step, so the second runs at a tenth of MPCConfig.regularization; with
     regularization_min it stays at the floor."""
     def regularizations(**overrides) -> list[float]:
-        mpc = ContactImplicitMPC(free_sphere, YawRate(free_sphere, RATE),
-                                 config=default_config(free_sphere, **overrides))
-        plant = CQDCPlant(free_sphere).transition
-        q, out = free_sphere.q0.copy(), []
-        for k in range(6):
-            result = mpc.step(q, k * mpc.config.h)
-            out.append(mpc.solver.preg)
-            q = plant(q, result.u0)
-        return out
+        return per_step(free_sphere, 6, lambda mpc, result: mpc.solver.preg, **overrides)
 
     assert min(regularizations()) < 1.0
     floored = regularizations(regularization=2.0, regularization_min=2.0)
