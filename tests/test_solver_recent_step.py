@@ -17,22 +17,9 @@ RATE = 0.79
 WINDOW = 10
 
 
-def closed_loop(system: cq.System, steps: int, **overrides) -> tuple[ContactImplicitMPC, list, list]:
-    """The MPC on the CQDC plant: per step, the line searches' starts and the last step length."""
-    mpc = ContactImplicitMPC(system, YawRate(system, RATE), config=default_config(system, **overrides))
-    plant = CQDCPlant(system).transition
-    q, starts, accepted = system.q0.copy(), [], []
-    for k in range(steps):
-        result = mpc.step(q, k * mpc.config.h)
-        starts.append(list(getattr(mpc.solver, "starts", [1.0] * result.iterations)))
-        accepted.append(mpc.solver.stepLength)
-        q = plant(q, result.u0)
-    return mpc, starts, accepted
-
-
 def per_step(system: cq.System, steps: int, read: Callable[[ContactImplicitMPC, Any], Any],
-             **overrides) -> list:
-    """``read(mpc, result)`` after each step of the MPC in closed loop on the CQDC plant."""
+             **overrides) -> tuple[ContactImplicitMPC, list]:
+    """The MPC in closed loop on the CQDC plant, and ``read(mpc, result)`` after each step."""
     mpc = ContactImplicitMPC(system, YawRate(system, RATE), config=default_config(system, **overrides))
     plant = CQDCPlant(system).transition
     q, out = system.q0.copy(), []
@@ -40,7 +27,16 @@ def per_step(system: cq.System, steps: int, read: Callable[[ContactImplicitMPC, 
         result = mpc.step(q, k * mpc.config.h)
         out.append(read(mpc, result))
         q = plant(q, result.u0)
-    return out
+    return mpc, out
+
+
+def closed_loop(system: cq.System, steps: int, **overrides) -> tuple[ContactImplicitMPC, list, list]:
+    """The MPC on the CQDC plant: per step, the line searches' starts and the last step length."""
+    mpc, rows = per_step(system, steps, lambda mpc, result: (
+        list(getattr(mpc.solver, "starts", [1.0] * result.iterations)), mpc.solver.stepLength),
+        **overrides)
+    starts, accepted = (list(column) for column in zip(*rows))
+    return mpc, starts, accepted
 
 
 def expected_start(history: list[tuple[int, bool]], full: list[float]) -> float:
@@ -142,7 +138,7 @@ def test_th_stop_ends_a_step_after_its_first_iteration(free_sphere: cq.System) -
     """With MPCConfig.th_stop above the first iteration's stopping criterion the
     solve stops there; by default every free-sphere step runs its two iterations."""
     def iterations(**overrides) -> list[int]:
-        return per_step(free_sphere, 8, lambda mpc, result: result.iterations, **overrides)
+        return per_step(free_sphere, 8, lambda mpc, result: result.iterations, **overrides)[1]
 
     assert iterations() == [2] * 8
     assert iterations(th_stop=1e12) == [1] * 8
@@ -157,7 +153,7 @@ def test_regularization_floor_keeps_the_second_iteration_regularized(free_sphere
     step, so the second runs at a tenth of MPCConfig.regularization; with
     regularization_min it stays at the floor."""
     def regularizations(**overrides) -> list[float]:
-        return per_step(free_sphere, 6, lambda mpc, result: mpc.solver.preg, **overrides)
+        return per_step(free_sphere, 6, lambda mpc, result: mpc.solver.preg, **overrides)[1]
 
     assert min(regularizations()) < 1.0
     floored = regularizations(regularization=2.0, regularization_min=2.0)

@@ -49,6 +49,7 @@ CONTROLLERS = ("contact", "contact-paper", "open-loop-knots", "open-loop-setpoin
 ``contact-paper`` is the contact controller in the paper's form on the valve, without the
 valve's own defaults (`SceneSpec.controller_defaults`); on the sphere it is ``contact``."""
 
+
 def _paper_form() -> dict[str, Any]:
     """The valve's contact-controller defaults reset to `ContactControllerParams`' own."""
     paper = ContactControllerParams()
@@ -91,9 +92,9 @@ def configs(tasks: tuple[str, ...], controllers: tuple[str, ...], valve_duration
                                             controller_params=dict(params))
         if "sphere" in tasks and label not in VARIANTS:
             out["sphere", label] = RunConfig(system="free_sphere", controller=controller,
-                                                  duration=sphere_duration, seed=seed, task="goal",
-                                                  disturbances=disturbances(sphere_duration),
-                                                  link_contacts=link_contacts, bullet=bullet)
+                                             duration=sphere_duration, seed=seed, task="goal",
+                                             disturbances=disturbances(sphere_duration),
+                                             link_contacts=link_contacts, bullet=bullet)
     return out
 
 

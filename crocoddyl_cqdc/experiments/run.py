@@ -290,8 +290,7 @@ def run_controller(system: System, config: RunConfig):
 
 
 def _run_pybullet(system: System, mpc: ContactImplicitMPC, controller: Any, config: RunConfig,
-                  q0: np.ndarray,
-                  rng: np.random.Generator, recorder: SeriesWriter,
+                  q0: np.ndarray, rng: np.random.Generator, recorder: SeriesWriter,
                   on_tick: Callable | None, on_progress: Callable[[float], None] | None
                   ) -> LoopOutcome:
     from ..sim.bullet import PyBulletEnv

@@ -94,8 +94,9 @@ class MPCConfig:
     one's).
 
     `regularization` is the solver's initial regularization at each step;
-    Crocoddyl divides it by 10 after a step of length 1/2 or more, so after
-    the first iteration's full step the second runs at a tenth of it.
+    Crocoddyl divides it by 10 after a step longer than 1/2 (its
+    ``th_stepDec``), so after the first iteration's full step the second
+    runs at a tenth of it.
     `regularization_min` (None: Crocoddyl's 1e-9) floors it there.
 
     `th_stop`: Crocoddyl's stopping threshold on the solver's criterion (the
