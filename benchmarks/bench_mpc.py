@@ -3,18 +3,21 @@
 For ``rotz_sphere`` and ``free_sphere``, the MPC runs in closed loop on the
 CQDC plant (yaw rate 0.79 rad/s, one Crocoddyl thread) with
 
-- ``default``: ``default_config(system)`` as shipped (``free_sphere``: two
-  BoxDDP iterations per step, the setting behind the SO(3) results;
-  ``rotz_sphere``: one),
-- ``line_search=full``: the same with Crocoddyl's line search from step
-  length 1 at every iteration (the default starts where recent steps
+- ``default``: ``default_config(system)`` as shipped (``free_sphere``: up to
+  two BoxDDP iterations per step, the second skipped when the first leaves
+  Crocoddyl's stopping criterion below ``th_stop`` = 500, the
+  regularization floored at 2; ``rotz_sphere``: one),
+- ``th_stop=None``: the same with both iterations at every step,
+- ``previous_default``: both iterations, Crocoddyl's regularization (1,
+  divided by 10 after the first iteration's full step): ``free_sphere``'s
+  default before the floor and ``th_stop``,
+- ``line_search=full``: both iterations, with Crocoddyl's line search from
+  step length 1 at every iteration (the default starts where recent steps
   accepted, `SolverBoxDDPRecentStep`),
-- ``iterations=1``: the same with one BoxDDP iteration,
-- ``th_stop=1000``: the same, the second iteration skipped when the first
-  leaves Crocoddyl's stopping criterion below 1000 (`MPCConfig.th_stop`),
-- ``regularization_min=2``: the same with the regularization 2 and floored
-  there (`MPCConfig.regularization_min`; Crocoddyl's tenth of it after the
-  first iteration's full step otherwise),
+- ``iterations=1``: one BoxDDP iteration,
+- ``early_rejection=False``: the default with every line-search trial
+  rolled out to the end (the default stops a trial at the node where its
+  partial cost already fails the Armijo test: the same plans, bit for bit),
 
 and, with ``--variants``, the other warm start (``"rollout"``) and two
 threads. Every ``mpc.step`` is timed (median, 95th percentile) and split, with
@@ -110,14 +113,18 @@ def profile(mpc: ContactImplicitMPC, plans: list[MPCResult], repeat: int = 5) ->
     return out
 
 
-def run(name: str, label: str, steps: int, **overrides: Any) -> dict[str, Any]:
+def run(name: str, label: str, steps: int, early_rejection: bool = True,
+        **overrides: Any) -> dict[str, Any]:
     system = cq.load_system(name)
     config = default_config(system, **{"nthreads": 1, **overrides})
     mpc = ContactImplicitMPC(system, YawRate(system, RATE), config=config)
+    if hasattr(mpc.solver, "early_rejection"):
+        mpc.solver.early_rejection = early_rejection
     step_plant = CQDCPlant(system, h=config.h).transition
     q = system.q0.copy()
     step_times, parts, step_lengths, iterations = [], {k: [] for k in PARTS}, [], []
     starts = []  # where the last iteration's line search started
+    skipped = []  # node calcs the line searches skipped (early rejection)
     plain = crocoddyl.SolverBoxDDP(mpc.problem)  # kept alive: alphas refers into it
     full_alphas = [float(a) for a in plain.alphas]
     plans, qs = [], [q]
@@ -135,6 +142,7 @@ def run(name: str, label: str, steps: int, **overrides: Any) -> dict[str, Any]:
         step_lengths.append(mpc.solver.stepLength)
         starts.append(mpc.solver.starts[-1] if hasattr(mpc.solver, "starts") else full_alphas[0])
         iterations.append(result.iterations)
+        skipped.append(getattr(mpc.solver, "skipped_nodes", 0))
         if k % 10 == 0:
             plans.append(result)
     step_times = np.array(step_times)
@@ -154,6 +162,9 @@ def run(name: str, label: str, steps: int, **overrides: Any) -> dict[str, Any]:
         "object_yaw_rad": float(yaw[-1] - yaw[0]),
         "object_yaw_rate_rad_s": float((yaw[-1] - yaw[0]) / ((WARMUP + steps) * config.h)),
         "solver_iterations_median": float(np.median(iterations)),
+        "share_of_steps_with_two_iterations": float(np.mean(np.array(iterations) > 1)),
+        "early_rejection": early_rejection,
+        "early_rejected_node_calcs_per_step": float(np.mean(skipped)),
         "accepted_step_length": {str(a): int(np.sum(np.isclose(step_lengths, a)))
                                  for a in sorted(set(step_lengths), reverse=True)},
         # Forward passes the last iteration's line search ran (each a rollout of the horizon).
@@ -171,11 +182,12 @@ def main() -> None:
                         help="also the 'rollout' warm start and two threads")
     parser.add_argument("--out", type=Path, default=Path("results/bench_mpc.json"))
     args = parser.parse_args()
-    cases: list[tuple[str, dict[str, Any]]] = [("default", {}), ("line_search=full", {"line_search": "full"}),
-                                               ("iterations=1", {"iterations": 1}),
-                                               ("th_stop=1000", {"th_stop": 1000.0}),
-                                               ("regularization_min=2",
-                                                {"regularization": 2.0, "regularization_min": 2.0})]
+    cases: list[tuple[str, dict[str, Any]]] = [
+        ("default", {}), ("th_stop=None", {"th_stop": None}),
+        ("previous_default", {"th_stop": None, "regularization": 1.0, "regularization_min": None}),
+        ("line_search=full", {"line_search": "full", "th_stop": None}),
+        ("iterations=1", {"iterations": 1}),
+        ("early_rejection=False", {"early_rejection": False})]
     if args.variants:
         cases += [("warm_start=rollout", {"warm_start": "rollout"}),
                   ("nthreads=2", {"nthreads": 2})]
@@ -198,6 +210,7 @@ def main() -> None:
                   f" p95 {r['step']['p95_ms']:.3f} ms ({r['step']['median_hz']:.0f} Hz);"
                   f" solver {r['solver']['median_ms']:.3f} ms, Python {py['median_ms']:.3f} ms"
                   f" ({100 * r['python_share_of_median_step']:.0f} %);"
+                  f" two iterations {100 * r['share_of_steps_with_two_iterations']:.0f} %;"
                   f" yaw rate {r['object_yaw_rate_rad_s']:.2f} rad/s", flush=True)
     print(f"written to {args.out}")
 

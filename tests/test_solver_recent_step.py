@@ -74,7 +74,7 @@ def test_without_history_it_is_boxddp(free_sphere: cq.System) -> None:
 
 def test_line_search_starts_where_recent_steps_accepted(free_sphere: cq.System,
                                                         full_alphas: list[float]) -> None:
-    mpc, starts, accepted = closed_loop(free_sphere, 40)
+    mpc, starts, accepted = closed_loop(free_sphere, 40, th_stop=None)  # two iterations a step
     assert isinstance(mpc.solver, cq.SolverBoxDDPRecentStep) and mpc.config.iterations == 2
     history: list[tuple[int, bool]] = []
     for step_starts, step_length in zip(starts, accepted):
@@ -92,8 +92,8 @@ def test_fewer_rollouts_than_the_full_line_search(free_sphere: cq.System,
         return float(np.mean([full_alphas.index(a) - full_alphas.index(s[-1]) + 1
                               for s, a in zip(starts, accepted)]))
 
-    full = rollouts(*closed_loop(free_sphere, 40, line_search="full")[1:])
-    recent = rollouts(*closed_loop(free_sphere, 40)[1:])
+    full = rollouts(*closed_loop(free_sphere, 40, line_search="full", th_stop=None)[1:])
+    recent = rollouts(*closed_loop(free_sphere, 40, th_stop=None)[1:])
     assert full >= 3.5 and recent <= full - 1.0, (full, recent)
 
 
@@ -103,7 +103,7 @@ def test_one_iteration_systems_keep_the_whole_list(rotz_sphere: cq.System) -> No
 
 
 def test_assigning_alphas_sets_the_list_and_forgets(free_sphere: cq.System) -> None:
-    mpc, _, _ = closed_loop(free_sphere, 5)
+    mpc, _, _ = closed_loop(free_sphere, 5, th_stop=None)
     solver = mpc.solver
     assert solver.line_search_start(1) < 1.0
     solver.alphas = [1.0, 0.5, 0.25]
@@ -136,27 +136,33 @@ def test_bad_settings_are_refused(free_sphere: cq.System) -> None:
 
 def test_th_stop_ends_a_step_after_its_first_iteration(free_sphere: cq.System) -> None:
     """With MPCConfig.th_stop above the first iteration's stopping criterion the
-    solve stops there; by default every free-sphere step runs its two iterations."""
+    solve stops there; without it every free-sphere step runs its two iterations,
+    and with the free sphere's default (500) some steps do."""
     def iterations(**overrides) -> list[int]:
         return per_step(free_sphere, 8, lambda mpc, result: result.iterations, **overrides)[1]
 
-    assert iterations() == [2] * 8
+    assert iterations(th_stop=None) == [2] * 8
     assert iterations(th_stop=1e12) == [1] * 8
+    assert default_config(free_sphere).th_stop == 500.0
+    assert set(per_step(free_sphere, 16, lambda mpc, result: result.iterations)[1]) == {1, 2}
     with pytest.raises(ValueError, match="th_stop"):
         MPCConfig(th_stop=-1.0).validate(free_sphere)
-    with pytest.raises(ValueError, match="th_stop"):
+    with pytest.raises(ValueError, match="th_stop=None"):
         MPCConfig(th_stop=1000.0, line_search="full").validate(free_sphere)
+    with pytest.raises(ValueError, match="th_stop=None"):
+        default_config(free_sphere, solver="BoxFDDP").validate(free_sphere)
 
 
 def test_regularization_floor_keeps_the_second_iteration_regularized(free_sphere: cq.System) -> None:
     """Crocoddyl divides the regularization by 10 after the first iteration's full
     step, so the second runs at a tenth of MPCConfig.regularization; with
-    regularization_min it stays at the floor."""
+    regularization_min (the free sphere's default: 2) it stays at the floor."""
     def regularizations(**overrides) -> list[float]:
-        return per_step(free_sphere, 6, lambda mpc, result: mpc.solver.preg, **overrides)[1]
+        return per_step(free_sphere, 6, lambda mpc, result: mpc.solver.preg,
+                        th_stop=None, **overrides)[1]
 
-    assert min(regularizations()) < 1.0
-    floored = regularizations(regularization=2.0, regularization_min=2.0)
+    assert min(regularizations(regularization=2.0, regularization_min=None)) < 1.0
+    floored = regularizations()
     assert min(floored) >= 2.0
     for bad in (0.0, -1.0, float("nan"), float("inf")):
         with pytest.raises(ValueError, match="regularization_min"):
@@ -170,3 +176,37 @@ def test_line_search_window_reaches_the_solver(free_sphere: cq.System) -> None:
     for bad in (0, 2.5, None):
         with pytest.raises(ValueError, match="line_search_window"):
             MPCConfig(line_search_window=bad).validate(free_sphere)
+
+
+def test_early_rejection_gives_the_same_plans_with_fewer_calcs(free_sphere: cq.System) -> None:
+    """A trial whose partial cost already fails the Armijo test is stopped; with
+    nonnegative node costs the solver's iterates are those of whole rollouts,
+    bit for bit, and node calcs are skipped."""
+    def plans(early: bool, **overrides) -> tuple[list, list[int]]:
+        def read(mpc: ContactImplicitMPC, result: Any) -> tuple:
+            return (result.xs.copy(), result.us.copy(), result.cost, mpc.solver.stepLength,
+                    mpc.solver.skipped_nodes)
+        mpc = ContactImplicitMPC(free_sphere, YawRate(free_sphere, RATE),
+                                 config=default_config(free_sphere, **overrides))
+        assert mpc.solver.early_rejection  # the MPC's costs are nonnegative
+        mpc.solver.early_rejection = early
+        plant = CQDCPlant(free_sphere).transition
+        q, rows = free_sphere.q0.copy(), []
+        for k in range(25):
+            result = mpc.step(q, k * mpc.config.h)
+            rows.append(read(mpc, result))
+            q = plant(q, result.u0)
+        # Outside solve a forward pass is the whole rollout, whatever the last search left.
+        mpc.solver.forwardPass(1.0)
+        return [row[:4] for row in rows], [row[4] for row in rows]
+
+    for overrides in ({}, {"th_stop": None}):
+        whole, none_skipped = plans(False, **overrides)
+        early, skipped = plans(True, **overrides)
+        assert set(none_skipped) == {0}
+        assert sum(skipped) > 0, overrides
+        for a, b in zip(whole, early):
+            assert np.array_equal(a[0], b[0]) and np.array_equal(a[1], b[1])
+            assert (a[2], a[3]) == (b[2], b[3])
+    assert not cq.SolverBoxDDPRecentStep(
+        ContactImplicitMPC(free_sphere, YawRate(free_sphere, RATE)).problem).early_rejection

@@ -40,6 +40,15 @@ void exposeSolver() {
       .add_property("window", &SolverBoxDDPRecentStep::get_window,
                     &SolverBoxDDPRecentStep::set_window,
                     "Number of recent solves whose step lengths are kept.")
+      .add_property("early_rejection", &SolverBoxDDPRecentStep::get_early_rejection,
+                    &SolverBoxDDPRecentStep::set_early_rejection,
+                    "Stop a line-search trial's rollout at the first node where "
+                    "the cost summed so far already fails the acceptance test "
+                    "(the same iterates as the whole rollout, bit for bit, when "
+                    "every node's cost is nonnegative; off by default).")
+      .add_property("skipped_nodes", &SolverBoxDDPRecentStep::get_skipped_nodes,
+                    "Running-node calcs the last solve's line searches skipped "
+                    "with early_rejection.")
       .def("reset", &SolverBoxDDPRecentStep::reset, bp::arg("self"),
            "Forget the recorded step lengths.");
 }

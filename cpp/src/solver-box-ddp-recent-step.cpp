@@ -2,6 +2,7 @@
 #include "crocoddyl_cqdc/solver-box-ddp-recent-step.hpp"
 
 #include <algorithm>
+#include <cmath>
 #include <limits>
 
 namespace cqdc {
@@ -13,7 +14,10 @@ SolverBoxDDPRecentStep::SolverBoxDDPRecentStep(
       full_(alphas_),
       offset_(0),
       armijo_(false),
-      last_iter_(std::numeric_limits<std::size_t>::max()) {
+      last_iter_(std::numeric_limits<std::size_t>::max()),
+      early_rejection_(false),
+      in_solve_(false),
+      skipped_nodes_(0) {
   set_window(window);
 }
 
@@ -56,6 +60,19 @@ double SolverBoxDDPRecentStep::lineSearchStart(const std::size_t iteration) cons
   return full_[std::min(startIndex(iteration), full_.size() - 1)];
 }
 
+bool SolverBoxDDPRecentStep::solve(const std::vector<Eigen::VectorXd>& init_xs,
+                                   const std::vector<Eigen::VectorXd>& init_us,
+                                   const std::size_t maxiter, const bool is_feasible,
+                                   const double init_reg) {
+  // Outside solve (a user's forwardPass or tryStep) d_ and cost_ may be stale.
+  struct Flag {
+    bool& on;
+    explicit Flag(bool& flag) : on(flag) { on = true; }
+    ~Flag() { on = false; }
+  } flag(in_solve_);
+  return crocoddyl::SolverBoxDDP::solve(init_xs, init_us, maxiter, is_feasible, init_reg);
+}
+
 void SolverBoxDDPRecentStep::computeDirection(const bool recalc) {
   // Once per iteration: a retry after a failed direction (recalc false, the
   // same iteration) keeps the list; a new solve starts with recalc true.
@@ -66,7 +83,10 @@ void SolverBoxDDPRecentStep::computeDirection(const bool recalc) {
       offset_ = 0;
       reset();
     }
-    if (iter_ == 0) starts_.clear();
+    if (iter_ == 0) {
+      starts_.clear();
+      skipped_nodes_ = 0;
+    }
     armijo_ = is_feasible_;
     offset_ = armijo_ ? std::min(startIndex(iter_), full_.size() - 1) : 0;
     alphas_.assign(full_.begin() + static_cast<long>(offset_), full_.end());
@@ -100,6 +120,60 @@ double SolverBoxDDPRecentStep::stoppingCriteria() {
   // kept th_stop from acting after the MPC's first iteration.
   was_feasible_ = is_feasible_;
   return crocoddyl::SolverBoxDDP::stoppingCriteria();
+}
+
+void SolverBoxDDPRecentStep::forwardPass(const double steplength) {
+  // Crocoddyl's acceptance test (SolverDDP::solve) rejects a trial iff
+  // dVexp < 0, or the search can reject (a feasible candidate, a gradient
+  // above th_grad) and dV <= th_acceptstep dVexp.
+  const bool can_reject = is_feasible_ && std::abs(d_[0]) >= th_grad_;
+  if (!early_rejection_ || !in_solve_ || !can_reject || steplength > 1. ||
+      steplength < 0.) {
+    crocoddyl::SolverBoxDDP::forwardPass(steplength);  // also checks steplength
+    return;
+  }
+  const std::size_t T = problem_->get_T();
+  // The same expression as the solve's, so that the test agrees bit for bit.
+  const double dVexp = steplength * (d_[0] + 0.5 * steplength * d_[1]);
+  if (dVexp < 0.) {
+    skipped_nodes_ += T;
+    CQDC_THROW("line search: the trial's expected improvement is negative");
+  }
+  const double threshold = th_acceptstep_ * dVexp;
+  // SolverBoxDDP::forwardPass (a feasible candidate), with the test per node.
+  cost_try_ = 0.;
+  xnext_ = problem_->get_x0();
+  const auto& models = problem_->get_runningModels();
+  const auto& datas = problem_->get_runningDatas();
+  for (std::size_t t = 0; t < T; ++t) {
+    const std::shared_ptr<crocoddyl::ActionModelAbstract>& m = models[t];
+    const std::shared_ptr<crocoddyl::ActionDataAbstract>& d = datas[t];
+    xs_try_[t] = xnext_;
+    m->get_state()->diff(xs_[t], xs_try_[t], dx_[t]);
+    if (m->get_nu() != 0) {
+      us_try_[t].noalias() = us_[t] - k_[t] * steplength - K_[t] * dx_[t];
+      if (m->get_has_control_limits())
+        us_try_[t] = us_try_[t].cwiseMax(m->get_u_lb()).cwiseMin(m->get_u_ub());
+      m->calc(d, xs_try_[t], us_try_[t]);
+    } else {
+      m->calc(d, xs_try_[t]);
+    }
+    xnext_ = d->xnext;
+    cost_try_ += d->cost;
+    if (crocoddyl::raiseIfNaN(cost_try_) ||
+        crocoddyl::raiseIfNaN(xnext_.lpNorm<Eigen::Infinity>()))
+      CQDC_THROW("forward_error");
+    if (cost_ - cost_try_ <= threshold) {
+      skipped_nodes_ += T - 1 - t;
+      CQDC_THROW("line search: the trial is rejected at node " << t);
+    }
+  }
+  const std::shared_ptr<crocoddyl::ActionModelAbstract>& m = problem_->get_terminalModel();
+  const std::shared_ptr<crocoddyl::ActionDataAbstract>& d = problem_->get_terminalData();
+  xs_try_.back() = xnext_;
+  m->calc(d, xs_try_.back());
+  cost_try_ += d->cost;
+  if (crocoddyl::raiseIfNaN(cost_try_)) CQDC_THROW("forward_error");
 }
 
 }  // namespace cqdc

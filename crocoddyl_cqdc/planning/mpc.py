@@ -97,16 +97,23 @@ class MPCConfig:
     Crocoddyl divides it by 10 after a step longer than 1/2 (its
     ``th_stepDec``), so after the first iteration's full step the second
     runs at a tenth of it.
-    `regularization_min` (None: Crocoddyl's 1e-9) floors it there.
+    `regularization_min` (None: Crocoddyl's 1e-9) floors it there. The free
+    sphere's defaults set both to 2: its second iteration's direction is
+    then shorter and its line search accepts longer steps.
 
     `th_stop`: Crocoddyl's stopping threshold on the solver's criterion (the
     squared norm of the free subspace's ``Qu``, summed over the nodes); None
     keeps Crocoddyl's 1e-9, which no step reaches. It needs ``"recent"``
     (a ValueError otherwise); with more than one iteration, a step whose
-    first iteration leaves the criterion below it skips the rest. On the
-    free sphere 1000 skips the second iteration at 44% of the steps of the
-    PyBullet goal task and about halves the solve time, but leaves the
-    sphere 0.05 rad further from its SO(3) goal on average (README).
+    first iteration leaves the criterion below it skips the rest. The free
+    sphere's default is 500: with the floored regularization, about a third
+    of the PyBullet goal task's steps and most of the CQDC plant's skip the
+    second iteration, and the SO(3) goal is held as well as with both
+    iterations at every step (README).
+
+    With ``"recent"`` the solver's `early_rejection` is on: a line-search
+    trial stops at the node where its partial cost already fails the Armijo
+    test (the nodes' costs are nonnegative, so the plans are the same).
     """
 
     horizon: int = 10
@@ -183,7 +190,8 @@ class MPCConfig:
             # Crocoddyl's own solvers mark the MPC's first iterate feasible one
             # iteration late, so th_stop could never end a step after it.
             fail("th_stop", self.th_stop, "None with line_search 'full' or solver "
-                 + repr(self.solver) + " (it needs SolverBoxDDPRecentStep)")
+                 + repr(self.solver) + " (it needs SolverBoxDDPRecentStep; "
+                 "pass th_stop=None, which the free sphere's defaults set to 500)")
 
 
 def default_config(system: System, **overrides: Any) -> MPCConfig:
@@ -270,6 +278,11 @@ class ContactImplicitMPC:
         recent = cfg.line_search == "recent" or (cfg.line_search is None and cfg.solver == "BoxDDP")
         self.solver = (SolverBoxDDPRecentStep(self.problem, cfg.line_search_window) if recent
                        else _SOLVERS[cfg.solver](self.problem))
+        if recent:
+            # The MPC's node costs (weighted squared residuals and forces) are
+            # nonnegative, so a trial's rollout may stop where its partial cost
+            # already fails the Armijo test: the same iterates, fewer calcs.
+            self.solver.early_rejection = True
         if cfg.th_stop is not None:
             self.solver.th_stop = cfg.th_stop
         if cfg.regularization_min is not None:

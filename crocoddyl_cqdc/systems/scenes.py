@@ -124,12 +124,20 @@ SPECS: dict[str, SceneSpec] = {
     # The authors' SO(3) task: 2 BoxDDP iterations, orientation weights 50 / 1e3
     # (terminal), W_r 3e-2 / 3 / 3e3. Position weights 3e3 / 6e4 are ours: they
     # keep the rolling sphere within 2 cm of its start, where the authors
-    # damped the object instead.
+    # damped the object instead. The regularization is floored at 2 (else the
+    # second iteration runs at 0.1 after the first one's full step, and its
+    # long direction lets the line search accept only 1/8 to 1/32), and the
+    # second iteration is skipped when the first leaves Crocoddyl's criterion
+    # below 500: the SO(3) goal is held better and the step is twice as fast
+    # (README, Results and Speed).
     "free_sphere": SceneSpec("Free", "free_sphere.urdf", "sphere_freeflyer", (0.072, 0.0, -0.035),
                              free_object=True, table=True,
                              start_posture=allegro.START_POSTURE, u_bound=0.2,
                              mpc_defaults={
                                  "iterations": 2,
+                                 "regularization": 2.0,
+                                 "regularization_min": 2.0,
+                                 "th_stop": 500.0,
                                  "object_weight": (3e3,) * 3 + (50.0,) * 3,
                                  "object_terminal_weight": (6e4,) * 3 + (1e3,) * 3,
                                  "reset_weight": 3e-2,

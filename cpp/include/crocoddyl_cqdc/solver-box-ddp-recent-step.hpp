@@ -29,6 +29,17 @@ namespace cqdc {
  * feasible at once, so that th_stop can end a solve after its first
  * iteration (in SolverBoxDDP it cannot: the flag follows one acceptance
  * late).
+ *
+ * With `early_rejection` on, a trial of a line search that can reject stops
+ * its rollout at the first node where the cost summed so far already fails
+ * Crocoddyl's acceptance test (cost - partial cost <= th_acceptstep times
+ * the expected improvement): when every node's cost is nonnegative the full
+ * sum can only be larger, so the trial would be rejected anyway, and the
+ * iterates are the same as with the whole rollout, bit for bit (a rounded
+ * sum of nonnegative terms does not decrease). The MPC's costs (weighted
+ * squared residuals and forces) are. A stopped trial is reported to the
+ * solve as a failed one (tryStep throws), so dV of a rejected last trial
+ * is the previous trial's.
  */
 class SolverBoxDDPRecentStep : public crocoddyl::SolverBoxDDP {
  public:
@@ -37,10 +48,20 @@ class SolverBoxDDPRecentStep : public crocoddyl::SolverBoxDDP {
       std::size_t window = 10);
   virtual ~SolverBoxDDPRecentStep() = default;
 
+  /// Crocoddyl's solve; the line searches inside it may stop trials early.
+  virtual bool solve(
+      const std::vector<Eigen::VectorXd>& init_xs = crocoddyl::DEFAULT_VECTOR,
+      const std::vector<Eigen::VectorXd>& init_us = crocoddyl::DEFAULT_VECTOR,
+      const std::size_t maxiter = 100, const bool is_feasible = false,
+      const double init_reg = NAN) override;
   /// Sets the iteration's step lengths, then Crocoddyl's search direction.
   virtual void computeDirection(const bool recalc = true) override;
   /// Records the iteration's accepted step length, then Crocoddyl's test.
   virtual double stoppingCriteria() override;
+  /// SolverBoxDDP's forward pass, stopped where the trial is known to be
+  /// rejected (with `early_rejection`, inside `solve`: the test needs the
+  /// expected improvement of the running line search).
+  virtual void forwardPass(const double steplength) override;
 
   /// The step length a line search at `iteration` starts at, from the
   /// solves so far (the first of `alphas` without history).
@@ -50,6 +71,12 @@ class SolverBoxDDPRecentStep : public crocoddyl::SolverBoxDDP {
   const std::vector<double>& get_starts() const { return starts_; }
   std::size_t get_window() const { return window_; }
   void set_window(std::size_t window);
+  bool get_early_rejection() const { return early_rejection_; }
+  /// Only valid for problems whose node costs are all nonnegative.
+  void set_early_rejection(bool early_rejection) { early_rejection_ = early_rejection; }
+  /// Running-node calcs the last solve's line searches skipped by stopping
+  /// rejected trials early.
+  std::size_t get_skipped_nodes() const { return skipped_nodes_; }
   /// Forgets the recorded step lengths.
   void reset();
 
@@ -70,6 +97,9 @@ class SolverBoxDDPRecentStep : public crocoddyl::SolverBoxDDP {
   std::size_t offset_;  //!< position in full_ of the running search's first
   bool armijo_;         //!< the running search can reject (feasible start)
   std::size_t last_iter_;  //!< iteration whose list is set (retries reuse it)
+  bool early_rejection_;
+  bool in_solve_;  //!< forwardPass is a trial of solve's line search
+  std::size_t skipped_nodes_;
 };
 
 }  // namespace cqdc
