@@ -18,9 +18,13 @@ WINDOW = 10
 
 
 def per_step(system: cq.System, steps: int, read: Callable[[ContactImplicitMPC, Any], Any],
+             prepare: Callable[[ContactImplicitMPC], None] | None = None,
              **overrides) -> tuple[ContactImplicitMPC, list]:
-    """The MPC in closed loop on the CQDC plant, and ``read(mpc, result)`` after each step."""
+    """The MPC in closed loop on the CQDC plant (``prepare(mpc)`` first), and
+    ``read(mpc, result)`` after each step."""
     mpc = ContactImplicitMPC(system, YawRate(system, RATE), config=default_config(system, **overrides))
+    if prepare is not None:
+        prepare(mpc)
     plant = CQDCPlant(system).transition
     q, out = system.q0.copy(), []
     for k in range(steps):
@@ -183,19 +187,13 @@ def test_early_rejection_gives_the_same_plans_with_fewer_calcs(free_sphere: cq.S
     nonnegative node costs the solver's iterates are those of whole rollouts,
     bit for bit, and node calcs are skipped."""
     def plans(early: bool, **overrides) -> tuple[list, list[int]]:
-        def read(mpc: ContactImplicitMPC, result: Any) -> tuple:
-            return (result.xs.copy(), result.us.copy(), result.cost, mpc.solver.stepLength,
-                    mpc.solver.skipped_nodes)
-        mpc = ContactImplicitMPC(free_sphere, YawRate(free_sphere, RATE),
-                                 config=default_config(free_sphere, **overrides))
-        assert mpc.solver.early_rejection  # the MPC's costs are nonnegative
-        mpc.solver.early_rejection = early
-        plant = CQDCPlant(free_sphere).transition
-        q, rows = free_sphere.q0.copy(), []
-        for k in range(25):
-            result = mpc.step(q, k * mpc.config.h)
-            rows.append(read(mpc, result))
-            q = plant(q, result.u0)
+        def prepare(mpc: ContactImplicitMPC) -> None:
+            assert mpc.solver.early_rejection  # the MPC's costs are nonnegative
+            mpc.solver.early_rejection = early
+
+        mpc, rows = per_step(free_sphere, 25, lambda mpc, result: (
+            result.xs.copy(), result.us.copy(), result.cost, mpc.solver.stepLength,
+            mpc.solver.skipped_nodes), prepare, **overrides)
         # Outside solve a forward pass is the whole rollout, whatever the last search left.
         mpc.solver.forwardPass(1.0)
         return [row[:4] for row in rows], [row[4] for row in rows]

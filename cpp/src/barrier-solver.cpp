@@ -166,17 +166,9 @@ double BarrierSolver::barrier(const VectorXd& v,
                               const std::vector<ContactData>& contacts,
                               double mu, double h, double kappa,
                               std::vector<Vector3d>& w) const {
-  double value = 0.;
-  double s, alpha;
-  for (std::size_t i = 0; i < contacts.size(); ++i) {
-    const ContactData& c = contacts[i];
-    if (!c.active) continue;
-    w[i] = relativeVelocity(c, v);
-    if (!coneValueAt(c, w[i], mu, h, s, alpha))
-      return std::numeric_limits<double>::infinity();
-    value -= std::log(alpha) / kappa;
-  }
-  return value;
+  for (std::size_t i = 0; i < contacts.size(); ++i)
+    if (contacts[i].active) w[i] = relativeVelocity(contacts[i], v);
+  return barrierAt(w, 1., contacts, mu, h, kappa);  // 1 * w is w, exactly
 }
 
 double BarrierSolver::barrierAt(const std::vector<Vector3d>& w,

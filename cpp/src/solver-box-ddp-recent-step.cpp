@@ -70,6 +70,7 @@ bool SolverBoxDDPRecentStep::solve(const std::vector<Eigen::VectorXd>& init_xs,
     explicit Flag(bool& flag) : on(flag) { on = true; }
     ~Flag() { on = false; }
   } flag(in_solve_);
+  skipped_nodes_ = 0;
   return crocoddyl::SolverBoxDDP::solve(init_xs, init_us, maxiter, is_feasible, init_reg);
 }
 
@@ -83,10 +84,7 @@ void SolverBoxDDPRecentStep::computeDirection(const bool recalc) {
       offset_ = 0;
       reset();
     }
-    if (iter_ == 0) {
-      starts_.clear();
-      skipped_nodes_ = 0;
-    }
+    if (iter_ == 0) starts_.clear();
     armijo_ = is_feasible_;
     offset_ = armijo_ ? std::min(startIndex(iter_), full_.size() - 1) : 0;
     alphas_.assign(full_.begin() + static_cast<long>(offset_), full_.end());

@@ -128,8 +128,8 @@ SPECS: dict[str, SceneSpec] = {
     # second iteration runs at 0.1 after the first one's full step, and its
     # long direction lets the line search accept only 1/8 to 1/32), and the
     # second iteration is skipped when the first leaves Crocoddyl's criterion
-    # below 500: the SO(3) goal is held better and the step is twice as fast
-    # (README, Results and Speed).
+    # below 500: the SO(3) goal is held at least as well and the step is about
+    # twice as fast (README, Results and Speed).
     "free_sphere": SceneSpec("Free", "free_sphere.urdf", "sphere_freeflyer", (0.072, 0.0, -0.035),
                              free_object=True, table=True,
                              start_posture=allegro.START_POSTURE, u_bound=0.2,
