@@ -22,10 +22,11 @@ CQDC plant (yaw rate 0.79 rad/s, one Crocoddyl thread) with
 and, with ``--variants``, the other warm start (``"rollout"``) and two
 threads. Every ``mpc.step`` is timed (median, 95th percentile) and split, with
 `ContactImplicitMPC.timings`, into the solver (the C++ call ``solve_step``:
-references and x0 written into the problem, ``solver.solve``, the plan, its
-contact forces and interpolator read out) and the Python around it:
-``references`` (the object and finger references evaluated), ``warm_start``
-(shifted inputs and initial states), ``result`` (the `MPCResult`). A profile
+the warm start's shifted inputs and initial states, references and x0
+written into the problem, ``solver.solve``, the plan, its contact forces and
+interpolator read out) and the Python around it: ``references`` (the object
+and finger references evaluated), ``warm_start`` (the steps elapsed since
+the previous solution), ``result`` (the `MPCResult`). A profile
 then replays planned trajectories of the run through the solver's parts
 (rollout, the problem's calc and calcDiff, backward pass, one forward pass)
 and counts the model's Newton iterations per calc; ``accepted_step_length``

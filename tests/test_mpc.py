@@ -241,7 +241,8 @@ def test_shift_rows_reads_between_rows_and_zero_past_the_end() -> None:
         shift_rows(rows, -1.0)
 
 
-def test_solve_step_is_the_step_written_with_crocoddyls_api(rotz_sphere: cq.System) -> None:
+def test_solve_step_is_the_step_written_with_crocoddyls_api(rotz_sphere: cq.System,
+                                                            free_sphere: cq.System) -> None:
     """The C++ step (references, x0, warm start, solve, plan) gives, bit for bit,
     what the same calls through Crocoddyl's Python API give."""
     mpc = ContactImplicitMPC(rotz_sphere, YawRate(rotz_sphere, RATE), config=MPCConfig(nthreads=1))
@@ -269,18 +270,28 @@ def test_solve_step_is_the_step_written_with_crocoddyls_api(rotz_sphere: cq.Syst
             np.testing.assert_array_equal(result.interpolator.forces(s), interp.forces(s))
         q, previous = plant.transition(q, result.u0), result
     refs = mpc.references
-    with pytest.raises(ValueError, match="us is"):
-        solve_step(mpc.solver, mpc._residuals, refs, q, np.zeros((9, 16)), None, 1, 1.0, times,
-                   mpc._interpolation)
-    with pytest.raises(ValueError, match="guess is"):
-        solve_step(mpc.solver, mpc._residuals, refs, q, np.zeros((10, 16)), np.zeros((3, 17)), 1,
-                   1.0, times, mpc._interpolation)
+    plan = previous.interpolator.core
+
+    def call(references=refs, previous_us=np.zeros((10, 16)), shift=0.0, previous_plan=None,
+             iterations=1, step_times=times):
+        return solve_step(mpc.solver, mpc._residuals, references, q, previous_us, shift,
+                          previous_plan, iterations, 1.0, step_times, mpc._interpolation)
+
+    with pytest.raises(ValueError, match="us is 9 x 16"):
+        call(previous_us=np.zeros((9, 16)))
+    with pytest.raises(ValueError, match="shift must be finite and non-negative"):
+        call(shift=-1.0)
+    other = ContactImplicitMPC(free_sphere, YawRate(free_sphere, RATE))._interpolation
+    with pytest.raises(ValueError, match="guess is 10 x 23"):
+        call(previous_plan=other)
+    with pytest.raises(TypeError):
+        call(previous_plan=np.zeros((10, 17)))
+    with pytest.raises(ValueError, match="10 times for 11 knots"):
+        call(previous_plan=plan, step_times=times[:10])
     with pytest.raises(ValueError, match="iterations"):
-        solve_step(mpc.solver, mpc._residuals, refs, q, np.zeros((10, 16)), None, 0, 1.0, times,
-                   mpc._interpolation)
+        call(iterations=0)
     with pytest.raises(ValueError, match="rows of references"):
-        solve_step(mpc.solver, mpc._residuals, refs[:3], q, np.zeros((10, 16)), None, 1, 1.0, times,
-                   mpc._interpolation)
+        call(references=refs[:3])
 
 
 # --- the MPC -----------------------------------------------------------------------------------

@@ -136,9 +136,9 @@ MatrixXd shiftRows(const MatrixXd& rows, const double shift) {
 }
 
 bp::tuple solveStep(crocoddyl::SolverAbstract& solver, const bp::list& residuals,
-                    const MatrixXd& references,
-                    const VectorXd& x0, const MatrixXd& us,
-                    const bp::object& guess, const int iterations,
+                    const MatrixXd& references, const VectorXd& x0,
+                    const bp::object& previous_us, const double shift,
+                    const bp::object& previous_plan, const int iterations,
                     const double regularization, const VectorXd& times,
                     const PlanInterpolator& interpolation) {
   crocoddyl::ShootingProblem& problem = *solver.get_problem();
@@ -150,6 +150,15 @@ bp::tuple solveStep(crocoddyl::SolverAbstract& solver, const bp::list& residuals
     CQDC_THROW("Invalid argument: the problem has no running node (horizon 0)");
   const Eigen::Index nu =
       static_cast<Eigen::Index>(problem.get_runningModels()[0]->get_nu());
+  if (times.size() != n + 1)
+    CQDC_THROW("Invalid argument: " << times.size() << " times for "
+               << n + 1 << " knots");
+  // The warm start: the previous inputs shifted by the elapsed steps (zeros
+  // at a cold start), and the previous plan's configurations at the knots
+  // (multiple shooting) or, without a plan, the rollout of the inputs.
+  const MatrixXd us = previous_us.is_none()
+                          ? MatrixXd::Zero(n, nu)
+                          : shiftRows(bp::extract<MatrixXd>(previous_us)(), shift);
   if (us.rows() != n || us.cols() != nu)
     CQDC_THROW("Invalid argument: us is " << us.rows() << " x " << us.cols()
                << ", the problem needs " << n << " x " << nu);
@@ -159,12 +168,13 @@ bp::tuple solveStep(crocoddyl::SolverAbstract& solver, const bp::list& residuals
   std::vector<VectorXd> init_xs(static_cast<std::size_t>(n + 1));
   for (Eigen::Index k = 0; k < n; ++k)
     init_us[static_cast<std::size_t>(k)] = us.row(k).transpose();
-  bool feasible = guess.is_none();
+  bool feasible = previous_plan.is_none();
   if (feasible) {
     problem.rollout(init_us, init_xs);
   } else {
-    const MatrixXd rows = bp::extract<MatrixXd>(guess);
-    if (rows.rows() != n || rows.cols() != nx)
+    const PlanInterpolator& plan = bp::extract<const PlanInterpolator&>(previous_plan);
+    const MatrixXd rows = plan.configurations(times.tail(n));
+    if (rows.cols() != nx)
       CQDC_THROW("Invalid argument: the guess is " << rows.rows() << " x "
                  << rows.cols() << ", the problem needs " << n << " x " << nx
                  << " (nodes 1 .. N)");
@@ -215,12 +225,15 @@ void exposePlan() {
           "xnext is the next row of xs ((N + 1, nx), the trajectory they "
           "were evaluated along).");
   bp::def("solve_step", &solveStep,
-          bp::args("solver", "residuals", "references", "x0", "us", "guess",
-                   "iterations", "regularization", "times", "interpolation"),
+          bp::args("solver", "residuals", "references", "x0", "previous_us",
+                   "shift", "previous_plan", "iterations", "regularization",
+                   "times", "interpolation"),
           "One MPC step in C++: writes references (N + 1 rows, one per "
           "residual) and x0 into the solver's problem, solves from the inputs "
-          "us (N, nu) and the states [x0, guess] (guess (N, nx): nodes 1 .. N, "
-          "a multiple-shooting start) or, if guess is None, their rollout, "
+          "shift_rows(previous_us, shift) (zeros if previous_us is None) and "
+          "the states [x0, previous_plan.configurations(times[1:])] (a "
+          "multiple-shooting start from the previous plan's interpolator) or, "
+          "if previous_plan is None, their rollout, "
           "and reads the plan: (xs, us, cost, iterations, [(node, error)], "
           "terminal error, forces, lambdas, phi) as problem_contacts, and the "
           "plan's interpolator at times (N + 1), interpolation.replan's. If "

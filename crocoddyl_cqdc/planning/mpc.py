@@ -301,10 +301,11 @@ class ContactImplicitMPC:
             np.zeros((cfg.horizon, len(system.pair_names), 3)), cfg.interpolation).core
         self.timings: dict[str, float] = {}
         """Wall times of the last `step`'s parts [s]: ``references`` (the object and
-        hand references evaluated), ``warm_start`` (shifted inputs and initial
-        states), ``solver`` (the C++ call `solve_step`: references and x0 written
-        into the problem, ``solver.solve``, the plan read out), ``result`` (the
-        `MPCResult` and its interpolator)."""
+        hand references evaluated), ``warm_start`` (the steps elapsed since the
+        previous solution), ``solver`` (the C++ call `solve_step`: the shifted
+        inputs and initial states, references and x0 written into the problem,
+        ``solver.solve``, the plan read out), ``result`` (the `MPCResult` and its
+        interpolator)."""
 
     def _node(self, object_weight: float | tuple[float, ...], reset_weight: float,
               running: bool, bound: float) -> ActionModelCQDC:
@@ -345,17 +346,25 @@ class ContactImplicitMPC:
         """Forget the previous solution: the next `step` starts from zero inputs."""
         self._previous = None
 
+    def _elapsed_steps(self, t: float) -> float | None:
+        """Steps of ``h`` from the previous solution to ``t``; None at a cold start or
+        if time went backwards."""
+        previous = self._previous
+        if previous is None or t < previous.t:
+            return None
+        shift = (t - previous.t) / self.config.h
+        if abs(shift - round(shift)) < 1e-9:  # a whole number of steps, up to rounding
+            shift = round(shift)
+        return float(shift)
+
     def shifted_inputs(self, t: float) -> np.ndarray:
         """The inputs a `step` at time ``t`` starts from: the previous solution shifted
         by the elapsed time (linear between knots, zero past its end); zeros at a
         cold start or if time went backwards."""
-        previous = self._previous
-        if previous is None or t < previous.t:
+        shift = self._elapsed_steps(t)
+        if shift is None:
             return np.zeros((self.horizon, self.system.nu))
-        shift = (t - previous.t) / self.config.h
-        if abs(shift - round(shift)) < 1e-9:  # a whole number of steps, up to rounding
-            shift = round(shift)
-        return shift_rows(previous.us, float(shift)).reshape(self.horizon, self.system.nu)
+        return shift_rows(self._previous.us, shift).reshape(self.horizon, self.system.nu)
 
     def step(self, q: np.ndarray, t: float) -> MPCResult:
         """Plan from the measured configuration ``q`` at time ``t`` [s]."""
@@ -369,18 +378,22 @@ class ContactImplicitMPC:
         refs[:, self._object_q] = self.object_reference(q, times)
         refs[:, self._hand_q] = self.hand_reference(q, times)
         start = clock()
-        us = self.shifted_inputs(t)
-        previous = self._previous
-        guess = None  # None: solve from the rollout of us
-        if self.config.warm_start == "shift" and previous is not None and t >= previous.t:
-            guess = previous.interpolator.configurations(times[1:])
+        shift = self._elapsed_steps(t)
+        previous = self._previous if shift is not None else None
+        # The previous inputs shifted by `shift` (zeros without them) and, with
+        # the "shift" warm start, the previous plan's states at the new knots
+        # (None: the rollout of the inputs) are formed in C++.
+        previous_us = previous.us if previous is not None else None
+        previous_plan = (previous.interpolator.core
+                         if previous is not None and self.config.warm_start == "shift" else None)
         solve = clock()
-        # References, x0, the solve, the plan's arrays, its interpolator and the
-        # fallback rollout (if the nodes hold a rejected trial) in one C++ call.
+        # The warm start, references, x0, the solve, the plan's arrays, its
+        # interpolator and the fallback rollout (if the nodes hold a rejected
+        # trial) in one C++ call.
         (xs, us, cost, iterations, errors, terminal_error, forces, lambdas, phi,
-         interpolator) = solve_step(self.solver, self._residuals, refs, q, us, guess,
-                                    self.config.iterations, self.config.regularization, times,
-                                    self._interpolation)
+         interpolator) = solve_step(self.solver, self._residuals, refs, q, previous_us,
+                                    0.0 if shift is None else shift, previous_plan, self.config.iterations,
+                                    self.config.regularization, times, self._interpolation)
         solved = clock()
         # Inside Crocoddyl's parallel loop a node records its error instead of raising.
         messages = [f"node {i}: {error}" for i, error in errors]
