@@ -12,8 +12,8 @@ The other version is a checkout whose extension is built in place::
 
 Each round runs, in a fresh process of each version in turn:
 
-- ``node``: bench_model.py's node (configuration and control costs, h 0.1,
-  kappa 100) replayed over saved plans, one ``problem.calc`` and
+- ``node``: bench_model.py's node (`make_model`: configuration and control
+  costs, h 0.1, kappa 100) replayed over saved plans (its `plans`), one ``problem.calc`` and
   ``problem.calcDiff`` per plan (10 nodes and the terminal) divided by the
   horizon, median over three passes. Both versions replay the same plans:
   those this version's MPC makes and those the baseline's makes (each in a
@@ -73,30 +73,20 @@ def _mpc_api(cq):
 
 
 def worker_plans(cq, system_name: str, out: str) -> dict[str, Any]:
-    """The plans of a closed-loop rotation (bench_model.py's) saved to ``out``."""
-    system = cq.load_system(system_name)
-    mpc = cq.ContactImplicitMPC(system, cq.YawRate(system, RATE))
-    xs, us = [], []
+    """bench_model.py's plans (a closed-loop rotation) saved to ``out``."""
+    from bench_model import plans
 
-    def record(_: int, result) -> None:
-        xs.append(np.array(result.xs))
-        us.append(np.array(result.us))
-
-    cq.run_closed_loop(mpc, cq.CQDCPlant(system), 200, callback=record)
+    _, xs, us = plans(cq.load_system(system_name), 2000)
     np.savez(out, xs=np.array(xs), us=np.array(us))
     return {"plans": len(xs)}
 
 
 def worker_node(cq, system_name: str, plans: str, passes: int = 3) -> dict[str, Any]:
     import crocoddyl
+    from bench_model import make_model
 
     system = cq.load_system(system_name)
-    costs = crocoddyl.CostModelSum(system.state, system.nu)
-    residual = cq.ResidualModelConfiguration(system.state, system.q0, system.nu)
-    costs.addCost("state", crocoddyl.CostModelResidual(system.state, residual), 1.0)
-    control = crocoddyl.ResidualModelControl(system.state, system.nu)
-    costs.addCost("control", crocoddyl.CostModelResidual(system.state, control), 0.04)
-    model = cq.ActionModelCQDC(system, costs, h=0.1, kappa=100.0)
+    model = make_model(system)
     saved = np.load(plans)
     horizon = saved["us"].shape[1]
     problem = crocoddyl.ShootingProblem(system.q0, [model] * horizon, model)
