@@ -23,10 +23,10 @@ Each round runs, in a fresh process of each version in turn:
   steps, then ``--steps`` timed (median), as ``bench_mpc.py``'s default case.
 
 A version is imported from its directory (``PYTHONPATH``) and the worker
-checks that the package it imported is that one. The worker speaks both
-layouts the project has had: ``crocoddyl_cqdc.planning`` / ``.sim`` and the
-flat modules of the first versions. The JSON file is rewritten after every
-round.
+checks that the package it imported is that one; it uses only names every
+version exports at the package's top level (the plant's step from any q is
+``transition``, ``step`` in the first versions). The JSON file is rewritten
+after every round.
 """
 
 from __future__ import annotations
@@ -55,21 +55,6 @@ def _import_package(expected: str | None):
     if expected is not None and Path(expected).resolve() not in where.parents:
         raise RuntimeError(f"imported {where}, expected the package under {expected}")
     return cq
-
-
-def _mpc_api(cq):
-    """(ContactImplicitMPC, default_config, YawRate, plant step) of either layout."""
-    try:
-        from crocoddyl_cqdc.planning import ContactImplicitMPC, YawRate, default_config
-        from crocoddyl_cqdc.sim import CQDCPlant
-
-        return ContactImplicitMPC, default_config, YawRate, lambda s, h: CQDCPlant(s, h=h).transition
-    except ImportError:  # the first versions' flat modules
-        from crocoddyl_cqdc.mpc import ContactImplicitMPC, default_config
-        from crocoddyl_cqdc.plant import CQDCPlant
-        from crocoddyl_cqdc.references import YawRate
-
-        return ContactImplicitMPC, default_config, YawRate, lambda s, h: CQDCPlant(s, h=h).step
 
 
 def worker_plans(cq, system_name: str, out: str) -> dict[str, Any]:
@@ -107,15 +92,16 @@ def worker_node(cq, system_name: str, plans: str, passes: int = 3) -> dict[str, 
             "newton_iterations_mean": float(np.mean(iterations))}
 
 
-def worker_step(cq, system_name: str, steps: int) -> dict[str, Any]:
-    ContactImplicitMPC, default_config, YawRate, plant_step = _mpc_api(cq)
+def worker_step(cq, system_name: str, steps: str) -> dict[str, Any]:
     system = cq.load_system(system_name)
-    config = default_config(system, nthreads=1)
-    mpc = ContactImplicitMPC(system, YawRate(system, RATE), config=config)
-    step = plant_step(system, config.h)
+    config = cq.default_config(system, nthreads=1)
+    mpc = cq.ContactImplicitMPC(system, cq.YawRate(system, RATE), config=config)
+    plant = cq.CQDCPlant(system, h=config.h)
+    # The model's step from any q: `transition` now, `step` in the first versions.
+    step = getattr(plant, "transition", plant.step)
     q = system.q0.copy()
     times = []
-    for k in range(WARMUP + steps):
+    for k in range(WARMUP + int(steps)):
         start = time.perf_counter()
         result = mpc.step(q, k * config.h)
         elapsed = time.perf_counter() - start
@@ -160,8 +146,7 @@ def main() -> None:
     if args.worker:
         cq = _import_package(args.expect or None)
         kind, system, rest = args.worker[0], args.worker[1], args.worker[2:]
-        work = {"plans": worker_plans, "node": worker_node,
-                "step": lambda cq, s, n: worker_step(cq, s, int(n))}[kind]
+        work = {"plans": worker_plans, "node": worker_node, "step": worker_step}[kind]
         print(json.dumps(work(cq, system, *rest)))
         return
     if not args.baseline:

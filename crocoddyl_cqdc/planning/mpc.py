@@ -378,21 +378,24 @@ class ContactImplicitMPC:
         refs[:, self._object_q] = self.object_reference(q, times)
         refs[:, self._hand_q] = self.hand_reference(q, times)
         start = clock()
+        # C++ forms the warm start: the previous inputs shifted by `shift`
+        # (zeros without them) and, with the "shift" warm start, the previous
+        # plan's states at the new knots (without a plan, the inputs' rollout).
         shift = self._elapsed_steps(t)
-        previous = self._previous if shift is not None else None
-        # The previous inputs shifted by `shift` (zeros without them) and, with
-        # the "shift" warm start, the previous plan's states at the new knots
-        # (None: the rollout of the inputs) are formed in C++.
-        previous_us = previous.us if previous is not None else None
-        previous_plan = (previous.interpolator.core
-                         if previous is not None and self.config.warm_start == "shift" else None)
+        previous_us = previous_plan = None
+        if shift is None:
+            shift = 0.0
+        else:
+            previous_us = self._previous.us
+            if self.config.warm_start == "shift":
+                previous_plan = self._previous.interpolator.core
         solve = clock()
         # The warm start, references, x0, the solve, the plan's arrays, its
         # interpolator and the fallback rollout (if the nodes hold a rejected
         # trial) in one C++ call.
         (xs, us, cost, iterations, errors, terminal_error, forces, lambdas, phi,
-         interpolator) = solve_step(self.solver, self._residuals, refs, q, previous_us,
-                                    0.0 if shift is None else shift, previous_plan, self.config.iterations,
+         interpolator) = solve_step(self.solver, self._residuals, refs, q, previous_us, shift,
+                                    previous_plan, self.config.iterations,
                                     self.config.regularization, times, self._interpolation)
         solved = clock()
         # Inside Crocoddyl's parallel loop a node records its error instead of raising.
