@@ -8,8 +8,7 @@ of the problem sees node k of plan after plan, as in the MPC (what a data
 keeps from call to call is what a node keeps), and no state is evaluated
 twice in a row. Each timing is one problem.calc (or calcDiff) in
 C++ divided by the number of nodes (the terminal node's cost-only call is
-included). The same replay with the barrier's warm start on (off by
-default) shows what it gains on these sequences. The same model differentiated by crocoddyl.ActionModelNumDiff is
+included). The same model differentiated by crocoddyl.ActionModelNumDiff is
 timed beside it (NumDiff also differentiates the cost Hessian numerically).
 
     python benchmarks/bench_model.py [--calls 2000] [--passes 3] [--out results/bench_model.json]
@@ -61,7 +60,7 @@ def replay(model: cq.ActionModelCQDC, system: cq.System, horizon: int, xs: list,
     problem = crocoddyl.ShootingProblem(system.q0, [model] * horizon, model)
     problem.nthreads = 1
     times = np.empty((passes, len(xs), 2))
-    iterations, warm, active = [], [], []
+    iterations, active = [], []
     for p in range(passes):
         for k, (x, u) in enumerate(zip(xs, us)):
             start = time.perf_counter()
@@ -72,13 +71,12 @@ def replay(model: cq.ActionModelCQDC, system: cq.System, horizon: int, xs: list,
             if p == 0:
                 for data in problem.runningDatas:
                     iterations.append(data.iterations)
-                    warm.append(data.warm_started)
                     active.append(sum(c.active for c in data.contacts))
     times *= 1e6 / horizon
     fastest = times.min(axis=0)
     return {"calc": times[0, :, 0], "calcDiff": times[0, :, 1], "fastest_calc": fastest[:, 0],
             "fastest_calcDiff": fastest[:, 1], "iterations": np.array(iterations),
-            "warm": np.array(warm), "active": np.array(active)}
+            "active": np.array(active)}
 
 
 def time_calls(function, args: list, repeat: int = 1) -> np.ndarray:
@@ -105,9 +103,6 @@ def bench_system(name: str, calls: int, passes: int) -> dict:
     model = make_model(system)
     horizon, xs, us = plans(system, calls)
     default = replay(model, system, horizon, xs, us, passes)
-    warm_model = make_model(system)
-    warm_model.barrier_warm_start = True
-    warm = replay(warm_model, system, horizon, xs, us)
     numdiff = crocoddyl.ActionModelNumDiff(model, True)
     numdiff_data = numdiff.createData()
     nodes = [(x[k], u[k]) for x, u in zip(xs, us) for k in range(horizon)]
@@ -128,13 +123,6 @@ def bench_system(name: str, calls: int, passes: int) -> dict:
             "calcDiff_median_us": float(np.median(default["fastest_calcDiff"])),
         },
         "newton_iterations": iteration_summary(default["iterations"]),
-        "barrier_warm_start": {
-            "calc": summary(warm["calc"]),
-            "calcDiff": summary(warm["calcDiff"]),
-            "calc_plus_calcDiff_median_us": float(np.median(warm["calc"]) + np.median(warm["calcDiff"])),
-            "newton_iterations": iteration_summary(warm["iterations"]),
-            "warm_started_share": float(np.mean(warm["warm"])),
-        },
         "active_pairs_mean": float(np.mean(default["active"])),
         "numdiff_calc_plus_calcDiff": summary(nd),
     }
@@ -158,14 +146,11 @@ def main() -> None:
         report["results"].append(bench_system(name, args.calls, args.passes))
         args.out.write_text(json.dumps(report, indent=2))  # written as it goes
         r = report["results"][-1]
-        w = r["barrier_warm_start"]
         print(f"{name}: calc {r['calc']['median_us']:.1f} us (p95 {r['calc']['p95_us']:.1f}), "
               f"calcDiff {r['calcDiff']['median_us']:.1f} us (p95 {r['calcDiff']['p95_us']:.1f}), "
               f"fastest of {args.passes} passes {r['fastest_of_passes']['calc_median_us']:.1f} + "
               f"{r['fastest_of_passes']['calcDiff_median_us']:.1f} us, "
               f"Newton {r['newton_iterations']['median']:.0f} it (mean {r['newton_iterations']['mean']:.1f}); "
-              f"with the barrier warm start: calc {w['calc']['median_us']:.1f} us, Newton "
-              f"{w['newton_iterations']['median']:.0f} it, {100 * w['warm_started_share']:.1f}% warm; "
               f"NumDiff {r['numdiff_calc_plus_calcDiff']['median_us']:.0f} us")
     print(f"wrote {args.out}")
 

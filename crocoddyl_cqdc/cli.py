@@ -83,6 +83,7 @@ def _run_arguments(parser: argparse.ArgumentParser, system_default: str | None) 
 
 def _config(args: argparse.Namespace):
     from .experiments import PLANTS, TASKS, RunConfig
+    from .experiments.run import with_fields
     from .control import CONTROLLERS
     from .systems import SYSTEM_NAMES
 
@@ -91,15 +92,21 @@ def _config(args: argparse.Namespace):
     _choice("plant", args.plant, PLANTS)
     task = "yaw" if args.task is None else args.task
     _choice("task", task, TASKS)
-    config = RunConfig(system=args.system, controller=args.controller, plant=args.plant,
-                       duration=args.duration, seed=args.seed, task=task, rate=args.rate,
-                       link_contacts=args.link_contacts, gui=args.gui,
-                       pd={"prediction": args.pd_prediction},
-                       controller_params=_assignments(args.controller_params, "--set"),
-                       mpc=_assignments(args.mpc_params, "--mpc"))
+    from .control import JointPDParams
+    from .systems import SPECS
+
+    spec = SPECS[args.system]
+    contact = _assignments(args.controller_params, "--set")
+    mpc = _assignments(args.mpc_params, "--mpc")
     try:
+        config = RunConfig(system=args.system, controller=args.controller, plant=args.plant,
+                           duration=args.duration, seed=args.seed, task=task, rate=args.rate,
+                           link_contacts=args.link_contacts, gui=args.gui,
+                           pd=JointPDParams(prediction=args.pd_prediction),
+                           contact=with_fields(spec.contact, contact) if contact else None,
+                           mpc=with_fields(spec.mpc, mpc) if mpc else None)
         config.validate()
-    except ValueError as error:
+    except (TypeError, ValueError) as error:
         raise UsageError(str(error)) from None
     return config
 
@@ -200,7 +207,7 @@ def _print_metrics(metrics: dict[str, Any], out: Path) -> None:
     width = max(len(name) for name, _ in rows)
     for name, value in rows:
         print(f"  {name:<{width}}  {value}")
-    print(f"wrote {out}/ (metrics.json, timeseries.csv, log.npz)")
+    print(f"wrote {out}/ (metrics.json, timeseries.npy, plans.npy)")
 
 
 def cmd_run(args: argparse.Namespace) -> int:
@@ -245,11 +252,17 @@ def cmd_systems(args: argparse.Namespace) -> int:
         print(f"  stiffness {system.stiffness[0]:g} N m/rad, friction {system.friction:g}, "
               f"detection distance {system.detection_distance:g} m, input bound "
               f"{system.u_bound:g} rad/step")
-        if spec.mpc_defaults:
-            print("  MPC defaults: " + ", ".join(f"{k}={v}" for k, v in spec.mpc_defaults.items()))
-        for controller, defaults in spec.controller_defaults.items():
-            print(f"  {controller} controller defaults: "
-                  + ", ".join(f"{k}={v}" for k, v in defaults.items()))
+        from dataclasses import asdict
+
+        from .control import ContactControllerParams
+        from .planning import MPCConfig
+
+        for what, values, defaults in (("MPC", spec.mpc, MPCConfig()),
+                                       ("contact controller", spec.contact,
+                                        ContactControllerParams())):
+            changed = {k: v for k, v in asdict(values).items() if asdict(defaults)[k] != v}
+            if changed:
+                print(f"  {what} settings: " + ", ".join(f"{k}={v}" for k, v in changed.items()))
     return 0
 
 

@@ -1,12 +1,16 @@
-"""Metrics of a closed-loop rotation run (the paper's Sec. IV figures).
+"""Metrics of a closed-loop run (the paper's Sec. IV figures), from its recorded series.
 
-The object's yaw about the vertical (`object_yaw`), contact events per
-contact pair (`contact_events`; the paper's Fig. 6 calls ``phi < 3 mm``
-contact, `CONTACT_THRESHOLD`).
+`series_metrics` computes every metric of a run from what the loop
+recorded (`recording.SeriesWriter`), chunk by chunk, so a long run's metrics
+need no more memory than a short one's. The pieces: the object's yaw about
+the vertical (`object_yaw`), contact events per contact pair
+(`contact_events`; the paper's Fig. 6 calls ``phi < 3 mm`` contact,
+`CONTACT_THRESHOLD`), the paper's slippage, the goal errors.
 """
 
 from __future__ import annotations
 
+from collections.abc import Callable, Iterable
 from itertools import pairwise
 
 import numpy as np
@@ -14,6 +18,9 @@ import pinocchio as pin
 
 from .systems import System
 from .systems.allegro import FINGERS, FINGERTIP_GEOMETRIES
+
+CHUNK_ROWS = 10_000
+"""Rows of a series read at a time (100 s of a 100 Hz loop)."""
 
 CONTACT_THRESHOLD = 3e-3
 """A pair is in contact when its signed distance is below this [m] (paper, Fig. 6)."""
@@ -98,3 +105,114 @@ def percentiles_ms(seconds: np.ndarray) -> dict[str, float]:
     if values.size == 0:
         return {"p50": float("nan"), "p95": float("nan")}
     return {"p50": float(1e3 * np.median(values)), "p95": float(1e3 * np.percentile(values, 95))}
+
+
+Targets = Callable[[np.ndarray], tuple[np.ndarray, np.ndarray]]
+"""``times -> (quaternions (T, 4), positions (T, 3))``: a free object's target."""
+
+
+def tracking_errors(system: System, qs: np.ndarray, times: np.ndarray, targets: Targets
+                    ) -> tuple[np.ndarray, np.ndarray]:
+    """Orientation [rad] and position [m] errors of the free object against its target."""
+    quaternions, positions = targets(np.asarray(times))
+    return (orientation_errors(system, qs, quaternions),
+            np.linalg.norm(np.asarray(qs)[:, system.object_q[:3]] - positions, axis=1))
+
+
+def series_metrics(system: System, chunks: Iterable[np.ndarray], plans: Iterable[np.ndarray],
+                   targets: Targets | None = None) -> dict[str, object]:
+    """The metrics of a run from its recorded rows and plans (structured chunks of a
+    `recording.SeriesWriter`): rotation, slippage, joint speed, contact events, fingertip
+    forces, torques, the goal errors (``targets``, free object) and the MPC's solve times.
+    """
+    fingers = len(FINGERS)
+    totals = {"planned": np.zeros(fingers), "measured": np.zeros(fingers), "speed": 0.0,
+              "speed_count": 0, "torque_peak": 0.0, "torque_square": 0.0,
+              "torque_samples": 0.0}
+    slip_terms: list[np.ndarray] = []
+    makes, breaks = np.zeros(fingers, int), np.zeros(fingers, int)
+    errors = {"orientation": [], "position": []}
+    rows, first_t, last_t, first_yaw, yaw_end = 0, None, None, 0.0, 0.0
+    previous: np.ndarray | None = None  # the previous chunk's last row
+    torque = False
+    for chunk in chunks:
+        if chunk.size == 0:
+            continue
+        fields = chunk.dtype.names
+        qs = chunk["q"]
+        if previous is None:
+            first_t, first_yaw = float(chunk["t"][0]), float(object_yaw(system, qs[:1])[0])
+            joined_phi = chunk["phi"]
+            yaw = object_yaw(system, qs)
+            yaw_end = float(yaw[-1]) if system.free_object else float(qs[-1, system.object_q[0]])
+        else:
+            joined_phi = np.concatenate([previous["phi"][None], chunk["phi"]])
+            if system.free_object:
+                increments = object_yaw(system, np.concatenate([previous["q"][None], qs]))
+                yaw_end += float(increments[-1])
+            else:
+                yaw_end = float(qs[-1, system.object_q[0]])
+        change = np.diff(np.asarray(joined_phi < CONTACT_THRESHOLD, dtype=int), axis=0)
+        makes += (change == 1).sum(axis=0)
+        breaks += (change == -1).sum(axis=0)
+        if "slip" in fields and np.all(np.isfinite(chunk["slip"])):
+            phi, speed = chunk["phi"], chunk["slip"]
+            near = phi < SLIPPAGE_DISTANCE
+            weight = 1.0 / (1.0 + np.exp(-SLIPPAGE_GAIN * phi[near]))
+            slip_terms.append(weight * speed[near] ** 2)
+            hand = np.abs(chunk["v"][:, system.hand_v])
+            totals["speed"] += float(hand.sum())
+            totals["speed_count"] += hand.size
+        for i in range(fingers):
+            totals["planned"][i] += np.linalg.norm(chunk["planned_forces"][:, i], axis=1).sum()
+            totals["measured"][i] += np.linalg.norm(chunk["tactile"][:, i], axis=1).sum()
+        if "torque_peak" in fields:
+            torque = True
+            totals["torque_peak"] = max(totals["torque_peak"], float(chunk["torque_peak"].max()))
+            totals["torque_square"] += float(chunk["torque_square"].sum())
+            totals["torque_samples"] += float(chunk["torque_samples"].sum())
+        if targets is not None:
+            orientation, position = tracking_errors(system, qs, chunk["t"], targets)
+            errors["orientation"].append(orientation)
+            errors["position"].append(position)
+        rows += chunk.size
+        last_t = float(chunk["t"][-1])
+        previous = chunk[-1]
+    result: dict[str, object] = {}
+    solve = [plan["solve_time"] for plan in plans]
+    solve_times = np.concatenate(solve) if solve else np.zeros(0)
+    result["mpc_solve_ms"] = percentiles_ms(solve_times)
+    if torque:
+        result["peak_torque_nm"] = totals["torque_peak"]
+        result["rms_torque_nm"] = float(np.sqrt(totals["torque_square"] / totals["torque_samples"]))
+    if rows < 2:
+        return result
+    result["rotation_rad"] = yaw_end - first_yaw
+    result["rotation_speed_rad_s"] = (yaw_end - first_yaw) / (last_t - first_t)
+    result["contact_events"] = {finger: {"makes": int(m), "breaks": int(b)}
+                                for finger, m, b in zip(FINGERS, makes, breaks, strict=True)}
+    if slip_terms:
+        terms = np.concatenate(slip_terms)
+        result["avg_slippage"] = float(np.mean(terms)) if terms.size else 0.0
+        result["avg_joint_speed_rad_s"] = totals["speed"] / totals["speed_count"]
+    result["fingertip_force_n"] = {
+        finger: {"planned_mean": float(totals["planned"][i] / rows),
+                 "measured_mean": float(totals["measured"][i] / rows)}
+        for i, finger in enumerate(FINGERS)}
+    if targets is not None:
+        for name, unit in (("orientation", "rad"), ("position", "m")):
+            values = np.concatenate(errors[name])
+            result[f"{name}_error_{unit}"] = {"mean": float(values.mean()),
+                                              "final": float(values[-1]),
+                                              "max": float(values.max())}
+    return result
+
+
+def iteration_counts(plans: Iterable[np.ndarray]) -> dict[str, float]:
+    """The solver iterations of the MPC's steps: mean, largest, share of steps with more than one."""
+    chunks = [plan["iterations"] for plan in plans]
+    counts = np.concatenate(chunks) if chunks else np.zeros(0)
+    if counts.size == 0:
+        return {"mean": float("nan"), "max": float("nan"), "share_above_one": float("nan")}
+    return {"mean": float(counts.mean()), "max": float(counts.max()),
+            "share_above_one": float(np.mean(counts > 1))}

@@ -17,7 +17,8 @@ import numpy as np
 
 import crocoddyl_cqdc as cq
 from crocoddyl_cqdc.control import JointPD, make_controller
-from crocoddyl_cqdc.loop import run_torque_loop
+from crocoddyl_cqdc.loop import run_loop
+from crocoddyl_cqdc.planning.references import YAW_RATE
 from crocoddyl_cqdc.sim.bullet import PyBulletEnv
 
 
@@ -54,7 +55,7 @@ def main() -> None:
     system = cq.load_system("rotz_sphere")
     hand_made_problem(system)
 
-    mpc = cq.ContactImplicitMPC(system, cq.YawRate(system, 0.79))  # N = 10, h = 0.1, kappa = 100
+    mpc = cq.ContactImplicitMPC(system, cq.YawRate(system, YAW_RATE))  # N = 10, h = 0.1, kappa = 100
     plan = mpc.step(system.q0, 0.0)
     print(f"first MPC plan: {plan.iterations} BoxDDP iteration(s) in {1e3 * plan.solve_time:.1f} ms, "
           f"planned yaw after 1 s {plan.xs[-1][0]:.3f} rad")
@@ -66,14 +67,14 @@ def main() -> None:
         viewer = Viewer(system)  # prints the URL to open
     controller = make_controller("contact", system)  # eqs. 10-23 at 100 Hz
     with PyBulletEnv(system) as env:  # torque control at 1 kHz
-        outcome = run_torque_loop(
-            mpc, controller, JointPD(), env, args.duration,
+        outcome = run_loop(
+            mpc, env, args.duration, controller=controller, pd=JointPD(),
             on_tick=None if viewer is None else
             lambda obs, plan, target: viewer.show(obs.q, forces=obs.tactile, plan=plan))
         yaw = env.observe().q[system.object_q][0]
     print(f"PyBullet, {outcome.simulated:.1f} s: status {outcome.status}, yaw {yaw:.2f} rad "
-          f"({yaw / outcome.simulated:.2f} rad/s commanded 0.79), peak torque "
-          f"{outcome.peak_torque:.2f} N m, {outcome.simulated / outcome.timing.total:.2f}x real time")
+          f"({yaw / outcome.simulated:.2f} rad/s commanded {YAW_RATE}), "
+          f"{outcome.simulated / outcome.timing.total:.2f}x real time")
     if viewer is not None:
         viewer.close()
 

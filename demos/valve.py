@@ -4,7 +4,7 @@ The valve's finger reset reference is part of its system specification: each
 finger oscillates between a posture below the capsule and one at its level
 (`default_hand_reference`), which lets the MPC find side pushes and steps
 over the valve within a 1 s horizon. Its contact controller starts each
-plan's joint reference on the plan's set-point (`SceneSpec.controller_defaults`,
+plan's joint reference on the plan's set-point (`SceneSpec.contact`,
 `ContactControllerParams.qd_anchor`). This demo prints that reference, runs
 the closed loop in PyBullet and writes the replay and the gaiting plot.
 
@@ -31,7 +31,7 @@ def main() -> None:
     args = parser.parse_args()
 
     system = cq.load_system("rotz_valve")
-    reference = default_hand_reference(system, h=0.1)
+    reference = default_hand_reference(system, h=system.spec.mpc.h)
     times = np.arange(0.0, 10.0, 2.5)
     joint = system.fingers["index"][1]  # the index finger's second joint
     print("index joint 1 of the reset reference at t =", times, "s:",

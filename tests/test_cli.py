@@ -67,8 +67,8 @@ def test_run_writes_metrics_and_series(tmp_path: Path) -> None:
         assert re.search(rf"BLAS kernel\s+{metrics_kernel} ", result.stdout)
     metrics = json.loads((tmp_path / "run" / "metrics.json").read_text())
     assert all(key in metrics for key in REQUIRED)
-    assert metrics["config"]["pd"] == {"prediction": "contact"}
-    assert metrics["config"]["mpc"] == {"iterations": 2} and metrics["mpc_config"]["iterations"] == 2
+    assert metrics["config"]["pd"]["prediction"] == "contact"
+    assert metrics["config"]["mpc"]["iterations"] == 2 and metrics["mpc_config"]["iterations"] == 2
     assert metrics["mpc_config"]["horizon"] == 10 and metrics["mpc_config"]["th_stop"] is None
     # the controller's parameters as run: the plant's torque limit, the sphere's paper form
     assert metrics["controller_params"]["torque_limit"] == 0.7
@@ -77,7 +77,7 @@ def test_run_writes_metrics_and_series(tmp_path: Path) -> None:
     assert 1.0 <= metrics["mpc_iterations"]["mean"] <= metrics["mpc_iterations"]["max"] <= 2.0
     assert set(metrics["mpc_solve_ms"]) == {"p50", "p95"}
     assert "blas_kernel" in metrics  # what the run repeats bit for bit on
-    assert (tmp_path / "run" / "timeseries.csv").stat().st_size > 0
+    assert (tmp_path / "run" / "timeseries.npy").stat().st_size > 0
 
 
 def test_run_prints_the_valves_own_controller_settings(tmp_path: Path) -> None:

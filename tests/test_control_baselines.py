@@ -5,7 +5,8 @@ import pytest
 
 import crocoddyl_cqdc as cq
 from crocoddyl_cqdc.control import (CONTROLLERS, ContactController, ContactFrameComputer, LowLevelController,
-                                    make_controller, synthetic_plan)
+                                    make_controller)
+from crocoddyl_cqdc.planning import synthetic_plan
 from crocoddyl_cqdc.sim.plant import Observation
 
 N = 4

@@ -4,7 +4,8 @@ import numpy as np
 import pytest
 
 import crocoddyl_cqdc as cq
-from crocoddyl_cqdc.control import ContactFrameComputer, JointPD, held_plan, make_controller
+from crocoddyl_cqdc.control import ContactFrameComputer, JointPD, make_controller
+from crocoddyl_cqdc.planning import held_plan
 
 bullet = pytest.importorskip("crocoddyl_cqdc.sim.bullet")  # the module, not pybullet (a core dependency)
 

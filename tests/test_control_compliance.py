@@ -5,7 +5,8 @@ import pytest
 import scipy.linalg
 
 import crocoddyl_cqdc as cq
-from crocoddyl_cqdc.control import ContactController, ContactControllerParams, held_plan, synthetic_plan
+from crocoddyl_cqdc.control import ContactController, ContactControllerParams
+from crocoddyl_cqdc.planning import held_plan, synthetic_plan
 from crocoddyl_cqdc.control.compliance import (
     NF, NH, dissipation, force_motion_model, normal_force, normal_stiffness)
 from crocoddyl_cqdc.sim.plant import Observation
@@ -123,7 +124,7 @@ def test_lqr_solution_equals_the_dense_kkt_solve(sphere, discretization, feedfor
     ctrl.set_problem(x0, model, qbar, qbar_d, Fbar, ubar, Fbar[:-1])
     ctrl.solve()
     us = np.array(ctrl.solver.us)
-    dense = _dense_kkt(ctrl.lq, x0)
+    dense = _dense_kkt(ctrl.lq(), x0)
     np.testing.assert_allclose(us, dense, atol=1e-9, rtol=0)
     # and the problem is non-trivial
     assert np.abs(dense).max() > 1e-2
@@ -166,8 +167,6 @@ def test_params_are_checked():
 
 
 def test_synthetic_plan_references(sphere):
-    from crocoddyl_cqdc.control import PlanReference
-
     rng = np.random.default_rng(0)
     N = 4
     xs = np.tile(sphere.q0, (N + 1, 1))
@@ -175,13 +174,11 @@ def test_synthetic_plan_references(sphere):
     us = 0.03 * rng.standard_normal((N, NH))
     forces = rng.standard_normal((N, 4, 3))
     plan = synthetic_plan(sphere, xs, us, forces, t=1.0)
-    ref = PlanReference(plan, sphere.hand_q)
-    np.testing.assert_allclose(ref.setpoint(1.15), xs[1, sphere.hand_q] + us[1])
-    np.testing.assert_allclose(ref.command_velocity(1.15), us[1] / 0.1)
+    np.testing.assert_allclose(plan.setpoint(1.15), xs[1, sphere.hand_q] + us[1])
     # the spring offset at knot j + 1 is the stretch at the end of step j
-    np.testing.assert_allclose(ref.spring_offset(1.2), xs[1, sphere.hand_q] + us[1] - xs[2, sphere.hand_q])
-    np.testing.assert_allclose(ref.joints(1.2), xs[2, sphere.hand_q])
-    np.testing.assert_allclose(ref.forces(1.2), forces[1])
+    np.testing.assert_allclose(plan.spring_offset(1.2), xs[1, sphere.hand_q] + us[1] - xs[2, sphere.hand_q])
+    np.testing.assert_allclose(plan.joints(1.2), xs[2, sphere.hand_q])
+    np.testing.assert_allclose(plan.fingertip_forces(1.2), forces[1])
 
 
 def test_planned_forces_are_limited_to_the_actuators(sphere):
@@ -208,43 +205,8 @@ def test_input_reference_is_the_rate_of_the_qd_reference(sphere):
                           np.zeros((N, len(sphere.pair_names), 3)))
     ctrl = ContactController(sphere)
     times = 0.05 + ctrl.params.dt * np.arange(ctrl.params.horizon + 1)
-    _, qbar_d, _, ubar = ctrl.references(ctrl._plans(plan), times)
+    _, qbar_d, _, ubar = ctrl.references(plan, times)
     np.testing.assert_allclose(ubar, np.diff(qbar_d, axis=0) / ctrl.params.dt)
-    old = ContactController(sphere, ContactControllerParams(u_reference="command"))
-    _, _, _, ubar_cmd = old.references(old._plans(plan), times)
-    np.testing.assert_allclose(ubar_cmd[0], plan.us[0] / 0.1)
-    with pytest.raises(ValueError, match="u_reference"):
-        ContactControllerParams(u_reference="u")
-
-
-def test_surface_shift_closes_the_planned_gap_of_pushing_fingers_only(sphere):
-    """The shift moves a pushing finger's planned joints so that phi_hat (linearized) is 0."""
-    ctrl = ContactController(sphere, ContactControllerParams(contact_reference="surface"))
-    frames = ctrl.frames.compute(sphere.q0)
-    q = np.asarray(sphere.q0)[sphere.hand_q]
-    n = frames.normal
-    g0 = frames.J[0].T @ n[0]
-    qbar = np.tile(q + 0.01 * g0 / (g0 @ g0), (2, 1))  # 10 mm farther than q along n
-    Fbar = np.tile(np.concatenate([-5.0 * n[0], 5.0 * n[1], 0 * n[2], -0.01 * n[3]]), (2, 1))
-    shift = ctrl.surface_shift(frames, q, qbar, Fbar)
-    np.testing.assert_allclose(frames.phi[0] + (qbar + shift - q) @ g0, 0.0, atol=1e-12)
-    others = np.abs(frames.J[0]).sum(axis=0) == 0  # pulling, no force, below approach_force
-    assert np.all(shift[:, others] == 0.0)
-    with pytest.raises(ValueError, match="contact_reference"):
-        ContactControllerParams(contact_reference="x")
-
-
-def test_no_retract_removes_only_the_pull_off_component(sphere):
-    ctrl = ContactController(sphere, ContactControllerParams(no_retract=True))
-    frames = ctrl.frames.compute(sphere.q0)
-    q = np.asarray(sphere.q0)[sphere.hand_q]
-    n = frames.normal
-    g = frames.J[0].T @ n[0]
-    Fbar0 = np.concatenate([-5.0 * n[0], np.zeros(9)])
-    out = ctrl.no_retract(frames, q, q + 1e-3 * g / np.linalg.norm(g), Fbar0)
-    assert g @ (out - q) == pytest.approx(0.0, abs=1e-15)
-    push = q - 1e-3 * g / np.linalg.norm(g)
-    np.testing.assert_allclose(ctrl.no_retract(frames, q, push, Fbar0), push)
 
 
 def test_qd_anchor_starts_each_plan_on_its_setpoint(sphere):
@@ -284,6 +246,7 @@ def test_valve_contact_controller_defaults_and_overrides():
     assert make_controller("contact", valve, qd_anchor=False).params.qd_anchor is False
     explicit = ContactControllerParams()
     assert make_controller("contact", valve, params=explicit).params is explicit
-    with pytest.raises(ValueError, match="not both"):
-        make_controller("contact", valve, params=explicit, w_qd=5.0)
+    assert make_controller("contact", valve, params=explicit, w_qd=5.0).params == ContactControllerParams(w_qd=5.0)
+    with pytest.raises(ValueError, match="takes no parameters"):
+        make_controller("ff-pos", valve, w_qd=5.0)
     assert make_controller("contact", cq.load_system("rotz_sphere")).params == ContactControllerParams()

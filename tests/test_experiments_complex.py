@@ -34,17 +34,16 @@ def test_short_run_writes_metrics_and_plots(tmp_path):
 
 def test_contact_paper_runs_the_valve_without_its_defaults():
     """``contact-paper`` is the contact controller with the paper's q_d on the valve only."""
-    from crocoddyl_cqdc.control import ContactControllerParams
-    from crocoddyl_cqdc.experiments.run import run_controller
+    from crocoddyl_cqdc.control import ContactControllerParams, make_controller
     from crocoddyl_cqdc.systems import load_system
 
     todo = cx.configs(("valve", "sphere"), ("contact", "contact-paper"), 20.0, 15.0)
     assert set(todo) == {("valve", "contact"), ("valve", "contact-paper"), ("sphere", "contact")}
     paper = todo["valve", "contact-paper"]
     assert paper.controller == "contact"
-    params = run_controller(load_system("rotz_valve"), paper).params
-    assert params == ContactControllerParams(torque_limit=params.torque_limit)
-    assert run_controller(load_system("rotz_valve"), todo["valve", "contact"]).params.qd_anchor
+    valve = load_system("rotz_valve")
+    assert make_controller("contact", valve, paper.contact).params == ContactControllerParams()
+    assert make_controller("contact", valve, todo["valve", "contact"].contact).params.qd_anchor
 
 
 def test_hinge_torques_are_lever_times_force_and_a_squeeze_has_no_net():

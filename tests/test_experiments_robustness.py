@@ -18,6 +18,7 @@ import pytest
 
 from crocoddyl_cqdc.experiments import robustness as rb
 from crocoddyl_cqdc.experiments.run import RunConfig
+from crocoddyl_cqdc.systems import SPECS
 from crocoddyl_cqdc.experiments.trials import (TRIALS_FILE, Trial, latest_records, read_records,
                                               run_trials)
 
@@ -52,7 +53,7 @@ def test_trials_map_levels_to_disturbance_noise_steps_and_seeds():
         assert c.measurement_noise == pytest.approx(t.labels["level"] / 0.1)
         assert c.duration == pytest.approx(40 * 0.05)  # 40 MPC steps at 20 Hz
         assert c.seed == 7 + t.labels["trial"]  # common random numbers across levels, controllers
-        assert c.mpc == {"nthreads": 1}
+        assert c.mpc == SPECS["free_sphere"].mpc and c.mpc.nthreads == 1
     only = rb.make_trials((0.4,), 1, ("contact",), perturbation="disturbance")[0].config
     assert (only.euler_disturbance, only.measurement_noise) == (0.4, 0.0)
     only = rb.make_trials((0.4,), 1, ("contact",), perturbation="noise", task="goal")[0].config

@@ -15,6 +15,7 @@ import pytest
 
 from crocoddyl_cqdc import metrics
 from crocoddyl_cqdc.experiments import RunConfig, execute
+from crocoddyl_cqdc.recording import read_series
 from crocoddyl_cqdc.experiments.run import (NoisyStateMPC, configuration_noise, make_task,
                                             measurement)
 from crocoddyl_cqdc.systems import load_system
@@ -25,7 +26,7 @@ def goal_run(tmp_path_factory: pytest.TempPathFactory) -> dict:
     out = tmp_path_factory.mktemp("free_sphere_goal")
     config = RunConfig(system="free_sphere", task="goal", controller="contact", duration=3.0)
     result = execute(config, out)
-    log = np.load(out / "log.npz")
+    log = read_series(out / "timeseries.npy")
     return {"config": config, "metrics": result, "t": log["t"], "q": log["q"]}
 
 
@@ -40,7 +41,7 @@ def test_free_sphere_turns_towards_its_goal(goal_run: dict) -> None:
     system = load_system("free_sphere")
     task = make_task(system, goal_run["config"])
     times, qs = goal_run["t"], goal_run["q"]
-    errors = metrics.orientation_errors(system, qs, np.array([task.quaternion(t) for t in times]))
+    errors, _ = metrics.tracking_errors(system, qs, times, task.targets)
     assert errors[0] == pytest.approx(np.pi / 2, abs=0.05)
     last_second = errors[times > times[-1] - 1.0]
     assert last_second.mean() < errors[0] - 0.3  # at least 0.3 rad of the quarter turn done

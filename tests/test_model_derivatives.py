@@ -221,38 +221,6 @@ def test_link_contacts_need_a_sphere_object() -> None:
         cq.load_system("rotz_cuboid", link_contacts=True)
 
 
-def test_warm_start_reaches_the_cold_solution(system: cq.System, rng: np.random.Generator) -> None:
-    """With barrier_warm_start, Newton starts from the data's last solution:
-    the same v*, Fx, Fu as a cold solve, to the solver's tolerance, and on a
-    nearby problem it does start warm (in fewer iterations)."""
-    cold, warm = make_model(system), make_model(system)
-    warm.barrier_warm_start = True
-    assert not cold.barrier_warm_start  # off by default: results do not depend on the data's history
-    cold_data, warm_data = cold.createData(), warm.createData()
-    started = 0
-    for _ in range(10):
-        q, u = random_point(system, rng)
-        for scale in (1.0, 1.001):  # a problem, then a nearby one
-            for model, data in ((cold, cold_data), (warm, warm_data)):
-                model.calc(data, q, scale * u)
-                model.calcDiff(data, q, scale * u)
-            assert warm_data.barrier_status == "converged"
-            np.testing.assert_allclose(warm_data.v, cold_data.v, rtol=1e-9, atol=1e-12 * (1 + np.abs(cold_data.v).max()))
-            assert relative_error(warm_data.Fx, cold_data.Fx) <= 1e-8
-            assert relative_error(warm_data.Fu, cold_data.Fu) <= 1e-8
-            if scale != 1.0 and warm_data.warm_started:
-                started += 1
-                assert warm_data.iterations < cold_data.iterations
-    assert started >= 5
-
-
-def test_dynamics_derivatives_with_the_warm_start(rotz_sphere: cq.System, rng: np.random.Generator) -> None:
-    """The finite differences' nearby calcs start warm: same tolerances."""
-    model = make_model(rotz_sphere)
-    model.barrier_warm_start = True
-    check_random_points(rotz_sphere, model, rng, 5)
-
-
 def _stacked_forces(data: cq.ActionDataCQDC) -> np.ndarray:
     return np.concatenate([c.force for c in data.contacts if c.active] or [np.zeros(0)])
 

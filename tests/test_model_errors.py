@@ -50,13 +50,13 @@ def test_unknown_names() -> None:
         cq.load_system("rotz_banana")
     scene = build_scene("rotz_cuboid")
     with pytest.raises(ValueError, match="unknown geometry 'no_such_link'"):
-        cq.QuasiDynamicSystem(scene.model, scene.collision_model, scene.object_joint, [("cuboid_0", "no_such_link")])
+        cq.QuasiDynamicSystem(scene.model, scene.collision_model, scene.object_joint, [("cuboid_0", "no_such_link")], 200.0)
     with pytest.raises(ValueError, match="must be a sphere"):
-        cq.QuasiDynamicSystem(scene.model, scene.collision_model, scene.object_joint, [("cuboid_0", "link_1.0_0")])
+        cq.QuasiDynamicSystem(scene.model, scene.collision_model, scene.object_joint, [("cuboid_0", "link_1.0_0")], 200.0)
     with pytest.raises(ValueError, match="unknown object joint"):
-        cq.QuasiDynamicSystem(scene.model, scene.collision_model, "hinge?", [])
+        cq.QuasiDynamicSystem(scene.model, scene.collision_model, "hinge?", [], 200.0)
     with pytest.raises(ValueError, match="must belong to the object"):
-        cq.QuasiDynamicSystem(scene.model, scene.collision_model, scene.object_joint, [("link_3.0_tip_0", "cuboid_0")])
+        cq.QuasiDynamicSystem(scene.model, scene.collision_model, scene.object_joint, [("link_3.0_tip_0", "cuboid_0")], 200.0)
 
 
 def test_bad_parameters(free_model) -> None:
@@ -199,7 +199,7 @@ def test_infeasible_step_is_reported() -> None:
     centre = scene.model.jointPlacements[scene.model.getJointId(scene.object_joint)].translation
     wall = pin.GeometryObject("wall", 0, pin.SE3(np.eye(3), centre + [0.0, 0.0, 0.06 + 0.01 - 0.005]), coal.Box(0.2, 0.2, 0.02))
     geometry.addGeometryObject(wall)
-    system = cq.QuasiDynamicSystem(scene.model, geometry, scene.object_joint, [("sphere_0", "wall")])
+    system = cq.QuasiDynamicSystem(scene.model, geometry, scene.object_joint, [("sphere_0", "wall")], 200.0)
     model = cq.ActionModelCQDC(system, crocoddyl.CostModelSum(system.state, system.nu))
     data = model.createData()
     with pytest.raises(ValueError, match=r"No strictly feasible velocity.*sphere_0/wall \(phi = -0.005"):
@@ -247,7 +247,7 @@ def wall_system() -> tuple[cq.QuasiDynamicSystem, np.ndarray]:
     centre = scene.model.jointPlacements[scene.model.getJointId(scene.object_joint)].translation
     wall = pin.GeometryObject("wall", 0, pin.SE3(np.eye(3), centre + [0.0, 0.0, 0.06 + 0.01 - 0.005]), coal.Box(0.2, 0.2, 0.02))
     geometry.addGeometryObject(wall)
-    return cq.QuasiDynamicSystem(scene.model, geometry, scene.object_joint, [("sphere_0", "wall")]), scene.q0
+    return cq.QuasiDynamicSystem(scene.model, geometry, scene.object_joint, [("sphere_0", "wall")], 200.0), scene.q0
 
 
 def test_failed_calc_keeps_its_message_through_calcDiff() -> None:

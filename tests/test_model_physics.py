@@ -54,7 +54,7 @@ def test_sphere_held_against_gravity() -> None:
     scene = build_scene("free_sphere")
     pairs = [p for p in scene.contact_pairs if p[1] not in scene.environment_geometries]
     pairs.append((scene.object_geometry, "palm_link_0"))
-    system = cq.QuasiDynamicSystem(scene.model, scene.collision_model, scene.object_joint, pairs)
+    system = cq.QuasiDynamicSystem(scene.model, scene.collision_model, scene.object_joint, pairs, 200.0)
     model = no_cost_model(system)
     data = model.createData()
     mass = system.object_mass[0, 0]
@@ -146,7 +146,7 @@ def socp_solution(Q: np.ndarray, b: np.ndarray, contacts: list, mu: float, h: fl
     return v, forces
 
 
-def test_barrier_converges_to_exact_contact(rotz_sphere: cq.System, warm_start: bool = False) -> None:
+def test_barrier_converges_to_exact_contact(rotz_sphere: cq.System) -> None:
     """As kappa grows from 1e2 to 1e6 the barrier step approaches the SOCP step."""
     q = rotz_sphere.q0.copy()
     u = np.zeros(rotz_sphere.nu)
@@ -155,12 +155,8 @@ def test_barrier_converges_to_exact_contact(rotz_sphere: cq.System, warm_start: 
     for kappa in [1e2, 1e3, 1e4, 1e5, 1e6]:
         model = no_cost_model(rotz_sphere, kappa)
         data = model.createData()
-        if warm_start:  # from the solution of a nearby problem
-            model.barrier_warm_start = True
-            model.calc(data, q, 0.99 * u)
         model.calc(data, q, u)
         assert data.barrier_status == "converged"
-        assert data.warm_started == warm_start or kappa > 1e4  # (large kappa may fall back cold)
         active = [c for c in data.contacts if c.active]
         v_exact, f_exact = socp_solution(model.Q, data.b, active, model.friction, model.h)
         errors_v.append(np.linalg.norm(data.v - v_exact) / np.linalg.norm(v_exact))
@@ -275,8 +271,3 @@ def fresh_diff(system: cq.System, q: np.ndarray, u: np.ndarray) -> tuple[np.ndar
     model.calc(data, q, u)
     model.calcDiff(data, q, u)
     return data.Fx, data.Fu
-
-
-def test_barrier_warm_start_converges_to_exact_contact(rotz_sphere: cq.System) -> None:
-    """The SOCP check of test_barrier_converges_to_exact_contact, warm started."""
-    test_barrier_converges_to_exact_contact(rotz_sphere, warm_start=True)

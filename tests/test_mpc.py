@@ -25,10 +25,9 @@ from crocoddyl_cqdc.planning.mpc import (
     ContactImplicitMPC,
     MPCConfig,
     MPCResult,
-    WarmStart,
     default_config,
-    reset_weight_schedule,
 )
+from crocoddyl_cqdc.planning import reset_weight_schedule
 from crocoddyl_cqdc.planning.references import (
     ConstantPosture,
     GoalPose,
@@ -36,7 +35,10 @@ from crocoddyl_cqdc.planning.references import (
     default_hand_reference,
 )
 from crocoddyl_cqdc.sim import CQDCPlant
-from crocoddyl_cqdc.systems.allegro import START_POSTURE, VALVE_RESET_POSTURES
+from crocoddyl_cqdc.systems import SPECS
+from crocoddyl_cqdc.systems.allegro import START_POSTURE
+
+VALVE_RESET_POSTURES = SPECS["rotz_valve"].reset_postures
 
 RATE = 0.79  # commanded yaw rate [rad/s]
 
@@ -301,7 +303,7 @@ def test_problem_structure_and_defaults(rotz_sphere: cq.System) -> None:
     mpc = ContactImplicitMPC(rotz_sphere, YawRate(rotz_sphere, RATE))
     cfg = mpc.config
     assert (cfg.horizon, cfg.h, cfg.kappa, cfg.iterations) == (10, 0.1, 100.0, 1)
-    assert (cfg.solver, cfg.warm_start, cfg.line_search) == ("BoxDDP", "shift", None)
+    assert (cfg.solver, cfg.line_search) == ("BoxDDP", None)
     # BoxDDP whose later iterations start their line search where recent steps accepted.
     assert type(mpc.solver) is cq.SolverBoxDDPRecentStep
     assert isinstance(mpc.solver, crocoddyl.SolverBoxDDP)
@@ -468,11 +470,10 @@ def test_object_yaw_of_the_free_object_accumulates(free_sphere: cq.System) -> No
     np.testing.assert_allclose(object_yaw(free_sphere, qs), 0.25 * np.pi * np.arange(9), atol=1e-12)
 
 
-@pytest.mark.parametrize(("rate", "warm_start"),
-                         [(RATE, "shift"), (-RATE, "shift"), (RATE, "rollout")])
+@pytest.mark.parametrize("rate", [RATE, -RATE])
 def test_short_rotation_in_the_cqdc_plant_goes_the_commanded_way(
-        rotz_sphere: cq.System, rate: float, warm_start: WarmStart) -> None:
-    mpc = ContactImplicitMPC(rotz_sphere, YawRate(rotz_sphere, rate), config=MPCConfig(warm_start=warm_start))
+        rotz_sphere: cq.System, rate: float) -> None:
+    mpc = ContactImplicitMPC(rotz_sphere, YawRate(rotz_sphere, rate))
     log = run_closed_loop(mpc, CQDCPlant(rotz_sphere), 30)
     yaw = object_yaw(rotz_sphere, log.q)
     assert np.sign(rate) * (yaw[-1] - yaw[0]) > 0.3  # 0.1 rad/s over 3 s
@@ -584,10 +585,11 @@ def test_bad_mpc_config_names_the_field(free_sphere: cq.System) -> None:
                                ({"object_weight": (1.0, 2.0)}, "object_weight must be a scalar or 6 weights"),
                                ({"object_terminal_weight": (np.nan,) * 6}, "object_terminal_weight"),
                                ({"control_weight": -0.1}, "control_weight must be >= 0"),
-                               ({"reset_weights": (1.0,) * 9 + (-1.0,)}, "reset_weights must be >= 0"),
+                               ({"reset_weight_late": -1.0}, "reset_weight_late must be >= 0"),
+                               ({"iterations": "abc"}, "iterations must be an integer >= 1"),
+                               ({"kappa": "abc"}, "kappa must be a number"),
                                ({"nthreads": 0}, "nthreads must be None or an integer >= 1"),
-                               ({"solver": "FDDP"}, "solver must be one of BoxDDP, BoxFDDP"),
-                               ({"warm_start": "none"}, "warm_start must be one of shift, rollout")):
+                               ({"solver": "FDDP"}, "solver must be one of BoxDDP, BoxFDDP")):
         with pytest.raises(ValueError, match="MPCConfig." + message):
             ContactImplicitMPC(free_sphere, YawRate(free_sphere, RATE),
                                config=default_config(free_sphere, **overrides))

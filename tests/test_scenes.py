@@ -6,7 +6,7 @@ import numpy as np
 import pinocchio as pin
 import pytest
 
-from crocoddyl_cqdc.systems import SYSTEM_NAMES, Scene, allegro, build_scene
+from crocoddyl_cqdc.systems import SPECS, SYSTEM_NAMES, Scene, allegro, build_scene
 
 FINGERTIPS = ("link_3.0_tip_0", "link_7.0_tip_0", "link_11.0_tip_0", "link_15.0_tip_0")
 HAND_JOINTS = tuple(f"joint_{i}.0" for i in (0, 1, 2, 3, 12, 13, 14, 15, 4, 5, 6, 7, 8, 9, 10, 11))
@@ -235,7 +235,7 @@ def test_valve_low_reset_posture_passes_under_the_capsule() -> None:
     posture holds the fingertips at the capsule's level, where they push its side."""
     scene = build_scene("rotz_valve")
     low, high = (allegro.posture_vector(scene.hand_joint_names, posture)
-                 for posture in allegro.VALVE_RESET_POSTURES)
+                 for posture in SPECS["rotz_valve"].reset_postures)
     hand = [g.name for g in scene.collision_model.geometryObjects if g.name != scene.object_geometry]
     for angle in np.linspace(0.0, np.pi, 13):
         q = np.concatenate([[angle], low])

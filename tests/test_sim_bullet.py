@@ -254,7 +254,7 @@ def test_free_sphere_contact_forces_balance_weight_and_push(systems):
         _check_tactile_is_the_contact_report(env, contacts, obs.tactile)
         for c in contacts:  # inside the friction cone (mu = 1), normal pushes
             assert c.normal_force >= 0
-            assert np.linalg.norm(c.friction) <= PyBulletSettings().friction * c.normal_force + 1e-6
+            assert np.linalg.norm(c.friction) <= env.friction * c.normal_force + 1e-6
 
 
 def test_fingertip_contact_velocity(systems):

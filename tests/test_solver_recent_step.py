@@ -151,9 +151,9 @@ def test_th_stop_ends_a_step_after_its_first_iteration(free_sphere: cq.System) -
     assert set(per_step(free_sphere, 16, lambda mpc, result: result.iterations)[1]) == {1, 2}
     with pytest.raises(ValueError, match="th_stop"):
         MPCConfig(th_stop=-1.0).validate(free_sphere)
-    with pytest.raises(ValueError, match="th_stop=None"):
+    with pytest.raises(ValueError, match="th_stop must be None with line_search 'full'"):
         MPCConfig(th_stop=1000.0, line_search="full").validate(free_sphere)
-    with pytest.raises(ValueError, match="th_stop=None"):
+    with pytest.raises(ValueError, match="th_stop must be None with line_search 'full'"):
         default_config(free_sphere, solver="BoxFDDP").validate(free_sphere)
 
 

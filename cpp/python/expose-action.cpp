@@ -142,27 +142,12 @@ void exposeAction() {
           "Newton iterations tried at kappa itself before path following "
           "(default 0: path following only).")
       .add_property(
-          "barrier_warm_start",
-          +[](const ActionModelCQDC& m) { return m.get_solver().get_warm_start(); },
-          +[](ActionModelCQDC& m, bool w) { m.get_solver().set_warm_start(w); },
-          "Newton from each data's last converged solution first, cold "
-          "start as fallback (default False).")
-      .add_property(
           "barrier_predictor",
           +[](const ActionModelCQDC& m) { return m.get_solver().get_predictor(); },
           +[](ActionModelCQDC& m, bool p) { m.get_solver().set_predictor(p); },
           "A tangent step along the central path between the stages of the "
           "path following (default True): fewer Newton iterations, the same "
           "solution to the tolerance.")
-      .add_property(
-          "barrier_warm_iterations",
-          +[](const ActionModelCQDC& m) {
-            return m.get_solver().get_warm_iterations();
-          },
-          +[](ActionModelCQDC& m, int n) {
-            m.get_solver().set_warm_iterations(n);
-          },
-          "Newton iterations from the warm start before starting cold.")
       .add_property(
           "barrier_path",
           +[](const ActionModelCQDC& m) {
@@ -217,10 +202,6 @@ void exposeAction() {
           "iterations",
           +[](const ActionDataCQDC& d) { return d.solver.iterations; },
           "Newton iterations of the last calc.")
-      .add_property(
-          "warm_started",
-          +[](const ActionDataCQDC& d) { return d.solver.warm_started; },
-          "Whether the last calc converged from the data's previous solution.")
       .add_property(
           "decrement",
           +[](const ActionDataCQDC& d) { return d.solver.decrement; },

@@ -14,7 +14,8 @@ namespace {
 
 std::shared_ptr<QuasiDynamicSystem> makeSystem(
     const pinocchio::Model& model, const pinocchio::GeometryModel& geometry,
-    const std::string& object_joint, const bp::object& pairs) {
+    const std::string& object_joint, const bp::object& pairs,
+    const double stiffness) {
   QuasiDynamicSystem::PairNames names;
   const bp::ssize_t n = bp::len(pairs);
   for (bp::ssize_t i = 0; i < n; ++i) {
@@ -29,7 +30,7 @@ std::shared_ptr<QuasiDynamicSystem> makeSystem(
                        bp::extract<std::string>(pair[1])());
   }
   return std::make_shared<QuasiDynamicSystem>(model, geometry, object_joint,
-                                              names);
+                                              names, stiffness);
 }
 
 bp::list toList(const std::vector<int>& v) {
@@ -64,12 +65,14 @@ void exposeSystem() {
       ":param geometry_model: collision geometries\n"
       ":param object_joint: name of the object's joint\n"
       ":param contact_pairs: list of (object geometry, other geometry) names; "
-      "one of the two must be a sphere",
+      "one of the two must be a sphere\n"
+      ":param stiffness: joint impedance K_r of every hand joint [N m/rad]",
       bp::no_init)
       .def("__init__",
            bp::make_constructor(&makeSystem, bp::default_call_policies(),
                                 bp::args("model", "geometry_model",
-                                         "object_joint", "contact_pairs")))
+                                         "object_joint", "contact_pairs",
+                                         "stiffness")))
       .add_property("model",
                     bp::make_function(
                         +[](const QuasiDynamicSystem& s) -> pinocchio::Model& {

@@ -64,17 +64,7 @@ BarrierSolver::BarrierSolver()
       direct_iterations_(0),
       path_start_(3.),
       path_growth_(30.),
-      warm_start_(false),
-      warm_iterations_(8),
       predictor_(true) {}
-
-void BarrierSolver::set_warm_iterations(const int iterations) {
-  if (iterations < 1) {
-    CQDC_THROW("Invalid argument: warm_iterations must be at least 1, got "
-               << iterations);
-  }
-  warm_iterations_ = iterations;
-}
 
 void BarrierSolver::set_direct_iterations(const int iterations) {
   if (iterations < 0) {
@@ -330,8 +320,7 @@ BarrierStatus BarrierSolver::newton(BarrierSolverData& data, const MatrixXd& Q,
                                     const VectorXd& b,
                                     std::vector<ContactData>& contacts,
                                     double mu, double h, double kappa,
-                                    double tolerance, int max_iterations,
-                                    bool keep_converged_start) const {
+                                    double tolerance, int max_iterations) const {
   // The quadratic part 1/2 v'Qv + b'v, then updated along each step.
   multiplyQ(data, Q, data.v, data.Qdv);
   double quadratic = 0.5 * data.v.dot(data.Qdv) + b.dot(data.v);
@@ -354,10 +343,6 @@ BarrierStatus BarrierSolver::newton(BarrierSolverData& data, const MatrixXd& Q,
     const bool last = data.decrement <= tolerance ||
                       (data.decrement <= 1e-10 && data.decrement > 0.5 * previous);
     previous = data.decrement;
-    // A start that already meets the tolerance is the solution as it is
-    // (the same problem solved again gives the same v, bit for bit).
-    if (keep_converged_start && it == 0 && data.decrement <= tolerance)
-      return BarrierStatus::Converged;
     // Near the solution the objective cannot resolve the decrease any more
     // (relative precision 1e-16): take full steps, keeping feasibility only.
     const bool local = data.decrement <= 1e-8 * (1. + std::abs(value));
@@ -421,7 +406,6 @@ BarrierStatus BarrierSolver::solve(BarrierSolverData& data, const MatrixXd& Q,
                                    double mu, double h, double kappa) const {
   data.iterations = 0;
   data.decrement = 0.;
-  data.warm_started = false;
   data.factorized = false;
   data.separator_nonzero.clear();  // capacity reserved: no allocation
   for (const BarrierSolverData::MatrixEntry& e : data.separator_entries)
@@ -432,16 +416,6 @@ BarrierStatus BarrierSolver::solve(BarrierSolverData& data, const MatrixXd& Q,
     data.gram[i].noalias() = c.Wd.transpose().lazyProduct(c.Wd);
     data.normal_map[i].noalias() = c.Wd.transpose() * c.n;
   }
-  if (warm_start_ && data.warm && isFeasible(contacts, data.v, mu, h)) {
-    data.status = newton(data, Q, b, contacts, mu, h, kappa, tolerance_,
-                         std::min(warm_iterations_, max_iterations_), true);
-    if (data.status == BarrierStatus::Converged) {
-      data.warm_started = true;
-      finish(data, Q, b, contacts, mu, h, kappa);
-      return data.status;
-    }
-  }
-  data.warm = false;
   if (!feasibleStart(data, Q, Q_llt, b, contacts, mu, h,
                      std::min(path_start_, kappa))) {
     data.status = BarrierStatus::Infeasible;
@@ -481,7 +455,6 @@ BarrierStatus BarrierSolver::solve(BarrierSolverData& data, const MatrixXd& Q,
     }
   }
   finish(data, Q, b, contacts, mu, h, kappa);
-  data.warm = data.status == BarrierStatus::Converged && data.v.allFinite();
   return data.status;
 }
 

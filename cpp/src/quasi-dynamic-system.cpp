@@ -16,7 +16,8 @@ namespace cqdc {
 QuasiDynamicSystem::QuasiDynamicSystem(const pinocchio::Model& model,
                                        const pinocchio::GeometryModel& geometry,
                                        const std::string& object_joint,
-                                       const PairNames& contact_pairs)
+                                       const PairNames& contact_pairs,
+                                       const double stiffness)
     : model_(std::make_shared<pinocchio::Model>(model)),
       geometry_(std::make_shared<pinocchio::GeometryModel>(geometry)),
       state_(std::make_shared<StateConfiguration>(model_)),
@@ -119,7 +120,8 @@ QuasiDynamicSystem::QuasiDynamicSystem(const pinocchio::Model& model,
   object_model_ = pinocchio::buildReducedModel(*model_, hand_joints,
                                                pinocchio::neutral(*model_));
   object_model_.gravity = model_->gravity;
-  stiffness_ = VectorXd::Constant(static_cast<Eigen::Index>(get_nu()), 200.);
+  stiffness_ = VectorXd::Constant(static_cast<Eigen::Index>(get_nu()), stiffness);
+  checkStiffness(stiffness_, get_nu());
 }
 
 void QuasiDynamicSystem::set_stiffness(const VectorXd& stiffness) {

@@ -4,24 +4,25 @@
   linear MPC on Crocoddyl LQR nodes;
 - baselines (`baselines`): open loop on X* knots or on the set-point q + u,
   feed-forward torque, feed-forward position; `make_controller(name, system)`;
-- `StablePD` (`pd`): eq. 24 in implicit form with the hand's mass matrix;
+- `JointPD` (`pd`): eq. 24 in implicit form with the hand's mass matrix;
 - `ContactFrameComputer` (`contact_frames`): phi, normals, J_i, G_i per fingertip.
 """
 
 from .baselines import (CONTROLLERS, FeedForwardPosition, FeedForwardTorque, OpenLoopKnots,
-                        OpenLoopSetpoint, controller_parameters, make_controller)
-from .compliance import ContactController, ContactControllerParams, normal_force, normal_stiffness
+                        OpenLoopSetpoint, make_controller)
+from .compliance import ContactController, normal_force, normal_stiffness
 from .contact_frames import ContactFrameComputer, ContactFrames
+from .interface import JointTarget, LowLevelController
+from .params import CONTROL_DT, ContactControllerParams
 from .pd import JointPD, JointPDParams, PinocchioHandDynamics
-from .interface import JointTarget, LowLevelController, PlanReference, held_plan, synthetic_plan
 
 __all__ = [
     "CONTROLLERS",
+    "CONTROL_DT",
     "FeedForwardPosition",
     "FeedForwardTorque",
     "OpenLoopKnots",
     "OpenLoopSetpoint",
-    "controller_parameters",
     "make_controller",
     "ContactController",
     "ContactControllerParams",
@@ -32,9 +33,6 @@ __all__ = [
     "JointTarget",
     "PinocchioHandDynamics",
     "LowLevelController",
-    "PlanReference",
-    "held_plan",
     "normal_force",
     "normal_stiffness",
-    "synthetic_plan",
 ]

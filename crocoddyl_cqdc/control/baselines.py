@@ -17,43 +17,42 @@ eq. 24); none uses the tactile signal.
   Fbar(t)``, with ``Fbar`` the planned fingertip forces on the object (world
   frame) and ``Jc`` the fingertip witness-point Jacobians at the measured q.
 - ``ff-pos`` ("FF+pos"): ``open-loop-knots`` with ``q_d + tau_ff / K_ctrl``
-  (``K_ctrl`` = the PD's ``kp``, 200 N m/rad) and no feed-forward torque.
+  (``K_ctrl`` = the PD's ``kp``, the hand's K_r) and no feed-forward torque.
   With ``K_ctrl = K_r`` and a position offset that does not ramp, this is the
-  SAME torque as ``ff-torque`` through eq. 24 (``K_r (q_d + tau_ff/K_r - q) =
+  same torque as ``ff-torque`` through eq. 24 (``K_r (q_d + tau_ff/K_r - q) =
   K_r (q_d - q) + tau_ff``, also in the stable PD): the two differ only when
-  ``K_ctrl != K_r`` (the paper's Table I has them within 1%; measured
-  identical in PyBullet).
+  ``K_ctrl != K_r``.
 - ``contact``: `compliance.ContactController` (the paper's controller).
 
-`make_controller(name, system, **kwargs)` builds one by name; `CONTROLLERS`
+`make_controller(name, system, params)` builds one by name; `CONTROLLERS`
 is the registry.
 """
 
 from __future__ import annotations
 
-import inspect
-from dataclasses import fields
+from dataclasses import replace
 
 import numpy as np
 
-from .compliance import ContactController, ContactControllerParams
+from ..systems.allegro import JOINT_STIFFNESS, N_JOINTS
+from .compliance import ContactController
 from .contact_frames import ContactFrameComputer
-from .interface import JointTarget, PlanCache
+from .interface import JointTarget
+from .params import CONTROL_DT, ContactControllerParams
 
-NH = 16
+NH = N_JOINTS
 
 
 class _PlanTracker:
-    """Common part: the plan cache, the contact frames (for J'F), reset to hold."""
+    """Common part: the contact frames (for J'F), reset to hold."""
 
     name = "base"
 
-    def __init__(self, system, dt: float = 0.01, k_ctrl: float = 200.0) -> None:
+    def __init__(self, system, dt: float = CONTROL_DT, k_ctrl: float = JOINT_STIFFNESS) -> None:
         self.system = system
         self.dt = float(dt)
         self.k_ctrl = float(k_ctrl)
         self.hand_q = np.asarray(system.hand_q)
-        self._plans = PlanCache(self.hand_q)
         self._frames: ContactFrameComputer | None = None
         self.last: dict[str, np.ndarray] = {}
 
@@ -61,13 +60,13 @@ class _PlanTracker:
         q = np.asarray(obs.q)[self.hand_q].copy()
         return JointTarget(float(obs.t), q, np.zeros(NH), np.zeros(NH))
 
-    def feedforward(self, obs, ref, t: float) -> np.ndarray:
+    def feedforward(self, obs, plan, t: float) -> np.ndarray:
         """``tau_ff = Jc(q)' Fbar(t)`` [N m]: the torque that makes the fingertips exert
         the planned forces on the object (statics, eq. 15 without the PD terms)."""
         if self._frames is None:
             self._frames = ContactFrameComputer(self.system)
         frames = self._frames.compute(np.asarray(obs.q))
-        Fbar = ref.forces(t)
+        Fbar = plan.fingertip_forces(t)
         self.last = {"Fbar": Fbar.reshape(-1).copy(), "phi": frames.phi.copy()}
         return np.einsum("ijk,ij->k", frames.J, Fbar)
 
@@ -79,8 +78,7 @@ class OpenLoopKnots(_PlanTracker):
 
     def update(self, obs, plan) -> JointTarget:
         t = float(obs.t)
-        ref = self._plans(plan)
-        return JointTarget(t, ref.joints(t), ref.joint_velocities(t), np.zeros(NH))
+        return JointTarget(t, plan.joints(t), plan.joint_velocities(t), np.zeros(NH))
 
 
 class OpenLoopSetpoint(_PlanTracker):
@@ -90,8 +88,7 @@ class OpenLoopSetpoint(_PlanTracker):
 
     def update(self, obs, plan) -> JointTarget:
         t = float(obs.t)
-        ref = self._plans(plan)
-        return JointTarget(t, ref.setpoint(t), np.zeros(NH), np.zeros(NH))
+        return JointTarget(t, plan.setpoint(t), np.zeros(NH), np.zeros(NH))
 
 
 class FeedForwardTorque(_PlanTracker):
@@ -101,9 +98,8 @@ class FeedForwardTorque(_PlanTracker):
 
     def update(self, obs, plan) -> JointTarget:
         t = float(obs.t)
-        ref = self._plans(plan)
-        tau_ff = self.feedforward(obs, ref, t)
-        return JointTarget(t, ref.joints(t), ref.joint_velocities(t), tau_ff)
+        tau_ff = self.feedforward(obs, plan, t)
+        return JointTarget(t, plan.joints(t), plan.joint_velocities(t), tau_ff)
 
 
 class FeedForwardPosition(_PlanTracker):
@@ -113,53 +109,34 @@ class FeedForwardPosition(_PlanTracker):
 
     def update(self, obs, plan) -> JointTarget:
         t = float(obs.t)
-        ref = self._plans(plan)
-        tau_ff = self.feedforward(obs, ref, t)
-        return JointTarget(t, ref.joints(t) + tau_ff / self.k_ctrl, ref.joint_velocities(t),
+        tau_ff = self.feedforward(obs, plan, t)
+        return JointTarget(t, plan.joints(t) + tau_ff / self.k_ctrl, plan.joint_velocities(t),
                            np.zeros(NH))
 
 
-def _contact(system, dt: float = 0.01, params: ContactControllerParams | None = None, **kw):
-    if params is None:
-        params = ContactControllerParams(dt=dt, **kw)
-    elif kw:
-        raise ValueError(f"give the contact controller either params or fields, not both: {sorted(kw)}")
-    return ContactController(system, params)
-
-
 CONTROLLERS = {
-    "contact": _contact,
+    "contact": ContactController,
     "open-loop": OpenLoopKnots,
     "open-loop-knots": OpenLoopKnots,
     "open-loop-setpoint": OpenLoopSetpoint,
     "ff-torque": FeedForwardTorque,
     "ff-pos": FeedForwardPosition,
 }
-"""Registry name -> factory ``(system, **kwargs)``; ``"open-loop"`` is ``"open-loop-knots"``."""
+"""Registry name -> controller class; ``"open-loop"`` is ``"open-loop-knots"``."""
 
 
-def controller_parameters(name: str) -> tuple[str, ...]:
-    """The keyword arguments `make_controller` takes for controller ``name``."""
-    if name == "contact":
-        return tuple(f.name for f in fields(ContactControllerParams))
-    factory = CONTROLLERS.get(name)
-    if factory is None:
-        return ()
-    return tuple(p for p in inspect.signature(factory).parameters if p != "system")
-
-
-def make_controller(name: str, system, **kwargs):
+def make_controller(name: str, system, params: ContactControllerParams | None = None, **fields):
     """The low-level controller ``name`` (see `CONTROLLERS`) for ``system``; ValueError if unknown.
 
-    ``kwargs`` go over the system's own defaults for that controller
-    (``system.spec.controller_defaults``; ``rotz_valve``'s contact controller
-    anchors ``q_d`` on the plan's set-point); an explicit ``params`` object is
-    complete and takes none of them."""
+    The contact controller takes ``params`` (default: its system's,
+    ``system.spec.contact``) with ``fields`` replaced; the baselines take none."""
     try:
         factory = CONTROLLERS[name]
     except KeyError:
         raise ValueError(f"unknown controller {name!r}; valid names: {', '.join(CONTROLLERS)}") from None
-    spec = getattr(system, "spec", None)
-    if spec is not None and kwargs.get("params") is None:
-        kwargs = {**spec.controller_defaults.get(name, {}), **kwargs}
-    return factory(system, **kwargs)
+    if factory is not ContactController:
+        if params is not None or fields:
+            raise ValueError(f"the {name} controller takes no parameters")
+        return factory(system)
+    base = system.spec.contact if params is None else params
+    return ContactController(system, replace(base, **fields) if fields else base)

@@ -1,7 +1,7 @@
 """Per-fingertip contact geometry at a measured configuration.
 
-For each fingertip ``i`` (index, middle, ring, thumb: the first four contact
-pairs of the system, ``"object_geom/fingertip_geom"``) at a configuration
+For each fingertip ``i`` (index, middle, ring, thumb: the contact pairs
+``system.fingertip_pairs``, ``"object_geom/fingertip_geom"``) at a configuration
 ``q`` (Pinocchio ordering, object first):
 
 - ``phi[i]``: signed distance object-fingertip [m] (negative = penetration),
@@ -32,9 +32,8 @@ from dataclasses import dataclass
 import numpy as np
 import pinocchio as pin
 
+from ..systems.allegro import N_FINGERS
 from ..systems.kinematics import point_jacobian
-
-N_FINGERS = 4
 
 
 @dataclass
@@ -65,9 +64,7 @@ class ContactFrameComputer:
         for req in self.geom_data.distanceRequests:
             req.enable_signed_distance = True
         names = [(g.name) for g in self.geom_model.geometryObjects]
-        pairs = list(system.pair_names)[:N_FINGERS]
-        if len(pairs) < N_FINGERS:
-            raise ValueError(f"need {N_FINGERS} fingertip pairs, got {pairs}")
+        pairs = [system.pair_names[k] for k in system.fingertip_pairs]
         self.pair_index: list[int] = []
         self.finger_joint: list[int] = []
         for name in pairs:

@@ -25,27 +25,20 @@ default gains meet too, but the form above needs no condition.
 
 What the prediction leaves out: a link blocked by a contact does not move,
 while the prediction lets it (free motion), so for a blocked finger
-``tau - tau_g = M (M + dt D + dt^2 K)^-1 (K e + D ed + tau_ff)``: at ``dt D
-= 2e-3`` against the hand's ``M`` of 5e-6 to 9e-4 kg m^2, a fraction of the
-spring torque ``K e`` (and of the feed-forward) that eq. 24 means. Measured
-(rotz_sphere, a fingertip pushed into the held sphere by a 0.02 rad
-set-point offset): 0.38 N m applied for ``K |e|`` = 5.2 N m, 1.5 N at the
-fingertip. ``prediction="contact"`` keeps every fingertip that touches the
-object (`PyBulletEnv.blocked_directions`, rows ``g = J(p)' n``) on it in
-the prediction when the free prediction would push it in: the least change
-of ``a`` (in the metric of ``M + dt D + dt^2 K``) with ``g' (v + dt a) =
-0``. Along a blocked direction the PD then gives eq. 24's torque as
-written (the same push: 12.2 N at the fingertip); free directions keep the
-stable form. ``"free"`` (Tan et al.'s prediction) stays the default, on
-which the README's results were measured; the README compares the two:
-with ``"contact"`` the contact controller keeps its Table I rates with less
-slippage, the baselines' slippage rises to the paper's order (5-13 x 1e-3),
-and the free sphere, pressed harder, rolls out from under the hand.
+``tau - tau_g = M (M + dt D + dt^2 K)^-1 (K e + D ed + tau_ff)``, a fraction
+of the spring torque ``K e`` (and of the feed-forward) that eq. 24 means,
+as small as the joint's inertia is next to ``dt D``. ``prediction="contact"``
+keeps every fingertip that touches the object (the plant's
+`blocked_directions`, rows ``g = J(p)' n``) on it in the prediction when the
+free prediction would push it in: the least change of ``a`` (in the metric
+of ``M + dt D + dt^2 K``) with ``g' (v + dt a) = 0``. Along a blocked
+direction the PD then gives eq. 24's torque as written; free directions keep
+the stable form. ``"free"`` (Tan et al.'s prediction) is the default.
 
-Gains: ``K_r = kp I`` with ``kp = 200`` N m/rad (the model's joint stiffness,
-so that a set-point offset produces the torque the MPC planned with), ``D_r
-= kd I`` with ``kd = 2`` N m s/rad (the contact controller's eq. 21 value;
-joint lag kd/kp = 10 ms). Over a control tick the target ramps:
+Gains: ``K_r = kp I`` and ``D_r = kd I``, the hand's `allegro.JOINT_STIFFNESS`
+(the model's, so that a set-point offset produces the torque the MPC planned
+with) and `allegro.JOINT_DAMPING` (the contact controller's eq. 21 value).
+Over a control tick the target ramps:
 ``q_d(t) = target.q_d + (t - target.t) target.qdot_d`` (`JointTarget.position`).
 
 The mass matrix and gravity come from the plant (`PyBulletEnv.hand_mass_matrix()`,
@@ -61,21 +54,20 @@ from typing import Literal
 import numpy as np
 import pinocchio as pin
 
+from ..systems.allegro import JOINT_DAMPING, JOINT_STIFFNESS
 from .interface import JointTarget
-
-NH = 16
 
 
 @dataclass(frozen=True)
 class JointPDParams:
     """Gains of the joint PD (eq. 24)."""
 
-    kp: float = 200.0
-    """K_r = kp I [N m/rad] (the model's K_r = 200)."""
-    kd: float = 2.0
-    """D_r = kd I [N m s/rad] (not in the paper; the contact controller's eq. 21 value)."""
+    kp: float = JOINT_STIFFNESS
+    """K_r = kp I [N m/rad]."""
+    kd: float = JOINT_DAMPING
+    """D_r = kd I [N m s/rad]."""
     dt: float = 1e-3
-    """PD and plant step [s] (1 kHz)."""
+    """PD step [s]: the plant's (1 kHz)."""
     mode: Literal["implicit", "explicit"] = "implicit"
     """``implicit``: stable PD with the mass matrix; ``explicit``: eq. 24 as written."""
     prediction: Literal["free", "contact"] = "free"

@@ -5,7 +5,7 @@ Two tasks, each with the contact controller and without it (open loop):
 - ``valve``: ``rotz_valve`` commanded at 0.79 rad/s for 20 s; the fingers
   push the capsule aside and step over it (the valve's sinusoidal reset
   reference). The valve's contact controller starts each plan's ``q_d`` on
-  the plan's set-point (its `SceneSpec.controller_defaults`); ``contact-paper``
+  the plan's set-point (its `SceneSpec.contact`); ``contact-paper``
   runs it in the paper's form. Reported: total rotation, turns, mean rate,
   contact events per finger (makes/breaks: the pushing and stepping over),
   slippage, the hinge torques of planned and measured fingertip forces.
@@ -17,7 +17,7 @@ Two tasks, each with the contact controller and without it (open loop):
   before each disturbance and over the last second of the run).
 
 Runs go in parallel (``--workers``) and are resumable: every run keeps its
-folder ``OUT/<task>/<controller>`` (metrics.json, timeseries.csv, log.npz)
+folder ``OUT/<task>/<controller>`` (metrics.json, timeseries.npy, plans.npy)
 and a run whose metrics.json exists is not run again. Writes ``OUT/complex.json`` and, for
 the sphere, the tracking-error plot of each controller
 (``OUT/tracking_<controller>.png``/``.pdf``, `viz.plots.tracking_errors`)
@@ -40,23 +40,16 @@ import numpy as np
 from ..cli_options import add_link_contacts, add_torque_limit, add_workers
 from ..control import ContactControllerParams
 from ..loop import Disturbance
-from ..systems.scenes import SPECS
-from .run import RunConfig, execute
+from ..recording import SeriesWriter, read_series
+from .run import RunConfig, execute, make_task
 
 TASKS = ("valve", "sphere")
 CONTROLLERS = ("contact", "contact-paper", "open-loop-knots", "open-loop-setpoint")
 """With the contact controller, and the two open-loop executions of the plan ("w/o ctrl").
 ``contact-paper`` is the contact controller in the paper's form on the valve, without the
-valve's own defaults (`SceneSpec.controller_defaults`); on the sphere it is ``contact``."""
+valve's own settings (`SceneSpec.contact`); on the sphere it is ``contact``."""
 
-
-def _paper_form() -> dict[str, Any]:
-    """The valve's contact-controller defaults reset to `ContactControllerParams`' own."""
-    paper = ContactControllerParams()
-    return {name: getattr(paper, name) for name in SPECS["rotz_valve"].controller_defaults["contact"]}
-
-
-VARIANTS = {"contact-paper": ("contact", _paper_form())}
+VARIANTS = {"contact-paper": ("contact", ContactControllerParams())}
 """Run labels that are a registered controller with parameters: label -> (controller, params)."""
 
 OBJECT_FORCE = (0.5, 0.5, 0.0)
@@ -79,22 +72,22 @@ def disturbances(sphere_duration: float, object_window: tuple[float, float] = (2
 
 def configs(tasks: tuple[str, ...], controllers: tuple[str, ...], valve_duration: float,
             sphere_duration: float, seed: int = 0, link_contacts: bool = False,
-            bullet: dict[str, Any] | None = None) -> dict[tuple[str, str], RunConfig]:
-    """(task, controller) -> the run's configuration."""
-    bullet = dict(bullet or {})
+            torque_limit: float | None = None) -> dict[tuple[str, str], RunConfig]:
+    """(task, controller) -> the run's configuration; ``torque_limit`` changes the hand's."""
     out: dict[tuple[str, str], RunConfig] = {}
     for label in controllers:
-        controller, params = VARIANTS.get(label, (label, {}))
+        controller, params = VARIANTS.get(label, (label, None))
         if "valve" in tasks:
             out["valve", label] = RunConfig(system="rotz_valve", controller=controller,
                                             duration=valve_duration, seed=seed, task="yaw",
-                                            link_contacts=link_contacts, bullet=bullet,
-                                            controller_params=dict(params))
+                                            link_contacts=link_contacts, contact=params
+                                            ).with_torque_limit(torque_limit)
         if "sphere" in tasks and label not in VARIANTS:
             out["sphere", label] = RunConfig(system="free_sphere", controller=controller,
                                              duration=sphere_duration, seed=seed, task="goal",
                                              disturbances=disturbances(sphere_duration),
-                                             link_contacts=link_contacts, bullet=bullet)
+                                             link_contacts=link_contacts
+                                             ).with_torque_limit(torque_limit)
     return out
 
 
@@ -128,7 +121,7 @@ def _window_mean(times: np.ndarray, values: np.ndarray, start: float, end: float
 
 def summarize(task: str, config: RunConfig, folder: Path) -> dict[str, Any]:
     """The task's numbers from the run's metrics and series."""
-    from ..metrics import object_yaw, orientation_errors
+    from ..metrics import object_yaw, tracking_errors
     from ..systems import load_system
 
     metrics = json.loads((folder / "metrics.json").read_text())
@@ -136,7 +129,7 @@ def summarize(task: str, config: RunConfig, folder: Path) -> dict[str, Any]:
             "avg_joint_speed_rad_s", "contact_events", "orientation_error_rad", "position_error_m",
             "peak_torque_nm", "rms_torque_nm", "realtime_factor", "simulated_s")
     result = {key: metrics[key] for key in keep if key in metrics}
-    log = np.load(folder / "log.npz")
+    log = read_series(folder / SeriesWriter.SERIES_FILE)
     times = log["t"]
     system = load_system(config.system, link_contacts=config.link_contacts)
     if task == "valve" and "rotation_rad" in result:
@@ -148,13 +141,9 @@ def summarize(task: str, config: RunConfig, folder: Path) -> dict[str, Any]:
         # model exerts at a distance); the measured ones show what actually turned the valve.
         result["hinge_torque_nm"] = {
             name: torque_balance(hinge_torques(system, log["q"], log[key]))
-            for name, key in (("planned", "planned_forces"), ("measured", "tactile_true"))
-            if key in log.files}
+            for name, key in (("planned", "planned_forces"), ("measured", "tactile_true"))}
     if task == "sphere" and len(times):
-        from .run import make_task
-
-        target = make_task(system, config).quaternion
-        errors = orientation_errors(system, log["q"], np.array([target(t) for t in times]))
+        errors, _ = tracking_errors(system, log["q"], times, make_task(system, config).targets)
         windows = {"before_object_1s": (1.0, 2.0), "before_ring_1s": (9.0, 10.0),
                    "last_1s": (times[-1] - 1.0, times[-1] + 1.0)}
         result["orientation_error_window_rad"] = {name: _window_mean(times, errors, *w)
@@ -164,22 +153,18 @@ def summarize(task: str, config: RunConfig, folder: Path) -> dict[str, Any]:
 
 def plot(task: str, controller: str, config: RunConfig, folder: Path, out: Path) -> list[str]:
     """The task's figure for one controller (PNG + PDF paths)."""
-    from ..metrics import object_yaw, orientation_errors
+    from ..metrics import object_yaw, tracking_errors
     from ..systems import load_system
     from ..viz import plots
 
-    log = np.load(folder / "log.npz")
+    log = read_series(folder / SeriesWriter.SERIES_FILE)
     times = log["t"]
     if len(times) < 2:
         return []
     system = load_system(config.system, link_contacts=config.link_contacts)
     if task == "sphere":
-        from .run import make_task
-
-        target = make_task(system, config).quaternion
-        errors = orientation_errors(system, log["q"], np.array([target(t) for t in times]))
-        positions = np.linalg.norm(log["q"][:, system.object_q[:3]] - system.q0[system.object_q[:3]],
-                                   axis=1)
+        errors, positions = tracking_errors(system, log["q"], times,
+                                            make_task(system, config).targets)
         paths = plots.tracking_errors(out, times, errors, positions,
                                       disturbances=[(d.start, d.end) for d in config.disturbances],
                                       name=f"tracking_{controller}",
@@ -194,12 +179,13 @@ def plot(task: str, controller: str, config: RunConfig, folder: Path, out: Path)
 def run(tasks: tuple[str, ...], controllers: tuple[str, ...], out: Path, *,
         valve_duration: float = 20.0, sphere_duration: float = 15.0, seed: int = 0,
         workers: int | None = None, link_contacts: bool = False, make_plots: bool = True,
-        bullet: dict[str, Any] | None = None) -> dict[str, Any]:
+        torque_limit: float | None = None) -> dict[str, Any]:
     """Run every (task, controller) not yet in ``out``; write ``out/complex.json``; return it."""
     from concurrent.futures import ProcessPoolExecutor
 
     out.mkdir(parents=True, exist_ok=True)
-    todo = configs(tasks, controllers, valve_duration, sphere_duration, seed, link_contacts, bullet)
+    todo = configs(tasks, controllers, valve_duration, sphere_duration, seed, link_contacts,
+                   torque_limit)
     folders = {key: out / key[0] / key[1] for key in todo}
     pending = [key for key in todo if not (folders[key] / "metrics.json").is_file()]
     if workers == 1 or len(pending) <= 1:
@@ -246,11 +232,10 @@ def main(args: argparse.Namespace) -> int:
         if controller not in KNOWN and controller not in VARIANTS:
             raise UsageError(f"unknown controller {controller!r}; valid controllers: "
                              f"{', '.join([*KNOWN, *VARIANTS])}")
-    bullet = {} if args.torque_limit is None else {"torque_limit": args.torque_limit}
     report = run(tuple(args.tasks), tuple(args.controllers), args.out,
                  valve_duration=args.valve_duration, sphere_duration=args.sphere_duration,
                  seed=args.seed, workers=args.workers, link_contacts=args.link_contacts,
-                 make_plots=not args.no_plots, bullet=bullet)
+                 make_plots=not args.no_plots, torque_limit=args.torque_limit)
     for task, entries in report["tasks"].items():
         for controller, e in entries.items():
             if task == "valve":

@@ -18,6 +18,7 @@ import numpy as np
 
 from ..metrics import object_yaw
 from ..systems import load_system
+from ..recording import SeriesWriter, read_series
 from .run import RunConfig, execute
 
 SYSTEMS = ("rotz_sphere", "rotz_cuboid")
@@ -31,7 +32,7 @@ def gaiting_runs(out: Path, systems: tuple[str, ...] = SYSTEMS, controller: str 
         folder = out / name
         metrics = execute(RunConfig(system=name, controller=controller, duration=duration,
                                     seed=seed), folder)
-        log = np.load(folder / "log.npz")
+        log = read_series(folder / SeriesWriter.SERIES_FILE)
         runs[name] = {"times": log["t"], "phi": log["phi"],
                       "yaw": object_yaw(load_system(name), log["q"]), "metrics": metrics}
     return runs

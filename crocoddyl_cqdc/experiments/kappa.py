@@ -30,18 +30,18 @@ from tqdm import tqdm
 from ..loop import run_closed_loop
 from ..metrics import CONTACT_THRESHOLD, contact_events, object_yaw
 from ..planning import ContactImplicitMPC, MPCResult, YawRate, default_config
+from ..planning.references import YAW_RATE
 from ..sim import PLANT_KAPPA, CQDCPlant
-from ..systems import System, load_system
+from ..systems import SPECS, System, load_system
 
 KAPPAS = (10.0, 100.0, 500.0, 1000.0, 10000.0)
-RATE = 0.79
 PLANTS = ("stiff plant", "own model")
 
 
 def study(system: System, kappa: float, plant_kappa: float, steps: int) -> dict[str, Any]:
     """One closed-loop run; per-step series and a few summary figures."""
     config = default_config(system, kappa=kappa)
-    mpc = ContactImplicitMPC(system, YawRate(system, RATE), config=config)
+    mpc = ContactImplicitMPC(system, YawRate(system, YAW_RATE), config=config)
     horizon_norms: list[float] = []
 
     def record(_: int, result: MPCResult) -> None:
@@ -84,11 +84,12 @@ def main(args: argparse.Namespace) -> int:
     args.out.mkdir(parents=True, exist_ok=True)
     results = kappa_study(args.steps)
     (args.out / "kappa_study.json").write_text(json.dumps(
-        {"system": "rotz_sphere", "rate_rad_s": RATE, "steps": args.steps, "results": results},
+        {"system": "rotz_sphere", "rate_rad_s": YAW_RATE, "steps": args.steps, "results": results},
         indent=2))
     paths = [path for plant, runs in results.items()
              for path in kappa_plot(args.out, {run["kappa"]: run["yaw"] for run in runs},
-                                    reference=RATE * 0.1 * np.arange(args.steps + 1),
+                                    reference=YAW_RATE * SPECS["rotz_sphere"].mpc.h
+                                    * np.arange(args.steps + 1),
                                     name=f"kappa_study_{plant.replace(' ', '_')}")]
     for plant, runs in results.items():
         print(plant)

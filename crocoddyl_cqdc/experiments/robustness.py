@@ -62,12 +62,16 @@ import json
 import math
 import time
 from collections.abc import Sequence
+from dataclasses import replace
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
 from ..cli_options import add_workers
+from ..loop import MPC_PERIOD
+from ..planning.references import YAW_RATE
+from ..systems import SPECS
 from .run import NOISE_TARGETS, TASKS, RunConfig
 from .trials import TRIALS_FILE, Trial, latest_records, read_records, run_trials
 
@@ -76,14 +80,11 @@ LEVELS = (0.1, 0.2, 0.3, 0.4, 0.5, 0.6, 0.7, 0.8)
 """The paper's levels: the disturbance's standard deviation [rad]."""
 TRIALS = 100
 STEPS = 400
-MPC_PERIOD = 0.05
-"""One MPC step [s] (20 Hz): ``steps`` MPC steps are ``steps * MPC_PERIOD`` seconds."""
+"""MPC steps of a trial: ``steps * loop.MPC_PERIOD`` seconds."""
 CONTROLLERS = ("contact", "open-loop")
 NOISE_TARGET = "mpc"
-"""The paper perturbs "the dimensions of hand, object position, and quaternion in x", the
-MPC's state: measured, noise on what the controller sees too (``"all"``) made the joint
-PD chase 0.12 rad of joint noise and throw the sphere within 2-5 s at level 0.4, while
-with ``"mpc"`` both tasks ran their 10 s."""
+"""The paper perturbs "the dimensions of hand, object position, and quaternion in x": the
+MPC's state, not what the controller sees."""
 NOISE_UNIT = 0.1
 """The level [rad] whose measurement noise is one sigma (noise multiple = level / NOISE_UNIT)."""
 DROP_DISTANCE = 0.03
@@ -113,7 +114,7 @@ def trial_config(controller: str, level: float, index: int, *, steps: int = STEP
                          f"valid: {', '.join(PERTURBATIONS)}")
     disturbance = level if perturbation in ("both", "disturbance") else 0.0
     noise = level / noise_unit if perturbation in ("both", "noise") else 0.0
-    mpc = {} if mpc_threads is None else {"nthreads": mpc_threads}
+    mpc = None if mpc_threads is None else replace(SPECS[SYSTEM].mpc, nthreads=mpc_threads)
     return RunConfig(system=SYSTEM, controller=controller, plant="pybullet",
                      duration=steps * MPC_PERIOD, seed=seed + index, task=task,
                      measurement_noise=noise, noise_target=noise_target,
@@ -124,7 +125,7 @@ def make_trials(levels: Sequence[float] = LEVELS, trials: int = TRIALS,
                 controllers: Sequence[str] = CONTROLLERS, *, steps: int = STEPS,
                 task: str = "yaw", seed: int = 0, perturbation: str = "both",
                 noise_unit: float = NOISE_UNIT, mpc_threads: int | None = 1,
-                rate: float = 0.79, noise_target: str = NOISE_TARGET) -> list[Trial]:
+                rate: float = YAW_RATE, noise_target: str = NOISE_TARGET) -> list[Trial]:
     """Every trial of a study, level by level (the first levels finish first)."""
     out = []
     for level in levels:

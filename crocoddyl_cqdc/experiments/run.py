@@ -1,14 +1,16 @@
 """One closed-loop run, end to end: what `cqdc run` and every experiment execute.
 
 `RunConfig` names everything a run depends on (system, controller, plant,
-task, duration, seed, noise, disturbances, changes of the simulated
-physics); `execute(config, out)` builds the system, the MPC, the low-level
-controller and the plant, runs the loop, and writes into ``out`` as it goes:
+task, duration, seed, noise, disturbances, and the typed settings of the
+plant, the joint PD, the contact controller and the MPC); `execute(config,
+out)` builds the system, the MPC, the low-level controller and the plant,
+runs `loop.run_loop`, and writes into ``out`` as it goes:
 
-- ``timeseries.csv``: one row per controller tick (100 Hz on PyBullet, per
-  step on the CQDC plant), flushed every second of simulated time;
-- at the end ``log.npz`` (the same series, plus the MPC's plans) and
-  ``metrics.json`` (`run_metrics`), whose ``status`` says how the run ended.
+- ``timeseries.npy``: one row per controller tick (100 Hz on PyBullet, per
+  step on the CQDC plant), and ``plans.npy``: one row per MPC plan, each
+  appended a second at a time (`recording.SeriesWriter`);
+- at the end ``metrics.json`` (`metrics.series_metrics` over those files),
+  whose ``status`` says how the run ended ("interrupted" after Ctrl-C).
 
 The seed draws a small perturbation of the hand's start posture and the
 tactile (and measurement) noise, so two runs with the same seed are
@@ -21,7 +23,7 @@ import json
 import platform
 import time
 from collections.abc import Callable
-from dataclasses import asdict, dataclass, field, fields, is_dataclass, replace
+from dataclasses import asdict, dataclass, field, fields, replace
 from pathlib import Path
 from typing import Any
 
@@ -30,15 +32,14 @@ import pinocchio as pin
 
 from .. import metrics
 from ..blas import blas_kernel
-from ..control import CONTROLLERS, JointPD, JointPDParams, controller_parameters, make_controller
-from ..loop import Disturbance, LoopOutcome, LoopTiming, run_closed_loop, run_torque_loop
-from ..planning import (ContactImplicitMPC, GoalPose, MPCConfig, MPCResult, Reference, YawRate,
-                        default_config)
+from ..control import CONTROLLERS, ContactControllerParams, JointPD, JointPDParams, make_controller
+from ..loop import Disturbance, LoopOutcome, run_loop
+from ..planning import ContactImplicitMPC, GoalPose, MPCConfig, MPCResult, Reference, YawRate
+from ..planning.references import YAW_RATE
 from ..recording import SeriesWriter
 from ..sim import CQDCPlant, Observation
 from ..sim.settings import PyBulletSettings
-from ..systems import SYSTEM_NAMES, System, load_system
-from ..systems.allegro import fingertip_pairs
+from ..systems import SPECS, SYSTEM_NAMES, System, load_system
 
 PLANTS = ("pybullet", "cqdc")
 TASKS = ("yaw", "goal")
@@ -54,6 +55,10 @@ POSITION_NOISE = 1e-3
 QUATERNION_NOISE = 0.01
 """Measurement noise unit of the object's quaternion (per component, then normalized)."""
 
+RUN_BULLET = PyBulletSettings(tactile_noise=0.05)
+"""A run's PyBullet plant: `PyBulletSettings` with tactile sensors of 0.05 N noise a
+component. Change it with ``dataclasses.replace(RUN_BULLET, ...)``."""
+
 
 @dataclass(frozen=True)
 class RunConfig:
@@ -62,20 +67,20 @@ class RunConfig:
     `task` "yaw" commands the object's yaw rate `rate` about the vertical;
     "goal" (free object only) an SO(3) goal `goal_angle` about the vertical
     from the start, held. `posture_noise` is the standard deviation of the
-    seeded perturbation of the start posture [rad]; `tactile_noise` of the
-    tactile forces [N]. `measurement_noise` scales the per-step noise of the
-    measured hand joints, object position and quaternion (multiples of
-    `JOINT_NOISE`, `POSITION_NOISE`, `QUATERNION_NOISE`); `euler_disturbance`
-    is the standard deviation of a one-off perturbation of the free object's
-    Euler angles at the start [rad]. `noise_target` says who sees the
-    measurement noise (`NOISE_TARGETS`): "all" (default: the MPC and the
-    controller, every controller tick) or "mpc" (the MPC's state only, every
-    MPC step; the controller sees the true state). `bullet` overrides fields
-    of `PyBulletSettings`; `pd` of the joint PD's `JointPDParams` (e.g.
-    ``{"prediction": "contact"}``); `controller_params` are the low-level
-    controller's keyword arguments (for "contact", fields of
-    `ContactControllerParams`, e.g. ``{"w_qd": 5.0}``; its ``torque_limit``
-    defaults to the plant's); `mpc` fields of the MPC's configuration.
+    seeded perturbation of the start posture [rad]. `measurement_noise`
+    scales the per-step noise of the measured hand joints, object position
+    and quaternion (multiples of `JOINT_NOISE`, `POSITION_NOISE`,
+    `QUATERNION_NOISE`); `euler_disturbance` is the standard deviation of a
+    one-off perturbation of the free object's Euler angles at the start
+    [rad]. `noise_target` says who sees the measurement noise
+    (`NOISE_TARGETS`). `link_contacts` adds the distal finger links to the
+    model's contact pairs.
+
+    The settings: `bullet` the PyBullet plant's (tactile noise included),
+    `pd` the joint PD's, `contact` the contact controller's and `mpc` the
+    MPC's; None takes the system's own (`SceneSpec.contact`, `SceneSpec.mpc`).
+    The plant's and the contact controller's torque limits are both the
+    hand's by default: a run that changes one changes the other too.
     """
 
     system: str = "rotz_sphere"
@@ -84,66 +89,91 @@ class RunConfig:
     duration: float = 10.0
     seed: int = 0
     task: str = "yaw"
-    rate: float = 0.79
+    rate: float = YAW_RATE
     goal_angle: float = np.pi / 2
     posture_noise: float = 0.01
-    tactile_noise: float = 0.05
     measurement_noise: float = 0.0
     noise_target: str = "all"
     euler_disturbance: float = 0.0
     link_contacts: bool = False
     disturbances: tuple[Disturbance, ...] = ()
-    bullet: dict[str, Any] = field(default_factory=dict)
-    pd: dict[str, Any] = field(default_factory=dict)
-    controller_params: dict[str, Any] = field(default_factory=dict)
-    mpc: dict[str, Any] = field(default_factory=dict)
+    bullet: PyBulletSettings = RUN_BULLET
+    pd: JointPDParams = JointPDParams()
+    contact: ContactControllerParams | None = None
+    mpc: MPCConfig | None = None
     gui: bool = False
 
     def validate(self) -> None:
-        """Raise ValueError naming an unknown system, controller, plant or task."""
+        """Raise ValueError naming an unknown system, controller, plant or task, or a
+        value no run can use."""
         for what, value, valid in (("system", self.system, SYSTEM_NAMES),
                                    ("controller", self.controller, tuple(CONTROLLERS)),
                                    ("plant", self.plant, PLANTS), ("task", self.task, TASKS),
                                    ("noise_target", self.noise_target, NOISE_TARGETS)):
             if value not in valid:
                 raise ValueError(f"unknown {what} {value!r}; valid: {', '.join(valid)}")
+        if isinstance(self.seed, bool) or not isinstance(self.seed, (int, np.integer)) \
+                or self.seed < 0:
+            raise ValueError(f"seed must be an integer >= 0, got {self.seed!r}")
+        for name in ("duration", "rate", "goal_angle", "posture_noise", "measurement_noise",
+                     "euler_disturbance"):
+            value = getattr(self, name)
+            if isinstance(value, bool) or not isinstance(value, (int, float, np.integer,
+                                                                 np.floating)):
+                raise ValueError(f"{name} must be a number, got {value!r}")
         if not (np.isfinite(self.duration) and self.duration > 0.0):
             raise ValueError(f"duration must be positive and finite, got {self.duration}")
         for name in ("rate", "goal_angle"):
             if not np.isfinite(getattr(self, name)):
                 raise ValueError(f"{name} must be finite, got {getattr(self, name)}")
-        for name in ("posture_noise", "tactile_noise", "measurement_noise", "euler_disturbance"):
+        for name in ("posture_noise", "measurement_noise", "euler_disturbance"):
             value = getattr(self, name)
             if not (np.isfinite(value) and value >= 0.0):
                 raise ValueError(f"{name} must be >= 0 and finite, got {value}")
-        for what, given, valid in (("PyBullet", self.bullet, _field_names(PyBulletSettings)),
-                                   ("joint PD", self.pd, _field_names(JointPDParams)),
-                                   ("MPC", self.mpc, _field_names(MPCConfig)),
-                                   (f"{self.controller} controller", self.controller_params,
-                                    controller_parameters(self.controller))):
-            unknown = sorted(set(given) - set(valid))
-            if unknown:
-                raise ValueError(f"unknown {what} parameter(s) {', '.join(unknown)}; "
-                                 f"valid: {', '.join(valid)}")
-        # Their values too, before anything is built (each raises ValueError naming one).
-        PyBulletSettings(**self.bullet)
-        JointPDParams(**self.pd)
-        if self.mpc:
-            system = load_system(self.system, link_contacts=self.link_contacts)
-            default_config(system, **self.mpc).validate(system)
+        if self.task == "goal" and not SPECS[self.system].free_object:
+            raise ValueError(f"task 'goal' needs a free object; {self.system} has a hinge")
+        if self.contact is not None and self.controller != "contact":
+            raise ValueError(f"contact controller settings given for the {self.controller} "
+                             "controller, which takes none")
+        if self.mpc is not None:
+            # MPCConfig checks its weights against the system's sizes.
+            self.mpc.validate(load_system(self.system, link_contacts=self.link_contacts))
+
+    def mpc_config(self) -> MPCConfig:
+        """The MPC's settings of the run: `mpc`, else the system's."""
+        return SPECS[self.system].mpc if self.mpc is None else self.mpc
+
+    def contact_params(self) -> ContactControllerParams:
+        """The contact controller's settings of the run: `contact`, else the system's."""
+        return SPECS[self.system].contact if self.contact is None else self.contact
+
+    def with_torque_limit(self, limit: float | None) -> RunConfig:
+        """The run with a hand of joint torque limit ``limit`` [N m] (None: unchanged): the
+        plant's actuators and, for the contact controller, the limit its references respect."""
+        if limit is None:
+            return self
+        contact = (replace(self.contact_params(), torque_limit=limit)
+                   if self.controller == "contact" else None)
+        return replace(self, bullet=replace(self.bullet, torque_limit=limit), contact=contact)
 
 
-def _field_names(cls: type) -> tuple[str, ...]:
-    return tuple(f.name for f in fields(cls))
+def with_fields(settings: Any, values: dict[str, Any]) -> Any:
+    """``settings`` (a dataclass) with the fields named in ``values`` replaced; a ValueError
+    names an unknown field with the valid ones, or a value the settings refuse."""
+    names = tuple(f.name for f in fields(settings))
+    unknown = sorted(set(values) - set(names))
+    if unknown:
+        raise ValueError(f"unknown {type(settings).__name__} field(s) {', '.join(unknown)}; "
+                         f"valid: {', '.join(names)}")
+    return replace(settings, **values)
 
 
 @dataclass(frozen=True)
 class Task:
-    """The MPC's object reference and the object's target over time (for the errors)."""
+    """The MPC's object reference, and for a free object its target over time."""
 
     reference: Reference
-    quaternion: Callable[[float], np.ndarray] | None  # free object: target orientation at t
-    position: np.ndarray | None  # free object: target position
+    targets: metrics.Targets | None  # free object: times -> (quaternions, positions)
 
 
 def make_task(system: System, config: RunConfig) -> Task:
@@ -154,17 +184,24 @@ def make_task(system: System, config: RunConfig) -> Task:
             raise ValueError(f"task 'goal' needs a free object; {system.name} has a hinge")
         rotation = pin.Quaternion(q0[system.object_q[3:]]).toRotationMatrix()
         goal = pin.Quaternion(pin.exp3(config.goal_angle * system.up) @ rotation).coeffs()
-        return Task(GoalPose(system, q0[system.object_q[:3]], goal), lambda t: goal,
-                    q0[system.object_q[:3]].copy())
+        position = q0[system.object_q[:3]].copy()
+
+        def held(times: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+            return np.tile(goal, (len(times), 1)), np.tile(position, (len(times), 1))
+
+        return Task(GoalPose(system, position, goal), held)
     reference = YawRate(system, config.rate)
     if not system.free_object:
-        return Task(reference, None, None)
+        return Task(reference, None)
     rotation = pin.Quaternion(q0[system.object_q[3:]]).toRotationMatrix()
+    position = reference.position.copy()
 
-    def turning(t: float) -> np.ndarray:
-        return pin.Quaternion(pin.exp3(config.rate * t * system.up) @ rotation).coeffs()
+    def turning(times: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        quaternions = [pin.Quaternion(pin.exp3(config.rate * t * system.up) @ rotation).coeffs()
+                       for t in times]
+        return np.array(quaternions).reshape(-1, 4), np.tile(position, (len(times), 1))
 
-    return Task(reference, turning, reference.position.copy())
+    return Task(reference, turning)
 
 
 def start_configuration(system: System, config: RunConfig, rng: np.random.Generator) -> np.ndarray:
@@ -232,71 +269,25 @@ class NoisyStateMPC:
 def execute(config: RunConfig, out: Path | str | None = None, *,
             on_tick: Callable[[Observation, MPCResult, Any], None] | None = None,
             on_progress: Callable[[float], None] | None = None) -> dict[str, Any]:
-    """Run ``config``; write the time series, ``log.npz`` and ``metrics.json`` into
+    """Run ``config``; write the series as it goes and ``metrics.json`` at the end into
     ``out`` (nothing is written when it is None); return the metrics.
 
-    ``on_tick(obs, plan, target)`` sees every controller tick (viewers);
-    ``on_progress(t)`` the simulated time (progress bars).
+    ``on_tick(obs, plan, target)`` sees every tick (viewers); ``on_progress(t)``
+    the simulated time (progress bars). Ctrl-C ends the run early with the
+    status "interrupted": the rows and plans so far and their metrics are kept.
     """
     config.validate()
     out = None if out is None else Path(out)
-    if out is not None:
-        out.mkdir(parents=True, exist_ok=True)
     rng = np.random.default_rng(config.seed)
     system = load_system(config.system, link_contacts=config.link_contacts)
     task = make_task(system, config)
-    mpc = ContactImplicitMPC(system, task.reference,
-                             config=default_config(system, **config.mpc))
+    mpc = ContactImplicitMPC(system, task.reference, config=config.mpc_config())
     q0 = start_configuration(system, config, rng)
-    recorder = SeriesWriter(None if out is None else out / "timeseries.csv")
-    controller = run_controller(system, config) if config.plant == "pybullet" else None
-    start = time.perf_counter()
-    try:
-        if config.plant == "pybullet":
-            outcome = _run_pybullet(system, mpc, controller, config, q0, rng, recorder, on_tick,
-                                    on_progress)
-        else:
-            outcome = _run_cqdc(system, mpc, config, q0, recorder, on_progress)
-    finally:
-        recorder.close()
-    wall = time.perf_counter() - start
-    series = recorder.arrays()
-    result = run_metrics(system, config, task, series, outcome, wall)
-    result["mpc_config"] = _jsonable(asdict(mpc.config))  # as run: the system's defaults included
-    if is_dataclass(getattr(controller, "params", None)):
-        result["controller_params"] = _jsonable(asdict(controller.params))  # as run, likewise
+    controller = (make_controller(config.controller, system, config.contact)
+                  if config.plant == "pybullet" else None)
     if out is not None:
-        plans = outcome.plans
-        recorder.save_npz(out / "log.npz",
-                          plan_times=np.array([p.t for p in plans]),
-                          plan_xs=np.array([p.xs for p in plans]),
-                          plan_forces=np.array([p.forces for p in plans]),
-                          pair_names=np.array(mpc.pair_names))
-        (out / "metrics.json").write_text(json.dumps(result, indent=2))
-    return result
-
-
-def bullet_settings(config: RunConfig) -> PyBulletSettings:
-    """The PyBullet plant's settings of a run."""
-    return PyBulletSettings(**{"tactile_noise": config.tactile_noise, **config.bullet})
-
-
-def run_controller(system: System, config: RunConfig):
-    """The low-level controller of a PyBullet run: the system's defaults, then ``config``'s."""
-    # The contact controller limits its force references to what the plant's actuators give.
-    actuators = ({"torque_limit": bullet_settings(config).torque_limit}
-                 if config.controller == "contact" else {})
-    return make_controller(config.controller, system, **{**actuators, **config.controller_params})
-
-
-def _run_pybullet(system: System, mpc: ContactImplicitMPC, controller: Any, config: RunConfig,
-                  q0: np.ndarray, rng: np.random.Generator, recorder: SeriesWriter,
-                  on_tick: Callable | None, on_progress: Callable[[float], None] | None
-                  ) -> LoopOutcome:
-    from ..sim.bullet import PyBulletEnv
-
-    settings = bullet_settings(config)
-    pd = JointPD(JointPDParams(**config.pd))
+        out.mkdir(parents=True, exist_ok=True)
+    recorder = SeriesWriter(out)
 
     def tick(obs: Observation, plan: MPCResult, target: Any) -> None:
         if on_tick is not None:
@@ -304,102 +295,59 @@ def _run_pybullet(system: System, mpc: ContactImplicitMPC, controller: Any, conf
         if on_progress is not None:
             on_progress(obs.t)
 
+    start = time.perf_counter()
+    try:
+        if config.plant == "pybullet":
+            outcome = _run_pybullet(system, mpc, controller, config, q0, rng, recorder, tick)
+        else:
+            outcome = run_loop(mpc, CQDCPlant(system, h=mpc.config.h), config.duration, q0=q0,
+                               recorder=recorder, on_tick=tick)
+    finally:
+        recorder.close()
+    wall = time.perf_counter() - start
+    result = run_metrics(system, config, task, recorder, outcome, wall)
+    result["mpc_config"] = _jsonable(asdict(mpc.config))  # as run: the system's defaults included
+    if controller is not None and hasattr(controller, "params"):
+        result["controller_params"] = _jsonable(asdict(controller.params))
+    if out is not None:
+        (out / "metrics.json").write_text(json.dumps(result, indent=2))
+    return result
+
+
+def _run_pybullet(system: System, mpc: ContactImplicitMPC, controller: Any, config: RunConfig,
+                  q0: np.ndarray, rng: np.random.Generator, recorder: SeriesWriter,
+                  on_tick: Callable) -> LoopOutcome:
+    from ..sim.bullet import PyBulletEnv
+
     planner: Any = mpc
     measure = None
     if config.measurement_noise > 0.0 and config.noise_target == "mpc":
         planner = NoisyStateMPC(mpc, configuration_noise(system, config.measurement_noise, rng))
     else:
         measure = measurement(system, config.measurement_noise, rng)
-    with PyBulletEnv(system, settings, gui=config.gui, seed=config.seed) as env:
-        return run_torque_loop(planner, controller, pd, env, config.duration, q0=q0,
-                               disturbances=config.disturbances, measure=measure,
-                               recorder=recorder, on_tick=tick)
+    with PyBulletEnv(system, config.bullet, gui=config.gui, seed=config.seed) as env:
+        return run_loop(planner, env, config.duration, controller=controller,
+                        pd=JointPD(config.pd), q0=q0, disturbances=config.disturbances,
+                        measure=measure, recorder=recorder, on_tick=on_tick)
 
 
-def _run_cqdc(system: System, mpc: ContactImplicitMPC, config: RunConfig, q0: np.ndarray,
-              recorder: SeriesWriter, on_progress: Callable[[float], None] | None
-              ) -> LoopOutcome:
-    """The MPC on its own model (kappa 1e4): no low-level controller, no sensing noise.
-
-    One row per MPC step, written as it goes; a failing MPC or model step ends
-    the run with its status, keeping the rows before it.
-    """
-    h = mpc.config.h
-    plant = CQDCPlant(system, h=h)
-    fingertips = fingertip_pairs(mpc.pair_names)
-    plans: list[MPCResult] = []
-    start = time.perf_counter()
-
-    def record(k: int, plan: MPCResult, q: np.ndarray) -> None:
-        plans.append(plan)
-        recorder.append((k + 1) * h, q=q, tactile=plant.forces[fingertips],
-                        planned_forces=plan.forces[0][fingertips], phi=plant.phi[fingertips],
-                        u=plan.u0, solve_time=plan.solve_time)
-        if on_progress is not None:
-            on_progress((k + 1) * h)
-
-    status, reason = "ok", ""
-    try:
-        run_closed_loop(mpc, plant, int(round(config.duration / h)), q0=q0, on_step=record)
-    except ValueError as error:
-        status = "mpc_error"
-        reason = f"MPC or model failed at t = {len(plans) * h:.2f} s: {error}"
-    timing = LoopTiming(mpc=float(sum(p.solve_time for p in plans)),
-                        total=time.perf_counter() - start)
-    timing.plant = timing.total - timing.mpc
-    return LoopOutcome(status=status, reason=reason, ticks=len(recorder),
-                       simulated=len(recorder) * h, timing=timing, plans=plans,
-                       peak_torque=float("nan"), rms_torque=float("nan"))
-
-
-def _iteration_counts(plans: list[MPCResult]) -> dict[str, float]:
-    """The solver iterations of the MPC's steps: mean, largest, share of steps with more than one."""
-    counts = np.array([p.iterations for p in plans], dtype=float)
-    if counts.size == 0:
-        return {"mean": float("nan"), "max": float("nan"), "share_above_one": float("nan")}
-    return {"mean": float(counts.mean()), "max": float(counts.max()),
-            "share_above_one": float(np.mean(counts > 1))}
-
-
-def run_metrics(system: System, config: RunConfig, task: Task, series: dict[str, np.ndarray],
+def run_metrics(system: System, config: RunConfig, task: Task, recorder: SeriesWriter,
                 outcome: LoopOutcome, wall: float) -> dict[str, Any]:
-    """The metrics of one run (see the README for each one's definition)."""
+    """The metrics of one run (see `metrics.series_metrics`), with how it ended and its timing."""
     result: dict[str, Any] = {"config": _jsonable(asdict(config)), "status": outcome.status,
                               "reason": outcome.reason, "simulated_s": outcome.simulated,
                               "wall_s": wall,
                               "realtime_factor": outcome.simulated / wall if wall > 0 else None,
                               "timing": outcome.timing.to_dict(),
-                              "mpc_solve_ms": metrics.percentiles_ms(
-                                  [p.solve_time for p in outcome.plans]),
-                              "mpc_iterations": _iteration_counts(outcome.plans),
-                              "peak_torque_nm": outcome.peak_torque,
-                              "rms_torque_nm": outcome.rms_torque,
+                              "mpc_iterations": metrics.iteration_counts(
+                                  recorder.plans.chunks(metrics.CHUNK_ROWS)),
+                              "peak_torque_nm": float("nan"), "rms_torque_nm": float("nan"),
                               "machine": platform.processor() or platform.machine(),
                               # Runs repeat bit for bit on one BLAS kernel (see blas.py).
                               "blas_kernel": blas_kernel()}
-    if len(series.get("t", ())) < 2:
-        return result
-    times, qs = series["t"], series["q"]
-    yaw = metrics.object_yaw(system, qs)
-    result["rotation_rad"] = float(yaw[-1] - yaw[0])
-    result["rotation_speed_rad_s"] = float((yaw[-1] - yaw[0]) / (times[-1] - times[0]))
-    result["contact_events"] = metrics.finger_contact_events(series["phi"])
-    if "slip" in series:
-        result["avg_slippage"] = metrics.slippage(series["phi"], series["slip"])
-        result["avg_joint_speed_rad_s"] = float(np.mean(np.abs(series["v"][:, system.hand_v])))
-    planned, measured = series["planned_forces"], series["tactile"]
-    result["fingertip_force_n"] = {
-        finger: {"planned_mean": float(np.mean(np.linalg.norm(planned[:, i], axis=1))),
-                 "measured_mean": float(np.mean(np.linalg.norm(measured[:, i], axis=1)))}
-        for i, finger in enumerate(metrics.FINGERS)}
-    if task.quaternion is not None:
-        targets = np.array([task.quaternion(t) for t in times])
-        errors = metrics.orientation_errors(system, qs, targets)
-        positions = np.linalg.norm(qs[:, system.object_q[:3]] - task.position, axis=1)
-        result["orientation_error_rad"] = {"mean": float(errors.mean()), "final": float(errors[-1]),
-                                           "max": float(errors.max())}
-        result["position_error_m"] = {"mean": float(positions.mean()),
-                                      "final": float(positions[-1]), "max": float(positions.max())}
+    result.update(metrics.series_metrics(system, recorder.series.chunks(metrics.CHUNK_ROWS),
+                                         recorder.plans.chunks(metrics.CHUNK_ROWS),
+                                         task.targets))
     return result
 
 
@@ -415,61 +363,65 @@ def _jsonable(value: Any) -> Any:
 
 def object_targets(system: System, config: RunConfig, times: np.ndarray) -> np.ndarray:
     """The object's target at ``times``: the commanded hinge angle, or the free object's pose."""
-    task = make_task(system, config)
-    if task.quaternion is None:
+    targets = make_task(system, config).targets
+    if targets is None:
         return config.rate * np.asarray(times)
-    return np.array([np.concatenate([task.position, task.quaternion(t)]) for t in times])
+    quaternions, positions = targets(np.asarray(times))
+    return np.hstack([positions, quaternions])
 
 
 def write_views(out: Path | str) -> list[Path]:
-    """The replay and plots of a run folder written by `execute` (from its ``log.npz``
-    and ``metrics.json``): ``replay.html``, the finger gaiting plot and, for a free
+    """The replay and plots of a run folder written by `execute` (from its series and
+    ``metrics.json``): ``replay.html``, the finger gaiting plot and, for a free
     object, its tracking errors. Returns the written paths."""
+    from ..recording import read_series
     from ..viz import plots
     from ..viz.replay import write_replay
     from ..viz.scene import contact_points
 
     out = Path(out)
-    metrics_file = json.loads((out / "metrics.json").read_text())
-    config = _config_from_dict(metrics_file["config"])
+    config = config_from_dict(json.loads((out / "metrics.json").read_text())["config"])
     system = load_system(config.system, link_contacts=config.link_contacts)
-    log = np.load(out / "log.npz")
-    times, qs = log["t"], log["q"]
+    series = read_series(out / SeriesWriter.SERIES_FILE)
+    plans = read_series(out / SeriesWriter.PLANS_FILE)
+    times, qs = series["t"], series["q"]
     if times.size < 2:
         return []
-    fingertips = fingertip_pairs(system.pair_names)
     padded = {}
     for name in ("tactile_true", "planned_forces"):
-        if name in log.files:
-            forces = np.zeros((times.size, len(system.pair_names), 3))
-            forces[:, fingertips] = log[name]
-            padded[name] = forces
+        forces = np.zeros((times.size, len(system.pair_names), 3))
+        forces[:, system.fingertip_pairs] = series[name]
+        padded[name] = forces
     points = np.array([contact_points(system, q) for q in qs])
-    plan = np.clip(np.searchsorted(log["plan_times"], times, side="right") - 1, 0, None)
+    plan = np.clip(np.searchsorted(plans["t"], times, side="right") - 1, 0, None)
     written = [write_replay(
         system, qs, times, out / "replay.html", contact_points=points,
-        forces=padded.get("tactile_true", padded.get("tactile")),
-        planned_forces=padded.get("planned_forces"), plans=log["plan_xs"][plan],
-        targets=object_targets(system, config, times),
+        forces=padded["tactile_true"], planned_forces=padded["planned_forces"],
+        plans=plans["xs"][plan], targets=object_targets(system, config, times),
         title=f"{config.system}: {config.controller} controller on {config.plant}")]
     yaw = metrics.object_yaw(system, qs)
-    written += plots.finger_gaiting(out, times, log["phi"], yaw,
+    written += plots.finger_gaiting(out, times, series["phi"], yaw,
                                     title=f"{config.system}: finger gaiting ({config.controller})")
-    task = make_task(system, config)
-    if task.quaternion is not None:
-        targets = np.array([task.quaternion(t) for t in times])
+    targets = make_task(system, config).targets
+    if targets is not None:
         written += plots.tracking_errors(
-            out, times, metrics.orientation_errors(system, qs, targets),
-            np.linalg.norm(qs[:, system.object_q[:3]] - task.position, axis=1),
+            out, times, *metrics.tracking_errors(system, qs, times, targets),
             [(d.start, d.end) for d in config.disturbances])
     return written
 
 
-def _config_from_dict(values: dict[str, Any]) -> RunConfig:
+def config_from_dict(values: dict[str, Any]) -> RunConfig:
     """The `RunConfig` recorded in a run's metrics.json."""
     values = dict(values)
     values["disturbances"] = tuple(
         Disturbance(d["target"], d["start"], d["end"], tuple(d["force"]),
                     None if d.get("torque") is None else tuple(d["torque"]))
         for d in values.get("disturbances", ()))
+    values["bullet"] = PyBulletSettings(**values["bullet"])
+    values["pd"] = JointPDParams(**values["pd"])
+    if values.get("contact") is not None:
+        values["contact"] = ContactControllerParams(**values["contact"])
+    if values.get("mpc") is not None:
+        mpc = {k: tuple(v) if isinstance(v, list) else v for k, v in values["mpc"].items()}
+        values["mpc"] = MPCConfig(**mpc)
     return RunConfig(**values)

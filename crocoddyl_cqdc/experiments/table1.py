@@ -13,13 +13,15 @@ from __future__ import annotations
 
 import argparse
 import json
+from dataclasses import replace
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
 from ..cli_options import add_link_contacts, add_pd_prediction, add_torque_limit, add_workers
-from .run import RunConfig
+from ..control import JointPDParams
+from .run import RUN_BULLET, RunConfig
 from .trials import Trial, run_trials
 
 CONTROLLERS = ("contact", "open-loop-knots", "open-loop-setpoint", "ff-torque", "ff-pos")
@@ -61,12 +63,12 @@ def summarize_run(metrics: dict[str, Any]) -> dict[str, Any]:
 def trials(system: str, controllers: tuple[str, ...], seeds: int, duration: float,
            variants: tuple[str, ...], link_contacts: bool = False,
            torque_limit: float | None = None, pd_prediction: str = "free") -> list[Trial]:
-    limit = {} if torque_limit is None else {"torque_limit": torque_limit}
     return [Trial(key=f"{variant}/{controller}/{seed}",
                   config=RunConfig(system=system, controller=controller, duration=duration,
-                                   seed=seed, bullet={**VARIANTS[variant], **limit},
+                                   seed=seed, bullet=replace(RUN_BULLET, **VARIANTS[variant]),
                                    link_contacts=link_contacts,
-                                   pd={"prediction": pd_prediction}),
+                                   pd=JointPDParams(prediction=pd_prediction)
+                                   ).with_torque_limit(torque_limit),
                   labels={"variant": variant, "controller": controller})
             for variant in variants for controller in controllers for seed in range(seeds)]
 

@@ -1,7 +1,9 @@
 """The contact-implicit reference generator: MPC, references, interpolation."""
 
+from .config import MPCConfig, reset_weight_schedule
 from .interpolation import JointReference, ReferenceInterpolator
-from .mpc import ContactImplicitMPC, MPCConfig, MPCResult, default_config, reset_weight_schedule
+from .mpc import ContactImplicitMPC, default_config
+from .plan import MPCResult, held_plan, synthetic_plan
 from .references import (
     ConstantPosture,
     GoalPose,
@@ -13,4 +15,5 @@ from .references import (
 
 __all__ = ["ConstantPosture", "ContactImplicitMPC", "GoalPose", "JointReference", "MPCConfig",
            "MPCResult", "Reference", "ReferenceInterpolator", "SinusoidalPostures", "YawRate",
-           "default_config", "default_hand_reference", "reset_weight_schedule"]
+           "default_config", "default_hand_reference", "held_plan", "reset_weight_schedule",
+           "synthetic_plan"]

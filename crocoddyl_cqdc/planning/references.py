@@ -23,12 +23,16 @@ Provided here:
 from __future__ import annotations
 
 from collections.abc import Mapping
-from typing import Protocol
+from typing import TYPE_CHECKING, Protocol
 
 import numpy as np
 import pinocchio as pin
 
-from ..systems import System
+if TYPE_CHECKING:
+    from ..systems import System
+
+YAW_RATE = 0.79
+"""The paper's commanded yaw rate [rad/s] (about 45 deg/s)."""
 
 
 class Reference(Protocol):

@@ -47,10 +47,8 @@ PyBullet facts this module relies on (pybullet 3.2.7, checked by
   URDF masses; the joint-space inertia is 10-20 % below Pinocchio's, which
   is why `hand_mass_matrix` exposes the plant's own.
 
-Every hand link collides with the object here (the model only has the
-fingertip pairs): at the sphere systems' ``q0`` the thumb's ``link_15.0`` box
-penetrates the sphere by 1.9 mm and ``link_3.0``, ``link_11.0`` and the palm
-are within 1 mm of it, so PyBullet pushes the thumb out on the first steps.
+Every hand link collides with the object here, while the model has the
+fingertip pairs only.
 """
 
 from __future__ import annotations
@@ -67,9 +65,9 @@ import numpy as np
 import pinocchio as pin
 import pybullet as pb
 
-from ..systems.allegro import DISTAL_LINKS, FINGERS, FINGERTIP_FRAMES
+from ..systems.allegro import DISTAL_LINKS, FINGERS, FINGERTIP_FRAMES, N_FINGERS
 from ..systems.kinematics import point_jacobian
-from .plant import Observation, PlantInput
+from .plant import FingertipContacts, Observation, PlantInput
 from .settings import PyBulletSettings
 
 FINGERTIP_LINKS = FINGERTIP_FRAMES
@@ -94,25 +92,6 @@ class Contact:
     normal_force: float
     friction: np.ndarray  # friction force on the object, world frame
     force: np.ndarray
-
-
-@dataclass(frozen=True)
-class FingertipContacts:
-    """Per fingertip (index, middle, ring, thumb): the nearest points to the object.
-
-    ``phi`` is the signed distance (inf beyond the query threshold);
-    ``normal`` points from the object towards the fingertip; ``velocity`` is
-    the fingertip's contact-point velocity relative to the object's point
-    there (world frame), ``tangential_velocity`` its part orthogonal to the
-    normal: the sliding velocity ``J_t v`` of the paper's slippage metric.
-    """
-
-    phi: np.ndarray  # (4,)
-    point_on_finger: np.ndarray  # (4, 3)
-    point_on_object: np.ndarray  # (4, 3)
-    normal: np.ndarray  # (4, 3)
-    velocity: np.ndarray  # (4, 3)
-    tangential_velocity: np.ndarray  # (4, 3)
 
 
 def allegro_urdf_path() -> str:
@@ -157,6 +136,7 @@ class PyBulletEnv:
         self.system = system
         self.settings = settings
         self.dt = float(settings.time_step)
+        self.friction = system.friction if settings.friction is None else settings.friction
         self.seed = seed
         self._rng = np.random.default_rng(seed)
         self._client = pb.connect(pb.GUI if gui else pb.DIRECT)
@@ -267,7 +247,7 @@ class PyBulletEnv:
         principal = s.object_mass_scale * np.diag(inertia_local)
         mass = s.object_mass_scale * inertia.mass
         shape = self._object_shape(geometry)
-        self.free_object = system.object_nq == 7
+        self.free_object = system.free_object
         if self.free_object:
             if np.abs(rotation - np.eye(3)).max() > 1e-12:
                 raise NotImplementedError(f"a free object's geometry ({geometry.name!r}) "
@@ -286,7 +266,7 @@ class PyBulletEnv:
             hinge = model.jointPlacements[jid]
             damping = s.hinge_damping
             if damping is None:
-                damping = float(np.asarray(system.object_mass).reshape(-1)[0]) / 0.1
+                damping = float(np.asarray(system.object_mass).reshape(-1)[0]) / system.spec.mpc.h
             # The link frame is the geometry's, R from the hinge frame; the
             # hinge axis, z of the hinge frame, is R'z in it, and the link's
             # pose at angle theta is hinge Rz(theta) R, as in the model.
@@ -309,7 +289,7 @@ class PyBulletEnv:
                                      force=0.0, physicsClientId=c)
             self.hinge_damping = damping
         for link in (-1, 0) if not self.free_object else (-1,):
-            pb.changeDynamics(self.object, link, lateralFriction=s.friction,
+            pb.changeDynamics(self.object, link, lateralFriction=self.friction,
                               spinningFriction=0.0, rollingFriction=0.0,
                               restitution=s.restitution, physicsClientId=c)
 
@@ -404,7 +384,7 @@ class PyBulletEnv:
 
     def tactile(self) -> np.ndarray:
         """(4, 3): the force of each fingertip on the object, world frame, noise-free [N]."""
-        forces = np.zeros((4, 3))
+        forces = np.zeros((N_FINGERS, 3))
         sign = self._friction_sign(self.hand)
         # Kept for `blocked_directions`: the points change only when the simulation steps.
         self._hand_points = pb.getContactPoints(self.hand, self.object,
@@ -433,7 +413,7 @@ class PyBulletEnv:
         q, v = self.state()
         tactile = self.tactile()
         if self.settings.tactile_noise > 0.0:
-            tactile = tactile + self._rng.normal(0.0, self.settings.tactile_noise, (4, 3))
+            tactile = tactile + self._rng.normal(0.0, self.settings.tactile_noise, tactile.shape)
         return Observation(t=self.t, q=q, v=v, tactile=tactile)
 
     def divergence(self) -> str | None:
@@ -534,19 +514,22 @@ class PyBulletEnv:
             rows.append(point_jacobian(jac, point).T @ n)
         return np.array(rows)
 
-    def fingertip_contacts(self, threshold: float = 0.05) -> FingertipContacts:
+    def fingertip_contacts(self, threshold: float | None = None) -> FingertipContacts:
         """Signed distance, nearest points and contact-point velocities of the four fingertips.
 
-        From ``getClosestPoints`` within `threshold` [m] (phi = inf beyond it)
-        and the links' velocities in the simulator's state.
+        From ``getClosestPoints`` within `threshold` [m] (phi = inf beyond it;
+        None: the model's detection distance) and the links' velocities in the
+        simulator's state.
         """
         c = self._client
-        phi = np.full(4, np.inf)
-        on_finger = np.full((4, 3), np.nan)
-        on_object = np.full((4, 3), np.nan)
-        normal = np.full((4, 3), np.nan)
-        velocity = np.zeros((4, 3))
-        tangential = np.zeros((4, 3))
+        if threshold is None:
+            threshold = self.system.detection_distance
+        phi = np.full(N_FINGERS, np.inf)
+        on_finger = np.full((N_FINGERS, 3), np.nan)
+        on_object = np.full((N_FINGERS, 3), np.nan)
+        normal = np.full((N_FINGERS, 3), np.nan)
+        velocity = np.zeros((N_FINGERS, 3))
+        tangential = np.zeros((N_FINGERS, 3))
         nearest: dict[int, tuple] = {}
         for k, link in enumerate(self._fingertips):
             points = pb.getClosestPoints(self.hand, self.object, threshold, linkIndexA=link,

@@ -20,8 +20,7 @@ import pinocchio as pin
 
 from .._core import ActionModelCQDC
 from ..systems import System
-from ..systems.allegro import fingertip_pairs
-from .plant import Observation, PlantInput
+from .plant import FingertipContacts, Observation, PlantInput
 
 PLANT_KAPPA = 1e4
 
@@ -33,7 +32,8 @@ class CQDCPlant:
     (``input = PlantInput.DISPLACEMENT``, ``dt = h``) it keeps its own
     configuration: `reset(q)`, then `step(u)`; its observation's velocity
     is the last step's ``dq / h`` and its tactile forces are the forces of
-    the fingertip pairs.
+    the fingertip pairs; `fingertip_contacts` gives their distances, points
+    and sliding velocities over the last step.
 
     After a step, `phi` holds the signed distances of the contact pairs at
     the configuration the step starts from, `forces` their contact forces on
@@ -57,9 +57,11 @@ class CQDCPlant:
         self.phi = np.full(len(self.pair_names), np.inf)
         self.forces = np.zeros((len(self.pair_names), 3))
         self.points = np.zeros((len(self.pair_names), 3))
+        self.jacobians = np.zeros((len(self.pair_names), 3, system.nv))
+        self.normals = np.zeros((len(self.pair_names), 3))
         self.barrier_status = ""
         self.input = PlantInput.DISPLACEMENT
-        self._fingertips = fingertip_pairs(self.pair_names)
+        self._fingertips = system.fingertip_pairs
         self._q = system.q0.copy()
         self._v = np.zeros(system.nv)
         self._t = 0.0
@@ -92,6 +94,19 @@ class CQDCPlant:
         self._t += self.h
         return self.observe()
 
+    def fingertip_contacts(self) -> FingertipContacts:
+        """The fingertip pairs at the last step's start: distances, witness points, normals
+        (object to fingertip) and the velocity of each fingertip's point relative to the
+        object's over the step (``dq / h``)."""
+        tips = self._fingertips
+        # The pairs' Jacobians give the object's point relative to the other body's.
+        velocity = -np.einsum("kij,j->ki", self.jacobians[tips], self._v)
+        normal = self.normals[tips]
+        tangential = velocity - np.einsum("ki,ki->k", velocity, normal)[:, None] * normal
+        points = self.points[tips]
+        return FingertipContacts(self.phi[tips].copy(), np.full_like(points, np.nan), points.copy(),
+                                 normal.copy(), velocity, tangential)
+
     def divergence(self) -> str | None:
         """The model raises where it cannot step; a non-finite state is reported here."""
         return None if np.all(np.isfinite(self._q)) else "non-finite configuration"
@@ -112,6 +127,8 @@ class CQDCPlant:
             if k == 0:
                 self.phi = np.array([c.phi for c in contacts])
                 self.points = np.array([c.point_object for c in contacts])
+                self.normals = np.array([c.normal for c in contacts])
+                self.jacobians = np.array([c.jacobian for c in contacts])
             forces += np.array([c.force for c in contacts])
             statuses.append(self.data.barrier_status)
             q = np.array(self.data.xnext)

@@ -1,11 +1,13 @@
-"""The small interface every plant meets: reset, observe, step.
+"""The interface every plant meets: what a closed loop reads from and sends to it.
 
 A plant is "the world" of a closed-loop run. Two kinds exist:
 
 - a torque plant (`PlantInput.TORQUE`, e.g. PyBullet at 1 kHz) takes the 16
   hand joint torques for one step of ``dt`` seconds (clamped to its
   actuators' limit: ``last_torque`` holds what it applied); the low-level
-  controller and the joint PD sit between it and the MPC;
+  controller and the joint PD sit between it and the MPC, and read the
+  hand's mass matrix, gravity torques and blocked directions from it
+  (`TorquePlant`);
 - a displacement plant (`PlantInput.DISPLACEMENT`, the CQDC model itself)
   takes the MPC's input directly: the commanded displacement of the hand
   joints over one step of ``dt`` seconds.
@@ -25,7 +27,7 @@ from __future__ import annotations
 
 import enum
 from dataclasses import dataclass
-from typing import Protocol
+from typing import Protocol, runtime_checkable
 
 import numpy as np
 
@@ -45,6 +47,26 @@ class Observation:
     tactile: np.ndarray  # (4, 3) [N]
 
 
+@dataclass(frozen=True)
+class FingertipContacts:
+    """Per fingertip (index, middle, ring, thumb): the nearest points to the object.
+
+    ``phi`` is the signed distance (inf beyond the plant's query distance);
+    ``normal`` points from the object towards the fingertip; ``velocity`` is
+    the fingertip's contact-point velocity relative to the object's point
+    there (world frame), ``tangential_velocity`` its part orthogonal to the
+    normal: the sliding velocity ``J_t v`` of the paper's slippage metric.
+    """
+
+    phi: np.ndarray  # (4,)
+    point_on_finger: np.ndarray  # (4, 3)
+    point_on_object: np.ndarray  # (4, 3)
+    normal: np.ndarray  # (4, 3)
+    velocity: np.ndarray  # (4, 3)
+    tangential_velocity: np.ndarray  # (4, 3)
+
+
+@runtime_checkable
 class Plant(Protocol):
     """A simulated hand and object stepped by a closed loop."""
 
@@ -55,14 +77,38 @@ class Plant(Protocol):
         """Put the plant at configuration ``q`` at rest, time 0."""
         ...
 
-    def observe(self) -> Observation:
-        """The current measurement (noisy where the plant models sensor noise)."""
-        ...
-
     def step(self, command: np.ndarray) -> Observation:
         """Advance by ``dt`` under ``command`` (16 torques or 16 displacements)."""
         ...
 
+    def fingertip_contacts(self) -> FingertipContacts:
+        """The fingertips' distances, points and sliding velocities after the last step."""
+        ...
+
     def divergence(self) -> str | None:
         """A one-line reason if the simulation has diverged, else None."""
+        ...
+
+
+@runtime_checkable
+class TorquePlant(Plant, Protocol):
+    """A plant driven by joint torques: what the joint PD and the disturbances need."""
+
+    last_torque: np.ndarray  # (16,) the torques applied at the last step, after the clamp
+
+    def hand_mass_matrix(self) -> np.ndarray:
+        """(16, 16) joint-space inertia of the hand now."""
+        ...
+
+    def hand_gravity(self) -> np.ndarray:
+        """(16,) joint torques that hold the hand against gravity now."""
+        ...
+
+    def blocked_directions(self, q: np.ndarray) -> np.ndarray:
+        """(m, 16) one row ``J(p)' n`` per fingertip touching the object."""
+        ...
+
+    def apply_force(self, target: str, force: np.ndarray, torque: np.ndarray | None = None
+                    ) -> None:
+        """A world-frame force (and torque) on ``target`` for the next step."""
         ...

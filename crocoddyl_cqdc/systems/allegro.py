@@ -20,6 +20,17 @@ Posture = Mapping[str, Sequence[float]]
 """Joints 0..3 of each finger, keyed by finger name."""
 
 FINGERS = ("index", "middle", "ring", "thumb")
+N_FINGERS = len(FINGERS)
+N_JOINTS = 16
+"""Revolute joints of the hand, four per finger: the size of ``u``."""
+
+JOINT_STIFFNESS = 200.0
+"""Joint impedance K_r [N m/rad]: the model's spring, the contact controller's and the PD's gain."""
+JOINT_DAMPING = 2.0
+"""Joint damping D_r [N m s/rad] of the contact controller and the PD (not in the paper):
+a joint lag D_r / K_r of 10 ms, one controller step."""
+TORQUE_LIMIT = 0.7
+"""What each joint of the real Allegro delivers [N m] (the URDF's 15 N m is no motor's)."""
 
 FINGER_JOINT_NAMES: dict[str, tuple[str, ...]] = {
     finger: tuple(f"joint_{4 * k + i}.0" for i in range(4)) for k, finger in enumerate(FINGERS)
@@ -48,7 +59,7 @@ START_POSTURE: Posture = {
     "ring": (-0.2, 0.95, 1.0, 1.0),
     "thumb": (0.6, 1.95, 1.0, 1.0),
 }
-"""Start posture around the sphere and the cuboid."""
+"""Start posture around an object held at the palm's centre (the sphere and the cuboid)."""
 
 RESET_POSTURE: Posture = {
     "index": (0.1, 1.0, 1.0, 1.0),
@@ -57,51 +68,6 @@ RESET_POSTURE: Posture = {
     "thumb": (0.6, 1.9, 1.0, 1.0),
 }
 """Finger reset posture: the target of the MPC's reset cost ``C_r``."""
-
-VALVE_START_POSTURE: Posture = {
-    "index": (0.0, 0.97, 0.77, 0.70),
-    "middle": (0.0, 0.97, 0.77, 0.70),
-    "ring": (0.0, 0.97, 0.77, 0.70),
-    "thumb": (1.05, 1.3, 0.82, 0.78),
-}
-"""Start posture for the valve: the capsule between the thumb and the fingers."""
-
-VALVE_RESET_POSTURES: tuple[Posture, Posture] = (
-    {
-        "index": (0.0, 0.13, 1.7, 1.07),
-        "middle": (0.0, 0.13, 1.7, 1.07),
-        "ring": (0.0, 0.13, 1.7, 1.07),
-        "thumb": (0.34, 1.38, 1.45, 1.47),
-    },
-    {
-        "index": (0.0, 1.07, 0.77, 0.25),
-        "middle": (0.0, 1.07, 0.77, 0.25),
-        "ring": (0.0, 1.07, 0.77, 0.25),
-        "thumb": (1.05, 1.3, 0.82, 0.57),
-    },
-)
-"""The two valve reset postures: the first puts the fingertips below the
-capsule (fingertip centres at height ~0.050 m, every finger link below
-~0.055 m; the capsule spans 0.09..0.13 m), the second at its level
-(~0.108 m), where they push it.
-
-The low posture clears the capsule by ~28 mm (fingertip radius 12 mm). The
-authors' low posture (index/middle/ring (0, 0.35, 1.56, 0.55), thumb (0.48,
-1.42, 1.24, 1.22), fingertips at ~0.072 m) cleared it by only 6 mm, within
-the range where the MPC's smoothed contact (kappa = 100 /m) still transmits
-force: the plan then "pushed" the valve from below with fingers that were
-meant to pass under it, which the rigid PyBullet contact does not reproduce.
-Measured, rotz_valve 20 s seed 0: CQDC plant 2.17 -> 2.55 turns,
-open-loop-setpoint in PyBullet 1.55 -> 2.06 turns; contact controller
-0.50 -> 0.56 (seeds 0-2, see README)."""
-
-VALVE_PHASES: Mapping[str, float] = {
-    "index": 0.0, "middle": np.pi / 2, "ring": np.pi, "thumb": 3 * np.pi / 2,
-}
-"""Phase of each finger in the valve's reset sinusoid [rad]."""
-
-VALVE_PERIOD_STEPS = 100
-"""Period of the valve's reset sinusoid, in MPC steps."""
 
 
 def finger_indices(joint_names: Sequence[str]) -> dict[str, np.ndarray]:

@@ -43,12 +43,14 @@ from __future__ import annotations
 from collections.abc import Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any, NamedTuple
+from typing import Literal, NamedTuple
 
 import example_robot_data
 import numpy as np
 import pinocchio as pin
 
+from ..control.params import ContactControllerParams
+from ..planning.config import MPCConfig
 from . import allegro
 from .allegro import Posture
 
@@ -71,79 +73,83 @@ _ROTATION = {
 }
 
 
+SceneKind = Literal["RotZ", "Free"]
+
+
 @dataclass(frozen=True)
 class SceneSpec:
-    """Everything that makes one system differ from another.
+    """Everything that makes one system differ from another, in one block.
 
-    `kind` says which way the palm faces ("RotZ": up, the object on a hinge;
-    "Free": down, over a table, the object free); `free_object` and `table`
-    say what the scene holds. `reset_postures` is the MPC's finger reset
-    reference: one posture (held), or two between which each finger
-    oscillates with `reset_phases` and a period of `reset_period_steps` MPC
-    steps. `mpc_defaults` overrides fields of the MPC's configuration
-    (`crocoddyl_cqdc.planning.MPCConfig`) for this system, and
-    `controller_defaults` the keyword arguments of its low-level controllers
-    (controller name -> arguments of `crocoddyl_cqdc.control.make_controller`).
+    `kind` says which way the palm faces and what holds the object: "RotZ",
+    palm up, the object on a hinge; "Free", palm down, the object free on a
+    table (`free_object`, `table`). `reset_postures` is the MPC's finger
+    reset reference: one posture (held), or two between which each finger
+    oscillates with `reset_phases` over `reset_period_steps` MPC steps.
+    `mpc` and `contact` are the system's MPC and contact-controller
+    settings: every run starts from them.
     """
 
-    kind: str
+    kind: SceneKind
     urdf: str
     object_joint: str  # the URDF's hinge, or the name given to the free flyer
     position: tuple[float, float, float]  # nominal position of the object's frame
-    free_object: bool
-    table: bool
     start_posture: Posture
     u_bound: float  # bound on each commanded joint displacement per step [rad]
     reset_postures: tuple[Posture, ...] = (allegro.RESET_POSTURE,)
     reset_phases: Mapping[str, float] = field(default_factory=dict)
     reset_period_steps: int = 0
-    mpc_defaults: Mapping[str, Any] = field(default_factory=dict)
-    controller_defaults: Mapping[str, Mapping[str, Any]] = field(default_factory=dict)
+    mpc: MPCConfig = MPCConfig()
+    contact: ContactControllerParams = ContactControllerParams()
+
+    @property
+    def free_object(self) -> bool:
+        """Whether the object has a free-flyer joint (else a hinge)."""
+        return self.kind == "Free"
+
+    @property
+    def table(self) -> bool:
+        """Whether the scene has a table: a free object rests on one."""
+        return self.free_object
 
 
 SPECS: dict[str, SceneSpec] = {
     "rotz_sphere": SceneSpec("RotZ", "sphere_hinge.urdf", "sphere_hinge", (0.072, 0.0, -0.035),
-                             free_object=False, table=False,
                              start_posture=allegro.START_POSTURE, u_bound=0.05),
     "rotz_cuboid": SceneSpec("RotZ", "cuboid_hinge.urdf", "cuboid_hinge", (0.073, 0.0, -0.035),
-                             free_object=False, table=False,
                              start_posture=allegro.START_POSTURE, u_bound=0.05),
-    "rotz_valve": SceneSpec("RotZ", "valve_hinge.urdf", "valve_hinge", (0.110, 0.0, -0.015),
-                            free_object=False, table=False,
-                            start_posture=allegro.VALVE_START_POSTURE, u_bound=0.05,
-                            reset_postures=allegro.VALVE_RESET_POSTURES,
-                            reset_phases=allegro.VALVE_PHASES,
-                            reset_period_steps=allegro.VALVE_PERIOD_STEPS,
-                            # The valve is turned by the plan's pushing set-points: the
-                            # contact controller's q_d starts each plan on the set-point
-                            # (`ContactControllerParams.qd_anchor`), whose squeeze then
-                            # needs no feed-forward and an offset up to the input bound.
-                            controller_defaults={"contact": {
-                                "qd_reference": "setpoint", "qd_anchor": True,
-                                "feedforward": False, "max_offset": 0.05}}),
+    # The capsule between the thumb and the fingers. Each finger oscillates
+    # between a posture below the capsule (fingertips ~28 mm clear of it, beyond
+    # the smoothed model's reach) and one at its level, where it pushes.
+    "rotz_valve": SceneSpec(
+        "RotZ", "valve_hinge.urdf", "valve_hinge", (0.110, 0.0, -0.015),
+        start_posture={"index": (0.0, 0.97, 0.77, 0.70), "middle": (0.0, 0.97, 0.77, 0.70),
+                       "ring": (0.0, 0.97, 0.77, 0.70), "thumb": (1.05, 1.3, 0.82, 0.78)},
+        u_bound=0.05,
+        reset_postures=(
+            {"index": (0.0, 0.13, 1.7, 1.07), "middle": (0.0, 0.13, 1.7, 1.07),
+             "ring": (0.0, 0.13, 1.7, 1.07), "thumb": (0.34, 1.38, 1.45, 1.47)},
+            {"index": (0.0, 1.07, 0.77, 0.25), "middle": (0.0, 1.07, 0.77, 0.25),
+             "ring": (0.0, 1.07, 0.77, 0.25), "thumb": (1.05, 1.3, 0.82, 0.57)},
+        ),
+        reset_phases={"index": 0.0, "middle": np.pi / 2, "ring": np.pi, "thumb": 3 * np.pi / 2},
+        reset_period_steps=100,
+        # The valve turns by the plan's pushing set-points: q_d starts each plan on
+        # the set-point, which holds the squeeze itself (no feed-forward) with an
+        # offset up to the input bound.
+        contact=ContactControllerParams(qd_reference="setpoint", qd_anchor=True,
+                                        feedforward=False, max_offset=0.05)),
     # The authors' SO(3) task: 2 BoxDDP iterations, orientation weights 50 / 1e3
-    # (terminal), W_r 3e-2 / 3 / 3e3. Position weights 3e3 / 6e4 are ours: they
-    # keep the rolling sphere within 2 cm of its start, where the authors
-    # damped the object instead. The regularization is floored at 2 (else the
-    # second iteration runs at 0.1 after the first one's full step, and its
-    # long direction lets the line search accept only 1/8 to 1/32), and the
-    # second iteration is skipped when the first leaves Crocoddyl's criterion
-    # below 500: the SO(3) goal is held at least as well and the step is about
-    # twice as fast (README, Results and Speed).
-    "free_sphere": SceneSpec("Free", "free_sphere.urdf", "sphere_freeflyer", (0.072, 0.0, -0.035),
-                             free_object=True, table=True,
-                             start_posture=allegro.START_POSTURE, u_bound=0.2,
-                             mpc_defaults={
-                                 "iterations": 2,
-                                 "regularization": 2.0,
-                                 "regularization_min": 2.0,
-                                 "th_stop": 500.0,
-                                 "object_weight": (3e3,) * 3 + (50.0,) * 3,
-                                 "object_terminal_weight": (6e4,) * 3 + (1e3,) * 3,
-                                 "reset_weight": 3e-2,
-                                 "reset_weight_late": 3.0,
-                                 "reset_terminal_weight": 3e3,
-                             }),
+    # (terminal), W_r 3e-2 / 3 / 3e3. The position weights 3e3 / 6e4 keep the
+    # rolling sphere near its start (the authors damped the object instead).
+    # The floored regularization keeps the second iteration's step short enough
+    # for its line search; th_stop skips it when the first one suffices.
+    "free_sphere": SceneSpec(
+        "Free", "free_sphere.urdf", "sphere_freeflyer", (0.072, 0.0, -0.035),
+        start_posture=allegro.START_POSTURE, u_bound=0.2,
+        mpc=MPCConfig(iterations=2, regularization=2.0, regularization_min=2.0, th_stop=500.0,
+                      object_weight=(3e3,) * 3 + (50.0,) * 3,
+                      object_terminal_weight=(6e4,) * 3 + (1e3,) * 3,
+                      reset_weight=3e-2, reset_weight_late=3.0, reset_terminal_weight=3e3)),
 }
 
 SYSTEM_NAMES = tuple(SPECS)

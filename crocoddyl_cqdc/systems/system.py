@@ -2,8 +2,9 @@
 
 `load_system(name)` builds one of the scenes of `crocoddyl_cqdc.systems.scenes`
 and wraps it in a `System`: the C++ `QuasiDynamicSystem` (model, collision
-geometry, contact pairs and the contact parameters: joint stiffness,
-friction, detection distance) plus what a user needs around it (start
+geometry, contact pairs and the contact parameters: joint stiffness, the
+hand's `allegro.JOINT_STIFFNESS`; friction and detection distance, the C++
+defaults 1 and 0.05 m) plus what a user needs around it (start
 configuration, index sets, postures, input bound).
 """
 
@@ -15,13 +16,6 @@ from .._core import QuasiDynamicSystem
 from . import allegro
 from .scenes import SPECS, SYSTEM_NAMES, Scene, SceneSpec, build_scene
 
-STIFFNESS = 200.0
-"""Default joint impedance K_r of the model, per joint [N m / rad]."""
-FRICTION = 1.0
-"""Default friction coefficient of every contact pair."""
-DETECTION_DISTANCE = 0.05
-"""Default distance beyond which pairs are left out of the step [m]."""
-
 
 class System(QuasiDynamicSystem):
     """A scene as a quasi-dynamic system: object first, then the 16 hand joints.
@@ -29,7 +23,8 @@ class System(QuasiDynamicSystem):
     Attributes beyond the C++ base: `name`, `kind` ("RotZ" or "Free"), `spec`
     (the scene's `SceneSpec`), `scene` (the Pinocchio scene, with its visual
     model), `q0`, the index arrays `object_q`, `object_v`, `hand_q`,
-    `hand_v`, the postures and `u_bound`. The contact parameters
+    `hand_v`, `fingertip_pairs` (the rows of the fingertips among the contact
+    pairs), the postures and `u_bound`. The contact parameters
     (`stiffness`, `friction`, `detection_distance`) belong to the C++ base:
     set them here, and every action model built on the system sees them.
     """
@@ -38,12 +33,11 @@ class System(QuasiDynamicSystem):
         pairs = list(scene.contact_pairs)
         if link_contacts:
             pairs += [(scene.object_geometry, link) for link in allegro.DISTAL_LINK_GEOMETRIES]
-        super().__init__(scene.model, scene.collision_model, scene.object_joint, pairs)
+        super().__init__(scene.model, scene.collision_model, scene.object_joint, pairs,
+                         allegro.JOINT_STIFFNESS)
         self.name = scene.name
         self.scene = scene
-        self.stiffness = np.full(self.nu, STIFFNESS)
-        self.friction = FRICTION
-        self.detection_distance = DETECTION_DISTANCE
+        self.fingertip_pairs = allegro.fingertip_pairs(self.pair_names)
         self.q0 = scene.q0.copy()
         self.object_q = np.arange(self.object_idx_q, self.object_idx_q + self.object_nq)
         self.object_v = np.arange(self.object_idx_v, self.object_idx_v + self.object_nv)

@@ -35,8 +35,6 @@ struct BarrierSolverData {
         iterations(0),
         decrement(0.),
         status(BarrierStatus::Converged),
-        warm(false),
-        warm_started(false),
         factorized(false) {
     std::vector<int> all(nv);
     std::iota(all.begin(), all.end(), 0);
@@ -127,8 +125,6 @@ struct BarrierSolverData {
   int iterations;    //!< Newton iterations of the last solve (all stages)
   double decrement;  //!< squared Newton decrement at exit
   BarrierStatus status;
-  bool warm;          //!< v holds a converged solution (a warm start)
-  bool warm_started;  //!< the last solve converged from the warm start
   bool factorized;    //!< llt holds H at the solution (what the implicit
                       //!< derivatives solve with)
   // Per contact, fixed during a solve (W is): Wd'Wd and Wd'n; and the
@@ -182,13 +178,6 @@ struct BarrierSolverData {
  * The Newton systems are solved by ArrowheadLLT on the Hessian's sparsity
  * (the separator given to BarrierSolverData::allocate couples with all
  * coordinates, the others only within the groups that contacts join).
- *
- * Warm start (off by default): a data keeps its last converged v, and
- * Newton at kappa starts from it when it is strictly feasible; after
- * warm_iterations without convergence the solve starts cold as above. The
- * problem is strictly convex: both reach the same solution, to the
- * tolerance. It pays for repeated, nearby problems; the plans an MPC node
- * sees from step to step are too far apart (benchmarks/bench_model.py).
  */
 class BarrierSolver {
  public:
@@ -213,12 +202,6 @@ class BarrierSolver {
   double get_path_start() const { return path_start_; }
   double get_path_growth() const { return path_growth_; }
   void set_path(double start, double growth);
-  /// Newton from the data's last converged solution first (default false).
-  bool get_warm_start() const { return warm_start_; }
-  void set_warm_start(bool warm_start) { warm_start_ = warm_start; }
-  /// Iterations allowed from the warm start before starting cold.
-  int get_warm_iterations() const { return warm_iterations_; }
-  void set_warm_iterations(int iterations);
   /// Tangent (predictor) step between the stages of the path (default true).
   bool get_predictor() const { return predictor_; }
   void set_predictor(bool predictor) { predictor_ = predictor; }
@@ -252,7 +235,7 @@ class BarrierSolver {
   BarrierStatus newton(BarrierSolverData& data, const MatrixXd& Q,
                        const VectorXd& b, std::vector<ContactData>& contacts,
                        double mu, double h, double kappa, double tolerance,
-                       int max_iterations, bool keep_converged_start = false) const;
+                       int max_iterations) const;
   // Moves data.v along the central path's tangent from kappa to next_kappa.
   void predict(BarrierSolverData& data, const MatrixXd& Q, const VectorXd& b,
                const std::vector<ContactData>& contacts, double mu, double h,
@@ -267,8 +250,6 @@ class BarrierSolver {
   int direct_iterations_;  //!< before falling back to path following
   double path_start_;      //!< first kappa of the path
   double path_growth_;     //!< largest kappa ratio between stages
-  bool warm_start_;        //!< try the data's last solution first
-  int warm_iterations_;    //!< before falling back to a cold start
   bool predictor_;         //!< tangent step between path stages
 };
 

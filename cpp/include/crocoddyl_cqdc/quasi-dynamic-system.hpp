@@ -29,7 +29,7 @@ class QuasiDynamicSystem {
   QuasiDynamicSystem(const pinocchio::Model& model,
                      const pinocchio::GeometryModel& geometry,
                      const std::string& object_joint,
-                     const PairNames& contact_pairs);
+                     const PairNames& contact_pairs, double stiffness);
 
   const std::shared_ptr<pinocchio::Model>& get_model() const { return model_; }
   const std::shared_ptr<pinocchio::GeometryModel>& get_geometry() const {

@@ -1,0 +1,146 @@
+"""`MPCConfig`: every parameter of the contact-implicit MPC, as one typed value.
+
+A leaf module (it imports nothing of the package), so that a scene
+specification can hold its system's MPC settings (`SceneSpec.mpc`).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import TYPE_CHECKING, Any, Literal
+
+import numpy as np
+
+if TYPE_CHECKING:
+    from ..systems import System
+
+SolverName = Literal["BoxDDP", "BoxFDDP"]
+LineSearch = Literal["recent", "full"]
+Interpolation = Literal["linear", "cubic"]
+SOLVER_NAMES: tuple[str, ...] = ("BoxDDP", "BoxFDDP")
+
+
+def reset_weight_schedule(horizon: int, early: float = 1e-2,
+                          late: float = 1.0) -> tuple[float, ...]:
+    """``W_r`` per running node: ``early`` up to 3/4 of the horizon, ``late`` after.
+
+    For ``N = 10``: 1e-2 on nodes 0..7, 1 on nodes 8 and 9 (the authors').
+    """
+    return tuple(late if i > 0.75 * horizon else early for i in range(horizon))
+
+
+@dataclass(frozen=True)
+class MPCConfig:
+    """Parameters of the MPC. The defaults are the authors' RotZ setting; a scene's
+    own are `SceneSpec.mpc` (`default_config(system)`).
+
+    Weights
+        ``object_weight`` / ``object_terminal_weight``: ``W_o``, a scalar or one
+        weight per object tangent coordinate (``system.object_nv``: the hinge
+        angle, or ``[linear (3), angular (3)]`` in the free object's frame).
+        ``reset_weight`` / ``reset_weight_late``: ``W_r`` of the running nodes up
+        to 3/4 of the horizon and after (`reset_weight_schedule`);
+        ``reset_terminal_weight`` the terminal node's. ``control_weight``:
+        ``W_u``. ``force_weight``: ``1/2 w sum |f_i|^2`` on the running nodes'
+        contact forces, against plans that squeeze harder than the motion needs.
+    Model
+        ``horizon`` N nodes of ``h`` seconds at smoothing ``kappa``; ``u_bound``
+        bounds each commanded joint displacement (None: ``system.u_bound``).
+    Solver
+        ``iterations`` per step of ``solver``. ``line_search``: ``"recent"``
+        (`SolverBoxDDPRecentStep`, BoxDDP only) starts each iteration's line
+        search at the longest step accepted there over the last
+        ``line_search_window`` solves; ``"full"`` tries Crocoddyl's step
+        lengths from 1 every time; None is ``"recent"`` for BoxDDP.
+        ``regularization`` is the initial regularization of each step and
+        ``regularization_min`` its floor (None: Crocoddyl's). ``th_stop`` ends
+        a step after an iteration whose stopping criterion falls below it
+        (None: Crocoddyl's 1e-9, never reached; needs ``"recent"``).
+        ``nthreads``: Crocoddyl's threads over the nodes (None: its default);
+        one, since nodes of tens of microseconds gain nothing from an OpenMP
+        region per call.
+    Plan
+        ``interpolation``: how a low-level controller reads the plan between
+        knots (`ReferenceInterpolator`).
+    """
+
+    horizon: int = 10
+    h: float = 0.1
+    kappa: float = 100.0
+    iterations: int = 1
+    solver: SolverName = "BoxDDP"
+    object_weight: float | tuple[float, ...] = 10.0
+    object_terminal_weight: float | tuple[float, ...] = 100.0
+    reset_weight: float = 1e-2
+    reset_weight_late: float = 1.0
+    reset_terminal_weight: float = 1e3
+    control_weight: float = 0.04
+    force_weight: float = 0.0
+    u_bound: float | None = None
+    regularization: float = 1.0
+    regularization_min: float | None = None
+    nthreads: int | None = 1
+    interpolation: Interpolation = "cubic"
+    line_search: LineSearch | None = None
+    line_search_window: int = 10
+    th_stop: float | None = None
+
+    @property
+    def recent_line_search(self) -> bool:
+        """Whether the solver is `SolverBoxDDPRecentStep` (``line_search`` resolved)."""
+        return self.line_search == "recent" or (self.line_search is None and self.solver == "BoxDDP")
+
+    @property
+    def reset_weights(self) -> tuple[float, ...]:
+        """``W_r`` of each running node."""
+        return reset_weight_schedule(self.horizon, self.reset_weight, self.reset_weight_late)
+
+    def validate(self, system: System) -> None:
+        """Raise ValueError naming the first field that ``system``'s MPC cannot use."""
+        def fail(name: str, value: Any, need: str) -> None:
+            raise ValueError(f"MPCConfig.{name} must be {need}, got {value!r}")
+
+        def number(name: str) -> float:
+            value = getattr(self, name)
+            if isinstance(value, bool) or not isinstance(value, (int, float, np.integer, np.floating)):
+                fail(name, value, "a number")
+            return float(value)
+
+        for name in ("horizon", "iterations", "line_search_window"):
+            value = getattr(self, name)
+            if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or value < 1:
+                fail(name, value, "an integer >= 1")
+        for name in ("h", "kappa"):
+            if not (np.isfinite(number(name)) and number(name) > 0.0):
+                fail(name, getattr(self, name), "positive and finite")
+        for name in ("reset_weight", "reset_weight_late", "reset_terminal_weight",
+                     "control_weight", "force_weight", "regularization"):
+            if not (np.isfinite(number(name)) and number(name) >= 0.0):
+                fail(name, getattr(self, name), ">= 0 and finite")
+        for name in ("u_bound", "regularization_min", "th_stop"):
+            if getattr(self, name) is not None and not (np.isfinite(number(name)) and number(name) > 0.0):
+                fail(name, getattr(self, name), "None or positive and finite")
+        for name in ("object_weight", "object_terminal_weight"):
+            try:
+                weights = np.atleast_1d(np.asarray(getattr(self, name), dtype=float))
+            except (TypeError, ValueError):
+                fail(name, getattr(self, name), "a number or a list of numbers")
+            if weights.ndim != 1 or weights.size not in (1, system.object_nv):
+                fail(name, getattr(self, name),
+                     f"a scalar or {system.object_nv} weights (system.object_nv of {system.name})")
+            if not (np.all(np.isfinite(weights)) and np.all(weights >= 0.0)):
+                fail(name, getattr(self, name), ">= 0 and finite")
+        if self.nthreads is not None and (isinstance(self.nthreads, bool) or not isinstance(
+                self.nthreads, (int, np.integer)) or self.nthreads < 1):
+            fail("nthreads", self.nthreads, "None or an integer >= 1")
+        for name, valid in (("solver", SOLVER_NAMES), ("interpolation", ("linear", "cubic")),
+                            ("line_search", (None, "recent", "full"))):
+            if getattr(self, name) not in valid:
+                fail(name, getattr(self, name), "one of " + ", ".join(map(str, valid)))
+        if self.line_search == "recent" and self.solver != "BoxDDP":
+            fail("line_search", self.line_search, "'full' with solver " + repr(self.solver))
+        if self.th_stop is not None and not self.recent_line_search:
+            # Crocoddyl's own solvers mark the MPC's first iterate feasible one
+            # iteration late, so th_stop could never end a step after it.
+            fail("th_stop", self.th_stop, "None with line_search 'full' or solver "
+                 + repr(self.solver) + " (it needs SolverBoxDDPRecentStep)")
