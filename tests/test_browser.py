@@ -1,17 +1,19 @@
 """A replay in a real browser: headless Chromium renders the page (software GL).
 
 The page is opened with ``?t=<s>`` (the replay's seek parameter) to take
-screenshots at two animation times. Checks: the canvas is not blank, the
-hand's meshes are drawn (enough grey pixels, the background being a blue
-gradient), and the object's markings move between the two times. Saves
-``docs/replay.png``. Where no browser is found, ``scripts/install_chromium.sh``
-is run (root with apt-get); if that fails the test is skipped.
+screenshots at two animation times, with `scripts/make_figure.py`'s
+`screenshot`. Checks: the canvas is not blank, the hand's meshes are drawn
+(enough grey pixels, the background being a blue gradient), and the object's
+markings move between the two times; and ``scripts/make_figure.py``, the
+README's figure, writes its screenshot of a short demo. Everything is written
+under pytest's tmp_path. Without Chromium on PATH the tests skip
+(``scripts/install_chromium.sh`` installs one; ``.ci/run`` runs it).
 """
 
 from __future__ import annotations
 
-import shutil
 import subprocess
+import sys
 import time
 from pathlib import Path
 
@@ -22,45 +24,27 @@ import crocoddyl_cqdc as cq
 from crocoddyl_cqdc.viz import write_replay
 from crocoddyl_cqdc.viz.scene import contact_points
 
-REPO = Path(__file__).resolve().parents[1]
-INSTALL = REPO / "scripts" / "install_chromium.sh"
-SCREENSHOT = REPO / "docs" / "replay.png"
-BROWSERS = ("chromium", "chromium-browser", "google-chrome", "google-chrome-stable")
-SIZE = (800, 600)
+MAKE_FIGURE = Path(__file__).resolve().parents[1] / "scripts" / "make_figure.py"
+sys.path.insert(0, str(MAKE_FIGURE.parent))
+try:
+    from make_figure import NO_BROWSER, SIZE, find_browser, screenshot
+finally:
+    sys.path.remove(str(MAKE_FIGURE.parent))
 
 
-def _browser() -> str | None:
-    for name in BROWSERS:
-        if path := shutil.which(name):
-            return path
-    try:
-        done = subprocess.run(["sh", str(INSTALL)], capture_output=True, text=True, timeout=600)
-    except (OSError, subprocess.TimeoutExpired):
-        return None
-    lines = done.stdout.strip().splitlines()
-    return lines[-1] if done.returncode == 0 and lines and Path(lines[-1]).exists() else None
+def _pixels(path: Path) -> np.ndarray:
+    """The RGB pixels (H, W, 3) of the PNG `path`."""
+    from PIL import Image
+
+    return np.asarray(Image.open(path).convert("RGB"), dtype=float)
 
 
 @pytest.fixture(scope="module")
 def browser() -> str:
-    path = _browser()
+    path = find_browser()
     if path is None:
-        pytest.skip("no Chromium found and scripts/install_chromium.sh could not install one "
-                    "(needs root and apt-get)")
+        pytest.skip(NO_BROWSER)
     return path
-
-
-def _screenshot(browser: str, page: Path, out: Path, t: float) -> np.ndarray:
-    """Render `page` paused at time `t` [s]; the RGB pixels (H, W, 3)."""
-    from PIL import Image
-
-    command = [browser, "--headless", "--no-sandbox", "--disable-gpu-sandbox",
-               "--use-gl=angle", "--use-angle=swiftshader", "--enable-unsafe-swiftshader",
-               "--hide-scrollbars", "--mute-audio", "--no-first-run",
-               f"--window-size={SIZE[0]},{SIZE[1]}", "--virtual-time-budget=6000",
-               f"--screenshot={out}", f"{page.as_uri()}?t={t}"]
-    subprocess.run(command, capture_output=True, timeout=60, check=True)
-    return np.asarray(Image.open(out).convert("RGB"), dtype=float)
 
 
 @pytest.fixture(scope="module")
@@ -78,11 +62,9 @@ def shots(browser: str, tmp_path_factory: pytest.TempPathFactory) -> dict[str, n
                         contact_points=points, planned_forces=0.8 * forces,
                         targets=times + 0.5, title="browser test")
     start = time.perf_counter()
-    early = _screenshot(browser, page, folder / "early.png", 0.2)
-    late = _screenshot(browser, page, folder / "late.png", 1.7)
+    early = _pixels(screenshot(browser, page, folder / "early.png", 0.2))
+    late = _pixels(screenshot(browser, page, folder / "late.png", 1.7))
     print(f"two screenshots in {time.perf_counter() - start:.1f} s")
-    SCREENSHOT.parent.mkdir(exist_ok=True)
-    shutil.copyfile(folder / "late.png", SCREENSHOT)
     return {"early": early, "late": late}
 
 
@@ -109,3 +91,14 @@ def test_object_turns_between_times(shots: dict[str, np.ndarray]) -> None:
     change = np.abs(shots["early"] - shots["late"]).max(axis=-1)
     assert (change[centre] > 40).mean() > 0.02, "the ball's markings did not move"
     assert (change[border] > 40).mean() < 0.001
+
+
+def test_make_figure_writes_a_screenshot_of_a_short_demo(browser: str, tmp_path: Path) -> None:
+    out = tmp_path / "figure" / "replay.png"
+    done = subprocess.run([sys.executable, str(MAKE_FIGURE), "--duration", "0.5", "--time", "0.4",
+                           "--out", str(out)], capture_output=True, text=True, timeout=300,
+                          cwd=tmp_path)
+    assert done.returncode == 0, done.stderr
+    image = _pixels(out)
+    assert image.shape[:2] == (SIZE[1], SIZE[0])
+    assert image.std(axis=(0, 1)).mean() > 20
