@@ -135,7 +135,7 @@ setup(
     package_data={"crocoddyl_cqdc.urdf": ["*.urdf"]},
     ext_modules=[extension()],
     cmdclass={"build_ext": ParallelBuildExt},
-    entry_points={"console_scripts": ["cqdc = crocoddyl_cqdc.cli:main"]},
+    entry_points={"console_scripts": ["cqdc = crocoddyl_cqdc.cli.command:main"]},
     install_requires=[
         *STACK,
         "numpy>=2,<3",

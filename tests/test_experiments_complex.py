@@ -18,7 +18,7 @@ def test_disturbances_hit_the_object_then_the_ring_finger():
 
 
 def test_short_run_writes_metrics_and_plots(tmp_path):
-    parser = argparse.ArgumentParser()
+    parser = argparse.ArgumentParser(parents=cx.parents())
     cx.add_arguments(parser)
     args = parser.parse_args(["--controllers", "contact", "--valve-duration", "0.2",
                               "--sphere-duration", "0.2", "--workers", "1", "--out", str(tmp_path)])

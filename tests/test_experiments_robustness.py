@@ -243,9 +243,9 @@ def test_interrupted_study_stops_its_workers_and_resumes(tmp_path):
 
 
 def _main(*args: str) -> int:
-    from crocoddyl_cqdc.cli import build_parser
+    from crocoddyl_cqdc.cli.command import main
 
-    return rb.main(build_parser().parse_args(["experiment", "robustness", *args]))
+    return main(["experiment", "robustness", *args])
 
 
 def test_usage_errors_are_one_line_with_status_2(tmp_path, capsys):

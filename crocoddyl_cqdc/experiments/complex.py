@@ -37,8 +37,9 @@ from typing import Any
 
 import numpy as np
 
-from ..cli_options import add_link_contacts, add_torque_limit, add_workers
-from ..control import ContactControllerParams
+from ..cli import options
+from ..cli.checks import check_runs, make_folder
+from ..control import CONTROLLERS as REGISTERED, ContactControllerParams
 from ..loop import Disturbance
 from ..systems.scenes import SPECS
 from .run import RunConfig, execute
@@ -222,31 +223,31 @@ def run(tasks: tuple[str, ...], controllers: tuple[str, ...], out: Path, *,
     return report
 
 
+def parents() -> list[argparse.ArgumentParser]:
+    """The shared options Fig. 8 takes (`crocoddyl_cqdc.cli.options`)."""
+    return [options.seed(), options.torque_limit(), options.link_contacts(), options.workers(),
+            options.out(Path("runs/complex"), "folder of the runs and plots (default %(default)s)")]
+
+
 def add_arguments(parser: argparse.ArgumentParser) -> None:
-    parser.add_argument("--tasks", nargs="+", default=list(TASKS), help="valve, sphere (default both)")
-    parser.add_argument("--controllers", nargs="+", default=list(CONTROLLERS))
-    parser.add_argument("--valve-duration", type=float, default=20.0)
-    parser.add_argument("--sphere-duration", type=float, default=15.0)
-    parser.add_argument("--seed", type=int, default=0)
-    add_torque_limit(parser)
-    add_link_contacts(parser)
-    add_workers(parser)
-    parser.add_argument("--no-plots", action="store_true")
-    parser.add_argument("--out", type=Path, default=Path("runs/complex"))
+    parser.add_argument("--tasks", nargs="+", default=list(TASKS), choices=TASKS, metavar="TASK",
+                        help="some of %(choices)s (default both)")
+    parser.add_argument("--controllers", nargs="+", default=list(CONTROLLERS),
+                        choices=(*REGISTERED, *VARIANTS), metavar="NAME",
+                        help=f"some of %(choices)s (default {' '.join(CONTROLLERS)})")
+    parser.add_argument("--valve-duration", type=options.positive_float, default=20.0,
+                        help="simulated seconds of the valve task (default %(default)g)")
+    parser.add_argument("--sphere-duration", type=options.positive_float, default=15.0,
+                        help="simulated seconds of the sphere task (default %(default)g)")
+    parser.add_argument("--no-plots", action="store_true",
+                        help="write complex.json without the plots")
 
 
 def main(args: argparse.Namespace) -> int:
-    from ..cli import UsageError
-    from ..control import CONTROLLERS as KNOWN
-
-    for task in args.tasks:
-        if task not in TASKS:
-            raise UsageError(f"unknown task {task!r}; valid tasks: {', '.join(TASKS)}")
-    for controller in args.controllers:
-        if controller not in KNOWN and controller not in VARIANTS:
-            raise UsageError(f"unknown controller {controller!r}; valid controllers: "
-                             f"{', '.join([*KNOWN, *VARIANTS])}")
     bullet = {} if args.torque_limit is None else {"torque_limit": args.torque_limit}
+    check_runs(configs(tuple(args.tasks), tuple(args.controllers), args.valve_duration,
+                       args.sphere_duration, args.seed, args.link_contacts, bullet).values())
+    make_folder(args.out)
     report = run(tuple(args.tasks), tuple(args.controllers), args.out,
                  valve_duration=args.valve_duration, sphere_duration=args.sphere_duration,
                  seed=args.seed, workers=args.workers, link_contacts=args.link_contacts,

@@ -16,8 +16,10 @@ from typing import Any
 
 import numpy as np
 
+from ..cli import options
+from ..cli.checks import check_runs, make_folder
 from ..metrics import object_yaw
-from ..systems import load_system
+from ..systems import SYSTEM_NAMES, load_system
 from .run import RunConfig, execute
 
 SYSTEMS = ("rotz_sphere", "rotz_cuboid")
@@ -37,26 +39,24 @@ def gaiting_runs(out: Path, systems: tuple[str, ...] = SYSTEMS, controller: str 
     return runs
 
 
+def parents() -> list[argparse.ArgumentParser]:
+    """The shared options Fig. 6 takes (`crocoddyl_cqdc.cli.options`)."""
+    return [options.controller(), options.duration(), options.seed(),
+            options.out(Path("runs/gaiting"), "folder of the runs and plots (default %(default)s)")]
+
+
 def add_arguments(parser: argparse.ArgumentParser) -> None:
-    parser.add_argument("--systems", nargs="+", default=list(SYSTEMS))
-    parser.add_argument("--controller", default="contact")
-    parser.add_argument("--duration", type=float, default=10.0)
-    parser.add_argument("--seed", type=int, default=0)
-    parser.add_argument("--out", type=Path, default=Path("runs/gaiting"))
+    parser.add_argument("--systems", nargs="+", default=list(SYSTEMS), choices=SYSTEM_NAMES,
+                        metavar="SYSTEM",
+                        help=f"some of %(choices)s (default {' '.join(SYSTEMS)})")
 
 
 def main(args: argparse.Namespace) -> int:
-    from ..cli import UsageError
-    from ..control import CONTROLLERS
-    from ..systems import SYSTEM_NAMES
     from ..viz.plots import finger_gaiting
 
-    for name in args.systems:
-        if name not in SYSTEM_NAMES:
-            raise UsageError(f"unknown system {name!r}; valid systems: {', '.join(SYSTEM_NAMES)}")
-    if args.controller not in CONTROLLERS:
-        raise UsageError(f"unknown controller {args.controller!r}; valid controllers: "
-                         f"{', '.join(CONTROLLERS)}")
+    check_runs(RunConfig(system=name, controller=args.controller, duration=args.duration,
+                         seed=args.seed) for name in args.systems)
+    make_folder(args.out)
     runs = gaiting_runs(args.out, tuple(args.systems), args.controller, args.duration, args.seed)
     paths = [path for name, run in runs.items()
              for path in finger_gaiting(args.out, run["times"], run["phi"], run["yaw"],

@@ -27,6 +27,8 @@ from typing import Any
 import numpy as np
 from tqdm import tqdm
 
+from ..cli import options
+from ..cli.checks import make_folder
 from ..loop import run_closed_loop
 from ..metrics import CONTACT_THRESHOLD, contact_events, object_yaw
 from ..planning import ContactImplicitMPC, MPCResult, YawRate, default_config
@@ -73,15 +75,20 @@ def kappa_study(steps: int = 50) -> dict[str, list[dict[str, Any]]]:
     }
 
 
+def parents() -> list[argparse.ArgumentParser]:
+    """The shared options the kappa study takes (`crocoddyl_cqdc.cli.options`)."""
+    return [options.out(Path("runs/kappa"), "study folder (default %(default)s)")]
+
+
 def add_arguments(parser: argparse.ArgumentParser) -> None:
-    parser.add_argument("--steps", type=int, default=50, help="MPC steps of 0.1 s (default 50)")
-    parser.add_argument("--out", type=Path, default=Path("runs/kappa"))
+    parser.add_argument("--steps", type=options.positive_int, default=50,
+                        help="MPC steps of 0.1 s (default 50)")
 
 
 def main(args: argparse.Namespace) -> int:
     from ..viz.plots import kappa_study as kappa_plot
 
-    args.out.mkdir(parents=True, exist_ok=True)
+    make_folder(args.out)
     results = kappa_study(args.steps)
     (args.out / "kappa_study.json").write_text(json.dumps(
         {"system": "rotz_sphere", "rate_rad_s": RATE, "steps": args.steps, "results": results},

@@ -67,7 +67,10 @@ from typing import Any
 
 import numpy as np
 
-from ..cli_options import add_workers
+from ..cli import options
+from ..cli.checks import make_folder
+from ..control import CONTROLLERS as REGISTERED
+from ..errors import UsageError
 from .run import NOISE_TARGETS, TASKS, RunConfig
 from .trials import TRIALS_FILE, Trial, latest_records, read_records, run_trials
 
@@ -319,8 +322,6 @@ _PANELS = (("orientation_error_rad", "mean rotation error [rad]", 1.0),
 
 def _check_study(out: Path, study: dict[str, Any]) -> None:
     """Write ``study.json``, or check that a resumed study keeps its fixed parameters."""
-    from ..cli import UsageError
-
     path = out / STUDY_FILE
     if path.is_file():
         before = json.loads(path.read_text())
@@ -331,68 +332,54 @@ def _check_study(out: Path, study: dict[str, Any]) -> None:
                              "use another --out, or the same settings to resume")
     elif (out / TRIALS_FILE).is_file():
         raise UsageError(f"{out}/{TRIALS_FILE} exists but {STUDY_FILE} does not: use another --out")
-    out.mkdir(parents=True, exist_ok=True)
+    make_folder(out)
     path.write_text(json.dumps(study, indent=2, sort_keys=True) + "\n")
 
 
+def parents() -> list[argparse.ArgumentParser]:
+    """The shared options the study takes (`crocoddyl_cqdc.cli.options`)."""
+    return [options.rate(), options.seed("trial i has seed SEED + i (default %(default)s)"),
+            options.workers(), options.ray_address(),
+            options.out(None, "study folder (default runs/robustness-TASK)")]
+
+
 def add_arguments(parser: argparse.ArgumentParser) -> None:
-    parser.add_argument("--levels", type=float, nargs="+", default=list(LEVELS),
+    parser.add_argument("--levels", type=options.non_negative_float, nargs="+",
+                        default=list(LEVELS),
                         help="disturbance std per level [rad] (default 0.1 ... 0.8)")
-    parser.add_argument("--trials", type=int, default=TRIALS,
+    parser.add_argument("--trials", type=options.positive_int, default=TRIALS,
                         help=f"trials per level and controller (default {TRIALS})")
-    parser.add_argument("--steps", type=int, default=STEPS,
+    parser.add_argument("--steps", type=options.positive_int, default=STEPS,
                         help=f"MPC steps per trial, {MPC_PERIOD} s each (default {STEPS} = 20 s)")
     parser.add_argument("--controllers", nargs="+", default=list(CONTROLLERS),
-                        help="low-level controllers (default contact open-loop)")
-    parser.add_argument("--task", default="yaw",
+                        choices=tuple(REGISTERED), metavar="NAME",
+                        help="low-level controllers: some of %(choices)s "
+                             "(default contact open-loop)")
+    parser.add_argument("--task", default="yaw", choices=TASKS,
                         help="yaw (turn about the vertical at --rate, the paper's) or goal "
                              "(an SO(3) goal a quarter turn about the vertical)")
-    parser.add_argument("--rate", type=float, default=0.79, help="yaw rate [rad/s] (default 0.79)")
-    parser.add_argument("--perturbation", default="both",
+    parser.add_argument("--perturbation", default="both", choices=PERTURBATIONS,
                         help="both (default), disturbance (Euler angles only) or noise (only)")
-    parser.add_argument("--noise-unit", type=float, default=NOISE_UNIT,
+    parser.add_argument("--noise-unit", type=options.positive_float, default=NOISE_UNIT,
                         help="level with 1 sigma of noise: multiple = level / this (default 0.1)")
-    parser.add_argument("--noise-target", default=NOISE_TARGET,
+    parser.add_argument("--noise-target", default=NOISE_TARGET, choices=NOISE_TARGETS,
                         help="who sees the noise: mpc (default: the MPC's state x at each MPC "
                              "step, the paper's) or all (the MPC and the controller, every tick)")
-    parser.add_argument("--drop-distance", type=float, default=None,
+    parser.add_argument("--drop-distance", type=options.positive_float, default=None,
                         help="dropped: the object's centre this far from its start [m] "
                              "(default 0.03; with --summarize it overrides the study's)")
-    parser.add_argument("--seed", type=int, default=0, help="trial i has seed SEED + i (default 0)")
-    parser.add_argument("--mpc-threads", type=int, default=1,
+    parser.add_argument("--mpc-threads", type=options.positive_int, default=1,
                         help="OpenMP threads of each trial's MPC (default 1: parallel over trials)")
-    add_workers(parser)
-    parser.add_argument("--ray-address", default=None,
-                        help="run the trials as Ray tasks: a cluster address, auto or local")
     parser.add_argument("--retry-errors", action="store_true",
                         help="rerun the trials recorded with status error")
-    parser.add_argument("--out", type=Path, default=None,
-                        help="study folder (default runs/robustness-TASK)")
     parser.add_argument("--summarize", nargs="?", type=Path, const=True, default=None,
                         metavar="DIR", help="only rewrite summary.json and the plots from "
                                             "DIR/trials.jsonl (DIR defaults to --out)")
 
 
 def main(args: argparse.Namespace) -> int:
-    """Run (or resume) the study, then write the summary and plots; 2 on a usage error."""
-    import sys
-
-    from ..cli import EXIT_USAGE, UsageError
-
-    try:
-        return _main(args)
-    except UsageError as error:
-        # Printed here too: under `python -m crocoddyl_cqdc.cli` the cli's own UsageError
-        # is the one of `__main__`, not this one.
-        print(f"cqdc: {error}", file=sys.stderr)
-        return EXIT_USAGE
-
-
-def _main(args: argparse.Namespace) -> int:
+    """Run (or resume) the study, then write the summary and plots."""
     from tqdm import tqdm
-
-    from ..cli import UsageError
-    from ..control import CONTROLLERS as KNOWN
 
     if args.summarize is not None:
         out = args.out if args.summarize is True else args.summarize
@@ -407,30 +394,6 @@ def _main(args: argparse.Namespace) -> int:
                      "drop_distance": args.drop_distance}
         _report(write_summary(out, study), out)
         return 0
-    for controller in args.controllers:
-        if controller not in KNOWN:
-            raise UsageError(f"unknown controller {controller!r}; valid controllers: "
-                             f"{', '.join(KNOWN)}")
-    if args.task not in TASKS:
-        raise UsageError(f"unknown task {args.task!r}; valid tasks: {', '.join(TASKS)}")
-    if args.perturbation not in PERTURBATIONS:
-        raise UsageError(f"unknown perturbation {args.perturbation!r}; valid perturbations: "
-                         f"{', '.join(PERTURBATIONS)}")
-    if args.noise_target not in NOISE_TARGETS:
-        raise UsageError(f"unknown noise target {args.noise_target!r}; valid noise targets: "
-                         f"{', '.join(NOISE_TARGETS)}")
-    for name, value in (("--trials", args.trials), ("--steps", args.steps)):
-        if value < 1:
-            raise UsageError(f"{name} must be at least 1, got {value}")
-    if args.workers is not None and args.workers < 1:
-        raise UsageError(f"--workers must be at least 1, got {args.workers}")
-    if any(level < 0 for level in args.levels) or args.noise_unit <= 0:
-        raise UsageError("levels must be non-negative and --noise-unit positive")
-    if args.ray_address is not None:
-        import importlib.util
-
-        if importlib.util.find_spec("ray") is None:
-            raise UsageError("--ray-address needs Ray, an optional extra: pip install \".[ray]\"")
     out = args.out or Path(f"runs/robustness-{args.task}")
     if args.drop_distance is None:
         args.drop_distance = DROP_DISTANCE

@@ -18,7 +18,9 @@ from typing import Any
 
 import numpy as np
 
-from ..cli_options import add_link_contacts, add_pd_prediction, add_torque_limit, add_workers
+from ..cli import options
+from ..cli.checks import check_runs, make_folder
+from ..systems import SYSTEM_NAMES
 from .run import RunConfig
 from .trials import Trial, run_trials
 
@@ -128,38 +130,33 @@ def chart(controllers: dict[str, dict[str, Any]], folder: Path, name: str) -> tu
                             name=name)
 
 
+def parents() -> list[argparse.ArgumentParser]:
+    """The shared options Table I takes (`crocoddyl_cqdc.cli.options`)."""
+    return [options.duration(), options.link_contacts(), options.torque_limit(),
+            options.pd_prediction(), options.workers(), options.ray_address(),
+            options.out(Path("runs/table1"), "study folder (default %(default)s)")]
+
+
 def add_arguments(parser: argparse.ArgumentParser) -> None:
-    parser.add_argument("--system", default="rotz_sphere", help="rotz_sphere (the paper's) or rotz_cuboid")
-    parser.add_argument("--controllers", nargs="+", default=list(CONTROLLERS))
-    parser.add_argument("--seeds", type=int, default=10,
+    parser.add_argument("--system", default="rotz_sphere", choices=SYSTEM_NAMES, metavar="SYSTEM",
+                        help="one of %(choices)s (default %(default)s, the paper's)")
+    parser.add_argument("--controllers", nargs="+", default=list(CONTROLLERS), choices=CONTROLLERS,
+                        metavar="NAME", help="the table's rows: some of %(choices)s (default all)")
+    parser.add_argument("--seeds", type=options.positive_int, default=10,
                         help="seeds per cell (default 10: a 5-seed mean moves by about 0.05 rad/s "
                              "with rounding)")
-    parser.add_argument("--duration", type=float, default=10.0, help="simulated seconds (default 10)")
-    parser.add_argument("--variants", nargs="+", default=list(VARIANTS),
+    parser.add_argument("--variants", nargs="+", default=list(VARIANTS), choices=tuple(VARIANTS),
+                        metavar="VARIANT",
                         help=f"physics variants (default all: {', '.join(VARIANTS)})")
-    add_link_contacts(parser)
-    add_torque_limit(parser)
-    add_pd_prediction(parser)
-    add_workers(parser)
-    parser.add_argument("--ray-address", default=None, help="run the trials on a Ray cluster")
-    parser.add_argument("--out", type=Path, default=Path("runs/table1"))
 
 
 def main(args: argparse.Namespace) -> int:
     from tqdm import tqdm
 
-    from ..cli import UsageError
-    from ..control import CONTROLLERS as KNOWN
-
-    for controller in args.controllers:
-        if controller not in KNOWN or controller not in PAPER:
-            raise UsageError(f"unknown controller {controller!r}; valid controllers: "
-                             f"{', '.join(CONTROLLERS)}")
-    for variant in args.variants:
-        if variant not in VARIANTS:
-            raise UsageError(f"unknown variant {variant!r}; valid variants: {', '.join(VARIANTS)}")
     todo = trials(args.system, tuple(args.controllers), args.seeds, args.duration,
                   tuple(args.variants), args.link_contacts, args.torque_limit, args.pd_prediction)
+    check_runs(trial.config for trial in todo)
+    make_folder(args.out)
     with tqdm(total=len(todo), unit="run", desc="Table I") as bar:
         records = run_trials(todo, args.out, workers=args.workers, ray_address=args.ray_address,
                              summarize=summarize_run, on_record=lambda record: bar.update())

@@ -65,10 +65,10 @@ import coal
 import example_robot_data
 import numpy as np
 import pinocchio as pin
-import pybullet as pb
 
 from ..systems.allegro import DISTAL_LINKS, FINGERS, FINGERTIP_FRAMES
 from ..systems.kinematics import point_jacobian
+from ._pybullet import pybullet as pb
 from .plant import Observation, PlantInput
 from .settings import PyBulletSettings
 

@@ -1,0 +1,41 @@
+"""What a command checks before it writes anything: the runs it will make, its output folder.
+
+A run's bad value or combination (``--set w_qd=-5``, ``--task goal`` on a
+hinge, ``--link-contacts`` on the cuboid) raises a ValueError only once the
+run builds its parts; `check_runs` builds them first, so the command stops
+with a one-line `UsageError` and no folder. `make_folder` then creates the
+folder, an unwritable place being a `UsageError` too.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Iterable
+from pathlib import Path
+
+from ..errors import UsageError
+from ..experiments.run import RunConfig, make_task, run_controller
+from ..systems import System, load_system
+
+
+def check_runs(configs: Iterable[RunConfig]) -> None:
+    """Validate each config and build its system, task and low-level controller."""
+    systems: dict[tuple[str, bool], System] = {}
+    for config in configs:
+        try:
+            config.validate()
+            key = (config.system, config.link_contacts)
+            if key not in systems:
+                systems[key] = load_system(*key)
+            make_task(systems[key], config)
+            run_controller(systems[key], config)
+        except (ValueError, TypeError) as error:
+            raise UsageError(str(error)) from None
+
+
+def make_folder(path: Path) -> Path:
+    """Create ``path`` (and its parents) unless it is a folder already; return it."""
+    try:
+        path.mkdir(parents=True, exist_ok=True)
+    except OSError as error:
+        raise UsageError(f"cannot create the folder {path}: {error.strerror or error}") from None
+    return path

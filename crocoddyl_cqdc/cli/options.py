@@ -1,0 +1,201 @@
+"""Options that several commands share, as argparse parent parsers (one wording each).
+
+Each function returns a new parent parser (``parents=[...]`` of
+`argparse.ArgumentParser`), so a command may set its own defaults without
+changing another's. The value types reject a bad number when the command
+line is parsed: a one-line error, exit status 2, before anything is written.
+"""
+
+from __future__ import annotations
+
+import argparse
+import importlib.util
+import math
+from collections.abc import Callable
+from pathlib import Path
+from typing import TypeVar
+
+from ..control import CONTROLLERS
+from ..experiments.run import PLANTS, TASKS
+from ..systems import SYSTEM_NAMES
+
+Number = TypeVar("Number", int, float)
+
+
+def _number(text: str, kind: Callable[[str], Number], need: str,
+            accept: Callable[[Number], bool]) -> Number:
+    try:
+        value = kind(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"must be {need}, got {text!r}") from None
+    if not accept(value):
+        raise argparse.ArgumentTypeError(f"must be {need}, got {text!r}")
+    return value
+
+
+def non_negative_int(text: str) -> int:
+    """An integer >= 0 (a seed)."""
+    return _number(text, int, "an integer >= 0", lambda value: value >= 0)
+
+
+def positive_int(text: str) -> int:
+    """An integer >= 1 (a count)."""
+    return _number(text, int, "an integer >= 1", lambda value: value >= 1)
+
+
+def finite_float(text: str) -> float:
+    """A finite number (a rate)."""
+    return _number(text, float, "a finite number", math.isfinite)
+
+
+def non_negative_float(text: str) -> float:
+    """A finite number >= 0 (a level)."""
+    return _number(text, float, "a finite number >= 0",
+                   lambda value: math.isfinite(value) and value >= 0.0)
+
+
+def positive_float(text: str) -> float:
+    """A finite number > 0 (a duration, a limit)."""
+    return _number(text, float, "a finite number > 0",
+                   lambda value: math.isfinite(value) and value > 0.0)
+
+
+def out_folder(text: str) -> Path:
+    """A folder to write into: not an existing file (it is created when the command starts)."""
+    path = Path(text)
+    if path.exists() and not path.is_dir():
+        raise argparse.ArgumentTypeError(f"{text!r} exists and is not a folder")
+    return path
+
+
+def out_file(text: str) -> Path:
+    """A file to write: not an existing folder (its folder is created when the command starts)."""
+    path = Path(text)
+    if path.is_dir():
+        raise argparse.ArgumentTypeError(f"{text!r} is a folder, not a file")
+    return path
+
+
+def _parent() -> argparse.ArgumentParser:
+    return argparse.ArgumentParser(add_help=False)
+
+
+def system(default: str | None = None) -> argparse.ArgumentParser:
+    """The positional SYSTEM, one of `SYSTEM_NAMES` (optional when it has a default)."""
+    parser = _parent()
+    if default is None:
+        parser.add_argument("system", metavar="SYSTEM", choices=SYSTEM_NAMES,
+                            help="one of %(choices)s")
+    else:
+        parser.add_argument("system", metavar="SYSTEM", nargs="?", default=default,
+                            choices=SYSTEM_NAMES, help="one of %(choices)s (default %(default)s)")
+    return parser
+
+
+def controller() -> argparse.ArgumentParser:
+    """``--controller``: a low-level controller of `CONTROLLERS`."""
+    parser = _parent()
+    parser.add_argument("--controller", default="contact", choices=tuple(CONTROLLERS),
+                        metavar="NAME", help="the low-level controller: %(choices)s (default "
+                                             "%(default)s; open-loop is open-loop-knots)")
+    return parser
+
+
+def plant() -> argparse.ArgumentParser:
+    """``--plant``: the simulated world, one of `PLANTS`."""
+    parser = _parent()
+    parser.add_argument("--plant", default="pybullet", choices=PLANTS,
+                        help="the simulated world (default %(default)s)")
+    return parser
+
+
+def task() -> argparse.ArgumentParser:
+    """``--task``: what the object is asked to do, one of `TASKS` (None: the command's choice)."""
+    parser = _parent()
+    parser.add_argument("--task", default=None, choices=TASKS,
+                        help="yaw (a commanded yaw rate; the default) or goal (free_sphere: an "
+                             "SO(3) goal held; the demo's default on free_sphere)")
+    return parser
+
+
+def rate() -> argparse.ArgumentParser:
+    """``--rate``: the commanded yaw rate."""
+    parser = _parent()
+    parser.add_argument("--rate", type=finite_float, default=0.79,
+                        help="commanded yaw rate [rad/s] (default %(default)s)")
+    return parser
+
+
+def duration() -> argparse.ArgumentParser:
+    """``--duration``: simulated seconds of a run."""
+    parser = _parent()
+    parser.add_argument("--duration", type=positive_float, default=10.0,
+                        help="simulated seconds of a run (default %(default)g)")
+    return parser
+
+
+def seed(help_text: str = "perturbation and noise seed (default %(default)s)"
+         ) -> argparse.ArgumentParser:
+    """``--seed``: the seed of a run (or of a study's first trial)."""
+    parser = _parent()
+    parser.add_argument("--seed", type=non_negative_int, default=0, help=help_text)
+    return parser
+
+
+def link_contacts() -> argparse.ArgumentParser:
+    """``--link-contacts``: the model also pairs the object with the distal finger links."""
+    parser = _parent()
+    parser.add_argument("--link-contacts", action="store_true",
+                        help="the model also pairs the object with the distal finger links "
+                             "(sphere objects)")
+    return parser
+
+
+def pd_prediction() -> argparse.ArgumentParser:
+    """``--pd-prediction {free,contact}``: `JointPDParams.prediction`."""
+    parser = _parent()
+    parser.add_argument("--pd-prediction", default="free", choices=("free", "contact"),
+                        help="the joint PD's predicted state: free motion (default) or fingertips "
+                             "kept on the object they touch (JointPDParams.prediction)")
+    return parser
+
+
+def torque_limit() -> argparse.ArgumentParser:
+    """``--torque-limit``: `PyBulletSettings.torque_limit` (None: the plant's default)."""
+    parser = _parent()
+    parser.add_argument("--torque-limit", type=positive_float, default=None,
+                        help="joint torque limit of the simulated hand [N m] (default: "
+                             "PyBulletSettings.torque_limit, the real Allegro's 0.7)")
+    return parser
+
+
+def workers() -> argparse.ArgumentParser:
+    """``--workers``: local processes of a study."""
+    parser = _parent()
+    parser.add_argument("--workers", type=positive_int, default=None,
+                        help="local worker processes (default: one per core)")
+    return parser
+
+
+def ray_address_value(text: str) -> str:
+    """A Ray address (a cluster's, auto or local), given that Ray is installed."""
+    if importlib.util.find_spec("ray") is None:
+        raise argparse.ArgumentTypeError("needs Ray, an optional extra: pip install \".[ray]\"")
+    return text
+
+
+def ray_address() -> argparse.ArgumentParser:
+    """``--ray-address``: run a study's trials on a Ray cluster."""
+    parser = _parent()
+    parser.add_argument("--ray-address", type=ray_address_value, default=None, metavar="ADDRESS",
+                        help="run the trials as Ray tasks: a cluster address, auto or local "
+                             "(needs the optional extra: pip install \".[ray]\")")
+    return parser
+
+
+def out(default: Path | None, help_text: str) -> argparse.ArgumentParser:
+    """``--out``: the folder a command writes into."""
+    parser = _parent()
+    parser.add_argument("--out", type=out_folder, default=default, metavar="DIR",
+                        help=help_text)
+    return parser

@@ -1,0 +1,59 @@
+"""A run's metrics as the lines `cqdc run` and `cqdc demo` print."""
+
+from __future__ import annotations
+
+from dataclasses import asdict
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from ..control import ContactControllerParams
+
+
+def metric_rows(metrics: dict[str, Any]) -> list[tuple[str, str]]:
+    """(name, value) of what a run's metrics say, for its task: the rotation speed on the
+    yaw task, the goal's orientation and position errors on the goal task."""
+    rows = [("status", metrics["status"] + (f": {metrics['reason']}" if metrics["reason"] else ""))]
+    if "controller_params" in metrics:
+        defaults = asdict(ContactControllerParams())
+        changed = {k: v for k, v in metrics["controller_params"].items() if defaults.get(k, v) != v}
+        if changed:
+            rows.append(("controller settings", ", ".join(f"{k}={v}" for k, v in changed.items())
+                         + " (over ContactControllerParams' defaults)"))
+    if "rotation_speed_rad_s" in metrics and metrics["config"]["task"] == "yaw":
+        rows.append(("rotation speed", f"{metrics['rotation_speed_rad_s']:.3f} rad/s "
+                                       f"({metrics['rotation_rad']:.2f} rad)"))
+    if "avg_slippage" in metrics:
+        rows.append(("average slippage", f"{metrics['avg_slippage']:.2e} m^2/s^2"))
+        rows.append(("average joint speed", f"{metrics['avg_joint_speed_rad_s']:.3f} rad/s"))
+    if "orientation_error_rad" in metrics:
+        rows.append(("orientation error", "mean {mean:.3f}, final {final:.3f} rad".format(
+            **metrics["orientation_error_rad"])))
+        rows.append(("position error", "mean {mean:.4f}, final {final:.4f} m".format(
+            **metrics["position_error_m"])))
+    if "contact_events" in metrics:
+        rows.append(("contact makes/breaks", ", ".join(
+            f"{finger} {e['makes']}/{e['breaks']}" for finger, e in metrics["contact_events"].items())))
+    if "fingertip_force_n" in metrics:
+        rows.append(("fingertip force, planned/measured", ", ".join(
+            f"{finger} {f['planned_mean']:.1f}/{f['measured_mean']:.1f} N"
+            for finger, f in metrics["fingertip_force_n"].items())))
+    solve = metrics["mpc_solve_ms"]
+    rows.append(("MPC solve", f"p50 {solve['p50']:.2f} ms, p95 {solve['p95']:.2f} ms"))
+    if np.isfinite(metrics.get("peak_torque_nm", float("nan"))):
+        rows.append(("torque", f"peak {metrics['peak_torque_nm']:.2f} N m, "
+                               f"RMS {metrics['rms_torque_nm']:.3f} N m"))
+    rows.append(("real-time factor", f"{metrics['realtime_factor']:.2f} (simulated / wall time)"))
+    if metrics.get("blas_kernel"):
+        rows.append(("BLAS kernel", f"{metrics['blas_kernel']} (runs repeat on the same kernel)"))
+    return rows
+
+
+def print_metrics(metrics: dict[str, Any], out: Path) -> None:
+    """The metrics, one aligned row each, and what was written."""
+    rows = metric_rows(metrics)
+    width = max(len(name) for name, _ in rows)
+    for name, value in rows:
+        print(f"  {name:<{width}}  {value}")
+    print(f"wrote {out}/ (metrics.json, timeseries.csv, log.npz)")
