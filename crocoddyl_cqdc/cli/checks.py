@@ -32,10 +32,9 @@ def check_runs(configs: Iterable[RunConfig]) -> None:
             raise UsageError(str(error)) from None
 
 
-def make_folder(path: Path) -> Path:
-    """Create ``path`` (and its parents) unless it is a folder already; return it."""
+def make_folder(path: Path) -> None:
+    """Create ``path`` (and its parents) unless it is a folder already."""
     try:
         path.mkdir(parents=True, exist_ok=True)
     except OSError as error:
         raise UsageError(f"cannot create the folder {path}: {error.strerror or error}") from None
-    return path

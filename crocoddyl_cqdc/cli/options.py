@@ -13,7 +13,7 @@ import importlib.util
 import math
 from collections.abc import Callable
 from pathlib import Path
-from typing import TypeVar
+from typing import Any, TypeVar
 
 from ..control import CONTROLLERS
 from ..experiments.run import PLANTS, TASKS
@@ -76,105 +76,84 @@ def out_file(text: str) -> Path:
     return path
 
 
-def _parent() -> argparse.ArgumentParser:
-    return argparse.ArgumentParser(add_help=False)
+def _parent(*flags: str, **settings: Any) -> argparse.ArgumentParser:
+    """A parent parser of one option (`argparse.ArgumentParser.add_argument`'s arguments)."""
+    parser = argparse.ArgumentParser(add_help=False)
+    parser.add_argument(*flags, **settings)
+    return parser
 
 
 def system(default: str | None = None) -> argparse.ArgumentParser:
     """The positional SYSTEM, one of `SYSTEM_NAMES` (optional when it has a default)."""
-    parser = _parent()
     if default is None:
-        parser.add_argument("system", metavar="SYSTEM", choices=SYSTEM_NAMES,
-                            help="one of %(choices)s")
-    else:
-        parser.add_argument("system", metavar="SYSTEM", nargs="?", default=default,
-                            choices=SYSTEM_NAMES, help="one of %(choices)s (default %(default)s)")
-    return parser
+        return _parent("system", metavar="SYSTEM", choices=SYSTEM_NAMES, help="one of %(choices)s")
+    return _parent("system", metavar="SYSTEM", nargs="?", default=default, choices=SYSTEM_NAMES,
+                   help="one of %(choices)s (default %(default)s)")
 
 
 def controller() -> argparse.ArgumentParser:
     """``--controller``: a low-level controller of `CONTROLLERS`."""
-    parser = _parent()
-    parser.add_argument("--controller", default="contact", choices=tuple(CONTROLLERS),
-                        metavar="NAME", help="the low-level controller: %(choices)s (default "
-                                             "%(default)s; open-loop is open-loop-knots)")
-    return parser
+    return _parent("--controller", default="contact", choices=tuple(CONTROLLERS),
+                   metavar="NAME", help="the low-level controller: %(choices)s (default "
+                                        "%(default)s; open-loop is open-loop-knots)")
 
 
 def plant() -> argparse.ArgumentParser:
     """``--plant``: the simulated world, one of `PLANTS`."""
-    parser = _parent()
-    parser.add_argument("--plant", default="pybullet", choices=PLANTS,
-                        help="the simulated world (default %(default)s)")
-    return parser
+    return _parent("--plant", default="pybullet", choices=PLANTS,
+                   help="the simulated world (default %(default)s)")
 
 
 def task() -> argparse.ArgumentParser:
     """``--task``: what the object is asked to do, one of `TASKS` (None: the command's choice)."""
-    parser = _parent()
-    parser.add_argument("--task", default=None, choices=TASKS,
-                        help="yaw (a commanded yaw rate; the default) or goal (free_sphere: an "
-                             "SO(3) goal held; the demo's default on free_sphere)")
-    return parser
+    return _parent("--task", default=None, choices=TASKS,
+                   help="yaw (a commanded yaw rate; the default) or goal (free_sphere: an "
+                        "SO(3) goal held; the demo's default on free_sphere)")
 
 
 def rate() -> argparse.ArgumentParser:
     """``--rate``: the commanded yaw rate."""
-    parser = _parent()
-    parser.add_argument("--rate", type=finite_float, default=0.79,
-                        help="commanded yaw rate [rad/s] (default %(default)s)")
-    return parser
+    return _parent("--rate", type=finite_float, default=0.79,
+                   help="commanded yaw rate [rad/s] (default %(default)s)")
 
 
 def duration() -> argparse.ArgumentParser:
     """``--duration``: simulated seconds of a run."""
-    parser = _parent()
-    parser.add_argument("--duration", type=positive_float, default=10.0,
-                        help="simulated seconds of a run (default %(default)g)")
-    return parser
+    return _parent("--duration", type=positive_float, default=10.0,
+                   help="simulated seconds of a run (default %(default)g)")
 
 
 def seed(help_text: str = "perturbation and noise seed (default %(default)s)"
          ) -> argparse.ArgumentParser:
     """``--seed``: the seed of a run (or of a study's first trial)."""
-    parser = _parent()
-    parser.add_argument("--seed", type=non_negative_int, default=0, help=help_text)
-    return parser
+    return _parent("--seed", type=non_negative_int, default=0, help=help_text)
 
 
 def link_contacts() -> argparse.ArgumentParser:
     """``--link-contacts``: the model also pairs the object with the distal finger links."""
-    parser = _parent()
-    parser.add_argument("--link-contacts", action="store_true",
-                        help="the model also pairs the object with the distal finger links "
-                             "(sphere objects)")
-    return parser
+    return _parent("--link-contacts", action="store_true",
+                   help="the model also pairs the object with the distal finger links "
+                        "(sphere objects)")
 
 
 def pd_prediction() -> argparse.ArgumentParser:
     """``--pd-prediction {free,contact}``: `JointPDParams.prediction`."""
-    parser = _parent()
-    parser.add_argument("--pd-prediction", default="free", choices=("free", "contact"),
-                        help="the joint PD's predicted state: free motion (default) or fingertips "
-                             "kept on the object they touch (JointPDParams.prediction)")
-    return parser
+    return _parent("--pd-prediction", default="free", choices=("free", "contact"),
+                   help="the joint PD's predicted state: free motion (default) or fingertips "
+                        "kept on the object they touch (JointPDParams.prediction)")
 
 
 def torque_limit() -> argparse.ArgumentParser:
     """``--torque-limit``: `PyBulletSettings.torque_limit` (None: the plant's default)."""
-    parser = _parent()
-    parser.add_argument("--torque-limit", type=positive_float, default=None,
-                        help="joint torque limit of the simulated hand [N m] (default: "
-                             "PyBulletSettings.torque_limit, the real Allegro's 0.7)")
-    return parser
+    return _parent("--torque-limit", type=positive_float, default=None,
+                   help="joint torque limit of the simulated hand [N m] (default: "
+                        "PyBulletSettings.torque_limit, the real Allegro's 0.7)")
 
 
 def workers() -> argparse.ArgumentParser:
     """``--workers``: local processes of a study."""
-    parser = _parent()
-    parser.add_argument("--workers", type=positive_int, default=None,
-                        help="local worker processes (default: one per core)")
-    return parser
+    return _parent("--workers", type=positive_int, default=None,
+                   help="local worker processes (default: one per core)")
 
 
 def ray_address_value(text: str) -> str:
@@ -186,16 +165,11 @@ def ray_address_value(text: str) -> str:
 
 def ray_address() -> argparse.ArgumentParser:
     """``--ray-address``: run a study's trials on a Ray cluster."""
-    parser = _parent()
-    parser.add_argument("--ray-address", type=ray_address_value, default=None, metavar="ADDRESS",
-                        help="run the trials as Ray tasks: a cluster address, auto or local "
-                             "(needs the optional extra: pip install \".[ray]\")")
-    return parser
+    return _parent("--ray-address", type=ray_address_value, default=None, metavar="ADDRESS",
+                   help="run the trials as Ray tasks: a cluster address, auto or local "
+                        "(needs the optional extra: pip install \".[ray]\")")
 
 
 def out(default: Path | None, help_text: str) -> argparse.ArgumentParser:
     """``--out``: the folder a command writes into."""
-    parser = _parent()
-    parser.add_argument("--out", type=out_folder, default=default, metavar="DIR",
-                        help=help_text)
-    return parser
+    return _parent("--out", type=out_folder, default=default, metavar="DIR", help=help_text)

@@ -3,14 +3,17 @@
 from __future__ import annotations
 
 import argparse
+from collections.abc import Callable
 from pathlib import Path
 from typing import Any, get_type_hints
 
 import numpy as np
+from tqdm import tqdm
 
+from ..errors import UsageError
 from ..experiments.run import RunConfig, execute, object_targets, write_views
 from ..planning import MPCConfig
-from ..systems import SPECS
+from ..systems import SPECS, load_system
 from . import options
 from .assignments import assignments, controller_hints
 from .checks import check_runs, make_folder
@@ -43,22 +46,25 @@ def run_options() -> argparse.ArgumentParser:
 
 def run_config(args: argparse.Namespace) -> RunConfig:
     """The run ``args`` name, checked as far as the run builds its parts (`check_runs`)."""
-    config = RunConfig(system=args.system, controller=args.controller, plant=args.plant,
-                       duration=args.duration, seed=args.seed,
-                       task="yaw" if args.task is None else args.task, rate=args.rate,
-                       link_contacts=args.link_contacts, gui=args.gui,
-                       pd={"prediction": args.pd_prediction},
-                       controller_params=assignments(args.controller_params, "--set",
-                                                     controller_hints(args.controller)),
-                       mpc=assignments(args.mpc_params, "--mpc", get_type_hints(MPCConfig)))
+    controller_params = assignments(args.controller_params, "--set",
+                                    controller_hints(args.controller))
+    mpc = assignments(args.mpc_params, "--mpc", get_type_hints(MPCConfig))
+    try:
+        config = RunConfig(system=args.system, controller=args.controller, plant=args.plant,
+                           duration=args.duration, seed=args.seed,
+                           task="yaw" if args.task is None else args.task, rate=args.rate,
+                           link_contacts=args.link_contacts, gui=args.gui,
+                           pd={"prediction": args.pd_prediction},
+                           controller_params=controller_params, mpc=mpc)
+    except (ValueError, TypeError) as error:
+        raise UsageError(str(error)) from None
     check_runs([config])
     return config
 
 
-def _live_view(config: RunConfig, url: str | None):
+def _live_view(config: RunConfig, url: str | None) -> tuple[Any, Callable[..., None]]:
     """A Meshcat viewer and the loop callback that streams to it."""
-    from ..systems import load_system
-    from ..viz.live import Viewer
+    from ..viz.live import Viewer  # Meshcat: only with --live
 
     system = load_system(config.system, link_contacts=config.link_contacts)
     viewer = Viewer(system, url=url)  # prints the URL to open
@@ -72,8 +78,6 @@ def _live_view(config: RunConfig, url: str | None):
 
 def _execute(config: RunConfig, out: Path, live: bool, url: str | None) -> dict[str, Any]:
     """Create ``out`` and run ``config`` into it under a progress bar (and a live viewer)."""
-    from tqdm import tqdm
-
     make_folder(out)
     viewer, show = _live_view(config, url) if live else (None, None)
     with tqdm(total=config.duration, unit="s", desc=f"{config.system} {config.controller}",
