@@ -59,7 +59,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     if browser is None:
         print(f"make_figure.py: {NO_BROWSER}", file=sys.stderr)
         return 1
-    from crocoddyl_cqdc.cli import main as cqdc
+    from crocoddyl_cqdc.cli.command import main as cqdc
 
     with tempfile.TemporaryDirectory() as tmp:
         run = Path(tmp) / "demo"
