@@ -156,7 +156,7 @@ def test_controller_pushes_a_finger_toward_a_missing_planned_force(sphere):
     target = ctrl.update(obs, plan)
     tip_velocity = J0 @ target.qdot_d
     assert n0 @ tip_velocity < -1e-3  # toward the object
-    assert ctrl.last["active"].all()  # all fingertips are within 3 mm at q0
+    assert ctrl.model.active.all()  # all fingertips are within 3 mm at q0
 
 
 def test_params_are_checked():

@@ -54,7 +54,6 @@ class _PlanTracker:
         self.k_ctrl = float(k_ctrl)
         self.hand_q = np.asarray(system.hand_q)
         self._frames: ContactFrameComputer | None = None
-        self.last: dict[str, np.ndarray] = {}
 
     def reset(self, obs) -> JointTarget:
         q = np.asarray(obs.q)[self.hand_q].copy()
@@ -66,9 +65,7 @@ class _PlanTracker:
         if self._frames is None:
             self._frames = ContactFrameComputer(self.system)
         frames = self._frames.compute(np.asarray(obs.q))
-        Fbar = plan.fingertip_forces(t)
-        self.last = {"Fbar": Fbar.reshape(-1).copy(), "phi": frames.phi.copy()}
-        return np.einsum("ijk,ij->k", frames.J, Fbar)
+        return np.einsum("ijk,ij->k", frames.J, plan.fingertip_forces(t))
 
 
 class OpenLoopKnots(_PlanTracker):

@@ -196,7 +196,6 @@ class ContactController:
             self.max_offset = p.max_offset
         else:
             self.max_offset = 0.05 if p.torque_limit is None else p.torque_limit / p.kp
-        self.last: dict[str, np.ndarray] = {}
         self.model: ForceMotionModel | None = None
         self._anchored: object | None = None  # the plan q_d was last anchored on
 
@@ -204,7 +203,6 @@ class ContactController:
     def reset(self, obs) -> JointTarget:
         self.q_d = np.asarray(obs.q)[self.hand_q].copy()
         self.qdot_d = np.zeros(NH)
-        self.last = {}
         self._anchored = None
         return JointTarget(float(obs.t), self.q_d.copy(), self.qdot_d.copy(), np.zeros(NH))
 
@@ -213,7 +211,7 @@ class ContactController:
         t = float(obs.t)
         q = np.asarray(obs.q)
         v = np.asarray(obs.v)
-        F = np.asarray(obs.tactile, dtype=float)[:N_FINGERS].reshape(NF)
+        F = np.asarray(obs.tactile, dtype=float).reshape(NF)
         frames = self.frames.compute(q)
         phidot = frames.normal_velocity(v[self.hand_v], v[self.object_v])
         stiff = normal_stiffness(frames.phi, phidot, p.sigma, p.k, p.v_d)
@@ -232,8 +230,6 @@ class ContactController:
         u0 = self.solve()
         u0 = np.clip(u0, -p.max_rate, p.max_rate)
         tau_ff = model.Jc.T @ Fbar[0] if p.feedforward else np.zeros(NH)
-        self.last = {"phi": frames.phi.copy(), "stiffness": stiff, "F": F.copy(),
-                     "Fbar": Fbar[0].copy(), "u0": u0.copy(), "active": model.active.copy()}
         q_next = np.clip(self.q_d + p.dt * u0, q_hand - offset, q_hand + offset)
         self.qdot_d = (q_next - self.q_d) / p.dt
         target = JointTarget(t, self.q_d.copy(), self.qdot_d.copy(), tau_ff)
