@@ -2,7 +2,7 @@
 
 A 10 s ``rotz_sphere`` run (MPC 20 Hz, contact controller 100 Hz, stable PD
 and PyBullet 1 kHz) on ONE thread: ``OMP_NUM_THREADS=1`` (set here before
-anything is imported) and ``MPCConfig(nthreads=1)``. Reports the loop's
+anything is imported) and the MPC's default ``MPCConfig.nthreads`` of 1. Reports the loop's
 wall time split into its parts (metrics.json's ``timing``: plant, controller,
 pd, mpc, python), the real-time factor (simulated / wall seconds, the setup
 of the system excluded and included), per-tick costs, and the process's CPU
@@ -35,17 +35,18 @@ def main() -> int:
     parser.add_argument("--out", type=Path, default=Path("results/bench_loop.json"))
     args = parser.parse_args()
 
+    from crocoddyl_cqdc.control import CONTROL_DT
     from crocoddyl_cqdc.experiments import RunConfig, execute
 
     config = RunConfig(system=args.system, controller=args.controller, duration=args.duration,
-                       seed=args.seed, mpc={"nthreads": 1})
+                       seed=args.seed)
     cpu0, wall0 = time.process_time(), time.perf_counter()
     metrics = execute(config, None)
     cpu, wall = time.process_time() - cpu0, time.perf_counter() - wall0
     timing = metrics["timing"]
     simulated = metrics["simulated_s"]
     loop = timing["total_s"]
-    ticks = simulated / 0.01
+    ticks = simulated / CONTROL_DT
     try:
         load = os.getloadavg()
     except OSError:

@@ -19,8 +19,7 @@ CQDC plant (yaw rate 0.79 rad/s, one Crocoddyl thread) with
   rolled out to the end (the default stops a trial at the node where its
   partial cost already fails the Armijo test: the same plans, bit for bit),
 
-and, with ``--variants``, the other warm start (``"rollout"``) and two
-threads. Every ``mpc.step`` is timed (median, 95th percentile) and split, with
+and, with ``--variants``, two threads. Every ``mpc.step`` is timed (median, 95th percentile) and split, with
 `ContactImplicitMPC.timings`, into the solver (the C++ call ``solve_step``:
 the warm start's shifted inputs and initial states, references and x0
 written into the problem, ``solver.solve``, the plan, its contact forces and
@@ -152,7 +151,7 @@ def run(name: str, label: str, steps: int, early_rejection: bool = True,
     return {
         "system": name, "config": label, "overrides": overrides,
         "nthreads": config.nthreads, "iterations": config.iterations,
-        "warm_start": config.warm_start, "line_search": type(mpc.solver).__name__,
+        "line_search": type(mpc.solver).__name__,
         "horizon": config.horizon, "steps": steps,
         "step": stats(step_times),
         "solver": stats(parts["solver"]),
@@ -180,7 +179,7 @@ def main() -> None:
     parser.add_argument("--steps", type=int, default=200)
     parser.add_argument("--systems", nargs="+", default=list(SYSTEMS))
     parser.add_argument("--variants", action="store_true",
-                        help="also the 'rollout' warm start and two threads")
+                        help="also two threads")
     parser.add_argument("--out", type=Path, default=Path("results/bench_mpc.json"))
     args = parser.parse_args()
     cases: list[tuple[str, dict[str, Any]]] = [
@@ -190,8 +189,7 @@ def main() -> None:
         ("iterations=1", {"iterations": 1}),
         ("early_rejection=False", {"early_rejection": False})]
     if args.variants:
-        cases += [("warm_start=rollout", {"warm_start": "rollout"}),
-                  ("nthreads=2", {"nthreads": 2})]
+        cases += [("nthreads=2", {"nthreads": 2})]
     args.out.parent.mkdir(parents=True, exist_ok=True)
     report: dict[str, Any] = {
         "machine": {"platform": platform.platform(), "processor": platform.processor(),

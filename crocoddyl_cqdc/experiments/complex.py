@@ -2,7 +2,7 @@
 
 Two tasks, each with the contact controller and without it (open loop):
 
-- ``valve``: ``rotz_valve`` commanded at 0.79 rad/s for 20 s; the fingers
+- ``valve``: ``rotz_valve`` commanded at the paper's yaw rate (`YAW_RATE`) for 20 s; the fingers
   push the capsule aside and step over it (the valve's sinusoidal reset
   reference). The valve's contact controller starts each plan's ``q_d`` on
   the plan's set-point (its `SceneSpec.contact`); ``contact-paper``

@@ -1,6 +1,6 @@
 """Fig. 6: the finger gaiting the optimizer finds on the sphere and the cuboid, in PyBullet.
 
-Each object is turned at 0.79 rad/s for 10 s (200 MPC iterations at 20 Hz)
+Each object is turned at the paper's yaw rate (`YAW_RATE`) for 10 s (200 MPC iterations at 20 Hz)
 with the contact controller; per finger, the time spent in contact
 (``phi < 3 mm``) and the object's yaw are plotted as in the paper's Fig. 6.
 Each run's folder (``OUT/<system>``) holds its metrics, time series and

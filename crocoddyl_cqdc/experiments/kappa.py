@@ -1,6 +1,6 @@
 """The kappa study (the paper's Fig. 5): does smoothing keep the finger gaiting going?
 
-The MPC turns ``rotz_sphere`` at 0.79 rad/s for 50 steps with the planner's
+The MPC turns ``rotz_sphere`` at the paper's yaw rate for 50 steps with the planner's
 model at kappa in {10, 100, 500, 1000, 10000} (smaller: smoother contact,
 force at a distance). In our C++ model one kappa serves the forward pass and
 its implicit-function gradients (the paper changed the forward pass only).

@@ -2,7 +2,7 @@
 
 The paper's robustness study (Sec. IV-A, "Third, ..."), as a repeatable
 experiment. The sphere of ``free_sphere`` in PyBullet is commanded to turn
-about the vertical (task ``yaw``, 0.79 rad/s, the paper's; or ``goal``, an
+about the vertical (task ``yaw``, the paper's `YAW_RATE`; or ``goal``, an
 SO(3) goal a quarter turn about the vertical, held). At each *level* L
 (rad, 0.1 to 0.8 by default):
 
