@@ -93,9 +93,10 @@ def run_loop(mpc: ContactImplicitMPC, plant: Plant, duration: float, *,
     observation into what the MPC and the controller see (sensor noise);
     disturbances are applied on a torque plant. Every tick appends a row to
     ``recorder`` (true state, measured and planned fingertip forces,
-    fingertip distances, points and sliding speeds, the latest solve time;
-    on a torque plant also the target and the torques; each new plan goes
-    to ``recorder.plans``) and calls ``on_tick(obs, plan, target or input)``.
+    fingertip distances, points, normals and sliding speeds, which hand
+    bodies touch the object and their forces, the latest solve time; on a
+    torque plant also the target and the torques; each new plan goes to
+    ``recorder.plans``) and calls ``on_tick(obs, plan, target or input)``.
     A diverging plant, an MPC or model error, or Ctrl-C ends the run with
     its status and a one-line reason; what was recorded is kept.
     """
@@ -182,14 +183,16 @@ def run_loop(mpc: ContactImplicitMPC, plant: Plant, duration: float, *,
                 row = {"u": command}
             t0 = time.perf_counter()
             contacts = plant.fingertip_contacts()
+            bodies = plant.body_contacts()
             timing.plant += time.perf_counter() - t0
             ticks_done = k + 1
             if recorder is not None:
                 recorder.append(t + tick, q=obs.q, v=obs.v, tactile=seen.tactile if torque else obs.tactile,
                                 tactile_true=obs.tactile,
                                 planned_forces=plan.fingertip_forces(t + tick), phi=contacts.phi,
-                                points=contacts.point_on_object,
+                                points=contacts.point_on_object, normals=contacts.normal,
                                 slip=np.linalg.norm(contacts.tangential_velocity, axis=1),
+                                body_near=bodies.near, body_force=bodies.force,
                                 solve_time=solve_time, **row)
             if on_tick is not None:
                 on_tick(obs, plan, command)

@@ -97,17 +97,17 @@ def test_unknown_names_are_one_line_errors(args: list[str], names: tuple[str, ..
     (["run", "rotz_sphere", "--rate", "inf"], "--rate"),
     (["run", "rotz_sphere", "--task", "spin"], "goal"),
     (["run", "rotz_sphere", "--task", "goal"], "needs a free object"),
-    (["run", "rotz_cuboid", "--link-contacts"], "sphere"),
+    (["run", "rotz_cuboid", "--contacts", "whole_hand"], "sphere"),
     (["demo", "free_sphere", "--plant", "mujoco"], "cqdc"),
     (["experiment", "table1", "--seeds", "0"], "--seeds"),
     (["experiment", "table1", "--variants", "mass x3"], "mass x2"),
-    (["experiment", "table1", "--system", "rotz_cuboid", "--link-contacts"], "sphere"),
+    (["experiment", "table1", "--system", "rotz_cuboid", "--contacts", "whole_hand"], "sphere"),
     (["experiment", "table1", "--workers", "0"], "--workers"),
     (["experiment", "table1", "--torque-limit", "-1"], "--torque-limit"),
     (["experiment", "kappa", "--steps", "0"], "--steps"),
     (["experiment", "gaiting", "--systems", "rotz_banana"], "free_sphere"),
     (["experiment", "gaiting", "--controller", "pid"], "contact"),
-    (["experiment", "complex", "--link-contacts"], "sphere"),
+    (["experiment", "complex", "--contacts", "whole_hand"], "sphere"),
     (["experiment", "complex", "--tasks", "juggle"], "valve"),
     (["experiment", "complex", "--valve-duration", "0"], "--valve-duration"),
     (["experiment", "robustness", "--levels", "-0.1"], "--levels"),
@@ -152,7 +152,7 @@ def test_importing_the_pybullet_plant_prints_nothing() -> None:
     result = subprocess.run([sys.executable, "-c", "import crocoddyl_cqdc.sim.bullet"],
                             capture_output=True, text=True, timeout=120)
     assert result.returncode == 0, result.stderr
-    assert result.stdout == ""
+    assert result.stdout == "" and result.stderr == ""  # PyBullet prints it on stderr
 
 
 def test_systems_lists_objects_sizes_masses_and_mpc() -> None:

@@ -179,22 +179,22 @@ def test_dynamics_derivatives_other_kappa(rotz_sphere: cq.System, rng: np.random
 
 
 @pytest.mark.parametrize("name", ["rotz_sphere", "free_sphere"])
-def test_dynamics_derivatives_with_link_contacts(name: str, rng: np.random.Generator) -> None:
+def test_dynamics_derivatives_with_the_whole_hand(name: str, rng: np.random.Generator) -> None:
     """Sphere object against moving link boxes (faces, edges and vertices)."""
-    system = cq.load_system(name, link_contacts=True)
+    system = cq.load_system(name, "whole_hand")
     check_random_points(system, make_model(system), rng, 10,
                         wanted=lambda contacts: any(c.active for c in contacts[-8:]))
 
 
-@pytest.mark.parametrize("link_contacts", [False, True])
+@pytest.mark.parametrize("contacts", ["fingertips", "whole_hand"])
 @pytest.mark.parametrize("name", ["rotz_sphere", "free_sphere"])
-def test_structured_factorization_equals_a_dense_solve(name: str, link_contacts: bool,
+def test_structured_factorization_equals_a_dense_solve(name: str, contacts: str,
                                                        rng: np.random.Generator) -> None:
     """The barrier's Hessian is factorized by its sparsity (the object's
     coordinates couple with every finger, the fingers only through the
     object): dv*/du = H^-1 [0; K_r], read off Fu's hand rows, equals a dense
     solve of the H that the data exposes."""
-    system = cq.load_system(name, link_contacts=link_contacts)
+    system = cq.load_system(name, contacts)
     model = make_model(system)
     data = model.createData()
     hand = np.asarray(system.hand_v)
@@ -216,9 +216,9 @@ def test_structured_factorization_equals_a_dense_solve(name: str, link_contacts:
     assert touching >= 3
 
 
-def test_link_contacts_need_a_sphere_object() -> None:
+def test_whole_hand_contacts_need_a_sphere_object() -> None:
     with pytest.raises(ValueError, match="must be a sphere"):
-        cq.load_system("rotz_cuboid", link_contacts=True)
+        cq.load_system("rotz_cuboid", "whole_hand")
 
 
 def _stacked_forces(data: cq.ActionDataCQDC) -> np.ndarray:

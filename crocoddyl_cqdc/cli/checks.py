@@ -1,7 +1,7 @@
 """What a command checks before it writes anything: the runs it will make, its output folder.
 
 A run's bad value or combination (``--set w_qd=-5``, ``--task goal`` on a
-hinge, ``--link-contacts`` on the cuboid) raises a ValueError only once the
+hinge, ``--contacts whole_hand`` on the cuboid) raises a ValueError only once the
 run builds its parts; `check_runs` builds them first, so the command stops
 with a one-line `UsageError` and no folder. `make_folder` then creates the
 folder, an unwritable place being a `UsageError` too.
@@ -24,7 +24,7 @@ def check_runs(configs: Iterable[RunConfig]) -> None:
     for config in configs:
         try:
             config.validate()
-            key = (config.system, config.link_contacts)
+            key = (config.system, config.contacts)
             if key not in systems:
                 systems[key] = load_system(*key)
             make_task(systems[key], config)

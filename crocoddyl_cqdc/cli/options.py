@@ -18,7 +18,7 @@ from typing import Any, TypeVar
 from ..control import CONTROLLERS
 from ..experiments.run import PLANTS, TASKS
 from ..planning.references import YAW_RATE
-from ..systems import SYSTEM_NAMES
+from ..systems import CONTACTS, SYSTEM_NAMES
 
 Number = TypeVar("Number", int, float)
 
@@ -130,11 +130,11 @@ def seed(help_text: str = "perturbation and noise seed (default %(default)s)"
     return _parent("--seed", type=non_negative_int, default=0, help=help_text)
 
 
-def link_contacts() -> argparse.ArgumentParser:
-    """``--link-contacts``: the model also pairs the object with the distal finger links."""
-    return _parent("--link-contacts", action="store_true",
-                   help="the model also pairs the object with the distal finger links "
-                        "(sphere objects)")
+def contacts() -> argparse.ArgumentParser:
+    """``--contacts``: which hand bodies the model pairs with the object."""
+    return _parent("--contacts", choices=CONTACTS, default="fingertips",
+                   help="the hand bodies the model pairs with the object: the fingertips (the "
+                        "paper's model, default) or the whole hand (palm and every link)")
 
 
 def pd_prediction() -> argparse.ArgumentParser:

@@ -39,6 +39,7 @@ def metric_rows(metrics: dict[str, Any]) -> list[tuple[str, str]]:
         rows.append(("fingertip force, planned/measured", ", ".join(
             f"{finger} {f['planned_mean']:.1f}/{f['measured_mean']:.1f} N"
             for finger, f in metrics["fingertip_force_n"].items())))
+    rows += agreement_rows(metrics.get("agreement"))
     solve = metrics["mpc_solve_ms"]
     rows.append(("MPC solve", f"p50 {solve['p50']:.2f} ms, p95 {solve['p95']:.2f} ms"))
     if np.isfinite(metrics.get("peak_torque_nm", float("nan"))):
@@ -50,10 +51,46 @@ def metric_rows(metrics: dict[str, Any]) -> list[tuple[str, str]]:
     return rows
 
 
+def _percent(share: float | None) -> str:
+    return "-" if share is None else f"{100 * share:.0f}%"
+
+
+def _quartiles(summary: dict[str, Any], unit: str = "") -> str:
+    if not summary.get("samples"):
+        return "no samples"
+    return (f"median {summary['median']:.2f}{unit} (quartiles {summary['q25']:.2f}-"
+            f"{summary['q75']:.2f}, {summary['samples']} samples)")
+
+
+def agreement_rows(agreement: dict[str, Any] | None) -> list[tuple[str, str]]:
+    """Plan against plant: motion and force ratios, and the bodies that gave the object most
+    of its impulse with their share of time in contact in the plan and the plant."""
+    if not agreement:
+        return []
+    motion, force = agreement["motion"], agreement["force"]
+    rows = [("plant/plan rotation", _quartiles(motion["rotation_ratio"]))]
+    if "position_ratio" in motion:
+        rows.append(("plant/plan translation", _quartiles(motion["position_ratio"])))
+    rows.append(("rotation direction error", _quartiles(motion["rotation_angle_rad"], " rad")))
+    rows.append(("measured/planned force", _quartiles(force["in_contact_ratio"])
+                 + " in contact"))
+    if force["planned_out_of_contact_share"] is not None:
+        rows.append(("planned force out of contact",
+                     f"{100 * force['planned_out_of_contact_share']:.0f}% of the planned "
+                     f"(measured below {force['contact_threshold_n']:.2f} N)"))
+    bodies = sorted(((v["impulse_share"] or 0.0, name, v) for name, v in agreement["bodies"].items()),
+                    reverse=True)
+    top = [f"{name} {100 * share:.0f}% (in contact: plan {_percent(v['plan'])}, "
+           f"plant {_percent(v['plant'])})" for share, name, v in bodies[:4] if share > 0.0]
+    if top:
+        rows.append(("impulse on the object", ", ".join(top)))
+    return rows
+
+
 def print_metrics(metrics: dict[str, Any], out: Path) -> None:
     """The metrics, one aligned row each, and what was written."""
     rows = metric_rows(metrics)
     width = max(len(name) for name, _ in rows)
     for name, value in rows:
         print(f"  {name:<{width}}  {value}")
-    print(f"wrote {out}/ (metrics.json, timeseries.csv, log.npz)")
+    print(f"wrote {out}/ (metrics.json, timeseries.npy, plans.npy)")

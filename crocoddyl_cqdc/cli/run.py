@@ -26,7 +26,7 @@ def run_options() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(
         add_help=False, parents=[options.controller(), options.plant(), options.duration(),
                                  options.seed(), options.task(), options.rate(),
-                                 options.link_contacts(), options.pd_prediction()])
+                                 options.contacts(), options.pd_prediction()])
     parser.add_argument("--set", dest="controller_params", action="append", default=[],
                         metavar="NAME=VALUE",
                         help="a field of the contact controller's ContactControllerParams "
@@ -59,7 +59,7 @@ def run_config(args: argparse.Namespace) -> RunConfig:
         config = RunConfig(system=args.system, controller=args.controller, plant=args.plant,
                            duration=args.duration, seed=args.seed,
                            task="yaw" if args.task is None else args.task, rate=args.rate,
-                           link_contacts=args.link_contacts, gui=args.gui,
+                           contacts=args.contacts, gui=args.gui,
                            pd=JointPDParams(prediction=args.pd_prediction),
                            contact=with_fields(spec.contact, contact) if contact else None,
                            mpc=with_fields(spec.mpc, mpc) if mpc else None)
@@ -73,7 +73,7 @@ def _live_view(config: RunConfig, url: str | None) -> tuple[Any, Callable[..., N
     """A Meshcat viewer and the loop callback that streams to it."""
     from ..viz.live import Viewer  # Meshcat: only with --live
 
-    system = load_system(config.system, link_contacts=config.link_contacts)
+    system = load_system(config.system, contacts=config.contacts)
     viewer = Viewer(system, url=url)  # prints the URL to open
 
     def show(obs, plan, target) -> None:

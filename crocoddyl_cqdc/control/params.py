@@ -12,7 +12,7 @@ from typing import Literal
 
 import numpy as np
 
-from ..systems.allegro import JOINT_DAMPING, JOINT_STIFFNESS, TORQUE_LIMIT
+from ..systems.allegro import CONTACT_DISTANCE, JOINT_DAMPING, JOINT_STIFFNESS, TORQUE_LIMIT
 
 CONTROL_DT = 0.01
 """The low-level controllers' step [s]: the paper's 100 Hz."""
@@ -50,8 +50,8 @@ class ContactControllerParams:
     """Weight on u~ - ubar [s^2/rad^2]; positive, as the LQ problem needs."""
     terminal_scale: float = 1.0
     """Terminal weights = this times the running ones."""
-    contact_distance: float = 3e-3
-    """A fingertip is in contact when phi < this [m] (the paper's Fig. 6)."""
+    contact_distance: float = CONTACT_DISTANCE
+    """A fingertip is in contact when phi < this [m]."""
     rcond: float = 1e-9
     """Relative eigenvalue cutoff of the pseudo-inverse of K_o (eq. 13)."""
     discretization: Literal["exact", "euler"] = "exact"

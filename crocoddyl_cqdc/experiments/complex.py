@@ -72,7 +72,7 @@ def disturbances(sphere_duration: float, object_window: tuple[float, float] = (2
 
 
 def configs(tasks: tuple[str, ...], controllers: tuple[str, ...], valve_duration: float,
-            sphere_duration: float, seed: int = 0, link_contacts: bool = False,
+            sphere_duration: float, seed: int = 0, contacts: str = "fingertips",
             torque_limit: float | None = None) -> dict[tuple[str, str], RunConfig]:
     """(task, controller) -> the run's configuration; ``torque_limit`` changes the hand's."""
     out: dict[tuple[str, str], RunConfig] = {}
@@ -81,13 +81,13 @@ def configs(tasks: tuple[str, ...], controllers: tuple[str, ...], valve_duration
         if "valve" in tasks:
             out["valve", label] = RunConfig(system="rotz_valve", controller=controller,
                                             duration=valve_duration, seed=seed, task="yaw",
-                                            link_contacts=link_contacts, contact=params
+                                            contacts=contacts, contact=params
                                             ).with_torque_limit(torque_limit)
         if "sphere" in tasks and label not in VARIANTS:
             out["sphere", label] = RunConfig(system="free_sphere", controller=controller,
                                              duration=sphere_duration, seed=seed, task="goal",
                                              disturbances=disturbances(sphere_duration),
-                                             link_contacts=link_contacts
+                                             contacts=contacts
                                              ).with_torque_limit(torque_limit)
     return out
 
@@ -132,7 +132,7 @@ def summarize(task: str, config: RunConfig, folder: Path) -> dict[str, Any]:
     result = {key: metrics[key] for key in keep if key in metrics}
     log = read_series(folder / SeriesWriter.SERIES_FILE)
     times = log["t"]
-    system = load_system(config.system, link_contacts=config.link_contacts)
+    system = load_system(config.system, contacts=config.contacts)
     if task == "valve" and "rotation_rad" in result:
         result["turns"] = abs(result["rotation_rad"]) / (2.0 * np.pi)
         yaw = object_yaw(system, log["q"])
@@ -162,7 +162,7 @@ def plot(task: str, controller: str, config: RunConfig, folder: Path, out: Path)
     times = log["t"]
     if len(times) < 2:
         return []
-    system = load_system(config.system, link_contacts=config.link_contacts)
+    system = load_system(config.system, contacts=config.contacts)
     if task == "sphere":
         errors, positions = tracking_errors(system, log["q"], times,
                                             make_task(system, config).targets)
@@ -179,13 +179,13 @@ def plot(task: str, controller: str, config: RunConfig, folder: Path, out: Path)
 
 def run(tasks: tuple[str, ...], controllers: tuple[str, ...], out: Path, *,
         valve_duration: float = 20.0, sphere_duration: float = 15.0, seed: int = 0,
-        workers: int | None = None, link_contacts: bool = False, make_plots: bool = True,
+        workers: int | None = None, contacts: str = "fingertips", make_plots: bool = True,
         torque_limit: float | None = None) -> dict[str, Any]:
     """Run every (task, controller) not yet in ``out``; write ``out/complex.json``; return it."""
     from concurrent.futures import ProcessPoolExecutor
 
     out.mkdir(parents=True, exist_ok=True)
-    todo = configs(tasks, controllers, valve_duration, sphere_duration, seed, link_contacts,
+    todo = configs(tasks, controllers, valve_duration, sphere_duration, seed, contacts,
                    torque_limit)
     folders = {key: out / key[0] / key[1] for key in todo}
     pending = [key for key in todo if not (folders[key] / "metrics.json").is_file()]
@@ -211,7 +211,7 @@ def run(tasks: tuple[str, ...], controllers: tuple[str, ...], out: Path, *,
 
 def parents() -> list[argparse.ArgumentParser]:
     """The shared options Fig. 8 takes (`crocoddyl_cqdc.cli.options`)."""
-    return [options.seed(), options.torque_limit(), options.link_contacts(), options.workers(),
+    return [options.seed(), options.torque_limit(), options.contacts(), options.workers(),
             options.out(Path("runs/complex"), "folder of the runs and plots (default %(default)s)")]
 
 
@@ -231,12 +231,12 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 def main(args: argparse.Namespace) -> int:
     check_runs(configs(tuple(args.tasks), tuple(args.controllers), args.valve_duration,
-                       args.sphere_duration, args.seed, args.link_contacts,
+                       args.sphere_duration, args.seed, args.contacts,
                        args.torque_limit).values())
     make_folder(args.out)
     report = run(tuple(args.tasks), tuple(args.controllers), args.out,
                  valve_duration=args.valve_duration, sphere_duration=args.sphere_duration,
-                 seed=args.seed, workers=args.workers, link_contacts=args.link_contacts,
+                 seed=args.seed, workers=args.workers, contacts=args.contacts,
                  make_plots=not args.no_plots, torque_limit=args.torque_limit)
     for task, entries in report["tasks"].items():
         for controller, e in entries.items():

@@ -39,7 +39,7 @@ from ..planning.references import YAW_RATE
 from ..recording import SeriesWriter
 from ..sim import CQDCPlant, Observation
 from ..sim.settings import PyBulletSettings
-from ..systems import SPECS, SYSTEM_NAMES, System, load_system
+from ..systems import CONTACTS, SPECS, SYSTEM_NAMES, System, load_system
 
 PLANTS = ("pybullet", "cqdc")
 TASKS = ("yaw", "goal")
@@ -73,8 +73,8 @@ class RunConfig:
     `QUATERNION_NOISE`); `euler_disturbance` is the standard deviation of a
     one-off perturbation of the free object's Euler angles at the start
     [rad]. `noise_target` says who sees the measurement noise
-    (`NOISE_TARGETS`). `link_contacts` adds the distal finger links to the
-    model's contact pairs.
+    (`NOISE_TARGETS`). `contacts` says which hand bodies the model
+    pairs with the object (`systems.CONTACTS`).
 
     The settings: `bullet` the PyBullet plant's (tactile noise included),
     `pd` the joint PD's, `contact` the contact controller's and `mpc` the
@@ -95,7 +95,7 @@ class RunConfig:
     measurement_noise: float = 0.0
     noise_target: str = "all"
     euler_disturbance: float = 0.0
-    link_contacts: bool = False
+    contacts: str = "fingertips"
     disturbances: tuple[Disturbance, ...] = ()
     bullet: PyBulletSettings = RUN_BULLET
     pd: JointPDParams = JointPDParams()
@@ -109,7 +109,8 @@ class RunConfig:
         for what, value, valid in (("system", self.system, SYSTEM_NAMES),
                                    ("controller", self.controller, tuple(CONTROLLERS)),
                                    ("plant", self.plant, PLANTS), ("task", self.task, TASKS),
-                                   ("noise_target", self.noise_target, NOISE_TARGETS)):
+                                   ("noise_target", self.noise_target, NOISE_TARGETS),
+                                   ("contacts", self.contacts, CONTACTS)):
             if value not in valid:
                 raise ValueError(f"unknown {what} {value!r}; valid: {', '.join(valid)}")
         if isinstance(self.seed, bool) or not isinstance(self.seed, (int, np.integer)) \
@@ -137,7 +138,7 @@ class RunConfig:
                              "controller, which takes none")
         if self.mpc is not None:
             # MPCConfig checks its weights against the system's sizes.
-            self.mpc.validate(load_system(self.system, link_contacts=self.link_contacts))
+            self.mpc.validate(load_system(self.system, contacts=self.contacts))
 
     def mpc_config(self) -> MPCConfig:
         """The MPC's settings of the run: `mpc`, else the system's."""
@@ -279,7 +280,7 @@ def execute(config: RunConfig, out: Path | str | None = None, *,
     config.validate()
     out = None if out is None else Path(out)
     rng = np.random.default_rng(config.seed)
-    system = load_system(config.system, link_contacts=config.link_contacts)
+    system = load_system(config.system, contacts=config.contacts)
     task = make_task(system, config)
     mpc = ContactImplicitMPC(system, task.reference, config=config.mpc_config())
     q0 = start_configuration(system, config, rng)
@@ -345,9 +346,18 @@ def run_metrics(system: System, config: RunConfig, task: Task, recorder: SeriesW
                               "machine": platform.processor() or platform.machine(),
                               # Runs repeat bit for bit on one BLAS kernel (see blas.py).
                               "blas_kernel": blas_kernel()}
-    result.update(metrics.series_metrics(system, recorder.series.chunks(metrics.CHUNK_ROWS),
-                                         recorder.plans.chunks(metrics.CHUNK_ROWS),
-                                         task.targets))
+    series, plans = recorder.series.chunks, recorder.plans.chunks
+    result.update(metrics.series_metrics(system, series(metrics.CHUNK_ROWS),
+                                         plans(metrics.CHUNK_ROWS), task.targets))
+    if outcome.ticks > 0:
+        noise = config.bullet.tactile_noise if config.plant == "pybullet" else 0.0
+        result["agreement"] = {
+            "motion": metrics.motion_agreement(system, series(metrics.CHUNK_ROWS),
+                                               plans(metrics.CHUNK_ROWS), config.mpc_config().h,
+                                               outcome.simulated / outcome.ticks),
+            "force": metrics.force_agreement(series(metrics.CHUNK_ROWS), noise),
+            "bodies": metrics.body_agreement(system, series(metrics.CHUNK_ROWS),
+                                             plans(metrics.CHUNK_ROWS))}
     return result
 
 
@@ -381,7 +391,7 @@ def write_views(out: Path | str) -> list[Path]:
 
     out = Path(out)
     config = config_from_dict(json.loads((out / "metrics.json").read_text())["config"])
-    system = load_system(config.system, link_contacts=config.link_contacts)
+    system = load_system(config.system, contacts=config.contacts)
     series = read_series(out / SeriesWriter.SERIES_FILE)
     plans = read_series(out / SeriesWriter.PLANS_FILE)
     times, qs = series["t"], series["q"]

@@ -63,12 +63,12 @@ def summarize_run(metrics: dict[str, Any]) -> dict[str, Any]:
 
 
 def trials(system: str, controllers: tuple[str, ...], seeds: int, duration: float,
-           variants: tuple[str, ...], link_contacts: bool = False,
+           variants: tuple[str, ...], contacts: str = "fingertips",
            torque_limit: float | None = None, pd_prediction: str = "free") -> list[Trial]:
     return [Trial(key=f"{variant}/{controller}/{seed}",
                   config=RunConfig(system=system, controller=controller, duration=duration,
                                    seed=seed, bullet=replace(RUN_BULLET, **VARIANTS[variant]),
-                                   link_contacts=link_contacts,
+                                   contacts=contacts,
                                    pd=JointPDParams(prediction=pd_prediction)
                                    ).with_torque_limit(torque_limit),
                   labels={"variant": variant, "controller": controller})
@@ -134,7 +134,7 @@ def chart(controllers: dict[str, dict[str, Any]], folder: Path, name: str) -> tu
 
 def parents() -> list[argparse.ArgumentParser]:
     """The shared options Table I takes (`crocoddyl_cqdc.cli.options`)."""
-    return [options.duration(), options.link_contacts(), options.torque_limit(),
+    return [options.duration(), options.contacts(), options.torque_limit(),
             options.pd_prediction(), options.workers(), options.ray_address(),
             options.out(Path("runs/table1"), "study folder (default %(default)s)")]
 
@@ -156,7 +156,7 @@ def main(args: argparse.Namespace) -> int:
     from tqdm import tqdm
 
     todo = trials(args.system, tuple(args.controllers), args.seeds, args.duration,
-                  tuple(args.variants), args.link_contacts, args.torque_limit, args.pd_prediction)
+                  tuple(args.variants), args.contacts, args.torque_limit, args.pd_prediction)
     check_runs(trial.config for trial in todo)
     make_folder(args.out)
     with tqdm(total=len(todo), unit="run", desc="Table I") as bar:

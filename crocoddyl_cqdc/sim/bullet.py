@@ -64,10 +64,10 @@ import example_robot_data
 import numpy as np
 import pinocchio as pin
 
-from ..systems.allegro import DISTAL_LINKS, FINGERS, FINGERTIP_FRAMES, N_FINGERS
+from ..systems.allegro import BODIES, CONTACT_DISTANCE, DISTAL_LINKS, FINGERS, FINGERTIP_FRAMES, N_FINGERS
 from ..systems.kinematics import point_jacobian
 from ._pybullet import pybullet as pb
-from .plant import FingertipContacts, Observation, PlantInput
+from .plant import BodyContacts, FingertipContacts, Observation, PlantInput
 from .settings import PyBulletSettings
 
 FINGERTIP_LINKS = FINGERTIP_FRAMES
@@ -189,6 +189,8 @@ class PyBulletEnv:
         self._tip_joint = {links[name]: model.frames[model.getFrameId(name)].parentJoint
                            for name in FINGERTIP_LINKS}
         self._distal = {finger: links[name] for finger, name in zip(FINGERS, DISTAL_LINKS)}
+        self._body_slot = {-1 if link == "palm_link" else links[link]: k
+                           for k, link in enumerate(BODIES.values())}
         for i in range(-1, pb.getNumJoints(self.hand, physicsClientId=c)):
             pb.changeDynamics(self.hand, i, lateralFriction=1.0, spinningFriction=0.0,
                               rollingFriction=0.0, restitution=s.restitution,
@@ -477,6 +479,25 @@ class PyBulletEnv:
                     normal=normal, distance=point[8], normal_force=point[9],
                     friction=friction, force=-point[9] * normal + friction))
         return result
+
+    def body_contacts(self) -> BodyContacts:
+        """Per body of `allegro.BODIES`: within ``CONTACT_DISTANCE`` of the object (closest
+        points), and its contact force on the object at the last step (world) [N]."""
+        near = np.zeros(len(self._body_slot), dtype=bool)
+        for point in pb.getClosestPoints(self.hand, self.object, CONTACT_DISTANCE,
+                                         linkIndexB=self._object_link,
+                                         physicsClientId=self._client):
+            slot = self._body_slot.get(point[3])
+            if slot is not None and point[8] < CONTACT_DISTANCE:
+                near[slot] = True
+        force = np.zeros((len(self._body_slot), 3))
+        sign = self._friction_sign(self.hand)
+        for point in self._hand_points:  # those of the last observation
+            slot = self._body_slot.get(point[3])
+            if slot is not None:
+                force[slot] += -point[9] * np.asarray(point[7]) + sign * (
+                    point[10] * np.asarray(point[11]) + point[12] * np.asarray(point[13]))
+        return BodyContacts(near, force)
 
     def blocked_directions(self, q: np.ndarray) -> np.ndarray:
         """(m, 16): one row ``g = J(p)' n`` per fingertip touching the object.

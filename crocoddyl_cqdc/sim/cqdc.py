@@ -19,8 +19,8 @@ import numpy as np
 import pinocchio as pin
 
 from .._core import ActionModelCQDC
-from ..systems import System
-from .plant import FingertipContacts, Observation, PlantInput
+from ..systems import CONTACT_DISTANCE, System
+from .plant import BodyContacts, FingertipContacts, Observation, PlantInput
 
 PLANT_KAPPA = 1e4
 
@@ -106,6 +106,18 @@ class CQDCPlant:
         points = self.points[tips]
         return FingertipContacts(self.phi[tips].copy(), np.full_like(points, np.nan), points.copy(),
                                  normal.copy(), velocity, tangential)
+
+    def body_contacts(self) -> BodyContacts:
+        """Per body of `allegro.BODIES`: the model's pair of it within ``CONTACT_DISTANCE``
+        at the last step's start, and the pair's force on the object (bodies without a
+        pair: never)."""
+        rows = self.system.body_pairs
+        paired = rows >= 0
+        near = np.zeros(rows.size, dtype=bool)
+        near[paired] = self.phi[rows[paired]] < CONTACT_DISTANCE
+        force = np.zeros((rows.size, 3))
+        force[paired] = self.forces[rows[paired]]
+        return BodyContacts(near, force)
 
     def divergence(self) -> str | None:
         """The model raises where it cannot step; a non-finite state is reported here."""

@@ -66,6 +66,15 @@ class FingertipContacts:
     tangential_velocity: np.ndarray  # (4, 3)
 
 
+@dataclass(frozen=True)
+class BodyContacts:
+    """Per body of the hand (`allegro.BODIES`, in its order): whether it is within
+    ``CONTACT_DISTANCE`` of the object, and the force it exerts on the object (world) [N]."""
+
+    near: np.ndarray  # (B,) bool
+    force: np.ndarray  # (B, 3)
+
+
 @runtime_checkable
 class Plant(Protocol):
     """A simulated hand and object stepped by a closed loop."""
@@ -83,6 +92,10 @@ class Plant(Protocol):
 
     def fingertip_contacts(self) -> FingertipContacts:
         """The fingertips' distances, points and sliding velocities after the last step."""
+        ...
+
+    def body_contacts(self) -> BodyContacts:
+        """Which hand bodies touch the object after the last step, and their forces on it."""
         ...
 
     def divergence(self) -> str | None:

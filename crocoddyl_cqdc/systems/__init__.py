@@ -2,7 +2,8 @@
 
 from . import allegro
 from .scenes import SPECS, SYSTEM_NAMES, Scene, SceneSpec, build_scene
-from .system import System, load_system
+from .allegro import CONTACT_DISTANCE
+from .system import CONTACTS, System, load_system
 
-__all__ = ["SPECS", "SYSTEM_NAMES", "Scene", "SceneSpec", "System", "allegro", "build_scene",
+__all__ = ["CONTACT_DISTANCE", "CONTACTS", "SPECS", "SYSTEM_NAMES", "Scene", "SceneSpec", "System", "allegro", "build_scene",
            "load_system"]

@@ -46,8 +46,26 @@ FINGERTIP_GEOMETRIES = tuple(f"{frame}_0" for frame in FINGERTIP_FRAMES)
 DISTAL_LINKS = tuple(f"link_{4 * k + 3}.0" for k in range(4))
 """The last revolute link of each finger (index, middle, ring, thumb)."""
 
-DISTAL_LINK_GEOMETRIES = tuple(f"link_{4 * k + i}.0_0" for k in range(4) for i in (2, 3))
-"""Collision boxes of the two distal links of each finger."""
+CONTACT_DISTANCE = 3e-3
+"""A hand body touches the object when their signed distance is below this [m] (the paper's
+Fig. 6 contact events)."""
+
+LINK_ROLES = ("base", "proximal", "middle", "distal")
+"""Links 0..3 of a finger, from the palm: ``link_<4 k + i>.0`` is finger k's ``LINK_ROLES[i]``."""
+
+BODIES: dict[str, str] = {
+    "palm": "palm_link",
+    **{f"{finger} {role}": f"link_{4 * k + i}.0" for k, finger in enumerate(FINGERS)
+       for i, role in enumerate(LINK_ROLES)},
+    **{f"{finger} tip": f"link_{4 * k + 3}.0_tip" for k, finger in enumerate(FINGERS)},
+}
+"""Every body of the hand that can touch an object, by label: its URDF link. Each has one
+collision geometry, named ``<link>_0`` (a box, the fingertips' a 12 mm sphere)."""
+
+
+def body_geometry(body: str) -> str:
+    """The collision geometry of a body of `BODIES`."""
+    return f"{BODIES[body]}_0"
 
 THUMB_JOINT_13_UPPER_LIMIT = 2.0
 """The authors' thumb postures need ``joint_13.0`` up to 1.95 rad; their hand

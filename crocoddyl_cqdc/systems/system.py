@@ -12,9 +12,16 @@ from __future__ import annotations
 
 import numpy as np
 
+from typing import Literal
+
 from .._core import QuasiDynamicSystem
 from . import allegro
 from .scenes import SPECS, SYSTEM_NAMES, Scene, SceneSpec, build_scene
+
+Contacts = Literal["fingertips", "whole_hand"]
+CONTACTS: tuple[str, ...] = ("fingertips", "whole_hand")
+"""Which hand bodies the model pairs with the object: the four fingertips (the paper's
+model), or every body of the hand that PyBullet collides with (`allegro.BODIES`)."""
 
 
 class System(QuasiDynamicSystem):
@@ -24,20 +31,28 @@ class System(QuasiDynamicSystem):
     (the scene's `SceneSpec`), `scene` (the Pinocchio scene, with its visual
     model), `q0`, the index arrays `object_q`, `object_v`, `hand_q`,
     `hand_v`, `fingertip_pairs` (the rows of the fingertips among the contact
-    pairs), the postures and `u_bound`. The contact parameters
+    pairs), `body_pairs` (the row of each of `allegro.BODIES`, -1 for a body
+    the model leaves out), `contacts`, the postures and `u_bound`. The contact parameters
     (`stiffness`, `friction`, `detection_distance`) belong to the C++ base:
     set them here, and every action model built on the system sees them.
     """
 
-    def __init__(self, scene: Scene, link_contacts: bool = False) -> None:
+    def __init__(self, scene: Scene, contacts: Contacts = "fingertips") -> None:
+        if contacts not in CONTACTS:
+            raise ValueError(f"unknown contacts {contacts!r}; valid: {', '.join(CONTACTS)}")
         pairs = list(scene.contact_pairs)
-        if link_contacts:
-            pairs += [(scene.object_geometry, link) for link in allegro.DISTAL_LINK_GEOMETRIES]
+        if contacts == "whole_hand":
+            pairs += [(scene.object_geometry, allegro.body_geometry(body)) for body in allegro.BODIES
+                      if not body.endswith(" tip")]
         super().__init__(scene.model, scene.collision_model, scene.object_joint, pairs,
                          allegro.JOINT_STIFFNESS)
         self.name = scene.name
         self.scene = scene
+        self.contacts = contacts
         self.fingertip_pairs = allegro.fingertip_pairs(self.pair_names)
+        rows = {name.split("/")[-1]: k for k, name in enumerate(self.pair_names)}
+        self.body_pairs = np.array([rows.get(allegro.body_geometry(body), -1)
+                                    for body in allegro.BODIES])
         self.q0 = scene.q0.copy()
         self.object_q = np.arange(self.object_idx_q, self.object_idx_q + self.object_nq)
         self.object_v = np.arange(self.object_idx_v, self.object_idx_v + self.object_nv)
@@ -91,13 +106,13 @@ class System(QuasiDynamicSystem):
         return f"System({self.name!r}, kind={self.kind!r}, nq={self.nq}, nv={self.nv}, nu={self.nu})"
 
 
-def load_system(name: str, link_contacts: bool = False) -> System:
+def load_system(name: str, contacts: Contacts = "fingertips") -> System:
     """The system `name`, one of `SYSTEM_NAMES`; raises ValueError otherwise.
 
     The contact pairs are the object against the four fingertip spheres (and
-    the table); `link_contacts` adds the boxes of the two distal links of
-    each finger, which needs a sphere object (box-box pairs are unsupported).
+    the table); ``contacts="whole_hand"`` adds the palm and every link's
+    collision box.
     """
     if name not in SPECS:
         raise ValueError(f"unknown system {name!r}; valid systems: {', '.join(SYSTEM_NAMES)}")
-    return System(build_scene(name), link_contacts)
+    return System(build_scene(name), contacts)

@@ -16,13 +16,13 @@ from itertools import pairwise
 import numpy as np
 import pinocchio as pin
 
-from .systems import System
-from .systems.allegro import FINGERS, FINGERTIP_GEOMETRIES
+from ..systems import CONTACT_DISTANCE, System
+from ..systems.allegro import FINGERS, FINGERTIP_GEOMETRIES
 
 CHUNK_ROWS = 10_000
 """Rows of a series read at a time (100 s of a 100 Hz loop)."""
 
-CONTACT_THRESHOLD = 3e-3
+CONTACT_THRESHOLD = CONTACT_DISTANCE
 """A pair is in contact when its signed distance is below this [m] (paper, Fig. 6)."""
 
 

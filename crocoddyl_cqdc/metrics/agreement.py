@@ -1,0 +1,165 @@
+"""How far the plan and the plant agree, from a run's recorded series and plans.
+
+Three views, each computed chunk by chunk like the run's other metrics:
+
+- motion (`motion_agreement`): for each plan, the object motion its first
+  interval predicts (``xs[0] -> xs[1]``, ``h`` seconds) against what the
+  plant realized over the same interval: the ratio of realized to planned
+  rotation and position, and the angle between the two rotation vectors;
+- force (`force_agreement`): for fingertips in contact (a measured normal
+  force above 3 sigma of the tactile noise), the ratio of measured to
+  planned normal force, and the planned force on fingertips the plant has
+  out of contact;
+- contact per body of the hand (`body_agreement`): the share of time each
+  body is in contact in the plan (``phi < CONTACT_DISTANCE`` at the plan's
+  first knot; none for a body the model does not have) and in the plant,
+  and the impulse it gave the object.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Iterable
+
+import numpy as np
+import pinocchio as pin
+
+from ..systems import CONTACT_DISTANCE, System
+from ..systems.allegro import BODIES, FINGERS
+
+ROTATION_FLOOR = 1e-3
+"""A plan interval that turns the object less than this [rad] has no rotation ratio."""
+POSITION_FLOOR = 1e-4
+"""A plan interval that moves the object less than this [m] has no position ratio."""
+QUIET_FORCE = 1e-3
+"""The contact threshold [N] of a plant without tactile noise."""
+
+
+def _summary(values: list[float] | np.ndarray) -> dict[str, float | int | None]:
+    """Mean and quartiles of samples (None without samples)."""
+    values = np.asarray(values, dtype=float)
+    if values.size == 0:
+        return {"mean": None, "q25": None, "median": None, "q75": None, "samples": 0}
+    q25, median, q75 = np.percentile(values, [25, 50, 75])
+    return {"mean": float(values.mean()), "q25": float(q25), "median": float(median),
+            "q75": float(q75), "samples": int(values.size)}
+
+
+def _object_motion(system: System, o0: np.ndarray, o1: np.ndarray
+                   ) -> tuple[np.ndarray, np.ndarray | None]:
+    """The object's rotation vector (world) and displacement between object coordinates."""
+    if not system.free_object:
+        return (o1[0] - o0[0]) * system.up, None
+    r0 = pin.Quaternion(o0[3:]).normalized().toRotationMatrix()
+    r1 = pin.Quaternion(o1[3:]).normalized().toRotationMatrix()
+    return pin.log3(r1 @ r0.T), o1[:3] - o0[:3]
+
+
+def motion_agreement(system: System, chunks: Iterable[np.ndarray], plans: Iterable[np.ndarray],
+                     h: float, tick: float) -> dict[str, object]:
+    """Realized against planned object motion over each plan's first interval (``h``
+    seconds); the series has a row every ``tick`` seconds, the first at ``tick``."""
+    o = system.object_q
+    times, starts, ends = [], [], []
+    for chunk in plans:
+        times.append(chunk["t"])
+        starts.append(chunk["xs"][:, 0, o])
+        ends.append(chunk["xs"][:, 1, o])
+    if not times:
+        return {}
+    t_plan = np.concatenate(times)
+    planned0, planned1 = np.concatenate(starts), np.concatenate(ends)
+    # Row k of the series is at (k + 1) tick: the plan's start and end rows.
+    first = np.rint(t_plan / tick).astype(int) - 1
+    last = np.rint((t_plan + h) / tick).astype(int) - 1
+    wanted = np.union1d(first, last)
+    realized = np.full((wanted.size, o.size), np.nan)
+    offset = 0
+    for chunk in chunks:
+        rows = np.arange(offset, offset + chunk.size)
+        hit = np.isin(rows, wanted)
+        realized[np.searchsorted(wanted, rows[hit])] = chunk["q"][hit][:, o]
+        offset += chunk.size
+    rotation, position, angle = [], [], []
+    for k in range(t_plan.size):
+        if first[k] < 0:
+            continue  # the first plan starts before the first row
+        start, end = (realized[np.searchsorted(wanted, r)] for r in (first[k], last[k]))
+        if not (np.all(np.isfinite(start)) and np.all(np.isfinite(end))):
+            continue  # the last plans end after the run
+        planned_rotation, planned_position = _object_motion(system, planned0[k], planned1[k])
+        realized_rotation, realized_position = _object_motion(system, start, end)
+        planned = np.linalg.norm(planned_rotation)
+        if planned > ROTATION_FLOOR:
+            turned = np.linalg.norm(realized_rotation)
+            rotation.append(turned / planned)
+            cosine = planned_rotation @ realized_rotation / (planned * turned) if turned else 1.0
+            angle.append(float(np.arccos(np.clip(cosine, -1.0, 1.0))))
+        if planned_position is not None and np.linalg.norm(planned_position) > POSITION_FLOOR:
+            position.append(np.linalg.norm(realized_position) / np.linalg.norm(planned_position))
+    result = {"rotation_ratio": _summary(rotation), "rotation_angle_rad": _summary(angle)}
+    if system.free_object:
+        result["position_ratio"] = _summary(position)
+    return result
+
+
+def force_agreement(chunks: Iterable[np.ndarray], tactile_noise: float) -> dict[str, object]:
+    """Measured against planned fingertip normal forces, in and out of contact."""
+    threshold = 3.0 * tactile_noise if tactile_noise > 0.0 else QUIET_FORCE
+    ratios: list[list[np.ndarray]] = [[] for _ in FINGERS]
+    out_sum, total_sum, out_count, count = 0.0, 0.0, 0, 0
+    for chunk in chunks:
+        normal = chunk["normals"]
+        planned_force, measured_force = chunk["planned_forces"], chunk["tactile"]
+        known = np.all(np.isfinite(normal), axis=2)
+        unit = np.where(known[..., None], normal, 0.0)
+        # Forces on the object push it along -n (n: object to fingertip).
+        planned = np.where(known, -np.einsum("tfi,tfi->tf", planned_force, unit),
+                           np.linalg.norm(planned_force, axis=2))
+        measured = np.where(known, -np.einsum("tfi,tfi->tf", measured_force, unit), 0.0)
+        touching = measured > threshold
+        for i in range(len(FINGERS)):
+            pushed = touching[:, i] & (planned[:, i] > threshold)
+            ratios[i].append(measured[pushed, i] / planned[pushed, i])
+        positive = np.maximum(planned, 0.0)
+        out_sum += float(positive[~touching].sum())
+        total_sum += float(positive.sum())
+        out_count += int((~touching).sum())
+        count += touching.size
+    per_finger = {finger: _summary(np.concatenate(r) if r else []) for finger, r in
+                  zip(FINGERS, ratios, strict=True)}
+    every = np.concatenate([np.concatenate(r) for r in ratios if r]) if count else np.zeros(0)
+    return {"contact_threshold_n": threshold,
+            "in_contact_ratio": _summary(every),
+            "in_contact_ratio_per_finger": {f: s["median"] for f, s in per_finger.items()},
+            "planned_out_of_contact_mean_n": out_sum / out_count if out_count else None,
+            "planned_out_of_contact_share": out_sum / total_sum if total_sum > 0.0 else None}
+
+
+def body_agreement(system: System, chunks: Iterable[np.ndarray], plans: Iterable[np.ndarray]
+                   ) -> dict[str, dict[str, float | None]]:
+    """Per body of the hand: share of time in contact in the plan and in the plant, and the
+    impulse it gave the object [N s] (and its share of all the hand's impulse)."""
+    rows = system.body_pairs
+    planned = np.zeros(len(BODIES))
+    plan_count = 0
+    for chunk in plans:
+        paired = rows >= 0
+        planned[paired] += (chunk["phi0"][:, rows[paired]] < CONTACT_DISTANCE).sum(axis=0)
+        plan_count += chunk.size
+    near = np.zeros(len(BODIES))
+    impulse = np.zeros(len(BODIES))
+    ticks, dt = 0, None
+    for chunk in chunks:
+        times = chunk["t"]
+        if dt is None and times.size > 1:
+            dt = float(times[1] - times[0])
+        near += chunk["body_near"].sum(axis=0)
+        impulse += np.linalg.norm(chunk["body_force"], axis=2).sum(axis=0)
+        ticks += times.size
+    impulse *= dt if dt is not None else 0.0
+    total = impulse.sum()
+    return {body: {"plan": float(planned[k] / plan_count) if rows[k] >= 0 and plan_count else None,
+                   "plant": float(near[k] / ticks) if ticks else None,
+                   "impulse_ns": float(impulse[k]),
+                   "impulse_share": float(impulse[k] / total) if total > 0.0 else None}
+            for k, body in enumerate(BODIES)}
