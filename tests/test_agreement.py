@@ -1,0 +1,87 @@
+"""Plan against plant: the agreement metrics read 1 where the plant is the plan's own model,
+and they see what the rigid PyBullet hand does differently."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+import crocoddyl_cqdc as cq
+from crocoddyl_cqdc import metrics
+from crocoddyl_cqdc.experiments import RunConfig, execute
+from crocoddyl_cqdc.loop import run_loop
+from crocoddyl_cqdc.recording import SeriesWriter
+from crocoddyl_cqdc.sim import CQDCPlant
+from crocoddyl_cqdc.systems.allegro import BODIES
+
+
+class HalfHeartedPlant(CQDCPlant):
+    """The model, taking half of every commanded displacement."""
+
+    def step(self, command: np.ndarray):
+        return super().step(0.5 * np.asarray(command))
+
+
+def agreement_on_the_model(name: str, plant_type: type = CQDCPlant, steps: int = 15) -> dict:
+    system = cq.load_system(name)
+    mpc = cq.ContactImplicitMPC(system, cq.YawRate(system, 0.79))
+    plant = plant_type(system, kappa=mpc.config.kappa)
+    recorder = SeriesWriter(None)
+    run_loop(mpc, plant, steps * plant.dt, recorder=recorder)
+    return metrics.motion_agreement(system, recorder.series.chunks(100),
+                                    recorder.plans.chunks(100), mpc.config.h, plant.dt)
+
+
+@pytest.mark.parametrize("name", ["rotz_sphere", "free_sphere"])
+def test_motion_agreement_is_one_on_the_plans_own_model(name: str) -> None:
+    """The plant is the planner's model at its kappa: each plan's first step is what happens."""
+    motion = agreement_on_the_model(name)
+    ratio = motion["rotation_ratio"]
+    assert ratio["samples"] >= 10
+    assert ratio["q25"] == pytest.approx(1.0, abs=1e-6) and ratio["q75"] == pytest.approx(1.0, abs=1e-6)
+    assert motion["rotation_angle_rad"]["q75"] < 1e-4
+    if name == "free_sphere" and motion["position_ratio"]["samples"]:
+        assert motion["position_ratio"]["median"] == pytest.approx(1.0, abs=1e-6)
+
+
+def test_motion_agreement_sees_a_plant_that_does_less() -> None:
+    """A plant that moves the fingers half as far turns the sphere less than planned."""
+    ratio = agreement_on_the_model("rotz_sphere", HalfHeartedPlant)["rotation_ratio"]
+    assert ratio["median"] < 0.8
+
+
+def test_force_agreement_counts_contacts_above_the_noise() -> None:
+    """Hand-made rows: a fingertip pressing with half its planned force, one planned but
+    untouched, one touching below the noise."""
+    dtype = np.dtype([("planned_forces", "<f8", (4, 3)), ("tactile", "<f8", (4, 3)),
+                      ("normals", "<f8", (4, 3))])
+    rows = np.zeros(10, dtype)
+    n = np.array([0.0, 0.0, 1.0])  # object to fingertip: forces on the object along -n
+    rows["normals"][:] = n
+    rows["planned_forces"][:, 0] = -10.0 * n
+    rows["tactile"][:, 0] = -5.0 * n
+    rows["planned_forces"][:, 1] = -4.0 * n  # planned, not measured
+    rows["tactile"][:, 2] = -0.1 * n  # below 3 sigma of 0.05 N
+    force = metrics.force_agreement([rows], tactile_noise=0.05)
+    assert force["in_contact_ratio"]["median"] == pytest.approx(0.5)
+    assert force["in_contact_ratio"]["samples"] == 10
+    assert force["planned_out_of_contact_share"] == pytest.approx(4.0 / 14.0)
+    assert force["contact_threshold_n"] == pytest.approx(0.15)
+
+
+def test_a_pybullet_run_reports_agreement_for_every_body(tmp_path) -> None:
+    result = execute(RunConfig(duration=1.0), tmp_path)
+    agreement = result["agreement"]
+    assert set(agreement["bodies"]) == set(BODIES)
+    tips = [agreement["bodies"][f"{finger} tip"] for finger in ("index", "middle", "ring", "thumb")]
+    assert all(tip["plan"] is not None for tip in tips)  # the model has the fingertips...
+    assert agreement["bodies"]["palm"]["plan"] is None  # ...and not the palm
+    shares = [b["impulse_share"] for b in agreement["bodies"].values() if b["impulse_share"]]
+    assert sum(shares) == pytest.approx(1.0)
+    assert agreement["motion"]["rotation_ratio"]["samples"] >= 15
+
+
+def test_the_whole_hand_model_plans_with_the_palm_and_links() -> None:
+    system = cq.load_system("rotz_sphere", "whole_hand")
+    assert np.all(system.body_pairs >= 0) and len(system.pair_names) == len(BODIES)
+    assert cq.load_system("rotz_sphere").body_pairs.tolist().count(-1) == len(BODIES) - 4
