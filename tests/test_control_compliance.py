@@ -156,7 +156,8 @@ def test_controller_pushes_a_finger_toward_a_missing_planned_force(sphere):
     target = ctrl.update(obs, plan)
     tip_velocity = J0 @ target.qdot_d
     assert n0 @ tip_velocity < -1e-3  # toward the object
-    assert ctrl.model.active.all()  # all fingertips are within 3 mm at q0
+    np.testing.assert_array_equal(ctrl.model.active, frames.phi < ctrl.params.contact_distance)
+    assert ctrl.model.active[0]  # the index fingertip is within 3 mm at q0
 
 
 def test_params_are_checked():

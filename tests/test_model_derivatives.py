@@ -39,7 +39,10 @@ def finite_differences(model: cq.ActionModelCQDC, data: cq.ActionDataCQDC, q: np
     Fx, Fu = np.zeros((nv, nv)), np.zeros((nv, nu))
 
     def step(qq: np.ndarray, uu: np.ndarray) -> np.ndarray | None:
-        model.calc(data, qq, uu)
+        try:
+            model.calc(data, qq, uu)
+        except ValueError:  # at the edge of the configurations that have a feasible step
+            return None
         if [c.active for c in data.contacts] != active:
             return None
         return data.xnext.copy()
@@ -160,7 +163,10 @@ def check_random_points(system: cq.System, model: cq.ActionModelCQDC, rng: np.ra
         attempts += 1
         assert attempts < 40 * count, "could not draw enough points"
         q, u = random_point(system, rng)
-        model.calc(data, q, u)
+        try:
+            model.calc(data, q, u)
+        except ValueError:  # no feasible step: the object squeezed between penetrating bodies
+            continue
         if not wanted(data.contacts):
             continue
         fd = finite_differences(model, data, q, u)
@@ -180,10 +186,12 @@ def test_dynamics_derivatives_other_kappa(rotz_sphere: cq.System, rng: np.random
 
 @pytest.mark.parametrize("name", ["rotz_sphere", "free_sphere"])
 def test_dynamics_derivatives_with_the_whole_hand(name: str, rng: np.random.Generator) -> None:
-    """Sphere object against moving link boxes (faces, edges and vertices)."""
+    """Sphere object against the palm and the moving link boxes (faces, edges and vertices)."""
     system = cq.load_system(name, "whole_hand")
+    boxes = [not name.endswith("tip_0") and "table" not in name
+             for name in (c.split("/")[-1] for c in system.pair_names)]
     check_random_points(system, make_model(system), rng, 10,
-                        wanted=lambda contacts: any(c.active for c in contacts[-8:]))
+                        wanted=lambda contacts: any(c.active for c, box in zip(contacts, boxes) if box))
 
 
 @pytest.mark.parametrize("contacts", ["fingertips", "whole_hand"])
@@ -200,10 +208,14 @@ def test_structured_factorization_equals_a_dense_solve(name: str, contacts: str,
     hand = np.asarray(system.hand_v)
     rhs = np.zeros((system.nv, system.nu))
     rhs[hand, np.arange(system.nu)] = system.stiffness
-    touching = 0
-    for _ in range(10):
+    touching, tried = 0, 0
+    while tried < 10:
         q, u = random_point(system, rng)
-        model.calc(data, q, u)
+        try:
+            model.calc(data, q, u)
+        except ValueError:  # the free sphere squeezed between the palm and the table
+            continue
+        tried += 1
         model.calcDiff(data, q, u)
         active = sum(c.active for c in data.contacts)
         touching += active >= 2  # two fingers coupled through the object

@@ -88,8 +88,9 @@ def test_goal_pose_bounded_rate_follows_the_geodesic(free_sphere: cq.System) -> 
         GoalPose(cq.load_system("rotz_cuboid"), free_sphere.q0[:3], goal)
 
 
-def test_finger_posture_matches_the_scene_order(rotz_sphere: cq.System) -> None:
-    np.testing.assert_array_equal(rotz_sphere.posture(START_POSTURE), rotz_sphere.hand_start_posture)
+def test_finger_posture_matches_the_scene_order() -> None:
+    cuboid = cq.load_system("rotz_cuboid")  # the authors' start posture is already clear there
+    np.testing.assert_array_equal(cuboid.posture(START_POSTURE), cuboid.hand_start_posture)
 
 
 def test_valve_reset_reference_alternates_fingers_with_phases(valve: cq.System) -> None:

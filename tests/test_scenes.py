@@ -128,7 +128,8 @@ def test_contact_pairs(scene: Scene) -> None:
 
 
 def test_postures_in_pinocchio_order(scene: Scene) -> None:
-    start = dict(zip(HAND_JOINTS, scene.hand_start_posture))
+    start = dict(zip(HAND_JOINTS, allegro.posture_vector(scene.hand_joint_names,
+                                                         scene.spec.start_posture)))
     reset = dict(zip(HAND_JOINTS, scene.hand_reset_posture))
     expected_start = [
         0.2, 0.95, 1, 1,  # index

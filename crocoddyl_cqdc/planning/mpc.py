@@ -144,8 +144,11 @@ class ContactImplicitMPC:
         return self._references.copy()
 
     def reset(self) -> None:
-        """Forget the previous solution: the next `step` starts from zero inputs."""
+        """Forget the previous solution (the next `step` starts from zero inputs) and the
+        line search's recent step lengths: the next step is a fresh MPC's."""
         self._previous = None
+        if isinstance(self.solver, SolverBoxDDPRecentStep):
+            self.solver.reset()
 
     def _elapsed_steps(self, t: float) -> float | None:
         """Steps of ``h`` from the previous solution to ``t``; None at a cold start or

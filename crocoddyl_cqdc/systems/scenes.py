@@ -53,6 +53,7 @@ from ..control.params import ContactControllerParams
 from ..planning.config import MPCConfig
 from . import allegro
 from .allegro import Posture
+from .postures import clear_posture
 
 GRAVITY = 9.81
 
@@ -82,9 +83,13 @@ class SceneSpec:
 
     `kind` says which way the palm faces and what holds the object: "RotZ",
     palm up, the object on a hinge; "Free", palm down, the object free on a
-    table (`free_object`, `table`). `reset_postures` is the MPC's finger
-    reset reference: one posture (held), or two between which each finger
-    oscillates with `reset_phases` over `reset_period_steps` MPC steps.
+    table (`free_object`, `table`). `start_posture` is the authors'; ``q0``
+    moves it the least that keeps every hand body `postures.CLEARANCE` from
+    the object. `reset_postures` is the MPC's finger reset reference: one
+    posture (held), or two between which each finger oscillates with
+    `reset_phases` over `reset_period_steps` MPC steps. A reset posture may
+    reach into the object: the reset cost then pulls a lifted finger back
+    onto it (the spheres', by up to 9 mm).
     `mpc` and `contact` are the system's MPC and contact-controller
     settings: every run starts from them.
     """
@@ -113,7 +118,8 @@ class SceneSpec:
 
 
 SPECS: dict[str, SceneSpec] = {
-    "rotz_sphere": SceneSpec("RotZ", "sphere_hinge.urdf", "sphere_hinge", (0.072, 0.0, -0.035),
+    # The spheres sit 0.2 mm farther from the palm than the authors' 0.072 m: 1.1 mm clear.
+    "rotz_sphere": SceneSpec("RotZ", "sphere_hinge.urdf", "sphere_hinge", (0.0722, 0.0, -0.035),
                              start_posture=allegro.START_POSTURE, u_bound=0.05),
     "rotz_cuboid": SceneSpec("RotZ", "cuboid_hinge.urdf", "cuboid_hinge", (0.073, 0.0, -0.035),
                              start_posture=allegro.START_POSTURE, u_bound=0.05),
@@ -144,7 +150,7 @@ SPECS: dict[str, SceneSpec] = {
     # The floored regularization keeps the second iteration's step short enough
     # for its line search; th_stop skips it when the first one suffices.
     "free_sphere": SceneSpec(
-        "Free", "free_sphere.urdf", "sphere_freeflyer", (0.072, 0.0, -0.035),
+        "Free", "free_sphere.urdf", "sphere_freeflyer", (0.0722, 0.0, -0.035),
         start_posture=allegro.START_POSTURE, u_bound=0.2,
         mpc=MPCConfig(iterations=2, regularization=2.0, regularization_min=2.0, th_stop=500.0,
                       object_weight=(3e3,) * 3 + (50.0,) * 3,
@@ -185,8 +191,8 @@ class Scene:
 
     @property
     def hand_start_posture(self) -> np.ndarray:
-        """The start posture as a 16-vector in the order of `hand_joint_names`."""
-        return allegro.posture_vector(self.hand_joint_names, self.spec.start_posture)
+        """The start posture (``q0``'s hand joints) in the order of `hand_joint_names`."""
+        return self.q0[self.q0.size - allegro.N_JOINTS:].copy()
 
     @property
     def hand_reset_posture(self) -> np.ndarray:
@@ -273,7 +279,11 @@ def build_scene(name: str) -> Scene:
         )
 
     hand_joints = tuple(robot.model.names[1:])
-    start = allegro.posture_vector(hand_joints, spec.start_posture)
+    nominal_q = np.concatenate([q_object, allegro.posture_vector(hand_joints, spec.start_posture)])
+    hand_q = np.arange(q_object.size, model.nq)
+    hand_v = np.arange(model.nv - allegro.N_JOINTS, model.nv)
+    # The authors' start posture, moved the least so that no hand body penetrates the object.
+    q0 = clear_posture(model, collision, object_geometry.name, nominal_q, hand_q, hand_v)
     return Scene(
         name=name,
         spec=spec,
@@ -284,5 +294,5 @@ def build_scene(name: str) -> Scene:
         environment_geometries=environment,
         contact_pairs=contact_pairs,
         hand_joint_names=hand_joints,
-        q0=np.concatenate([q_object, start]),
+        q0=q0,
     )
