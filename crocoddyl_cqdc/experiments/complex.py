@@ -18,7 +18,8 @@ Two tasks, each with the contact controller and without it (open loop):
 
 Runs go in parallel (``--workers``) and are resumable: every run keeps its
 folder ``OUT/<task>/<controller>`` (metrics.json, timeseries.csv, log.npz)
-and a run whose metrics.json exists is not run again. Writes ``OUT/complex.json`` and, for
+and a run whose metrics.json exists is not run again. Writes ``OUT/complex.json``, its
+tables ``OUT/complex.md`` and, for
 the sphere, the tracking-error plot of each controller
 (``OUT/tracking_<controller>.png``/``.pdf``, `viz.plots.tracking_errors`)
 and the valve's yaw and contacts (``OUT/valve_<controller>.png``,
@@ -191,11 +192,76 @@ def plot(task: str, controller: str, config: RunConfig, folder: Path, out: Path)
     return [str(p) for p in paths]
 
 
+def _number(value: float | None, scale: float = 1.0, digits: int = 2) -> str:
+    return "n/a" if value is None else f"{scale * value:.{digits}f}"
+
+
+def _valve_rows(entries: dict[str, dict[str, Any]]) -> list[str]:
+    from ..systems.allegro import FINGERS
+    from .gaiting import finger_events
+
+    lines = ["| controller | status | turns | rate [rad/s] | slippage | makes/breaks ("
+             + ", ".join(FINGERS) + ") | hinge torque, planned: net / squeeze [N m] "
+             "| measured: net / squeeze [N m] |", "|---|---|---|---|---|---|---|---|"]
+    for controller, e in entries.items():
+        torques = e.get("hinge_torque_nm") or {}
+        balance = [" / ".join(_number(torques[k].get(part), digits=4) for part in ("net", "squeeze"))
+                   if k in torques else "n/a" for k in ("planned", "measured")]
+        cells = [controller, e.get("status") or "n/a", _number(e.get("turns")),
+                 _number(e.get("rotation_speed_rad_s")), _number(e.get("avg_slippage"), 1e3),
+                 ", ".join(finger_events(e.get("contact_events"))), *balance]
+        lines.append("| " + " | ".join(cells) + " |")
+    return lines
+
+
+def _sphere_rows(entries: dict[str, dict[str, Any]]) -> list[str]:
+    lines = ["| controller | status | orientation error, mean / final / max [rad] "
+             "| 1 s before the object's push | 1 s before the ring's push | last 1 s "
+             "| final position error [mm] |", "|---|---|---|---|---|---|---|"]
+    for controller, e in entries.items():
+        error = e.get("orientation_error_rad") or {}
+        window = e.get("orientation_error_window_rad") or {}
+        position = e.get("position_error_m") or {}
+        cells = [controller, e.get("status") or "n/a",
+                 " / ".join(_number(error.get(k)) for k in ("mean", "final", "max")),
+                 *(_number(window.get(k)) for k in ("before_object_1s", "before_ring_1s", "last_1s")),
+                 _number(position.get("final"), 1e3, 1)]
+        lines.append("| " + " | ".join(cells) + " |")
+    return lines
+
+
+def markdown(report: dict[str, Any]) -> str:
+    """``complex.md`` from ``complex.json``: one table per task, a row per controller."""
+    tasks = report["tasks"]
+    controllers = list(dict.fromkeys(c for entries in tasks.values() for c in entries))
+    seed = report.get("seed", 0)
+    durations = {"valve": report.get("valve_duration_s"), "sphere": report.get("sphere_duration_s")}
+    words = ["cqdc experiment complex", "--tasks " + " ".join(tasks),
+             "--controllers " + " ".join(controllers),
+             *(f"--{task}-duration {durations[task]:g}" for task in tasks
+               if durations[task] is not None), f"--seed {seed}"]
+    lines = [f"### Complex tasks: seed {seed}", "", f"`{' '.join(words)}`", ""]
+    if "valve" in tasks:
+        lines += [f"#### Valve, {_number(durations['valve'], digits=0)} s", "",
+                  "Slippage in 1e-3 m^2/s^2; hinge torques of the fingertip forces, planned and "
+                  "measured in PyBullet (net: the mean of their sum; squeeze: the mean of the sum "
+                  "of their magnitudes).", "", *_valve_rows(tasks["valve"]), ""]
+    if "sphere" in tasks:
+        pushes = ", ".join(f"{d['target']} {d['start']:g}-{d['end']:g} s"
+                           for d in report.get("disturbances", []))
+        lines += [f"#### Free sphere, SO(3) goal, {_number(durations['sphere'], digits=0)} s, "
+                  f"pushes: {pushes or 'none'}", "",
+                  "Orientation error to the goal; the windows are mean errors over 1 s.", "",
+                  *_sphere_rows(tasks["sphere"]), ""]
+    return "\n".join(lines)
+
+
 def run(tasks: tuple[str, ...], controllers: tuple[str, ...], out: Path, *,
         valve_duration: float = 20.0, sphere_duration: float = 15.0, seed: int = 0,
         workers: int | None = None, link_contacts: bool = False, make_plots: bool = True,
         bullet: dict[str, Any] | None = None) -> dict[str, Any]:
-    """Run every (task, controller) not yet in ``out``; write ``out/complex.json``; return it."""
+    """Run every (task, controller) not yet in ``out``; write ``out/complex.json`` and
+    ``out/complex.md``; return the report."""
     from concurrent.futures import ProcessPoolExecutor
 
     out.mkdir(parents=True, exist_ok=True)
@@ -209,7 +275,8 @@ def run(tasks: tuple[str, ...], controllers: tuple[str, ...], out: Path, *,
         with ProcessPoolExecutor(max_workers=workers) as pool:
             for future in [pool.submit(execute, todo[key], folders[key]) for key in pending]:
                 future.result()
-    report: dict[str, Any] = {"tasks": {}, "disturbances": [
+    report: dict[str, Any] = {"seed": seed, "valve_duration_s": valve_duration,
+                              "sphere_duration_s": sphere_duration, "tasks": {}, "disturbances": [
         {"target": d.target, "start": d.start, "end": d.end, "force": list(d.force),
          "torque": None if d.torque is None else list(d.torque)}
         for d in disturbances(sphere_duration)]}
@@ -219,6 +286,7 @@ def run(tasks: tuple[str, ...], controllers: tuple[str, ...], out: Path, *,
             entry["plots"] = plot(task, controller, config, folders[task, controller], out)
         report["tasks"].setdefault(task, {})[controller] = entry
     (out / "complex.json").write_text(json.dumps(report, indent=2))
+    (out / "complex.md").write_text(markdown(report))
     return report
 
 

@@ -4,7 +4,8 @@ Each object is turned at 0.79 rad/s for 10 s (200 MPC iterations at 20 Hz)
 with the contact controller; per finger, the time spent in contact
 (``phi < 3 mm``) and the object's yaw are plotted as in the paper's Fig. 6.
 Each run's folder (``OUT/<system>``) holds its metrics, time series and
-replay; ``OUT/gaiting.json`` gathers the contact events and rotation speeds.
+replay; ``OUT/gaiting.json`` gathers the contact events and rotation speeds, and
+``OUT/gaiting.md`` tables them.
 """
 
 from __future__ import annotations
@@ -18,6 +19,7 @@ import numpy as np
 
 from ..metrics import object_yaw
 from ..systems import load_system
+from ..systems.allegro import FINGERS
 from .run import RunConfig, execute
 
 SYSTEMS = ("rotz_sphere", "rotz_cuboid")
@@ -35,6 +37,32 @@ def gaiting_runs(out: Path, systems: tuple[str, ...] = SYSTEMS, controller: str 
         runs[name] = {"times": log["t"], "phi": log["phi"],
                       "yaw": object_yaw(load_system(name), log["q"]), "metrics": metrics}
     return runs
+
+
+def finger_events(events: dict[str, dict[str, int]] | None) -> list[str]:
+    """``makes/breaks`` per finger of a run's ``contact_events`` (``n/a`` where none is counted)."""
+    events = events or {}
+    return [f"{events[f]['makes']}/{events[f]['breaks']}" if f in events else "n/a" for f in FINGERS]
+
+
+def markdown(report: dict[str, dict[str, Any]]) -> str:
+    """``gaiting.md`` from ``gaiting.json``: per system the rotation and the contact events."""
+    config = next(iter(report.values()))["config"]
+    lines = [f"### Finger gaiting: {config['controller']} controller, {config['duration']:g} s, "
+             f"seed {config['seed']}", "",
+             f"`cqdc experiment gaiting --systems {' '.join(report)} --controller "
+             f"{config['controller']} --duration {config['duration']:g} --seed {config['seed']}`", "",
+             "Contact makes/breaks per finger (phi < 3 mm); slippage in 1e-3 m^2/s^2.", "",
+             "| system | status | rotation [rad/s] | slippage | " + " | ".join(FINGERS) + " |",
+             "|---|---|---|---|" + "---|" * len(FINGERS)]
+    for name, entry in report.items():
+        speed, slippage = entry.get("rotation_speed_rad_s"), entry.get("avg_slippage")
+        cells = [name, entry.get("status") or "n/a",
+                 "n/a" if speed is None else f"{speed:.2f}",
+                 "n/a" if slippage is None else f"{1e3 * slippage:.2f}",
+                 *finger_events(entry.get("contact_events"))]
+        lines.append("| " + " | ".join(cells) + " |")
+    return "\n".join(lines) + "\n"
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
@@ -63,12 +91,14 @@ def main(args: argparse.Namespace) -> int:
                                         name=f"gaiting_{name}",
                                         title=f"{name}: finger gaiting ({args.controller} controller)")]
     report = {name: {key: run["metrics"].get(key) for key in
-                     ("status", "rotation_speed_rad_s", "contact_events", "avg_slippage")}
+                     ("status", "rotation_speed_rad_s", "contact_events", "avg_slippage",
+                      "config", "blas_kernel")}
               for name, run in runs.items()}
     (args.out / "gaiting.json").write_text(json.dumps(report, indent=2))
+    (args.out / "gaiting.md").write_text(markdown(report))
     for name, entry in report.items():
         events = ", ".join(f"{finger} {e['makes']}/{e['breaks']}"
                            for finger, e in entry["contact_events"].items())
         print(f"{name}: {entry['rotation_speed_rad_s']:.3f} rad/s; makes/breaks {events}")
-    print(f"wrote {args.out / 'gaiting.json'}, " + ", ".join(str(p) for p in paths))
+    print(f"wrote {args.out / 'gaiting.json'}, gaiting.md, " + ", ".join(str(p) for p in paths))
     return 0

@@ -32,6 +32,7 @@ from ..metrics import CONTACT_THRESHOLD, contact_events, object_yaw
 from ..planning import ContactImplicitMPC, MPCResult, YawRate, default_config
 from ..sim import PLANT_KAPPA, CQDCPlant
 from ..systems import System, load_system
+from ..systems.allegro import FINGERS
 
 KAPPAS = (10.0, 100.0, 500.0, 1000.0, 10000.0)
 RATE = 0.79
@@ -73,6 +74,30 @@ def kappa_study(steps: int = 50) -> dict[str, list[dict[str, Any]]]:
     }
 
 
+def _number(value: float | None) -> str:
+    return "n/a" if value is None else f"{value:.2f}"
+
+
+def markdown(document: dict[str, Any]) -> str:
+    """``kappa.md`` from ``kappa_study.json``: per plant and kappa, the yaw and the rates."""
+    steps, rate = document["steps"], document["rate_rad_s"]
+    lines = [f"### Kappa study: {document['system']}, {steps} MPC steps of 0.1 s, "
+             f"{rate:g} rad/s commanded", "", f"`cqdc experiment kappa --steps {steps}`", "",
+             "Yaw at the end and mean rate over each half of the run; contact makes per "
+             f"fingertip ({', '.join(FINGERS)}).", "",
+             "| plant | plant kappa | model kappa | yaw [rad] | rate, first half [rad/s] "
+             "| rate, second half [rad/s] | makes |", "|---|---|---|---|---|---|---|"]
+    for plant, runs in document["results"].items():
+        for run in runs:
+            makes = run.get("contact_makes")
+            cells = [plant, f"{run['plant_kappa']:g}", f"{run['kappa']:g}",
+                     *(_number(run.get(key)) for key in
+                       ("final_yaw_rad", "rate_first_half_rad_s", "rate_second_half_rad_s")),
+                     "n/a" if makes is None else " / ".join(map(str, makes[:len(FINGERS)]))]
+            lines.append("| " + " | ".join(cells) + " |")
+    return "\n".join(lines) + "\n"
+
+
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--steps", type=int, default=50, help="MPC steps of 0.1 s (default 50)")
     parser.add_argument("--out", type=Path, default=Path("runs/kappa"))
@@ -83,9 +108,9 @@ def main(args: argparse.Namespace) -> int:
 
     args.out.mkdir(parents=True, exist_ok=True)
     results = kappa_study(args.steps)
-    (args.out / "kappa_study.json").write_text(json.dumps(
-        {"system": "rotz_sphere", "rate_rad_s": RATE, "steps": args.steps, "results": results},
-        indent=2))
+    document = {"system": "rotz_sphere", "rate_rad_s": RATE, "steps": args.steps, "results": results}
+    (args.out / "kappa_study.json").write_text(json.dumps(document, indent=2))
+    (args.out / "kappa.md").write_text(markdown(document))
     paths = [path for plant, runs in results.items()
              for path in kappa_plot(args.out, {run["kappa"]: run["yaw"] for run in runs},
                                     reference=RATE * 0.1 * np.arange(args.steps + 1),
@@ -98,5 +123,5 @@ def main(args: argparse.Namespace) -> int:
                   f" rad, rate {run['rate_first_half_rad_s']:5.2f} then"
                   f" {run['rate_second_half_rad_s']:5.2f} rad/s,"
                   f" makes per finger {run['contact_makes'][:4]}")
-    print(f"wrote {args.out / 'kappa_study.json'}, " + ", ".join(str(p) for p in paths))
+    print(f"wrote {args.out / 'kappa_study.json'}, kappa.md, " + ", ".join(str(p) for p in paths))
     return 0

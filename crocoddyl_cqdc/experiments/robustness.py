@@ -44,7 +44,8 @@ Per level and controller (``OUT/summary.json``, a pure function of
 trials' mean orientation and position errors (and of their final errors)
 over the trials that have errors (dropped ones included), the number of
 trials, errors, early ends and drops, and the MPC steps the trials ran (a
-trial that the plant ends when the object is 0.1 m away runs fewer).
+trial that the plant ends when the object is 0.1 m away runs fewer);
+``OUT/robustness.md`` tables them.
 ``OUT/timing.json`` has the wall and CPU times; the plots are ``OUT/robustness.png`` and ``.pdf`` (rotation and
 position error vs level, mean line and +- half std band per controller,
 like Fig. 7; drawn by `crocoddyl_cqdc.viz.plots.robustness`) and
@@ -247,7 +248,8 @@ def timing(records: list[dict[str, Any]]) -> dict[str, Any]:
 
 
 def write_summary(out: Path | str, study: dict[str, Any] | None = None) -> dict[str, Any]:
-    """Rewrite ``summary.json``, ``timing.json`` and the plots from ``out/trials.jsonl``."""
+    """Rewrite ``summary.json``, ``robustness.md``, ``timing.json`` and the plots from
+    ``out/trials.jsonl``."""
     out = Path(out)
     if study is None:
         path = out / STUDY_FILE
@@ -269,9 +271,63 @@ def write_summary(out: Path | str, study: dict[str, Any] | None = None) -> dict[
                "controllers": summarize(records, drop, study.get("steps"))}
     (out / SUMMARY_FILE).write_text(json.dumps(summary, indent=2, sort_keys=True) + "\n")
     (out / TIMING_FILE).write_text(json.dumps(timing(records), indent=2) + "\n")
+    (out / MARKDOWN_FILE).write_text(markdown(summary))
     summary["plots"] = [str(p) for p in plot(summary["controllers"], out, records,
                                               study.get("steps"))]
     return summary
+
+
+MARKDOWN_FILE = "robustness.md"
+_DEFAULTS = {"seed": 0, "perturbation": PERTURBATIONS[0], "noise_unit": NOISE_UNIT,
+             "noise_target": NOISE_TARGET, "drop_distance": DROP_DISTANCE, "rate": 0.79}
+"""`cqdc experiment robustness`'s defaults: a command line names only the settings that differ."""
+
+
+def _mean_std(stats: dict[str, float | None], scale: float = 1.0, digits: int = 2) -> str:
+    if stats["mean"] is None:
+        return "n/a"
+    return f"{scale * stats['mean']:.{digits}f} +- {scale * stats['std']:.{digits}f}"
+
+
+def command(summary: dict[str, Any]) -> str:
+    """The `cqdc experiment robustness` command line that regenerates ``summary``."""
+    study, cells = summary["study"], summary["controllers"]
+    levels = sorted({row["level"] for rows in cells.values() for row in rows})
+    trials = max((row["trials"] for rows in cells.values() for row in rows), default=0)
+    words = ["cqdc experiment robustness", f"--task {study.get('task', 'yaw')}",
+             "--levels " + " ".join(f"{level:g}" for level in levels), f"--trials {trials}",
+             f"--steps {study.get('steps', STEPS)}", "--controllers " + " ".join(cells)]
+    words += [f"--{key.replace('_', '-')} {study[key]:g}" if isinstance(study[key], float)
+              else f"--{key.replace('_', '-')} {study[key]}"
+              for key, default in _DEFAULTS.items() if key in study and study[key] != default]
+    return " ".join(words)
+
+
+def markdown(summary: dict[str, Any]) -> str:
+    """``robustness.md`` from ``summary.json``: per level, each controller's mean errors
+    (+- std over the trials) and its dropped trials."""
+    study, cells = summary["study"], summary["controllers"]
+    steps = study.get("steps", STEPS)
+    header = ["level [rad]"]
+    for controller in cells:
+        header += [f"{controller}: rotation error [rad]", "position error [mm]", "dropped"]
+    lines = [f"### Robustness: {study.get('system', SYSTEM)}, {study.get('task', 'yaw')} task, "
+             f"{steps} MPC steps ({steps * MPC_PERIOD:g} s)", "", f"`{command(summary)}`", "",
+             "Mean +- standard deviation over the trials of each trial's mean error (its last "
+             "error held after an early end); dropped: the trials whose object got farther than "
+             f"{study.get('drop_distance', DROP_DISTANCE):g} m from its start, of those measured.",
+             "", "| " + " | ".join(header) + " |", "|---" * len(header) + "|"]
+    rows = {controller: {row["level"]: row for row in rows} for controller, rows in cells.items()}
+    for level in sorted({level for by_level in rows.values() for level in by_level}):
+        line = [f"{level:g}"]
+        for by_level in rows.values():
+            row = by_level.get(level)
+            line += (["n/a"] * 3 if row is None else
+                     [_mean_std(row["orientation_error_rad"]),
+                      _mean_std(row["position_error_m"], 1e3, 0),
+                      f"{row['dropped']}/{row['measured']}"])
+        lines.append("| " + " | ".join(line) + " |")
+    return "\n".join(lines) + "\n"
 
 
 def plot(cells: dict[str, list[dict[str, Any]]], out: Path, records: list[dict[str, Any]],
@@ -486,5 +542,5 @@ def _report(summary: dict[str, Any], out: Path) -> None:
                         else f"{1e3 * pos['mean']:.1f} +- {1e3 * pos['std']:.1f}")
             print(f"{controller:<18} {r['level']:>5g} {r['trials']:>4} {r['dropped']:>4} "
                   f"{r['errors']:>3}  {rot_text:>18}  {pos_text:>17}")
-    print(f"wrote {out}/{SUMMARY_FILE}, {TIMING_FILE}" +
+    print(f"wrote {out}/{SUMMARY_FILE}, {MARKDOWN_FILE}, {TIMING_FILE}" +
           "".join(f", {Path(p).name}" for p in summary.get("plots", [])))

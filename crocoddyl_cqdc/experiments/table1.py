@@ -89,23 +89,59 @@ def table(records: list[dict[str, Any]]) -> dict[str, dict[str, dict[str, Any]]]
     return out
 
 
-def markdown(summary: dict[str, dict[str, dict[str, Any]]]) -> str:
-    """The table, one block per variant, ours (mean +- std) beside the paper's."""
-    lines = []
-    for variant, controllers in summary.items():
-        lines += [f"### {variant}", "",
-                  "| controller | runs | " + " | ".join(f"{LABELS[m]} ours | paper" for m in METRICS)
-                  + " |", "|---|---|" + "---|---|" * len(METRICS)]
-        for controller, cell in controllers.items():
-            row = [controller, f"{cell['runs'] - cell['failed']}/{cell['runs']}"]
-            for metric in METRICS:
-                scale = 1e3 if metric == "avg_slippage" else 1.0
-                value = cell[metric]
-                row.append("n/a" if value["mean"] is None else
-                           f"{scale * value['mean']:.2f} +- {scale * value['std']:.2f}")
-                row.append(f"{scale * PAPER[controller][metric]:.2f}")
-            lines.append("| " + " | ".join(row) + " |")
-        lines.append("")
+def _cell(value: dict[str, Any], scale: float) -> str:
+    """``mean +- std`` of a metric, scaled; ``n/a`` when no run of the cell finished."""
+    if value["mean"] is None:
+        return "n/a"
+    return f"{scale * value['mean']:.2f} +- {scale * value['std']:.2f}"
+
+
+def variant_table(document: dict[str, Any], variant: str) -> str:
+    """One variant of ``table1.json``'s table as markdown: ours (mean +- std) beside the paper's."""
+    paper = document["paper"]
+    lines = ["| controller | runs ok | " + " | ".join(f"{LABELS[m]} | paper" for m in METRICS) + " |",
+             "|---|---|" + "---|---|" * len(METRICS)]
+    for controller, cell in document["table"][variant].items():
+        row = [controller, f"{cell['runs'] - cell['failed']}/{cell['runs']}"]
+        for metric in METRICS:
+            scale = 1e3 if metric == "avg_slippage" else 1.0
+            row += [_cell(cell[metric], scale), f"{scale * paper[controller][metric]:.2f}"]
+        lines.append("| " + " | ".join(row) + " |")
+    return "\n".join(lines) + "\n"
+
+
+def command(document: dict[str, Any]) -> str:
+    """The `cqdc experiment table1` command line that regenerates ``document``."""
+    table = document["table"]
+    controllers = list(dict.fromkeys(c for cells in table.values() for c in cells))
+    words = ["cqdc experiment table1", f"--system {document['system']}",
+             f"--seeds {document['seeds']}", f"--duration {document['duration_s']:g}"]
+    if list(table) != list(VARIANTS):
+        words.append("--variants " + " ".join(f"'{v}'" if " " in v else v for v in table))
+    if controllers != list(CONTROLLERS):
+        words.append("--controllers " + " ".join(controllers))
+    if document.get("pd_prediction", "free") != "free":
+        words.append(f"--pd-prediction {document['pd_prediction']}")
+    if document.get("torque_limit") is not None:
+        words.append(f"--torque-limit {document['torque_limit']:g}")
+    if document.get("link_contacts"):
+        words.append("--link-contacts")
+    return " ".join(words)
+
+
+def scale(document: dict[str, Any]) -> str:
+    """The system, duration and seeds of ``document``, e.g. ``rotz_sphere, 10 s, seeds 0-9``."""
+    seeds = "seed 0" if document["seeds"] == 1 else f"seeds 0-{document['seeds'] - 1}"
+    return f"{document['system']}, {document['duration_s']:g} s, {seeds}"
+
+
+def markdown(document: dict[str, Any]) -> str:
+    """``table1.md`` from ``table1.json``: the scale, its command, one table per variant."""
+    lines = [f"### Table I: {scale(document)}", "", f"`{command(document)}`", "",
+             "Mean +- standard deviation over the runs that ended ok; slippage in "
+             "1e-3 m^2/s^2; the paper's value beside each.", ""]
+    for variant in document["table"]:
+        lines += [f"#### {variant}", "", variant_table(document, variant)]
     return "\n".join(lines)
 
 
@@ -164,10 +200,11 @@ def main(args: argparse.Namespace) -> int:
         records = run_trials(todo, args.out, workers=args.workers, ray_address=args.ray_address,
                              summarize=summarize_run, on_record=lambda record: bar.update())
     summary = table(records)
-    (args.out / "table1.json").write_text(json.dumps(
-        {"system": args.system, "duration_s": args.duration, "seeds": args.seeds,
-         "paper": PAPER, "table": summary}, indent=2))
-    text = markdown(summary)
+    document = {"system": args.system, "duration_s": args.duration, "seeds": args.seeds,
+                "pd_prediction": args.pd_prediction, "torque_limit": args.torque_limit,
+                "link_contacts": args.link_contacts, "paper": PAPER, "table": summary}
+    (args.out / "table1.json").write_text(json.dumps(document, indent=2))
+    text = markdown(document)
     (args.out / "table1.md").write_text(text)
     print(text)
     for variant, controllers in summary.items():

@@ -1,0 +1,219 @@
+#!/usr/bin/env python3
+"""Assemble docs/results.md from result folders, so that no figure in it is typed by hand.
+
+    python scripts/assemble_results.py RESULT_DIR... --out docs/results.md [--readme README.md]
+
+A RESULT_DIR is either the ``--out`` folder of a `cqdc experiment` (which
+writes its tables, ``table1.md``, ``kappa.md``, ``gaiting.md``,
+``complex.md`` or ``robustness.md``, from its JSON) or a folder of `cqdc run`
+folders, whose ``metrics.json`` files are tabled here, one row per setting
+with the mean over its seeds. The prose and the full-scale commands are the
+template's (``docs/results.template.md``): each ``<!-- results:KEY -->``
+line in it is replaced by the tables of that section, or by a line saying
+that it was not regenerated. ``--readme`` also rewrites the README's compact
+Table I (between ``<!-- results:table1-compact -->`` and
+``<!-- /results:table1-compact -->``) from the first Table I folder's
+``table1.json``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import re
+import sys
+from pathlib import Path
+from typing import Any
+
+ROOT = Path(__file__).resolve().parents[1]
+TEMPLATE = ROOT / "docs" / "results.template.md"
+
+EXPERIMENT_FILES = ("table1.md", "kappa.md", "gaiting.md", "complex.md", "robustness.md")
+"""The tables `cqdc experiment NAME` writes; the section of each is its stem."""
+RUN_SECTIONS = {"pybullet": "runs-pybullet", "cqdc": "runs-cqdc"}
+"""The section of a `cqdc run` folder, by its plant."""
+SECTIONS = ("header", *(name.removesuffix(".md") for name in EXPERIMENT_FILES),
+            *RUN_SECTIONS.values())
+MARKER = re.compile(r"^<!-- results:([a-z0-9-]+) -->$", re.MULTILINE)
+COMPACT = "table1-compact"
+NOT_REGENERATED = ("*Not regenerated in this document: the command above writes these "
+                   "tables into its `--out` folder.*\n")
+
+
+def _number(value: float | None, scale: float = 1.0, digits: int = 2) -> str:
+    return "n/a" if value is None else f"{scale * value:.{digits}f}"
+
+
+def _mean(values: list[float], scale: float = 1.0, digits: int = 2) -> str:
+    """``mean +- std`` (population) of the values, the value alone if one, ``n/a`` if none."""
+    if not values:
+        return "n/a"
+    mean = sum(values) / len(values)
+    if len(values) == 1:
+        return _number(mean, scale, digits)
+    std = (sum((v - mean) ** 2 for v in values) / len(values)) ** 0.5
+    return f"{_number(mean, scale, digits)} +- {_number(std, scale, digits)}"
+
+
+def _seeds(seeds: list[int]) -> str:
+    """``0-3`` for a consecutive range, else the list."""
+    seeds = sorted(seeds)
+    if len(seeds) > 2 and seeds == list(range(seeds[0], seeds[-1] + 1)):
+        return f"{seeds[0]}-{seeds[-1]}"
+    return ", ".join(map(str, seeds))
+
+
+def run_command(config: dict[str, Any]) -> str:
+    """The `cqdc run` command line of a run's ``config`` (``metrics.json``), seed left as N."""
+    words = ["cqdc run", config["system"], f"--controller {config['controller']}",
+             f"--plant {config['plant']}", f"--task {config['task']}",
+             f"--duration {config['duration']:g}"]
+    if config.get("task") == "yaw" and config.get("rate", 0.79) != 0.79:
+        words.append(f"--rate {config['rate']:g}")
+    words += [f"--set {key}={json.dumps(value)}"
+              for key, value in sorted(config.get("controller_params", {}).items())]
+    words += [f"--mpc {key}={json.dumps(value)}" for key, value in sorted(config.get("mpc", {}).items())]
+    if config.get("pd", {}).get("prediction", "free") != "free":
+        words.append(f"--pd-prediction {config['pd']['prediction']}")
+    if config.get("link_contacts"):
+        words.append("--link-contacts")
+    return " ".join(words) + " --seed N"
+
+
+def runs_markdown(runs: list[dict[str, Any]], title: str) -> str:
+    """A table of `cqdc run` metrics: one row per command, means (+- std) over its seeds."""
+    groups: dict[str, list[dict[str, Any]]] = {}
+    for metrics in runs:
+        groups.setdefault(run_command(metrics["config"]), []).append(metrics)
+    lines = [f"### {title}", "",
+             "Mean +- standard deviation over the seeds of each command's runs that ended ok; "
+             "slippage in 1e-3 m^2/s^2; the errors are the free object's, at the run's end.", "",
+             "| command | seeds | ok | rotation [rad] | rotation speed [rad/s] | slippage "
+             "| orientation error [rad] | position error [mm] |", "|---|---|---|---|---|---|---|---|"]
+    for command, group in groups.items():
+        ok = [m for m in group if m.get("status") == "ok"]
+
+        def values(key: str, part: str | None = None) -> list[float]:
+            found = [m.get(key) for m in ok]
+            return [v if part is None else v[part] for v in found if v is not None]
+
+        cells = [f"`{command}`", _seeds([m["config"]["seed"] for m in group]),
+                 f"{len(ok)}/{len(group)}", _mean(values("rotation_rad")),
+                 _mean(values("rotation_speed_rad_s")), _mean(values("avg_slippage"), 1e3),
+                 _mean(values("orientation_error_rad", "final")),
+                 _mean(values("position_error_m", "final"), 1e3, 1)]
+        lines.append("| " + " | ".join(cells) + " |")
+    return "\n".join(lines) + "\n"
+
+
+def _run_metrics(folder: Path) -> list[dict[str, Any]]:
+    """The ``metrics.json`` of a run folder, or of the run folders inside it."""
+    paths = [folder / "metrics.json"] if (folder / "metrics.json").is_file() else \
+        sorted(folder.glob("*/metrics.json"))
+    return [json.loads(path.read_text()) for path in paths]
+
+
+def collect(folders: list[Path]) -> dict[str, list[str]]:
+    """Section -> its markdown blocks, in the order of the folders."""
+    blocks: dict[str, list[str]] = {}
+    for folder in folders:
+        found = [name for name in EXPERIMENT_FILES if (folder / name).is_file()]
+        for name in found:
+            blocks.setdefault(name.removesuffix(".md"), []).append((folder / name).read_text())
+        if found:
+            continue
+        runs = _run_metrics(folder)
+        if not runs:
+            raise SystemExit(f"assemble_results: no {', '.join(EXPERIMENT_FILES)} and no run "
+                             f"folder (metrics.json) in {folder}")
+        for plant, section in RUN_SECTIONS.items():
+            chosen = [m for m in runs if m["config"]["plant"] == plant]
+            if chosen:
+                blocks.setdefault(section, []).append(runs_markdown(chosen, f"Runs of {folder.name}"))
+    return blocks
+
+
+def kernels(folders: list[Path]) -> list[str]:
+    """The BLAS kernels recorded by the runs found in the folders (``metrics.json``, records)."""
+    found: set[str] = set()
+    for folder in folders:
+        for path in folder.rglob("metrics.json"):
+            found.add(json.loads(path.read_text()).get("blas_kernel") or "unknown")
+        for path in folder.rglob("trials.jsonl"):
+            for line in path.read_text().splitlines():
+                if '"blas_kernel"' in line:
+                    found.add(json.loads(line)["blas_kernel"] or "unknown")
+    return sorted(found)
+
+
+def header(folders: list[Path]) -> str:
+    names = ", ".join(f"`{folder.name}`" for folder in folders)
+    recorded = ", ".join(f"`{kernel}`" for kernel in kernels(folders)) or "none recorded"
+    return (f"Assembled by `python scripts/assemble_results.py` from the result folders {names}. "
+            f"BLAS kernel of their runs: {recorded}.\n")
+
+
+def assemble(folders: list[Path], template: str) -> str:
+    """The template with each ``<!-- results:KEY -->`` line replaced by its section's tables."""
+    blocks = collect(folders)
+    blocks["header"] = [header(folders)]
+    unknown = sorted(set(MARKER.findall(template)) - set(SECTIONS))
+    if unknown:
+        raise SystemExit(f"assemble_results: unknown section {', '.join(unknown)} in the template; "
+                         f"known: {', '.join(SECTIONS)}")
+    text = MARKER.sub(lambda m: "\n".join(blocks.get(m.group(1), [NOT_REGENERATED])).rstrip("\n"),
+                      template)
+    return text.rstrip("\n") + "\n"
+
+
+def compact_table1(folders: list[Path]) -> str | None:
+    """The nominal variant of the first Table I folder's ``table1.json``, with its scale."""
+    for folder in folders:
+        path = folder / "table1.json"
+        if path.is_file():
+            from crocoddyl_cqdc.experiments import table1
+
+            document = json.loads(path.read_text())
+            if "nominal" not in document["table"]:
+                continue
+            return (f"{table1.scale(document)}; mean +- std over the seeds, slippage in "
+                    f"1e-3 m^2/s^2, the paper's value beside ours (`{table1.command(document)}`):"
+                    "\n\n" + table1.variant_table(document, "nominal"))
+    return None
+
+
+def replace_region(text: str, key: str, body: str) -> str:
+    """``text`` with the lines between ``<!-- results:KEY -->`` and ``<!-- /results:KEY -->``
+    replaced by ``body``."""
+    pattern = re.compile(rf"(<!-- results:{key} -->\n).*?(<!-- /results:{key} -->)", re.DOTALL)
+    if not pattern.search(text):
+        raise SystemExit(f"assemble_results: no <!-- results:{key} --> ... "
+                         f"<!-- /results:{key} --> region")
+    return pattern.sub(lambda m: m.group(1) + body.rstrip("\n") + "\n" + m.group(2), text)
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    parser.add_argument("folders", nargs="+", type=Path, metavar="RESULT_DIR")
+    parser.add_argument("--out", type=Path, default=ROOT / "docs" / "results.md")
+    parser.add_argument("--template", type=Path, default=TEMPLATE)
+    parser.add_argument("--readme", type=Path, default=None,
+                        help="also rewrite this README's compact Table I")
+    args = parser.parse_args(argv)
+    for folder in args.folders:
+        if not folder.is_dir():
+            parser.error(f"not a folder: {folder}")
+    args.out.write_text(assemble(args.folders, args.template.read_text()))
+    print(f"wrote {args.out}")
+    if args.readme is not None:
+        table = compact_table1(args.folders)
+        if table is None:
+            print("no table1.json with the nominal variant: the README is unchanged", file=sys.stderr)
+            return 1
+        args.readme.write_text(replace_region(args.readme.read_text(), COMPACT, table))
+        print(f"wrote {args.readme}'s Table I")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
