@@ -124,6 +124,7 @@ def test_robustness_markdown_from_the_summary_and_written_beside_it(tmp_path):
     summary = rb.write_summary(tmp_path, study)
     text = (tmp_path / rb.MARKDOWN_FILE).read_text()
     assert text == rb.markdown(summary)
+    assert "goal task, 4 MPC steps (0.2 s), up to 2 trials a level (seeds 0-1)" in text
     assert ("`cqdc experiment robustness --task goal --levels 0.1 0.5 --trials 2 --steps 4 "
             "--controllers contact open-loop`") in text
     header, low, high = _rows(text)
@@ -208,11 +209,21 @@ def test_readme_stays_short():
 LINK = re.compile(r"\]\(([^)\s]+)\)")
 
 
+def _anchors(text: str) -> set[str]:
+    """GitHub's anchors of a markdown text's headings."""
+    return {re.sub(r"[^a-z0-9 _-]", "", line.lstrip("#").strip().lower()).replace(" ", "-")
+            for line in text.splitlines() if line.startswith("#")}
+
+
 @pytest.mark.parametrize("path", [ROOT / "README.md", ROOT / "CHANGELOG.md",
                                   *sorted((ROOT / "docs").glob("*.md"))],
                          ids=lambda p: str(p.relative_to(ROOT)))
 def test_relative_links_point_to_existing_files(path):
     for target in LINK.findall(path.read_text()):
-        if re.match(r"[a-z]+:", target) or target.startswith("#"):
+        if re.match(r"[a-z]+:", target):
             continue
-        assert (path.parent / target.split("#")[0]).exists(), f"{path.name}: {target}"
+        file, _, anchor = target.partition("#")
+        linked = path.parent / file if file else path
+        assert linked.exists(), f"{path.name}: {target}"
+        if anchor and linked.suffix == ".md":
+            assert anchor in _anchors(linked.read_text()), f"{path.name}: {target}"

@@ -289,11 +289,16 @@ def _mean_std(stats: dict[str, float | None], scale: float = 1.0, digits: int = 
     return f"{scale * stats['mean']:.{digits}f} +- {scale * stats['std']:.{digits}f}"
 
 
+def _most_trials(cells: dict[str, list[dict[str, Any]]]) -> int:
+    """The trials of the fullest level of a summary's ``controllers``."""
+    return max((row["trials"] for rows in cells.values() for row in rows), default=0)
+
+
 def command(summary: dict[str, Any]) -> str:
     """The `cqdc experiment robustness` command line that regenerates ``summary``."""
     study, cells = summary["study"], summary["controllers"]
     levels = sorted({row["level"] for rows in cells.values() for row in rows})
-    trials = max((row["trials"] for rows in cells.values() for row in rows), default=0)
+    trials = _most_trials(cells)
     words = ["cqdc experiment robustness", f"--task {study.get('task', 'yaw')}",
              "--levels " + " ".join(f"{level:g}" for level in levels), f"--trials {trials}",
              f"--steps {study.get('steps', STEPS)}", "--controllers " + " ".join(cells)]
@@ -307,12 +312,14 @@ def markdown(summary: dict[str, Any]) -> str:
     """``robustness.md`` from ``summary.json``: per level, each controller's mean errors
     (+- std over the trials) and its dropped trials."""
     study, cells = summary["study"], summary["controllers"]
-    steps = study.get("steps", STEPS)
+    steps, seed = study.get("steps", STEPS), study.get("seed", 0)
+    trials = _most_trials(cells)
     header = ["level [rad]"]
     for controller in cells:
         header += [f"{controller}: rotation error [rad]", "position error [mm]", "dropped"]
     lines = [f"### Robustness: {study.get('system', SYSTEM)}, {study.get('task', 'yaw')} task, "
-             f"{steps} MPC steps ({steps * MPC_PERIOD:g} s)", "", f"`{command(summary)}`", "",
+             f"{steps} MPC steps ({steps * MPC_PERIOD:g} s), up to {trials} trials a level "
+             f"(seeds {seed}-{seed + trials - 1})", "", f"`{command(summary)}`", "",
              "Mean +- standard deviation over the trials of each trial's mean error (its last "
              "error held after an early end); dropped: the trials whose object got farther than "
              f"{study.get('drop_distance', DROP_DISTANCE):g} m from its start, of those measured.",

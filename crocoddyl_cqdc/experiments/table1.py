@@ -130,9 +130,12 @@ def command(document: dict[str, Any]) -> str:
 
 
 def scale(document: dict[str, Any]) -> str:
-    """The system, duration and seeds of ``document``, e.g. ``rotz_sphere, 10 s, seeds 0-9``."""
+    """The system, duration and seeds of ``document``, e.g. ``rotz_sphere, 10 s, seeds 0-9``,
+    and the joint PD's prediction where it is not the default."""
     seeds = "seed 0" if document["seeds"] == 1 else f"seeds 0-{document['seeds'] - 1}"
-    return f"{document['system']}, {document['duration_s']:g} s, {seeds}"
+    text = f"{document['system']}, {document['duration_s']:g} s, {seeds}"
+    prediction = document.get("pd_prediction", "free")
+    return text if prediction == "free" else f"{text}, joint PD prediction {prediction}"
 
 
 def markdown(document: dict[str, Any]) -> str:
