@@ -134,16 +134,9 @@ def collect(folders: list[Path]) -> dict[str, list[str]]:
 
 
 def kernels(folders: list[Path]) -> list[str]:
-    """The BLAS kernels recorded by the runs found in the folders (``metrics.json``, records)."""
-    found: set[str] = set()
-    for folder in folders:
-        for path in folder.rglob("metrics.json"):
-            found.add(json.loads(path.read_text()).get("blas_kernel") or "unknown")
-        for path in folder.rglob("trials.jsonl"):
-            for line in path.read_text().splitlines():
-                if '"blas_kernel"' in line:
-                    found.add(json.loads(line)["blas_kernel"] or "unknown")
-    return sorted(found)
+    """The BLAS kernels recorded by the run folders found in the folders (``metrics.json``)."""
+    return sorted({json.loads(path.read_text()).get("blas_kernel") or "unknown"
+                   for folder in folders for path in folder.rglob("metrics.json")})
 
 
 def header(folders: list[Path]) -> str:
@@ -167,18 +160,20 @@ def assemble(folders: list[Path], template: str) -> str:
 
 
 def compact_table1(folders: list[Path]) -> str | None:
-    """The nominal variant of the first Table I folder's ``table1.json``, with its scale."""
+    """The nominal variant of the first Table I folder's ``table1.json`` on the paper's system,
+    with its scale, its command and the BLAS kernel of the folders' runs."""
+    from crocoddyl_cqdc.experiments import table1
+
     for folder in folders:
         path = folder / "table1.json"
-        if path.is_file():
-            from crocoddyl_cqdc.experiments import table1
-
-            document = json.loads(path.read_text())
-            if "nominal" not in document["table"]:
-                continue
-            return (f"{table1.scale(document)}; mean +- std over the seeds, slippage in "
-                    f"1e-3 m^2/s^2, the paper's value beside ours (`{table1.command(document)}`):"
-                    "\n\n" + table1.variant_table(document, "nominal"))
+        document = json.loads(path.read_text()) if path.is_file() else None
+        if (document and "nominal" in document["table"] and document["system"] == table1.PAPER_SYSTEM
+                and document.get("pd_prediction", "free") == "free"):
+            recorded = ", ".join(kernels(folders)) or "not recorded"
+            return (f"`{table1.command(document)}`: {table1.scale(document)}, BLAS kernel "
+                    f"{recorded}; mean +- std over the seeds, slippage in 1e-3 m^2/s^2, the "
+                    "paper's value beside ours. Written by `scripts/assemble_results.py`.\n\n"
+                    + table1.variant_table(document, "nominal"))
     return None
 
 

@@ -52,6 +52,15 @@ def test_table1_markdown_has_the_columns_the_numbers_and_missing_cells():
     assert ff_pos == ["ff-pos", "0/2", "n/a", "8.80", "n/a", "0.85", "n/a", "1.18"]
 
 
+def test_table1_markdown_has_no_paper_column_on_another_system():
+    text = table1.markdown({**_table1_document(), "system": "rotz_cuboid"})
+    assert "paper" not in text
+    header, contact, _ = _rows(text)
+    assert header == ["controller", "runs ok", "slippage (x1e-3)", "rotation (rad/s)",
+                      "joint speed (rad/s)"]
+    assert contact == ["contact", "2/2", "0.12 +- 0.03", "0.31 +- 0.04", "0.18 +- 0.01"]
+
+
 def test_kappa_markdown_has_a_row_per_plant_and_kappa():
     run = {"kappa": 100.0, "plant_kappa": 1e4, "final_yaw_rad": 2.854, "rate_first_half_rad_s": 0.61,
            "rate_second_half_rad_s": None, "contact_makes": [1, 2, 0, 3]}
@@ -199,6 +208,14 @@ def test_the_template_names_only_known_sections():
     assemble = _assembler()
     keys = set(assemble.MARKER.findall(assemble.TEMPLATE.read_text()))
     assert keys == set(assemble.SECTIONS)
+
+
+def test_results_md_is_assembled_from_the_template():
+    template = (ROOT / "docs" / "results.template.md").read_text()
+    results = (ROOT / "docs" / "results.md").read_text()
+    assert "<!-- results:" not in results
+    headings = [line for line in template.splitlines() if line.startswith("## ")]
+    assert headings == [line for line in results.splitlines() if line.startswith("## ")]
 
 
 # ------------------------------------------------------------------ README and links

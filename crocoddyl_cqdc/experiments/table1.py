@@ -35,6 +35,8 @@ PAPER = {
     "ff-pos": {"avg_slippage": 8.80e-3, "rotation_speed_rad_s": 0.85, "avg_joint_speed_rad_s": 1.18},
 }
 """The paper's Table I ("Ours w/o ctrl" stands beside both open-loop variants)."""
+PAPER_SYSTEM = "rotz_sphere"
+"""The system of the paper's Table I: other systems' tables have no paper column."""
 
 METRICS = ("avg_slippage", "rotation_speed_rad_s", "avg_joint_speed_rad_s")
 LABELS = {"avg_slippage": "slippage (x1e-3)", "rotation_speed_rad_s": "rotation (rad/s)",
@@ -97,15 +99,19 @@ def _cell(value: dict[str, Any], scale: float) -> str:
 
 
 def variant_table(document: dict[str, Any], variant: str) -> str:
-    """One variant of ``table1.json``'s table as markdown: ours (mean +- std) beside the paper's."""
-    paper = document["paper"]
-    lines = ["| controller | runs ok | " + " | ".join(f"{LABELS[m]} | paper" for m in METRICS) + " |",
-             "|---|---|" + "---|---|" * len(METRICS)]
+    """One variant of ``table1.json``'s table as markdown: ours (mean +- std), beside the
+    paper's values on the paper's system."""
+    paper = document["paper"] if document["system"] == PAPER_SYSTEM else None
+    columns = [f"{LABELS[m]} | paper" if paper else LABELS[m] for m in METRICS]
+    lines = ["| controller | runs ok | " + " | ".join(columns) + " |",
+             "|---|---|" + ("---|---|" if paper else "---|") * len(METRICS)]
     for controller, cell in document["table"][variant].items():
         row = [controller, f"{cell['runs'] - cell['failed']}/{cell['runs']}"]
         for metric in METRICS:
             scale = 1e3 if metric == "avg_slippage" else 1.0
-            row += [_cell(cell[metric], scale), f"{scale * paper[controller][metric]:.2f}"]
+            row.append(_cell(cell[metric], scale))
+            if paper:
+                row.append(f"{scale * paper[controller][metric]:.2f}")
         lines.append("| " + " | ".join(row) + " |")
     return "\n".join(lines) + "\n"
 
@@ -140,9 +146,10 @@ def scale(document: dict[str, Any]) -> str:
 
 def markdown(document: dict[str, Any]) -> str:
     """``table1.md`` from ``table1.json``: the scale, its command, one table per variant."""
+    paper = "; the paper's value beside each" if document["system"] == PAPER_SYSTEM else ""
     lines = [f"### Table I: {scale(document)}", "", f"`{command(document)}`", "",
-             "Mean +- standard deviation over the runs that ended ok; slippage in "
-             "1e-3 m^2/s^2; the paper's value beside each.", ""]
+             f"Mean +- standard deviation over the runs that ended ok; slippage in "
+             f"1e-3 m^2/s^2{paper}.", ""]
     for variant in document["table"]:
         lines += [f"#### {variant}", "", variant_table(document, variant)]
     return "\n".join(lines)
