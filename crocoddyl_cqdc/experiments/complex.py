@@ -18,12 +18,11 @@ Two tasks, each with the contact controller and without it (open loop):
 
 Runs go in parallel (``--workers``) and are resumable: every run keeps its
 folder ``OUT/<task>/<controller>`` (metrics.json, timeseries.csv, log.npz)
-and a run whose metrics.json exists is not run again. Writes ``OUT/complex.json``, its
-tables ``OUT/complex.md`` and, for
+and a run whose metrics.json exists is not run again. Writes ``OUT/complex.json`` and, for
 the sphere, the tracking-error plot of each controller
 (``OUT/tracking_<controller>.png``/``.pdf``, `viz.plots.tracking_errors`)
 and the valve's yaw and contacts (``OUT/valve_<controller>.png``,
-`viz.plots.finger_gaiting`).
+`viz.plots.finger_gaiting`); ``OUT/complex.md`` tables the report (`markdown`).
 
     cqdc experiment complex [--tasks valve sphere] [--controllers contact contact-paper ...]
                             [--valve-duration 20] [--sphere-duration 15] [--workers 2] [--out DIR]
@@ -260,8 +259,7 @@ def run(tasks: tuple[str, ...], controllers: tuple[str, ...], out: Path, *,
         valve_duration: float = 20.0, sphere_duration: float = 15.0, seed: int = 0,
         workers: int | None = None, link_contacts: bool = False, make_plots: bool = True,
         bullet: dict[str, Any] | None = None) -> dict[str, Any]:
-    """Run every (task, controller) not yet in ``out``; write ``out/complex.json`` and
-    ``out/complex.md``; return the report."""
+    """Run every (task, controller) not yet in ``out``; write ``out/complex.json``; return it."""
     from concurrent.futures import ProcessPoolExecutor
 
     out.mkdir(parents=True, exist_ok=True)

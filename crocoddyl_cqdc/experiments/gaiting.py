@@ -19,7 +19,6 @@ import numpy as np
 
 from ..metrics import object_yaw
 from ..systems import load_system
-from ..systems.allegro import FINGERS
 from .run import RunConfig, execute
 
 SYSTEMS = ("rotz_sphere", "rotz_cuboid")
@@ -41,12 +40,16 @@ def gaiting_runs(out: Path, systems: tuple[str, ...] = SYSTEMS, controller: str 
 
 def finger_events(events: dict[str, dict[str, int]] | None) -> list[str]:
     """``makes/breaks`` per finger of a run's ``contact_events`` (``n/a`` where none is counted)."""
+    from ..systems.allegro import FINGERS
+
     events = events or {}
     return [f"{events[f]['makes']}/{events[f]['breaks']}" if f in events else "n/a" for f in FINGERS]
 
 
 def markdown(report: dict[str, dict[str, Any]]) -> str:
     """``gaiting.md`` from ``gaiting.json``: per system the rotation and the contact events."""
+    from ..systems.allegro import FINGERS
+
     config = next(iter(report.values()))["config"]
     lines = [f"### Finger gaiting: {config['controller']} controller, {config['duration']:g} s, "
              f"seed {config['seed']}", "",

@@ -32,7 +32,6 @@ from ..metrics import CONTACT_THRESHOLD, contact_events, object_yaw
 from ..planning import ContactImplicitMPC, MPCResult, YawRate, default_config
 from ..sim import PLANT_KAPPA, CQDCPlant
 from ..systems import System, load_system
-from ..systems.allegro import FINGERS
 
 KAPPAS = (10.0, 100.0, 500.0, 1000.0, 10000.0)
 RATE = 0.79
@@ -80,6 +79,8 @@ def _number(value: float | None) -> str:
 
 def markdown(document: dict[str, Any]) -> str:
     """``kappa.md`` from ``kappa_study.json``: per plant and kappa, the yaw and the rates."""
+    from ..systems.allegro import FINGERS
+
     steps, rate = document["steps"], document["rate_rad_s"]
     lines = [f"### Kappa study: {document['system']}, {steps} MPC steps of 0.1 s, "
              f"{rate:g} rad/s commanded", "", f"`cqdc experiment kappa --steps {steps}`", "",
@@ -108,13 +109,15 @@ def main(args: argparse.Namespace) -> int:
 
     args.out.mkdir(parents=True, exist_ok=True)
     results = kappa_study(args.steps)
-    document = {"system": "rotz_sphere", "rate_rad_s": RATE, "steps": args.steps, "results": results}
-    (args.out / "kappa_study.json").write_text(json.dumps(document, indent=2))
-    (args.out / "kappa.md").write_text(markdown(document))
+    (args.out / "kappa_study.json").write_text(json.dumps(
+        {"system": "rotz_sphere", "rate_rad_s": RATE, "steps": args.steps, "results": results},
+        indent=2))
     paths = [path for plant, runs in results.items()
              for path in kappa_plot(args.out, {run["kappa"]: run["yaw"] for run in runs},
                                     reference=RATE * 0.1 * np.arange(args.steps + 1),
                                     name=f"kappa_study_{plant.replace(' ', '_')}")]
+    document = json.loads((args.out / "kappa_study.json").read_text())
+    (args.out / "kappa.md").write_text(markdown(document))
     for plant, runs in results.items():
         print(plant)
         for run in runs:
