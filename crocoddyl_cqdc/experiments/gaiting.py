@@ -24,20 +24,6 @@ from .run import RunConfig, execute
 SYSTEMS = ("rotz_sphere", "rotz_cuboid")
 
 
-def gaiting_runs(out: Path, systems: tuple[str, ...] = SYSTEMS, controller: str = "contact",
-                 duration: float = 10.0, seed: int = 0) -> dict[str, dict[str, Any]]:
-    """Run each system; return per system its times, phi (T, 4), yaw and metrics."""
-    runs = {}
-    for name in systems:
-        folder = out / name
-        metrics = execute(RunConfig(system=name, controller=controller, duration=duration,
-                                    seed=seed), folder)
-        log = np.load(folder / "log.npz")
-        runs[name] = {"times": log["t"], "phi": log["phi"],
-                      "yaw": object_yaw(load_system(name), log["q"]), "metrics": metrics}
-    return runs
-
-
 def finger_events(events: dict[str, dict[str, int]] | None) -> list[str]:
     """``makes/breaks`` per finger of a run's ``contact_events`` (``n/a`` where none is counted)."""
     from ..systems.allegro import FINGERS
@@ -66,6 +52,20 @@ def markdown(report: dict[str, dict[str, Any]]) -> str:
                  *finger_events(entry.get("contact_events"))]
         lines.append("| " + " | ".join(cells) + " |")
     return "\n".join(lines) + "\n"
+
+
+def gaiting_runs(out: Path, systems: tuple[str, ...] = SYSTEMS, controller: str = "contact",
+                 duration: float = 10.0, seed: int = 0) -> dict[str, dict[str, Any]]:
+    """Run each system; return per system its times, phi (T, 4), yaw and metrics."""
+    runs = {}
+    for name in systems:
+        folder = out / name
+        metrics = execute(RunConfig(system=name, controller=controller, duration=duration,
+                                    seed=seed), folder)
+        log = np.load(folder / "log.npz")
+        runs[name] = {"times": log["t"], "phi": log["phi"],
+                      "yaw": object_yaw(load_system(name), log["q"]), "metrics": metrics}
+    return runs
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:

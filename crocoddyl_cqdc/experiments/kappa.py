@@ -63,16 +63,6 @@ def study(system: System, kappa: float, plant_kappa: float, steps: int) -> dict[
     }
 
 
-def kappa_study(steps: int = 50) -> dict[str, list[dict[str, Any]]]:
-    """Per plant, one `study` per kappa of `KAPPAS` on rotz_sphere."""
-    system = load_system("rotz_sphere")
-    return {
-        plant: [study(system, kappa, PLANT_KAPPA if plant == "stiff plant" else kappa, steps)
-                for kappa in tqdm(KAPPAS, desc=plant)]
-        for plant in PLANTS
-    }
-
-
 def _number(value: float | None) -> str:
     return "n/a" if value is None else f"{value:.2f}"
 
@@ -97,6 +87,16 @@ def markdown(document: dict[str, Any]) -> str:
                      "n/a" if makes is None else " / ".join(map(str, makes[:len(FINGERS)]))]
             lines.append("| " + " | ".join(cells) + " |")
     return "\n".join(lines) + "\n"
+
+
+def kappa_study(steps: int = 50) -> dict[str, list[dict[str, Any]]]:
+    """Per plant, one `study` per kappa of `KAPPAS` on rotz_sphere."""
+    system = load_system("rotz_sphere")
+    return {
+        plant: [study(system, kappa, PLANT_KAPPA if plant == "stiff plant" else kappa, steps)
+                for kappa in tqdm(KAPPAS, desc=plant)]
+        for plant in PLANTS
+    }
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
