@@ -71,9 +71,10 @@ def run_command(config: dict[str, Any]) -> str:
     if config.get("task") == "yaw" and config.get("rate", 0.79) != 0.79:
         words.append(f"--rate {config['rate']:g}")
     words += [f"--set {key}={json.dumps(value)}"
-              for key, value in sorted(config.get("controller_params", {}).items())]
-    words += [f"--mpc {key}={json.dumps(value)}" for key, value in sorted(config.get("mpc", {}).items())]
-    if config.get("pd", {}).get("prediction", "free") != "free":
+              for key, value in sorted((config.get("controller_params") or {}).items())]
+    words += [f"--mpc {key}={json.dumps(value)}"
+              for key, value in sorted((config.get("mpc") or {}).items())]
+    if (config.get("pd") or {}).get("prediction", "free") != "free":
         words.append(f"--pd-prediction {config['pd']['prediction']}")
     if config.get("link_contacts"):
         words.append("--link-contacts")
@@ -81,23 +82,25 @@ def run_command(config: dict[str, Any]) -> str:
 
 
 def runs_markdown(runs: list[dict[str, Any]], title: str) -> str:
-    """A table of `cqdc run` metrics: one row per command, means (+- std) over its seeds."""
+    """A table of `cqdc run` metrics: one row per configuration but the seed, means (+- std)
+    over its seeds."""
     groups: dict[str, list[dict[str, Any]]] = {}
     for metrics in runs:
-        groups.setdefault(run_command(metrics["config"]), []).append(metrics)
+        settings = {key: value for key, value in metrics["config"].items() if key != "seed"}
+        groups.setdefault(json.dumps(settings, sort_keys=True), []).append(metrics)
     lines = [f"### {title}", "",
              "Mean +- standard deviation over the seeds of each command's runs that ended ok; "
              "slippage in 1e-3 m^2/s^2; the errors are the free object's, at the run's end.", "",
              "| command | seeds | ok | rotation [rad] | rotation speed [rad/s] | slippage "
              "| orientation error [rad] | position error [mm] |", "|---|---|---|---|---|---|---|---|"]
-    for command, group in groups.items():
+    for group in groups.values():
         ok = [m for m in group if m.get("status") == "ok"]
 
         def values(key: str, part: str | None = None) -> list[float]:
             found = [m.get(key) for m in ok]
             return [v if part is None else v[part] for v in found if v is not None]
 
-        cells = [f"`{command}`", _seeds([m["config"]["seed"] for m in group]),
+        cells = [f"`{run_command(group[0]['config'])}`", _seeds([m["config"]["seed"] for m in group]),
                  f"{len(ok)}/{len(group)}", _mean(values("rotation_rad")),
                  _mean(values("rotation_speed_rad_s")), _mean(values("avg_slippage"), 1e3),
                  _mean(values("orientation_error_rad", "final")),
