@@ -65,6 +65,32 @@ def study(system: System, kappa: float, plant_kappa: float, steps: int) -> dict[
     }
 
 
+def _number(value: float | None) -> str:
+    return "n/a" if value is None else f"{value:.2f}"
+
+
+def markdown(document: dict[str, Any]) -> str:
+    """``kappa.md`` from ``kappa_study.json``: per plant and kappa, the yaw and the rates."""
+    from ..systems.allegro import FINGERS
+
+    steps, rate = document["steps"], document["rate_rad_s"]
+    lines = [f"### Kappa study: {document['system']}, {steps} MPC steps of 0.1 s, "
+             f"{rate:g} rad/s commanded", "", f"`cqdc experiment kappa --steps {steps}`", "",
+             "Yaw at the end and mean rate over each half of the run; contact makes per "
+             f"fingertip ({', '.join(FINGERS)}).", "",
+             "| plant | plant kappa | model kappa | yaw [rad] | rate, first half [rad/s] "
+             "| rate, second half [rad/s] | makes |", "|---|---|---|---|---|---|---|"]
+    for plant, runs in document["results"].items():
+        for run in runs:
+            makes = run.get("contact_makes")
+            cells = [plant, f"{run['plant_kappa']:g}", f"{run['kappa']:g}",
+                     *(_number(run.get(key)) for key in
+                       ("final_yaw_rad", "rate_first_half_rad_s", "rate_second_half_rad_s")),
+                     "n/a" if makes is None else " / ".join(map(str, makes[:len(FINGERS)]))]
+            lines.append("| " + " | ".join(cells) + " |")
+    return "\n".join(lines) + "\n"
+
+
 def kappa_study(steps: int = 50) -> dict[str, list[dict[str, Any]]]:
     """Per plant, one `study` per kappa of `KAPPAS` on rotz_sphere."""
     system = load_system("rotz_sphere")
@@ -98,6 +124,8 @@ def main(args: argparse.Namespace) -> int:
                                     reference=YAW_RATE * SPECS["rotz_sphere"].mpc.h
                                     * np.arange(args.steps + 1),
                                     name=f"kappa_study_{plant.replace(' ', '_')}")]
+    document = json.loads((args.out / "kappa_study.json").read_text())
+    (args.out / "kappa.md").write_text(markdown(document))
     for plant, runs in results.items():
         print(plant)
         for run in runs:
@@ -106,5 +134,5 @@ def main(args: argparse.Namespace) -> int:
                   f" rad, rate {run['rate_first_half_rad_s']:5.2f} then"
                   f" {run['rate_second_half_rad_s']:5.2f} rad/s,"
                   f" makes per finger {run['contact_makes'][:4]}")
-    print(f"wrote {args.out / 'kappa_study.json'}, " + ", ".join(str(p) for p in paths))
+    print(f"wrote {args.out / 'kappa_study.json'}, kappa.md, " + ", ".join(str(p) for p in paths))
     return 0
