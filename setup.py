@@ -148,7 +148,7 @@ setup(
     ],
     extras_require={
         "test": ["pytest>=8", "clarabel>=0.9", "scipy>=1.11"],
-        "ray": ["ray>=2.9"],
+        "ray": ["ray>=2.9,<2.59"],
         "mujoco": ["mujoco>=3.1"],
     },
 )

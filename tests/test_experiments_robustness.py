@@ -4,13 +4,16 @@ failures recorded as data. Trials here are tiny (4 MPC steps = 0.2 s simulated).
 
 from __future__ import annotations
 
+import contextlib
 import json
 import os
 import random
 import signal
 import subprocess
 import sys
+import tempfile
 import time
+from collections.abc import Iterator
 from pathlib import Path
 
 import numpy as np
@@ -163,13 +166,80 @@ def test_same_results_on_ray(tmp_path):
     ray = pytest.importorskip("ray")
     trials = rb.make_trials(**{**TINY, "levels": (0.5,)})
     local = run_trials(trials, tmp_path / "local", workers=1, summarize=rb.summarize_run)
-    ray.init(num_cpus=2, include_dashboard=False, log_to_driver=False)
-    try:
+    try:  # "local": run_trials starts a Ray of this process's own
         remote = run_trials(trials, tmp_path / "ray", ray_address="local",
                             summarize=rb.summarize_run)
     finally:
         ray.shutdown()
     assert _stable(local) == _stable(remote)
+
+
+def _session(sid: int) -> list[int]:
+    """The live processes of session ``sid`` (Linux: /proc/PID/stat, zombies left out)."""
+    pids = []
+    for stat in Path("/proc").glob("[0-9]*/stat"):
+        try:
+            state, _, _, session = stat.read_text().rsplit(")", 1)[1].split()[:4]
+        except OSError:  # it ended meanwhile
+            continue
+        if int(session) == sid and state != "Z":
+            pids.append(int(stat.parent.name))
+    return pids
+
+
+@pytest.fixture
+def ray_head() -> Iterator[str]:
+    """The address of a one-node Ray cluster of 2 CPUs (`ray start --head`), not this
+    process's. `ray start` runs in a session of its own, which every process of the cluster
+    inherits: the teardown kills that session, so nothing outlives the test and no other Ray
+    on the machine is touched (`ray stop` stops every Ray of the user)."""
+    pytest.importorskip("ray")
+    if not sys.platform.startswith("linux"):
+        pytest.skip("the teardown finds the cluster's processes in /proc")
+    with tempfile.TemporaryDirectory(prefix="ray-") as temp:  # short: Ray's socket paths
+        log = Path(temp) / "start.log"  # a file, not a pipe: the cluster's processes keep it
+        with log.open("w") as file:
+            start = subprocess.Popen(
+                [sys.executable, "-m", "ray.scripts.scripts", "start", "--head", "--port=0",
+                 "--num-cpus=2", "--include-dashboard=false", "--disable-usage-stats",
+                 f"--temp-dir={temp}"], stdout=file, stderr=subprocess.STDOUT,
+                start_new_session=True)
+        try:
+            assert start.wait(timeout=180) == 0, log.read_text()
+            yield (Path(temp) / "ray_current_cluster").read_text().strip()
+        finally:
+            for sig in (signal.SIGTERM, signal.SIGKILL):
+                for pid in _session(start.pid):
+                    with contextlib.suppress(ProcessLookupError):
+                        os.kill(pid, sig)
+                deadline = time.monotonic() + 10
+                while _session(start.pid) and time.monotonic() < deadline:
+                    time.sleep(0.1)
+            assert not _session(start.pid)
+
+
+def test_a_study_on_a_ray_cluster_from_the_clone_root(tmp_path, ray_head):
+    """Ray puts the driver's working directory on its workers' sys.path: from the clone's
+    root, the source tree (no compiled _core in a fresh clone) would shadow the installed
+    package. From there, and from a folder whose crocoddyl_cqdc cannot be imported at all,
+    the study on a cluster has the records of the same study run locally."""
+    study = ("--levels", "0.5", "--trials", "2", "--controllers", "contact", "--steps", "4")
+    local = subprocess.run(_cli(*study, "--workers", "1", "--out", str(tmp_path / "local")),
+                           cwd=ROOT, capture_output=True, text=True)
+    assert local.returncode == 0, local.stderr
+    expected = _stable(read_records(tmp_path / "local"))
+    assert len(expected) == 2 and all(r["status"] == "ok" for r in expected.values())
+    shadow = tmp_path / "shadow"
+    (shadow / "crocoddyl_cqdc").mkdir(parents=True)
+    (shadow / "crocoddyl_cqdc" / "__init__.py").write_text(
+        'raise ImportError("a folder\'s crocoddyl_cqdc shadowed the installed package")\n')
+    for name, cwd in (("root", ROOT), ("shadow", shadow)):
+        out = tmp_path / name
+        on_ray = subprocess.run(_cli(*study, "--ray-address", "auto", "--out", str(out)),
+                                cwd=cwd, capture_output=True, text=True,
+                                env={**os.environ, "RAY_ADDRESS": ray_head})
+        assert on_ray.returncode == 0, on_ray.stderr
+        assert _stable(read_records(out)) == expected, name
 
 
 # ------------------------------------------------------------------- the CLI

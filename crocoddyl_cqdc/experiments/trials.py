@@ -12,8 +12,10 @@ its message, not retried, and does not stop the study.
 
 Trials run in local worker processes (``workers``, default one per core) or,
 with ``ray_address`` (an address or ``"auto"``), as Ray tasks on a Ray
-cluster (`pip install ".[ray]"`). A run depends only on its config and
-seed, so the results do not depend on where or in which order it ran.
+cluster (`pip install ".[ray]"`), whose workers import the package installed
+on their node, whatever folder the study was started from. A run depends
+only on its config and seed, so the results do not depend on where or in
+which order it ran.
 """
 
 from __future__ import annotations
@@ -23,6 +25,7 @@ import hashlib
 import json
 import os
 import sys
+import tempfile
 import time
 import traceback
 from collections import deque
@@ -259,10 +262,16 @@ def _ray_results(trials: list[Trial], address: str, summarize: Callable | None
         import ray
     except ImportError:
         raise RuntimeError("--ray-address needs Ray, an optional extra: pip install \".[ray]\" "
-                           "(or pip install \"ray>=2.9\")") from None
+                           "(or pip install \"ray>=2.9,<2.59\")") from None
     if not ray.is_initialized():
-        ray.init(address=None if address == "local" else address, log_to_driver=False,
-                 include_dashboard=False)
+        # Ray puts the driver's working directory first on its workers' sys.path unless the
+        # job has a runtime_env working_dir (ray/_private/worker.py, connect). From a clone's
+        # root that is the source tree, whose crocoddyl_cqdc has no compiled _core and shadows
+        # the installed package. An empty working_dir (uploaded by ray.init, so the temporary
+        # folder can go after it) keeps the workers on the package installed on their node.
+        with tempfile.TemporaryDirectory(prefix="cqdc-ray-") as empty:
+            ray.init(address=None if address == "local" else address, log_to_driver=False,
+                     include_dashboard=False, runtime_env={"working_dir": empty})
     # One core per trial (Ray also sets OMP_NUM_THREADS to it in its workers).
     remote = ray.remote(num_cpus=1, max_retries=0)(run_trial)
     pending = [remote.remote(trial, summarize) for trial in trials]
@@ -270,7 +279,13 @@ def _ray_results(trials: list[Trial], address: str, summarize: Callable | None
         while pending:
             finished, pending = ray.wait(pending, num_returns=1)
             for ref in finished:
-                yield ray.get(ref)
+                try:
+                    record = ray.get(ref)
+                except ray.exceptions.RayTaskError as error:  # run_trial itself never raises
+                    raise RuntimeError("a Ray worker could not run a trial (every node needs "
+                                       "crocoddyl-cqdc installed): "
+                                       f"{str(error.cause).splitlines()[0]}") from None
+                yield record
     finally:
         for ref in pending:  # an interrupt: do not leave the rest running on the cluster
             ray.cancel(ref, force=True)
