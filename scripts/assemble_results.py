@@ -76,8 +76,8 @@ def run_command(config: dict[str, Any]) -> str:
               for key, value in sorted((config.get("mpc") or {}).items())]
     if (config.get("pd") or {}).get("prediction", "free") != "free":
         words.append(f"--pd-prediction {config['pd']['prediction']}")
-    if config.get("link_contacts"):
-        words.append("--link-contacts")
+    if config.get("contacts", "fingertips") != "fingertips":
+        words.append(f"--contacts {config['contacts']}")
     return " ".join(words) + " --seed N"
 
 

@@ -32,7 +32,7 @@ def _table1_document() -> dict:
 
     none = {"mean": None, "std": None}
     return {"system": "rotz_sphere", "duration_s": 4.0, "seeds": 2, "pd_prediction": "free",
-            "torque_limit": None, "link_contacts": False, "paper": table1.PAPER,
+            "torque_limit": None, "contacts": "fingertips", "paper": table1.PAPER,
             "table": {"nominal": {
                 "contact": cell(2, 0, {"mean": 1.234e-4, "std": 2.6e-5},
                                 {"mean": 0.3051, "std": 0.0449}, {"mean": 0.18, "std": 0.01}),
@@ -83,7 +83,9 @@ def test_gaiting_markdown_has_the_rotation_and_the_events_per_finger():
               "rotz_cuboid": {"status": "diverged", "rotation_speed_rad_s": None, "config": config}}
     text = gaiting.markdown(report)
     assert "seed 1" in text and "--systems rotz_sphere rotz_cuboid" in text
-    header, sphere, cuboid = _rows(text)
+    header, sphere, cuboid, agreement_header, *agreement = _rows(text)
+    assert agreement_header[1] == "plant/plan rotation" and len(agreement) == 2
+    assert agreement[0][1:4] == ["n/a", "n/a", "n/a"]  # no agreement recorded in this report
     assert header == ["system", "status", "rotation [rad/s]", "slippage", "index", "middle", "ring",
                       "thumb"]
     assert sphere == ["rotz_sphere", "ok", "0.24", "0.04", "3/2", "1/1", "n/a", "n/a"]
@@ -105,7 +107,8 @@ def test_complex_markdown_has_a_table_per_task():
     assert ("`cqdc experiment complex --tasks valve sphere --controllers contact --valve-duration 20 "
             "--sphere-duration 15 --seed 0`") in text
     assert "pushes: object 2-2.5 s" in text
-    valve_header, valve_row, sphere_header, sphere_row = _rows(text)
+    valve_header, valve_row, sphere_header, sphere_row, agreement_header, *agreement = _rows(text)
+    assert [row[0] for row in agreement] == ["valve/contact", "sphere/contact"]
     assert valve_header[:5] == ["controller", "status", "turns", "rate [rad/s]", "slippage"]
     assert valve_row == ["contact", "ok", "1.13", "0.35", "1.20", "2/1, 2/1, 2/1, 2/1",
                          "0.0123 / 0.5000", "n/a"]
@@ -138,9 +141,11 @@ def test_robustness_markdown_from_the_summary_and_written_beside_it(tmp_path):
             "--controllers contact open-loop`") in text
     header, low, high = _rows(text)
     assert header == ["level [rad]", "contact: rotation error [rad]", "position error [mm]",
-                      "dropped", "open-loop: rotation error [rad]", "position error [mm]", "dropped"]
-    assert low == ["0.1", "0.30 +- 0.10", "3 +- 2", "0/2", "1.10 +- 0.10", "60 +- 10", "2/2"]
-    assert high == ["0.5", "0.60 +- 0.00", "2 +- 0", "0/1", "n/a", "n/a", "n/a"]
+                      "dropped", "plant/plan rotation", "open-loop: rotation error [rad]",
+                      "position error [mm]", "dropped", "plant/plan rotation"]
+    assert low == ["0.1", "0.30 +- 0.10", "3 +- 2", "0/2", "n/a", "1.10 +- 0.10", "60 +- 10", "2/2",
+                   "n/a"]
+    assert high == ["0.5", "0.60 +- 0.00", "2 +- 0", "0/1", "n/a", "n/a", "n/a", "n/a", "n/a"]
 
 
 # ------------------------------------------------------------------ docs/results.md
@@ -156,7 +161,7 @@ def _run_folder(folder: Path, seed: int, plant: str = "pybullet", final: float =
     folder.mkdir(parents=True)
     config = {"system": "free_sphere", "controller": "contact", "plant": plant, "duration": 10.0,
               "seed": seed, "task": "goal", "rate": 0.79, "controller_params": {}, "mpc": {},
-              "pd": {"prediction": "free"}, "link_contacts": False}
+              "pd": {"prediction": "free"}, "contacts": "fingertips"}
     metrics = {"config": config, "status": "ok", "blas_kernel": "Haswell", "rotation_rad": 1.5,
                "orientation_error_rad": {"mean": 0.6, "final": final, "max": 1.6},
                "position_error_m": {"mean": 0.01, "final": 0.02, "max": 0.03}}

@@ -41,6 +41,7 @@ from ..cli import options
 from ..cli.checks import check_runs, make_folder
 from ..control import CONTROLLERS as REGISTERED, ContactControllerParams
 from ..loop import Disturbance
+from ..metrics import agreement_table
 from ..recording import SeriesWriter, read_series
 from .run import RunConfig, execute, make_task
 
@@ -130,6 +131,7 @@ def summarize(task: str, config: RunConfig, folder: Path) -> dict[str, Any]:
             "avg_joint_speed_rad_s", "contact_events", "orientation_error_rad", "position_error_m",
             "peak_torque_nm", "rms_torque_nm", "realtime_factor", "simulated_s")
     result = {key: metrics[key] for key in keep if key in metrics}
+    result["agreement"] = metrics.get("agreement")
     log = read_series(folder / SeriesWriter.SERIES_FILE)
     times = log["t"]
     system = load_system(config.system, contacts=config.contacts)
@@ -238,6 +240,9 @@ def markdown(report: dict[str, Any]) -> str:
                   f"pushes: {pushes or 'none'}", "",
                   "Orientation error to the goal; the windows are mean errors over 1 s.", "",
                   *_sphere_rows(tasks["sphere"]), ""]
+    lines += ["#### Plan against plant", "",
+              *agreement_table({f"{task}/{controller}": entry for task, entries in tasks.items()
+                                for controller, entry in entries.items()}), ""]
     return "\n".join(lines)
 
 

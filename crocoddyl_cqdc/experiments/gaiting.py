@@ -20,6 +20,7 @@ import numpy as np
 from ..cli import options
 from ..cli.checks import check_runs, make_folder
 from ..metrics import object_yaw
+from ..metrics import agreement_table
 from ..recording import SeriesWriter, read_series
 from ..systems import SYSTEM_NAMES, load_system
 from .run import RunConfig, execute
@@ -54,6 +55,7 @@ def markdown(report: dict[str, dict[str, Any]]) -> str:
                  "n/a" if slippage is None else f"{1e3 * slippage:.2f}",
                  *finger_events(entry.get("contact_events"))]
         lines.append("| " + " | ".join(cells) + " |")
+    lines += ["", "Plan against plant:", "", *agreement_table(report)]
     return "\n".join(lines) + "\n"
 
 
@@ -96,7 +98,7 @@ def main(args: argparse.Namespace) -> int:
                                         title=f"{name}: finger gaiting ({args.controller} controller)")]
     report = {name: {key: run["metrics"].get(key) for key in
                      ("status", "rotation_speed_rad_s", "contact_events", "avg_slippage",
-                      "config", "blas_kernel")}
+                      "config", "blas_kernel", "agreement")}
               for name, run in runs.items()}
     (args.out / "gaiting.json").write_text(json.dumps(report, indent=2))
     (args.out / "gaiting.md").write_text(markdown(report))

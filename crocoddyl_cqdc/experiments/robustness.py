@@ -74,6 +74,7 @@ from ..cli.checks import make_folder
 from ..control import CONTROLLERS as REGISTERED
 from ..errors import UsageError
 from ..loop import MPC_PERIOD
+from ..metrics import agreement_figures
 from ..planning.references import YAW_RATE
 from ..systems import SPECS
 from .run import NOISE_TARGETS, TASKS, RunConfig
@@ -152,6 +153,9 @@ def summarize_run(metrics: dict[str, Any]) -> dict[str, Any]:
             "mpc_solve_ms", "rotation_rad")
     record = {key: metrics[key] for key in keep if key in metrics}
     record["mpc_steps"] = int(math.ceil(round(metrics.get("simulated_s", 0.0) / MPC_PERIOD, 6)))
+    figures = agreement_figures(metrics)
+    record["rotation_agreement"] = figures["rotation_agreement"]
+    record["force_agreement"] = figures["force_agreement"]
     return record
 
 
@@ -227,6 +231,8 @@ def summarize(records: list[dict[str, Any]], drop_distance: float = DROP_DISTANC
                 "final_position_error_m": _stats(
                     [r["position_error_m"]["final"] for r in measured]),
                 "mpc_steps_run": _stats([r["mpc_steps"] for r in measured if "mpc_steps" in r]),
+                "rotation_agreement": _stats([r["rotation_agreement"] for r in measured
+                                              if r.get("rotation_agreement") is not None]),
                 "seeds": [r["seed"] for r in runs],
             })
         out[controller] = rows
@@ -320,7 +326,8 @@ def markdown(summary: dict[str, Any]) -> str:
     trials = _most_trials(cells)
     header = ["level [rad]"]
     for controller in cells:
-        header += [f"{controller}: rotation error [rad]", "position error [mm]", "dropped"]
+        header += [f"{controller}: rotation error [rad]", "position error [mm]", "dropped",
+                   "plant/plan rotation"]
     lines = [f"### Robustness: {study.get('system', SYSTEM)}, {study.get('task', 'yaw')} task, "
              f"{steps} MPC steps ({steps * MPC_PERIOD:g} s), up to {trials} trials a level "
              f"(seeds {seed}-{seed + trials - 1})", "", f"`{command(summary)}`", "",
@@ -333,10 +340,11 @@ def markdown(summary: dict[str, Any]) -> str:
         line = [f"{level:g}"]
         for by_level in rows.values():
             row = by_level.get(level)
-            line += (["n/a"] * 3 if row is None else
+            line += (["n/a"] * 4 if row is None else
                      [_mean_std(row["orientation_error_rad"]),
                       _mean_std(row["position_error_m"], 1e3, 0),
-                      f"{row['dropped']}/{row['measured']}"])
+                      f"{row['dropped']}/{row['measured']}",
+                      _mean_std(row.get("rotation_agreement", {"mean": None}))])
         lines.append("| " + " | ".join(line) + " |")
     return "\n".join(lines) + "\n"
 

@@ -22,6 +22,7 @@ import numpy as np
 from ..cli import options
 from ..cli.checks import check_runs, make_folder
 from ..control import JointPDParams
+from ..metrics import agreement_figures
 from ..systems import SYSTEM_NAMES
 from .run import RUN_BULLET, RunConfig
 from .trials import Trial, run_trials
@@ -43,8 +44,14 @@ PAPER_SYSTEM = "rotz_sphere"
 """The system of the paper's Table I: other systems' tables have no paper column."""
 
 METRICS = ("avg_slippage", "rotation_speed_rad_s", "avg_joint_speed_rad_s")
+AGREEMENT = ("rotation_agreement", "force_agreement", "planned_out_of_contact")
+"""Plan against plant, per run: the median ratio of realized to planned rotation over the plans'
+first intervals, the median ratio of measured to planned fingertip normal force in contact,
+and the share of the planned fingertip force on fingertips out of contact."""
 LABELS = {"avg_slippage": "slippage (x1e-3)", "rotation_speed_rad_s": "rotation (rad/s)",
-          "avg_joint_speed_rad_s": "joint speed (rad/s)"}
+          "avg_joint_speed_rad_s": "joint speed (rad/s)",
+          "rotation_agreement": "plant/plan rotation", "force_agreement": "measured/planned force",
+          "planned_out_of_contact": "planned force out of contact"}
 
 HINGE_DAMPING = 0.01
 """The PyBullet hinge's nominal damping [N m s/rad] (`PyBulletSettings.hinge_damping`)."""
@@ -58,10 +65,11 @@ VARIANTS: dict[str, dict[str, float]] = {
 
 
 def summarize_run(metrics: dict[str, Any]) -> dict[str, Any]:
-    """What a Table I record keeps of a run's metrics."""
+    """What a Table I record keeps of a run's metrics, its agreement figures included."""
     keep = (*METRICS, "rotation_rad", "peak_torque_nm", "rms_torque_nm", "realtime_factor",
             "contact_events", "fingertip_force_n", "mpc_solve_ms")
-    return {key: metrics[key] for key in keep if key in metrics}
+    return {**{key: metrics[key] for key in keep if key in metrics},
+            **agreement_figures(metrics)}
 
 
 def trials(system: str, controllers: tuple[str, ...], seeds: int, duration: float,
@@ -88,8 +96,9 @@ def table(records: list[dict[str, Any]]) -> dict[str, dict[str, dict[str, Any]]]
             runs = cell.pop("runs")
             ok = [r for r in runs if r["status"] == "ok"]
             cell["runs"], cell["failed"] = len(runs), len(runs) - len(ok)
-            for metric in METRICS:
-                values = np.array([r[metric] for r in ok if metric in r], dtype=float)
+            for metric in (*METRICS, *AGREEMENT):
+                values = np.array([r[metric] for r in ok if r.get(metric) is not None],
+                                  dtype=float)
                 cell[metric] = {"mean": float(values.mean()) if values.size else None,
                                 "std": float(values.std()) if values.size else None}
     return out
@@ -107,8 +116,12 @@ def variant_table(document: dict[str, Any], variant: str) -> str:
     paper's values on the paper's system."""
     paper = document["paper"] if document["system"] == PAPER_SYSTEM else None
     columns = [f"{LABELS[m]} | paper" if paper else LABELS[m] for m in METRICS]
+    # Tables written before the agreement metrics have none.
+    agreement = [m for m in AGREEMENT if m in next(iter(document["table"][variant].values()))]
+    columns += [LABELS[m] for m in agreement]
     lines = ["| controller | runs ok | " + " | ".join(columns) + " |",
-             "|---|---|" + ("---|---|" if paper else "---|") * len(METRICS)]
+             "|---|---|" + ("---|---|" if paper else "---|") * len(METRICS)
+             + "---|" * len(agreement)]
     for controller, cell in document["table"][variant].items():
         row = [controller, f"{cell['runs'] - cell['failed']}/{cell['runs']}"]
         for metric in METRICS:
@@ -116,6 +129,7 @@ def variant_table(document: dict[str, Any], variant: str) -> str:
             row.append(_cell(cell[metric], scale))
             if paper:
                 row.append(f"{scale * paper[controller][metric]:.2f}")
+        row += [_cell(cell[metric], 1.0) for metric in agreement]
         lines.append("| " + " | ".join(row) + " |")
     return "\n".join(lines) + "\n"
 
@@ -134,8 +148,8 @@ def command(document: dict[str, Any]) -> str:
         words.append(f"--pd-prediction {document['pd_prediction']}")
     if document.get("torque_limit") is not None:
         words.append(f"--torque-limit {document['torque_limit']:g}")
-    if document.get("link_contacts"):
-        words.append("--link-contacts")
+    if document.get("contacts", "fingertips") != "fingertips":
+        words.append(f"--contacts {document['contacts']}")
     return " ".join(words)
 
 
@@ -211,7 +225,7 @@ def main(args: argparse.Namespace) -> int:
     summary = table(records)
     document = {"system": args.system, "duration_s": args.duration, "seeds": args.seeds,
                 "pd_prediction": args.pd_prediction, "torque_limit": args.torque_limit,
-                "link_contacts": args.link_contacts, "paper": PAPER, "table": summary}
+                "contacts": args.contacts, "paper": PAPER, "table": summary}
     (args.out / "table1.json").write_text(json.dumps(document, indent=2))
     text = markdown(document)
     (args.out / "table1.md").write_text(text)

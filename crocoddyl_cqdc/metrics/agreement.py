@@ -163,3 +163,35 @@ def body_agreement(system: System, chunks: Iterable[np.ndarray], plans: Iterable
                    "impulse_ns": float(impulse[k]),
                    "impulse_share": float(impulse[k] / total) if total > 0.0 else None}
             for k, body in enumerate(BODIES)}
+
+
+def agreement_figures(metrics: dict[str, object]) -> dict[str, object]:
+    """A run's agreement in a few numbers (None where it has none): the median ratios of
+    realized to planned rotation and of measured to planned force in contact, the share of
+    the planned force out of contact, and the two bodies that gave the object most impulse."""
+    agreement = metrics.get("agreement")
+    if not agreement:
+        return {"rotation_agreement": None, "force_agreement": None,
+                "planned_out_of_contact": None, "top_bodies": []}
+    bodies = sorted(((values["impulse_share"] or 0.0, body)
+                     for body, values in agreement["bodies"].items()), reverse=True)
+    return {"rotation_agreement": agreement["motion"]["rotation_ratio"]["median"],
+            "force_agreement": agreement["force"]["in_contact_ratio"]["median"],
+            "planned_out_of_contact": agreement["force"]["planned_out_of_contact_share"],
+            "top_bodies": [(body, share) for share, body in bodies[:2] if share > 0.0]}
+
+
+def agreement_table(rows: dict[str, dict[str, object]]) -> list[str]:
+    """Markdown lines: a row of `agreement_figures` per label."""
+    def number(value: object) -> str:
+        return "n/a" if value is None else f"{value:.2f}"
+
+    lines = ["| run | plant/plan rotation | measured/planned force | planned force out of "
+             "contact | most impulse |", "|---|---|---|---|---|"]
+    for label, metrics in rows.items():
+        figures = agreement_figures(metrics)
+        bodies = ", ".join(f"{body} {100 * share:.0f}%" for body, share in figures["top_bodies"])
+        lines.append(f"| {label} | {number(figures['rotation_agreement'])} | "
+                     f"{number(figures['force_agreement'])} | "
+                     f"{number(figures['planned_out_of_contact'])} | {bodies or 'n/a'} |")
+    return lines
