@@ -29,11 +29,13 @@ def measure(system: str, duration: float, folder: Path) -> dict[str, float | str
     command = [sys.executable, "-m", "crocoddyl_cqdc.cli", "run", system, "--duration",
                f"{duration:g}", "--out", str(folder)]
     start = time.perf_counter()
-    child = subprocess.Popen(command, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
-    _, status, usage = os.wait4(child.pid, 0)
-    wall = time.perf_counter() - start
-    stderr = child.stderr.read()
-    child.stderr.close()
+    # The progress bar goes to a file: a pipe nobody reads would fill and block the run.
+    with tempfile.TemporaryFile("w+") as log:
+        child = subprocess.Popen(command, stdout=subprocess.DEVNULL, stderr=log, text=True)
+        _, status, usage = os.wait4(child.pid, 0)
+        wall = time.perf_counter() - start
+        log.seek(0)
+        stderr = log.read()
     code = os.waitstatus_to_exitcode(status)
     if code != 0:
         raise RuntimeError(f"cqdc run {system} --duration {duration:g} exited {code}: "

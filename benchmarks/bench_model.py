@@ -9,7 +9,9 @@ keeps from call to call is what a node keeps), and no state is evaluated
 twice in a row. Each timing is one problem.calc (or calcDiff) in
 C++ divided by the number of nodes (the terminal node's cost-only call is
 included). The same model differentiated by crocoddyl.ActionModelNumDiff is
-timed beside it (NumDiff also differentiates the cost Hessian numerically).
+timed beside it (NumDiff also differentiates the cost Hessian numerically), and
+the same states through the whole-hand model (the palm and every link
+paired with the object too, `load_system(name, "whole_hand")`).
 
     python benchmarks/bench_model.py [--calls 2000] [--passes 3] [--out results/bench_model.json]
 """
@@ -108,6 +110,22 @@ def bench_system(name: str, calls: int, passes: int) -> dict:
     nodes = [(x[k], u[k]) for x, u in zip(xs, us) for k in range(horizon)]
     subset = nodes[:: max(1, len(nodes) // 100)]
     nd = time_calls(lambda x, u: (numdiff.calc(numdiff_data, x, u), numdiff.calcDiff(numdiff_data, x, u)), subset)
+    whole_hand = None
+    try:
+        hand = cq.load_system(name, "whole_hand")
+    except ValueError:  # the model pairs whole hands with sphere objects only
+        hand = None
+    if hand is not None:  # the same states through the model with every hand body
+        timed = replay(make_model(hand), hand, horizon, xs, us, passes)
+        node = float(np.median(timed["calc"]) + np.median(timed["calcDiff"]))
+        fastest = float(np.median(timed["fastest_calc"]) + np.median(timed["fastest_calcDiff"]))
+        whole_hand = {"pairs": len(hand.pair_names), "calc": summary(timed["calc"]),
+                      "calcDiff": summary(timed["calcDiff"]), "calc_plus_calcDiff_median_us": node,
+                      "fastest_calc_plus_calcDiff_median_us": fastest,
+                      "ratio_to_fingertips": node / float(np.median(default["calc"])
+                                                          + np.median(default["calcDiff"])),
+                      "newton_iterations": iteration_summary(timed["iterations"]),
+                      "active_pairs_mean": float(np.mean(timed["active"]))}
     return {
         "system": name,
         "nq": system.nq,
@@ -125,6 +143,7 @@ def bench_system(name: str, calls: int, passes: int) -> dict:
         "newton_iterations": iteration_summary(default["iterations"]),
         "active_pairs_mean": float(np.mean(default["active"])),
         "numdiff_calc_plus_calcDiff": summary(nd),
+        "whole_hand": whole_hand,
     }
 
 
@@ -151,7 +170,11 @@ def main() -> None:
               f"fastest of {args.passes} passes {r['fastest_of_passes']['calc_median_us']:.1f} + "
               f"{r['fastest_of_passes']['calcDiff_median_us']:.1f} us, "
               f"Newton {r['newton_iterations']['median']:.0f} it (mean {r['newton_iterations']['mean']:.1f}); "
-              f"NumDiff {r['numdiff_calc_plus_calcDiff']['median_us']:.0f} us")
+              f"NumDiff {r['numdiff_calc_plus_calcDiff']['median_us']:.0f} us"
+              + ("" if r["whole_hand"] is None else
+                 f"; whole hand ({r['whole_hand']['pairs']} pairs) "
+                 f"{r['whole_hand']['calc_plus_calcDiff_median_us']:.1f} us, "
+                 f"{r['whole_hand']['ratio_to_fingertips']:.2f}x"))
     print(f"wrote {args.out}")
 
 

@@ -271,3 +271,15 @@ def fresh_diff(system: cq.System, q: np.ndarray, u: np.ndarray) -> tuple[np.ndar
     model.calc(data, q, u)
     model.calcDiff(data, q, u)
     return data.Fx, data.Fu
+
+
+def test_a_touching_object_among_many_near_bodies_has_a_step() -> None:
+    """The free sphere rests on the table (phi = 0 up to rounding) with every hand body
+    within the detection distance: the separating start constrains the touching contacts,
+    not all 22 (which over-determine the velocity), and the step converges."""
+    system = cq.load_system("free_sphere", "whole_hand")
+    model = no_cost_model(system, 100.0)
+    data = model.createData()
+    model.calc(data, system.q0, np.zeros(system.nu))
+    assert data.barrier_status == "converged"
+    assert sum(c.active for c in data.contacts) == len(system.pair_names)

@@ -284,8 +284,13 @@ bool BarrierSolver::feasibleStart(BarrierSolverData& data, const MatrixXd& Q,
     data.v = best_theta * data.v_trial;
     return true;
   }
-  // 2. Penetration: least-norm (in Q) v whose relative velocity at every
-  // contact is purely normal and separating, W_i v = t_i n_i.
+  // 2. Penetration: least-norm (in Q) v whose relative velocity is purely
+  // normal and separating, W_i v = t_i n_i, at the contacts that need it:
+  // first those touching or penetrating (phi <= 0), then also any that the
+  // solution leaves outside its cone. Asking it of every active contact
+  // over-determines v when many bodies are near (the whole hand). A
+  // contact outside the set keeps its rows, zeroed: the system's size is
+  // the active contacts', so the factorization is not resized.
   std::size_t m = 0;
   for (const ContactData& c : contacts)
     if (c.active) ++m;
@@ -295,23 +300,48 @@ bool BarrierSolver::feasibleStart(BarrierSolverData& data, const MatrixXd& Q,
   auto QinvAt = data.separating_QinvAt.leftCols(rows);
   auto S = data.separating_S.topLeftCorner(rows, rows);
   auto y = data.separating_y.head(rows);
-  double margin = 1e-3 / h;
-  for (int attempt = 0; attempt < 6; ++attempt, margin *= 4.) {
-    std::size_t k = 0;
-    for (const ContactData& c : contacts) {
-      if (!c.active) continue;
-      A.middleRows(3 * k, 3) = c.W;
-      target.segment<3>(3 * k) = (std::max(0., -c.phi / h) + margin) * c.n;
-      ++k;
+  std::vector<char>& set = data.separating_set;
+  // Separating speeds of 1 mm a step, then smaller ones (near bodies on the
+  // other side leave little room), then larger ones (deep penetrations).
+  static const double kMargins[] = {1e-3, 1e-4, 1e-5, 4e-3, 1.6e-2, 6.4e-2};
+  for (const double step : kMargins) {
+    const double margin = step / h;
+    for (std::size_t i = 0; i < contacts.size(); ++i)
+      set[i] = contacts[i].active && contacts[i].phi <= 0.;
+    for (std::size_t round = 0; round <= contacts.size(); ++round) {
+      std::size_t k = 0;
+      for (std::size_t i = 0; i < contacts.size(); ++i) {
+        const ContactData& c = contacts[i];
+        if (!c.active) continue;
+        if (set[i]) {
+          A.middleRows(3 * k, 3) = c.W;
+          target.segment<3>(3 * k) = (std::max(0., -c.phi / h) + margin) * c.n;
+        } else {
+          A.middleRows(3 * k, 3).setZero();
+          target.segment<3>(3 * k).setZero();
+        }
+        ++k;
+      }
+      QinvAt = A.transpose();
+      Q_llt.solveInPlace(QinvAt);
+      S.noalias() = A * QinvAt;
+      S.diagonal().array() += 1e-12 * (1. + S.diagonal().maxCoeff());
+      data.separating_ldlt.compute(S);
+      y = data.separating_ldlt.solve(target);
+      data.v.noalias() = QinvAt * y;
+      if (isFeasible(contacts, data.v, mu, h)) return true;
+      // Constrain the contacts this v leaves outside their cones too.
+      bool grown = false;
+      double s, alpha;
+      for (std::size_t i = 0; i < contacts.size(); ++i) {
+        if (!contacts[i].active || set[i]) continue;
+        if (!coneValue(contacts[i], data.v, mu, h, s, alpha)) {
+          set[i] = 1;
+          grown = true;
+        }
+      }
+      if (!grown) break;
     }
-    QinvAt = A.transpose();
-    Q_llt.solveInPlace(QinvAt);
-    S.noalias() = A * QinvAt;
-    S.diagonal().array() += 1e-12 * (1. + S.diagonal().maxCoeff());
-    data.separating_ldlt.compute(S);
-    y = data.separating_ldlt.solve(target);
-    data.v.noalias() = QinvAt * y;
-    if (isFeasible(contacts, data.v, mu, h)) return true;
   }
   return false;
 }

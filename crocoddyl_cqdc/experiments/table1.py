@@ -74,7 +74,8 @@ def summarize_run(metrics: dict[str, Any]) -> dict[str, Any]:
 
 def trials(system: str, controllers: tuple[str, ...], seeds: int, duration: float,
            variants: tuple[str, ...], contacts: str = "fingertips",
-           torque_limit: float | None = None, pd_prediction: str = "free") -> list[Trial]:
+           torque_limit: float | None = None, pd_prediction: str = "free",
+           first_seed: int = 0) -> list[Trial]:
     return [Trial(key=f"{variant}/{controller}/{seed}",
                   config=RunConfig(system=system, controller=controller, duration=duration,
                                    seed=seed, bullet=replace(RUN_BULLET, **VARIANTS[variant]),
@@ -82,7 +83,8 @@ def trials(system: str, controllers: tuple[str, ...], seeds: int, duration: floa
                                    pd=JointPDParams(prediction=pd_prediction)
                                    ).with_torque_limit(torque_limit),
                   labels={"variant": variant, "controller": controller})
-            for variant in variants for controller in controllers for seed in range(seeds)]
+            for variant in variants for controller in controllers
+            for seed in range(first_seed, first_seed + seeds)]
 
 
 def table(records: list[dict[str, Any]]) -> dict[str, dict[str, dict[str, Any]]]:
@@ -140,6 +142,8 @@ def command(document: dict[str, Any]) -> str:
     controllers = list(dict.fromkeys(c for cells in table.values() for c in cells))
     words = ["cqdc experiment table1", f"--system {document['system']}",
              f"--seeds {document['seeds']}", f"--duration {document['duration_s']:g}"]
+    if document.get("first_seed", 0):
+        words.append(f"--first-seed {document['first_seed']}")
     if list(table) != list(VARIANTS):
         words.append("--variants " + " ".join(f"'{v}'" if " " in v else v for v in table))
     if controllers != list(CONTROLLERS):
@@ -156,7 +160,9 @@ def command(document: dict[str, Any]) -> str:
 def scale(document: dict[str, Any]) -> str:
     """The system, duration and seeds of ``document``, e.g. ``rotz_sphere, 10 s, seeds 0-9``,
     and the joint PD's prediction where it is not the default."""
-    seeds = "seed 0" if document["seeds"] == 1 else f"seeds 0-{document['seeds'] - 1}"
+    first = document.get("first_seed", 0)
+    seeds = (f"seed {first}" if document["seeds"] == 1
+             else f"seeds {first}-{first + document['seeds'] - 1}")
     text = f"{document['system']}, {document['duration_s']:g} s, {seeds}"
     prediction = document.get("pd_prediction", "free")
     return text if prediction == "free" else f"{text}, joint PD prediction {prediction}"
@@ -207,6 +213,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--seeds", type=options.positive_int, default=10,
                         help="seeds per cell (default 10: a 5-seed mean moves by about 0.05 rad/s "
                              "with rounding)")
+    parser.add_argument("--first-seed", type=options.non_negative_int, default=0,
+                        help="the first seed (default 0; seeds 100-109 are those nothing is "
+                             "tuned on)")
     parser.add_argument("--variants", nargs="+", default=list(VARIANTS), choices=tuple(VARIANTS),
                         metavar="VARIANT",
                         help=f"physics variants (default all: {', '.join(VARIANTS)})")
@@ -216,7 +225,8 @@ def main(args: argparse.Namespace) -> int:
     from tqdm import tqdm
 
     todo = trials(args.system, tuple(args.controllers), args.seeds, args.duration,
-                  tuple(args.variants), args.contacts, args.torque_limit, args.pd_prediction)
+                  tuple(args.variants), args.contacts, args.torque_limit, args.pd_prediction,
+                  args.first_seed)
     check_runs(trial.config for trial in todo)
     make_folder(args.out)
     with tqdm(total=len(todo), unit="run", desc="Table I") as bar:
@@ -224,6 +234,7 @@ def main(args: argparse.Namespace) -> int:
                              summarize=summarize_run, on_record=lambda record: bar.update())
     summary = table(records)
     document = {"system": args.system, "duration_s": args.duration, "seeds": args.seeds,
+                "first_seed": args.first_seed,
                 "pd_prediction": args.pd_prediction, "torque_limit": args.torque_limit,
                 "contacts": args.contacts, "paper": PAPER, "table": summary}
     (args.out / "table1.json").write_text(json.dumps(document, indent=2))

@@ -19,8 +19,8 @@ import pinocchio as pin
 from ..systems import CONTACT_DISTANCE, System
 from ..systems.allegro import FINGERS, FINGERTIP_GEOMETRIES
 
-CHUNK_ROWS = 10_000
-"""Rows of a series read at a time (100 s of a 100 Hz loop)."""
+CHUNK_ROWS = 2000
+"""Rows of a series read at a time (20 s of a 100 Hz loop)."""
 
 CONTACT_THRESHOLD = CONTACT_DISTANCE
 """A pair is in contact when its signed distance is below this [m] (paper, Fig. 6)."""
@@ -129,12 +129,12 @@ def series_metrics(system: System, chunks: Iterable[np.ndarray], plans: Iterable
     totals = {"planned": np.zeros(fingers), "measured": np.zeros(fingers), "speed": 0.0,
               "speed_count": 0, "torque_peak": 0.0, "torque_square": 0.0,
               "torque_samples": 0.0}
-    slip_terms: list[np.ndarray] = []
+    slip_sum, slip_count = 0.0, 0
     makes, breaks = np.zeros(fingers, int), np.zeros(fingers, int)
     errors = {"orientation": [], "position": []}
     rows, first_t, last_t, first_yaw, yaw_end = 0, None, None, 0.0, 0.0
     previous: np.ndarray | None = None  # the previous chunk's last row
-    torque = False
+    torque, slipping = False, False
     for chunk in chunks:
         if chunk.size == 0:
             continue
@@ -159,7 +159,9 @@ def series_metrics(system: System, chunks: Iterable[np.ndarray], plans: Iterable
             phi, speed = chunk["phi"], chunk["slip"]
             near = phi < SLIPPAGE_DISTANCE
             weight = 1.0 / (1.0 + np.exp(-SLIPPAGE_GAIN * phi[near]))
-            slip_terms.append(weight * speed[near] ** 2)
+            slip_sum += float((weight * speed[near] ** 2).sum())
+            slip_count += int(near.sum())
+            slipping = True
             hand = np.abs(chunk["v"][:, system.hand_v])
             totals["speed"] += float(hand.sum())
             totals["speed_count"] += hand.size
@@ -191,9 +193,8 @@ def series_metrics(system: System, chunks: Iterable[np.ndarray], plans: Iterable
     result["rotation_speed_rad_s"] = (yaw_end - first_yaw) / (last_t - first_t)
     result["contact_events"] = {finger: {"makes": int(m), "breaks": int(b)}
                                 for finger, m, b in zip(FINGERS, makes, breaks, strict=True)}
-    if slip_terms:
-        terms = np.concatenate(slip_terms)
-        result["avg_slippage"] = float(np.mean(terms)) if terms.size else 0.0
+    if slipping:
+        result["avg_slippage"] = slip_sum / slip_count if slip_count else 0.0
         result["avg_joint_speed_rad_s"] = totals["speed"] / totals["speed_count"]
     result["fingertip_force_n"] = {
         finger: {"planned_mean": float(totals["planned"][i] / rows),

@@ -54,6 +54,7 @@ struct BarrierSolverData {
     separating_S = MatrixXd::Zero(rows, rows);
     separating_target = VectorXd::Zero(rows);
     separating_y = VectorXd::Zero(rows);
+    separating_set.assign(contacts.size(), 0);
     gram.clear();
     normal_map.clear();
     cone_map.clear();
@@ -149,6 +150,7 @@ struct BarrierSolverData {
   MatrixXd separating_S;       //!< A Q^-1 A'
   VectorXd separating_target;  //!< the normal velocities asked for
   VectorXd separating_y;       //!< S^-1 target
+  std::vector<char> separating_set;  //!< the contacts the separating start constrains
   Eigen::LDLT<MatrixXd> separating_ldlt;  //!< of S (resized when the number
                                           //!< of active contacts changes)
 
