@@ -8,6 +8,7 @@ browser would show, without a browser.
 from __future__ import annotations
 
 import base64
+import html
 import os
 import re
 from pathlib import Path
@@ -19,8 +20,9 @@ import pytest
 import umsgpack
 
 import crocoddyl_cqdc as cq
-from crocoddyl_cqdc.viz import replay
+from crocoddyl_cqdc.viz import replay, scene
 from crocoddyl_cqdc.viz import write_replay
+from crocoddyl_cqdc.viz.scene import arrow_length
 
 STEPS = 7
 VISUALS = f"/meshcat/{replay.ROOT}/visuals"
@@ -49,8 +51,10 @@ def _key_pose(tracks: dict[str, list[dict[str, Any]]], k: int) -> pin.SE3:
     return pin.SE3(quaternion.toRotationMatrix(), np.array(tracks["position"][k]["value"]))
 
 
-def _meshcat_children() -> list[int]:
-    """Pids of this process's children that run a meshcat server."""
+def meshcat_children(parent: int | None = None) -> list[int]:
+    """Pids of the children of `parent` (default: this process) that run a meshcat server,
+    zombies left out."""
+    parent = os.getpid() if parent is None else parent
     children = []
     for status in Path("/proc").glob("[0-9]*/status"):
         try:
@@ -59,7 +63,8 @@ def _meshcat_children() -> list[int]:
             cmdline = (status.parent / "cmdline").read_bytes()
         except OSError:  # the process ended meanwhile
             continue
-        if int(fields["PPid"]) == os.getpid() and b"meshcat" in cmdline:
+        if (int(fields["PPid"]) == parent and b"meshcat" in cmdline
+                and not fields["State"].startswith("Z")):
             children.append(int(fields["Pid"]))
     return children
 
@@ -83,7 +88,8 @@ def sphere_replay(tmp_path_factory: pytest.TempPathFactory) -> tuple[Path, np.nd
     forces[2, 1] = 0.0  # an inactive contact
     path = tmp_path_factory.mktemp("replay") / "sphere.html"
     written = write_replay(system, qs, times, str(path), forces=forces, contact_points=points,
-                           title="<sphere> & hand", force_scale=0.02)
+                           planned_forces=30.0 * forces, plans=np.stack([qs, qs], axis=1),
+                           title="<sphere> & hand")
     assert written == path
     return path, points, forces
 
@@ -99,7 +105,7 @@ def test_page_is_standalone(sphere_replay: tuple[Path, np.ndarray, np.ndarray]) 
     assert urls <= {"http://www.w3.org/1999/xhtml", "ws://${location.host}"}
     assert ".connect(" not in page.split("new MeshCat.Viewer", 1)[1]
     assert not re.search(r"<(script|link|img)[^>]*(src|href)=", page)
-    assert not _meshcat_children()
+    assert not meshcat_children()
 
 
 def test_meshes_are_embedded(sphere_replay: tuple[Path, np.ndarray, np.ndarray]) -> None:
@@ -140,6 +146,7 @@ def test_forces_are_arrows_ending_at_contact_points(
     names = [name.split("/")[-1] for name in cq.load_system("rotz_sphere").pair_names]
     for i, name in enumerate(names):
         point, force = tracks[f"{CONTACTS}/{name}/point"], tracks[f"{CONTACTS}/{name}/force"]
+        planned = tracks[f"{CONTACTS}/{name}/planned"]
         assert len(point["position"]) == len(force["scale"]) == STEPS
         for k in range(STEPS):
             assert point["position"][k]["value"] == pytest.approx(points[k, i])
@@ -147,9 +154,12 @@ def test_forces_are_arrows_ending_at_contact_points(
             if k == 2 and i == 1:
                 assert max(scale) < 1e-6
                 continue
+            # One scale for both: the planned arrow is as long as a measured one of its size.
+            assert planned["scale"][k]["value"][2] == pytest.approx(
+                arrow_length(30.0 * np.linalg.norm(forces[k, i])))
             pose = _key_pose(force, k)
             tip = pose.act(np.array([0.0, 0.0, scale[2]]))
-            assert scale == pytest.approx([1.0, 1.0, 0.02 * np.linalg.norm(forces[k, i])])
+            assert scale == pytest.approx([1.0, 1.0, arrow_length(np.linalg.norm(forces[k, i]))])
             assert tip == pytest.approx(points[k, i], abs=1e-12)
             assert pose.rotation[:, 2] == pytest.approx(forces[k, i] / np.linalg.norm(forces[k, i]))
 
@@ -179,13 +189,13 @@ def test_free_flyer_replay_without_contacts(tmp_path: Path, free_sphere: cq.Syst
 def test_server_is_killed_on_error(tmp_path: Path, rotz_sphere: cq.System,
                                    monkeypatch: pytest.MonkeyPatch) -> None:
     def fail(*args: object) -> None:
-        assert _meshcat_children(), "the meshcat server should be running here"
+        assert meshcat_children(), "the meshcat server should be running here"
         raise RuntimeError("boom")
 
-    monkeypatch.setattr(replay, "_set_view", fail)
+    monkeypatch.setattr(replay.HandScene, "load", fail)
     with pytest.raises(RuntimeError, match="boom"):
         write_replay(rotz_sphere, rotz_sphere.q0[None], np.zeros(1), tmp_path / "x.html")
-    assert not _meshcat_children()
+    assert not meshcat_children()
     assert not (tmp_path / "x.html").exists()
 
 
@@ -216,8 +226,6 @@ BAD_INPUTS: dict[str, tuple[Any, str]] = {
                            r"forces must have shape"),
     "points inf": (lambda a: {"contact_points": a["pairs"] + np.inf},
                    r"contact_points has non-finite"),
-    "force_scale zero": (lambda a: {"contact_points": a["pairs"], "forces": a["pairs"],
-                                    "force_scale": 0.0}, r"force_scale must be positive"),
 }
 
 
@@ -230,3 +238,31 @@ def test_bad_input_raises(case: str, tmp_path: Path, free_sphere: cq.System) -> 
     with pytest.raises(ValueError, match=message):
         write_replay(free_sphere, path=tmp_path / "bad.html", **arguments)
     assert not (tmp_path / "bad.html").exists()
+
+
+def test_arrow_lengths_stay_in_view() -> None:
+    """A decade of force adds about `FORCE_DECADE`; a kilonewton is still a short arrow."""
+    forces = np.array([0.0, 0.01, 0.1, 1.0, 10.0, 100.0, 1000.0])
+    lengths = arrow_length(forces)
+    assert lengths[0] == 0.0 and np.all(np.diff(lengths) > 0.0)
+    assert np.diff(lengths[3:]) == pytest.approx(scene.FORCE_DECADE, rel=0.05)
+    assert lengths[-1] < 0.07
+
+
+def test_legend_ghost_and_help_are_in_the_page(
+    sphere_replay: tuple[Path, np.ndarray, np.ndarray],
+) -> None:
+    """The force legend's labels, a wireframe ghost larger than the ball (it cannot
+    z-fight with it), and the line that tells of ``?t=``."""
+    path = sphere_replay[0]
+    commands = _commands(path)
+    objects = {c["path"]: c["object"] for c in commands if c["type"] == "set_object"}
+    legend = f"/meshcat/{replay.ROOT}/legend"
+    labels = {texture["text"] for node, obj in objects.items() if node.startswith(legend)
+              for texture in obj.get("textures", [])}
+    assert labels == {"1 N", "10 N", "100 N", "measured", "planned"}
+    ghost = objects[f"/meshcat/{replay.ROOT}/ghost/object"]
+    assert ghost["materials"][0]["wireframe"]
+    ball = scene.object_extent(cq.load_system("rotz_sphere"))
+    assert ghost["geometries"][0]["radius"] > 1.05 * ball
+    assert html.escape(replay.HELP_LINE) in path.read_text(encoding="utf-8")

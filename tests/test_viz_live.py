@@ -1,8 +1,9 @@
 """The live viewer against a local meshcat server: transforms reach the server,
-the rate limit skips calls, close() stops the server."""
+the rate limit skips calls, wait() sees a page connect, close() stops the server."""
 
 from __future__ import annotations
 
+import asyncio
 import base64
 import re
 import time
@@ -10,11 +11,13 @@ import time
 import numpy as np
 import pinocchio as pin
 import pytest
+import tornado.websocket
 import umsgpack
 
 import crocoddyl_cqdc as cq
 from crocoddyl_cqdc.viz import Viewer
 from crocoddyl_cqdc.viz.live import ROOT
+from crocoddyl_cqdc.viz.scene import arrow_length
 
 
 def _server_transforms(viewer: Viewer) -> dict[str, np.ndarray]:
@@ -65,7 +68,7 @@ def test_show_updates_transforms(viewer: Viewer) -> None:
                                _object_frame(system, q_target), atol=1e-6)
     name = system.pair_names[0].split("/")[-1]
     arrow = transforms[f"/meshcat/{ROOT}/contacts/{name}/force"]
-    assert np.linalg.norm(arrow[:3, 2]) == pytest.approx(2.0 * viewer.scene.force_scale, rel=1e-5)
+    assert np.linalg.norm(arrow[:3, 2]) == pytest.approx(arrow_length(2.0), rel=1e-5)
 
 
 def test_rate_limit_skips_and_flush_draws(viewer: Viewer) -> None:
@@ -114,3 +117,35 @@ def test_close_stops_server() -> None:
     view.close()
     assert process.poll() is not None
     view.close()  # idempotent
+
+
+def test_wait_returns_once_a_page_connects(viewer: Viewer) -> None:
+    """What a browser's page does first, a websocket to the server's address, ends the wait."""
+    assert viewer.server is not None and viewer.server.browsers == 0
+    start = time.perf_counter()
+    assert not viewer.wait(0.2)
+    assert time.perf_counter() - start >= 0.2
+    socket_url = "ws" + viewer.web_url.removesuffix("static/").removeprefix("http")
+
+    async def visit() -> bool:
+        page = await tornado.websocket.websocket_connect(socket_url)
+        seen = await asyncio.to_thread(viewer.wait, 10.0)
+        page.close()
+        return seen
+
+    assert asyncio.run(visit())
+    for _ in range(100):  # the server notes the page's leaving a moment later
+        if viewer.server.browsers == 0:
+            break
+        time.sleep(0.05)
+    assert viewer.server.browsers == 0
+
+
+def test_a_server_started_elsewhere_is_waited_on_without_timeout(viewer: Viewer) -> None:
+    other = Viewer(viewer.system, url=viewer._window.zmq_url, verbose=False)
+    try:
+        assert other.server is None
+        with pytest.raises(ValueError, match="cannot be waited on with a timeout"):
+            other.wait(1.0)
+    finally:
+        other.close()

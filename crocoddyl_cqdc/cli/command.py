@@ -17,7 +17,7 @@ from typing import NoReturn
 from ..errors import EXIT_USAGE, UsageError
 from . import options
 from .bench import benchmark_names, cmd_bench
-from .run import cmd_demo, cmd_run, run_options
+from .run import EXIT_INTERRUPTED, cmd_demo, cmd_run, run_options
 from .systems import cmd_systems
 from .view import cmd_view
 
@@ -45,11 +45,13 @@ def build_parser() -> argparse.ArgumentParser:
 
     shared = run_options()
     run = commands.add_parser(
-        "run", help="one closed-loop run, metrics and time series",
+        "run", help="one closed-loop run: metrics, time series, replay.html and plots",
         parents=[options.system(), shared,
                  options.out(None, "run folder (default runs/SYSTEM-CONTROLLER-PLANT-seedN)")],
         description="One closed-loop run: the MPC at 20 Hz, the low-level controller at 100 Hz, "
-                    "the PD and PyBullet at 1 kHz (or the CQDC model as the plant).")
+                    "the PD and PyBullet at 1 kHz (or the CQDC model as the plant); then its "
+                    "metrics, replay.html and plots. Ctrl-C stops it keeping what was "
+                    "simulated (status interrupted, exit status 130).")
     run.set_defaults(func=cmd_run)
 
     demo = commands.add_parser(
@@ -63,9 +65,17 @@ def build_parser() -> argparse.ArgumentParser:
     systems = commands.add_parser("systems", help="the systems with their sizes and parameters")
     systems.set_defaults(func=cmd_systems)
 
-    view = commands.add_parser("view", help="open or serve a run's replay.html")
+    view = commands.add_parser(
+        "view", help="open or serve a run's replay.html",
+        description="Open a run's replay.html in the browser, or serve its folder over HTTP; "
+                    "a run folder without one (an interrupted cqdc run, say) gets it written "
+                    "first. The replay plays at once; its controls (Open Controls, then "
+                    "Animations) play, pause and scrub. replay.html?t=SECONDS opens it paused "
+                    "at SECONDS (what --at adds), replay.html?paused only pauses it.")
     view.add_argument("run_dir", type=Path, metavar="RUN_DIR",
-                      help="a run folder with a replay.html (written by cqdc demo)")
+                      help="a run folder (written by cqdc run or cqdc demo)")
+    view.add_argument("--at", type=options.non_negative_float, default=None, metavar="SECONDS",
+                      help="open the replay paused at SECONDS of the run (the page's ?t=SECONDS)")
     view.add_argument("--serve", action="store_true", help="serve it over HTTP on localhost")
     view.add_argument("--port", type=options.non_negative_int, default=0,
                       help="port for --serve (default: any free)")
@@ -98,7 +108,9 @@ def main(argv: Sequence[str] | None = None) -> int:
     """Run the command ``argv`` (default: the process's arguments); return its exit status.
 
     A bad name or value is one line on stderr and status 2: argparse's own
-    errors (`CommandParser`) and the commands' `UsageError`.
+    errors (`CommandParser`) and the commands' `UsageError`. Ctrl-C is one line
+    too, and status `EXIT_INTERRUPTED`: a run it stops says so itself, with what
+    it kept; anywhere else (setting up, writing the views) it is this line.
     """
     try:
         args = build_parser().parse_args(argv)
@@ -109,3 +121,6 @@ def main(argv: Sequence[str] | None = None) -> int:
     except UsageError as error:
         sys.stderr.write(_error_line(str(error)))
         return EXIT_USAGE
+    except KeyboardInterrupt:
+        sys.stderr.write(f"{PROG}: interrupted\n")
+        return EXIT_INTERRUPTED

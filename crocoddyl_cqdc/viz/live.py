@@ -1,14 +1,17 @@
 """A live Meshcat viewer of a running loop.
 
-``viewer = Viewer(system)`` starts a meshcat server on localhost (or, with
+``viewer = Viewer(system)`` starts a meshcat server on localhost
+(`server.Server`: killed however the process ends; or, with
 ``url="tcp://127.0.0.1:6000"``, connects to a running one, e.g. one started
-by ``meshcat-server``), loads the scene of `scene.HandScene` once and prints
-the web address to open (`web_url`). ``viewer.show(q, ...)`` then streams a
-state; it is rate-limited so that drawing never costs the loop more than
-`max_load` of its wall time (10 %) nor draws more than `max_rate` frames
-per second (30 Hz): calls in between only remember their arguments and
-return in about a microsecond; `flush()` draws the last one. ``close()``
-(or ``with Viewer(...) as viewer:``) stops the server it started.
+by ``meshcat-server``), sets the camera and loads the scene of
+`scene.HandScene` once, then prints the web address to open (`web_url`).
+``viewer.wait()`` blocks until a browser has the page open (or a timeout),
+so that a person sees the run from its start. ``viewer.show(q, ...)`` then
+streams a state; it is rate-limited so that drawing never costs the loop
+more than `max_load` of its wall time (10 %) nor draws more than `max_rate`
+frames per second (30 Hz): calls in between only remember their arguments
+and return in about a microsecond; `flush()` draws the last one.
+``close()`` (or ``with Viewer(...) as viewer:``) stops the server it started.
 
 A drawn frame is one ``set_transform`` per node (about 45: the hand's
 20-odd meshes, markings, arrows, ghost, target). meshcat's own client sends
@@ -32,15 +35,14 @@ from meshcat.commands import SetObject
 
 from ..systems import System
 from ..systems.allegro import FINGERS
-from .scene import PLANNED_COLOR, HandScene, Pose, contact_points, quiet
+from .scene import PLANNED_COLOR, HandScene, Pose, contact_points
+from .server import Server, quiet
 
 ROOT = "live"
 MAX_RATE = 30.0
 """Most frames drawn per second [Hz]."""
 MAX_LOAD = 0.1
 """Largest share of wall time spent drawing."""
-FORCE_SCALE = 0.01
-"""Arrow length per newton [m/N]."""
 TIMEOUT_MS = 10_000
 
 
@@ -52,9 +54,8 @@ class Viewer:
     """
 
     def __init__(self, system: System, url: str | None = None, *,
-                 force_scale: float = FORCE_SCALE, max_rate: float = MAX_RATE,
-                 max_load: float = MAX_LOAD, open_browser: bool = False,
-                 paths: bool = True, verbose: bool = True) -> None:
+                 max_rate: float = MAX_RATE, max_load: float = MAX_LOAD,
+                 open_browser: bool = False, paths: bool = True, verbose: bool = True) -> None:
         if not (max_rate > 0 and 0 < max_load <= 1):
             raise ValueError(f"need max_rate > 0 and 0 < max_load <= 1, got {max_rate}, "
                              f"{max_load}")
@@ -62,20 +63,31 @@ class Viewer:
         self.max_rate = float(max_rate)
         self.max_load = float(max_load)
         self.paths = paths
-        with quiet():
-            self.vis = meshcat.Visualizer(zmq_url=url)
+        self.server: Server | None = None
+        """The server this viewer started (None when it connected to `url`)."""
+        if url is None:
+            self.server = Server()
+            self.vis = self.server.vis
+        else:
+            with quiet():
+                self.vis = meshcat.Visualizer(zmq_url=url)
         self._window = self.vis.window
         socket = self._window.zmq_socket
         socket.setsockopt(zmq.RCVTIMEO, TIMEOUT_MS)
         socket.setsockopt(zmq.SNDTIMEO, TIMEOUT_MS)
         self.web_url: str = self._window.web_url
-        self.scene = HandScene(system, ROOT, force_scale)
+        self.scene = HandScene(system, ROOT)
+        self.scene.set_camera(self.vis)  # first: a page that connects gets it first
         self.vis[ROOT].delete()
         self.scene.load(self.vis)
-        self.scene.set_view(self.vis)
         self._sender = _Sender(self._window.zmq_url)
         self._data = system.model.createData()
         self._collision_data = system.scene.collision_model.createData()
+        # q0 with no force, plan or target: a page that connects before the first `show`
+        # gets the arrows, ghost and target hidden rather than at the origin, unscaled.
+        self._send(self.scene.poses(system.q0, contact_points(
+            system, system.q0, self._collision_data, self._data)))
+        self._sender.collect()
         self._next = 0.0  # perf_counter time before which show() skips
         self._pending: dict[str, Any] | None = None
         self._path_points: dict[str, int] = {}
@@ -92,6 +104,31 @@ class Viewer:
 
     def __enter__(self) -> Viewer:
         return self
+
+    def wait(self, timeout: float | None = None) -> bool:
+        """Block until a browser has the page open, or `timeout` seconds passed (None: no
+        limit); return whether one has.
+
+        A server this viewer did not start tells of a browser only by holding every
+        other request until one connects (meshcat's ``wait``), so there the wait has
+        no timeout: `timeout` must be None.
+        """
+        if self.server is not None:
+            return self.server.wait_for_browser(timeout)
+        if timeout is not None:
+            raise ValueError("a server this viewer did not start cannot be waited on with a "
+                             "timeout (meshcat's wait blocks the server until a browser comes)")
+        socket = zmq.Context.instance().socket(zmq.REQ)
+        socket.setsockopt(zmq.LINGER, 0)
+        socket.connect(self._window.zmq_url)
+        try:
+            socket.send(b"wait")
+            while not socket.poll(1000):  # in slices, so that Ctrl-C is seen
+                pass
+            socket.recv()
+        finally:
+            socket.close()
+        return True
 
     def __exit__(self, *exc: object) -> None:
         self.close()
@@ -189,12 +226,11 @@ class Viewer:
         if self._closed:
             return
         self._closed = True
-        window = self._window
         self._sender.close()
-        window.zmq_socket.close(linger=0)
-        if window.server_proc is not None:
-            window.server_proc.kill()
-            window.server_proc.communicate()
+        if self.server is not None:
+            self.server.stop()
+        else:
+            self._window.zmq_socket.close(linger=0)
 
     def __del__(self) -> None:
         try:

@@ -10,16 +10,17 @@ replay (the hand's meshes are ~1.3 MB).
 
 What is drawn is `scene.HandScene`'s: the hand and the object with its
 rotation markings, measured and planned contact forces as arrows (red and
-green) at the contact points, a ghost of the MPC's planned horizon and the
-object's target.
+green, on one logarithmic scale, its legend beside the hand) at the contact
+points, a ghost of the MPC's planned horizon and the object's target.
 
 Opening the page with ``?t=<seconds>`` (for example ``replay.html?t=2.5``)
-shows it paused at that time; ``?paused`` only pauses.
+shows it paused at that time; ``?paused`` only pauses. A line at the
+bottom of the page says so (`HELP_LINE`).
 
-The file is made by a `meshcat.Visualizer`, which starts meshcat's server
-(a subprocess listening on loopback only) for the time of the call: the server
-keeps the scene and turns it into the static HTML. It is killed when the call
-returns or raises; no display is needed.
+The file is made by a `meshcat.Visualizer` of a `server.Server`, meshcat's
+server (a subprocess listening on loopback only) for the time of the call:
+the server keeps the scene and turns it into the static HTML. It is killed
+when the call returns or raises; no display is needed.
 
 Layout of the Meshcat scene: `scene`'s, under ``/meshcat/replay`` (`ROOT`),
 whose static transform shows gravity pointing down the viewer's ``-z`` and
@@ -30,9 +31,8 @@ from ``times[0]`` (clip ``fps`` is 1).
 from __future__ import annotations
 
 import html
-import io
 from collections.abc import Iterator
-from contextlib import contextmanager, redirect_stdout
+from contextlib import contextmanager
 from pathlib import Path
 from typing import NamedTuple
 
@@ -44,7 +44,8 @@ from meshcat.animation import Animation, AnimationFrameVisualizer
 
 from ..systems import System
 from . import scene
-from .scene import ARROW_LENGTH, ROOT, HandScene, Pose
+from .scene import ROOT, HandScene, Pose
+from .server import Server
 
 SERVER_TIMEOUT_MS = 60_000
 """How long to wait for an answer of the meshcat server before giving up."""
@@ -75,6 +76,13 @@ _SEEK_SCRIPT = """<script>
 })();
 </script>
 """
+HELP_LINE = ("Play, pause, time: Open Controls > Animations. A moment: add ?t=SECONDS to "
+             "the address (replay.html?t=2.5: paused at 2.5 s).")
+"""What the page says at its bottom of how to move in time."""
+_HELP = ('<div id="replay-help" style="position: fixed; left: 8px; bottom: 6px; '
+         'font: 12px sans-serif; color: #f0f0f0; text-shadow: 0 0 3px #000; '
+         f'pointer-events: none;">{html.escape(HELP_LINE)}</div>\n')
+
 
 class _Contacts(NamedTuple):
     names: tuple[str, ...]  # the geometry each pair's object touches
@@ -92,7 +100,6 @@ def write_replay(
     forces: np.ndarray | None = None,
     contact_points: np.ndarray | None = None,
     title: str | None = None,
-    force_scale: float | None = None,
     planned_forces: np.ndarray | None = None,
     plans: np.ndarray | None = None,
     targets: np.ndarray | float | None = None,
@@ -107,8 +114,7 @@ def write_replay(
     red arrows ending at the contact points and `planned_forces` (same shape,
     e.g. the MPC's first planned force) as green ones, so forces need
     `contact_points`; the pairs are those of `system.pair_names`, all in the
-    world frame. `force_scale` [m/N] sets the arrow lengths; by default the
-    largest force is drawn `ARROW_LENGTH` long.
+    world frame. Arrows are `scene.arrow_length` long, whatever the run.
 
     `plans` (T, H, nq), the MPC's planned configurations over its horizon at
     each sample, draws a ghost of the object and fingertips at ``plans[:, -1]``.
@@ -125,8 +131,6 @@ def write_replay(
     """
     qs, times = _check_trajectory(system.model, qs, times)
     contacts = _check_contacts(system, len(times), forces, contact_points, planned_forces)
-    if force_scale is not None and not (np.isfinite(force_scale) and force_scale > 0):
-        raise ValueError(f"force_scale must be positive and finite, got {force_scale}")
     if fps is not None and not (np.isfinite(fps) and fps > 0):
         raise ValueError(f"fps must be positive and finite or None, got {fps}")
     if plans is not None:
@@ -142,11 +146,11 @@ def write_replay(
                        contacts.names, contacts.points[keep],
                        None if contacts.forces is None else contacts.forces[keep],
                        None if contacts.planned is None else contacts.planned[keep]),
-                   force_scale, None if plans is None else plans[keep],
+                   None if plans is None else plans[keep],
                    None if targets is None else targets[keep], markings)
     page = page.replace("<title>MeshCat</title>",
                         f"<title>{html.escape(title or f'{system.name} replay')}</title>", 1)
-    page = page.replace("</body>", _SEEK_SCRIPT + "</body>", 1)
+    page = page.replace("</body>", _HELP + _SEEK_SCRIPT + "</body>", 1)
     path = Path(path)
     path.write_text(page, encoding="utf-8")
     return path
@@ -232,36 +236,28 @@ def _check_targets(system: System, steps: int,
 @contextmanager
 def _meshcat_server() -> Iterator[meshcat.Visualizer]:
     """A `meshcat.Visualizer` with its own server, killed on exit."""
-    with redirect_stdout(io.StringIO()):  # meshcat prints the server's URL
-        vis = meshcat.Visualizer()
-    window = vis.window
+    server = Server()
+    socket = server.vis.window.zmq_socket
     try:
-        window.zmq_socket.setsockopt(zmq.RCVTIMEO, SERVER_TIMEOUT_MS)
-        window.zmq_socket.setsockopt(zmq.SNDTIMEO, SERVER_TIMEOUT_MS)
-        yield vis
+        socket.setsockopt(zmq.RCVTIMEO, SERVER_TIMEOUT_MS)
+        socket.setsockopt(zmq.SNDTIMEO, SERVER_TIMEOUT_MS)
+        yield server.vis
     except zmq.Again as error:
         raise RuntimeError(f"the meshcat server did not answer within "
                            f"{SERVER_TIMEOUT_MS / 1000:g} s") from error
     finally:
-        window.zmq_socket.close(linger=0)
-        window.server_proc.kill()
-        window.server_proc.communicate()  # reaps it and closes its pipes
+        server.stop()
 
 
 def _render(system: System, qs: np.ndarray, times: np.ndarray,
-            contacts: _Contacts | None, force_scale: float | None,
-            plans: np.ndarray | None = None, targets: np.ndarray | None = None,
-            markings: bool = True) -> str:
+            contacts: _Contacts | None, plans: np.ndarray | None = None,
+            targets: np.ndarray | None = None, markings: bool = True) -> str:
     """The static HTML of the animated scene."""
-    if contacts is not None and force_scale is None:
-        largest = max([float(np.max(np.linalg.norm(f, axis=-1)))
-                       for f in (contacts.forces, contacts.planned) if f is not None] or [0.0])
-        force_scale = ARROW_LENGTH / max(largest, 1e-12)
-    drawing = HandScene(system, ROOT, force_scale, markings=markings,
+    drawing = HandScene(system, ROOT, markings=markings, contacts=contacts is not None,
                         ghost=plans is not None, target=targets is not None)
     with _meshcat_server() as vis:
+        drawing.set_camera(vis, qs[0])
         drawing.load(vis, qs[0])
-        _set_view(vis, system, qs[0])
         animation = Animation(default_framerate=1)
         for k, t in enumerate(times):
             poses = drawing.poses(
@@ -276,11 +272,6 @@ def _render(system: System, qs: np.ndarray, times: np.ndarray,
             _key(animation.at_frame(vis, t - times[0]), poses)
         vis.set_animation(animation, play=True)
         return vis.static_html()
-
-
-def _set_view(vis: meshcat.Visualizer, system: System, q: np.ndarray) -> None:
-    """Up (against gravity) as the viewer's z, the object at the origin, no grid."""
-    HandScene(system, ROOT, markings=False, ghost=False, target=False).set_view(vis, q)
 
 
 def _key(frame: AnimationFrameVisualizer, poses: dict[str, Pose]) -> None:

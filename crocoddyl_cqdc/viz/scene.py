@@ -5,7 +5,10 @@ poses; it does not talk to a server itself. `load(vis)` sends the geometry
 once (the hand's visual meshes through Pinocchio, plus the extra nodes
 below); `poses(...)` computes, for one instant, a `Pose` (a 4x4 transform
 and, for arrows, a scale) per node, which the live viewer sends with
-``set_transform`` and the replay keys into an animation.
+``set_transform`` and the replay keys into an animation. `set_camera(vis)`
+hides meshcat's grid and axes and points the camera at the hand and the
+object; call it first, as a server replays a scene to a page that connects
+in the order it was set, and the meshes take the page a while.
 
 Layout under ``/meshcat/<root>`` (`ROOT` by default):
 
@@ -17,15 +20,23 @@ Layout under ``/meshcat/<root>`` (`ROOT` by default):
   and a yellow equator, so that a turning ball is seen to turn;
 - ``contacts/<geometry>/point``, ``.../force`` (measured, red) and
   ``.../planned`` (planned, green): per contact pair, named by the geometry
-  the object touches, the contact point and unit arrows scaled to
-  ``force_scale * |f|`` with their tips at the contact point (forces on the
-  object, world frame);
-- ``ghost/object`` and ``ghost/tips/<finger>``: translucent object and
-  fingertips at the end of the MPC's planned horizon (the live viewer also
-  draws ``ghost/paths/<finger>``, the fingertips' planned paths as lines);
+  the object touches, the contact point and arrows with their tips at the
+  contact point (forces on the object, world frame), `arrow_length` long:
+  one scale for both, logarithmic, so that a tenth of a newton and a
+  hundred newtons are both seen and neither leaves the screen;
+- ``legend``: that scale, arrows of 1, 10 and 100 N with their labels, and
+  which colour is measured and which planned, beside the hand;
+- ``ghost/object`` and ``ghost/tips/<finger>``: wireframe cages of the
+  object and the fingertips at the end of the MPC's planned horizon, a little
+  larger than what they stand for, so that they never cover it (the live
+  viewer also draws ``ghost/paths/<finger>``, the fingertips' planned paths
+  as lines);
 - ``target``: the object's target: for a hinge, a magenta pointer at the
   target angle (align the object's red +x band with it); for a free object,
   a translucent axes triad at the goal pose.
+
+The root's static transform shows gravity pointing down the viewer's ``-z``
+and the object's frame at the loaded configuration at the origin.
 
 Hidden nodes (no force, no plan, no target) get an invisibly small scale, as
 animations cannot key visibility.
@@ -33,10 +44,7 @@ animations cannot key visibility.
 
 from __future__ import annotations
 
-import io
 import warnings
-from collections.abc import Iterator
-from contextlib import contextmanager, redirect_stdout
 from typing import NamedTuple
 
 import meshcat
@@ -50,8 +58,12 @@ from ..systems.allegro import FINGERS, FINGERTIP_FRAMES, FINGERTIP_GEOMETRIES
 
 ROOT = "replay"
 """Default name of the Meshcat node that holds the scene."""
-ARROW_LENGTH = 0.05
-"""Length of the longest force arrow when no `force_scale` is given [m]."""
+FORCE_DECADE = 0.015
+"""Arrow length per decade of force [m] (`arrow_length`)."""
+FORCE_FLOOR = 0.1
+"""The force [N] below which arrows shrink about linearly to nothing (`arrow_length`)."""
+LEGEND_FORCES = (1.0, 10.0, 100.0)
+"""The forces [N] of the legend's arrows."""
 ARROW_RADIUS = 0.0015
 POINT_RADIUS = 0.003
 HIDDEN_SCALE = 1e-9
@@ -60,13 +72,25 @@ HIDDEN_SCALE = 1e-9
 MEASURED_COLOR = 0xD62728
 PLANNED_COLOR = 0x2CA02C
 POINT_COLOR = 0xFFBF00
-GHOST_COLOR = 0xB0B0B0
-GHOST_OPACITY = 0.35
+GHOST_COLOR = 0xE8E8E8
+GHOST_OPACITY = 0.45
+GHOST_MARGIN = 1.08
+"""How much larger than the object the ghost's cage is."""
+GHOST_TIP_RADIUS = 0.016
+"""Radius of a fingertip's ghost [m]: about the Allegro tip's, plus a margin."""
 TARGET_COLOR = 0xE040C0
+LEGEND_COLOR = 0x404040
 AXIS_COLORS = (0xE03030, 0x30B030, 0x3060E0)
 BAND_COLORS = (0xE03030, 0xF5F5F5, 0x303030, 0xF5F5F5, 0x303030, 0xF5F5F5)
 """Half-meridians at 0, 60, ..., 300 degrees about the object's z."""
 EQUATOR_COLOR = 0xF0C020
+
+CAMERA_DIRECTION = np.array([0.09, -0.17, 0.12]) / np.linalg.norm([0.09, -0.17, 0.12])
+"""From the scene's centre to the camera, viewer axes (z up): in front, to the right, above."""
+CAMERA_FOV = np.radians(75.0)
+"""meshcat's camera's vertical field of view."""
+CAMERA_MARGIN = 0.04
+"""Added to the radius the visual geometries' origins span, for the meshes about them [m]."""
 
 _HEAD = 0.25
 """Fraction of an arrow's length taken by its head."""
@@ -112,18 +136,27 @@ def _object_collision(system: System) -> pin.GeometryObject:
     return model.geometryObjects[model.getGeometryId(system.scene.object_geometry)]
 
 
-def _object_shape(system: System) -> mg.Geometry:
-    """A meshcat primitive of the object's collision shape (for the ghost)."""
+def _object_shape(system: System, grow: float) -> tuple[mg.Geometry, pin.SE3]:
+    """A meshcat primitive of the object's collision shape, `grow` times as large (the
+    ghost), and its placement in the shape's frame (three.js cylinders run along y,
+    hpp-fcl's along z)."""
     geometry = _object_collision(system).geometry
     kind = type(geometry).__name__
     if kind == "Sphere":
-        return mg.Sphere(float(geometry.radius))
+        return mg.Sphere(grow * float(geometry.radius)), pin.SE3.Identity()
     if kind == "Box":
-        return mg.Box((2 * np.asarray(geometry.halfSide)).tolist())
+        return mg.Box((2 * grow * np.asarray(geometry.halfSide)).tolist()), pin.SE3.Identity()
     if kind in ("Capsule", "Cylinder"):
-        return mg.Cylinder(2 * float(geometry.halfLength + geometry.radius),
-                           float(geometry.radius))
-    return mg.Sphere(object_extent(system))
+        return mg.Cylinder(2 * grow * float(geometry.halfLength + geometry.radius),
+                           grow * float(geometry.radius)), _Y_TO_Z
+    return mg.Sphere(grow * object_extent(system)), pin.SE3.Identity()
+
+
+def arrow_length(force: float | np.ndarray) -> float | np.ndarray:
+    """The length [m] of the arrow of a force of magnitude `force` [N]:
+    ``FORCE_DECADE * log10(1 + force / FORCE_FLOOR)``, one `FORCE_DECADE` per
+    decade above `FORCE_FLOOR`, about proportional below it."""
+    return FORCE_DECADE * np.log10(1.0 + np.asarray(force) / FORCE_FLOOR)
 
 
 def arrow_pose(tip: np.ndarray, arrow: np.ndarray) -> Pose:
@@ -181,20 +214,48 @@ def band_mesh(radius: float, half_width: float, azimuth: float | None,
     return mg.TriangularMeshGeometry(vertices, np.array(faces))
 
 
+class _Plane(mg.Geometry):
+    """three.js's PlaneGeometry: a `width` x `height` rectangle in the node's xy plane."""
+
+    def __init__(self, width: float, height: float) -> None:
+        super().__init__()
+        self.width, self.height = width, height
+
+    def lower(self, object_data: dict) -> dict:
+        return {"uuid": self.uuid, "type": "PlaneGeometry", "width": self.width,
+                "height": self.height}
+
+
+class _Text(mg.Texture):
+    """meshcat's text texture: `text` in black, centred on a 256 x 256 canvas."""
+
+    def __init__(self, text: str, font_size: int = 52) -> None:
+        super().__init__()
+        self.text, self.font_size = text, font_size
+
+    def lower(self, object_data: dict) -> dict:
+        return {"uuid": self.uuid, "type": "_text", "text": self.text,
+                "font_size": self.font_size, "font_face": "sans-serif"}
+
+
+def set_label(vis: meshcat.Visualizer, text: str, size: float) -> None:
+    """`text` on a square of side `size` [m] in the node's xy plane, facing its +z."""
+    vis.set_object(_Plane(size, size), mg.MeshBasicMaterial(map=_Text(text), transparent=True))
+
+
 class HandScene:
     """The nodes of one system's scene and their poses for a state.
 
-    `force_scale` [m/N] is the arrow length per newton, the same for measured
-    and planned forces (`None`: the caller sets it later, e.g. from the
-    largest force of a replay). `ghost` and `target` turn those nodes on.
+    `markings`, `contacts` (the points, force arrows and their legend), `ghost`
+    and `target` turn those nodes on.
     """
 
-    def __init__(self, system: System, root: str = ROOT, force_scale: float | None = None,
-                 markings: bool = True, ghost: bool = True, target: bool = True) -> None:
+    def __init__(self, system: System, root: str = ROOT, markings: bool = True,
+                 contacts: bool = True, ghost: bool = True, target: bool = True) -> None:
         self.system = system
         self.root = root
-        self.force_scale = force_scale
         self.markings = markings
+        self.contacts = contacts
         self.ghost = ghost
         self.target = target
         self.pairs = pair_geometry_names(system)
@@ -206,13 +267,13 @@ class HandScene:
         self._visual_names = [g.name for g in self._visual_model.geometryObjects]
         self._object_joint = model.getJointId(system.scene.object_joint)
         collision = _object_collision(system)
-        self._object_offset = collision.placement  # object geometry in its joint frame
+        self._ghost_shape, shape_offset = _object_shape(system, GHOST_MARGIN)
+        self._ghost_offset = collision.placement * shape_offset  # in the object's joint frame
         self._object_geometry_joint = collision.parentJoint
         self._tip_frames = [model.getFrameId(frame) for frame in FINGERTIP_FRAMES]
         # The pair of each finger's tip, in FINGERS order (None if it has none).
         self._fingertip_pairs = [self.pairs.index(g) if g in self.pairs else None
                                  for g in FINGERTIP_GEOMETRIES]
-        self._tip_radius = 0.012
 
     # -- geometry, sent once ------------------------------------------------------------
 
@@ -220,8 +281,10 @@ class HandScene:
         return f"{self.root}/{name}"
 
     def load(self, vis: meshcat.Visualizer, q: np.ndarray | None = None) -> None:
-        """Send every node's geometry to `vis`, the hand and object at `q` (default q0)."""
+        """Send every node's geometry to `vis`, the hand and object at `q` (default q0),
+        the root's transform putting the object at `q` at the origin, up as z."""
         q = self.system.q0 if q is None else q
+        vis[self.root].set_transform(_view_transform(self.system, q))
         viz = MeshcatVisualizer(self.system.model, None, self._visual_model)
         viz.initViewer(viewer=vis)
         with warnings.catch_warnings():
@@ -230,19 +293,22 @@ class HandScene:
         viz.display(q)
         if self.markings:
             self._load_markings(vis[self.node("markings")])
-        point = mg.MeshLambertMaterial(color=POINT_COLOR)
-        for name in self.pairs:
-            node = vis[self.node(f"contacts/{name}")]
-            node["point"].set_object(mg.Sphere(POINT_RADIUS), point)
-            set_unit_arrow(node["force"], MEASURED_COLOR)
-            set_unit_arrow(node["planned"], PLANNED_COLOR, radius=0.8 * ARROW_RADIUS,
-                           opacity=0.8)
+        if self.contacts:
+            point = mg.MeshLambertMaterial(color=POINT_COLOR)
+            for name in self.pairs:
+                node = vis[self.node(f"contacts/{name}")]
+                node["point"].set_object(mg.Sphere(POINT_RADIUS), point)
+                set_unit_arrow(node["force"], MEASURED_COLOR)
+                set_unit_arrow(node["planned"], PLANNED_COLOR, radius=0.8 * ARROW_RADIUS,
+                               opacity=0.8)
+            self._load_legend(vis[self.node("legend")], q)
         if self.ghost:
-            ghost = mg.MeshLambertMaterial(color=GHOST_COLOR, opacity=GHOST_OPACITY)
-            vis[self.node("ghost/object")].set_object(_object_shape(self.system), ghost)
+            ghost = mg.MeshBasicMaterial(color=GHOST_COLOR, opacity=GHOST_OPACITY,
+                                         wireframe=True)
+            vis[self.node("ghost/object")].set_object(self._ghost_shape, ghost)
             for finger in FINGERS:
                 vis[self.node(f"ghost/tips/{finger}")].set_object(
-                    mg.Sphere(self._tip_radius), ghost)
+                    mg.Sphere(GHOST_TIP_RADIUS), ghost)
         if self.target:
             self._load_target(vis[self.node("target")])
 
@@ -272,15 +338,65 @@ class HandScene:
         vis["tip"].set_transform(pin.SE3(np.eye(3), np.array([1.1 * self.extent + length, 0, 0]))
                                  .homogeneous)
 
-    def set_view(self, vis: meshcat.Visualizer, q: np.ndarray | None = None) -> None:
-        """Up (against gravity) as the viewer's z, the object at `q` (default q0) at
-        the origin, no grid."""
+    def _load_legend(self, vis: meshcat.Visualizer, q: np.ndarray) -> None:
+        """The force scale at the top left of `set_camera`'s view, facing it: arrows of
+        `LEGEND_FORCES` over their labels, and short arrows keyed measured and planned."""
+        centre, distance = self._framing(q)
+        forward = -CAMERA_DIRECTION
+        right = np.cross(forward, _Z)
+        right /= np.linalg.norm(right)
+        up = np.cross(right, forward)
+        half_height = distance * np.tan(CAMERA_FOV / 2)
+        placement = np.eye(4)
+        placement[:3, :3] = np.c_[right, up, -forward]  # x right, y up, z to the camera
+        placement[:3, 3] = centre + half_height * (0.55 * up - 1.05 * right)
+        vis.set_transform(np.linalg.inv(_view_transform(self.system, q)) @ placement)
+        label, step = 0.036, 0.03  # a label's square and the arrows' spacing [m]
+        # Text sits on its square's middle line: a label's centre is below its line.
+        items = [(f"scale/{k}", f"{force:g} N", LEGEND_COLOR, float(arrow_length(force)),
+                  (k * step, 0.0), (k * step, -0.007), np.pi / 2)
+                 for k, force in enumerate(LEGEND_FORCES)]
+        items += [(f"keys/{name}", name, color, 0.015, (0.0, y + 0.002),
+                   (0.024 + label / 2, y), 0.0)
+                  for name, color, y in (("measured", MEASURED_COLOR, -0.032),
+                                         ("planned", PLANNED_COLOR, -0.048))]
+        for k, (node, text, color, length, (x, y), (label_x, label_y), angle) in enumerate(items):
+            # A unit arrow runs along its z: turn it onto the legend's x, then by `angle`.
+            rotation = pin.utils.rotate("z", angle) @ pin.utils.rotate("y", np.pi / 2)
+            set_unit_arrow(vis[f"{node}/arrow"], color)
+            vis[f"{node}/arrow"].set_transform(
+                pin.SE3(rotation, np.array([x, y, 0.0])).homogeneous
+                @ np.diag([1.0, 1.0, length, 1.0]))
+            set_label(vis[f"{node}/label"], text, label)
+            vis[f"{node}/label"].set_transform(
+                # Each label a little nearer the camera than the one before: three.js then
+                # blends the transparent squares in order instead of hiding one behind another.
+                pin.SE3(np.eye(3), np.array([label_x, label_y, 0.001 * k])).homogeneous)
+
+    def _framing(self, q: np.ndarray) -> tuple[np.ndarray, float]:
+        """The centre of the hand and object at `q` in the viewer's axes, and the camera's
+        distance from it that shows them whole."""
+        view = _view_transform(self.system, q)
+        pin.updateGeometryPlacements(self.system.model, self._data, self._visual_model,
+                                     self._visual_data, q)
+        points = np.array([view[:3, :3] @ placement.translation + view[:3, 3]
+                           for placement in self._visual_data.oMg])
+        centre = (points.min(axis=0) + points.max(axis=0)) / 2
+        radius = float(np.max(np.linalg.norm(points - centre, axis=1))) + CAMERA_MARGIN
+        return centre, radius / np.sin(CAMERA_FOV / 2)
+
+    def set_camera(self, vis: meshcat.Visualizer, q: np.ndarray | None = None) -> None:
+        """No grid and no axes, the camera looking at the hand and object at `q` (default
+        q0) from `CAMERA_DIRECTION`, at the distance that shows them whole."""
         q = self.system.q0 if q is None else q
-        vis[self.root].set_transform(_view_transform(self.system, q))
+        centre, distance = self._framing(q)
         vis["/Grid"].set_property("visible", False)
         vis["/Axes"].set_property("visible", False)
-        # The camera's position is in three.js axes (y up): viewer (x, y, z) is (x, z, -y).
-        vis["/Cameras/default/rotated/<object>"].set_property("position", [0.09, 0.12, 0.17])
+        # The camera orbits the origin of /Cameras/default; its position is in three.js
+        # axes (y up): the viewer's (x, y, z) is (x, z, -y).
+        vis["/Cameras/default"].set_transform(pin.SE3(np.eye(3), centre).homogeneous)
+        x, y, z = distance * CAMERA_DIRECTION
+        vis["/Cameras/default/rotated/<object>"].set_property("position", [x, z, -y])
 
     # -- poses, per instant -----------------------------------------------------------
 
@@ -298,14 +414,15 @@ class HandScene:
     def contact_poses(self, points: np.ndarray, forces: np.ndarray | None,
                       planned_forces: np.ndarray | None) -> dict[str, Pose]:
         """Points (n_pairs, 3) and arrows of measured and planned forces on the object."""
-        scale = self.force_scale if self.force_scale is not None else 0.01
         poses = {}
         for i, name in enumerate(self.pairs):
             node = self.node(f"contacts/{name}")
             poses[f"{node}/point"] = Pose(pin.SE3(np.eye(3), points[i]).homogeneous)
             for key, values in (("force", forces), ("planned", planned_forces)):
                 force = np.zeros(3) if values is None else values[i]
-                poses[f"{node}/{key}"] = arrow_pose(points[i], scale * force)
+                size = float(np.linalg.norm(force))
+                arrow = force * (arrow_length(size) / size) if size > 0.0 else force
+                poses[f"{node}/{key}"] = arrow_pose(points[i], arrow)
         return poses
 
     def ghost_poses(self, plan: np.ndarray | None) -> dict[str, Pose]:
@@ -314,7 +431,7 @@ class HandScene:
         if plan is None:
             return {self.node(name): Pose(_HIDDEN) for name in names}
         tips = self.fingertip_positions(plan[-1:])[0]
-        obj = self._data.oMi[self._object_geometry_joint] * self._object_offset
+        obj = self._data.oMi[self._object_geometry_joint] * self._ghost_offset
         poses = {self.node("ghost/object"): Pose(obj.homogeneous)}
         for finger, tip in zip(FINGERS, tips, strict=True):
             poses[self.node(f"ghost/tips/{finger}")] = Pose(pin.SE3(np.eye(3), tip).homogeneous)
@@ -397,10 +514,3 @@ def _view_transform(system: System, q: np.ndarray) -> np.ndarray:
     pin.forwardKinematics(system.model, data, q)
     centre = data.oMi[system.model.getJointId(system.scene.object_joint)].translation
     return pin.SE3(rotation, -rotation @ centre).homogeneous
-
-
-@contextmanager
-def quiet() -> Iterator[None]:
-    """Silence meshcat's prints of the server URL."""
-    with redirect_stdout(io.StringIO()):
-        yield
