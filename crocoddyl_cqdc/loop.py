@@ -185,7 +185,6 @@ def run_loop(mpc: ContactImplicitMPC, plant: Plant, duration: float, *,
             contacts = plant.fingertip_contacts()
             bodies = plant.body_contacts()
             timing.plant += time.perf_counter() - t0
-            ticks_done = k + 1
             if recorder is not None:
                 recorder.append(t + tick, q=obs.q, v=obs.v, tactile=seen.tactile if torque else obs.tactile,
                                 tactile_true=obs.tactile,
@@ -194,6 +193,7 @@ def run_loop(mpc: ContactImplicitMPC, plant: Plant, duration: float, *,
                                 slip=np.linalg.norm(contacts.tangential_velocity, axis=1),
                                 body_near=bodies.near, body_force=bodies.force,
                                 solve_time=solve_time, **row)
+            ticks_done = k + 1  # after the row: an interrupted append leaves no count ahead
             if on_tick is not None:
                 on_tick(obs, plan, command)
             problem = plant.divergence()
