@@ -380,34 +380,77 @@ def object_targets(system: System, config: RunConfig, times: np.ndarray) -> np.n
     return np.hstack([positions, quaternions])
 
 
+REPLAY_FRAMES = 5000
+"""The most frames of a run's replay and plots: 200 s at the replay's 25 fps, fewer frames a
+second beyond (a long run's page and memory stay bounded)."""
+
+
+def view_rows(out: Path, duration: float) -> tuple[dict[str, np.ndarray], np.ndarray]:
+    """The rows of a run folder's series that its views draw, and each one's plan knots.
+
+    Read a chunk at a time, keeping the rows ``1 / fps`` apart (the replay's rule,
+    `viz.replay.keep_samples`) at the replay's rate or `REPLAY_FRAMES` over the run,
+    whichever is fewer, and the last row."""
+    from ..recording import iter_series
+    from ..viz.replay import FPS
+
+    period = max(1.0 / FPS, duration / REPLAY_FRAMES) * (1 - 1e-9)
+    names = ("t", "q", "phi", "tactile_true", "planned_forces")
+    kept: list[np.ndarray] = []
+    last_kept, last_row = None, None
+    for chunk in iter_series(out / SeriesWriter.SERIES_FILE):
+        for row in chunk:
+            if last_kept is None or row["t"] - last_kept >= period:
+                kept.append(row[list(names)])
+                last_kept = row["t"]
+            last_row = row
+    if last_row is not None and (not kept or kept[-1]["t"] != last_row["t"]):
+        kept.append(last_row[list(names)])
+    rows = np.array(kept) if kept else np.zeros(0)
+    series = {name: np.array(rows[name]) for name in names} if kept else {"t": np.zeros(0)}
+    plan_times, plan_xs = [], []
+    for chunk in iter_series(out / SeriesWriter.PLANS_FILE):
+        plan_times.append(chunk["t"])
+    starts = np.concatenate(plan_times) if plan_times else np.zeros(0)
+    wanted = np.clip(np.searchsorted(starts, series["t"], side="right") - 1, 0, None)
+    offset = 0
+    for chunk in iter_series(out / SeriesWriter.PLANS_FILE):
+        hit = (wanted >= offset) & (wanted < offset + chunk.size)
+        plan_xs.append((np.flatnonzero(hit), chunk["xs"][wanted[hit] - offset]))
+        offset += chunk.size
+    xs = np.zeros((series["t"].size, *chunk["xs"].shape[1:])) if plan_xs else np.zeros(0)
+    for where, values in plan_xs:
+        xs[where] = values
+    return series, xs
+
+
 def write_views(out: Path | str) -> list[Path]:
     """The replay and plots of a run folder written by `execute` (from its series and
     ``metrics.json``): ``replay.html``, the finger gaiting plot and, for a free
     object, its tracking errors. Returns the written paths."""
-    from ..recording import read_series
     from ..viz import plots
     from ..viz.replay import write_replay
     from ..viz.scene import contact_points
 
     out = Path(out)
-    config = config_from_dict(json.loads((out / "metrics.json").read_text())["config"])
+    run = json.loads((out / "metrics.json").read_text())
+    config = config_from_dict(run["config"])
     system = load_system(config.system, contacts=config.contacts)
-    series = read_series(out / SeriesWriter.SERIES_FILE)
-    plans = read_series(out / SeriesWriter.PLANS_FILE)
-    times, qs = series["t"], series["q"]
+    series, plan_xs = view_rows(out, run["simulated_s"])
+    times = series["t"]
     if times.size < 2:
         return []
+    qs = series["q"]
     padded = {}
     for name in ("tactile_true", "planned_forces"):
         forces = np.zeros((times.size, len(system.pair_names), 3))
         forces[:, system.fingertip_pairs] = series[name]
         padded[name] = forces
     points = np.array([contact_points(system, q) for q in qs])
-    plan = np.clip(np.searchsorted(plans["t"], times, side="right") - 1, 0, None)
     written = [write_replay(
         system, qs, times, out / "replay.html", contact_points=points,
         forces=padded["tactile_true"], planned_forces=padded["planned_forces"],
-        plans=plans["xs"][plan], targets=object_targets(system, config, times),
+        plans=plan_xs, targets=object_targets(system, config, times), fps=None,
         title=f"{config.system}: {config.controller} controller on {config.plant}")]
     yaw = metrics.object_yaw(system, qs)
     written += plots.finger_gaiting(out, times, series["phi"], yaw,
