@@ -68,18 +68,18 @@ def test_views_of_a_long_run_keep_a_bounded_number_of_frames(tmp_path) -> None:
 
     writer = SeriesWriter(tmp_path)
     rows = 3 * REPLAY_FRAMES
-    for k in range(rows):
-        t = 0.1 * (k + 1)
+    for k in range(rows):  # whole seconds: the times are exact
+        t = float(k + 1)
         if k % 5 == 0:
-            writer.add_plan(_Plan(t - 0.1))
+            writer.add_plan(_Plan(float(k)))
         writer.append(t, q=np.full(3, k), phi=np.zeros(4), tactile_true=np.zeros((4, 3)),
                       planned_forces=np.zeros((4, 3)))
     writer.close()
-    series, plans = view_rows(tmp_path, 0.1 * rows)
+    series, plans = view_rows(tmp_path, float(rows))
     assert REPLAY_FRAMES <= series["t"].size <= REPLAY_FRAMES + 1
-    assert series["t"][-1] == pytest.approx(0.1 * rows)  # the last row is always drawn
+    assert series["t"][-1] == rows  # the last row is always drawn
     # each frame gets the knots of the plan made last before it
-    np.testing.assert_allclose(plans[:, 0, 0], 0.5 * np.floor(series["t"] / 0.5 + 1e-9))
+    np.testing.assert_array_equal(plans[:, 0, 0], 5.0 * np.floor(series["t"] / 5.0))
 
 
 class _Plan:
@@ -87,6 +87,6 @@ class _Plan:
 
     def __init__(self, t: float) -> None:
         self.t, self.cost, self.iterations, self.solve_time = t, 0.0, 1, 0.0
-        self.xs = np.full((3, 2), round(t / 0.5) * 0.5)
+        self.xs = np.full((3, 2), t)
         self.forces = np.zeros((2, 4, 3))
         self.phi = np.zeros((2, 4))
