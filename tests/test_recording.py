@@ -79,7 +79,8 @@ def test_views_of_a_long_run_keep_a_bounded_number_of_frames(tmp_path) -> None:
     assert REPLAY_FRAMES <= series["t"].size <= REPLAY_FRAMES + 1
     assert series["t"][-1] == rows  # the last row is always drawn
     # each frame gets the knots of the plan made last before it
-    np.testing.assert_array_equal(plans[:, 0, 0], 5.0 * np.floor(series["t"] / 5.0))
+    last_plan = 5.0 * ((rows - 1) // 5)
+    np.testing.assert_array_equal(plans[:, 0, 0], np.minimum(5.0 * np.floor(series["t"] / 5.0), last_plan))
 
 
 class _Plan:
