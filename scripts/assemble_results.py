@@ -70,10 +70,16 @@ def run_command(config: dict[str, Any]) -> str:
              f"--duration {config['duration']:g}"]
     if config.get("task") == "yaw" and config.get("rate", 0.79) != 0.79:
         words.append(f"--rate {config['rate']:g}")
-    words += [f"--set {key}={json.dumps(value)}"
-              for key, value in sorted((config.get("controller_params") or {}).items())]
-    words += [f"--mpc {key}={json.dumps(value)}"
-              for key, value in sorted((config.get("mpc") or {}).items())]
+    from dataclasses import asdict
+
+    from crocoddyl_cqdc.systems import SPECS
+
+    spec = SPECS[config["system"]]
+    for option, given, base in (("--set", config.get("contact"), asdict(spec.contact)),
+                                ("--mpc", config.get("mpc"), asdict(spec.mpc))):
+        changed = {key: value for key, value in (given or {}).items()
+                   if json.dumps(value) != json.dumps(base.get(key))}
+        words += [f"{option} {key}={json.dumps(value)}" for key, value in sorted(changed.items())]
     if (config.get("pd") or {}).get("prediction", "free") != "free":
         words.append(f"--pd-prediction {config['pd']['prediction']}")
     if config.get("contacts", "fingertips") != "fingertips":
@@ -91,8 +97,14 @@ def runs_markdown(runs: list[dict[str, Any]], title: str) -> str:
     lines = [f"### {title}", "",
              "Mean +- standard deviation over the seeds of each command's runs that ended ok; "
              "slippage in 1e-3 m^2/s^2; the errors are the free object's, at the run's end.", "",
+             "Plan against plant (each run's `agreement`): the median ratio of realized to "
+             "planned rotation over the plans' first intervals, of measured to planned "
+             "fingertip force in contact, and the bodies that gave the object most impulse "
+             "(mean share over the seeds).", "",
              "| command | seeds | ok | rotation [rad] | rotation speed [rad/s] | slippage "
-             "| orientation error [rad] | position error [mm] |", "|---|---|---|---|---|---|---|---|"]
+             "| orientation error [rad] | position error [mm] | plant/plan rotation "
+             "| measured/planned force | most impulse |",
+             "|---|---|---|---|---|---|---|---|---|---|---|"]
     for group in groups.values():
         ok = [m for m in group if m.get("status") == "ok"]
 
@@ -104,9 +116,25 @@ def runs_markdown(runs: list[dict[str, Any]], title: str) -> str:
                  f"{len(ok)}/{len(group)}", _mean(values("rotation_rad")),
                  _mean(values("rotation_speed_rad_s")), _mean(values("avg_slippage"), 1e3),
                  _mean(values("orientation_error_rad", "final")),
-                 _mean(values("position_error_m", "final"), 1e3, 1)]
+                 _mean(values("position_error_m", "final"), 1e3, 1),
+                 *_agreement_cells(ok)]
         lines.append("| " + " | ".join(cells) + " |")
     return "\n".join(lines) + "\n"
+
+
+def _agreement_cells(runs: list[dict[str, Any]]) -> list[str]:
+    """The agreement columns of a group of runs: two means over the runs, two bodies."""
+    from crocoddyl_cqdc.metrics import agreement_figures
+
+    figures = [agreement_figures(m) for m in runs]
+    shares: dict[str, float] = {}
+    for m in runs:
+        for body, values in ((m.get("agreement") or {}).get("bodies") or {}).items():
+            shares[body] = shares.get(body, 0.0) + (values["impulse_share"] or 0.0) / len(runs)
+    top = sorted(((share, body) for body, share in shares.items() if share > 0.0), reverse=True)
+    return [_mean([f["rotation_agreement"] for f in figures if f["rotation_agreement"] is not None]),
+            _mean([f["force_agreement"] for f in figures if f["force_agreement"] is not None]),
+            ", ".join(f"{body} {100 * share:.0f}%" for share, body in top[:2]) or "n/a"]
 
 
 def _run_metrics(folder: Path) -> list[dict[str, Any]]:
