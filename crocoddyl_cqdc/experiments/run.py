@@ -380,8 +380,8 @@ def object_targets(system: System, config: RunConfig, times: np.ndarray) -> np.n
     return np.hstack([positions, quaternions])
 
 
-REPLAY_FRAMES = 5000
-"""The most frames of a run's replay and plots: 200 s at the replay's 25 fps, fewer frames a
+REPLAY_FRAMES = 1000
+"""The most frames of a run's replay and plots: 40 s at the replay's 25 fps, fewer frames a
 second beyond (a long run's page and memory stay bounded)."""
 
 
@@ -395,19 +395,22 @@ def view_rows(out: Path, duration: float) -> tuple[dict[str, np.ndarray], np.nda
     from ..viz.replay import FPS
 
     period = max(1.0 / FPS, duration / REPLAY_FRAMES) * (1 - 1e-9)
-    names = ("t", "q", "phi", "tactile_true", "planned_forces")
-    kept: list[np.ndarray] = []
-    last_kept, last_row = None, None
+    names = ["t", "q", "phi", "tactile_true", "planned_forces"]
+    kept: list[np.ndarray] = []  # copies: a view would keep its whole chunk alive
+    last_kept, last = None, None
     for chunk in iter_series(out / SeriesWriter.SERIES_FILE):
-        for row in chunk:
-            if last_kept is None or row["t"] - last_kept >= period:
-                kept.append(row[list(names)])
-                last_kept = row["t"]
-            last_row = row
-    if last_row is not None and (not kept or kept[-1]["t"] != last_row["t"]):
-        kept.append(last_row[list(names)])
-    rows = np.array(kept) if kept else np.zeros(0)
-    series = {name: np.array(rows[name]) for name in names} if kept else {"t": np.zeros(0)}
+        rows = []
+        for k, t in enumerate(chunk["t"]):
+            if last_kept is None or t - last_kept >= period:
+                rows.append(k)
+                last_kept = t
+        kept.append(np.array(chunk[names][rows]))
+        last = np.array(chunk[names][-1:])
+    if last is not None and last["t"][0] != last_kept:
+        kept.append(last)
+    table = np.concatenate(kept) if kept else None
+    series = ({name: np.array(table[name]) for name in names} if table is not None
+              else {"t": np.zeros(0)})
     plan_times, plan_xs = [], []
     for chunk in iter_series(out / SeriesWriter.PLANS_FILE):
         plan_times.append(chunk["t"])
