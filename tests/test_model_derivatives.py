@@ -30,17 +30,23 @@ def random_point(system: cq.System, rng: np.random.Generator) -> tuple[np.ndarra
     return q, u
 
 
-def finite_differences(model: cq.ActionModelCQDC, data: cq.ActionDataCQDC, q: np.ndarray, u: np.ndarray):
-    """Central differences of xnext (in the tangent space); None if the active pairs change."""
+def active_pairs(data: cq.ActionDataCQDC) -> list:
+    return [c.active for c in data.contacts]
+
+
+def finite_differences(model: cq.ActionModelCQDC, data: cq.ActionDataCQDC, q: np.ndarray, u: np.ndarray,
+                       signature=active_pairs):
+    """Central differences of xnext (in the tangent space); None if the `signature` of the
+    contacts (by default which pairs are active) changes within the steps."""
     state = model.state
     model.calc(data, q, u)
-    active = [c.active for c in data.contacts]
+    reference = signature(data)
     nv, nu = state.ndx, model.nu
     Fx, Fu = np.zeros((nv, nv)), np.zeros((nv, nu))
 
     def step(qq: np.ndarray, uu: np.ndarray) -> np.ndarray | None:
         model.calc(data, qq, uu)
-        if [c.active for c in data.contacts] != active:
+        if signature(data) != reference:
             return None
         return data.xnext.copy()
 
@@ -216,9 +222,11 @@ def test_structured_factorization_equals_a_dense_solve(name: str, link_contacts:
     assert touching >= 3
 
 
-def test_link_contacts_need_a_sphere_object() -> None:
-    with pytest.raises(ValueError, match="must be a sphere"):
-        cq.load_system("rotz_cuboid", link_contacts=True)
+def test_link_contacts_on_a_box_object_are_convex_pairs() -> None:
+    """The cuboid against the distal link boxes: box-box pairs (tests/test_convex_pairs.py
+    checks their geometry and derivatives)."""
+    system = cq.load_system("rotz_cuboid", link_contacts=True)
+    assert system.pair_kinds == ["sphere"] * 4 + ["convex"] * 8
 
 
 def _stacked_forces(data: cq.ActionDataCQDC) -> np.ndarray:

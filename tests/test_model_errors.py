@@ -51,8 +51,6 @@ def test_unknown_names() -> None:
     scene = build_scene("rotz_cuboid")
     with pytest.raises(ValueError, match="unknown geometry 'no_such_link'"):
         cq.QuasiDynamicSystem(scene.model, scene.collision_model, scene.object_joint, [("cuboid_0", "no_such_link")], 200.0)
-    with pytest.raises(ValueError, match="must be a sphere"):
-        cq.QuasiDynamicSystem(scene.model, scene.collision_model, scene.object_joint, [("cuboid_0", "link_1.0_0")], 200.0)
     with pytest.raises(ValueError, match="unknown object joint"):
         cq.QuasiDynamicSystem(scene.model, scene.collision_model, "hinge?", [], 200.0)
     with pytest.raises(ValueError, match="must belong to the object"):

@@ -16,6 +16,11 @@ namespace {
 MatrixXd objectJacobian(const ContactData& c) {
   return c.n.dot(c.normal) > 0. ? MatrixXd(c.W) : MatrixXd(-c.W);
 }
+
+// The feature of one side of a convex pair ("" for a sphere pair or an
+// inactive one). The object is X in a convex pair.
+std::string featureObject(const ContactData& c) { return c.feature_x.name; }
+std::string featureOther(const ContactData& c) { return c.feature_s.name; }
 }  // namespace
 
 void exposeContactData() {
@@ -68,7 +73,21 @@ void exposeContactData() {
                     "Contact force on the object (world) [N].")
       .add_property("jacobian", &objectJacobian,
                     "3 x nv Jacobian of the object's witness point velocity "
-                    "relative to the other body's.");
+                    "relative to the other body's.")
+      .add_property("feature_object", &featureObject,
+                    "Convex pairs (active): the object's feature at its witness "
+                    "point: 'vertex', 'edge', 'face' (box, mesh, halfspace, "
+                    "plane), 'sphere', 'cap', 'side' (capsule; a cylinder's "
+                    "cap is its 'cap' face), 'rim' (cylinder). '' for sphere "
+                    "pairs.")
+      .add_property("feature_other", &featureOther,
+                    "Convex pairs (active): the other body's feature at its "
+                    "witness point (as feature_object).")
+      .def_readonly("refined", &ContactData::refined,
+                    "Convex pairs (active): whether phi, normal and witness "
+                    "points are the closed-form solution at the features (else "
+                    "coal's values, the features being ambiguous: near a change "
+                    "of feature).");
 }
 
 }  // namespace python

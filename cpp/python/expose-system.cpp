@@ -45,6 +45,13 @@ bp::list pairNames(const QuasiDynamicSystem& s) {
   return out;
 }
 
+bp::list pairKinds(const QuasiDynamicSystem& s) {
+  bp::list out;
+  for (const ContactPair& p : s.get_pairs())
+    out.append(p.kind == PairKind::Sphere ? "sphere" : "convex");
+  return out;
+}
+
 bp::list pairGeometries(const QuasiDynamicSystem& s) {
   bp::list out;
   for (const ContactPair& p : s.get_pairs())
@@ -64,8 +71,11 @@ void exposeSystem() {
       ":param model: Pinocchio model (object joint and hand joints)\n"
       ":param geometry_model: collision geometries\n"
       ":param object_joint: name of the object's joint\n"
-      ":param contact_pairs: list of (object geometry, other geometry) names; "
-      "one of the two must be a sphere\n"
+      ":param contact_pairs: list of (object geometry, other geometry) names: "
+      "a sphere against a sphere, box, capsule, halfspace or plane (sphere "
+      "pair, closed-form distance field), or any two convex shapes among "
+      "sphere, box, capsule, cylinder, convex mesh (coal.Convex), halfspace "
+      "and plane (convex pair)\n"
       ":param stiffness: joint impedance K_r of every hand joint [N m/rad]",
       bp::no_init)
       .def("__init__",
@@ -110,6 +120,11 @@ void exposeSystem() {
                     },
                     "Indices of the hand coordinates in v, in the order of u.")
       .add_property("pair_names", &pairNames, "Names of the contact pairs.")
+      .add_property("pair_kinds", &pairKinds,
+                    "Kind of each contact pair: 'sphere' (a sphere against a "
+                    "shape with a closed-form distance field) or 'convex' (two "
+                    "convex shapes, through coal and the features at the "
+                    "witness points).")
       .add_property("pair_geometries", &pairGeometries,
                     "Geometry indices (object, other) of each pair.")
       .add_property("object_mass",

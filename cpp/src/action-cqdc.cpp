@@ -458,7 +458,7 @@ ActionDataCQDC::ActionDataCQDC(ActionModelCQDC* const model)
                          Matrix6Xd::Zero(6, nv));
   joint_hessians.resize(static_cast<std::size_t>(pm.njoints));
   for (ContactPair const& p : model->get_system()->get_pairs()) {
-    for (const pinocchio::JointIndex j : {p.sphere_joint, p.shape_joint}) {
+    for (const pinocchio::JointIndex j : {p.joint_s, p.joint_x}) {
       if (j != 0 && joint_hessians[j].size() == 0) {
         joint_hessians[j] = Tensor3x(6, static_cast<Eigen::Index>(nv),
                                      static_cast<Eigen::Index>(nv));

@@ -56,30 +56,58 @@ ContactPair makeContactPair(const pinocchio::GeometryModel& geometry,
   const auto& gb = geometry.geometryObjects[pair.other_geometry];
   const auto* so = dynamic_cast<const coal::Sphere*>(go.geometry.get());
   const auto* sb = dynamic_cast<const coal::Sphere*>(gb.geometry.get());
-  // Prefer the hand/environment side as S: fingertips are spheres, and the
-  // object may then be any supported shape.
-  pair.sphere_is_object = (sb == nullptr);
-  if (sb == nullptr && so == nullptr) {
-    CQDC_THROW("Invalid argument: unsupported contact pair '"
-               << pair.name << "': one of the two geometries must be a sphere");
+  pair.sphere_radius = 0.;
+  pair.shape_type = ShapeType::Sphere;
+  pair.shape_size.setZero();
+  // A sphere facing a shape with a closed-form distance field makes a
+  // sphere pair. Prefer the hand/environment side as S: fingertips are
+  // spheres, and the object may then be any such shape.
+  bool sphere = false;
+  if (sb != nullptr || so != nullptr) {
+    pair.s_is_object = (sb == nullptr);
+    const auto& gx = pair.s_is_object ? gb : go;
+    sphere = describeShape(gx.geometry.get(), pair.shape_type, pair.shape_size);
   }
-  pair.sphere_geometry =
-      pair.sphere_is_object ? pair.object_geometry : pair.other_geometry;
-  pair.shape_geometry =
-      pair.sphere_is_object ? pair.other_geometry : pair.object_geometry;
-  const auto& gs = geometry.geometryObjects[pair.sphere_geometry];
-  const auto& gx = geometry.geometryObjects[pair.shape_geometry];
-  pair.sphere_joint = gs.parentJoint;
-  pair.shape_joint = gx.parentJoint;
-  pair.sphere_radius =
-      static_cast<const coal::Sphere*>(gs.geometry.get())->radius;
-  if (!describeShape(gx.geometry.get(), pair.shape_type, pair.shape_size)) {
-    CQDC_THROW("Invalid argument: unsupported geometry '"
-               << gx.name << "' in contact pair '" << pair.name
-               << "': supported shapes facing a sphere are sphere, box, "
-                  "capsule, halfspace and plane");
+  if (sphere) {
+    pair.kind = PairKind::Sphere;
+    pair.geometry_s =
+        pair.s_is_object ? pair.object_geometry : pair.other_geometry;
+    pair.geometry_x =
+        pair.s_is_object ? pair.other_geometry : pair.object_geometry;
+    pair.sphere_radius = static_cast<const coal::Sphere*>(
+                             geometry.geometryObjects[pair.geometry_s]
+                                 .geometry.get())
+                             ->radius;
+  } else {
+    // Any two convex shapes: S is the hand or environment side.
+    pair.kind = PairKind::Convex;
+    pair.s_is_object = false;
+    pair.geometry_s = pair.other_geometry;
+    pair.geometry_x = pair.object_geometry;
+    for (const auto* g : {&gb, &go}) {
+      ConvexShape& shape = g == &gb ? pair.shape_s : pair.shape_x;
+      if (!describeConvexShape(g->geometry, shape)) {
+        CQDC_THROW("Invalid argument: unsupported geometry '"
+                   << g->name << "' in contact pair '" << pair.name
+                   << "': supported shapes are sphere, box, capsule, "
+                      "cylinder, convex mesh (coal.Convex, e.g. a mesh's "
+                      "convex hull), halfspace and plane");
+      }
+    }
+    const auto unbounded = [](const ConvexShape& shape) {
+      return shape.type == ShapeType::Halfspace || shape.type == ShapeType::Plane;
+    };
+    if (unbounded(pair.shape_s) && unbounded(pair.shape_x)) {
+      CQDC_THROW("Invalid argument: unsupported contact pair '"
+                 << pair.name << "': a "
+                 << toString(pair.shape_x.type) << " against a "
+                 << toString(pair.shape_s.type)
+                 << " (at most one side may be a halfspace or a plane)");
+    }
   }
-  if (pair.sphere_joint == pair.shape_joint) {
+  pair.joint_s = geometry.geometryObjects[pair.geometry_s].parentJoint;
+  pair.joint_x = geometry.geometryObjects[pair.geometry_x].parentJoint;
+  if (pair.joint_s == pair.joint_x) {
     CQDC_THROW("Invalid argument: contact pair '"
                << pair.name << "' joins two geometries of the same body");
   }
@@ -128,6 +156,9 @@ Matrix3d signedDistanceHessian(const ContactPair& pair,
     case ShapeType::Halfspace:
     case ShapeType::Plane:
       return Matrix3d::Zero();
+    case ShapeType::Cylinder:
+    case ShapeType::Convex:
+      break;  // convex pairs only
   }
   return Matrix3d::Zero();
 }

@@ -62,7 +62,7 @@ QuasiDynamicSystem::QuasiDynamicSystem(const pinocchio::Model& model,
     pairs_.push_back(makeContactPair(*geometry_, names.first, names.second));
     ContactPair& p = pairs_.back();
     // Only the joints supporting the two bodies move the contact.
-    for (const pinocchio::JointIndex j : {p.sphere_joint, p.shape_joint}) {
+    for (const pinocchio::JointIndex j : {p.joint_s, p.joint_x}) {
       for (const pinocchio::JointIndex s : model_->supports[j]) {
         if (s == 0) continue;
         for (int k = 0; k < model_->joints[s].nv(); ++k)
@@ -85,8 +85,8 @@ QuasiDynamicSystem::QuasiDynamicSystem(const pinocchio::Model& model,
       std::sort(local.begin(), local.end());
       return local;
     };
-    p.sphere_dofs = positions(p.sphere_joint);
-    p.shape_dofs = positions(p.shape_joint);
+    p.dofs_s = positions(p.joint_s);
+    p.dofs_x = positions(p.joint_x);
     const auto& go = geometry_->geometryObjects[p.object_geometry];
     if (go.parentJoint != object_joint_) {
       CQDC_THROW("Invalid argument: the first geometry of contact pair '"
@@ -95,7 +95,7 @@ QuasiDynamicSystem::QuasiDynamicSystem(const pinocchio::Model& model,
     }
   }
   for (const ContactPair& p : pairs_) {
-    for (const pinocchio::JointIndex j : {p.sphere_joint, p.shape_joint})
+    for (const pinocchio::JointIndex j : {p.joint_s, p.joint_x})
       if (j != 0) contact_joints_.push_back(j);
   }
   std::sort(contact_joints_.begin(), contact_joints_.end());

@@ -1,10 +1,10 @@
 """What a command checks before it writes anything: the runs it will make, its output folder.
 
 A run's bad value or combination (``--set w_qd=-5``, ``--task goal`` on a
-hinge, ``--link-contacts`` on the cuboid) raises a ValueError only once the
-run builds its parts; `check_runs` builds them first, so the command stops
-with a one-line `UsageError` and no folder. `make_folder` then creates the
-folder, an unwritable place being a `UsageError` too.
+hinge) raises a ValueError only once the run builds its parts; `check_runs`
+builds them first, so the command stops with a one-line `UsageError` and no
+folder. `make_folder` then creates the folder, an unwritable place being a
+`UsageError` too.
 """
 
 from __future__ import annotations

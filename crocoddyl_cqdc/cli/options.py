@@ -133,8 +133,7 @@ def seed(help_text: str = "perturbation and noise seed (default %(default)s)"
 def link_contacts() -> argparse.ArgumentParser:
     """``--link-contacts``: the model also pairs the object with the distal finger links."""
     return _parent("--link-contacts", action="store_true",
-                   help="the model also pairs the object with the distal finger links "
-                        "(sphere objects)")
+                   help="the model also pairs the object with the distal finger links")
 
 
 def pd_prediction() -> argparse.ArgumentParser:

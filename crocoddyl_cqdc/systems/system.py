@@ -96,7 +96,7 @@ def load_system(name: str, link_contacts: bool = False) -> System:
 
     The contact pairs are the object against the four fingertip spheres (and
     the table); `link_contacts` adds the boxes of the two distal links of
-    each finger, which needs a sphere object (box-box pairs are unsupported).
+    each finger (convex pairs when the object is not a sphere).
     """
     if name not in SPECS:
         raise ValueError(f"unknown system {name!r}; valid systems: {', '.join(SYSTEM_NAMES)}")

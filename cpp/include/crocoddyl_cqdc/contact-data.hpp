@@ -5,6 +5,7 @@
 #include <string>
 #include <vector>
 
+#include "crocoddyl_cqdc/convex-feature.hpp"
 #include "crocoddyl_cqdc/fwd.hpp"
 
 namespace cqdc {
@@ -14,10 +15,11 @@ namespace cqdc {
  * (one per pair in the action data; Python name ContactData, alias
  * ContactPoint).
  *
- * Internally the pair is sphere S against shape X: n points from X to S and
- * W maps v to the velocity of S's point pS relative to X's point pX. The
- * public fields are from the object's side: `normal` points from the other
- * body into the object and `force` is the force on the object.
+ * Internally the pair is side S against side X (a sphere against a shape,
+ * or two convex shapes; see ContactPair): n points from X to S and W maps v
+ * to the velocity of S's point pS relative to X's point pX. The public
+ * fields are from the object's side: `normal` points from the other body
+ * into the object and `force` is the force on the object.
  */
 struct ContactData {
   EIGEN_MAKE_ALIGNED_OPERATOR_NEW
@@ -27,6 +29,7 @@ struct ContactData {
       : name(name),
         active(false),
         phi(0.),
+        refined(false),
         W(3, nv),
         dofs(dofs),
         Wd(3, dofs.size()),
@@ -63,12 +66,18 @@ struct ContactData {
                     //!< force = lambda0 normal + mu (lambda1 t1 + lambda2 t2)
   Vector3d force;   //!< contact force on the object (world)
 
-  // Kinematics of the pair (sphere S against shape X).
+  // Kinematics of the pair (side S against side X).
   Vector3d n;    //!< normal from X to S
-  Vector3d c;    //!< centre of S
+  Vector3d c;    //!< centre of S (sphere pairs; pS for convex pairs)
   Vector3d pS;   //!< witness point on S
   Vector3d pX;   //!< witness point on X
-  Matrix3d K;    //!< Hessian of the distance field of X at c (world)
+  Matrix3d K;    //!< Hessian of the distance field of X at c (world;
+                 //!< sphere pairs)
+  // Convex pairs, when active: the features at the witness points, and
+  // whether the closed-form solution at them was accepted (else coal's
+  // values are kept: the features were ambiguous, near a change of feature).
+  ConvexFeature feature_s, feature_x;
+  bool refined;
   Matrix3Xd W;   //!< relative velocity Jacobian of pS w.r.t. pX
   std::vector<int> dofs;  //!< the columns of W that can be nonzero
   Matrix3Xd Wd;  //!< W restricted to dofs (the solver works on it)

@@ -8,6 +8,7 @@
 #include <vector>
 
 #include "crocoddyl_cqdc/contact-data.hpp"
+#include "crocoddyl_cqdc/convex-contact.hpp"
 #include "crocoddyl_cqdc/fwd.hpp"
 #include "crocoddyl_cqdc/quasi-dynamic-system.hpp"
 
@@ -22,7 +23,9 @@ typedef pinocchio::Data::Tensor3x Tensor3x;
  * Signed distances come from coal; the contact frame, witness points and
  * the relative-velocity Jacobian W of each pair follow from the placements
  * and WORLD joint Jacobians, and their derivatives in q from the kinematic
- * Hessians and the Hessian of the shape's signed distance field.
+ * Hessians and the local geometry: the Hessian of the shape's signed
+ * distance field (sphere pairs), the features at the witness points
+ * (convex pairs).
  */
 
 /// WORLD Jacobians of the joints carrying a contact, indexed by joint
@@ -41,12 +44,12 @@ void getContactJointKinematicHessians(const QuasiDynamicSystem& system,
 /// GJK/EPA solver (about 8 heap allocations) at every call.
 struct ContactDistance {
   EIGEN_MAKE_ALIGNED_OPERATOR_NEW
-  ContactDistance(const coal::CollisionGeometry* shape,
-                  const coal::CollisionGeometry* sphere)
-      : shape(shape), sphere(sphere), compute(shape, sphere) {}
+  ContactDistance(const coal::CollisionGeometry* x,
+                  const coal::CollisionGeometry* s)
+      : x(x), s(s), compute(x, s) {}
 
-  const coal::CollisionGeometry* shape;   //!< X, the query's first object
-  const coal::CollisionGeometry* sphere;  //!< S
+  const coal::CollisionGeometry* x;  //!< X, the query's first object
+  const coal::CollisionGeometry* s;  //!< S
   coal::ComputeDistance compute;
 };
 typedef std::vector<ContactDistance, Eigen::aligned_allocator<ContactDistance>>
@@ -57,7 +60,9 @@ ContactDistanceVector makeContactDistances(const QuasiDynamicSystem& system);
 
 /// Signed distance, frame, witness points and, for the pairs within the
 /// system's detection distance (active), the Jacobian W; clears the forces.
-/// A query whose geometries the system no longer holds is rebuilt.
+/// A sphere pair's query whose geometries the system no longer holds is
+/// rebuilt (a convex pair keeps the shapes it was built with). An active
+/// convex pair's result is refined at its features (refineConvexContact).
 void computeContactKinematics(const QuasiDynamicSystem& system,
                               const pinocchio::Data& pd,
                               const std::vector<Matrix6Xd>& jacobians,
@@ -75,7 +80,11 @@ struct ContactDerivativeData {
   explicit ContactDerivativeData(const Eigen::Index k)
       : JS(6, k), JX(6, k), dJv(6, k), v(k), dc(3, k), Wc(3, k), dn(3, k),
         dpS(3, k), dpX(3, k), A(3, k), fdp(3, k), df_dq(3, k), dphi(k),
-        dphi_h(k), B(k, k), df_dw(Matrix3d::Zero()) {}
+        dphi_h(k), B(k, k), df_dw(Matrix3d::Zero()) {
+    maps.dn.setZero();
+    maps.dpS.setZero();
+    maps.dpX.setZero();
+  }
 
   Matrix6Xd JS, JX;  //!< the bodies' Jacobians on the pair's dofs
   Matrix6Xd dJv;     //!< d(J v)/dq of one body
@@ -89,6 +98,7 @@ struct ContactDerivativeData {
   // Kept for the force's total derivative, df/dx = df_dq + df_dw W dv/dx:
   // df_dq (above) is its partial in q at fixed v, on the pair's dofs.
   Matrix3d df_dw;    //!< partial of f in the relative velocity w
+  ConvexFrameMaps maps;  //!< convex pairs: the frame's motion
 };
 
 /**
@@ -96,8 +106,9 @@ struct ContactDerivativeData {
  * -d/dq (W' f(W v, n, phi)) at fixed v, to dG_dq on the pair's dofs.
  *
  * Differentiates W (kinematic Hessians of both bodies and the motion of
- * the witness points), the normal n (through the distance field's Hessian K)
- * and phi (d phi / dq = n' W at the centre of S).
+ * the witness points), the normal n (through the distance field's Hessian K
+ * for a sphere pair, convexFrameDerivatives for a convex pair) and phi
+ * (d phi / dq = n' W, at the centre of S for a sphere pair).
  */
 void addContactForceDerivatives(const ContactPair& pair, const ContactData& c,
                                 const std::vector<Matrix6Xd>& jacobians,

@@ -5,40 +5,55 @@
 #include <pinocchio/geometry.hpp>
 #include <vector>
 
+#include "crocoddyl_cqdc/convex-shape.hpp"
 #include "crocoddyl_cqdc/fwd.hpp"
 
 namespace cqdc {
 
-/// Shapes that can face a sphere in a contact pair (their signed distance
-/// field has a closed-form Hessian, needed for exact derivatives).
-enum class ShapeType { Sphere, Box, Capsule, Halfspace, Plane };
+/// How a pair's distance and derivatives are computed.
+enum class PairKind {
+  /// Sphere S against a shape X with a closed-form distance field: exact.
+  Sphere,
+  /// Any two convex shapes: coal's distance, refined at the witness points'
+  /// features (convex-contact.hpp).
+  Convex
+};
 
 /**
  * @brief A pair of collision geometries that may touch: the object and a hand
  * or environment geometry.
  *
- * One side of every pair is a sphere S (centre c, radius r); the other is a
- * convex shape X with signed distance field d_X. Then phi = d_X(c) - r, the
- * normal is grad d_X(c) and the contact frame moves with the Hessian of d_X,
- * which gives closed-form derivatives of phi, normal and witness points.
+ * Internally a pair is a side S against a side X, the normal n pointing from
+ * X to S. Sphere pairs (PairKind::Sphere): S is a sphere (centre c, radius
+ * r) and X a sphere, box, capsule, halfspace or plane with signed distance
+ * field d_X; then phi = d_X(c) - r, the normal is grad d_X(c) and the
+ * contact frame moves with the Hessian of d_X. Convex pairs
+ * (PairKind::Convex): any two convex shapes (also a sphere against a
+ * cylinder or a mesh), S the hand or environment side and X the object;
+ * the frame moves with the local geometry of the features at the witness
+ * points.
  */
 struct ContactPair {
   std::string name;              //!< "object_geometry/other_geometry"
+  PairKind kind;
   std::size_t object_geometry;   //!< index of the object geometry
   std::size_t other_geometry;    //!< index of the hand or environment geometry
-  bool sphere_is_object;         //!< whether S is the object side
-  std::size_t sphere_geometry;   //!< index of S
-  std::size_t shape_geometry;    //!< index of X
-  pinocchio::JointIndex sphere_joint;  //!< parent joint of S
-  pinocchio::JointIndex shape_joint;   //!< parent joint of X
+  bool s_is_object;              //!< whether S is the object side
+  std::size_t geometry_s;        //!< index of S
+  std::size_t geometry_x;        //!< index of X
+  pinocchio::JointIndex joint_s;  //!< parent joint of S
+  pinocchio::JointIndex joint_x;  //!< parent joint of X
+  // Sphere pairs.
   double sphere_radius;          //!< radius of S
   ShapeType shape_type;          //!< type of X
   Vector3d shape_size;  //!< X: radius (sphere), half sides (box),
                         //!< (radius, half length, 0) (capsule)
+  // Convex pairs.
+  ConvexShape shape_s, shape_x;  //!< the two shapes, as when the pair was built
   std::vector<int> dofs;  //!< tangent coordinates that move S or X (sorted)
   /// Positions in dofs of the coordinates that move S, and X: outside them
   /// a body's Jacobian column and kinematic Hessian are zero.
-  std::vector<int> sphere_dofs, shape_dofs;
+  std::vector<int> dofs_s, dofs_x;
 };
 
 /// Builds a pair from geometry names, or throws naming what is unsupported.
