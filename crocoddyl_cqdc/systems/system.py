@@ -111,7 +111,7 @@ def load_system(name: str, contacts: Contacts = "fingertips") -> System:
 
     The contact pairs are the object against the four fingertip spheres (and
     the table); ``contacts="whole_hand"`` adds the palm and every link's
-    collision box.
+    collision box (convex pairs when the object is not a sphere).
     """
     if name not in SPECS:
         raise ValueError(f"unknown system {name!r}; valid systems: {', '.join(SYSTEM_NAMES)}")
