@@ -361,8 +361,9 @@ HAND_BODY = re.compile(r"(palm_link|link_\d+\.0)_0")
 def distal_link_system(name: str) -> cq.System:
     """The system with the object paired with the two distal link boxes of each finger too."""
     scene = build_scene(name)
-    pairs = tuple(scene.contact_pairs) + tuple((scene.object_geometry, g)
-                                               for g in allegro.DISTAL_LINK_GEOMETRIES)
+    links = [allegro.body_geometry(f"{finger} {role}") for finger in allegro.FINGERS
+             for role in ("middle", "distal")]
+    pairs = tuple(scene.contact_pairs) + tuple((scene.object_geometry, g) for g in links)
     return cq.System(dataclasses.replace(scene, contact_pairs=pairs))
 
 

@@ -1,8 +1,10 @@
 """Writes sphere_pair_baseline.npz: calc/calcDiff of the sphere-X pairs at fixed points.
 
-Run once with a build from before the convex-convex pairs (commit 7b2b007): the
-test `test_convex_pairs.py::test_sphere_pair_results_unchanged` asserts that
-today's build gives the same numbers bit for bit. The points are stored, so
+Written with the build of the convex-convex pairs' merge, whose sphere pairs
+gave the numbers of the build before them (commit 7b2b007) bit for bit: the
+test `test_convex_pairs.py::test_sphere_pair_results_unchanged` asserts that a
+build still does (regenerate it only for a deliberate change of the sphere
+pairs' numbers, or other compiler flags). The points are stored, so
 the file does not depend on how they were drawn.
 
     PYTHONPATH=. python tests/data/make_sphere_pair_baseline.py
