@@ -15,7 +15,6 @@ import json
 from pathlib import Path
 from typing import Any
 
-import numpy as np
 
 from ..cli import options
 from ..cli.checks import check_runs, make_folder
