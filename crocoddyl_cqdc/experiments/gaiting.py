@@ -15,11 +15,9 @@ import json
 from pathlib import Path
 from typing import Any
 
-
 from ..cli import options
 from ..cli.checks import check_runs, make_folder
-from ..metrics import object_yaw
-from ..metrics import agreement_table
+from ..metrics import agreement_table, object_yaw
 from ..recording import SeriesWriter, read_series
 from ..systems import SYSTEM_NAMES, load_system
 from .run import RunConfig, execute
