@@ -146,7 +146,7 @@ def test_bad_values_are_one_line_errors_from_the_console(tmp_path: Path) -> None
 def test_importing_the_pybullet_plant_prints_nothing() -> None:
     """PyBullet's ``pybullet build time`` line would break progress bars (once per worker)."""
     pytest.importorskip("pybullet")
-    result = subprocess.run([sys.executable, "-c", "import crocoddyl_cqdc.sim.bullet"],
+    result = subprocess.run([sys.executable, "-P", "-c", "import crocoddyl_cqdc.sim.bullet"],
                             capture_output=True, text=True, timeout=120)
     assert result.returncode == 0, result.stderr
     assert result.stdout == "" and result.stderr == ""  # PyBullet prints it on stderr

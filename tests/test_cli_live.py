@@ -28,7 +28,8 @@ from crocoddyl_cqdc.recording import SeriesWriter
 
 def start_cqdc(*args: str) -> subprocess.Popen:
     """``cqdc ARGS`` in a subprocess, its output in text pipes, SIGINT at its default."""
-    return subprocess.Popen([sys.executable, "-m", "crocoddyl_cqdc.cli", *args],
+    # -P: the source tree (the cwd of pytest) must not shadow the installed package.
+    return subprocess.Popen([sys.executable, "-P", "-m", "crocoddyl_cqdc.cli", *args],
                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
                             preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL))
 
