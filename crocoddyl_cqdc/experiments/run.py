@@ -413,7 +413,7 @@ def view_rows(out: Path, duration: float) -> tuple[dict[str, np.ndarray], np.nda
               else {"t": np.zeros(0)})
     plan_times, plan_xs = [], []
     for chunk in iter_series(out / SeriesWriter.PLANS_FILE):
-        plan_times.append(chunk["t"])
+        plan_times.append(chunk["t"].copy())  # a view would keep its whole chunk
     starts = np.concatenate(plan_times) if plan_times else np.zeros(0)
     wanted = np.clip(np.searchsorted(starts, series["t"], side="right") - 1, 0, None)
     offset = 0

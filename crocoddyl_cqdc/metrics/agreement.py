@@ -61,9 +61,10 @@ def motion_agreement(system: System, chunks: Iterable[np.ndarray], plans: Iterab
     o = system.object_q
     times, starts, ends = [], [], []
     for chunk in plans:
-        times.append(chunk["t"])
-        starts.append(chunk["xs"][:, 0, o])
-        ends.append(chunk["xs"][:, 1, o])
+        # Copies: a field of a chunk is a view that would keep the whole chunk alive.
+        times.append(chunk["t"].copy())
+        starts.append(chunk["xs"][:, 0, o].copy())
+        ends.append(chunk["xs"][:, 1, o].copy())
     if not times:
         return {}
     t_plan = np.concatenate(times)

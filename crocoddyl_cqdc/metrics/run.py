@@ -181,7 +181,7 @@ def series_metrics(system: System, chunks: Iterable[np.ndarray], plans: Iterable
         last_t = float(chunk["t"][-1])
         previous = chunk[-1]
     result: dict[str, object] = {}
-    solve = [plan["solve_time"] for plan in plans]
+    solve = [plan["solve_time"].copy() for plan in plans]  # copies: views keep their chunks
     solve_times = np.concatenate(solve) if solve else np.zeros(0)
     result["mpc_solve_ms"] = percentiles_ms(solve_times)
     if torque:
@@ -211,7 +211,7 @@ def series_metrics(system: System, chunks: Iterable[np.ndarray], plans: Iterable
 
 def iteration_counts(plans: Iterable[np.ndarray]) -> dict[str, float]:
     """The solver iterations of the MPC's steps: mean, largest, share of steps with more than one."""
-    chunks = [plan["iterations"] for plan in plans]
+    chunks = [plan["iterations"].copy() for plan in plans]  # copies: views keep their chunks
     counts = np.concatenate(chunks) if chunks else np.zeros(0)
     if counts.size == 0:
         return {"mean": float("nan"), "max": float("nan"), "share_above_one": float("nan")}
