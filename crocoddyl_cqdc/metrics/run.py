@@ -66,10 +66,10 @@ SLIPPAGE_DISTANCE = 1e-3
 """The slippage is averaged over the samples with ``phi`` below this [m] (the paper's 1 mm)."""
 
 
-def slippage(phi: np.ndarray, sliding_speed: np.ndarray) -> float:
-    """The paper's average slippage [m^2/s^2]: ``Sigmoid(c phi) ||J_t v||^2`` with
-    ``c = SLIPPAGE_GAIN``, averaged over the (sample, fingertip) entries with
-    ``phi < SLIPPAGE_DISTANCE``; 0 if there are none.
+def slippage_sum(phi: np.ndarray, sliding_speed: np.ndarray) -> tuple[float, int]:
+    """The sum and the count of the paper's slippage terms ``Sigmoid(c phi) ||J_t v||^2``
+    (``c = SLIPPAGE_GAIN``) over the (sample, fingertip) entries with ``phi <
+    SLIPPAGE_DISTANCE``: their mean is the average slippage [m^2/s^2].
 
     ``phi`` (T, 4) are the fingertip-object signed distances [m] and
     ``sliding_speed`` (T, 4) the tangential speeds of the fingertips' contact
@@ -77,17 +77,8 @@ def slippage(phi: np.ndarray, sliding_speed: np.ndarray) -> float:
     """
     phi, speed = np.asarray(phi, dtype=float), np.asarray(sliding_speed, dtype=float)
     near = phi < SLIPPAGE_DISTANCE
-    if not near.any():
-        return 0.0
     weight = 1.0 / (1.0 + np.exp(-SLIPPAGE_GAIN * phi[near]))
-    return float(np.mean(weight * speed[near] ** 2))
-
-
-def finger_contact_events(phi: np.ndarray) -> dict[str, dict[str, int]]:
-    """Makes and breaks of contact (``phi < CONTACT_THRESHOLD``) per finger; ``phi`` (T, 4)."""
-    makes, breaks = contact_events(np.asarray(phi) < CONTACT_THRESHOLD)
-    return {finger: {"makes": int(m), "breaks": int(b)}
-            for finger, m, b in zip(FINGERS, makes, breaks, strict=True)}
+    return float((weight * speed[near] ** 2).sum()), int(near.sum())
 
 
 def orientation_errors(system: System, qs: np.ndarray, targets: np.ndarray) -> np.ndarray:
@@ -152,15 +143,13 @@ def series_metrics(system: System, chunks: Iterable[np.ndarray], plans: Iterable
                 yaw_end += float(increments[-1])
             else:
                 yaw_end = float(qs[-1, system.object_q[0]])
-        change = np.diff(np.asarray(joined_phi < CONTACT_THRESHOLD, dtype=int), axis=0)
-        makes += (change == 1).sum(axis=0)
-        breaks += (change == -1).sum(axis=0)
+        made, broken = contact_events(joined_phi < CONTACT_THRESHOLD)
+        makes += made
+        breaks += broken
         if "slip" in fields and np.all(np.isfinite(chunk["slip"])):
-            phi, speed = chunk["phi"], chunk["slip"]
-            near = phi < SLIPPAGE_DISTANCE
-            weight = 1.0 / (1.0 + np.exp(-SLIPPAGE_GAIN * phi[near]))
-            slip_sum += float((weight * speed[near] ** 2).sum())
-            slip_count += int(near.sum())
+            total, count = slippage_sum(chunk["phi"], chunk["slip"])
+            slip_sum += total
+            slip_count += count
             slipping = True
             hand = np.abs(chunk["v"][:, system.hand_v])
             totals["speed"] += float(hand.sum())
