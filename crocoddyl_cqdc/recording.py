@@ -93,6 +93,10 @@ class _Table:
             self._file.close()
             self._file = None
 
+    def __len__(self) -> int:
+        """Rows appended: written and buffered."""
+        return self.rows + self._filled
+
     def arrays(self) -> dict[str, np.ndarray]:
         """The whole table, one array per field (read back from the file if there is one)."""
         if self.dtype is None:
@@ -154,7 +158,7 @@ class SeriesWriter:
         self.plans.close()
 
     def __len__(self) -> int:
-        return self.series.rows + self.series._filled
+        return len(self.series)
 
     def arrays(self) -> dict[str, np.ndarray]:
         """The whole series, one array per field (rows first); empty if nothing was appended."""
