@@ -22,6 +22,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from .control import JointPD, JointTarget, LowLevelController
+from .control.pd import PinocchioHandDynamics, TactileBlocking
 from .planning import ContactImplicitMPC, MPCResult
 from .recording import SeriesWriter
 from .sim import CQDCPlant, Observation, Plant, PlantInput
@@ -124,6 +125,10 @@ def run_loop(mpc: ContactImplicitMPC, plant: Plant, duration: float, *,
     obs = plant.reset(system.q0 if q0 is None else q0)
     if torque:
         target = controller.reset(measure(obs) if measure is not None else obs)
+        model_dynamics = (PinocchioHandDynamics(system) if pd.params.dynamics == "model"
+                          else None)
+        tactile_blocking = (TactileBlocking(system, pd.params.contact_force, pd.params.contact_gap)
+                            if pd.needs_tactile else None)
     plan: MPCResult | None = None
     status, reason, ticks_done = "ok", "", 0
     try:
@@ -148,13 +153,21 @@ def run_loop(mpc: ContactImplicitMPC, plant: Plant, duration: float, *,
                 target = controller.update(seen, plan)
                 t1 = time.perf_counter()
                 timing.controller += t1 - t0
-                mass, gravity = plant.hand_mass_matrix(), plant.hand_gravity()
+                if model_dynamics is not None:  # the hand's own model at the measured q
+                    mass, gravity = model_dynamics(seen.q)
+                else:
+                    mass, gravity = plant.hand_mass_matrix(), plant.hand_gravity()
+                if tactile_blocking is not None:
+                    tactile_blocking.update(seen.q)
                 timing.pd += time.perf_counter() - t1
                 peak, square = 0.0, 0.0
                 for j in range(plant_steps):
                     t_step = t + j * plant.dt
                     t0 = time.perf_counter()
-                    blocked = plant.blocked_directions(obs.q) if pd.needs_contacts else None
+                    if tactile_blocking is not None:
+                        blocked = tactile_blocking.rows(obs.tactile)
+                    else:
+                        blocked = plant.blocked_directions(obs.q) if pd.needs_contacts else None
                     tau = pd.torque(obs.q[hand_q], obs.v[hand_v], target, t_step, mass, gravity,
                                     blocked)
                     t1 = time.perf_counter()

@@ -313,3 +313,75 @@ def test_force_weight_is_checked_and_copied(rotz_sphere: cq.System) -> None:
     model.force_weight = 0.5
     assert copy.copy(model).force_weight == 0.5
     assert copy.deepcopy(model).force_weight == 0.5
+
+
+def test_torque_penalty_and_its_derivatives(system: cq.System, rng: np.random.Generator) -> None:
+    """torque_weight adds 1/2 w sum_j (|tau_j| - limit)_+^2 with tau = K_r (u - h v_r*): data's
+    joint_torque is K_r (u - dq_r), and the penalty's Lx, Lu match central differences of the
+    cost; its Hessian increments are w J'J over the joints beyond the limit (Gauss-Newton)."""
+    weight = 10.0
+    plain, penalized = make_model(system), make_model(system)
+    penalized.torque_weight = weight
+    d0, d1 = plain.createData(), penalized.createData()
+    hand = np.asarray(system.hand_v)
+    checked = 0
+    for _ in range(8):
+        q, u = random_point(system, rng)
+        plain.calc(d0, q, u)
+        # a limit that some joints exceed and others do not, at this point
+        limit = penalized.torque_limit = 0.5 * np.abs(d0.joint_torque).max() + 1e-9
+        for model, data in ((plain, d0), (penalized, d1)):
+            model.calc(data, q, u)
+            model.calcDiff(data, q, u)
+        tau = d1.joint_torque
+        np.testing.assert_allclose(tau, system.stiffness * (u - d1.dq[hand]), rtol=1e-12, atol=1e-12)
+        excess = np.maximum(np.abs(tau) - limit, 0.0)
+        assert d1.cost - d0.cost == pytest.approx(0.5 * weight * excess @ excess, rel=1e-10, abs=1e-14)
+        beyond = excess > 0.0
+        if not beyond.any() or np.min(np.abs(np.abs(tau) - limit)) < 1e-4:
+            continue  # a joint at the kink has no second derivative
+        nv, nu = system.nv, system.nu
+        active = [c.active for c in d1.contacts]
+        grad, jac = np.zeros(nv + nu), np.zeros((int(beyond.sum()), nv + nu))
+        same = True
+        for k in range(nv + nu):
+            values = []
+            for sign in (1.0, -1.0):
+                if k < nv:
+                    dx = np.zeros(nv)
+                    dx[k] = sign * EPS
+                    penalized.calc(d1, system.state.integrate(q, dx), u)
+                else:
+                    du = np.zeros(nu)
+                    du[k - nv] = sign * EPS
+                    penalized.calc(d1, q, u + du)
+                same = same and [c.active for c in d1.contacts] == active
+                values.append((d1.cost, d1.joint_torque[beyond]))
+            (cp, tp), (cm, tm) = values
+            grad[k], jac[:, k] = (cp - cm) / (2 * EPS), (tp - tm) / (2 * EPS)
+        if not same:
+            continue
+        penalized.calc(d1, q, u)
+        penalized.calcDiff(d1, q, u)
+        np.testing.assert_allclose(d1.Lx, grad[:nv], rtol=1e-5, atol=1e-8 + 1e-6 * np.abs(grad[:nv]).max())
+        np.testing.assert_allclose(d1.Lu, grad[nv:], rtol=1e-5, atol=1e-8 + 1e-6 * np.abs(grad[nv:]).max())
+        Jx, Ju = jac[:, :nv], jac[:, nv:]
+        for mine, plain_term, expected in ((d1.Lxx, d0.Lxx, Jx.T @ Jx), (d1.Lxu, d0.Lxu, Jx.T @ Ju),
+                                           (d1.Luu, d0.Luu, Ju.T @ Ju)):
+            assert relative_error(mine - plain_term, weight * expected) < 1e-5
+        checked += 1
+    assert checked >= 3
+
+
+def test_torque_penalty_is_checked_and_copied(rotz_sphere: cq.System) -> None:
+    import copy
+
+    model = make_model(rotz_sphere)
+    assert model.torque_weight == 0.0 and model.torque_limit == float("inf")
+    for name, bad in (("torque_weight", -1.0), ("torque_weight", float("nan")),
+                      ("torque_limit", 0.0), ("torque_limit", float("nan"))):
+        with pytest.raises(ValueError, match=name):
+            setattr(model, name, bad)
+    model.torque_weight, model.torque_limit = 2.0, 0.7
+    for other in (copy.copy(model), copy.deepcopy(model)):
+        assert (other.torque_weight, other.torque_limit) == (2.0, 0.7)

@@ -53,6 +53,8 @@ bp::object deepcopyModel(const bp::object& self, bp::dict memo) {
       m.get_kappa());
   copy->get_solver() = m.get_solver();
   copy->set_force_weight(m.get_force_weight());
+  copy->set_torque_weight(m.get_torque_weight());
+  copy->set_torque_limit(m.get_torque_limit());
   return finishDeepcopy(self, bp::object(copy), memo);
 }
 
@@ -100,6 +102,15 @@ void exposeAction() {
                     "Weight w of the contact-force regularization 1/2 w "
                     "sum_i |f_i|^2 in the running cost (default 0). Its "
                     "gradient is exact, its Hessian Gauss-Newton.")
+      .add_property("torque_weight", &ActionModelCQDC::get_torque_weight,
+                    &ActionModelCQDC::set_torque_weight,
+                    "Weight w of the joint-torque penalty 1/2 w sum_j "
+                    "(|tau_j| - torque_limit)_+^2 in the running cost, "
+                    "tau = K_r (u - h v_r*) the planned joint torques "
+                    "(default 0: none). Gauss-Newton Hessian.")
+      .add_property("torque_limit", &ActionModelCQDC::get_torque_limit,
+                    &ActionModelCQDC::set_torque_limit,
+                    "Joint torque the penalty starts at [N m] (default inf).")
       .add_property("stiffness",
                     bp::make_function(&ActionModelCQDC::get_stiffness,
                                       bp::return_value_policy<
@@ -192,6 +203,11 @@ void exposeAction() {
       .add_property(
           "H", +[](const ActionDataCQDC& d) { return copyOf(d.solver.symmetricHessian()); },
           "Hessian of the barrier objective at v*.")
+      .add_property(
+          "joint_torque",
+          +[](const ActionDataCQDC& d) { return copyOf(d.joint_torque); },
+          "Planned joint torques K_r (u - h v_r*) of the last calc [N m]: "
+          "the springs' torques, which the contact forces balance.")
       .add_property(
           "dv_dq", +[](const ActionDataCQDC& d) { return copyOf(d.dv_dq); },
           "dv*/dq (after calcDiff).")

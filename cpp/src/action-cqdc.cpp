@@ -37,7 +37,9 @@ ActionModelCQDC::ActionModelCQDC(std::shared_ptr<QuasiDynamicSystem> system,
       costs_(costs),
       h_(h),
       kappa_(kappa),
-      force_weight_(0.) {
+      force_weight_(0.),
+      torque_weight_(0.),
+      torque_limit_(std::numeric_limits<double>::infinity()) {
   if (costs_->get_nu() != nu_) {
     CQDC_THROW("Invalid argument: the costs have nu = "
                << costs_->get_nu() << ", the system has nu = " << nu_);
@@ -203,6 +205,7 @@ void ActionModelCQDC::calc(const std::shared_ptr<ActionDataAbstract>& data,
     for (const ContactData& c : d->contacts)
       if (c.active) d->cost += 0.5 * force_weight_ * c.f.squaredNorm();
   }
+  d->cost += torqueCost(d, u);
   if (!std::isfinite(d->cost)) {
     fail(d, x, "The cost is not finite at this (x, u): values out of range");
   }
@@ -283,6 +286,7 @@ void ActionModelCQDC::calcDiff(const std::shared_ptr<ActionDataAbstract>& data,
 
   costs_->calcDiff(d->costs, x, u);  // writes Lx ... Luu (shared memory)
   if (force_weight_ > 0.) addForceCostDerivatives(d);
+  if (torque_weight_ > 0.) addTorqueCostDerivatives(d);
   if (!isFinite(d->Lx) || !isFinite(d->Lu) || !isFinite(d->Lxx) ||
       !isFinite(d->Lxu) || !isFinite(d->Luu)) {
     fail(d, x, "The cost derivatives are not finite at this (x, u): values "
@@ -312,6 +316,45 @@ void ActionModelCQDC::addForceCostDerivatives(Data* d) const {
     d->Lxx.noalias() += w * d->force_dx.transpose() * d->force_dx;
     d->Lxu.noalias() += w * d->force_dx.transpose() * d->force_du;
     d->Luu.noalias() += w * d->force_du.transpose() * d->force_du;
+  }
+}
+
+double ActionModelCQDC::torqueCost(Data* d,
+                                   const Eigen::Ref<const VectorXd>& u) const {
+  // tau = K_r (u - dq_r): the spring torque at the step's end, which the
+  // optimality condition equates to the contact forces' torque on the hand.
+  const VectorXd& stiffness = system_->get_stiffness();
+  const std::vector<int>& hand = system_->get_hand_idx_v();
+  double cost = 0.;
+  for (std::size_t i = 0; i < hand.size(); ++i) {
+    const Eigen::Index k = static_cast<Eigen::Index>(i);
+    const double tau = stiffness(k) * (u(k) - d->dq(hand[i]));
+    const double excess = std::max(std::abs(tau) - torque_limit_, 0.);
+    d->joint_torque(k) = tau;
+    d->torque_excess(k) = tau < 0. ? -excess : excess;
+    cost += 0.5 * torque_weight_ * excess * excess;
+  }
+  return cost;
+}
+
+void ActionModelCQDC::addTorqueCostDerivatives(Data* d) const {
+  // d tau / dx = -K_r h dv_r/dx, d tau / du = K_r (I - h dv_r/du); joints
+  // within the limit add nothing (the penalty's second derivative is 0 there).
+  const VectorXd& stiffness = system_->get_stiffness();
+  const std::vector<int>& hand = system_->get_hand_idx_v();
+  const double w = torque_weight_;
+  for (std::size_t i = 0; i < hand.size(); ++i) {
+    const Eigen::Index k = static_cast<Eigen::Index>(i);
+    if (d->torque_excess(k) == 0.) continue;
+    d->torque_dx.row(k) = (-stiffness(k) * h_) * d->dv_dq.row(hand[i]);
+    d->torque_du.row(k) = (-stiffness(k) * h_) * d->dv_du.row(hand[i]);
+    d->torque_du(k, k) += stiffness(k);
+    const double e = d->torque_excess(k);
+    d->Lx.noalias() += (w * e) * d->torque_dx.row(k).transpose();
+    d->Lu.noalias() += (w * e) * d->torque_du.row(k).transpose();
+    d->Lxx.noalias() += w * d->torque_dx.row(k).transpose() * d->torque_dx.row(k);
+    d->Lxu.noalias() += w * d->torque_dx.row(k).transpose() * d->torque_du.row(k);
+    d->Luu.noalias() += w * d->torque_du.row(k).transpose() * d->torque_du.row(k);
   }
 }
 
@@ -384,6 +427,20 @@ void ActionModelCQDC::set_force_weight(const double weight) {
                "finite, got " << weight);
   force_weight_ = weight;
 }
+double ActionModelCQDC::get_torque_weight() const { return torque_weight_; }
+void ActionModelCQDC::set_torque_weight(const double weight) {
+  if (!(weight >= 0.) || !std::isfinite(weight))
+    CQDC_THROW("Invalid argument: torque_weight must be non-negative and "
+               "finite, got " << weight);
+  torque_weight_ = weight;
+}
+double ActionModelCQDC::get_torque_limit() const { return torque_limit_; }
+void ActionModelCQDC::set_torque_limit(const double limit) {
+  if (!(limit > 0.) || std::isnan(limit))
+    CQDC_THROW("Invalid argument: torque_limit must be positive (inf: no "
+               "limit), got " << limit);
+  torque_limit_ = limit;
+}
 double ActionModelCQDC::get_kappa() const { return kappa_; }
 void ActionModelCQDC::set_kappa(const double kappa) {
   if (!(kappa > 0.) || !std::isfinite(kappa))
@@ -450,6 +507,10 @@ ActionDataCQDC::ActionDataCQDC(ActionModelCQDC* const model)
   dG_dq = MatrixXd::Zero(nv, nv);
   force_dx = MatrixXd::Zero(3, nv);
   force_du = MatrixXd::Zero(3, nu);
+  joint_torque = VectorXd::Zero(nu);
+  torque_excess = VectorXd::Zero(nu);
+  torque_dx = MatrixXd::Zero(nu, nv);
+  torque_du = MatrixXd::Zero(nu, nu);
   const Eigen::Index no = model->get_system()->get_object_nv();
   gravity_dq = MatrixXd::Zero(no, no);
   Jq = MatrixXd::Zero(nv, nv);

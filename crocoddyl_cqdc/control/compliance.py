@@ -220,21 +220,32 @@ class ContactController:
         times = t + p.dt * np.arange(p.horizon + 1)
         qbar, qbar_d, Fbar, ubar = self.references(plan, times)
         q_hand = q[self.hand_q]
-        offset = self.max_offset
         Fbar = self.limit_forces(Fbar, frames.J)
+        tau_ff = model.Jc.T @ Fbar[0] if p.feedforward else np.zeros(NH)
+        low, high = self.setpoint_bounds(q_hand, tau_ff)
         if p.qd_anchor and plan is not self._anchored:
             self._anchored = plan
-            self.q_d = np.clip(qbar_d[0], q_hand - offset, q_hand + offset)
+            self.q_d = np.clip(qbar_d[0], low, high)
         x0 = np.concatenate([q_hand, self.q_d, F])
         self.set_problem(x0, model, qbar, qbar_d, Fbar, ubar, Fbar[:-1])
         u0 = self.solve()
         u0 = np.clip(u0, -p.max_rate, p.max_rate)
-        tau_ff = model.Jc.T @ Fbar[0] if p.feedforward else np.zeros(NH)
-        q_next = np.clip(self.q_d + p.dt * u0, q_hand - offset, q_hand + offset)
+        q_next = np.clip(self.q_d + p.dt * u0, low, high)
         self.qdot_d = (q_next - self.q_d) / p.dt
         target = JointTarget(t, self.q_d.copy(), self.qdot_d.copy(), tau_ff)
         self.q_d = q_next
         return target
+
+    def setpoint_bounds(self, q_hand: np.ndarray, tau_ff: np.ndarray
+                        ) -> tuple[np.ndarray, np.ndarray]:
+        """Where q_d may be (anti-windup): within ``max_offset`` of q (``windup="offset"``),
+        or where ``kp (q_d - q) + tau_ff`` is within the torque limit (``"torque"``)."""
+        p = self.params
+        if p.windup == "offset" or p.torque_limit is None:
+            offset = self.max_offset if p.windup == "offset" else np.inf
+            return q_hand - offset, q_hand + offset
+        return (q_hand + (-p.torque_limit - tau_ff) / p.kp,
+                q_hand + (p.torque_limit - tau_ff) / p.kp)
 
     # -- the LQ problem ---------------------------------------------------------
     def references(self, plan, times: np.ndarray):
@@ -245,7 +256,10 @@ class ContactController:
         else:
             qbar_d = qbar.copy()
         Fbar = np.array([plan.fingertip_forces(s).reshape(NF) for s in times])
-        ubar = np.diff(qbar_d, axis=0) / self.params.dt
+        if self.params.u_reference == "input":
+            ubar = np.array([plan.joint_rate_command(s) for s in times[:-1]])
+        else:
+            ubar = np.diff(qbar_d, axis=0) / self.params.dt
         return qbar, qbar_d, Fbar, ubar
 
     def limit_forces(self, Fbar: np.ndarray, J: np.ndarray) -> np.ndarray:
@@ -256,6 +270,8 @@ class ContactController:
         F = Fbar.reshape(Fbar.shape[0], N_FINGERS, 3)
         tau = np.abs(np.einsum("fjk,nfj->nfk", J, F)).max(axis=2)  # (knots, fingers)
         scale = np.minimum(1.0, limit / np.maximum(tau, 1e-12))
+        if self.params.force_scaling == "common":  # the net wrench keeps its direction
+            scale = np.repeat(scale.min(axis=1, keepdims=True), N_FINGERS, axis=1)
         return (F * scale[:, :, None]).reshape(Fbar.shape)
 
     def set_problem(self, x0, model: ForceMotionModel, qbar, qbar_d, Fbar, ubar, F_ff) -> None:

@@ -72,12 +72,21 @@ class ContactControllerParams:
     torque_limit: float | None = TORQUE_LIMIT
     """The actuators' limit per joint [N m] that the force references are scaled to (None:
     no limit); set it to the plant's."""
+    u_reference: Literal["plan_rate", "input"] = "plan_rate"
+    """Reference of u~ = qdot_d: the rate of ``qbar_d`` (default), or the plan's input U*/h
+    (eq. 23 as printed)."""
+    windup: Literal["offset", "torque"] = "offset"
+    """Anti-windup: q_d within ``max_offset`` of q (default), or the commanded torque
+    ``kp (q_d - q) + tau_ff`` within the torque limit (q_d otherwise free)."""
+    force_scaling: Literal["per_finger", "common"] = "per_finger"
+    """How planned forces beyond the torque limit are scaled: each finger on its own
+    (default), or one factor for all fingers, which keeps the plan's net wrench direction."""
 
     def __post_init__(self) -> None:
         for f in fields(self):
             value = getattr(self, f.name)
-            if f.name in ("discretization", "qd_reference"):
-                valid = ("exact", "euler") if f.name == "discretization" else ("setpoint", "planned")
+            if f.name in _CHOICES:
+                valid = _CHOICES[f.name]
                 if value not in valid:
                     raise ValueError(f"ContactControllerParams.{f.name} must be one of "
                                      f"{', '.join(valid)}, got {value!r}")
@@ -94,7 +103,9 @@ class ContactControllerParams:
 
 
 _NON_NEGATIVE = ("w_q", "w_qd", "w_F", "terminal_scale")
-
+_CHOICES = {"discretization": ("exact", "euler"), "qd_reference": ("setpoint", "planned"),
+            "u_reference": ("plan_rate", "input"), "windup": ("offset", "torque"),
+            "force_scaling": ("per_finger", "common")}
 
 def _check_number(name: str, value: object, positive: bool) -> None:
     if isinstance(value, bool) or not isinstance(value, (int, float, np.integer, np.floating)):
@@ -102,3 +113,11 @@ def _check_number(name: str, value: object, positive: bool) -> None:
     if not (np.isfinite(value) and (value > 0.0 if positive else value >= 0.0)):
         need = "positive" if positive else ">= 0"
         raise ValueError(f"ContactControllerParams.{name} must be {need} and finite, got {value!r}")
+
+
+PRINTED_FORM = ContactControllerParams(w_qd=0.0, u_reference="input", windup="torque",
+                                       force_scaling="common", w_F=1e-2)
+"""Eq. 23 as the paper prints it: W_x on q only (``w_qd`` 0), u~'s reference from U*
+(``u_reference="input"``), no clamp of q_d to q (the anti-windup bounds the torque
+instead), the feed-forward modelled in the q row, force references scaled by one common
+factor; ``w_F`` 1e-2 against ``w_u`` 0.5 (see docs/controller.md)."""

@@ -34,6 +34,13 @@ free prediction would push it in: the least change of ``a`` (in the metric
 of ``M + dt D + dt^2 K``) with ``g' (v + dt a) = 0``. Along a blocked
 direction the PD then gives eq. 24's torque as written; free directions keep
 the stable form. ``"free"`` (Tan et al.'s prediction) is the default.
+``prediction="tactile"`` does the same with what a robot has, not the
+simulator's contact points (`TactileBlocking`): a fingertip whose measured
+force exceeds ``contact_force`` is blocked along that force, ``g = -J' F /
+|F|``; one the hand's model puts within ``contact_gap`` of the estimated
+object is blocked along the model's normal, ``g = J' n`` (a touch too light
+for the sensors, which the free prediction would never press harder). ``J``
+is the fingertip's Jacobian from the hand's model at the measured ``q``.
 
 Gains: ``K_r = kp I`` and ``D_r = kd I``, the hand's `allegro.JOINT_STIFFNESS`
 (the model's, so that a set-point offset produces the torque the MPC planned
@@ -42,8 +49,9 @@ Over a control tick the target ramps:
 ``q_d(t) = target.q_d + (t - target.t) target.qdot_d`` (`JointTarget.position`).
 
 The mass matrix and gravity come from the plant (`PyBulletEnv.hand_mass_matrix()`,
-`hand_gravity()`) or from Pinocchio (`PinocchioHandDynamics`): `torque` takes them as
-arrays, so either works.
+`hand_gravity()`, ``dynamics="plant"``) or from the hand's own model, the same URDF
+through Pinocchio (`PinocchioHandDynamics`, ``dynamics="model"``): `torque` takes them
+as arrays, so either works.
 """
 
 from __future__ import annotations
@@ -70,17 +78,33 @@ class JointPDParams:
     """PD step [s]: the plant's (1 kHz)."""
     mode: Literal["implicit", "explicit"] = "implicit"
     """``implicit``: stable PD with the mass matrix; ``explicit``: eq. 24 as written."""
-    prediction: Literal["free", "contact"] = "free"
-    """Implicit mode's predicted next state: ``"free"`` (default: free motion, Tan et al.)
-    or ``"contact"`` (fingertips touching the object stay on it); see the module docstring."""
+    prediction: Literal["free", "contact", "tactile"] = "free"
+    """Implicit mode's predicted next state: ``"free"`` (default: free motion, Tan et al.),
+    ``"contact"`` (fingertips touching the object, by the plant's contact points, stay on
+    it) or ``"tactile"`` (fingertips measuring a force stay on it); see the module
+    docstring."""
+    dynamics: Literal["plant", "model"] = "plant"
+    """Where the mass matrix and gravity come from: the plant, or the hand's model."""
+    contact_force: float = 0.15
+    """A measured fingertip force above this blocks the finger (``"tactile"``) [N]: 3 sigma
+    of a run's tactile noise (0.05 N a component)."""
+    contact_gap: float = 1e-3
+    """A fingertip the model puts closer to the object than this is blocked too
+    (``"tactile"``) [m]."""
 
     def __post_init__(self) -> None:
         if not (self.kp >= 0 and self.kd >= 0 and self.dt > 0):
             raise ValueError(f"need kp, kd >= 0 and dt > 0, got {self.kp}, {self.kd}, {self.dt}")
         if self.mode not in ("implicit", "explicit"):
             raise ValueError(f"mode must be 'implicit' or 'explicit', got {self.mode!r}")
-        if self.prediction not in ("free", "contact"):
-            raise ValueError(f"prediction must be 'free' or 'contact', got {self.prediction!r}")
+        if self.prediction not in ("free", "contact", "tactile"):
+            raise ValueError("prediction must be 'free', 'contact' or 'tactile', got "
+                             f"{self.prediction!r}")
+        if self.dynamics not in ("plant", "model"):
+            raise ValueError(f"dynamics must be 'plant' or 'model', got {self.dynamics!r}")
+        for name in ("contact_force", "contact_gap"):
+            if not (np.isfinite(getattr(self, name)) and getattr(self, name) > 0.0):
+                raise ValueError(f"{name} must be positive, got {getattr(self, name)!r}")
 
 
 class JointPD:
@@ -99,8 +123,14 @@ class JointPD:
 
     @property
     def needs_contacts(self) -> bool:
-        """Whether `torque` uses the blocked directions (``prediction="contact"``)."""
+        """Whether `torque` uses the plant's blocked directions (``prediction="contact"``)."""
         return self.params.mode == "implicit" and self.params.prediction == "contact"
+
+    @property
+    def needs_tactile(self) -> bool:
+        """Whether `torque` uses blocked directions from the tactile forces
+        (``prediction="tactile"``, `TactileBlocking`)."""
+        return self.params.mode == "implicit" and self.params.prediction == "tactile"
 
     def torque(self, q: np.ndarray, v: np.ndarray, target: JointTarget, t: float,
                mass_matrix: np.ndarray | None = None, gravity: np.ndarray | None = None,
@@ -124,7 +154,7 @@ class JointPD:
         ed = target.qdot_d - v
         inverse = self._inverse(mass_matrix)
         a = inverse @ (K * e + D * ed + tau_ff)
-        if p.prediction == "contact" and blocked is not None and len(blocked):
+        if p.prediction != "free" and blocked is not None and len(blocked):
             a = self._keep_contacts(a, v, np.asarray(blocked, dtype=float), inverse)
         tau_pd = K * (e - dt * dt * a) + D * (ed - dt * a)
         return tau_g + tau_pd + tau_ff
@@ -187,3 +217,42 @@ class PinocchioHandDynamics:
         M = np.triu(M) + np.triu(M, 1).T  # crba fills the upper triangle
         g = pin.computeGeneralizedGravity(self.model, self.data, q)
         return M[self._block].copy(), g[self.hand_v].copy()
+
+
+class TactileBlocking:
+    """Blocked directions of the fingertips the hand senses in contact (``prediction="tactile"``).
+
+    `update(q)` evaluates the fingertips' Jacobians, distances and normals
+    with the hand's model at the measured ``q`` (once per control tick);
+    `rows(tactile)` gives one row per sensed fingertip: ``-J_i' F_i / |F_i|``
+    if its measured force exceeds ``contact_force`` (moving along its own
+    force on the object pushes into it), else ``J_i' n_i`` if the model puts
+    it within ``contact_gap`` of the object.
+    """
+
+    def __init__(self, system, contact_force: float, contact_gap: float) -> None:
+        from .contact_frames import ContactFrameComputer
+
+        self.frames = ContactFrameComputer(system)
+        self.contact_force, self.contact_gap = contact_force, contact_gap
+        self._J: np.ndarray | None = None
+        self._normal_rows: np.ndarray | None = None
+        self._near: np.ndarray | None = None
+
+    def update(self, q: np.ndarray) -> None:
+        frames = self.frames.compute(q)
+        self._J = frames.J.copy()
+        self._normal_rows = np.einsum("ik,ikj->ij", frames.normal, self._J)
+        self._near = frames.phi < self.contact_gap
+
+    def rows(self, tactile: np.ndarray) -> np.ndarray:
+        if self._J is None:
+            raise ValueError("TactileBlocking.rows before update(q)")
+        F = np.asarray(tactile, dtype=float)
+        size = np.linalg.norm(F, axis=1)
+        felt = size > self.contact_force
+        rows = self._normal_rows.copy()
+        if felt.any():
+            direction = -F[felt] / size[felt, None]
+            rows[felt] = np.einsum("ik,ikj->ij", direction, self._J[felt])
+        return rows[felt | self._near]

@@ -43,6 +43,11 @@ class MPCConfig:
         ``reset_terminal_weight`` the terminal node's. ``control_weight``:
         ``W_u``. ``force_weight``: ``1/2 w sum |f_i|^2`` on the running nodes'
         contact forces, against plans that squeeze harder than the motion needs.
+        ``torque_weight``: ``1/2 w sum_j (|tau_j| - torque_limit)_+^2`` on the
+        running nodes' planned joint torques ``tau = K_r (q + u - q+)`` (the
+        joint springs, which balance the contact forces on the hand), so that a
+        plan asks of each joint no more than its actuator gives
+        (``torque_limit`` None: the hand's, `allegro.TORQUE_LIMIT`).
     Model
         ``horizon`` N nodes of ``h`` seconds at smoothing ``kappa``; ``u_bound``
         bounds each commanded joint displacement (None: ``system.u_bound``).
@@ -76,6 +81,8 @@ class MPCConfig:
     reset_terminal_weight: float = 1e3
     control_weight: float = 0.04
     force_weight: float = 0.0
+    torque_weight: float = 0.0
+    torque_limit: float | None = None
     u_bound: float | None = None
     regularization: float = 1.0
     regularization_min: float | None = None
@@ -114,10 +121,10 @@ class MPCConfig:
             if not (np.isfinite(number(name)) and number(name) > 0.0):
                 fail(name, getattr(self, name), "positive and finite")
         for name in ("reset_weight", "reset_weight_late", "reset_terminal_weight",
-                     "control_weight", "force_weight", "regularization"):
+                     "control_weight", "force_weight", "torque_weight", "regularization"):
             if not (np.isfinite(number(name)) and number(name) >= 0.0):
                 fail(name, getattr(self, name), ">= 0 and finite")
-        for name in ("u_bound", "regularization_min", "th_stop"):
+        for name in ("u_bound", "regularization_min", "th_stop", "torque_limit"):
             if getattr(self, name) is not None and not (np.isfinite(number(name)) and number(name) > 0.0):
                 fail(name, getattr(self, name), "None or positive and finite")
         for name in ("object_weight", "object_terminal_weight"):

@@ -32,6 +32,7 @@ import numpy as np
 
 from .._core import (ActionModelCQDC, ResidualModelConfiguration, SolverBoxDDPRecentStep, shift_rows,
                      solve_step)
+from ..systems.allegro import TORQUE_LIMIT
 from .config import MPCConfig
 from .interpolation import ReferenceInterpolator
 from .plan import MPCResult
@@ -130,6 +131,8 @@ class ContactImplicitMPC:
         model = ActionModelCQDC(system, costs, cfg.h, cfg.kappa)
         if running:
             model.force_weight = cfg.force_weight
+            model.torque_weight = cfg.torque_weight
+            model.torque_limit = TORQUE_LIMIT if cfg.torque_limit is None else cfg.torque_limit
         model.u_lb = np.full(system.nu, -bound)
         model.u_ub = np.full(system.nu, bound)
         return model

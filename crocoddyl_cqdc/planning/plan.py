@@ -83,6 +83,12 @@ class MPCResult:
         """The planned forces of the fingertips on the object at ``t``, (4, 3) [N]."""
         return self.interpolator.forces(t)[self.fingertips]
 
+    def joint_rate_command(self, t: float) -> np.ndarray:
+        """The commanded joint rate ``us[j] / h`` of the step holding ``t`` [rad/s]: the
+        plan's input as a velocity (piecewise constant)."""
+        j, _ = self.interpolator.segment(t)
+        return self.us[j] / (self.times[j + 1] - self.times[j])
+
     def setpoint(self, t: float) -> np.ndarray:
         """The set-point of the step holding ``t`` (piecewise constant)."""
         j, _ = self.interpolator.segment(t)

@@ -69,6 +69,15 @@ class ActionModelCQDC : public crocoddyl::ActionModelAbstract {
   /// to the running cost (default 0: none). Its Hessian is Gauss-Newton.
   double get_force_weight() const;
   void set_force_weight(double weight);
+  /// The planned joint torques tau = K_r (u - h v_r*) (the joint springs,
+  /// which balance the contact forces on the hand) beyond +-torque_limit
+  /// cost 1/2 w sum_j (|tau_j| - limit)_+^2 in the running cost (default
+  /// w = 0: none): plans then ask of the hand only what its actuators give.
+  /// Its gradient is exact, its Hessian Gauss-Newton.
+  double get_torque_weight() const;
+  void set_torque_weight(double weight);
+  double get_torque_limit() const;
+  void set_torque_limit(double limit);
   /// The contact parameters are the system's (set them there): read at each
   /// calc, so a change on the system applies to every model built on it.
   const VectorXd& get_stiffness() const;
@@ -99,12 +108,17 @@ class ActionModelCQDC : public crocoddyl::ActionModelAbstract {
 
   // Adds the force regularization's derivatives (after the costs').
   void addForceCostDerivatives(Data* d) const;
+  // The joint torques' excess over the limit (calc) and its derivatives.
+  double torqueCost(Data* d, const Eigen::Ref<const VectorXd>& u) const;
+  void addTorqueCostDerivatives(Data* d) const;
 
   std::shared_ptr<QuasiDynamicSystem> system_;
   std::shared_ptr<crocoddyl::CostModelSum> costs_;
   double h_;
   double kappa_;
   double force_weight_;
+  double torque_weight_;
+  double torque_limit_;
   BarrierSolver solver_;
 };
 
@@ -139,6 +153,10 @@ struct ActionDataCQDC : public crocoddyl::ActionDataAbstract {
   std::vector<ContactDerivativeData> contact_derivatives;  //!< per pair
   MatrixXd force_dx;  //!< d f_i / dx of one pair (3 x nv), scratch
   MatrixXd force_du;  //!< d f_i / du of one pair (3 x nu), scratch
+  VectorXd joint_torque;  //!< K_r (u - h v_r*): the planned joint torques
+  VectorXd torque_excess;  //!< sign(tau) (|tau| - limit)_+ per joint
+  MatrixXd torque_dx;      //!< d tau / dx (nu x nv)
+  MatrixXd torque_du;      //!< d tau / du (nu x nu)
   std::string error;  //!< why the last calc or calcDiff failed (empty if
                       //!< it did not)
 };
