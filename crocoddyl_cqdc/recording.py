@@ -140,11 +140,12 @@ class SeriesWriter:
                            | {k: np.asarray(v, dtype=float) for k, v in fields.items()})
 
     def add_plan(self, plan) -> None:
-        """One plan (`MPCResult`): its time, knots, forces, first signed distances and
-        solver figures."""
+        """One plan (`MPCResult`): its time, knots, forces, signed distances at its first two
+        knots and solver figures."""
         self.plans.append({"t": np.asarray(float(plan.t)), "xs": np.asarray(plan.xs),
                            "forces": np.asarray(plan.forces),
                            "phi0": np.asarray(plan.phi[0], dtype=float),
+                           "phi1": np.asarray(plan.phi[min(1, len(plan.phi) - 1)], dtype=float),
                            "cost": np.asarray(float(plan.cost)),
                            "iterations": np.asarray(float(plan.iterations)),
                            "solve_time": np.asarray(float(plan.solve_time))})

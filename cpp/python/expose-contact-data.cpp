@@ -33,6 +33,9 @@ void exposeContactData() {
       .def_readonly("name", &ContactData::name, "Name of the pair.")
       .def_readonly("active", &ContactData::active,
                     "Within the detection distance (in the model).")
+      .def_readonly("frictional", &ContactData::frictional,
+                    "Within the system's friction distance: the pair's cone "
+                    "has friction in this step.")
       .def_readonly("phi", &ContactData::phi,
                     "Signed distance [m] (negative: penetration).")
       .add_property("normal",

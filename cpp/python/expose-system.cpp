@@ -146,7 +146,15 @@ void exposeSystem() {
                     &QuasiDynamicSystem::get_detection_distance,
                     &QuasiDynamicSystem::set_detection_distance,
                     "Distance beyond which a pair is left out [m], read by every "
-                    "model on this system.");
+                    "model on this system.")
+      .add_property("friction_distance",
+                    &QuasiDynamicSystem::get_friction_distance,
+                    &QuasiDynamicSystem::set_friction_distance,
+                    "A pair further apart than this at a step's start has no "
+                    "friction in the step [m] (inf, default: every active "
+                    "pair's): the convex relaxation otherwise transmits "
+                    "friction across a gap phi to a pair sliding faster than "
+                    "mu phi / h.");
 }
 
 }  // namespace python

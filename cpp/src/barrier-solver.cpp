@@ -117,8 +117,15 @@ inline Vector3d relativeVelocity(const ContactData& c, const VectorXd& v) {
   return w;
 }
 
-inline bool coneValueAt(const ContactData& c, const Vector3d& w, double mu,
+// The pair's friction coefficient in this step: mu, or 0 beyond the
+// system's friction distance (ContactData::frictional).
+inline double frictionOf(const ContactData& c, double mu) {
+  return c.frictional ? mu : 0.;
+}
+
+inline bool coneValueAt(const ContactData& c, const Vector3d& w, double friction,
                         double h, double& s, double& alpha) {
+  const double mu = frictionOf(c, friction);
   const double wn = c.n.dot(w);
   s = wn + c.phi / h;
   alpha = s * s - mu * mu * (w.squaredNorm() - wn * wn);
@@ -191,13 +198,13 @@ void BarrierSolver::evaluate(BarrierSolverData& data, const MatrixXd& Q,
                              const VectorXd& b,
                              std::vector<ContactData>& contacts, double mu,
                              double h, double kappa, const bool trial_w) const {
-  const double mu2 = mu * mu;
   multiplyQ(data, Q, data.v, data.grad);
   data.grad += b;
   data.H = Q;
   for (std::size_t i = 0; i < contacts.size(); ++i) {
     ContactData& c = contacts[i];
     if (!c.active) continue;
+    const double mu2 = frictionOf(c, mu) * frictionOf(c, mu);
     c.w = trial_w ? data.trial_w[i] : relativeVelocity(c, data.v);
     const double wn = c.n.dot(c.w);
     c.s = wn + c.phi / h;

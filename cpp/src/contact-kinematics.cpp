@@ -212,6 +212,8 @@ void computeContactKinematics(const QuasiDynamicSystem& system,
           R.transpose();
     computeRelativeJacobian(pair, jacobians, c);
   }
+  const double friction_distance = system.get_friction_distance();
+  for (ContactData& c : contacts) c.frictional = c.phi <= friction_distance;
 }
 
 void computeContactForces(const QuasiDynamicSystem& system, const double mu,
@@ -222,17 +224,19 @@ void computeContactForces(const QuasiDynamicSystem& system, const double mu,
     if (!c.active) continue;
     c.force = pairs[i].s_is_object ? c.f : Vector3d(-c.f);
     c.lambda(0) = c.force.dot(c.normal);
-    c.lambda(1) = mu > 0. ? c.force.dot(c.t1) / mu : 0.;
-    c.lambda(2) = mu > 0. ? c.force.dot(c.t2) / mu : 0.;
+    const double m = c.frictional ? mu : 0.;
+    c.lambda(1) = m > 0. ? c.force.dot(c.t1) / m : 0.;
+    c.lambda(2) = m > 0. ? c.force.dot(c.t2) / m : 0.
   }
 }
 
 void addContactForceDerivatives(const ContactPair& pair, const ContactData& c,
                                 const std::vector<Matrix6Xd>& jacobians,
                                 const std::vector<Tensor3x>& hessians,
-                                const VectorXd& v_full, const double mu,
+                                const VectorXd& v_full, const double friction,
                                 const double h, const double kappa,
                                 ContactDerivativeData& d, MatrixXd& dG_dq) {
+  const double mu = c.frictional ? friction : 0.;
   // Only the dofs that move S or X enter: every matrix below is restricted
   // to them (k columns), and the contribution lands on dG_dq(dofs, dofs).
   const std::vector<int>& dofs = c.dofs;

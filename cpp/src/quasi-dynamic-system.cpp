@@ -1,6 +1,8 @@
 // BSD 3-Clause License.
 #include "crocoddyl_cqdc/quasi-dynamic-system.hpp"
 
+#include <cmath>
+#include <limits>
 #include <pinocchio/algorithm/crba.hpp>
 #include <pinocchio/algorithm/joint-configuration.hpp>
 #include <pinocchio/algorithm/model.hpp>
@@ -23,6 +25,7 @@ QuasiDynamicSystem::QuasiDynamicSystem(const pinocchio::Model& model,
       state_(std::make_shared<StateConfiguration>(model_)),
       friction_(1.),
       detection_distance_(0.05),
+      friction_distance_(std::numeric_limits<double>::infinity()),
       revision_(0) {
   if (!model_->existJointName(object_joint)) {
     CQDC_THROW("Invalid argument: unknown object joint '" << object_joint
@@ -133,6 +136,14 @@ void QuasiDynamicSystem::set_stiffness(const VectorXd& stiffness) {
 void QuasiDynamicSystem::set_friction(const double mu) {
   checkFriction(mu);
   friction_ = mu;
+  ++revision_;
+}
+
+void QuasiDynamicSystem::set_friction_distance(const double distance) {
+  if (std::isnan(distance))
+    CQDC_THROW("Invalid argument: friction_distance must be a number (inf: "
+               "friction at every active pair), got " << distance);
+  friction_distance_ = distance;
   ++revision_;
 }
 

@@ -78,6 +78,11 @@ def agreement_rows(agreement: dict[str, Any] | None) -> list[tuple[str, str]]:
         rows.append(("planned force out of contact",
                      f"{100 * force['planned_out_of_contact_share']:.0f}% of the planned "
                      f"(measured below {force['contact_threshold_n']:.2f} N)"))
+    gap = force.get("planned_across_gap", {})
+    if gap.get("share") is not None:
+        rows.append(("planned force across a gap",
+                     f"{100 * gap['share']:.0f}% of the plans' first-step force at "
+                     f"phi > {1e3 * gap['gap_m']:.0f} mm in the model"))
     bodies = sorted(((v["impulse_share"] or 0.0, name, v) for name, v in agreement["bodies"].items()),
                     reverse=True)
     top = [f"{name} {100 * share:.0f}% (in contact: plan {_percent(v['plan'])}, "

@@ -355,7 +355,9 @@ def run_metrics(system: System, config: RunConfig, task: Task, recorder: SeriesW
             "motion": metrics.motion_agreement(system, series(metrics.CHUNK_ROWS),
                                                plans(metrics.CHUNK_ROWS), config.mpc_config().h,
                                                outcome.simulated / outcome.ticks),
-            "force": metrics.force_agreement(series(metrics.CHUNK_ROWS), noise),
+            "force": {**metrics.force_agreement(series(metrics.CHUNK_ROWS), noise),
+                      "planned_across_gap": metrics.planned_force_across_gap(
+                          system, plans(metrics.CHUNK_ROWS))},
             "bodies": metrics.body_agreement(system, series(metrics.CHUNK_ROWS),
                                              plans(metrics.CHUNK_ROWS))}
     return result

@@ -2,7 +2,7 @@
 the plan and the plant agree (`agreement`)."""
 
 from .agreement import (agreement_figures, agreement_table, body_agreement, force_agreement,
-                        motion_agreement)
+                        motion_agreement, planned_force_across_gap)
 from .run import (CHUNK_ROWS, CONTACT_THRESHOLD, SLIPPAGE_DISTANCE, SLIPPAGE_GAIN, Targets,
                   contact_events, iteration_counts, object_yaw,
                   orientation_errors, pair_labels, percentiles_ms, series_metrics, slippage_sum,
@@ -11,4 +11,4 @@ from .run import (CHUNK_ROWS, CONTACT_THRESHOLD, SLIPPAGE_DISTANCE, SLIPPAGE_GAI
 __all__ = ["CHUNK_ROWS", "CONTACT_THRESHOLD", "SLIPPAGE_DISTANCE", "SLIPPAGE_GAIN", "Targets",
            "agreement_figures", "agreement_table", "body_agreement", "contact_events", "force_agreement",
            "iteration_counts", "motion_agreement", "object_yaw", "orientation_errors",
-           "pair_labels", "percentiles_ms", "series_metrics", "slippage_sum", "tracking_errors"]
+           "pair_labels", "percentiles_ms", "planned_force_across_gap", "series_metrics", "slippage_sum", "tracking_errors"]

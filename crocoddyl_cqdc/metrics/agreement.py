@@ -136,6 +136,23 @@ def force_agreement(chunks: Iterable[np.ndarray], tactile_noise: float) -> dict[
             "planned_out_of_contact_share": out_sum / total_sum if total_sum > 0.0 else None}
 
 
+def planned_force_across_gap(system: System, plans: Iterable[np.ndarray], gap: float = 1e-3
+                             ) -> dict[str, float | None]:
+    """How much of the plans' first-step fingertip force the model puts on fingertips more
+    than ``gap`` from the object at the knot the force belongs to (``xs[1]``): force the
+    smoothed contact transmits across a gap, which no rigid contact gives."""
+    fingertips = np.asarray(system.fingertip_pairs)
+    across, total, count = 0.0, 0.0, 0
+    for chunk in plans:
+        size = np.linalg.norm(chunk["forces"][:, 0, fingertips], axis=2)
+        far = chunk["phi1"][:, fingertips] > gap
+        across += float(size[far].sum())
+        total += float(size.sum())
+        count += size.size
+    return {"gap_m": gap, "share": across / total if total > 0.0 else None,
+            "mean_n": across / count if count else None}
+
+
 def body_agreement(system: System, chunks: Iterable[np.ndarray], plans: Iterable[np.ndarray]
                    ) -> dict[str, dict[str, float | None]]:
     """Per body of the hand: share of time in contact in the plan and in the plant, and the

@@ -51,6 +51,15 @@ class MPCConfig:
     Model
         ``horizon`` N nodes of ``h`` seconds at smoothing ``kappa``; ``u_bound``
         bounds each commanded joint displacement (None: ``system.u_bound``).
+        ``reference_kappa``: the plan's contact forces (the controllers' force
+        references) evaluated by a sharper model at the plan's states and
+        inputs, so that no force is referenced across a gap (None: the
+        planning model's own, at ``kappa``); the derivatives and the rollout
+        stay the smoothed model's. ``friction_distance``: the model's pairs
+        further apart than this at a step's start have no friction in it
+        (`QuasiDynamicSystem.friction_distance`, which the MPC sets on its
+        system; None: leave the system's, by default friction at every
+        active pair), against the convex relaxation's friction across gaps.
     Solver
         ``iterations`` per step of ``solver``. ``line_search``: ``"recent"``
         (`SolverBoxDDPRecentStep`, BoxDDP only) starts each iteration's line
@@ -84,6 +93,8 @@ class MPCConfig:
     torque_weight: float = 0.0
     torque_limit: float | None = None
     u_bound: float | None = None
+    reference_kappa: float | None = None
+    friction_distance: float | None = None
     regularization: float = 1.0
     regularization_min: float | None = None
     nthreads: int | None = 1
@@ -124,7 +135,8 @@ class MPCConfig:
                      "control_weight", "force_weight", "torque_weight", "regularization"):
             if not (np.isfinite(number(name)) and number(name) >= 0.0):
                 fail(name, getattr(self, name), ">= 0 and finite")
-        for name in ("u_bound", "regularization_min", "th_stop", "torque_limit"):
+        for name in ("u_bound", "regularization_min", "th_stop", "torque_limit",
+                     "reference_kappa", "friction_distance"):
             if getattr(self, name) is not None and not (np.isfinite(number(name)) and number(name) > 0.0):
                 fail(name, getattr(self, name), "None or positive and finite")
         for name in ("object_weight", "object_terminal_weight"):

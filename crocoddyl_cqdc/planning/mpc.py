@@ -63,6 +63,8 @@ class ContactImplicitMPC:
         self.config = config if config is not None else default_config(system)
         cfg = self.config
         cfg.validate(system)
+        if cfg.friction_distance is not None:
+            system.friction_distance = cfg.friction_distance
         self.object_reference = object_reference
         self.hand_reference = (
             hand_reference if hand_reference is not None else default_hand_reference(system, cfg.h)
@@ -89,6 +91,11 @@ class ContactImplicitMPC:
         if cfg.regularization_min is not None:
             self.solver.reg_min = cfg.regularization_min
         self.pair_names = tuple(system.pair_names)
+        self._sharp: tuple[ActionModelCQDC, Any] | None = None
+        if cfg.reference_kappa is not None:
+            sharp = ActionModelCQDC(system, crocoddyl.CostModelSum(system.state, system.nu), cfg.h,
+                                    cfg.reference_kappa)
+            self._sharp = (sharp, sharp.createData())
         self._references = np.tile(system.q0, (cfg.horizon + 1, 1))
         self._previous: MPCResult | None = None
         # Fixed for the MPC's life (nothing is rebuilt): the knot offsets, the
@@ -214,17 +221,38 @@ class ContactImplicitMPC:
         # eigenpy gives a one-row matrix as a vector: the reshapes restore the rows.
         xs, us = xs.reshape(n + 1, self.system.nq), us.reshape(n, self.system.nu)
         forces = forces.reshape(n, pairs, 3)
+        if self._sharp is not None:
+            forces = self.sharp_forces(xs, us)
+            interpolator = ReferenceInterpolator(self.system.model, self._hand_index, times, xs,
+                                                 forces)
+        else:
+            interpolator = ReferenceInterpolator.wrap(interpolator, pairs)
         self._previous = MPCResult(
             t=float(t), times=times, xs=xs, us=us, forces=forces,
             lambdas=lambdas.reshape(n, pairs, 3), phi=phi.reshape(n, pairs),
             pair_names=self.pair_names, cost=float(cost), iterations=int(iterations),
             solve_time=solved - start,
-            interpolator=ReferenceInterpolator.wrap(interpolator, pairs),
+            interpolator=interpolator,
             hand_q=self._hand_index, fingertips=self.system.fingertip_pairs,
         )
         self.timings = {"references": start - begin, "warm_start": solve - start,
                         "solver": solved - solve, "result": clock() - solved}
         return self._previous
+
+    def sharp_forces(self, xs: np.ndarray, us: np.ndarray) -> np.ndarray:
+        """(N, pairs, 3) contact forces of the steps ``xs[j], us[j]`` by the model at
+        ``reference_kappa``; a step it cannot evaluate keeps zero forces."""
+        model, data = self._sharp
+        forces = np.zeros((len(us), len(self.pair_names), 3))
+        for j, (x, u) in enumerate(zip(xs[:-1], us, strict=True)):
+            try:
+                model.calc(data, x, u)
+            except ValueError:
+                continue
+            for i, contact in enumerate(data.contacts):
+                if contact.active:
+                    forces[j, i] = contact.force
+        return forces
 
 
 def _as_slice(index: Any) -> slice | np.ndarray:

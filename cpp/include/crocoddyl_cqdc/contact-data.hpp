@@ -28,6 +28,7 @@ struct ContactData {
               const std::vector<int>& dofs)
       : name(name),
         active(false),
+        frictional(true),
         phi(0.),
         refined(false),
         W(3, nv),
@@ -56,6 +57,7 @@ struct ContactData {
   // Results, from the object's side.
   std::string name;      //!< name of the contact pair
   bool active;           //!< within the detection distance
+  bool frictional;       //!< within the friction distance: its cone has friction
   double phi;            //!< signed distance (negative: penetration)
   Vector3d normal;       //!< unit normal, from the other body to the object
   Vector3d point_object;  //!< witness point on the object (world)

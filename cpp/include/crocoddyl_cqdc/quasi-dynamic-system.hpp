@@ -64,6 +64,13 @@ class QuasiDynamicSystem {
   void set_friction(double mu);
   double get_detection_distance() const { return detection_distance_; }
   void set_detection_distance(double distance);
+  /// A pair further apart than this at the step's start has no friction in
+  /// the step (its cone is the half-space s >= 0) [m]; infinity (default):
+  /// every active pair's. The convex relaxation lets a pair at a gap phi
+  /// transmit friction when it slides faster than mu phi / h: a force no
+  /// rigid contact gives, which this removes.
+  double get_friction_distance() const { return friction_distance_; }
+  void set_friction_distance(double distance);
   /// Incremented by every parameter setter, so that models can refresh what
   /// they derive from the parameters (Q depends on the stiffness).
   std::size_t get_revision() const { return revision_; }
@@ -82,6 +89,7 @@ class QuasiDynamicSystem {
   VectorXd stiffness_;
   double friction_;
   double detection_distance_;
+  double friction_distance_;
   std::size_t revision_;
 };
 

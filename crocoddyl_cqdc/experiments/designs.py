@@ -1,0 +1,105 @@
+"""The plan-plant designs compared for issue 29, by name: what each changes of a run.
+
+A design is a set of changes to a `RunConfig` (the MPC's settings, the
+contact controller's, the joint PD's), the same for every system: a design
+that needs a per-object setting is not one. `configure(design, config)`
+applies it; `compare` runs designs over systems, tasks and seeds and writes
+one JSON line per run as it goes (see ``scripts/compare_designs.py``).
+"""
+
+from __future__ import annotations
+
+import json
+from collections.abc import Iterable
+from dataclasses import dataclass, field, replace
+from pathlib import Path
+from typing import Any
+
+from ..control.params import PRINTED_FORM
+from ..control.pd import JointPDParams
+from .run import RunConfig, execute
+
+
+@dataclass(frozen=True)
+class Design:
+    """Changes to a run: ``mpc`` fields of the system's `MPCConfig`, the contact
+    controller's settings (None: the system's), the joint PD's."""
+
+    summary: str
+    mpc: dict[str, Any] = field(default_factory=dict)
+    contact: Any = None
+    pd: JointPDParams = JointPDParams()
+
+
+TACTILE_PD = JointPDParams(prediction="tactile", dynamics="model")
+
+DESIGNS: dict[str, Design] = {
+    "today": Design("the defaults before issue 29"),
+    "torque_plan": Design("MPC penalizes planned joint torques beyond the hand's limit",
+                          mpc={"torque_weight": 10.0}),
+    "printed": Design("contact controller as eq. 23 is printed", contact=PRINTED_FORM),
+    "tactile_pd": Design("joint PD blocks sensed fingertips; hand model dynamics", pd=TACTILE_PD),
+    "torque_plan+tactile_pd": Design("torque_plan and tactile_pd",
+                                     mpc={"torque_weight": 10.0}, pd=TACTILE_PD),
+    "torque_plan+printed+tactile_pd": Design("torque_plan, printed and tactile_pd",
+                                             mpc={"torque_weight": 10.0}, contact=PRINTED_FORM,
+                                             pd=TACTILE_PD),
+    "no_gap_friction": Design("the model has no friction at pairs more than 1 mm apart",
+                              mpc={"friction_distance": 1e-3}),
+    "no_gap_friction+tactile_pd": Design("no_gap_friction and tactile_pd",
+                                         mpc={"friction_distance": 1e-3}, pd=TACTILE_PD),
+    "no_gap_friction+torque_plan+tactile_pd": Design(
+        "no_gap_friction, torque_plan and tactile_pd",
+        mpc={"friction_distance": 1e-3, "torque_weight": 10.0}, pd=TACTILE_PD),
+}
+
+
+def configure(design: Design, config: RunConfig) -> RunConfig:
+    """``config`` with ``design``'s changes (on the contact controller only where it runs)."""
+    mpc = replace(config.mpc_config(), **design.mpc) if design.mpc else config.mpc
+    contact = design.contact if config.controller == "contact" else None
+    return replace(config, mpc=mpc, contact=contact if contact is not None else config.contact,
+                   pd=design.pd)
+
+
+def summary(metrics: dict[str, Any]) -> dict[str, Any]:
+    """The numbers a design is judged by, from one run's metrics."""
+    agreement = metrics.get("agreement", {})
+    motion, force = agreement.get("motion", {}), agreement.get("force", {})
+    forces = metrics.get("fingertip_force_n", {})
+    row = {"status": metrics["status"], "rotation_speed": metrics.get("rotation_speed_rad_s"),
+           "rotation": metrics.get("rotation_rad"), "slippage": metrics.get("avg_slippage"),
+           "joint_speed": metrics.get("avg_joint_speed_rad_s"),
+           "rotation_ratio": motion.get("rotation_ratio", {}).get("median"),
+           "position_ratio": motion.get("position_ratio", {}).get("median"),
+           "direction_error": motion.get("rotation_angle_rad", {}).get("median"),
+           "force_ratio": force.get("in_contact_ratio", {}).get("median"),
+           "planned_out_of_contact_share": force.get("planned_out_of_contact_share"),
+           "planned_across_gap_share": force.get("planned_across_gap", {}).get("share"),
+           "planned_force": sum(v["planned_mean"] for v in forces.values()),
+           "measured_force": sum(v["measured_mean"] for v in forces.values())}
+    for name in ("orientation_error_rad", "position_error_m"):
+        if name in metrics:
+            row[name] = metrics[name]["final"]
+    return row
+
+
+def compare(designs: Iterable[str], configs: Iterable[RunConfig], out: Path) -> None:
+    """Run every design on every config; append one JSON line per run to ``out`` as it goes
+    (a run already in ``out`` is skipped, so an interrupted comparison resumes)."""
+    out.parent.mkdir(parents=True, exist_ok=True)
+    done = set()
+    if out.exists():
+        for line in out.read_text().splitlines():
+            entry = json.loads(line)
+            done.add((entry["design"], entry["system"], entry["task"], entry["seed"]))
+    for name in designs:
+        for config in configs:
+            key = (name, config.system, config.task, config.seed)
+            if key in done:
+                continue
+            metrics = execute(configure(DESIGNS[name], config))
+            entry = {"design": name, "system": config.system, "task": config.task,
+                     "seed": config.seed, "duration": config.duration, **summary(metrics)}
+            with out.open("a") as stream:
+                stream.write(json.dumps(entry) + "\n")
