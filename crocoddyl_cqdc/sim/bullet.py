@@ -53,26 +53,24 @@ fingertip pairs only.
 
 from __future__ import annotations
 
-import os
 import tempfile
-import xml.etree.ElementTree as ET
 from dataclasses import dataclass
 from typing import Any
 
 import coal
-import example_robot_data
 import numpy as np
 import pinocchio as pin
 
 from ..systems.allegro import BODIES, CONTACT_DISTANCE, DISTAL_LINKS, FINGERS, FINGERTIP_FRAMES, N_FINGERS
 from ..systems.kinematics import point_jacobian
 from ._pybullet import pybullet as pb
+from .divergence import divergence_reason
+from .hand_urdf import hand_urdf
 from .plant import BodyContacts, FingertipContacts, Observation, PlantInput
 from .settings import PyBulletSettings
 
 FINGERTIP_LINKS = FINGERTIP_FRAMES
 """Fingertip links (12 mm spheres) of the index, middle, ring and thumb."""
-_ALLEGRO_URDF = "allegro_hand_description/urdf/allegro_right_hand.urdf"
 
 
 @dataclass(frozen=True)
@@ -92,34 +90,6 @@ class Contact:
     normal_force: float
     friction: np.ndarray  # friction force on the object, world frame
     force: np.ndarray
-
-
-def allegro_urdf_path() -> str:
-    """The example-robot-data URDF of the Allegro right hand."""
-    robots = example_robot_data.getModelPath(_ALLEGRO_URDF)
-    return os.path.join(robots, _ALLEGRO_URDF)
-
-
-def _hand_urdf(model: pin.Model, directory: str) -> str:
-    """A copy of the Allegro URDF with absolute mesh paths and `model`'s joint limits."""
-    source = allegro_urdf_path()
-    package = os.path.dirname(os.path.realpath(os.path.dirname(os.path.dirname(
-        os.path.dirname(source)))))  # .../share/example-robot-data
-    tree = ET.parse(source)
-    for mesh in tree.getroot().iter("mesh"):
-        name = mesh.get("filename", "")
-        if name.startswith("package://example-robot-data"):
-            mesh.set("filename", package + name[len("package://example-robot-data"):])
-    for joint in tree.getroot().iter("joint"):
-        if joint.get("type") != "revolute" or not model.existJointName(joint.get("name")):
-            continue
-        iq = model.idx_qs[model.getJointId(joint.get("name"))]
-        limit = joint.find("limit")
-        limit.set("lower", repr(float(model.lowerPositionLimit[iq])))
-        limit.set("upper", repr(float(model.upperPositionLimit[iq])))
-    path = os.path.join(directory, "allegro_right_hand.urdf")
-    tree.write(path)
-    return path
 
 
 def _quat_xyzw(rotation: np.ndarray) -> list[float]:
@@ -166,7 +136,7 @@ class PyBulletEnv:
         flags = pb.URDF_USE_SELF_COLLISION_EXCLUDE_ALL_PARENTS | (
             pb.URDF_USE_SELF_COLLISION if s.self_collision else 0)
         with tempfile.TemporaryDirectory() as directory:
-            self.hand = pb.loadURDF(_hand_urdf(model, directory), [0, 0, 0], [0, 0, 0, 1],
+            self.hand = pb.loadURDF(hand_urdf(model, directory), [0, 0, 0], [0, 0, 0, 1],
                                     useFixedBase=True, flags=flags, physicsClientId=c)
         links = {pb.getJointInfo(self.hand, i, physicsClientId=c)[12].decode(): i
                  for i in range(pb.getNumJoints(self.hand, physicsClientId=c))}
@@ -201,8 +171,6 @@ class PyBulletEnv:
                                      targetVelocities=[0.0] * n, forces=[0.0] * n,
                                      physicsClientId=c)
         self._kinematics = model.createData()
-        self._lower = model.lowerPositionLimit[self.system.hand_q]
-        self._upper = model.upperPositionLimit[self.system.hand_q]
 
         self._build_object()
         self._build_table()
@@ -419,28 +387,10 @@ class PyBulletEnv:
         return Observation(t=self.t, q=q, v=v, tactile=tactile)
 
     def divergence(self) -> str | None:
-        """A one-line reason if the simulation has left its valid range, else None."""
-        s = self.settings
+        """A one-line reason if the simulation has left its valid range, else None
+        (`divergence.divergence_reason`)."""
         q, v = self.state()
-        if not (np.all(np.isfinite(q)) and np.all(np.isfinite(v))):
-            return f"non-finite state at t = {self.t:.3f} s"
-        if self.free_object:
-            distance = np.linalg.norm(q[self.system.object_q][:3] - self._object_start)
-            if distance > s.object_distance_bound:
-                return (f"object {distance:.3f} m from its start (bound "
-                        f"{s.object_distance_bound} m) at t = {self.t:.3f} s")
-        hand = q[self.system.hand_q]
-        outside = np.maximum(self._lower - hand, hand - self._upper)
-        k = int(np.argmax(outside))
-        if outside[k] > s.joint_limit_margin:
-            return (f"{self.hand_joint_names[k]} at {hand[k]:.3f} rad, {outside[k]:.3f} rad "
-                    f"outside its limits at t = {self.t:.3f} s")
-        speed = np.abs(v[self.system.hand_v])
-        k = int(np.argmax(speed))
-        if speed[k] > s.max_joint_speed:
-            return (f"{self.hand_joint_names[k]} at {speed[k]:.1f} rad/s (bound "
-                    f"{s.max_joint_speed}) at t = {self.t:.3f} s")
-        return None
+        return divergence_reason(self.system, self.settings, q, v, self.t, self._object_start)
 
     # ---------------------------------------------------- dynamics and sensing
     def _hand_q_bullet(self) -> list[float]:

@@ -1,7 +1,8 @@
-"""`PyBulletSettings`: every physical and solver setting of the PyBullet plant.
+"""The settings of the torque plants: `PyBulletSettings` and `MuJoCoSettings`.
 
-Apart from `crocoddyl_cqdc.sim.bullet` so that a run's settings can be checked
-without importing pybullet (which prints its build time on import).
+Apart from the engines' modules so that a run's settings can be checked
+without importing the engine (pybullet prints its build time on import;
+MuJoCo is an optional extra).
 """
 
 from __future__ import annotations
@@ -96,3 +97,124 @@ class PyBulletSettings:
         if not isinstance(self.solver_iterations, (int, np.integer)) or self.solver_iterations < 1:
             raise ValueError("PyBulletSettings.solver_iterations must be an integer >= 1, "
                              f"got {self.solver_iterations}")
+
+
+def _check_numbers(owner: str, settings: object, positive: tuple[str, ...],
+                   non_negative: tuple[str, ...]) -> None:
+    """A ValueError naming the first field that is no finite number of the required sign."""
+    for name in positive + non_negative:
+        value = getattr(settings, name)
+        if isinstance(value, bool) or not isinstance(value, (int, float, np.integer, np.floating)):
+            raise ValueError(f"{owner}.{name} must be a number, got {value!r}")
+        if not (np.isfinite(value) and (value > 0.0 if name in positive else value >= 0.0)):
+            need = "positive" if name in positive else ">= 0"
+            raise ValueError(f"{owner}.{name} must be {need} and finite, got {value}")
+
+
+@dataclass(frozen=True)
+class MuJoCoSettings:
+    """Every physical and solver setting of the MuJoCo plant, in one place.
+
+    Time stepping and solver
+        ``time_step`` 1e-3 s (the paper's simulation step, as PyBullet's);
+        ``integrator`` "implicitfast" (joint and object damping integrated
+        implicitly: stable at any damping); ``solver`` "Newton" with
+        ``solver_iterations`` 100 and ``solver_tolerance`` 1e-10, so the
+        per-contact forces of a multi-finger grasp converge (MuJoCo's
+        defaults stop at 1e-8).
+    Contact (MuJoCo's own soft contact)
+        ``friction`` mu of every contact with the object (None: the model's,
+        ``system.friction``); the object's geometry has the higher priority,
+        so its mu and condim 3 (no torsional or rolling friction, as in the
+        model) decide each of its contacts; ``cone`` "elliptic", MuJoCo's
+        exact cone ||f_t|| <= mu f_n (the model's Lorentz cone; "pyramidal"
+        allows up to sqrt(2) mu diagonally); ``impratio`` 1 (MuJoCo's
+        default: friction as soft as the normal); ``solref`` (time constant
+        5 ms, damping ratio 1): a stiffer contact than MuJoCo's 20 ms default,
+        whose steady penetration of a squeezed sphere is 16 times deeper
+        (5 ms is MuJoCo's recommended floor of 2 time steps, with margin);
+        ``solimp`` MuJoCo's defaults (0.9, 0.95, 0.001 m, 0.5, 2);
+        ``self_collision`` fingers against each other (never a body against
+        its ancestors, so not the palm against the fingers, as in PyBullet).
+    Object
+        ``hinge_damping`` 0.01 N m s/rad = M_o / h, as
+        `PyBulletSettings.hinge_damping` (None: from the system and its MPC);
+        ``free_object_damping`` d = 10 1/s: the free object's damping is
+        m d on its translation and I d on its rotation, PyBullet's linear
+        damping term (PyBullet adds a quadratic one, 10 % at 0.1 m/s);
+        ``object_mass_scale`` 1 (robustness runs halve and double it).
+    Hand
+        ``torque_limit`` per joint: the real Allegro's (`allegro.TORQUE_LIMIT`),
+        also the motors' ``ctrlrange``; ``joint_damping`` 0 and no joint
+        friction loss (the URDF's 3 N m s/rad and 10 N m are no motor's: the
+        controller provides damping, as on PyBullet).
+    Sensing and safety
+        ``tactile_noise``, ``object_distance_bound``, ``joint_limit_margin``
+        and ``max_joint_speed`` as `PyBulletSettings`' (the same divergence
+        reasons).
+    """
+
+    time_step: float = 1e-3
+    integrator: str = "implicitfast"
+    solver: str = "Newton"
+    solver_iterations: int = 100
+    solver_tolerance: float = 1e-10
+    friction: float | None = None
+    cone: str = "elliptic"
+    impratio: float = 1.0
+    solref: tuple[float, float] = (0.005, 1.0)
+    solimp: tuple[float, float, float, float, float] = (0.9, 0.95, 0.001, 0.5, 2.0)
+    self_collision: bool = True
+    hinge_damping: float | None = 0.01
+    free_object_damping: float = 10.0
+    object_mass_scale: float = 1.0
+    torque_limit: float = TORQUE_LIMIT
+    joint_damping: float = 0.0
+    tactile_noise: float = 0.0
+    object_distance_bound: float = 0.1
+    joint_limit_margin: float = 0.2
+    max_joint_speed: float = 100.0
+
+    INTEGRATORS = ("Euler", "implicitfast", "implicit", "RK4")
+    SOLVERS = ("Newton", "CG", "PGS")
+    CONES = ("elliptic", "pyramidal")
+
+    def __post_init__(self) -> None:
+        optional = tuple(name for name in ("hinge_damping", "friction")
+                         if getattr(self, name) is not None)
+        _check_numbers("MuJoCoSettings", self,
+                       ("time_step", "solver_tolerance", "impratio", "object_mass_scale",
+                        "torque_limit", "object_distance_bound", "max_joint_speed")
+                       + (("friction",) if self.friction is not None else ()),
+                       ("free_object_damping", "joint_damping", "tactile_noise",
+                        "joint_limit_margin") + tuple(n for n in optional if n != "friction"))
+        for name, valid in (("integrator", self.INTEGRATORS), ("solver", self.SOLVERS),
+                            ("cone", self.CONES)):
+            if getattr(self, name) not in valid:
+                raise ValueError(f"MuJoCoSettings.{name} must be one of {', '.join(valid)}, "
+                                 f"got {getattr(self, name)!r}")
+        if isinstance(self.solver_iterations, bool) or not isinstance(
+                self.solver_iterations, (int, np.integer)) or self.solver_iterations < 1:
+            raise ValueError("MuJoCoSettings.solver_iterations must be an integer >= 1, "
+                             f"got {self.solver_iterations!r}")
+        for name, size in (("solref", 2), ("solimp", 5)):
+            value = np.asarray(getattr(self, name), dtype=float) if _numbers(
+                getattr(self, name)) else None
+            if value is None or value.shape != (size,) or not np.all(np.isfinite(value)):
+                raise ValueError(f"MuJoCoSettings.{name} must be {size} finite numbers, "
+                                 f"got {getattr(self, name)!r}")
+        timeconst, dampratio = self.solref
+        if timeconst < 2 * self.time_step or dampratio <= 0.0:
+            raise ValueError("MuJoCoSettings.solref must be (time constant >= 2 time steps, "
+                             f"damping ratio > 0), got {self.solref!r}")
+        low, high, width = self.solimp[:3]
+        if not (0.0 < low <= high < 1.0 and width > 0.0):
+            raise ValueError("MuJoCoSettings.solimp must have 0 < dmin <= dmax < 1 and a "
+                             f"positive width, got {self.solimp!r}")
+
+
+def _numbers(value: object) -> bool:
+    """Whether ``value`` is a sequence of plain numbers (a solref or solimp)."""
+    return isinstance(value, (tuple, list)) and all(
+        isinstance(x, (int, float, np.integer, np.floating)) and not isinstance(x, bool)
+        for x in value)
