@@ -68,7 +68,7 @@ def test_demo_help_gives_the_demos_folder(capsys) -> None:
 @pytest.mark.parametrize("args, names", [
     (["run", "rotz_banana"], SYSTEM_NAMES),
     (["run", "rotz_sphere", "--controller", "pid"], ("contact", "ff-pos")),
-    (["run", "rotz_sphere", "--plant", "mujoco"], ("pybullet", "cqdc")),
+    (["run", "rotz_sphere", "--plant", "gazebo"], ("pybullet", "mujoco", "cqdc")),
     (["demo", "cube"], ("rotz_cuboid",)),
     (["experiment", "fig9"], ("table1", "kappa", "gaiting", "complex", "robustness")),
     (["experiment", "table1", "--controllers", "pid"], ("ff-torque",)),
@@ -97,7 +97,7 @@ def test_unknown_names_are_one_line_errors(args: list[str], names: tuple[str, ..
     (["run", "rotz_sphere", "--rate", "inf"], "--rate"),
     (["run", "rotz_sphere", "--task", "spin"], "goal"),
     (["run", "rotz_sphere", "--task", "goal"], "needs a free object"),
-    (["demo", "free_sphere", "--plant", "mujoco"], "cqdc"),
+    (["demo", "free_sphere", "--plant", "gazebo"], "cqdc"),
     (["experiment", "table1", "--seeds", "0"], "--seeds"),
     (["experiment", "table1", "--variants", "mass x3"], "mass x2"),
     (["experiment", "table1", "--workers", "0"], "--workers"),

@@ -1,6 +1,6 @@
 """The `cqdc` command: argument parsing, checking and printing only.
 
-    cqdc run SYSTEM [--controller contact] [--plant pybullet] [--duration 10] [--seed 0] [--out DIR]
+    cqdc run SYSTEM [--controller contact] [--plant pybullet|mujoco|cqdc] [--duration 10] [--seed 0] [--out DIR]
     cqdc demo [SYSTEM] [--live]  the main job: a run, its replay and its gaiting plot
     cqdc view RUN_DIR            open (or serve) a run's replay.html
     cqdc experiment NAME ...     a paper result into a folder (table1, kappa, gaiting, complex, robustness)

@@ -18,6 +18,7 @@ from typing import Any, TypeVar
 from ..control import CONTROLLERS
 from ..experiments.run import PLANTS, TASKS
 from ..planning.references import YAW_RATE
+from ..sim.engines import ENGINES
 from ..systems import CONTACTS, SYSTEM_NAMES
 
 Number = TypeVar("Number", int, float)
@@ -101,8 +102,11 @@ def controller() -> argparse.ArgumentParser:
 
 def plant() -> argparse.ArgumentParser:
     """``--plant``: the simulated world, one of `PLANTS`."""
+    extras = ", ".join(name for name in ENGINES if name != "pybullet")  # a core dependency
     return _parent("--plant", default="pybullet", choices=PLANTS,
-                   help="the simulated world (default %(default)s)")
+                   help="the simulated world: a torque plant at 1 kHz (optional extras: "
+                        + extras + "; pip install \".[NAME]\") or the cqdc model itself "
+                        "(default %(default)s)")
 
 
 def task() -> argparse.ArgumentParser:
@@ -145,10 +149,10 @@ def pd_prediction() -> argparse.ArgumentParser:
 
 
 def torque_limit() -> argparse.ArgumentParser:
-    """``--torque-limit``: `PyBulletSettings.torque_limit` (None: the plant's default)."""
+    """``--torque-limit``: the torque plants' ``torque_limit`` (None: the plant's default)."""
     return _parent("--torque-limit", type=positive_float, default=None,
-                   help="joint torque limit of the simulated hand [N m] (default: "
-                        "PyBulletSettings.torque_limit, the real Allegro's 0.7)")
+                   help="joint torque limit of the simulated hand [N m] (default: the "
+                        "plant's torque_limit, the real Allegro's 0.7)")
 
 
 def workers() -> argparse.ArgumentParser:

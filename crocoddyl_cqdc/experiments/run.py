@@ -6,7 +6,7 @@ plant, the joint PD, the contact controller and the MPC); `execute(config,
 out)` builds the system, the MPC, the low-level controller and the plant,
 runs `loop.run_loop`, and writes into ``out`` as it goes:
 
-- ``timeseries.npy``: one row per controller tick (100 Hz on PyBullet, per
+- ``timeseries.npy``: one row per controller tick (100 Hz on a torque plant, per
   step on the CQDC plant), and ``plans.npy``: one row per MPC plan, each
   appended a second at a time (`recording.SeriesWriter`);
 - at the end ``metrics.json`` (`metrics.series_metrics` over those files),
@@ -38,10 +38,13 @@ from ..planning import ContactImplicitMPC, GoalPose, MPCConfig, MPCResult, Refer
 from ..planning.references import YAW_RATE
 from ..recording import SeriesWriter
 from ..sim import CQDCPlant, Observation
-from ..sim.settings import PyBulletSettings
+from ..sim.engines import ENGINES, plant_class
+from ..sim.settings import MuJoCoSettings, PyBulletSettings
 from ..systems import CONTACTS, SPECS, SYSTEM_NAMES, System, load_system
 
-PLANTS = ("pybullet", "cqdc")
+PLANTS = (*ENGINES, "cqdc")
+"""The torque plants of `sim.engines.ENGINES` (1 kHz physics under the low-level controller
+and the joint PD), and the CQDC model itself."""
 TASKS = ("yaw", "goal")
 NOISE_TARGETS = ("all", "mpc")
 """Who sees the measurement noise: "all" (the MPC and the low-level controller, at
@@ -58,6 +61,9 @@ QUATERNION_NOISE = 0.01
 RUN_BULLET = PyBulletSettings(tactile_noise=0.05)
 """A run's PyBullet plant: `PyBulletSettings` with tactile sensors of 0.05 N noise a
 component. Change it with ``dataclasses.replace(RUN_BULLET, ...)``."""
+
+RUN_MUJOCO = MuJoCoSettings(tactile_noise=0.05)
+"""A run's MuJoCo plant: `MuJoCoSettings` with the same tactile noise as `RUN_BULLET`."""
 
 
 @dataclass(frozen=True)
@@ -76,8 +82,8 @@ class RunConfig:
     (`NOISE_TARGETS`). `contacts` says which hand bodies the model
     pairs with the object (`systems.CONTACTS`).
 
-    The settings: `bullet` the PyBullet plant's (tactile noise included),
-    `pd` the joint PD's, `contact` the contact controller's and `mpc` the
+    The settings: `bullet` the PyBullet plant's and `mujoco` the MuJoCo
+    plant's (tactile noise included; `plant_settings` is the run's), `pd` the joint PD's, `contact` the contact controller's and `mpc` the
     MPC's; None takes the system's own (`SceneSpec.contact`, `SceneSpec.mpc`).
     The plant's and the contact controller's torque limits are both the
     hand's by default: a run that changes one changes the other too.
@@ -98,6 +104,7 @@ class RunConfig:
     contacts: str = "fingertips"
     disturbances: tuple[Disturbance, ...] = ()
     bullet: PyBulletSettings = RUN_BULLET
+    mujoco: MuJoCoSettings = RUN_MUJOCO
     pd: JointPDParams = JointPDParams()
     contact: ContactControllerParams | None = None
     mpc: MPCConfig | None = None
@@ -131,6 +138,8 @@ class RunConfig:
             value = getattr(self, name)
             if not (np.isfinite(value) and value >= 0.0):
                 raise ValueError(f"{name} must be >= 0 and finite, got {value}")
+        if self.gui and self.plant != "pybullet":
+            raise ValueError(f"gui: the {self.plant} plant has none (PyBullet's GUI only)")
         if self.task == "goal" and not SPECS[self.system].free_object:
             raise ValueError(f"task 'goal' needs a free object; {self.system} has a hinge")
         if self.contact is not None and self.controller != "contact":
@@ -139,6 +148,17 @@ class RunConfig:
         if self.mpc is not None:
             # MPCConfig checks its weights against the system's sizes.
             self.mpc.validate(load_system(self.system, contacts=self.contacts))
+
+    @property
+    def torque_plant(self) -> bool:
+        """Whether the plant is one of the torque engines (else the CQDC model)."""
+        return self.plant in ENGINES
+
+    def plant_settings(self) -> Any:
+        """The settings of the run's torque plant (its `RunConfig` field)."""
+        if not self.torque_plant:
+            raise ValueError(f"the {self.plant} plant is no torque plant: it has no settings")
+        return getattr(self, ENGINES[self.plant].settings)
 
     def mpc_config(self) -> MPCConfig:
         """The MPC's settings of the run: `mpc`, else the system's."""
@@ -149,13 +169,16 @@ class RunConfig:
         return SPECS[self.system].contact if self.contact is None else self.contact
 
     def with_torque_limit(self, limit: float | None) -> RunConfig:
-        """The run with a hand of joint torque limit ``limit`` [N m] (None: unchanged): the
-        plant's actuators and, for the contact controller, the limit its references respect."""
+        """The run with a hand of joint torque limit ``limit`` [N m] (None: unchanged): every
+        torque plant's actuators and, for the contact controller, the limit its references
+        respect."""
         if limit is None:
             return self
         contact = (replace(self.contact_params(), torque_limit=limit)
                    if self.controller == "contact" else None)
-        return replace(self, bullet=replace(self.bullet, torque_limit=limit), contact=contact)
+        plants = {engine.settings: replace(getattr(self, engine.settings), torque_limit=limit)
+                  for engine in ENGINES.values()}
+        return replace(self, contact=contact, **plants)
 
 
 def with_fields(settings: Any, values: dict[str, Any]) -> Any:
@@ -285,7 +308,7 @@ def execute(config: RunConfig, out: Path | str | None = None, *,
     mpc = ContactImplicitMPC(system, task.reference, config=config.mpc_config())
     q0 = start_configuration(system, config, rng)
     controller = (make_controller(config.controller, system, config.contact)
-                  if config.plant == "pybullet" else None)
+                  if config.torque_plant else None)
     if out is not None:
         out.mkdir(parents=True, exist_ok=True)
     recorder = SeriesWriter(out)
@@ -298,8 +321,9 @@ def execute(config: RunConfig, out: Path | str | None = None, *,
 
     start = time.perf_counter()
     try:
-        if config.plant == "pybullet":
-            outcome = _run_pybullet(system, mpc, controller, config, q0, rng, recorder, tick)
+        if config.torque_plant:
+            outcome = _run_torque_plant(system, mpc, controller, config, q0, rng, recorder,
+                                        tick)
         else:
             outcome = run_loop(mpc, CQDCPlant(system, h=mpc.config.h), config.duration, q0=q0,
                                recorder=recorder, on_tick=tick)
@@ -315,18 +339,19 @@ def execute(config: RunConfig, out: Path | str | None = None, *,
     return result
 
 
-def _run_pybullet(system: System, mpc: ContactImplicitMPC, controller: Any, config: RunConfig,
-                  q0: np.ndarray, rng: np.random.Generator, recorder: SeriesWriter,
-                  on_tick: Callable) -> LoopOutcome:
-    from ..sim.bullet import PyBulletEnv
-
+def _run_torque_plant(system: System, mpc: ContactImplicitMPC, controller: Any,
+                      config: RunConfig, q0: np.ndarray, rng: np.random.Generator,
+                      recorder: SeriesWriter, on_tick: Callable) -> LoopOutcome:
+    """The loop on the run's torque engine (`sim.engines`), opened with its settings."""
+    plant = plant_class(config.plant)
+    options = {"gui": True} if config.gui else {}
     planner: Any = mpc
     measure = None
     if config.measurement_noise > 0.0 and config.noise_target == "mpc":
         planner = NoisyStateMPC(mpc, configuration_noise(system, config.measurement_noise, rng))
     else:
         measure = measurement(system, config.measurement_noise, rng)
-    with PyBulletEnv(system, config.bullet, gui=config.gui, seed=config.seed) as env:
+    with plant(system, config.plant_settings(), seed=config.seed, **options) as env:
         return run_loop(planner, env, config.duration, controller=controller,
                         pd=JointPD(config.pd), q0=q0, disturbances=config.disturbances,
                         measure=measure, recorder=recorder, on_tick=on_tick)
@@ -350,7 +375,7 @@ def run_metrics(system: System, config: RunConfig, task: Task, recorder: SeriesW
     result.update(metrics.series_metrics(system, series(metrics.CHUNK_ROWS),
                                          plans(metrics.CHUNK_ROWS), task.targets))
     if outcome.ticks > 0:
-        noise = config.bullet.tactile_noise if config.plant == "pybullet" else 0.0
+        noise = config.plant_settings().tactile_noise if config.torque_plant else 0.0
         result["agreement"] = {
             "motion": metrics.motion_agreement(system, series(metrics.CHUNK_ROWS),
                                                plans(metrics.CHUNK_ROWS), config.mpc_config().h,
@@ -474,6 +499,9 @@ def config_from_dict(values: dict[str, Any]) -> RunConfig:
                     None if d.get("torque") is None else tuple(d["torque"]))
         for d in values.get("disturbances", ()))
     values["bullet"] = PyBulletSettings(**values["bullet"])
+    if "mujoco" in values:  # runs recorded before the MuJoCo plant have none
+        values["mujoco"] = MuJoCoSettings(**{k: tuple(v) if isinstance(v, list) else v
+                                             for k, v in values["mujoco"].items()})
     values["pd"] = JointPDParams(**values["pd"])
     if values.get("contact") is not None:
         values["contact"] = ContactControllerParams(**values["contact"])
