@@ -167,12 +167,30 @@ def _add_object(spec: mujoco.MjSpec, system: Any, settings: MuJoCoSettings,
 
 
 def compile_scene(system: Any, settings: MuJoCoSettings = MuJoCoSettings()) -> mujoco.MjModel:
-    """The compiled MuJoCo model of `system`'s scene, with the free object's damping.
+    """The compiled MuJoCo model of `system`'s scene, with the free object's damping and
+    every body's translational inverse weight at least that of its farthest surface point.
 
     MuJoCo damps a joint's dofs one by one: the free object's translation by
     ``m d`` and its rotation (local axes) by ``I d``, PyBullet's linear term.
+
+    MuJoCo softens a contact by its approximate inverse inertia, the bodies'
+    translational ``body_invweight0`` at their centres of mass. A body whose
+    centre lies on its only joint's axis (the object on its hinge, each
+    finger's first two links) has 0 there, so a contact between two such
+    bodies (the sphere against a proximal link) had no regularization at all:
+    a hard constraint, whose force jumped to 2e4 N in one step. The weight of
+    the farthest point of the body's geometry turning, ``rot * reach^2``, is
+    the inverse inertia its contacts meet.
     """
     mjmodel = scene_spec(system, settings).compile()
+    for body in range(1, mjmodel.nbody):
+        geoms = np.flatnonzero(mjmodel.geom_bodyid == body)
+        if geoms.size == 0:
+            continue
+        reach = max(np.linalg.norm(mjmodel.geom_pos[g] - mjmodel.body_ipos[body])
+                    + mjmodel.geom_rbound[g] for g in geoms)
+        weights = mjmodel.body_invweight0[body]
+        weights[0] = max(weights[0], weights[1] * reach ** 2)
     if system.free_object:
         body = mjmodel.body(OBJECT)
         dof = mjmodel.jnt_dofadr[mjmodel.joint(system.scene.object_joint).id]
