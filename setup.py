@@ -147,8 +147,9 @@ setup(
         "tqdm>=4.66",
     ],
     extras_require={
-        "test": ["pytest>=8", "clarabel>=0.9", "scipy>=1.11"],
+        # CI installs "test": the MuJoCo plant's tests run there too.
+        "test": ["pytest>=8", "clarabel>=0.9", "scipy>=1.11", "mujoco>=3.1,<5"],
         "ray": ["ray>=2.9,<2.59"],
-        "mujoco": ["mujoco>=3.1"],
+        "mujoco": ["mujoco>=3.1,<5"],
     },
 )
