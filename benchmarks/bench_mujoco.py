@@ -1,19 +1,17 @@
 """The CQDC node beside MuJoCo on the same scene: one step and one linearization.
 
-The scene is ``cq.load_system("free_sphere")`` rebuilt in MuJoCo: the
-example-robot-data ``allegro_right_hand`` URDF through MuJoCo's URDF compiler
-(a temporary copy with the ``package://`` mesh paths rewritten and a
-``<mujoco><compiler .../></mujoco>`` element; visuals discarded), the hand
-fixed at the world origin (the frame of ``palm_link``, as in the Pinocchio
-scene), the sphere (r 0.06 m, 1 kg, inertia 1e-3) on a free joint at its
-pose in ``system.q0``, the 0.5 x 0.5 m table box at its placement in
-``system.scene.collision_model``, gravity ``system.model.gravity.linear`` and
-one position actuator per hand joint (gain ``system.stiffness``, the CQDC
-joint impedance, target = current joint position + commanded displacement).
-Collisions are the CQDC's pairs (the sphere against the four fingertip spheres
-and the table; ``--contacts all`` for every geometry) with the sphere's margin
-at the CQDC's detection distance and its friction ``system.friction``, so that
-the pairs the CQDC solves for are MuJoCo contacts too.
+The scene is ``cq.load_system("free_sphere", contacts)`` in MuJoCo as the
+MuJoCo plant builds it (`crocoddyl_cqdc.sim.mujoco_scene`: the
+example-robot-data URDF, the sphere, the table, gravity, `MuJoCoSettings`
+with ``--timestep``), with two changes for this comparison: one position
+actuator per hand joint (gain ``system.stiffness``, the CQDC joint
+impedance, target = current joint position + commanded displacement), and
+collisions restricted to the CQDC model's pairs: the sphere against the
+table and, with ``--contacts fingertips`` (the paper's model), the four
+fingertip spheres, with ``--contacts whole_hand`` every body of the hand
+(what MuJoCo handles: issue 28 compares that model). The sphere's margin is
+the CQDC's detection distance, so that the pairs the CQDC solves for are
+MuJoCo contacts too.
 
 At the states of a short closed-loop MPC run on the CQDC plant (yaw rate
 0.79 rad/s; the hand is in contact with the sphere, the sphere with the
@@ -28,13 +26,11 @@ table), the same process times, on one thread:
 Medians, 95th percentiles, versions and the ratio go to a JSON file. Note that
 one CQDC step spans h = 0.1 s, i.e. ``h / timestep`` MuJoCo steps.
 
-MuJoCo is an optional dependency (``pip install mujoco``); without it the
+MuJoCo is an optional dependency (``pip install ".[mujoco]"``); without it the
 script says so and exits with status 2.
 
-    python benchmarks/bench_mujoco.py [--states 30] [--repeat 20] [--out results/bench_mujoco.json]
+    python benchmarks/bench_mujoco.py [--contacts whole_hand] [--states 30] [--repeat 20] [--out results/bench_mujoco.json]
 """
-
-from __future__ import annotations
 
 import os
 
@@ -44,7 +40,6 @@ import argparse  # noqa: E402
 import json  # noqa: E402
 import platform  # noqa: E402
 import sys  # noqa: E402
-import tempfile  # noqa: E402
 import time  # noqa: E402
 from pathlib import Path  # noqa: E402
 from typing import Any  # noqa: E402
@@ -52,7 +47,7 @@ from typing import Any  # noqa: E402
 try:
     import mujoco
 except ImportError:  # optional dependency
-    print("bench_mujoco.py needs MuJoCo, an optional dependency: pip install mujoco",
+    print('bench_mujoco.py needs MuJoCo, an optional extra: pip install ".[mujoco]"',
           file=sys.stderr)
     sys.exit(2)
 
@@ -60,11 +55,13 @@ import crocoddyl  # noqa: E402
 import example_robot_data  # noqa: E402
 import numpy as np  # noqa: E402
 import pinocchio as pin  # noqa: E402
-from example_robot_data import robots_loader  # noqa: E402
 
 import crocoddyl_cqdc as cq  # noqa: E402
 from crocoddyl_cqdc.planning import ContactImplicitMPC, YawRate  # noqa: E402
 from crocoddyl_cqdc.sim import CQDCPlant  # noqa: E402
+from crocoddyl_cqdc.sim.mujoco_scene import OBJECT, compile_spec, scene_spec, wxyz  # noqa: E402
+from crocoddyl_cqdc.sim.settings import MuJoCoSettings  # noqa: E402
+from crocoddyl_cqdc.systems import CONTACTS  # noqa: E402
 
 SYSTEM = "free_sphere"
 RATE = 0.79
@@ -77,71 +74,26 @@ def stats(seconds: list[float] | np.ndarray) -> dict[str, float]:
             "mean_us": float(np.mean(us)), "samples": int(us.size)}
 
 
-def allegro_urdf() -> Path:
-    loader = robots_loader.AllegroRightHandLoader
-    return (Path(robots_loader.getModelPath(loader.path)) / loader.path / loader.urdf_subpath
-            / loader.urdf_filename)
-
-
-def wxyz(quaternion_xyzw: np.ndarray) -> np.ndarray:
-    x, y, z, w = quaternion_xyzw
-    return np.array([w, x, y, z])
-
-
-def build_mujoco(system: cq.System, timestep: float, workdir: Path,
-                 contacts: str = "pairs", margin: float = 0.0) -> mujoco.MjModel:
-    """The free_sphere scene in MuJoCo (see the module's docstring)."""
-    urdf = allegro_urdf()
-    meshes = urdf.parent.parent / "meshes"
-    text = urdf.read_text()
-    # MuJoCo cannot resolve package:// URIs; with meshdir set, the file names suffice.
-    text = text.replace("package://example-robot-data/robots/allegro_hand_description/meshes/", "")
-    compiler = (f'<mujoco><compiler meshdir="{meshes}" discardvisual="true" '
-                f'balanceinertia="true"/></mujoco>')
-    start = text.index(">", text.index("<robot")) + 1
-    text = text[:start] + compiler + text[start:]
-    copy = workdir / "allegro_right_hand.urdf"
-    copy.write_text(text)
-
-    spec = mujoco.MjSpec.from_file(str(copy))
-    spec.option.timestep = timestep
-    spec.option.gravity = np.asarray(system.model.gravity.linear, dtype=float)
-    # Collision filter (contype/conaffinity bits): with "pairs" the CQDC's pairs only,
-    # the sphere against the four fingertip spheres (r 12 mm) and the table; with
-    # "all" every hand geometry also touches the sphere and the others (MuJoCo's default).
-    for geom in spec.geoms:
-        fingertip = geom.type == mujoco.mjtGeom.mjGEOM_SPHERE and abs(geom.size[0] - 0.012) < 1e-9
-        if contacts == "pairs":
-            geom.contype, geom.conaffinity = (2, 0) if fingertip else (0, 0)
-        else:
-            geom.contype, geom.conaffinity = 3, 3
-
-    # The sphere: free joint at its pose in q0 (Pinocchio xyzw -> MuJoCo wxyz).
-    q_object = system.q0[system.object_q]
-    sphere = spec.worldbody.add_body(name="sphere", pos=q_object[:3], quat=wxyz(q_object[3:]))
-    sphere.add_freejoint(name="sphere_free")
-    sphere.mass = 1.0
-    sphere.inertia = [1e-3, 1e-3, 1e-3]
-    sphere.explicitinertial = True
-    sphere.add_geom(name="sphere", type=mujoco.mjtGeom.mjGEOM_SPHERE, size=[0.06, 0, 0],
-                    contype=1, conaffinity=2 if contacts == "pairs" else 3,
-                    margin=margin, friction=[system.friction, 0.005, 0.0001])
-
-    # The table: its box at its placement in the Pinocchio scene.
-    collision = system.scene.collision_model
-    table = collision.geometryObjects[collision.getGeometryId("table_0")]
-    quaternion = pin.Quaternion(table.placement.rotation).coeffs()
-    spec.worldbody.add_geom(name="table", type=mujoco.mjtGeom.mjGEOM_BOX,
-                            size=np.asarray(table.geometry.halfSide),
-                            pos=table.placement.translation, quat=wxyz(quaternion),
-                            contype=2, conaffinity=0 if contacts == "pairs" else 3)
-
+def build_mujoco(system: cq.System, timestep: float, margin: float) -> mujoco.MjModel:
+    """The plant's scene of `system` with position actuators and the model's pairs only."""
+    spec = scene_spec(system, MuJoCoSettings(time_step=timestep))
     stiffness = np.broadcast_to(np.asarray(system.stiffness, dtype=float), (system.nu,))
-    for name, kp in zip(system.scene.hand_joint_names, stiffness, strict=True):
-        actuator = spec.add_actuator(name=f"act_{name}", target=name,
-                                     trntype=mujoco.mjtTrn.mjTRN_JOINT)
+    for actuator, kp in zip(spec.actuators, stiffness, strict=True):
         actuator.set_to_position(kp=float(kp))
-    return spec.compile()
+        actuator.ctrllimited = mujoco.mjtLimited.mjLIMITED_FALSE  # ctrl is a joint target
+    # Collision bits: the hand's paired bodies (1) touch the sphere only, the sphere (2)
+    # touches them and the table, the table touches the sphere only.
+    paired = {pair.split("/")[-1] for pair in system.pair_names}
+    for body in spec.bodies:
+        for k, geom in enumerate(body.geoms):
+            if body.name == "world":
+                geom.contype, geom.conaffinity = 0, 2  # the table
+            elif body.name == OBJECT:
+                geom.contype, geom.conaffinity, geom.margin = 2, 1, margin
+            else:
+                hand = f"{body.name}_{k}" in paired
+                geom.contype, geom.conaffinity = (1, 0) if hand else (0, 0)
+    return compile_spec(spec, system)
 
 
 class StateMap:
@@ -149,9 +101,9 @@ class StateMap:
 
     def __init__(self, system: cq.System, model: mujoco.MjModel) -> None:
         self.system = system
-        self.object_adr = model.joint("sphere_free").qposadr[0]
+        self.object_adr = model.joint(system.scene.object_joint).qposadr[0]
         self.hand_adr = np.array([model.joint(n).qposadr[0] for n in system.scene.hand_joint_names])
-        self.actuators = np.array([model.actuator(f"act_{n}").id for n in system.scene.hand_joint_names])
+        self.actuators = np.array([model.actuator(n).id for n in system.scene.hand_joint_names])
 
     def set(self, model: mujoco.MjModel, data: mujoco.MjData, q: np.ndarray, u: np.ndarray) -> None:
         mujoco.mj_resetData(model, data)
@@ -195,23 +147,23 @@ def main() -> None:
     parser.add_argument("--states", type=int, default=30, help="closed-loop MPC steps")
     parser.add_argument("--repeat", type=int, default=20, help="timed calls per state")
     parser.add_argument("--timestep", type=float, default=0.002, help="MuJoCo time step [s]")
-    parser.add_argument("--contacts", choices=("pairs", "all"), default="pairs",
-                        help="MuJoCo collisions: the CQDC's pairs (fingertips and table against "
-                             "the sphere) or every geometry")
+    parser.add_argument("--contacts", choices=CONTACTS, default="fingertips",
+                        help="the CQDC model's pairs, also MuJoCo's collisions: the sphere "
+                             "against the fingertips (the paper's model) or every hand body, "
+                             "and the table")
     parser.add_argument("--margin", type=float, default=None,
                         help="contact margin of the sphere [m] (default: the CQDC's detection "
                              "distance, so that the pairs the CQDC sees are MuJoCo contacts)")
     parser.add_argument("--out", type=Path, default=Path("results/bench_mujoco.json"))
     args = parser.parse_args()
 
-    system = cq.load_system(SYSTEM)
+    system = cq.load_system(SYSTEM, contacts=args.contacts)
     states = mpc_states(system, args.states)
 
     node = cqdc_node(system)
     node_data = node.createData()
-    with tempfile.TemporaryDirectory() as workdir:
-        margin = system.detection_distance if args.margin is None else args.margin
-        model = build_mujoco(system, args.timestep, Path(workdir), args.contacts, margin)
+    margin = system.detection_distance if args.margin is None else args.margin
+    model = build_mujoco(system, args.timestep, margin)
     data = mujoco.MjData(model)
     mapping = StateMap(system, model)
     nx, nu = 2 * model.nv + model.na, model.nu
@@ -224,7 +176,7 @@ def main() -> None:
         contacts.append(int(data.ncon))
         # Same scene: MuJoCo's contact distances are the CQDC's signed distances.
         node.calc(node_data, q, u)
-        phi = np.sort([c.phi for c in node_data.contacts])
+        phi = np.sort([c.phi for c in node_data.contacts if c.phi < margin])
         dist = np.sort(data.contact.dist[:data.ncon])
         if dist.size == phi.size:
             distance_errors.append(float(np.max(np.abs(dist - phi))))
@@ -261,7 +213,8 @@ def main() -> None:
     lin_ratio = (mj["mjd_transitionFD_centred"]["median_us"]
                  / cqdc["calc_plus_calcDiff"]["median_us"])
     report: dict[str, Any] = {
-        "system": SYSTEM, "states": len(states), "repeat": args.repeat,
+        "system": SYSTEM, "contacts": args.contacts, "states": len(states),
+        "repeat": args.repeat,
         "threads": 1, "OMP_NUM_THREADS": os.environ.get("OMP_NUM_THREADS"),
         "cqdc": cqdc, "mujoco": mj,
         "ratio": {

@@ -167,8 +167,15 @@ def _add_object(spec: mujoco.MjSpec, system: Any, settings: MuJoCoSettings,
 
 
 def compile_scene(system: Any, settings: MuJoCoSettings = MuJoCoSettings()) -> mujoco.MjModel:
-    """The compiled MuJoCo model of `system`'s scene, with the free object's damping and
-    every body's translational inverse weight at least that of its farthest surface point.
+    """The compiled MuJoCo model of `system`'s scene (`compile_spec` of `scene_spec`)."""
+    return compile_spec(scene_spec(system, settings), system, settings)
+
+
+def compile_spec(spec: mujoco.MjSpec, system: Any,
+                 settings: MuJoCoSettings = MuJoCoSettings()) -> mujoco.MjModel:
+    """`spec`, a `scene_spec` of `system` (a benchmark may edit its actuators or
+    collisions), compiled, with the free object's damping and every body's
+    translational inverse weight at least that of its farthest surface point.
 
     MuJoCo damps a joint's dofs one by one: the free object's translation by
     ``m d`` and its rotation (local axes) by ``I d``, PyBullet's linear term.
@@ -182,7 +189,7 @@ def compile_scene(system: Any, settings: MuJoCoSettings = MuJoCoSettings()) -> m
     the farthest point of the body's geometry turning, ``rot * reach^2``, is
     the inverse inertia its contacts meet.
     """
-    mjmodel = scene_spec(system, settings).compile()
+    mjmodel = spec.compile()
     for body in range(1, mjmodel.nbody):
         geoms = np.flatnonzero(mjmodel.geom_bodyid == body)
         if geoms.size == 0:
