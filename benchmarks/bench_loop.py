@@ -1,7 +1,8 @@
 """Real-time factor of the closed loop with the contact controller, and where the time goes.
 
 A 10 s ``rotz_sphere`` run (MPC 20 Hz, contact controller 100 Hz, stable PD
-and PyBullet 1 kHz) on ONE thread: ``OMP_NUM_THREADS=1`` (set here before
+and a torque plant at 1 kHz: ``--plant``, PyBullet by default, MuJoCo with
+its extra) on ONE thread: ``OMP_NUM_THREADS=1`` (set here before
 anything is imported) and the MPC's default ``MPCConfig.nthreads`` of 1. Reports the loop's
 wall time split into its parts (metrics.json's ``timing``: plant, controller,
 pd, mpc, python), the real-time factor (simulated / wall seconds, the setup
@@ -10,7 +11,7 @@ time: on a shared machine the wall time also counts other processes' use of
 the core, while the CPU time does not, so ``realtime_factor_cpu`` (simulated
 / CPU seconds of the loop) is the load-independent figure.
 
-    python benchmarks/bench_loop.py [--duration 10] [--controller contact] [--out results/bench_loop.json]
+    python benchmarks/bench_loop.py [--plant pybullet] [--duration 10] [--controller contact] [--out results/bench_loop.json]
 """
 
 from __future__ import annotations
@@ -30,6 +31,8 @@ def main() -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--system", default="rotz_sphere")
     parser.add_argument("--controller", default="contact")
+    parser.add_argument("--plant", default="pybullet",
+                        help="the torque plant: pybullet, or mujoco (pip install \".[mujoco]\")")
     parser.add_argument("--duration", type=float, default=10.0)
     parser.add_argument("--seed", type=int, default=0)
     parser.add_argument("--out", type=Path, default=Path("results/bench_loop.json"))
@@ -37,9 +40,16 @@ def main() -> int:
 
     from crocoddyl_cqdc.control import CONTROL_DT
     from crocoddyl_cqdc.experiments import RunConfig, execute
+    from crocoddyl_cqdc.sim.engines import ENGINES, require
 
-    config = RunConfig(system=args.system, controller=args.controller, duration=args.duration,
-                       seed=args.seed)
+    if args.plant not in ENGINES:
+        parser.error(f"--plant must be a torque plant, one of {', '.join(ENGINES)}")
+    try:
+        require(args.plant)
+    except ImportError as error:
+        parser.exit(2, f"bench_loop.py: {error}\n")
+    config = RunConfig(system=args.system, controller=args.controller, plant=args.plant,
+                       duration=args.duration, seed=args.seed)
     cpu0, wall0 = time.process_time(), time.perf_counter()
     metrics = execute(config, None)
     cpu, wall = time.process_time() - cpu0, time.perf_counter() - wall0
@@ -52,7 +62,8 @@ def main() -> int:
     except OSError:
         load = None
     result = {
-        "system": args.system, "controller": args.controller, "duration_s": args.duration,
+        "system": args.system, "controller": args.controller, "plant": args.plant,
+        "duration_s": args.duration,
         "status": metrics["status"], "simulated_s": simulated,
         "threads": {"OMP_NUM_THREADS": os.environ["OMP_NUM_THREADS"], "mpc_nthreads": 1},
         "timing_s": timing,
