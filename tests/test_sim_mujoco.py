@@ -404,6 +404,39 @@ def test_fingertip_contact_velocity(systems):
         np.testing.assert_allclose(contacts.tangential_velocity, expected, atol=1e-6)
 
 
+def test_blocked_directions_are_the_fingertips_separating_directions(systems):
+    """A fingertip pressed on the held sphere gives one row g = J' n: the model's there, and
+    the contact-aware PD presses that fingertip harder than the free-motion prediction."""
+    from crocoddyl_cqdc.control import JointTarget
+
+    system = systems["rotz_sphere"]
+    frames = ContactFrameComputer(system)
+    forces = {}
+    for prediction in ("free", "contact"):
+        with MuJoCoEnv(system, MuJoCoSettings(hinge_damping=1e3)) as env:
+            obs = env.reset(system.q0)
+            frame = frames.compute(obs.q)
+            g = frame.J[1].T @ frame.normal[1]  # the middle fingertip, 0-2 mm off the sphere
+            target = JointTarget(0.0, obs.q[system.hand_q] - 0.02 * g / np.linalg.norm(g),
+                                 np.zeros(16), np.zeros(16))
+            pd = JointPD(prediction=prediction)
+            rows = np.zeros((0, 16))
+            for _ in range(300):
+                rows = env.blocked_directions(obs.q)
+                tau = pd.torque(obs.q[system.hand_q], obs.v[system.hand_v], target, obs.t,
+                                env.hand_mass_matrix(), env.hand_gravity(), rows)
+                obs = env.step(tau)
+            forces[prediction] = np.linalg.norm(obs.tactile[1])
+            if prediction == "contact":
+                assert rows.shape[1] == 16 and len(rows) >= 1
+                frame = frames.compute(obs.q)
+                model_row = frame.J[1].T @ frame.normal[1]
+                match = max(rows, key=lambda row: abs(row @ model_row))
+                np.testing.assert_allclose(match, model_row, atol=2e-3 * np.linalg.norm(model_row))
+    assert forces["free"] > 0.5
+    assert forces["contact"] > 4.0 * forces["free"]  # 5.2 times here, as on PyBullet
+
+
 @pytest.mark.parametrize("values, says", [
     ({"solref": (1e-3, 1.0)}, "solref"), ({"solimp": (0.9, 0.95)}, "solimp"),
     ({"cone": "round"}, "cone"), ({"solver_iterations": 0}, "solver_iterations"),
@@ -428,3 +461,21 @@ def test_an_absent_engine_is_one_line_before_anything_is_written(monkeypatch, tm
     assert lines == ['cqdc: error: the mujoco plant needs MuJoCo, an optional extra: '
                      'pip install ".[mujoco]"']
     assert not out.exists()
+
+
+def test_cqdc_run_on_mujoco_writes_the_run_and_its_replay(tmp_path, capsys):
+    out = tmp_path / "run"
+    assert main(["run", "rotz_sphere", "--plant", "mujoco", "--duration", "0.3",
+                 "--out", str(out)]) == 0
+    printed = capsys.readouterr().out
+    assert "rotation speed" in printed and "replay.html" in printed
+    metrics = json.loads((out / "metrics.json").read_text())
+    assert metrics["status"] == "ok" and metrics["config"]["plant"] == "mujoco"
+    assert (out / "replay.html").is_file()
+
+
+def test_only_pybullet_has_a_gui(tmp_path, capsys):
+    assert main(["run", "rotz_sphere", "--plant", "mujoco", "--gui", "--out",
+                 str(tmp_path / "run")]) == 2
+    assert "PyBullet's GUI only" in capsys.readouterr().err
+    assert not (tmp_path / "run").exists()

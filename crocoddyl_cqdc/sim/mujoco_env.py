@@ -81,8 +81,7 @@ class MuJoCoEnv:
         self._tip_slot = {int(g): k for k, g in enumerate(self._tip_geoms)}
         self._tip_joint = {int(g): system.model.frames[system.model.getFrameId(name)].parentJoint
                            for g, name in zip(self._tip_geoms, FINGERTIP_FRAMES)}
-        self._bodies = {name: m.body(name).id for name in
-                        (m.body(b).name for b in range(1, m.nbody))}
+        self._bodies = {m.body(b).name: b for b in range(1, m.nbody)}
         self._distal = dict(zip(FINGERS, DISTAL_LINKS))
         self._kinematics = system.model.createData()
         self._force6 = np.zeros(6)
@@ -155,44 +154,33 @@ class MuJoCoEnv:
             v[system.object_v] = d.qvel[k]
         return q, v
 
-    def _hand_object_contacts(self) -> list[tuple[int, np.ndarray, np.ndarray, np.ndarray, float]]:
-        """``(hand geometry, position, normal from the object to the hand, force on the
-        object, normal force)`` of each hand-object contact of the last step."""
+    def _object_contacts(self) -> list[tuple[int, np.ndarray, np.ndarray, np.ndarray, float]]:
+        """``(other geometry, position, normal from the object to the other, force on the
+        object, normal force)`` of each contact on the object of the last step."""
         m, d = self.model, self.data
         out = []
         for i in range(d.ncon):
             contact = d.contact[i]
             g1, g2 = int(contact.geom1), int(contact.geom2)
             if self._object_geom not in (g1, g2) or contact.efc_address < 0:
-                continue
-            other = g2 if g1 == self._object_geom else g1
-            if other not in self._body_slot:
                 continue
             mujoco.mj_contactForce(m, d, i, self._force6)
             frame = contact.frame.reshape(3, 3)  # rows: normal (geom1 -> geom2), tangents
-            on_geom2 = frame.T @ self._force6[:3]
-            sign = 1.0 if g2 == self._object_geom else -1.0
-            normal = -sign * frame[0]  # from the object towards the hand
-            out.append((other, contact.pos.copy(), normal, sign * on_geom2,
-                        float(self._force6[0])))
+            sign = 1.0 if g2 == self._object_geom else -1.0  # the force is on geom2
+            out.append((g1 if sign > 0 else g2, contact.pos.copy(), -sign * frame[0],
+                        sign * (frame.T @ self._force6[:3]), float(self._force6[0])))
         return out
 
+    def _hand_object_contacts(self) -> list[tuple[int, np.ndarray, np.ndarray, np.ndarray, float]]:
+        """`_object_contacts` with the hand's bodies."""
+        return [c for c in self._object_contacts() if c[0] in self._body_slot]
+
     def contact_forces(self) -> list[tuple[str, np.ndarray, np.ndarray]]:
-        """``(other geometry's body name, position, force on the object)`` of every contact
-        on the object of the last step (hand bodies and table), from MuJoCo's report."""
-        m, d = self.model, self.data
-        out = []
-        for i in range(d.ncon):
-            contact = d.contact[i]
-            g1, g2 = int(contact.geom1), int(contact.geom2)
-            if self._object_geom not in (g1, g2) or contact.efc_address < 0:
-                continue
-            mujoco.mj_contactForce(m, d, i, self._force6)
-            force = contact.frame.reshape(3, 3).T @ self._force6[:3]
-            other = g2 if g1 == self._object_geom else g1
-            name = m.geom(other).name or m.body(m.geom_bodyid[other]).name
-            out.append((name, contact.pos.copy(), force if g2 == self._object_geom else -force))
-        return out
+        """``(other geometry's name, or its body's, position, force on the object)`` of every
+        contact on the object of the last step (hand bodies and table), MuJoCo's report."""
+        m = self.model
+        return [(m.geom(geom).name or m.body(m.geom_bodyid[geom]).name, position, force)
+                for geom, position, _, force, _ in self._object_contacts()]
 
     def tactile(self) -> np.ndarray:
         """(4, 3): the force of each fingertip on the object, world frame, noise-free [N]."""

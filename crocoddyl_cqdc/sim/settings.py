@@ -180,14 +180,13 @@ class MuJoCoSettings:
     CONES = ("elliptic", "pyramidal")
 
     def __post_init__(self) -> None:
-        optional = tuple(name for name in ("hinge_damping", "friction")
-                         if getattr(self, name) is not None)
         _check_numbers("MuJoCoSettings", self,
                        ("time_step", "solver_tolerance", "impratio", "object_mass_scale",
                         "torque_limit", "object_distance_bound", "max_joint_speed")
                        + (("friction",) if self.friction is not None else ()),
                        ("free_object_damping", "joint_damping", "tactile_noise",
-                        "joint_limit_margin") + tuple(n for n in optional if n != "friction"))
+                        "joint_limit_margin")
+                       + (("hinge_damping",) if self.hinge_damping is not None else ()))
         for name, valid in (("integrator", self.INTEGRATORS), ("solver", self.SOLVERS),
                             ("cone", self.CONES)):
             if getattr(self, name) not in valid:
