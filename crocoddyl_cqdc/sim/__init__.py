@@ -1,4 +1,5 @@
-"""Plants: the CQDC model itself, and PyBullet (`crocoddyl_cqdc.sim.bullet`)."""
+"""Plants: the CQDC model itself, and the torque plants of `crocoddyl_cqdc.sim.engines`
+(PyBullet in `sim.bullet`, MuJoCo in `sim.mujoco_env`)."""
 
 from .cqdc import PLANT_KAPPA, CQDCPlant
 from .plant import BodyContacts, FingertipContacts, Observation, Plant, PlantInput, TorquePlant

@@ -130,9 +130,9 @@ class MuJoCoSettings:
         exact cone ||f_t|| <= mu f_n (the model's Lorentz cone; "pyramidal"
         allows up to sqrt(2) mu diagonally); ``impratio`` 1 (MuJoCo's
         default: friction as soft as the normal); ``solref`` (time constant
-        5 ms, damping ratio 1): a stiffer contact than MuJoCo's 20 ms default,
-        whose steady penetration of a squeezed sphere is 16 times deeper
-        (5 ms is MuJoCo's recommended floor of 2 time steps, with margin);
+        5 ms, damping ratio 1): 16 times MuJoCo's default stiffness (20 ms),
+        so a squeezed sphere sinks 16 times less into a fingertip (MuJoCo's
+        floor is 2 time steps: validated);
         ``solimp`` MuJoCo's defaults (0.9, 0.95, 0.001 m, 0.5, 2);
         ``self_collision`` fingers against each other (never a body against
         its ancestors, so not the palm against the fingers, as in PyBullet).
