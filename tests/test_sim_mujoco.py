@@ -15,7 +15,7 @@ import crocoddyl_cqdc as cq  # noqa: E402
 from crocoddyl_cqdc.cli.command import main  # noqa: E402
 from crocoddyl_cqdc.control import ContactFrameComputer, JointPD, make_controller  # noqa: E402
 from crocoddyl_cqdc.experiments import RunConfig, execute  # noqa: E402
-from crocoddyl_cqdc.experiments.run import RUN_MUJOCO  # noqa: E402
+from crocoddyl_cqdc.experiments.run import RUN_MUJOCO, config_from_dict  # noqa: E402
 from crocoddyl_cqdc.planning import held_plan  # noqa: E402
 from crocoddyl_cqdc.sim import engines  # noqa: E402
 from crocoddyl_cqdc.sim.mujoco_env import MuJoCoEnv  # noqa: E402
@@ -314,8 +314,11 @@ def test_held_references_keep_the_sphere_still(systems, name):
 
 def test_two_seconds_turn_the_sphere_in_the_commanded_direction(tmp_path):
     """The closed loop (MPC, contact controller, PD) on MuJoCo; the same seed twice gives the
-    same metrics.json, another seed another."""
-    config = RunConfig(plant="mujoco", duration=2.0, seed=3, controller="contact")
+    same metrics.json, another seed another. The force agreement's threshold is 3 sigma of
+    the MuJoCo plant's tactile noise (not PyBullet's)."""
+    noise = 0.08
+    config = RunConfig(plant="mujoco", duration=2.0, seed=3, controller="contact",
+                       mujoco=replace(RUN_MUJOCO, tactile_noise=noise))
     first = execute(config, tmp_path / "a")
     assert first["status"] == "ok", first["reason"]
     assert first["rotation_rad"] > 0.1  # the commanded rate is positive
@@ -325,10 +328,17 @@ def test_two_seconds_turn_the_sphere_in_the_commanded_direction(tmp_path):
     assert json.dumps(strip(on_disk[0]), sort_keys=True) == json.dumps(strip(on_disk[1]),
                                                                        sort_keys=True)
     assert strip(first) == strip(second)
-    assert on_disk[0]["config"]["mujoco"]["tactile_noise"] == RUN_MUJOCO.tactile_noise
-    assert first["agreement"]["force"]["contact_threshold_n"] == 3 * RUN_MUJOCO.tactile_noise
+    assert config_from_dict(on_disk[0]["config"]) == config  # solref and solimp as tuples
+    assert first["agreement"]["force"]["contact_threshold_n"] == pytest.approx(3 * noise)
     other = execute(replace(config, seed=4, duration=0.5))
     assert strip(other) != strip(execute(replace(config, duration=0.5)))
+
+
+def test_a_torque_limit_reaches_every_torque_plant():
+    limited = RunConfig(plant="mujoco").with_torque_limit(0.5)
+    assert limited.mujoco.torque_limit == limited.bullet.torque_limit == 0.5
+    assert limited.plant_settings() is limited.mujoco
+    assert limited.contact_params().torque_limit == 0.5
 
 
 def test_same_seed_same_steps(systems):
