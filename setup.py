@@ -43,16 +43,23 @@ def cmeel_prefix() -> Path:
 
 
 class ParallelBuildExt(build_ext):
-    """Compiles the translation units in parallel (they are independent)."""
+    """Compiles the translation units in parallel (they are independent); an in-place
+    rebuild skips a unit whose object is newer than it and than every project header
+    (``--force`` compiles all)."""
 
     def build_extension(self, ext: Extension) -> None:
         jobs = int(os.environ.get("CQDC_BUILD_JOBS", os.cpu_count() or 1))
         compiler = self.compiler
         original = compiler.compile
+        headers = max((h.stat().st_mtime for h in (ROOT / "cpp").rglob("*.hpp")), default=0.0)
 
         def compile_parallel(sources, output_dir=None, macros=None, include_dirs=None,
                              debug=0, extra_preargs=None, extra_postargs=None, depends=None):
             def one(source: str) -> list[str]:
+                obj = Path(compiler.object_filenames([source], output_dir=output_dir)[0])
+                if (not self.force and obj.exists()
+                        and obj.stat().st_mtime > max(Path(source).stat().st_mtime, headers)):
+                    return [str(obj)]
                 return original([source], output_dir, macros, include_dirs, debug,
                                 extra_preargs, extra_postargs, depends)
 

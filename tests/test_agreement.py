@@ -85,3 +85,23 @@ def test_the_whole_hand_model_plans_with_the_palm_and_links() -> None:
     system = cq.load_system("rotz_sphere", "whole_hand")
     assert np.all(system.body_pairs >= 0) and len(system.pair_names) == len(BODIES)
     assert cq.load_system("rotz_sphere").body_pairs.tolist().count(-1) == len(BODIES) - 4
+
+
+def test_goal_success_needs_the_tolerances_held_for_a_second() -> None:
+    """The SO(3) goal benchmark's criterion on hand-made error trajectories: within 10 deg
+    and 3 cm, held for 1 s; a dip out of tolerance restarts the hold."""
+    from crocoddyl_cqdc.metrics.run import goal_reached
+
+    t = np.arange(0.0, 5.0, 0.01)
+    angle = np.where(t < 2.0, 1.0, 0.1)  # within 10 deg (0.17 rad) from 2 s on
+    position = np.full_like(t, 0.01)
+    assert goal_reached(t, angle, position) == {"success": True, "time_s": pytest.approx(2.0)}
+    # out of tolerance again at 2.5 s for one sample: the hold restarts after it
+    dip = angle.copy()
+    dip[250] = 0.2
+    assert goal_reached(t, dip, position)["time_s"] == pytest.approx(2.51)
+    # within the angle but 4 cm off: no success
+    assert goal_reached(t, angle, np.full_like(t, 0.04)) == {"success": False, "time_s": None}
+    # within for only 0.9 s before the end: no success
+    late = np.where(t < 4.1, 1.0, 0.1)
+    assert goal_reached(t, late, position)["success"] is False

@@ -226,7 +226,7 @@ void computeContactForces(const QuasiDynamicSystem& system, const double mu,
     c.lambda(0) = c.force.dot(c.normal);
     const double m = c.frictional ? mu : 0.;
     c.lambda(1) = m > 0. ? c.force.dot(c.t1) / m : 0.;
-    c.lambda(2) = m > 0. ? c.force.dot(c.t2) / m : 0.
+    c.lambda(2) = m > 0. ? c.force.dot(c.t2) / m : 0.;
   }
 }
 

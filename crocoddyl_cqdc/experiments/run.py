@@ -71,8 +71,8 @@ class RunConfig:
     """Everything one closed-loop run depends on.
 
     `task` "yaw" commands the object's yaw rate `rate` about the vertical;
-    "goal" (free object only) an SO(3) goal `goal_angle` about the vertical
-    from the start, held. `posture_noise` is the standard deviation of the
+    "goal" (free object only) an SO(3) goal `goal_angle` about `goal_axis`
+    (world frame; None: the vertical) from the start, held. `posture_noise` is the standard deviation of the
     seeded perturbation of the start posture [rad]. `measurement_noise`
     scales the per-step noise of the measured hand joints, object position
     and quaternion (multiples of `JOINT_NOISE`, `POSITION_NOISE`,
@@ -97,6 +97,7 @@ class RunConfig:
     task: str = "yaw"
     rate: float = YAW_RATE
     goal_angle: float = np.pi / 2
+    goal_axis: tuple[float, float, float] | None = None
     posture_noise: float = 0.01
     measurement_noise: float = 0.0
     noise_target: str = "all"
@@ -140,6 +141,11 @@ class RunConfig:
                 raise ValueError(f"{name} must be >= 0 and finite, got {value}")
         if self.gui and self.plant != "pybullet":
             raise ValueError(f"gui: the {self.plant} plant has none (PyBullet's GUI only)")
+        if self.goal_axis is not None:
+            axis = np.asarray(self.goal_axis, dtype=float)
+            if axis.shape != (3,) or not np.all(np.isfinite(axis)) or np.linalg.norm(axis) < 1e-9:
+                raise ValueError(f"goal_axis must be 3 finite numbers of nonzero length, got "
+                                 f"{self.goal_axis!r}")
         if self.task == "goal" and not SPECS[self.system].free_object:
             raise ValueError(f"task 'goal' needs a free object; {self.system} has a hinge")
         if self.contact is not None and self.controller != "contact":
@@ -207,7 +213,9 @@ def make_task(system: System, config: RunConfig) -> Task:
         if not system.free_object:
             raise ValueError(f"task 'goal' needs a free object; {system.name} has a hinge")
         rotation = pin.Quaternion(q0[system.object_q[3:]]).toRotationMatrix()
-        goal = pin.Quaternion(pin.exp3(config.goal_angle * system.up) @ rotation).coeffs()
+        axis = system.up if config.goal_axis is None else np.asarray(config.goal_axis, float)
+        axis = axis / np.linalg.norm(axis)
+        goal = pin.Quaternion(pin.exp3(config.goal_angle * axis) @ rotation).coeffs()
         position = q0[system.object_q[:3]].copy()
 
         def held(times: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -505,6 +513,8 @@ def config_from_dict(values: dict[str, Any]) -> RunConfig:
         values["mujoco"] = MuJoCoSettings(**{k: tuple(v) if isinstance(v, list) else v
                                              for k, v in values["mujoco"].items()})
     values["pd"] = JointPDParams(**values["pd"])
+    if values.get("goal_axis") is not None:
+        values["goal_axis"] = tuple(values["goal_axis"])
     if values.get("contact") is not None:
         values["contact"] = ContactControllerParams(**values["contact"])
     if values.get("mpc") is not None:

@@ -122,7 +122,7 @@ def series_metrics(system: System, chunks: Iterable[np.ndarray], plans: Iterable
               "torque_samples": 0.0}
     slip_sum, slip_count = 0.0, 0
     makes, breaks = np.zeros(fingers, int), np.zeros(fingers, int)
-    errors = {"orientation": [], "position": []}
+    errors = {"orientation": [], "position": [], "t": []}
     rows, first_t, last_t, first_yaw, yaw_end = 0, None, None, 0.0, 0.0
     previous: np.ndarray | None = None  # the previous chunk's last row
     torque, slipping = False, False
@@ -166,6 +166,7 @@ def series_metrics(system: System, chunks: Iterable[np.ndarray], plans: Iterable
             orientation, position = tracking_errors(system, qs, chunk["t"], targets)
             errors["orientation"].append(orientation)
             errors["position"].append(position)
+            errors["t"].append(np.array(chunk["t"], dtype=float))
         rows += chunk.size
         last_t = float(chunk["t"][-1])
         previous = chunk[-1]
@@ -195,7 +196,38 @@ def series_metrics(system: System, chunks: Iterable[np.ndarray], plans: Iterable
             result[f"{name}_error_{unit}"] = {"mean": float(values.mean()),
                                               "final": float(values[-1]),
                                               "max": float(values.max())}
+        result["goal_reached"] = goal_reached(np.concatenate(errors["t"]),
+                                              np.concatenate(errors["orientation"]),
+                                              np.concatenate(errors["position"]))
     return result
+
+
+GOAL_ANGLE_TOLERANCE = np.deg2rad(10.0)
+"""A free object reaches its goal within 10 degrees ..."""
+GOAL_POSITION_TOLERANCE = 0.03
+"""... and 3 cm [m] ..."""
+GOAL_HOLD = 1.0
+"""... held for 1 s (the authors' benchmark's success criterion)."""
+
+
+def goal_reached(times: np.ndarray, orientation: np.ndarray, position: np.ndarray,
+                 angle_tolerance: float = GOAL_ANGLE_TOLERANCE,
+                 position_tolerance: float = GOAL_POSITION_TOLERANCE,
+                 hold: float = GOAL_HOLD) -> dict[str, object]:
+    """Whether the errors (per row at ``times``) come within the tolerances and stay there
+    for ``hold`` seconds; ``time_s`` is when that first hold starts (None if never)."""
+    times = np.asarray(times, dtype=float)
+    within = (np.asarray(orientation) <= angle_tolerance) & (np.asarray(position) <= position_tolerance)
+    start = None
+    for k in range(times.size):
+        if not within[k]:
+            start = None
+            continue
+        if start is None:
+            start = k
+        if times[k] - times[start] >= hold - 1e-9:
+            return {"success": True, "time_s": float(times[start])}
+    return {"success": False, "time_s": None}
 
 
 def iteration_counts(plans: Iterable[np.ndarray]) -> dict[str, float]:
