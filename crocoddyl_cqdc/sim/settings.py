@@ -1,7 +1,8 @@
-"""`PyBulletSettings`: every physical and solver setting of the PyBullet plant.
+"""`PyBulletSettings` and `DrakeSettings`: every physical and solver setting of each plant.
 
-Apart from `crocoddyl_cqdc.sim.bullet` so that a run's settings can be checked
-without importing pybullet (which prints its build time on import).
+Apart from the plants' modules so that a run's settings can be checked
+without importing pybullet (which prints its build time on import) or pydrake
+(an optional extra).
 """
 
 from __future__ import annotations
@@ -96,3 +97,100 @@ class PyBulletSettings:
         if not isinstance(self.solver_iterations, (int, np.integer)) or self.solver_iterations < 1:
             raise ValueError("PyBulletSettings.solver_iterations must be an integer >= 1, "
                              f"got {self.solver_iterations}")
+
+
+DRAKE_CONTACT_MODELS = ("hydroelastic_with_fallback", "hydroelastic", "point")
+"""Drake's contact models (`MultibodyPlantConfig.contact_model`) the Drake plant runs."""
+DRAKE_APPROXIMATIONS = ("lagged", "similar", "sap", "tamsi")
+"""Drake's discrete contact approximations (`MultibodyPlantConfig.discrete_contact_approximation`)."""
+
+
+@dataclass(frozen=True)
+class DrakeSettings:
+    """Every physical and solver setting of the Drake plant (`sim.drake_env`), in one place.
+
+    Time stepping and solver
+        ``time_step`` 1e-3 s (the paper's simulation step, and that of the
+        authors' Drake code base, Kurtz et al.'s ``idto``, whose Allegro
+        example simulates at ``sim_time_step: 1e-3``);
+        ``discrete_contact_approximation`` "lagged", Drake's default: the
+        convex SAP solver with Hunt-Crossley dissipation ("sap" would
+        replace it by a relaxation time and ignore
+        ``hunt_crossley_dissipation``).
+    Contact
+        ``contact_model`` "hydroelastic_with_fallback" (the paper's
+        hydroelastic contact; Drake's default): the object is compliant
+        hydroelastic, the hand and the table rigid hydroelastic, and
+        hand-hand contacts, rigid against rigid, fall back to point contact.
+        ``hydroelastic_modulus`` 5e5 Pa, ``hunt_crossley_dissipation`` 3 s/m
+        and ``resolution_hint`` 0.01 m of the object's tetrahedral mesh:
+        the values of the ball in the Allegro example of ``idto``
+        (``AddContactMaterial(3.0, ...)``,
+        ``AddCompliantHydroelasticProperties(0.01, 5e5, ...)``): a fingertip
+        pressing with 1 N sinks about 2 mm into the sphere.
+        ``hand_resolution_hint`` 3 mm, the surface mesh of the fingertips'
+        12 mm rigid spheres (boxes need none). ``friction`` mu of every
+        contact (None: the model's, ``system.friction``); every geometry
+        carries it, so Drake's combination 2 mu1 mu2 / (mu1 + mu2) is mu.
+        ``self_collision`` fingers against each other (never a link
+        against its own finger or the palm, as in PyBullet).
+    Object
+        ``hinge_damping`` 0.01 N m s/rad = M_o / h (None: M_o from the
+        system and h from its MPC), Drake's joint damping of the hinge;
+        ``free_object_damping`` d = 10 1/s = 1 / h on the free object:
+        force -m d v (1 + |v|) and torque -I d w (1 + |w|) each step,
+        PyBullet's link damping; ``object_mass_scale`` as in
+        `PyBulletSettings`.
+    Hand
+        ``torque_limit`` per joint (`allegro.TORQUE_LIMIT`);
+        ``joint_damping`` 0 (the URDF's 3-10 N m s/rad is replaced: the
+        controller provides the damping).
+    Sensing and safety
+        ``tactile_noise``, ``object_distance_bound``,
+        ``joint_limit_margin`` and ``max_joint_speed`` as in
+        `PyBulletSettings`.
+    """
+
+    time_step: float = 1e-3
+    contact_model: str = "hydroelastic_with_fallback"
+    discrete_contact_approximation: str = "lagged"
+    hydroelastic_modulus: float = 5e5
+    hunt_crossley_dissipation: float = 3.0
+    resolution_hint: float = 0.01
+    hand_resolution_hint: float = 3e-3
+    friction: float | None = None
+    self_collision: bool = True
+    hinge_damping: float | None = 0.01
+    free_object_damping: float = 10.0
+    object_mass_scale: float = 1.0
+    torque_limit: float = TORQUE_LIMIT
+    joint_damping: float = 0.0
+    tactile_noise: float = 0.0
+    object_distance_bound: float = 0.1
+    joint_limit_margin: float = 0.2
+    max_joint_speed: float = 100.0
+
+    def __post_init__(self) -> None:
+        positive = ("time_step", "hydroelastic_modulus", "resolution_hint",
+                    "hand_resolution_hint", "object_mass_scale", "torque_limit",
+                    "object_distance_bound", "max_joint_speed")
+        non_negative = ("hunt_crossley_dissipation", "free_object_damping", "joint_damping",
+                        "tactile_noise", "joint_limit_margin")
+        optional = tuple(name for name in ("hinge_damping", "friction")
+                         if getattr(self, name) is not None)
+        for name in positive + non_negative + optional:
+            value = getattr(self, name)
+            if isinstance(value, bool) or not isinstance(value, (int, float, np.integer, np.floating)):
+                raise ValueError(f"DrakeSettings.{name} must be a number, got {value!r}")
+            strict = name in positive + ("friction",)
+            if not (np.isfinite(value) and (value > 0.0 if strict else value >= 0.0)):
+                need = "positive" if strict else ">= 0"
+                raise ValueError(f"DrakeSettings.{name} must be {need} and finite, got {value}")
+        for name, valid in (("contact_model", DRAKE_CONTACT_MODELS),
+                            ("discrete_contact_approximation", DRAKE_APPROXIMATIONS)):
+            if getattr(self, name) not in valid:
+                raise ValueError(f"DrakeSettings.{name} {getattr(self, name)!r} is not one of "
+                                 f"{', '.join(valid)}")
+        if not isinstance(self.self_collision, bool):
+            raise ValueError(f"DrakeSettings.self_collision must be a bool, got "
+                             f"{self.self_collision!r}")
