@@ -147,8 +147,10 @@ setup(
         "tqdm>=4.66",
     ],
     extras_require={
-        "test": ["pytest>=8", "clarabel>=0.9", "scipy>=1.11"],
+        # Drake in "test" too, so that CI runs the Drake plant's tests.
+        "test": ["pytest>=8", "clarabel>=0.9", "scipy>=1.11", "drake>=1.40,<2"],
         "ray": ["ray>=2.9,<2.59"],
         "mujoco": ["mujoco>=3.1"],
+        "drake": ["drake>=1.40,<2"],
     },
 )

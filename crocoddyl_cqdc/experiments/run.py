@@ -38,7 +38,7 @@ from ..planning import ContactImplicitMPC, GoalPose, MPCConfig, MPCResult, Refer
 from ..planning.references import YAW_RATE
 from ..recording import SeriesWriter
 from ..sim import CQDCPlant, Observation
-from ..sim.settings import PyBulletSettings
+from ..sim.settings import DrakeSettings, PyBulletSettings
 from ..systems import CONTACTS, SPECS, SYSTEM_NAMES, System, load_system
 
 PLANTS = ("pybullet", "cqdc")
@@ -58,6 +58,8 @@ QUATERNION_NOISE = 0.01
 RUN_BULLET = PyBulletSettings(tactile_noise=0.05)
 """A run's PyBullet plant: `PyBulletSettings` with tactile sensors of 0.05 N noise a
 component. Change it with ``dataclasses.replace(RUN_BULLET, ...)``."""
+RUN_DRAKE = DrakeSettings(tactile_noise=0.05)
+"""A run's Drake plant: `DrakeSettings` with the tactile noise of `RUN_BULLET`."""
 
 
 @dataclass(frozen=True)
@@ -77,8 +79,8 @@ class RunConfig:
     pairs with the object (`systems.CONTACTS`).
 
     The settings: `bullet` the PyBullet plant's (tactile noise included),
-    `pd` the joint PD's, `contact` the contact controller's and `mpc` the
-    MPC's; None takes the system's own (`SceneSpec.contact`, `SceneSpec.mpc`).
+    `drake` the Drake plant's, `pd` the joint PD's, `contact` the contact
+    controller's and `mpc` the MPC's; None takes the system's own (`SceneSpec.contact`, `SceneSpec.mpc`).
     The plant's and the contact controller's torque limits are both the
     hand's by default: a run that changes one changes the other too.
     """
@@ -98,6 +100,7 @@ class RunConfig:
     contacts: str = "fingertips"
     disturbances: tuple[Disturbance, ...] = ()
     bullet: PyBulletSettings = RUN_BULLET
+    drake: DrakeSettings = RUN_DRAKE
     pd: JointPDParams = JointPDParams()
     contact: ContactControllerParams | None = None
     mpc: MPCConfig | None = None

@@ -330,6 +330,8 @@ class DrakeEnv:
         system, plant, context = self.system, self.plant, self._context
         if q.shape != (system.nq,):
             raise ValueError(f"q has shape {q.shape}, expected ({system.nq},)")
+        if not np.all(np.isfinite(q)):
+            raise ValueError(f"q must be finite, got {q}")  # Drake aborts on it
         positions = np.zeros(plant.num_positions())
         positions[self._hand_qi] = q[system.hand_q]
         q_object = q[system.object_q]
