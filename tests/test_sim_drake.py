@@ -20,7 +20,7 @@ import pytest
 pytest.importorskip("pydrake")
 
 import crocoddyl_cqdc as cq  # noqa: E402
-from crocoddyl_cqdc.control import JointPD, make_controller  # noqa: E402
+from crocoddyl_cqdc.control import ContactFrameComputer, JointPD, make_controller  # noqa: E402
 from crocoddyl_cqdc.experiments.run import (RunConfig, make_task, run_metrics,  # noqa: E402
                                             start_configuration)
 from crocoddyl_cqdc.loop import run_loop  # noqa: E402
@@ -343,3 +343,41 @@ def test_same_seed_same_metrics():
                                      seed=4), settings)
     assert not np.array_equal(rows[0]["tactile"],
                               np.concatenate(list(c.series.chunks(100)))["tactile"])
+
+
+def test_fingertip_contact_velocity(systems):
+    """The hand at rest, the sphere turning at 2 rad/s: the relative velocity at each
+    fingertip is -(w x r) on the sphere, tangential."""
+    system = systems["rotz_sphere"]
+    env = DrakeEnv(system)
+    env.reset(system.q0)
+    env.plant.SetVelocities(env._context, np.where(
+        np.arange(env.plant.num_velocities()) == env._object_vi, 2.0, 0.0))
+    contacts = env.fingertip_contacts()
+    assert np.all(np.isfinite(contacts.phi))
+    axis = system.model.jointPlacements[system.object_joint_id].rotation[:, 2]
+    centre = system.model.jointPlacements[system.object_joint_id].translation
+    expected = -np.cross(2.0 * axis, contacts.point_on_object - centre)
+    np.testing.assert_allclose(contacts.velocity, expected, atol=1e-9)
+    np.testing.assert_allclose(contacts.tangential_velocity, expected, atol=1e-6)
+
+
+def test_blocked_directions_are_the_fingertips_separating_directions(systems):
+    """A fingertip pressed on the held sphere gives one row g = J(p)' n, the model's J' n at
+    that fingertip (to the few percent the hydroelastic penetration moves p); a fingertip
+    off the sphere gives none."""
+    system = systems["rotz_sphere"]
+    env = DrakeEnv(system, DrakeSettings(hinge_damping=1e3))
+    q_target = pressing_posture(env)
+    obs = env.reset(system.q0)
+    assert env.blocked_directions(obs.q).shape == (0, 16)  # no contact at q0
+    for _ in range(300):
+        obs = env.step(implicit_pd(env, obs, q_target))
+    rows = env.blocked_directions(obs.q)
+    touching = np.linalg.norm(obs.tactile, axis=1) > 0.5
+    assert len(rows) == touching.sum() >= 2
+    frame = ContactFrameComputer(system).compute(obs.q)
+    for i in np.flatnonzero(touching):
+        model_row = frame.J[i].T @ frame.normal[i]
+        match = max(rows, key=lambda row: abs(row @ model_row))
+        np.testing.assert_allclose(match, model_row, atol=0.05 * np.linalg.norm(model_row))
