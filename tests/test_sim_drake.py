@@ -236,6 +236,10 @@ def test_free_sphere_contact_forces_balance_weight_and_push(systems):
     np.testing.assert_allclose(total, -(weight + push), atol=0.02 * np.linalg.norm(weight))
     assert any(c.other == "table" for c in contacts)
     assert np.linalg.norm(obs.tactile, axis=1).max() > 0.5
+    # Drake's quaternion drifts off unit norm; the plant's q is a valid Pinocchio q.
+    raw = env.plant.GetPositions(env._context)[env._object_qi:env._object_qi + 4]
+    assert abs(np.linalg.norm(raw) - 1.0) > 1e-12
+    assert pin.isNormalized(system.model, obs.q, 1e-14)
 
 
 def test_hinge_damping_torque_clamp_and_finger_force(systems):

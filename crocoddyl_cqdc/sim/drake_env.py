@@ -397,7 +397,10 @@ class DrakeEnv:
         q[system.hand_q] = positions[self._hand_qi]
         v[system.hand_v] = velocities[self._hand_vi]
         if self.free_object:
-            w, x, y, z, *position = positions[self._object_qi:self._object_qi + 7]
+            quaternion = positions[self._object_qi:self._object_qi + 4]
+            # Drake's step lets |quaternion| drift from 1; Pinocchio refuses such a q.
+            w, x, y, z = quaternion / np.linalg.norm(quaternion)
+            position = positions[self._object_qi + 4:self._object_qi + 7]
             q[system.object_q] = (*position, x, y, z, w)
             rotation = pin.Quaternion(w, x, y, z).toRotationMatrix()
             angular = velocities[self._object_vi:self._object_vi + 3]
