@@ -205,8 +205,7 @@ class DrakeEnv:
         self._filter_self_collisions(plant, scene_graph)
         self._build_object(plant)
         self._build_table(plant)
-        with _drake_warnings_off():
-            plant.Finalize()
+        plant.Finalize()
 
         self._diagram = builder.Build()
         self._simulator = Simulator(self._diagram)
