@@ -43,8 +43,8 @@ import numpy as np  # noqa: E402
 
 from crocoddyl_cqdc import metrics  # noqa: E402
 from crocoddyl_cqdc.control import JointPD, make_controller  # noqa: E402
-from crocoddyl_cqdc.experiments.run import (RUN_BULLET, RUN_DRAKE, RunConfig, make_task,  # noqa: E402
-                                            run_metrics, start_configuration)
+from crocoddyl_cqdc.experiments.run import (  # noqa: E402
+    RUN_BULLET, RUN_DRAKE, RunConfig, make_task, run_metrics, start_configuration)
 from crocoddyl_cqdc.loop import run_loop  # noqa: E402
 from crocoddyl_cqdc.planning import ContactImplicitMPC  # noqa: E402
 from crocoddyl_cqdc.recording import SeriesWriter  # noqa: E402

@@ -60,7 +60,8 @@ except ImportError as error:
     raise ImportError('the drake plant needs Drake, an optional extra: pip install ".[drake]"'
                       ) from error
 
-from ..systems.allegro import BODIES, CONTACT_DISTANCE, DISTAL_LINKS, FINGERS, FINGERTIP_FRAMES, N_FINGERS
+from ..systems.allegro import (BODIES, CONTACT_DISTANCE, DISTAL_LINKS, FINGERS, FINGERTIP_FRAMES,
+                               N_FINGERS)
 from ..systems.kinematics import point_jacobian
 from .bullet import allegro_urdf_path
 from .plant import BodyContacts, FingertipContacts, Observation, PlantInput
@@ -239,7 +240,8 @@ class DrakeEnv:
                                  for link in BODIES.values()]
         self._body_slot = {link: k for k, link in enumerate(BODIES.values())}
         self._tip_slot = {link: k for k, link in enumerate(FINGERTIP_FRAMES)}
-        self._distal = {finger: self._hand_bodies[name] for finger, name in zip(FINGERS, DISTAL_LINKS)}
+        self._distal = {finger: self._hand_bodies[name]
+                        for finger, name in zip(FINGERS, DISTAL_LINKS)}
         self._kinematics = model.createData()
         self._lower = model.lowerPositionLimit[system.hand_q]
         self._upper = model.upperPositionLimit[system.hand_q]
