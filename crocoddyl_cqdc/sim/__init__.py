@@ -1,4 +1,5 @@
-"""Plants: the CQDC model itself, and PyBullet (`crocoddyl_cqdc.sim.bullet`)."""
+"""Plants: the CQDC model itself, PyBullet (`crocoddyl_cqdc.sim.bullet`) and Drake
+(`crocoddyl_cqdc.sim.drake_env`, an optional extra)."""
 
 from .cqdc import PLANT_KAPPA, CQDCPlant
 from .plant import BodyContacts, FingertipContacts, Observation, Plant, PlantInput, TorquePlant

@@ -101,8 +101,9 @@ class PyBulletSettings:
 
 DRAKE_CONTACT_MODELS = ("hydroelastic_with_fallback", "hydroelastic", "point")
 """Drake's contact models (`MultibodyPlantConfig.contact_model`) the Drake plant runs."""
-DRAKE_APPROXIMATIONS = ("lagged", "similar", "sap", "tamsi")
-"""Drake's discrete contact approximations (`MultibodyPlantConfig.discrete_contact_approximation`)."""
+DRAKE_APPROXIMATIONS = ("lagged", "similar", "sap")
+"""Drake's discrete contact approximations (`MultibodyPlantConfig.discrete_contact_approximation`;
+"tamsi" is deprecated in Drake 1.51)."""
 
 
 @dataclass(frozen=True)
