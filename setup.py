@@ -154,9 +154,10 @@ setup(
         "tqdm>=4.66",
     ],
     extras_require={
-        # CI installs "test": the MuJoCo plant's tests run there too.
-        "test": ["pytest>=8", "clarabel>=0.9", "scipy>=1.11", "mujoco>=3.1,<5"],
+        # CI installs "test": the MuJoCo and Drake plants' tests run there too.
+        "test": ["pytest>=8", "clarabel>=0.9", "scipy>=1.11", "mujoco>=3.1,<5", "drake>=1.40,<2"],
         "ray": ["ray>=2.9,<2.59"],
         "mujoco": ["mujoco>=3.1,<5"],
+        "drake": ["drake>=1.40,<2"],
     },
 )

@@ -39,7 +39,7 @@ from ..planning.references import YAW_RATE
 from ..recording import SeriesWriter
 from ..sim import CQDCPlant, Observation
 from ..sim.engines import ENGINES, plant_class
-from ..sim.settings import MuJoCoSettings, PyBulletSettings
+from ..sim.settings import DrakeSettings, MuJoCoSettings, PyBulletSettings
 from ..systems import CONTACTS, SPECS, SYSTEM_NAMES, System, load_system
 
 PLANTS = (*ENGINES, "cqdc")
@@ -61,6 +61,8 @@ QUATERNION_NOISE = 0.01
 RUN_BULLET = PyBulletSettings(tactile_noise=0.05)
 """A run's PyBullet plant: `PyBulletSettings` with tactile sensors of 0.05 N noise a
 component. Change it with ``dataclasses.replace(RUN_BULLET, ...)``."""
+RUN_DRAKE = DrakeSettings(tactile_noise=0.05)
+"""A run's Drake plant: `DrakeSettings` with the tactile noise of `RUN_BULLET`."""
 
 RUN_MUJOCO = MuJoCoSettings(tactile_noise=0.05)
 """A run's MuJoCo plant: `MuJoCoSettings` with the same tactile noise as `RUN_BULLET`."""
@@ -82,9 +84,10 @@ class RunConfig:
     (`NOISE_TARGETS`). `contacts` says which hand bodies the model
     pairs with the object (`systems.CONTACTS`).
 
-    The settings: `bullet` the PyBullet plant's and `mujoco` the MuJoCo
-    plant's (tactile noise included; `plant_settings` is the run's), `pd` the joint PD's, `contact` the contact controller's and `mpc` the
-    MPC's; None takes the system's own (`SceneSpec.contact`, `SceneSpec.mpc`).
+    The settings: `bullet` the PyBullet plant's, `mujoco` the MuJoCo plant's and
+    `drake` the Drake plant's (tactile noise included; `plant_settings` is the run's),
+    `pd` the joint PD's, `contact` the contact controller's and `mpc` the MPC's; None
+    takes the system's own (`SceneSpec.contact`, `SceneSpec.mpc`).
     The plant's and the contact controller's torque limits are both the
     hand's by default: a run that changes one changes the other too.
     """
@@ -106,6 +109,7 @@ class RunConfig:
     disturbances: tuple[Disturbance, ...] = ()
     bullet: PyBulletSettings = RUN_BULLET
     mujoco: MuJoCoSettings = RUN_MUJOCO
+    drake: DrakeSettings = RUN_DRAKE
     pd: JointPDParams = JointPDParams()
     contact: ContactControllerParams | None = None
     mpc: MPCConfig | None = None
@@ -512,6 +516,8 @@ def config_from_dict(values: dict[str, Any]) -> RunConfig:
     if "mujoco" in values:  # runs recorded before the MuJoCo plant have none
         values["mujoco"] = MuJoCoSettings(**{k: tuple(v) if isinstance(v, list) else v
                                              for k, v in values["mujoco"].items()})
+    if "drake" in values:  # nor before the Drake plant
+        values["drake"] = DrakeSettings(**values["drake"])
     values["pd"] = JointPDParams(**values["pd"])
     if values.get("goal_axis") is not None:
         values["goal_axis"] = tuple(values["goal_axis"])

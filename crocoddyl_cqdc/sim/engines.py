@@ -28,7 +28,7 @@ class Engine(NamedTuple):
 ENGINES: dict[str, Engine] = {
     "pybullet": Engine("bullet", "PyBulletEnv", "bullet", "pybullet", "PyBullet"),
     "mujoco": Engine("mujoco_env", "MuJoCoEnv", "mujoco", "mujoco", "MuJoCo"),
-    # Drake registers here: "drake": Engine("drake_env", "DrakeEnv", "drake", "pydrake", "Drake"),
+    "drake": Engine("drake_env", "DrakeEnv", "drake", "pydrake", "Drake"),
 }
 """The torque plants, by the name ``--plant`` takes."""
 
