@@ -393,33 +393,37 @@ def frictional_pairs(data: cq.ActionDataCQDC) -> tuple[tuple[bool, bool], ...]:
 
 def test_derivatives_without_friction_across_gaps(system: cq.System, rng: np.random.Generator
                                                   ) -> None:
-    """With a friction distance, pairs beyond it have a frictionless cone (no tangential
-    force at all) and Fx, Fu still match central differences where no pair crosses it."""
-    system.friction_distance = 3e-3
+    """With a friction distance, pairs beyond it have a frictionless cone (a force along the
+    normal only) and Fx, Fu still match central differences where no pair crosses it. The
+    distance is set between the two nearest pairs at each point, so both kinds are there."""
     try:
         model = make_model(system)
         data = model.createData()
-        errors_x, errors_u, mixed, attempts = [], [], 0, 0
+        errors_x, errors_u, attempts = [], [], 0
         while len(errors_x) < 4:
             attempts += 1
             assert attempts < 60, "could not draw configurations with a stable set of pairs"
             q, u = random_point(system, rng)
+            system.friction_distance = float("inf")
             model.calc(data, q, u)
+            phis = np.sort([c.phi for c in data.contacts if c.active])
+            if phis.size < 2 or phis[1] - phis[0] < 1e-4:
+                continue
+            system.friction_distance = 0.5 * (phis[0] + phis[1])
+            model.calc(data, q, u)
+            kinds = [c.frictional for c in data.contacts if c.active]
+            assert kinds.count(True) == 1 and kinds.count(False) == phis.size - 1
             for c in data.contacts:
-                assert c.frictional == (c.phi <= 3e-3)
-                if c.active and not c.frictional:  # the force is along the normal only
+                if c.active and not c.frictional:
                     assert np.linalg.norm(np.cross(c.force, c.normal)) <= 1e-9 * max(
                         np.linalg.norm(c.force), 1e-12)
-            kinds = {c.frictional for c in data.contacts if c.active}
             fd = finite_differences(model, data, q, u, signature=frictional_pairs)
             if fd is None:
                 continue
             model.calc(data, q, u)
             model.calcDiff(data, q, u)
-            mixed += kinds == {True, False}
             errors_x.append(relative_error(data.Fx, fd[0]))
             errors_u.append(relative_error(data.Fu, fd[1]))
-        assert mixed >= 1  # some points have both kinds of pairs
         assert max(errors_u) <= 1e-5, errors_u
         assert max(errors_x) <= 1e-3, errors_x
     finally:
