@@ -63,7 +63,8 @@ except ImportError as error:
 from ..systems.allegro import (BODIES, CONTACT_DISTANCE, DISTAL_LINKS, FINGERS, FINGERTIP_FRAMES,
                                N_FINGERS)
 from ..systems.kinematics import point_jacobian
-from .bullet import allegro_urdf_path
+from .divergence import divergence_reason
+from .hand_urdf import allegro_urdf_path
 from .plant import BodyContacts, FingertipContacts, Observation, PlantInput
 from .settings import DrakeSettings
 
@@ -243,8 +244,6 @@ class DrakeEnv:
         self._distal = {finger: self._hand_bodies[name]
                         for finger, name in zip(FINGERS, DISTAL_LINKS)}
         self._kinematics = model.createData()
-        self._lower = model.lowerPositionLimit[system.hand_q]
-        self._upper = model.upperPositionLimit[system.hand_q]
 
     def _properties(self, rigid: bool) -> ProximityProperties:
         """Contact properties of the hand and the table (rigid) or of the object (compliant)."""
@@ -464,27 +463,9 @@ class DrakeEnv:
 
     def divergence(self) -> str | None:
         """A one-line reason if the simulation has left its valid range, else None."""
-        s = self.settings
         q, v = self.state()
-        if not (np.all(np.isfinite(q)) and np.all(np.isfinite(v))):
-            return f"non-finite state at t = {self.t:.3f} s"
-        if self.free_object:
-            distance = np.linalg.norm(q[self.system.object_q][:3] - self._object_start)
-            if distance > s.object_distance_bound:
-                return (f"object {distance:.3f} m from its start (bound "
-                        f"{s.object_distance_bound} m) at t = {self.t:.3f} s")
-        hand = q[self.system.hand_q]
-        outside = np.maximum(self._lower - hand, hand - self._upper)
-        k = int(np.argmax(outside))
-        if outside[k] > s.joint_limit_margin:
-            return (f"{self.hand_joint_names[k]} at {hand[k]:.3f} rad, {outside[k]:.3f} rad "
-                    f"outside its limits at t = {self.t:.3f} s")
-        speed = np.abs(v[self.system.hand_v])
-        k = int(np.argmax(speed))
-        if speed[k] > s.max_joint_speed:
-            return (f"{self.hand_joint_names[k]} at {speed[k]:.1f} rad/s (bound "
-                    f"{s.max_joint_speed}) at t = {self.t:.3f} s")
-        return None
+        return divergence_reason(self.system, self.settings, q, v, self.t,
+                                 self._object_start if self.free_object else None)
 
     # ---------------------------------------------------- dynamics and sensing
     def hand_mass_matrix(self) -> np.ndarray:
