@@ -428,3 +428,36 @@ def test_derivatives_without_friction_across_gaps(system: cq.System, rng: np.ran
         assert max(errors_x) <= 1e-3, errors_x
     finally:
         system.friction_distance = float("inf")
+
+
+def test_smoothed_derivatives_of_a_sharp_step(rotz_sphere: cq.System, rng: np.random.Generator
+                                              ) -> None:
+    """derivative_kappa: calc is the sharp step (kappa 1e4, no friction beyond 3 mm), calcDiff
+    gives the smoothed model's Fx, Fu (kappa 100, friction at every active pair). On a hinge
+    (whose integration is linear) they equal the smoothed model's own derivatives."""
+    system = rotz_sphere
+    smooth, sharp = make_model(system, kappa=100.0), make_model(system, kappa=1e4)
+    sharp.derivative_kappa = 100.0
+    ds, dh, dp = smooth.createData(), sharp.createData(), make_model(system, kappa=1e4).createData()
+    plain_sharp = make_model(system, kappa=1e4)
+    checked = 0
+    try:
+        for _ in range(6):
+            q, u = random_point(system, rng)
+            system.friction_distance = float("inf")
+            smooth.calc(ds, q, u)
+            smooth.calcDiff(ds, q, u)
+            system.friction_distance = 3e-3
+            sharp.calc(dh, q, u)
+            plain_sharp.calc(dp, q, u)
+            np.testing.assert_array_equal(dh.xnext, dp.xnext)  # the step is the sharp one
+            sharp.calcDiff(dh, q, u)
+            np.testing.assert_array_equal(dh.xnext, dp.xnext)  # and stays so
+            np.testing.assert_allclose(dh.Fx, ds.Fx, rtol=1e-6, atol=1e-9)
+            np.testing.assert_allclose(dh.Fu, ds.Fu, rtol=1e-6, atol=1e-9)
+            checked += 1
+    finally:
+        system.friction_distance = float("inf")
+    assert checked == 6
+    with pytest.raises(ValueError, match="derivative_kappa"):
+        sharp.derivative_kappa = -1.0

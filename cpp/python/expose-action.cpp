@@ -55,6 +55,7 @@ bp::object deepcopyModel(const bp::object& self, bp::dict memo) {
   copy->set_force_weight(m.get_force_weight());
   copy->set_torque_weight(m.get_torque_weight());
   copy->set_torque_limit(m.get_torque_limit());
+  copy->set_derivative_kappa(m.get_derivative_kappa());
   return finishDeepcopy(self, bp::object(copy), memo);
 }
 
@@ -111,6 +112,13 @@ void exposeAction() {
       .add_property("torque_limit", &ActionModelCQDC::get_torque_limit,
                     &ActionModelCQDC::set_torque_limit,
                     "Joint torque the penalty starts at [N m] (default inf).")
+      .add_property("derivative_kappa", &ActionModelCQDC::get_derivative_kappa,
+                    &ActionModelCQDC::set_derivative_kappa,
+                    "Smoothing only where it helps: > 0, calcDiff "
+                    "differentiates the step at this kappa with friction at "
+                    "every active pair, while calc steps the model at kappa "
+                    "and the system's friction distance; 0 (default): calc's "
+                    "own step.")
       .add_property("stiffness",
                     bp::make_function(&ActionModelCQDC::get_stiffness,
                                       bp::return_value_policy<

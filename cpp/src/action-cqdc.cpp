@@ -39,7 +39,8 @@ ActionModelCQDC::ActionModelCQDC(std::shared_ptr<QuasiDynamicSystem> system,
       kappa_(kappa),
       force_weight_(0.),
       torque_weight_(0.),
-      torque_limit_(std::numeric_limits<double>::infinity()) {
+      torque_limit_(std::numeric_limits<double>::infinity()),
+      derivative_kappa_(0.) {
   if (costs_->get_nu() != nu_) {
     CQDC_THROW("Invalid argument: the costs have nu = "
                << costs_->get_nu() << ", the system has nu = " << nu_);
@@ -232,6 +233,21 @@ void ActionModelCQDC::calcDiff(const std::shared_ptr<ActionDataAbstract>& data,
   const pinocchio::Model& model = *system_->get_model();
   pinocchio::Data& pd = d->pinocchio;
   const int io = system_->get_object_idx_v(), no = system_->get_object_nv();
+  double kappa = kappa_;
+  if (derivative_kappa_ > 0.) {
+    // The smoothed step at this (x, u), from calc's kinematics; calc's next
+    // state and public forces stay those of its sharp step.
+    for (ContactData& c : d->contacts) c.frictional = true;
+    const BarrierStatus status =
+        solver_.solve(d->solver, d->Q, d->Q_llt, d->b, d->contacts,
+                      system_->get_friction(), h_, derivative_kappa_);
+    if (status == BarrierStatus::Infeasible || !d->solver.factorized) {
+      fail(d, x, "The smoothed step of calcDiff (derivative_kappa) has no "
+                 "solution with a positive definite Hessian at this (x, u)");
+      return;
+    }
+    kappa = derivative_kappa_;
+  }
 
   // dv*/du = H^-1 [0; K_r].
   d->dv_du.setZero();
@@ -262,12 +278,16 @@ void ActionModelCQDC::calcDiff(const std::shared_ptr<ActionDataAbstract>& data,
       if (d->contacts[i].active)
         addContactForceDerivatives(pairs[i], d->contacts[i], d->joint_jacobians,
                                    d->joint_hessians, d->solver.v, mu, h_,
-                                   kappa_, d->contact_derivatives[i], d->dG_dq);
+                                   kappa, d->contact_derivatives[i], d->dG_dq);
     }
   }
   d->dv_dq = d->dG_dq;
   d->solver.llt.solveInPlace(d->dv_dq);
   d->dv_dq = -d->dv_dq;
+  if (derivative_kappa_ > 0.) {  // the flags of calc's sharp step again
+    const double distance = system_->get_friction_distance();
+    for (ContactData& c : d->contacts) c.frictional = c.phi <= distance;
+  }
 
   pinocchio::dIntegrate(model, x, d->dq, d->Jq, pinocchio::ARG0);
   pinocchio::dIntegrate(model, x, d->dq, d->Jv, pinocchio::ARG1);
@@ -433,6 +453,13 @@ void ActionModelCQDC::set_torque_weight(const double weight) {
     CQDC_THROW("Invalid argument: torque_weight must be non-negative and "
                "finite, got " << weight);
   torque_weight_ = weight;
+}
+double ActionModelCQDC::get_derivative_kappa() const { return derivative_kappa_; }
+void ActionModelCQDC::set_derivative_kappa(const double kappa) {
+  if (!(kappa >= 0.) || !std::isfinite(kappa))
+    CQDC_THROW("Invalid argument: derivative_kappa must be >= 0 and finite (0: "
+               "off), got " << kappa);
+  derivative_kappa_ = kappa;
 }
 double ActionModelCQDC::get_torque_limit() const { return torque_limit_; }
 void ActionModelCQDC::set_torque_limit(const double limit) {

@@ -51,6 +51,14 @@ DESIGNS: dict[str, Design] = {
     "no_gap_friction+torque_plan+tactile_pd": Design(
         "no_gap_friction, torque_plan and tactile_pd",
         mpc={"friction_distance": 1e-3, "torque_weight": 10.0}, pd=TACTILE_PD),
+    "sharp_rollout": Design("plan steps at kappa 1e4 without friction beyond 1 mm; derivatives "
+                            "of the smoothed model (kappa 100, friction everywhere)",
+                            mpc={"kappa": 1e4, "friction_distance": 1e-3,
+                                 "derivative_kappa": 100.0}),
+    "sharp_rollout+tactile_pd": Design("sharp_rollout and tactile_pd",
+                                       mpc={"kappa": 1e4, "friction_distance": 1e-3,
+                                            "derivative_kappa": 100.0}, pd=TACTILE_PD),
+    "kappa1e4": Design("the MPC at kappa 1e4", mpc={"kappa": 1e4}),
 }
 
 

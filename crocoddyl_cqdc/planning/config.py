@@ -60,6 +60,11 @@ class MPCConfig:
         (`QuasiDynamicSystem.friction_distance`, which the MPC sets on its
         system; None: leave the system's, by default friction at every
         active pair), against the convex relaxation's friction across gaps.
+        ``derivative_kappa``: smoothing only where it helps: the solver's
+        derivatives are those of the smoothed model (this kappa, friction at
+        every active pair) while the rollout, the plan and its forces are the
+        step at ``kappa`` and ``friction_distance`` (None: the derivatives of
+        the rollout's own model; `ActionModelCQDC.derivative_kappa`).
     Solver
         ``iterations`` per step of ``solver``. ``line_search``: ``"recent"``
         (`SolverBoxDDPRecentStep`, BoxDDP only) starts each iteration's line
@@ -95,6 +100,7 @@ class MPCConfig:
     u_bound: float | None = None
     reference_kappa: float | None = None
     friction_distance: float | None = None
+    derivative_kappa: float | None = None
     regularization: float = 1.0
     regularization_min: float | None = None
     nthreads: int | None = 1
@@ -136,7 +142,7 @@ class MPCConfig:
             if not (np.isfinite(number(name)) and number(name) >= 0.0):
                 fail(name, getattr(self, name), ">= 0 and finite")
         for name in ("u_bound", "regularization_min", "th_stop", "torque_limit",
-                     "reference_kappa", "friction_distance"):
+                     "reference_kappa", "friction_distance", "derivative_kappa"):
             if getattr(self, name) is not None and not (np.isfinite(number(name)) and number(name) > 0.0):
                 fail(name, getattr(self, name), "None or positive and finite")
         for name in ("object_weight", "object_terminal_weight"):

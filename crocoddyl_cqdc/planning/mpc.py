@@ -140,6 +140,8 @@ class ContactImplicitMPC:
             model.force_weight = cfg.force_weight
             model.torque_weight = cfg.torque_weight
             model.torque_limit = TORQUE_LIMIT if cfg.torque_limit is None else cfg.torque_limit
+            if cfg.derivative_kappa is not None:
+                model.derivative_kappa = cfg.derivative_kappa
         model.u_lb = np.full(system.nu, -bound)
         model.u_ub = np.full(system.nu, bound)
         return model

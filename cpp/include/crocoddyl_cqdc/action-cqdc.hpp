@@ -78,6 +78,14 @@ class ActionModelCQDC : public crocoddyl::ActionModelAbstract {
   void set_torque_weight(double weight);
   double get_torque_limit() const;
   void set_torque_limit(double limit);
+  /// Smoothing only where it helps: with a derivative kappa k_d > 0, calc
+  /// steps the model at kappa and the system's friction distance (the sharp
+  /// step the plan commits to), and calcDiff differentiates the smoothed one,
+  /// the step at k_d with friction at every active pair (whose forces at a
+  /// distance give the planner its gradients). 0 (default): calcDiff
+  /// differentiates calc's own step.
+  double get_derivative_kappa() const;
+  void set_derivative_kappa(double kappa);
   /// The contact parameters are the system's (set them there): read at each
   /// calc, so a change on the system applies to every model built on it.
   const VectorXd& get_stiffness() const;
@@ -119,6 +127,7 @@ class ActionModelCQDC : public crocoddyl::ActionModelAbstract {
   double force_weight_;
   double torque_weight_;
   double torque_limit_;
+  double derivative_kappa_;
   BarrierSolver solver_;
 };
 
