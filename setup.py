@@ -129,10 +129,9 @@ setup(
     "model as a C++ Crocoddyl action model",
     license="BSD-3-Clause",
     python_requires=">=3.11",
-    # urdf/ ships inside the package as crocoddyl_cqdc/urdf.
-    packages=[*find_packages(include=["crocoddyl_cqdc", "crocoddyl_cqdc.*"]), "crocoddyl_cqdc.urdf"],
-    package_dir={"crocoddyl_cqdc.urdf": "urdf"},
-    package_data={"crocoddyl_cqdc.urdf": ["*.urdf"]},
+    packages=find_packages(include=["crocoddyl_cqdc", "crocoddyl_cqdc.*"]),
+    # The scene files and their meshes: the package's systems and the demos' objects.
+    package_data={"crocoddyl_cqdc": ["scenes/*.toml", "scenes/meshes/*.obj"]},
     ext_modules=[extension()],
     cmdclass={"build_ext": ParallelBuildExt},
     entry_points={"console_scripts": ["cqdc = crocoddyl_cqdc.cli.command:main"]},

@@ -5,8 +5,8 @@ models as the planner's: the hand from example-robot-data's
 ``allegro_right_hand`` URDF (a temporary copy with absolute mesh paths and the
 system's joint limits), the object and the table from the geometry of
 ``system.scene.collision_model`` (same shapes, dimensions and placements as
-the model; the valve is a true capsule) and the object's inertia from
-``system.model``. It meets the `Plant` protocol with ``input = TORQUE``.
+the model; the valve is a true capsule, a mesh the convex hull of the same
+vertices) and the object's inertia from ``system.model``. It meets the `Plant` protocol with ``input = TORQUE``.
 
 Conventions (those of `crocoddyl_cqdc.sim.plant`):
 
@@ -226,6 +226,15 @@ class PyBulletEnv:
         if isinstance(shape, coal.Cylinder):
             return pb.createCollisionShape(pb.GEOM_CYLINDER, radius=shape.radius,
                                            height=2 * shape.halfLength, physicsClientId=c)
+        if isinstance(shape, coal.ConvexBase):  # PyBullet's convex hull of the same vertices
+            hull = pb.createCollisionShape(pb.GEOM_MESH, vertices=np.asarray(shape.points()).tolist(),
+                                           physicsClientId=c)
+            # Its 1 mm collision margin inflates it. changeDynamics sets a base's margin but
+            # not a link's: set it on the shape through a body that has it as its base.
+            holder = pb.createMultiBody(0.0, hull, -1, physicsClientId=c)
+            pb.changeDynamics(holder, -1, collisionMargin=0.0, physicsClientId=c)
+            pb.removeBody(holder, physicsClientId=c)
+            return hull
         raise NotImplementedError(f"no PyBullet shape for {type(shape).__name__}")
 
     def _build_object(self) -> None:
@@ -266,7 +275,7 @@ class PyBulletEnv:
                               angularDamping=s.free_object_damping, physicsClientId=c)
         else:
             hinge = model.jointPlacements[jid]
-            damping = s.hinge_damping
+            damping = s.hinge_damping if s.hinge_damping is not None else system.spec.joint.damping
             if damping is None:
                 damping = float(np.asarray(system.object_mass).reshape(-1)[0]) / system.spec.mpc.h
             # The link frame is the geometry's, R from the hinge frame; the

@@ -35,10 +35,12 @@ class PyBulletSettings:
         inelastic); ``self_collision`` fingers against each other (never the
         palm against the fingers, which overlap at q = 0).
     Object
-        ``hinge_damping`` 0.01 N m s/rad = M_o / h with M_o = 1e-3 kg m^2
-        and h = 0.1 s: the viscous resistance of the model's quasi-dynamic
-        object, (M_o / h) v = tau; ``hinge_damping=None`` takes M_o from the
-        system and h from its MPC (``system.spec.mpc.h``). The object's mass and inertia are the model's, times
+        ``hinge_damping`` None: the scene's (`JointSpec.damping`; the paper's
+        objects' 0.01 N m s/rad = M_o / h with M_o = 1e-3 kg m^2 and h = 0.1 s,
+        the viscous resistance of the model's quasi-dynamic object,
+        (M_o / h) v = tau), and for a scene that gives none M_o from the
+        system and h from its MPC (``system.spec.mpc.h``); a number overrides
+        the scene's. The object's mass and inertia are the model's, times
         ``object_mass_scale`` (1; robustness runs halve and double it).
         ``free_object_damping`` for the free sphere: PyBullet's link damping
         (force -m d v (1 + |v|), torque -I d w (1 + |w|)) with d = 10 1/s =
@@ -67,7 +69,7 @@ class PyBulletSettings:
     cone_friction: bool = True
     restitution: float = 0.0
     self_collision: bool = True
-    hinge_damping: float | None = 0.01
+    hinge_damping: float | None = None
     free_object_damping: float = 10.0
     object_mass_scale: float = 1.0
     torque_limit: float = TORQUE_LIMIT

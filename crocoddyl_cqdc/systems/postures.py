@@ -63,9 +63,14 @@ class _Distances:
 
 def body_clearances(system, q: np.ndarray) -> dict[str, float]:
     """The signed distance [m] of every body of `allegro.BODIES` to the object at ``q``."""
-    distances = _Distances(system.model, system.scene.collision_model,
-                           system.scene.object_geometry, system.hand_v)
-    phi, _ = distances(np.asarray(q, dtype=float))
+    return clearances(system.model, system.scene.collision_model, system.scene.object_geometry,
+                      system.hand_v, q)
+
+
+def clearances(model: pin.Model, geometry: pin.GeometryModel, object_geometry: str,
+               hand_v: np.ndarray, q: np.ndarray) -> dict[str, float]:
+    """`body_clearances` of a model not yet made a system."""
+    phi, _ = _Distances(model, geometry, object_geometry, hand_v)(np.asarray(q, dtype=float))
     return dict(zip(allegro.BODIES, phi.tolist(), strict=True))
 
 
@@ -96,3 +101,42 @@ def clear_posture(model: pin.Model, geometry: pin.GeometryModel, object_geometry
     worst = int(np.argmin(np.where(moved, phi, np.inf)))
     raise ValueError(f"no hand posture {clearance * 1e3:g} mm clear of {object_geometry}: "
                      f"{list(allegro.BODIES)[worst]} stays at {phi[worst] * 1e3:.2f} mm")
+
+
+REACH = 0.01
+"""How far [m] from the object `reaching_posture` brings every fingertip, at most."""
+
+
+def reaching_posture(model: pin.Model, geometry: pin.GeometryModel, object_geometry: str,
+                     q: np.ndarray, hand_q: np.ndarray, hand_v: np.ndarray,
+                     clearance: float = CLEARANCE, reach: float = REACH,
+                     iterations: int = 100) -> np.ndarray:
+    """``q`` with its hand joints moved so that every body they move is at least
+    ``clearance`` from the object and every fingertip at most ``reach`` (a posture chosen
+    for an object nobody gave one for); raises ValueError if none is found.
+
+    Gauss-Newton from ``q`` as in `clear_posture`, on the bodies too close and the
+    fingertips too far, each step at most 0.2 rad (the distances are far from linear).
+    """
+    distances = _Distances(model, geometry, object_geometry, hand_v)
+    moved = np.array([geometry.geometryObjects[index].parentJoint != 0 for index in distances.bodies])
+    tips = np.array([body.endswith(" tip") for body in allegro.BODIES])
+    q = np.array(q, dtype=float)
+    lower, upper = model.lowerPositionLimit[hand_q], model.upperPositionLimit[hand_q]
+    for _ in range(iterations):
+        phi, gradient = distances(q)
+        close, far = moved & (phi < clearance), tips & (phi > reach)
+        if not (close.any() or far.any()):
+            return q
+        rows = close | far
+        target = np.where(close, 1.1 * clearance, 0.5 * (clearance + reach))
+        step = np.linalg.lstsq(gradient[rows], (target - phi)[rows], rcond=None)[0]
+        step *= min(1.0, 0.2 / max(np.abs(step).max(), 1e-12))
+        q[hand_q] = np.clip(q[hand_q] + step, lower, upper)
+    phi, _ = distances(q)
+    labels = list(allegro.BODIES)
+    worst = [f"{labels[k]} at {phi[k] * 1e3:.1f} mm" for k in np.flatnonzero(
+        (moved & (phi < clearance)) | (tips & (phi > reach)))]
+    raise ValueError(f"no hand posture with every body {clearance * 1e3:g} mm clear of "
+                     f"{object_geometry} and every fingertip within {reach * 1e3:g} mm: "
+                     + ", ".join(worst))

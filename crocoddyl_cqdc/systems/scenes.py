@@ -1,8 +1,11 @@
-"""The in-hand manipulation scenes of the paper, as Pinocchio models.
+"""In-hand manipulation scenes as Pinocchio models, each from one `SceneSpec`.
 
-Each scene is an Allegro right hand with a fixed wrist (the 16 revolute joints
+A scene is an Allegro right hand with a fixed wrist (the 16 revolute joints
 of ``example_robot_data.load("allegro_right_hand")``) and one object, whose
 joint comes first, so that the object's coordinates lead ``q`` and ``v``.
+A specification is a scene file (TOML, `crocoddyl_cqdc.systems.scene_file`,
+docs/scenes.md): the paper's four systems are the files of `SCENE_DIR`,
+`SPECS` by name; `scene_spec` reads a name or a path.
 
 Frame convention
 ----------------
@@ -20,15 +23,15 @@ example-robot-data Allegro model:
 The two kinds of scene differ in which way the palm faces, hence in gravity:
 
 - ``"RotZ"``: palm up. Up is ``+x``, ``model.gravity`` is ``(-9.81, 0, 0)``
-  (towards the palm). The object turns on a hinge along ``+x``, the palm
-  normal; its joint coordinate is the yaw angle about the upward axis.
+  (towards the palm). The object turns on a hinge (by default along ``+x``,
+  the palm normal); its joint coordinate is the angle about the hinge.
 - ``"Free"``: palm down, over a 0.5 x 0.5 m table. Up is ``-x``,
   ``model.gravity`` is ``(9.81, 0, 0)`` (from the hand to the table). The
-  sphere has a free-flyer joint (``q = [position, quaternion xyzw]``) and
+  object has a free-flyer joint (``q = [position, quaternion xyzw]``) and
   rests on the table top.
 
-At its nominal pose an object's frame has its ``z`` axis up (the hinge axis in
-RotZ) and its ``y`` axis along ``+y``. The nominal positions are the authors':
+At its nominal pose an object's frame has its ``z`` axis up and its ``y``
+axis along ``+y`` (turned further by the file's ``pose.rpy``). The nominal positions are the authors':
 in their Drake scenes the hand is turned by -90 deg (RotZ) or +90 deg (Free)
 about the world ``y`` axis, and its root frame lies 0.095 m below
 ``palm_link`` (at the wrist end of the palm), so their sphere at
@@ -40,126 +43,63 @@ Joint limits: ``joint_13.0``'s upper limit is raised to the authors'
 
 from __future__ import annotations
 
-from collections.abc import Mapping
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from pathlib import Path
-from typing import Literal, NamedTuple
+from typing import NamedTuple
 
+import coal
 import example_robot_data
 import numpy as np
 import pinocchio as pin
 
-from ..control.params import ContactControllerParams
-from ..planning.config import MPCConfig
 from . import allegro
-from .allegro import Posture
-from .postures import clear_posture
+from .postures import clear_posture, clearances, reaching_posture
+from .scene_file import SceneFileError, read_scene_file
+from .shapes import support
+from .spec import NOMINAL_ROTATION, SceneSpec
 
 GRAVITY = 9.81
+SCENE_DIR = Path(__file__).resolve().parent.parent / "scenes"
+"""The package's scene files: the paper's systems and the demos' objects, with their meshes."""
 
+TABLE_SIZE = (0.5, 0.5, 0.02)
+"""The table of a free object: a fixed box [m], its top under the object at its nominal pose."""
+TABLE_COLOR = (0.87, 0.72, 0.53, 1.0)
+MARKER_SIZE = (0.004, 0.02, 0.02)
+"""The object's red marker [m]: a thin box on its surface along its +x, to see it turn."""
+MARKER_COLOR = (0.8, 0.2, 0.2, 1.0)
+COLLISION_COLOR = (0.9, 0.9, 0.9, 1.0)
+HINGE_LIMIT = 1000.0
+"""A hinge's angle limits [rad]: wide enough to be unbounded (a continuous joint would
+take nq = 2 in Pinocchio)."""
+HINGE_VELOCITY_LIMIT = 100.0
+Z_AXIS = np.array([0.0, 0.0, 1.0])
 
-def _urdf_dir() -> Path:
-    """`urdf/` inside the installed package, or at the root of a source tree."""
-    installed = Path(__file__).resolve().parent.parent / "urdf"
-    return installed if installed.is_dir() else Path(__file__).resolve().parents[2] / "urdf"
-
-
-URDF_DIR = _urdf_dir()
-
-# Nominal object orientations, +90 deg (RotZ) and -90 deg (Free) about y:
-# the object's z axis (the columns are its axes) up, its y axis along +y.
-_ROTATION = {
-    "RotZ": np.array([[0.0, 0.0, 1.0], [0.0, 1.0, 0.0], [-1.0, 0.0, 0.0]]),
-    "Free": np.array([[0.0, 0.0, -1.0], [0.0, 1.0, 0.0], [1.0, 0.0, 0.0]]),
-}
-
-
-SceneKind = Literal["RotZ", "Free"]
-
-
-@dataclass(frozen=True)
-class SceneSpec:
-    """Everything that makes one system differ from another, in one block.
-
-    `kind` says which way the palm faces and what holds the object: "RotZ",
-    palm up, the object on a hinge; "Free", palm down, the object free on a
-    table (`free_object`, `table`). `start_posture` is the authors'; ``q0``
-    moves it the least that keeps every hand body `postures.CLEARANCE` from
-    the object. `reset_postures` is the MPC's finger reset reference: one
-    posture (held), or two between which each finger oscillates with
-    `reset_phases` over `reset_period_steps` MPC steps. A reset posture may
-    reach into the object: the reset cost then pulls a lifted finger back
-    onto it (the spheres', by up to 9 mm).
-    `mpc` and `contact` are the system's MPC and contact-controller
-    settings: every run starts from them.
-    """
-
-    kind: SceneKind
-    urdf: str
-    object_joint: str  # the URDF's hinge, or the name given to the free flyer
-    position: tuple[float, float, float]  # nominal position of the object's frame
-    start_posture: Posture
-    u_bound: float  # bound on each commanded joint displacement per step [rad]
-    reset_postures: tuple[Posture, ...] = (allegro.RESET_POSTURE,)
-    reset_phases: Mapping[str, float] = field(default_factory=dict)
-    reset_period_steps: int = 0
-    mpc: MPCConfig = MPCConfig()
-    contact: ContactControllerParams = ContactControllerParams()
-
-    @property
-    def free_object(self) -> bool:
-        """Whether the object has a free-flyer joint (else a hinge)."""
-        return self.kind == "Free"
-
-    @property
-    def table(self) -> bool:
-        """Whether the scene has a table: a free object rests on one."""
-        return self.free_object
-
-
-SPECS: dict[str, SceneSpec] = {
-    # The spheres sit 0.2 mm farther from the palm than the authors' 0.072 m: 1.1 mm clear.
-    "rotz_sphere": SceneSpec("RotZ", "sphere_hinge.urdf", "sphere_hinge", (0.0722, 0.0, -0.035),
-                             start_posture=allegro.START_POSTURE, u_bound=0.05),
-    "rotz_cuboid": SceneSpec("RotZ", "cuboid_hinge.urdf", "cuboid_hinge", (0.073, 0.0, -0.035),
-                             start_posture=allegro.START_POSTURE, u_bound=0.05),
-    # The capsule between the thumb and the fingers. Each finger oscillates
-    # between a posture below the capsule (fingertips ~28 mm clear of it, beyond
-    # the smoothed model's reach) and one at its level, where it pushes.
-    "rotz_valve": SceneSpec(
-        "RotZ", "valve_hinge.urdf", "valve_hinge", (0.110, 0.0, -0.015),
-        start_posture={"index": (0.0, 0.97, 0.77, 0.70), "middle": (0.0, 0.97, 0.77, 0.70),
-                       "ring": (0.0, 0.97, 0.77, 0.70), "thumb": (1.05, 1.3, 0.82, 0.78)},
-        u_bound=0.05,
-        reset_postures=(
-            {"index": (0.0, 0.13, 1.7, 1.07), "middle": (0.0, 0.13, 1.7, 1.07),
-             "ring": (0.0, 0.13, 1.7, 1.07), "thumb": (0.34, 1.38, 1.45, 1.47)},
-            {"index": (0.0, 1.07, 0.77, 0.25), "middle": (0.0, 1.07, 0.77, 0.25),
-             "ring": (0.0, 1.07, 0.77, 0.25), "thumb": (1.05, 1.3, 0.82, 0.57)},
-        ),
-        reset_phases={"index": 0.0, "middle": np.pi / 2, "ring": np.pi, "thumb": 3 * np.pi / 2},
-        reset_period_steps=100,
-        # The valve turns by the plan's pushing set-points: q_d starts each plan on
-        # the set-point, which holds the squeeze itself (no feed-forward) with an
-        # offset up to the input bound.
-        contact=ContactControllerParams(qd_reference="setpoint", qd_anchor=True,
-                                        feedforward=False, max_offset=0.05)),
-    # The authors' SO(3) task: 2 BoxDDP iterations, orientation weights 50 / 1e3
-    # (terminal), W_r 3e-2 / 3 / 3e3. The position weights 3e3 / 6e4 keep the
-    # rolling sphere near its start (the authors damped the object instead).
-    # The floored regularization keeps the second iteration's step short enough
-    # for its line search; th_stop skips it when the first one suffices.
-    "free_sphere": SceneSpec(
-        "Free", "free_sphere.urdf", "sphere_freeflyer", (0.0722, 0.0, -0.035),
-        start_posture=allegro.START_POSTURE, u_bound=0.2,
-        mpc=MPCConfig(iterations=2, regularization=2.0, regularization_min=2.0, th_stop=500.0,
-                      object_weight=(3e3,) * 3 + (50.0,) * 3,
-                      object_terminal_weight=(6e4,) * 3 + (1e3,) * 3,
-                      reset_weight=3e-2, reset_weight_late=3.0, reset_terminal_weight=3e3)),
-}
-
-SYSTEM_NAMES = tuple(SPECS)
+SYSTEM_NAMES = ("rotz_sphere", "rotz_cuboid", "rotz_valve", "free_sphere")
 """The systems of the paper: three objects on a hinge (RotZ) and a free sphere."""
+SCENE_NAMES = tuple(sorted(path.stem for path in SCENE_DIR.glob("*.toml")))
+"""Every scene file of the package by name: the paper's systems and the demos' objects."""
+
+
+def scene_spec(name_or_path: str | Path) -> SceneSpec:
+    """The specification of a scene of `SCENE_NAMES`, or of a scene file's path (``.toml``).
+
+    Raises ValueError for an unknown name, `scene_file.SceneFileError` for a bad file.
+    """
+    text = str(name_or_path)
+    if text in SPECS:
+        return SPECS[text]
+    if text.endswith(".toml") or Path(text).is_file():
+        return read_scene_file(Path(text))
+    if text in SCENE_NAMES:
+        return read_scene_file(SCENE_DIR / f"{text}.toml")
+    raise ValueError(f"unknown system {text!r}; valid systems: {', '.join(SCENE_NAMES)}, "
+                     "or a scene file (.toml)")
+
+
+def scene_name(name_or_path: str | Path) -> str:
+    """The system's name: a scene's own, or a file's stem."""
+    return Path(str(name_or_path)).stem
 
 
 @dataclass(frozen=True, eq=False)
@@ -207,14 +147,62 @@ class _Models(NamedTuple):
     visual: pin.GeometryModel
 
 
-def _load(
-    urdf: str, root_joint: pin.JointModel | None = None, root_joint_name: str = ""
-) -> _Models:
-    return _Models(
-        *pin.buildModelsFromUrdf(
-            str(URDF_DIR / urdf), root_joint=root_joint, root_joint_name=root_joint_name
-        )
-    )
+def _color(rgba: tuple[float, ...]) -> np.ndarray:
+    """A colour as URDF materials give it to Pinocchio (single precision)."""
+    return np.asarray(rgba, dtype=np.float32).astype(float)
+
+
+def _geometry(name: str, joint: int, frame: int, placement: pin.SE3,
+              shape: coal.CollisionGeometry, color: tuple[float, ...] | None) -> pin.GeometryObject:
+    """A collision geometry (`color` None: Pinocchio's grey) or a visual one of `color`."""
+    geometry = pin.GeometryObject(name, joint, frame, placement, shape)
+    geometry.meshColor = np.array(COLLISION_COLOR) if color is None else _color(color)
+    geometry.overrideMaterial = color is not None
+    return geometry
+
+
+def _object_models(spec: SceneSpec) -> _Models:
+    """The object alone: its joint at the universe, its body, collision and visual shapes."""
+    obj = spec.object
+    model, collision, visual = pin.Model(), pin.GeometryModel(), pin.GeometryModel()
+    if spec.free_object:
+        joint = model.addJoint(0, pin.JointModelFreeFlyer(), pin.SE3.Identity(),
+                               spec.object_joint)
+        joint_frame = model.addJointFrame(joint)
+        body_placement = pin.SE3.Identity()
+    else:
+        base = model.addBodyFrame("hinge_base", 0, pin.SE3.Identity(), 0)
+        # The hinge frame's z along the axis: the object frame turned so, unless it already is.
+        axis = np.array(spec.joint.axis) / np.linalg.norm(spec.joint.axis)
+        turn = (np.eye(3) if np.array_equal(axis, Z_AXIS)
+                else pin.Quaternion.FromTwoVectors(Z_AXIS, axis).toRotationMatrix())
+        joint = model.addJoint(0, pin.JointModelRZ(), pin.SE3(turn, np.zeros(3)), spec.object_joint,
+                               np.zeros(1), np.full(1, HINGE_VELOCITY_LIMIT),
+                               np.full(1, -HINGE_LIMIT), np.full(1, HINGE_LIMIT))
+        joint_frame = model.addJointFrame(joint, base)
+        body_placement = pin.SE3(turn.T, np.zeros(3))
+    inertia = pin.Inertia(obj.mass, np.zeros(3), np.array(obj.inertia))
+    model.appendBodyToJoint(joint, inertia, body_placement)
+    body = model.addBodyFrame(obj.name, joint, body_placement, joint_frame)
+    shape_placement = body_placement * pin.SE3(obj.rotation(), np.zeros(3))
+    for models, color in ((collision, None), (visual, obj.color)):
+        models.addGeometryObject(_geometry(f"{obj.name}_0", joint, body, shape_placement,
+                                           obj.geometry(), color))
+    if obj.marker:
+        reach = support(obj.geometry(), obj.rotation().T[:, 0])
+        visual.addGeometryObject(_geometry(
+            f"{obj.name}_1", joint, body, body_placement * pin.SE3(np.eye(3), np.array([reach, 0, 0])),
+            coal.Box(*MARKER_SIZE), MARKER_COLOR))
+    return _Models(model, collision, visual)
+
+
+def _table_models() -> _Models:
+    model, collision, visual = pin.Model(), pin.GeometryModel(), pin.GeometryModel()
+    frame = model.addBodyFrame("table", 0, pin.SE3.Identity(), 0)
+    for models, color in ((collision, None), (visual, TABLE_COLOR)):
+        models.addGeometryObject(_geometry("table_0", 0, frame, pin.SE3.Identity(),
+                                           coal.Box(*TABLE_SIZE), color))
+    return _Models(model, collision, visual)
 
 
 def _only_geometry(models: _Models) -> pin.GeometryObject:
@@ -233,18 +221,17 @@ def _append(parent: _Models, child: _Models, placement: pin.SE3) -> _Models:
     return _Models(model, collision, visual)
 
 
-def build_scene(name: str) -> Scene:
-    """Build one of `SYSTEM_NAMES`, with `q0` = nominal object pose + start posture."""
-    if name not in SPECS:
-        raise ValueError(f"unknown system {name!r}; valid systems: {', '.join(SYSTEM_NAMES)}")
-    spec = SPECS[name]
-    nominal = pin.SE3(_ROTATION[spec.kind], np.array(spec.position))
+def build_scene(name: str, spec: SceneSpec | None = None) -> Scene:
+    """The scene `name` (its spec `scene_spec(name)` unless given), with `q0` = nominal
+    object pose + start posture."""
+    spec = scene_spec(name) if spec is None else spec
+    nominal = spec.nominal()
     if spec.free_object:
-        obj = _load(spec.urdf, pin.JointModelFreeFlyer(), spec.object_joint)
+        obj = _object_models(spec)
         q_object = pin.SE3ToXYZQUAT(nominal)
     else:  # the hinge base at the nominal pose, the hinge angle 0
         world = _Models(pin.Model(), pin.GeometryModel(), pin.GeometryModel())
-        obj = _append(world, _load(spec.urdf), nominal)
+        obj = _append(world, _object_models(spec), nominal)
         q_object = np.zeros(1)
 
     object_geometry = _only_geometry(obj)
@@ -253,14 +240,17 @@ def build_scene(name: str) -> Scene:
     hand = _Models(robot.model, robot.collision_model, robot.visual_model)
     models = _append(obj, hand, pin.SE3.Identity())
 
-    up = nominal.rotation[:, 2]
+    up = NOMINAL_ROTATION[spec.kind][:, 2]
     environment: tuple[str, ...] = ()
     if spec.table:
-        table = _load("table.urdf")
+        table = _table_models()
         table_geometry = _only_geometry(table)
-        depth = object_geometry.geometry.radius + table_geometry.geometry.halfSide[2]
-        table_centre = nominal.translation - depth * up  # the sphere on the table top
-        models = _append(models, table, pin.SE3(nominal.rotation, table_centre))
+        # The object's lowest point on the table top.
+        shape_rotation = nominal.rotation @ spec.object.rotation()
+        depth = (support(object_geometry.geometry, -shape_rotation.T @ up)
+                 + table_geometry.geometry.halfSide[2])
+        table_centre = nominal.translation - depth * up
+        models = _append(models, table, pin.SE3(NOMINAL_ROTATION[spec.kind], table_centre))
         environment = (table_geometry.name,)
 
     model, collision, visual = models
@@ -279,11 +269,22 @@ def build_scene(name: str) -> Scene:
         )
 
     hand_joints = tuple(robot.model.names[1:])
-    nominal_q = np.concatenate([q_object, allegro.posture_vector(hand_joints, spec.start_posture)])
     hand_q = np.arange(q_object.size, model.nq)
     hand_v = np.arange(model.nv - allegro.N_JOINTS, model.nv)
-    # The authors' start posture, moved the least so that no hand body penetrates the object.
-    q0 = clear_posture(model, collision, object_geometry.name, nominal_q, hand_q, hand_v)
+    posture = allegro.START_POSTURE if spec.start_posture is None else spec.start_posture
+    nominal_q = np.concatenate([q_object, allegro.posture_vector(hand_joints, posture)])
+    palm = clearances(model, collision, object_geometry.name, hand_v, nominal_q)["palm"]
+    if palm < 0.0:  # no finger posture can clear it
+        raise SceneFileError(f"{spec.source}: pose.position: the object intersects the palm "
+                             f"by {-palm * 1e3:.1f} mm at the start")
+    try:
+        if spec.start_posture is None:  # one chosen: every fingertip near the object
+            q0 = reaching_posture(model, collision, object_geometry.name, nominal_q, hand_q,
+                                  hand_v)
+        else:  # the given one, moved the least so that no hand body penetrates the object
+            q0 = clear_posture(model, collision, object_geometry.name, nominal_q, hand_q, hand_v)
+    except ValueError as error:
+        raise SceneFileError(f"{spec.source}: hand.start: {error}") from None
     return Scene(
         name=name,
         spec=spec,
@@ -296,3 +297,8 @@ def build_scene(name: str) -> Scene:
         hand_joint_names=hand_joints,
         q0=q0,
     )
+
+
+SPECS: dict[str, SceneSpec] = {name: read_scene_file(SCENE_DIR / f"{name}.toml")
+                               for name in SYSTEM_NAMES}
+"""The specifications of `SYSTEM_NAMES`, read from their files."""

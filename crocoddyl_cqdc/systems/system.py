@@ -1,22 +1,24 @@
 """Quasi-dynamic systems of the paper, ready for `ActionModelCQDC`.
 
-`load_system(name)` builds one of the scenes of `crocoddyl_cqdc.systems.scenes`
-and wraps it in a `System`: the C++ `QuasiDynamicSystem` (model, collision
-geometry, contact pairs and the contact parameters: joint stiffness, the
-hand's `allegro.JOINT_STIFFNESS`; friction and detection distance, the C++
-defaults 1 and 0.05 m) plus what a user needs around it (start
+`load_system(name)` builds a scene of `crocoddyl_cqdc.systems.scenes` (a name
+or a scene file) and wraps it in a `System`: the C++ `QuasiDynamicSystem`
+(model, collision geometry, contact pairs and the contact parameters: joint
+stiffness, the hand's `allegro.JOINT_STIFFNESS`; friction, the scene's;
+detection distance, the C++ default 0.05 m) plus what a user needs around it (start
 configuration, index sets, postures, input bound).
 """
 
 from __future__ import annotations
 
-import numpy as np
-
+from pathlib import Path
 from typing import Literal
+
+import numpy as np
 
 from .._core import QuasiDynamicSystem
 from . import allegro
-from .scenes import SPECS, SYSTEM_NAMES, Scene, SceneSpec, build_scene
+from .scene_file import SceneFileError
+from .scenes import Scene, SceneSpec, build_scene, scene_name, scene_spec
 
 Contacts = Literal["fingertips", "whole_hand"]
 CONTACTS: tuple[str, ...] = ("fingertips", "whole_hand")
@@ -106,13 +108,17 @@ class System(QuasiDynamicSystem):
         return f"System({self.name!r}, kind={self.kind!r}, nq={self.nq}, nv={self.nv}, nu={self.nu})"
 
 
-def load_system(name: str, contacts: Contacts = "fingertips") -> System:
-    """The system `name`, one of `SYSTEM_NAMES`; raises ValueError otherwise.
+def load_system(name: str | Path, contacts: Contacts = "fingertips") -> System:
+    """The system `name`: one of `SCENE_NAMES` or a scene file's path; raises ValueError
+    otherwise (`SceneFileError` for a bad file).
 
     The contact pairs are the object against the four fingertip spheres (and
     the table); ``contacts="whole_hand"`` adds the palm and every link's
     collision box (convex pairs when the object is not a sphere).
     """
-    if name not in SPECS:
-        raise ValueError(f"unknown system {name!r}; valid systems: {', '.join(SYSTEM_NAMES)}")
-    return System(build_scene(name), contacts)
+    if contacts not in CONTACTS:
+        raise ValueError(f"unknown contacts {contacts!r}; valid: {', '.join(CONTACTS)}")
+    spec = scene_spec(name)
+    system = System(build_scene(scene_name(name), spec), contacts)
+    system.friction = spec.friction
+    return system
