@@ -18,6 +18,7 @@ from ..errors import EXIT_USAGE, UsageError
 from . import options
 from .bench import benchmark_names, cmd_bench
 from .run import EXIT_INTERRUPTED, cmd_demo, cmd_run, run_options
+from .scene import cmd_scene_check
 from .systems import cmd_systems
 from .view import cmd_view
 
@@ -80,6 +81,20 @@ def build_parser() -> argparse.ArgumentParser:
     view.add_argument("--port", type=options.non_negative_int, default=0,
                       help="port for --serve (default: any free)")
     view.set_defaults(func=cmd_view)
+
+    scene = commands.add_parser("scene", help="scene files: check one",
+                                description="Scene files (.toml, docs/scenes.md): your own object.")
+    scene_commands = scene.add_subparsers(dest="scene_command", required=True, metavar="ACTION",
+                                          help="check")
+    check = scene_commands.add_parser(
+        "check", help="validate a scene file, print what it derives, replay its start",
+        description="Validate a scene file; print the object's mass and inertia, the contact "
+                    "pairs and the start posture's clearances; write a replay of the start "
+                    "posture (replay.html).")
+    check.add_argument("file", type=Path, metavar="FILE", help="the scene file (.toml)")
+    check.add_argument("--out", type=options.out_folder, default=None, metavar="DIR",
+                       help="folder of the replay (default runs/scene-NAME)")
+    check.set_defaults(func=cmd_scene_check)
 
     bench = commands.add_parser("bench", help="the benchmarks of benchmarks/ into one JSON",
                                 description="Run the benchmarks of benchmarks/ (each writes "

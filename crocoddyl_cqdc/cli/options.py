@@ -18,7 +18,7 @@ from typing import Any, TypeVar
 from ..control import CONTROLLERS
 from ..experiments.run import PLANTS, TASKS
 from ..planning.references import YAW_RATE
-from ..systems import CONTACTS, SYSTEM_NAMES
+from ..systems import CONTACTS, SCENE_NAMES
 
 Number = TypeVar("Number", int, float)
 
@@ -85,11 +85,15 @@ def _parent(*flags: str, **settings: Any) -> argparse.ArgumentParser:
 
 
 def system(default: str | None = None) -> argparse.ArgumentParser:
-    """The positional SYSTEM, one of `SYSTEM_NAMES` (optional when it has a default)."""
-    if default is None:
-        return _parent("system", metavar="SYSTEM", choices=SYSTEM_NAMES, help="one of %(choices)s")
-    return _parent("system", metavar="SYSTEM", nargs="?", default=default, choices=SYSTEM_NAMES,
-                   help="one of %(choices)s (default %(default)s)")
+    """The positional SYSTEM, one of `SCENE_NAMES`, or ``--scene FILE`` instead (see
+    `cli.run.run_system`); `default` is the command's when neither is given."""
+    parser = _parent("system", metavar="SYSTEM", nargs="?", default=None, choices=SCENE_NAMES,
+                     help="one of %(choices)s" + (f" (default {default})" if default else "")
+                          + "; or --scene FILE")
+    parser.add_argument("--scene", type=Path, default=None, metavar="FILE",
+                        help="a scene file (.toml, docs/scenes.md) instead of SYSTEM: your own "
+                             "object, its joint, start posture and task")
+    return parser
 
 
 def controller() -> argparse.ArgumentParser:
@@ -108,14 +112,15 @@ def plant() -> argparse.ArgumentParser:
 def task() -> argparse.ArgumentParser:
     """``--task``: what the object is asked to do, one of `TASKS` (None: the command's choice)."""
     return _parent("--task", default=None, choices=TASKS,
-                   help="yaw (a commanded yaw rate; the default) or goal (free_sphere: an "
-                        "SO(3) goal held; the demo's default on free_sphere)")
+                   help="yaw (a commanded yaw rate) or goal (a free object: an SO(3) goal "
+                        "held); default the scene's task (free_sphere's is goal)")
 
 
-def rate() -> argparse.ArgumentParser:
-    """``--rate``: the commanded yaw rate."""
-    return _parent("--rate", type=finite_float, default=YAW_RATE,
-                   help="commanded yaw rate [rad/s] (default %(default)s)")
+def rate(default: float | None = YAW_RATE) -> argparse.ArgumentParser:
+    """``--rate``: the commanded yaw rate (None: the scene's)."""
+    return _parent("--rate", type=finite_float, default=default,
+                   help="commanded yaw rate [rad/s] (default "
+                        + ("the scene's task rate" if default is None else "%(default)s") + ")")
 
 
 def duration() -> argparse.ArgumentParser:

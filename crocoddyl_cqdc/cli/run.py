@@ -31,7 +31,8 @@ from ..errors import UsageError
 from ..experiments.run import RunConfig, execute, object_targets, with_fields, write_views
 from ..planning import MPCConfig
 from ..sim import Observation
-from ..systems import SPECS, load_system
+from ..systems import SceneSpec
+from ..systems import load_system, scene_name, scene_spec
 from . import options
 from .assignments import assignments
 from .checks import check_runs, make_folder
@@ -45,7 +46,7 @@ def run_options() -> argparse.ArgumentParser:
     """The options of a run that `cqdc run` and `cqdc demo` share (all but SYSTEM and --out)."""
     parser = argparse.ArgumentParser(
         add_help=False, parents=[options.controller(), options.plant(), options.duration(),
-                                 options.seed(), options.task(), options.rate(),
+                                 options.seed(), options.task(), options.rate(None),
                                  options.contacts(), options.pd_prediction()])
     parser.add_argument("--set", dest="controller_params", action="append", default=[],
                         metavar="NAME=VALUE",
@@ -89,11 +90,13 @@ def run_config(args: argparse.Namespace) -> RunConfig:
     mpc = {name: tuple(value) if isinstance(value, list) else value
            for name, value in assignments(args.mpc_params, "--mpc",
                                           get_type_hints(MPCConfig)).items()}
-    spec = SPECS[args.system]
+    spec = _spec(args.system)
     try:
         config = RunConfig(system=args.system, controller=args.controller, plant=args.plant,
                            duration=args.duration, seed=args.seed,
-                           task="yaw" if args.task is None else args.task, rate=args.rate,
+                           task=spec.task.kind if args.task is None else args.task,
+                           rate=spec.task.rate if args.rate is None else args.rate,
+                           goal_angle=spec.task.angle,
                            contacts=args.contacts, gui=args.gui,
                            pd=JointPDParams(prediction=args.pd_prediction),
                            contact=with_fields(spec.contact, contact) if contact else None,
@@ -102,6 +105,26 @@ def run_config(args: argparse.Namespace) -> RunConfig:
         raise UsageError(str(error)) from None
     check_runs([config])
     return config
+
+
+def run_system(args: argparse.Namespace, default: str | None = None) -> str:
+    """The system ``args`` name, SYSTEM or ``--scene FILE`` (not both; `default` if neither),
+    set as ``args.system``: its file is checked before anything is written."""
+    if args.scene is not None and args.system is not None:
+        raise UsageError(f"give SYSTEM or --scene FILE, not both ({args.system}, {args.scene})")
+    system = str(args.scene) if args.scene is not None else args.system or default
+    if system is None:
+        raise UsageError("give SYSTEM or --scene FILE")
+    _spec(system)
+    args.system = system
+    return system
+
+
+def _spec(system: str) -> SceneSpec:
+    try:
+        return scene_spec(system)
+    except ValueError as error:  # a SceneFileError names the file and the field
+        raise UsageError(str(error)) from None
 
 
 def _check_live(args: argparse.Namespace) -> None:
@@ -263,16 +286,16 @@ def _run(config: RunConfig, out: Path, args: argparse.Namespace) -> int:
 
 def cmd_run(args: argparse.Namespace) -> int:
     """One run: its folder written, its metrics printed, its replay and plots written."""
+    name = scene_name(run_system(args))
     config = run_config(args)
     out = args.out if args.out is not None else (
-        Path("runs") / f"{args.system}-{args.controller}-{args.plant}-seed{args.seed}")
+        Path("runs") / f"{name}-{args.controller}-{args.plant}-seed{args.seed}")
     return _run(config, out, args)
 
 
 def cmd_demo(args: argparse.Namespace) -> int:
-    """`cmd_run` on the demo's defaults: what a newcomer runs first."""
-    if args.task is None and SPECS[args.system].free_object:
-        args.task = "goal"  # the paper's SO(3) task
+    """`cmd_run` on the demo's defaults (rotz_sphere): what a newcomer runs first."""
+    name = scene_name(run_system(args, default="rotz_sphere"))
     config = run_config(args)
-    out = args.out if args.out is not None else Path("runs") / f"demo-{args.system}"
+    out = args.out if args.out is not None else Path("runs") / f"demo-{name}"
     return _run(config, out, args)

@@ -1,4 +1,4 @@
-"""`cqdc systems`: every system with its object, sizes, contact parameters and MPC configuration."""
+"""`cqdc systems`: every packaged system (the paper's and the demos' objects) with its object, sizes, contact parameters and MPC configuration."""
 
 from __future__ import annotations
 
@@ -6,10 +6,11 @@ import argparse
 from dataclasses import fields
 
 import coal
+import numpy as np
 
 from ..control import ContactControllerParams
 from ..planning import MPCConfig, default_config
-from ..systems import SYSTEM_NAMES, System, load_system
+from ..systems import SCENE_NAMES, System, load_system
 
 MAIN_MPC_FIELDS = ("horizon", "h", "kappa", "iterations")
 """The MPC fields printed for every system, whether or not they are `MPCConfig`'s defaults."""
@@ -27,6 +28,10 @@ def shape(geometry: coal.CollisionGeometry) -> str:
                 f"(cylinder {2 * geometry.halfLength:g} m)")
     if isinstance(geometry, coal.Cylinder):
         return f"cylinder, radius {geometry.radius:g} m, length {2 * geometry.halfLength:g} m"
+    if isinstance(geometry, coal.ConvexBase):
+        extent = np.ptp(np.asarray(geometry.points()), axis=0)
+        return (f"convex mesh, {geometry.num_points} vertices, "
+                + " x ".join(f"{e:.3g}" for e in extent) + " m")
     return type(geometry).__name__.lower()
 
 
@@ -53,8 +58,8 @@ def mpc_lines(system: System) -> list[str]:
 
 
 def cmd_systems(args: argparse.Namespace) -> int:
-    """Print every system of `SYSTEM_NAMES`."""
-    for name in SYSTEM_NAMES:
+    """Print every system of `SCENE_NAMES`."""
+    for name in SCENE_NAMES:
         system = load_system(name)
         spec = system.spec
         print(f"{name}: {spec.kind}, nq = {system.nq}, nv = {system.nv}, nu = {system.nu}, "

@@ -39,7 +39,7 @@ from ..planning.references import YAW_RATE
 from ..recording import SeriesWriter
 from ..sim import CQDCPlant, Observation
 from ..sim.settings import PyBulletSettings
-from ..systems import CONTACTS, SPECS, SYSTEM_NAMES, System, load_system
+from ..systems import CONTACTS, System, load_system, scene_spec
 
 PLANTS = ("pybullet", "cqdc")
 TASKS = ("yaw", "goal")
@@ -83,7 +83,7 @@ class RunConfig:
     hand's by default: a run that changes one changes the other too.
     """
 
-    system: str = "rotz_sphere"
+    system: str = "rotz_sphere"  # a name of `SCENE_NAMES` or a scene file's path
     controller: str = "contact"
     plant: str = "pybullet"
     duration: float = 10.0
@@ -106,8 +106,8 @@ class RunConfig:
     def validate(self) -> None:
         """Raise ValueError naming an unknown system, controller, plant or task, or a
         value no run can use."""
-        for what, value, valid in (("system", self.system, SYSTEM_NAMES),
-                                   ("controller", self.controller, tuple(CONTROLLERS)),
+        scene_spec(self.system)  # a name or a scene file: a ValueError says what is wrong
+        for what, value, valid in (("controller", self.controller, tuple(CONTROLLERS)),
                                    ("plant", self.plant, PLANTS), ("task", self.task, TASKS),
                                    ("noise_target", self.noise_target, NOISE_TARGETS),
                                    ("contacts", self.contacts, CONTACTS)):
@@ -131,7 +131,7 @@ class RunConfig:
             value = getattr(self, name)
             if not (np.isfinite(value) and value >= 0.0):
                 raise ValueError(f"{name} must be >= 0 and finite, got {value}")
-        if self.task == "goal" and not SPECS[self.system].free_object:
+        if self.task == "goal" and not scene_spec(self.system).free_object:
             raise ValueError(f"task 'goal' needs a free object; {self.system} has a hinge")
         if self.contact is not None and self.controller != "contact":
             raise ValueError(f"contact controller settings given for the {self.controller} "
@@ -142,11 +142,11 @@ class RunConfig:
 
     def mpc_config(self) -> MPCConfig:
         """The MPC's settings of the run: `mpc`, else the system's."""
-        return SPECS[self.system].mpc if self.mpc is None else self.mpc
+        return scene_spec(self.system).mpc if self.mpc is None else self.mpc
 
     def contact_params(self) -> ContactControllerParams:
         """The contact controller's settings of the run: `contact`, else the system's."""
-        return SPECS[self.system].contact if self.contact is None else self.contact
+        return scene_spec(self.system).contact if self.contact is None else self.contact
 
     def with_torque_limit(self, limit: float | None) -> RunConfig:
         """The run with a hand of joint torque limit ``limit`` [N m] (None: unchanged): the

@@ -44,6 +44,7 @@ Joint limits: ``joint_13.0``'s upper limit is raised to the authors'
 from __future__ import annotations
 
 from dataclasses import dataclass
+from functools import lru_cache
 from pathlib import Path
 from typing import NamedTuple
 
@@ -90,11 +91,18 @@ def scene_spec(name_or_path: str | Path) -> SceneSpec:
     if text in SPECS:
         return SPECS[text]
     if text.endswith(".toml") or Path(text).is_file():
-        return read_scene_file(Path(text))
+        path = Path(text)
+        return _read(path, path.stat().st_mtime_ns if path.is_file() else 0)
     if text in SCENE_NAMES:
         return read_scene_file(SCENE_DIR / f"{text}.toml")
     raise ValueError(f"unknown system {text!r}; valid systems: {', '.join(SCENE_NAMES)}, "
                      "or a scene file (.toml)")
+
+
+@lru_cache(maxsize=16)
+def _read(path: Path, modified: int) -> SceneSpec:
+    """A file's spec, read again when the file changes (a run asks for it many times)."""
+    return read_scene_file(path)
 
 
 def scene_name(name_or_path: str | Path) -> str:
