@@ -12,7 +12,7 @@ from pathlib import Path
 import pytest
 
 from crocoddyl_cqdc.cli.command import build_parser, main
-from crocoddyl_cqdc.systems import SYSTEM_NAMES
+from crocoddyl_cqdc.systems import SCENE_NAMES, SYSTEM_NAMES
 
 REQUIRED = ("rotation_speed_rad_s", "avg_slippage", "avg_joint_speed_rad_s", "contact_events",
             "mpc_solve_ms", "peak_torque_nm", "realtime_factor", "status")
@@ -161,7 +161,8 @@ def test_systems_lists_objects_sizes_masses_and_mpc() -> None:
     assert "object: sphere, radius 0.06 m, mass 1 kg" in text
     assert "object: box, half-sizes 0.035 x 0.035 x 0.035 m, mass 1 kg" in text
     assert "object: capsule, radius 0.02 m, length 0.2 m" in text
-    assert text.count("MPC: horizon=10, h=0.1, kappa=100.0, iterations=") == len(SYSTEM_NAMES)
+    assert text.count("MPC: horizon=10, h=0.1, kappa=100.0, iterations=") == len(SCENE_NAMES)
+    assert "hex_prism: RotZ" in text and "convex mesh, 12 vertices" in text
     assert "iterations=2" in text and "th_stop=500.0" in text  # the free sphere's own
 
 
