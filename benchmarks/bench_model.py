@@ -11,7 +11,9 @@ C++ divided by the number of nodes (the terminal node's cost-only call is
 included). The same model differentiated by crocoddyl.ActionModelNumDiff is
 timed beside it (NumDiff also differentiates the cost Hessian numerically), and
 the same states through the whole-hand model (the palm and every link
-paired with the object too, `load_system(name, "whole_hand")`).
+paired with the object too, `load_system(name, "whole_hand")`). The egg, a
+convex mesh of 194 vertices free on the table (`scenes/egg.toml`), is a case
+beside the spheres: ``mesh_to_sphere`` is its node's time over free_sphere's.
 
     python benchmarks/bench_model.py [--calls 2000] [--passes 3] [--out results/bench_model.json]
 """
@@ -28,6 +30,7 @@ import crocoddyl
 import numpy as np
 
 import crocoddyl_cqdc as cq
+from crocoddyl_cqdc.systems.shapes import vertex_count
 
 
 def make_model(system: cq.System) -> cq.ActionModelCQDC:
@@ -109,7 +112,17 @@ def bench_system(name: str, calls: int, passes: int) -> dict:
     numdiff_data = numdiff.createData()
     nodes = [(x[k], u[k]) for x, u in zip(xs, us) for k in range(horizon)]
     subset = nodes[:: max(1, len(nodes) // 100)]
-    nd = time_calls(lambda x, u: (numdiff.calc(numdiff_data, x, u), numdiff.calcDiff(numdiff_data, x, u)), subset)
+    # NumDiff's perturbed states may have no derivatives (a mesh's barrier Hessian singular
+    # near a change of feature): those are left out and counted.
+    usable = []
+    for x, u in subset:
+        try:
+            numdiff.calc(numdiff_data, x, u)
+            numdiff.calcDiff(numdiff_data, x, u)
+            usable.append((x, u))
+        except ValueError:
+            pass
+    nd = time_calls(lambda x, u: (numdiff.calc(numdiff_data, x, u), numdiff.calcDiff(numdiff_data, x, u)), usable)
     whole_hand = None
     try:
         hand = cq.load_system(name, "whole_hand")
@@ -126,8 +139,11 @@ def bench_system(name: str, calls: int, passes: int) -> dict:
                                                           + np.median(default["calcDiff"])),
                       "newton_iterations": iteration_summary(timed["iterations"]),
                       "active_pairs_mean": float(np.mean(timed["active"]))}
+    collision = system.scene.collision_model
+    shape = collision.geometryObjects[collision.getGeometryId(system.scene.object_geometry)]
     return {
         "system": name,
+        "object_vertices": vertex_count(shape.geometry),
         "nq": system.nq,
         "nv": system.nv,
         "pairs": len(system.pair_names),
@@ -143,6 +159,7 @@ def bench_system(name: str, calls: int, passes: int) -> dict:
         "newton_iterations": iteration_summary(default["iterations"]),
         "active_pairs_mean": float(np.mean(default["active"])),
         "numdiff_calc_plus_calcDiff": summary(nd),
+        "numdiff_states_without_derivatives": len(subset) - len(usable),
         "whole_hand": whole_hand,
     }
 
@@ -150,7 +167,7 @@ def bench_system(name: str, calls: int, passes: int) -> dict:
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--calls", type=int, default=2000)
-    parser.add_argument("--systems", nargs="+", default=["rotz_sphere", "free_sphere"])
+    parser.add_argument("--systems", nargs="+", default=["rotz_sphere", "free_sphere", "egg"])
     parser.add_argument("--passes", type=int, default=3,
                         help="replays of the same plans; each plan's fastest is reported beside the first")
     parser.add_argument("--out", type=Path, default=Path("results/bench_model.json"))
@@ -175,6 +192,11 @@ def main() -> None:
                  f"; whole hand ({r['whole_hand']['pairs']} pairs) "
                  f"{r['whole_hand']['calc_plus_calcDiff_median_us']:.1f} us, "
                  f"{r['whole_hand']['ratio_to_fingertips']:.2f}x"))
+    nodes = {r["system"]: r["calc_plus_calcDiff_median_us"] for r in report["results"]}
+    if "egg" in nodes and "free_sphere" in nodes:
+        report["mesh_to_sphere"] = nodes["egg"] / nodes["free_sphere"]
+        args.out.write_text(json.dumps(report, indent=2))
+        print(f"egg (194-vertex mesh) node / free_sphere node: {report['mesh_to_sphere']:.2f}x")
     print(f"wrote {args.out}")
 
 

@@ -16,6 +16,8 @@ DEMOS = Path(__file__).resolve().parent.parent / "demos"
     ("cuboid.py", ["--duration", "0.3"]),
     ("valve.py", ["--duration", "0.3"]),
     ("free_sphere.py", ["--duration", "0.3"]),
+    ("hex_prism.py", ["--seeds", "1", "--duration", "0.3"]),
+    ("egg.py", ["--seeds", "1", "--duration", "0.3"]),
 ])
 def test_demo_runs(demo: str, extra: list[str], tmp_path: Path) -> None:
     out = [] if demo == "sphere.py" else ["--out", str(tmp_path / "out")]

@@ -222,6 +222,8 @@ ERRORS = [
     (lambda t: HEX + '[task]\nkind = "juggle"\n', "task.kind", "juggle"),
     (lambda t: HEX.replace("version = 1", "version = 7"), "version", "must be 1"),
     (lambda t: HEX.replace("[pose]", "[pose]\nscale = 2"), "pose.scale", "unknown field"),
+    (lambda t: HEX.replace('type = "hinge"', 'type = "free"').replace("mass = 1.0",
+     "mass = 1.0\nrpy = [0.0, 0.5, 0.0]"), "object.rpy", "hinged object only"),
 ]
 
 

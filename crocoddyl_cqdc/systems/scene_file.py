@@ -14,7 +14,7 @@ metres, angles in radians, masses in kilograms.
     length = 0.16                    # capsule (between its caps' centres), cylinder
     mesh = "meshes/egg.obj"          # mesh: OBJ or STL, relative to the file; closed, convex
     scale = 1.0                      # mesh: its units to metres
-    rpy = [0, 0, 0]                  # the shape in the object's frame (shapes run along z)
+    rpy = [0, 0, 0]                  # hinge: the shape in the object's frame (along z)
     mass = 0.1                       # or density = 500.0 [kg/m^3]: mass = density x volume
     inertia = [1e-4, 1e-4, 1e-4]     # principal moments (or a 3 x 3); default: the solid's
     color = [0.1, 0.5, 0.8, 0.9]
@@ -217,6 +217,10 @@ def read_scene_file(path: Path) -> SceneSpec:
     kind = reader.choice("task", "kind", ("yaw", "goal"), default_kind)
     if kind == "goal" and joint.type == "hinge":
         raise reader.error("task.kind", "a goal needs a free object (joint.type = \"free\")")
+    if joint.type == "free" and any(reader.vector("object", "rpy", 3, (0.0, 0.0, 0.0))):
+        # PyBullet's free body has its shape in its own frame: no turn between them.
+        raise reader.error("object.rpy", "turns the shape of a hinged object only; write a free "
+                           "object's mesh the way it lies, or turn the object with pose.rpy")
     friction = reader.number("object", "friction", 1.0)
     if friction < 0:
         raise reader.error("object.friction", f"must be >= 0, got {friction!r}")

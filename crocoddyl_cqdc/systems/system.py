@@ -17,7 +17,6 @@ import numpy as np
 
 from .._core import QuasiDynamicSystem
 from . import allegro
-from .scene_file import SceneFileError
 from .scenes import Scene, SceneSpec, build_scene, scene_name, scene_spec
 
 Contacts = Literal["fingertips", "whole_hand"]

@@ -15,9 +15,9 @@ Layout under ``/meshcat/<root>`` (`ROOT` by default):
 - ``visuals/<geometry>``: one node per geometry of ``system.scene.visual_model``
   at its world placement ``oMg`` (relative to ``<root>``);
 - ``markings``: at the object's joint frame: an axes triad (x red, y green,
-  z blue) sticking out of the object, and for a sphere coloured meridian
-  bands (the one on the local +x, where the URDF's red marker is, in red)
-  and a yellow equator, so that a turning ball is seen to turn;
+  z blue) sticking out of the object, any shape, and for a sphere coloured
+  meridian bands (the one on the local +x, where the scene's red marker is,
+  in red) and a yellow equator, so that a turning ball is seen to turn;
 - ``contacts/<geometry>/point``, ``.../force`` (measured, red) and
   ``.../planned`` (planned, green): per contact pair, named by the geometry
   the object touches, the contact point and arrows with their tips at the
@@ -47,6 +47,7 @@ from __future__ import annotations
 import warnings
 from typing import NamedTuple
 
+import coal
 import meshcat
 import meshcat.geometry as mg
 import numpy as np
@@ -128,6 +129,8 @@ def object_extent(system: System) -> float:
         return float(geometry.radius)
     if hasattr(geometry, "halfSide"):
         return float(np.linalg.norm(geometry.halfSide))
+    if isinstance(geometry, coal.ConvexBase):
+        return float(np.linalg.norm(np.asarray(geometry.points()), axis=1).max())
     return 0.05
 
 
@@ -149,6 +152,11 @@ def _object_shape(system: System, grow: float) -> tuple[mg.Geometry, pin.SE3]:
     if kind in ("Capsule", "Cylinder"):
         return mg.Cylinder(2 * grow * float(geometry.halfLength + geometry.radius),
                            grow * float(geometry.radius)), _Y_TO_Z
+    if isinstance(geometry, coal.Convex):  # a mesh with its triangles
+        faces = np.array([[t[0], t[1], t[2]] for t in
+                          (geometry.polygons(k) for k in range(geometry.num_polygons))])
+        return (mg.TriangularMeshGeometry(grow * np.asarray(geometry.points()), faces),
+                pin.SE3.Identity())
     return mg.Sphere(grow * object_extent(system)), pin.SE3.Identity()
 
 
