@@ -72,9 +72,9 @@ def run_command(config: dict[str, Any]) -> str:
         words.append(f"--rate {config['rate']:g}")
     from dataclasses import asdict
 
-    from crocoddyl_cqdc.systems import SPECS
+    from crocoddyl_cqdc.systems import scene_spec
 
-    spec = SPECS[config["system"]]
+    spec = scene_spec(config["system"])
     for option, given, base in (("--set", config.get("contact"), asdict(spec.contact)),
                                 ("--mpc", config.get("mpc"), asdict(spec.mpc))):
         changed = {key: value for key, value in (given or {}).items()
