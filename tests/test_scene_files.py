@@ -143,15 +143,24 @@ def _binary_stl(path: Path, vertices: np.ndarray, faces: np.ndarray) -> None:
     path.write_bytes(bytes(data))
 
 
-def test_stl_and_obj_give_one_mesh(tmp_path: Path) -> None:
-    """A cube from a binary STL, shifted off its centre: re-centred, a box's inertia."""
+def test_binary_and_ascii_stl_and_obj_give_one_mesh(tmp_path: Path) -> None:
+    """A cube shifted off its centre, from a binary STL, an ASCII STL and an OBJ: the same
+    vertices, about the centroid."""
     corners = np.array([[x, y, z] for x in (0, 1) for y in (0, 1) for z in (0, 1)], float) * 0.04
     faces = np.array([[0, 2, 3], [0, 3, 1], [4, 5, 7], [4, 7, 6], [0, 1, 5], [0, 5, 4],
                       [2, 6, 7], [2, 7, 3], [0, 4, 6], [0, 6, 2], [1, 3, 7], [1, 7, 5]])
     _binary_stl(tmp_path / "cube.stl", corners + 0.5, faces)
-    vertices = read_mesh(tmp_path / "cube.stl")
-    assert np.allclose(vertices.mean(axis=0), 0.0, atol=1e-7)
-    assert np.allclose(np.abs(vertices), 0.02, atol=1e-6)
+    facets = [" facet normal 0 0 0\n  outer loop\n" + "".join(
+        f"   vertex {x:.9g} {y:.9g} {z:.9g}\n" for x, y, z in corners[face] + 0.5)
+        + "  endloop\n endfacet\n" for face in faces]
+    (tmp_path / "ascii.stl").write_text("solid cube\n" + "".join(facets) + "endsolid cube\n")
+    (tmp_path / "cube.obj").write_text("".join(f"v {x:.9g} {y:.9g} {z:.9g}\n" for x, y, z in corners + 0.5)
+                                       + "".join(f"f {a + 1} {b + 1} {c + 1}\n" for a, b, c in faces))
+    meshes = [read_mesh(tmp_path / name) for name in ("cube.stl", "ascii.stl", "cube.obj")]
+    for vertices in meshes:
+        assert np.allclose(vertices.mean(axis=0), 0.0, atol=1e-7)
+        assert np.allclose(np.abs(vertices), 0.02, atol=1e-6)
+        assert len(vertices) == 8
 
 
 def test_a_hinge_about_any_axis(tmp_path: Path) -> None:
