@@ -90,18 +90,20 @@ def scene_spec(name_or_path: str | Path) -> SceneSpec:
     text = str(name_or_path)
     if text in SPECS:
         return SPECS[text]
-    if text.endswith(".toml") or Path(text).is_file():
-        path = Path(text)
-        return _read(path, path.stat().st_mtime_ns if path.is_file() else 0)
     if text in SCENE_NAMES:
-        return read_scene_file(SCENE_DIR / f"{text}.toml")
-    raise ValueError(f"unknown system {text!r}; valid systems: {', '.join(SCENE_NAMES)}, "
-                     "or a scene file (.toml)")
+        path = SCENE_DIR / f"{text}.toml"
+    elif text.endswith(".toml") or Path(text).is_file():
+        path = Path(text)
+    else:
+        raise ValueError(f"unknown system {text!r}; valid systems: {', '.join(SCENE_NAMES)}, "
+                         "or a scene file (.toml)")
+    return _read(path, path.stat().st_mtime_ns if path.is_file() else 0)
 
 
 @lru_cache(maxsize=16)
 def _read(path: Path, modified: int) -> SceneSpec:
-    """A file's spec, read again when the file changes (a run asks for it many times)."""
+    """A file's spec, read again when the file changes (a run asks for it many times; its
+    mesh is not watched)."""
     return read_scene_file(path)
 
 
