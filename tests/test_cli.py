@@ -45,7 +45,8 @@ def _parsers(parser: argparse.ArgumentParser):
 @pytest.mark.parametrize("command", [[], ["run"], ["demo"], ["view"], ["systems"], ["bench"],
                                      ["experiment"], ["experiment", "table1"],
                                      ["experiment", "kappa"], ["experiment", "gaiting"],
-                                     ["experiment", "complex"], ["experiment", "robustness"]])
+                                     ["experiment", "complex"], ["experiment", "robustness"],
+                                     ["scene"], ["scene", "check"]])
 def test_every_subcommand_has_help(command: list[str]) -> None:
     result = cqdc(*command, "--help")
     assert result.returncode == 0, result.stderr
