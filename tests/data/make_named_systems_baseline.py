@@ -1,6 +1,6 @@
 """Writes named_systems_baseline.npz: everything that makes up each named system.
 
-Written with the code path before the scene files (commit c466dc2: the
+Written with the code path before the scene files (main at 25da449: the
 `SceneSpec` literals and the object URDFs of ``urdf/``), so that
 `tests/test_scene_files.py::test_named_systems_unchanged` shows the systems
 loaded from their TOML files to be the same bit for bit: ``q0``, the model's
