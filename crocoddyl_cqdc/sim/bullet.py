@@ -243,9 +243,7 @@ class PyBulletEnv:
                               angularDamping=s.free_object_damping, physicsClientId=c)
         else:
             hinge = model.jointPlacements[jid]
-            damping = s.hinge_damping if s.hinge_damping is not None else system.spec.joint.damping
-            if damping is None:
-                damping = float(np.asarray(system.object_mass).reshape(-1)[0]) / system.spec.mpc.h
+            damping = s.hinge_damping if s.hinge_damping is not None else system.hinge_damping
             # The link frame is the geometry's, R from the hinge frame; the
             # hinge axis, z of the hinge frame, is R'z in it, and the link's
             # pose at angle theta is hinge Rz(theta) R, as in the model.

@@ -303,9 +303,7 @@ class DrakeEnv:
             axis = np.array(_HINGE_AXES[kind])
         else:
             raise NotImplementedError(f"object joint {kind}: a free flyer or a revolute joint only")
-        damping = s.hinge_damping
-        if damping is None:
-            damping = float(np.asarray(system.object_mass).reshape(-1)[0]) / system.spec.mpc.h
+        damping = s.hinge_damping if s.hinge_damping is not None else system.hinge_damping
         self.hinge_damping = damping
         base = plant.AddFrame(FixedOffsetFrame("hinge_base", plant.world_frame(),
                                                _transform(model.jointPlacements[jid])))

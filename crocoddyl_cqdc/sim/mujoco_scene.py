@@ -147,9 +147,8 @@ def _add_object(spec: mujoco.MjSpec, system: Any, settings: MuJoCoSettings,
         hinge = model.jointPlacements[jid]
         body = spec.worldbody.add_body(name=OBJECT, pos=hinge.translation,
                                        quat=_quaternion(hinge.rotation))
-        damping = settings.hinge_damping
-        if damping is None:
-            damping = float(np.asarray(system.object_mass).reshape(-1)[0]) / system.spec.mpc.h
+        damping = (settings.hinge_damping if settings.hinge_damping is not None
+                   else system.hinge_damping)
         body.add_joint(name=system.scene.object_joint, type=mujoco.mjtJoint.mjJNT_HINGE,
                        axis=[0.0, 0.0, 1.0], damping=[damping, 0.0, 0.0])
     body.explicitinertial = True

@@ -139,8 +139,8 @@ class MuJoCoSettings:
         ``self_collision`` fingers against each other (never a body against
         its ancestors, so not the palm against the fingers, as in PyBullet).
     Object
-        ``hinge_damping`` 0.01 N m s/rad = M_o / h, as
-        `PyBulletSettings.hinge_damping` (None: from the system and its MPC);
+        ``hinge_damping`` None: the scene's (`System.hinge_damping`), as
+        `PyBulletSettings.hinge_damping`;
         ``free_object_damping`` d = 10 1/s: the free object's damping is
         m d on its translation and I d on its rotation, PyBullet's linear
         damping term (PyBullet adds a quadratic one, 10 % at 0.1 m/s);
@@ -167,7 +167,7 @@ class MuJoCoSettings:
     solref: tuple[float, float] = (0.005, 1.0)
     solimp: tuple[float, float, float, float, float] = (0.9, 0.95, 0.001, 0.5, 2.0)
     self_collision: bool = True
-    hinge_damping: float | None = 0.01
+    hinge_damping: float | None = None
     free_object_damping: float = 10.0
     object_mass_scale: float = 1.0
     torque_limit: float = TORQUE_LIMIT
@@ -259,8 +259,8 @@ class DrakeSettings:
         ``self_collision`` fingers against each other (never a link
         against its own finger or the palm, as in PyBullet).
     Object
-        ``hinge_damping`` 0.01 N m s/rad = M_o / h (None: M_o from the
-        system and h from its MPC), Drake's joint damping of the hinge;
+        ``hinge_damping`` None: the scene's (`System.hinge_damping`), as
+        `PyBulletSettings.hinge_damping`: Drake's joint damping of the hinge;
         ``free_object_damping`` d = 10 1/s = 1 / h on the free object:
         force -m d v (1 + |v|) and torque -I d w (1 + |w|) each step,
         PyBullet's link damping; ``object_mass_scale`` as in
@@ -284,7 +284,7 @@ class DrakeSettings:
     hand_resolution_hint: float = 3e-3
     friction: float | None = None
     self_collision: bool = True
-    hinge_damping: float | None = 0.01
+    hinge_damping: float | None = None
     free_object_damping: float = 10.0
     object_mass_scale: float = 1.0
     torque_limit: float = TORQUE_LIMIT

@@ -81,6 +81,14 @@ class System(QuasiDynamicSystem):
         return self.scene.spec.u_bound
 
     @property
+    def hinge_damping(self) -> float:
+        """The hinged object's viscous damping in the simulators [N m s/rad]: the scene's
+        (`JointSpec.damping`), else ``M_o / h``, the model's quasi-dynamic resistance."""
+        if self.spec.joint.damping is not None:
+            return float(self.spec.joint.damping)
+        return float(np.asarray(self.object_mass).reshape(-1)[0]) / self.spec.mpc.h
+
+    @property
     def nq(self) -> int:
         return self.model.nq
 
