@@ -12,8 +12,8 @@ from collections import defaultdict
 import numpy as np
 
 COLUMNS = ("rotation_speed", "slippage", "joint_speed", "rotation_ratio", "position_ratio",
-           "force_ratio", "planned_force", "measured_force", "orientation_error_rad",
-           "position_error_m")
+           "force_ratio", "planned_force", "measured_force", "planned_across_gap_share",
+           "orientation_error_rad", "position_error_m")
 
 
 def main(path: str) -> None:
