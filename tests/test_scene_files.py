@@ -229,6 +229,7 @@ ERRORS = [
     (lambda t: HEX.replace('type = "hinge"', 'type = "hinge"\naxis = [0, 0, 0]'), "joint.axis",
      "zero length"),
     (lambda t: HEX + '[task]\nkind = "juggle"\n', "task.kind", "juggle"),
+    (lambda t: HEX + '[task]\naxis = [0, 0, 0]\n', "task.axis", "nonzero length"),
     (lambda t: HEX.replace("version = 1", "version = 7"), "version", "must be 1"),
     (lambda t: HEX.replace("[pose]", "[pose]\nscale = 2"), "pose.scale", "unknown field"),
     (lambda t: HEX.replace('type = "hinge"', 'type = "free"').replace("mass = 1.0",
@@ -287,3 +288,15 @@ def test_run_and_demo_take_a_scene_file(tmp_path: Path,
 def test_a_mesh_of_another_format_is_refused(tmp_path: Path) -> None:
     with pytest.raises(ShapeError, match="not an OBJ or STL"):
         read_mesh(tmp_path / "egg.ply")
+
+
+def test_a_goal_axis_is_read_into_the_scene_and_the_run(tmp_path: Path) -> None:
+    """task.axis (any direction, normalized by the run) reaches RunConfig.goal_axis."""
+    from crocoddyl_cqdc.cli.command import build_parser
+    from crocoddyl_cqdc.cli.run import run_config
+
+    text = (cq.systems.scenes.SCENE_DIR / "free_sphere.toml").read_text()
+    path = write(tmp_path, text.replace("[task]", "[task]\naxis = [1.0, 2.0, 0.0]"))
+    assert cq.load_system(path).spec.task.axis == (1.0, 2.0, 0.0)
+    args = build_parser().parse_args(["run", str(path), "--duration", "0.1"])
+    assert run_config(args).goal_axis == (1.0, 2.0, 0.0)

@@ -96,7 +96,7 @@ def run_config(args: argparse.Namespace) -> RunConfig:
                            duration=args.duration, seed=args.seed,
                            task=spec.task.kind if args.task is None else args.task,
                            rate=spec.task.rate if args.rate is None else args.rate,
-                           goal_angle=spec.task.angle,
+                           goal_angle=spec.task.angle, goal_axis=spec.task.axis,
                            contacts=args.contacts, gui=args.gui,
                            pd=JointPDParams(prediction=args.pd_prediction),
                            contact=with_fields(spec.contact, contact) if contact else None,

@@ -71,7 +71,7 @@ _TABLES = {"": ("version", "description", "object", "joint", "pose", "hand", "ta
                       "density", "inertia", "color", "marker", "friction"),
            "joint": ("type", "axis", "damping"), "pose": ("position", "rpy"),
            "hand": ("start", "u_bound", "reset", "reset_phases", "reset_period_steps"),
-           "task": ("kind", "rate", "angle")}
+           "task": ("kind", "rate", "angle", "axis")}
 
 
 class SceneFileError(ValueError):
@@ -221,6 +221,9 @@ def read_scene_file(path: Path) -> SceneSpec:
         # PyBullet's free body has its shape in its own frame: no turn between them.
         raise reader.error("object.rpy", "turns the shape of a hinged object only; write a free "
                            "object's mesh the way it lies, or turn the object with pose.rpy")
+    goal_axis = reader.vector("task", "axis", 3, None)
+    if goal_axis is not None and np.linalg.norm(goal_axis) < 1e-9:
+        raise reader.error("task.axis", f"must have a nonzero length, got {list(goal_axis)!r}")
     friction = reader.number("object", "friction", 1.0)
     if friction < 0:
         raise reader.error("object.friction", f"must be >= 0, got {friction!r}")
@@ -233,7 +236,7 @@ def read_scene_file(path: Path) -> SceneSpec:
         start_posture=start_posture,
         u_bound=reader.number("hand", "u_bound", U_BOUND[joint.type], positive=True),
         task=TaskSpec(kind, rate=reader.number("task", "rate", YAW_RATE),
-                      angle=reader.number("task", "angle", np.pi / 2)),
+                      angle=reader.number("task", "angle", np.pi / 2), axis=goal_axis),
         friction=friction,
         reset_postures=reset_postures,
         reset_phases={finger: float(phase) for finger, phase in phases.items()},

@@ -81,11 +81,13 @@ class JointSpec:
 @dataclass(frozen=True)
 class TaskSpec:
     """The object's default task: "yaw" at `rate` [rad/s] about the vertical (a hinge:
-    about its axis), or "goal", an SO(3) goal `angle` [rad] about the vertical, held."""
+    about its axis), or "goal", an SO(3) goal `angle` [rad] about `axis` (world frame;
+    None: the vertical), held."""
 
     kind: Literal["yaw", "goal"]
     rate: float
     angle: float = np.pi / 2
+    axis: tuple[float, float, float] | None = None
 
 
 @dataclass(frozen=True)
