@@ -293,10 +293,11 @@ def test_a_mesh_of_another_format_is_refused(tmp_path: Path) -> None:
 def test_a_goal_axis_is_read_into_the_scene_and_the_run(tmp_path: Path) -> None:
     """task.axis (any direction, normalized by the run) reaches RunConfig.goal_axis."""
     from crocoddyl_cqdc.cli.command import build_parser
-    from crocoddyl_cqdc.cli.run import run_config
+    from crocoddyl_cqdc.cli.run import run_config, run_system
 
     text = (cq.systems.scenes.SCENE_DIR / "free_sphere.toml").read_text()
     path = write(tmp_path, text.replace("[task]", "[task]\naxis = [1.0, 2.0, 0.0]"))
     assert cq.load_system(path).spec.task.axis == (1.0, 2.0, 0.0)
-    args = build_parser().parse_args(["run", str(path), "--duration", "0.1"])
+    args = build_parser().parse_args(["run", "--scene", str(path), "--duration", "0.1"])
+    run_system(args)
     assert run_config(args).goal_axis == (1.0, 2.0, 0.0)
