@@ -214,16 +214,3 @@ def test_demo_on_the_free_sphere_defaults_to_the_goal_task(tmp_path: Path, task:
     assert metrics["config"]["task"] == expected
     assert ("rotation speed" in result.stdout) == (expected == "yaw")
     assert "orientation error" in result.stdout and "position error" in result.stdout
-
-
-@pytest.mark.parametrize("plant", ["mujoco", "drake"])
-def test_a_mesh_object_on_an_engine_without_meshes_is_one_line(plant: str, tmp_path: Path,
-                                                                capsys) -> None:
-    from crocoddyl_cqdc.systems.scenes import SCENE_DIR
-
-    out = tmp_path / "run"
-    status = main(["run", "--scene", str(SCENE_DIR / "egg.toml"), "--plant", plant,
-                   "--duration", "0.1", "--out", str(out)])
-    err = capsys.readouterr().err
-    assert status == 2 and not out.exists()
-    assert err.count("\n") == 1 and f"the {plant} plant has no convex-mesh objects" in err

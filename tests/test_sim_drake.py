@@ -385,3 +385,17 @@ def test_blocked_directions_are_the_fingertips_separating_directions(systems):
         model_row = frame.J[i].T @ frame.normal[i]
         match = max(rows, key=lambda row: abs(row @ model_row))
         np.testing.assert_allclose(match, model_row, atol=0.05 * np.linalg.norm(model_row))
+
+
+@pytest.mark.parametrize("name", ["egg", "hex_prism"])
+def test_a_convex_mesh_object_is_the_models(name: str) -> None:
+    """A scene file's convex-mesh object (the egg free on the table, the hexagonal prism on
+    its hinge): the fingertips' distances to it are the model's (coal's), and it rests."""
+    system = cq.load_system(name)
+    model = ContactFrameComputer(system).compute(system.q0)
+    with DrakeEnv(system, DrakeSettings()) as env:
+        env.reset(system.q0)
+        np.testing.assert_allclose(env.fingertip_contacts().phi, model.phi, atol=1e-5)
+        for _ in range(100):
+            env.step(env.hand_gravity())
+        assert env.divergence() is None

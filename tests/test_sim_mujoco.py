@@ -489,3 +489,17 @@ def test_only_pybullet_has_a_gui(tmp_path, capsys):
                  str(tmp_path / "run")]) == 2
     assert "PyBullet's GUI only" in capsys.readouterr().err
     assert not (tmp_path / "run").exists()
+
+
+@pytest.mark.parametrize("name", ["egg", "hex_prism"])
+def test_a_convex_mesh_object_is_the_models(name: str) -> None:
+    """A scene file's convex-mesh object (the egg free on the table, the hexagonal prism on
+    its hinge): the fingertips' distances to it are the model's (coal's), and it rests."""
+    system = cq.load_system(name)
+    model = ContactFrameComputer(system).compute(system.q0)
+    with MuJoCoEnv(system, MuJoCoSettings()) as env:
+        env.reset(system.q0)
+        np.testing.assert_allclose(env.fingertip_contacts().phi, model.phi, atol=1e-6)
+        for _ in range(100):
+            env.step(env.hand_gravity())
+        assert env.divergence() is None

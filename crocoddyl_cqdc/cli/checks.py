@@ -16,7 +16,7 @@ from pathlib import Path
 from ..errors import UsageError
 from ..control import make_controller
 from ..experiments.run import RunConfig, make_task
-from ..sim.engines import check_object, require
+from ..sim.engines import require
 from ..systems import System, load_system
 
 
@@ -34,7 +34,6 @@ def check_runs(configs: Iterable[RunConfig]) -> None:
             if config.torque_plant:
                 make_controller(config.controller, systems[key], config.contact)
                 require(config.plant)
-                check_object(config.plant, systems[key])
         except (ValueError, TypeError, ImportError) as error:
             raise UsageError(str(error)) from None
 

@@ -45,10 +45,12 @@ import numpy as np
 import pinocchio as pin
 
 try:
+    from pydrake.common import MemoryFile
     from pydrake.geometry import (AddCompliantHydroelasticProperties, AddContactMaterial,
                                   AddRigidHydroelasticProperties, Box, Capsule,
-                                  CollisionFilterDeclaration, Cylinder, GeometrySet,
-                                  ProximityProperties, RoleAssign, Sphere)
+                                  CollisionFilterDeclaration, Convex, Cylinder, GeometrySet,
+                                  InMemoryMesh, MeshSource, ProximityProperties, RoleAssign,
+                                  Sphere)
     from pydrake.math import RigidTransform
     from pydrake.multibody.parsing import Parser
     from pydrake.multibody.plant import AddMultibodyPlant, CoulombFriction, MultibodyPlantConfig
@@ -146,6 +148,10 @@ def _shape(geometry: coal.ShapeBase) -> Any:
         return Capsule(geometry.radius, 2.0 * geometry.halfLength)
     if isinstance(geometry, coal.Cylinder):
         return Cylinder(geometry.radius, 2.0 * geometry.halfLength)
+    if isinstance(geometry, coal.ConvexBase):  # Drake takes the hull of the points
+        points = np.asarray(geometry.points(), dtype=float)
+        text = "".join(f"v {x:.17g} {y:.17g} {z:.17g}\n" for x, y, z in points)
+        return Convex(MeshSource(InMemoryMesh(mesh_file=MemoryFile(text, ".obj", "object.obj"))))
     raise NotImplementedError(f"no Drake shape for {type(geometry).__name__}")
 
 

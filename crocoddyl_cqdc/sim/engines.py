@@ -12,23 +12,6 @@ import importlib.util
 from typing import NamedTuple
 
 
-MESH_ENGINES = ("pybullet",)
-"""The torque plants that take a convex-mesh object (MuJoCo's and Drake's build primitive
-shapes only, so far)."""
-
-
-def check_object(plant: str, system) -> None:
-    """A ValueError if the torque plant `plant` cannot build `system`'s object."""
-    import coal
-
-    scene = system.scene
-    geometry = scene.collision_model.geometryObjects[
-        scene.collision_model.getGeometryId(scene.object_geometry)].geometry
-    if isinstance(geometry, coal.ConvexBase) and plant not in MESH_ENGINES:
-        raise ValueError(f"the {plant} plant has no convex-mesh objects yet ({system.name}'s "
-                         f"is one): run it on --plant {' or '.join(MESH_ENGINES)}")
-
-
 class Engine(NamedTuple):
     """Where a torque plant lives: ``crocoddyl_cqdc.sim.<module>.<class_name>``, built as
     ``class_name(system, settings, seed=...)`` from the `RunConfig` field ``settings``;

@@ -64,6 +64,8 @@ def _shape(geometry: pin.GeometryObject) -> tuple[Any, list[float]]:
         return mujoco.mjtGeom.mjGEOM_CAPSULE, [shape.radius, shape.halfLength, 0.0]
     if isinstance(shape, coal.Cylinder):
         return mujoco.mjtGeom.mjGEOM_CYLINDER, [shape.radius, shape.halfLength, 0.0]
+    if isinstance(shape, coal.ConvexBase):  # the points; scene_spec adds the mesh asset
+        return mujoco.mjtGeom.mjGEOM_MESH, [0.0, 0.0, 0.0]
     raise NotImplementedError(f"no MuJoCo shape for {type(shape).__name__} "
                               f"(geometry {geometry.name!r})")
 
@@ -157,7 +159,11 @@ def _add_object(spec: mujoco.MjSpec, system: Any, settings: MuJoCoSettings,
     body.fullinertia = [rotational[0, 0], rotational[1, 1], rotational[2, 2],
                         rotational[0, 1], rotational[0, 2], rotational[1, 2]]
     kind, size = _shape(geometry)
-    geom = body.add_geom(name=OBJECT, type=kind, size=size,
+    mesh = {}
+    if kind == mujoco.mjtGeom.mjGEOM_MESH:  # MuJoCo collides a mesh by its convex hull
+        spec.add_mesh(name=OBJECT, uservert=np.asarray(geometry.geometry.points(), float).ravel())
+        mesh = {"meshname": OBJECT}
+    geom = body.add_geom(name=OBJECT, type=kind, size=size, **mesh,
                          pos=geometry.placement.translation,
                          quat=_quaternion(geometry.placement.rotation),
                          contype=_OBJECT, conaffinity=_HAND | _OBJECT,
