@@ -59,6 +59,11 @@ DESIGNS: dict[str, Design] = {
                                        mpc={"kappa": 1e4, "friction_distance": 1e-3,
                                             "derivative_kappa": 100.0}, pd=TACTILE_PD),
     "kappa1e4": Design("the MPC at kappa 1e4", mpc={"kappa": 1e4}),
+    "short_steps": Design("MPC steps of h = 0.05 s (the relaxation's boundary layer mu h |v_t| "
+                          "halved), horizon 0.5 s", mpc={"h": 0.05}),
+    "short_steps+sharp_rollout": Design("short_steps and sharp_rollout",
+                                        mpc={"h": 0.05, "kappa": 1e4, "friction_distance": 1e-3,
+                                             "derivative_kappa": 100.0}),
 }
 
 
