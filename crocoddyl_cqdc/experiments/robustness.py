@@ -100,7 +100,7 @@ SUMMARY_FILE = "summary.json"
 TIMING_FILE = "timing.json"
 
 _FIXED = ("system", "task", "steps", "seed", "perturbation", "noise_unit", "noise_target",
-          "drop_distance", "rate", "goal_angle")
+          "drop_distance", "rate", "goal_angle", "contacts")
 """Study parameters that change results but are not in a trial's key: a resumed study must
 keep them (levels, trials and controllers may change: they only add or leave out trials)."""
 
@@ -130,7 +130,8 @@ def make_trials(levels: Sequence[float] = LEVELS, trials: int = TRIALS,
                 controllers: Sequence[str] = CONTROLLERS, *, steps: int = STEPS,
                 task: str = "yaw", seed: int = 0, perturbation: str = "both",
                 noise_unit: float = NOISE_UNIT, mpc_threads: int | None = 1,
-                rate: float = YAW_RATE, noise_target: str = NOISE_TARGET) -> list[Trial]:
+                rate: float = YAW_RATE, noise_target: str = NOISE_TARGET,
+                contacts: str = "fingertips") -> list[Trial]:
     """Every trial of a study, level by level (the first levels finish first)."""
     out = []
     for level in levels:
@@ -139,7 +140,7 @@ def make_trials(levels: Sequence[float] = LEVELS, trials: int = TRIALS,
                 config = trial_config(controller, level, index, steps=steps, task=task, seed=seed,
                                       perturbation=perturbation, noise_unit=noise_unit,
                                       mpc_threads=mpc_threads, rate=rate,
-                                      noise_target=noise_target)
+                                      noise_target=noise_target, contacts=contacts)
                 out.append(Trial(trial_key(controller, level, index), config,
                                  {"controller": controller, "level": float(level),
                                   "trial": index, "euler_disturbance_rad": config.euler_disturbance,
@@ -397,6 +398,7 @@ def _check_study(out: Path, study: dict[str, Any]) -> None:
     path = out / STUDY_FILE
     if path.is_file():
         before = json.loads(path.read_text())
+        before.setdefault("contacts", "fingertips")  # studies from before --contacts
         changed = [f"{key} {before.get(key)!r} -> {study[key]!r}" for key in _FIXED
                    if before.get(key) != study[key]]
         if changed:
@@ -411,7 +413,7 @@ def _check_study(out: Path, study: dict[str, Any]) -> None:
 def parents() -> list[argparse.ArgumentParser]:
     """The shared options the study takes (`crocoddyl_cqdc.cli.options`)."""
     return [options.rate(), options.seed("trial i has seed SEED + i (default %(default)s)"),
-            options.workers(), options.ray_address(),
+            options.contacts(), options.workers(), options.ray_address(),
             options.out(None, "study folder (default runs/robustness-TASK)")]
 
 
@@ -473,12 +475,13 @@ def main(args: argparse.Namespace) -> int:
              "perturbation": args.perturbation, "noise_unit": args.noise_unit,
              "noise_target": args.noise_target, "drop_distance": args.drop_distance, "rate": args.rate,
              "goal_angle": RunConfig.goal_angle, "levels": list(args.levels),
-             "trials": args.trials, "controllers": list(args.controllers)}
+             "trials": args.trials, "controllers": list(args.controllers),
+             "contacts": args.contacts}
     _check_study(out, study)
     todo = make_trials(args.levels, args.trials, args.controllers, steps=args.steps,
                        task=args.task, seed=args.seed, perturbation=args.perturbation,
                        noise_unit=args.noise_unit, mpc_threads=args.mpc_threads, rate=args.rate,
-                       noise_target=args.noise_target)
+                       noise_target=args.noise_target, contacts=args.contacts)
     finished = {r["key"] for r in read_records(out)
                 if not (args.retry_errors and r.get("status") == "error")}
     done = sum(t.key in finished for t in todo)
