@@ -203,6 +203,18 @@ void exposeAction() {
           +[](const ActionDataCQDC& d) { return d.solver.iterations; },
           "Newton iterations of the last calc.")
       .add_property(
+          "relaxation",
+          +[](const ActionDataCQDC& d) { return d.solver.relaxation; },
+          "Depth [m] that the touching and penetrating contacts were allowed "
+          "to keep beyond the step's non-penetration in the last calc: 0 "
+          "unless no velocity separated them in one step (then the smallest "
+          "of 0.1 mm 2^k that gives the step a strictly feasible velocity).")
+      .add_property(
+          "phase_iterations",
+          +[](const ActionDataCQDC& d) { return d.solver.phase_iterations; },
+          "Newton iterations of the last calc's phase-I start (0: the cheap "
+          "starts sufficed).")
+      .add_property(
           "decrement",
           +[](const ActionDataCQDC& d) { return d.solver.decrement; },
           "Squared Newton decrement at exit.")

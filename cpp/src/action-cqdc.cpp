@@ -174,7 +174,8 @@ void ActionModelCQDC::calc(const std::shared_ptr<ActionDataAbstract>& data,
   if (status == BarrierStatus::Infeasible) {
     std::ostringstream msg;
     msg << "No strictly feasible velocity for the contact cones at this "
-           "configuration; penetrating pairs:";
+           "configuration, even with the penetrating pairs allowed to stay "
+           "5.12 cm deeper (the largest relaxation); penetrating pairs:";
     for (std::size_t i = 0; i < d->contacts.size(); ++i)
       if (d->contacts[i].active && d->contacts[i].phi < 0.)
         msg << " " << system_->get_pairs()[i].name << " (phi = "

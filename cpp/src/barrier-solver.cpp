@@ -120,7 +120,7 @@ inline Vector3d relativeVelocity(const ContactData& c, const VectorXd& v) {
 inline bool coneValueAt(const ContactData& c, const Vector3d& w, double mu,
                         double h, double& s, double& alpha) {
   const double wn = c.n.dot(w);
-  s = wn + c.phi / h;
+  s = wn + c.gap / h;
   alpha = s * s - mu * mu * (w.squaredNorm() - wn * wn);
   return s > 0. && alpha > 0.;
 }
@@ -200,7 +200,7 @@ void BarrierSolver::evaluate(BarrierSolverData& data, const MatrixXd& Q,
     if (!c.active) continue;
     c.w = trial_w ? data.trial_w[i] : relativeVelocity(c, data.v);
     const double wn = c.n.dot(c.w);
-    c.s = wn + c.phi / h;
+    c.s = wn + c.gap / h;
     const Vector3d tangential = c.w - wn * c.n;
     c.alpha = c.s * c.s - mu2 * tangential.squaredNorm();
     const Vector3d a = c.s * c.n - mu2 * tangential;
@@ -307,7 +307,7 @@ bool BarrierSolver::feasibleStart(BarrierSolverData& data, const MatrixXd& Q,
   for (const double step : kMargins) {
     const double margin = step / h;
     for (std::size_t i = 0; i < contacts.size(); ++i)
-      set[i] = contacts[i].active && contacts[i].phi <= 0.;
+      set[i] = contacts[i].active && contacts[i].gap <= 0.;
     for (std::size_t round = 0; round <= contacts.size(); ++round) {
       std::size_t k = 0;
       for (std::size_t i = 0; i < contacts.size(); ++i) {
@@ -315,7 +315,7 @@ bool BarrierSolver::feasibleStart(BarrierSolverData& data, const MatrixXd& Q,
         if (!c.active) continue;
         if (set[i]) {
           A.middleRows(3 * k, 3) = c.W;
-          target.segment<3>(3 * k) = (std::max(0., -c.phi / h) + margin) * c.n;
+          target.segment<3>(3 * k) = (std::max(0., -c.gap / h) + margin) * c.n;
         } else {
           A.middleRows(3 * k, 3).setZero();
           target.segment<3>(3 * k).setZero();
@@ -343,6 +343,181 @@ bool BarrierSolver::feasibleStart(BarrierSolverData& data, const MatrixXd& Q,
       if (!grown) break;
     }
   }
+  return false;
+}
+
+namespace {
+
+// The relaxations that phase I chooses from: 0.1 mm 2^k, k = 0..9.
+constexpr double kFirstRelaxation = 1e-4;
+constexpr int kRelaxations = 10;
+
+// Phase I's barrier in z = (v, t) at one contact: its value -log alpha, and
+// (when gradient is not null) its gradient and Hessian added to grad and H.
+// relaxed: the contact's s includes the slack t (z's last coordinate).
+// Returns false outside the cone.
+bool phaseTerm(const ContactData& c, const VectorXd& z, const bool relaxed,
+               const double mu, const double h, double& value,
+               VectorXd* gradient, MatrixXd* H) {
+  const Eigen::Index nv = z.size() - 1;
+  const double t = relaxed ? z(nv) : 0.;
+  Vector3d w = Vector3d::Zero();
+  for (std::size_t k = 0; k < c.dofs.size(); ++k)
+    w += c.Wd.col(static_cast<Eigen::Index>(k)) * z(c.dofs[k]);
+  const double mu2 = mu * mu;
+  const double wn = c.n.dot(w);
+  const double s = wn + c.gap / h + t;
+  const Vector3d tangential = w - wn * c.n;
+  const double alpha = s * s - mu2 * tangential.squaredNorm();
+  if (!(s > 0.) || !(alpha > 0.)) return false;
+  value -= std::log(alpha);
+  if (gradient == nullptr) return true;
+  // -log alpha in (w, t): gradient -2/alpha (a, s), a = s n - mu^2 w_t;
+  // Hessian 4/alpha^2 (a, s)(a, s)' - 2/alpha [(1 + mu^2) nn' - mu^2 I, n;
+  // n', 1] (the Hessian of alpha is constant).
+  const Vector3d a = s * c.n - mu2 * tangential;
+  const double g = 2. / alpha;
+  const Matrix3d Hww = g * (g * a * a.transpose() -
+                            (1. + mu2) * c.n * c.n.transpose() +
+                            mu2 * Matrix3d::Identity());
+  const Vector3d Hwt = g * (g * s * a - c.n);
+  const double Htt = g * (g * s * s - 1.);
+  const Eigen::Index k = static_cast<Eigen::Index>(c.dofs.size());
+  const Eigen::Matrix<double, Eigen::Dynamic, 3> WtH =
+      c.Wd.transpose() * Hww;  // only on failing states: allocation is fine
+  const MatrixXd block = WtH * c.Wd;
+  const VectorXd gw = -g * (c.Wd.transpose() * a);
+  const VectorXd wt = c.Wd.transpose() * Hwt;
+  for (Eigen::Index i = 0; i < k; ++i) {
+    (*gradient)(c.dofs[i]) += gw(i);
+    for (Eigen::Index j = 0; j < k; ++j)
+      (*H)(c.dofs[i], c.dofs[j]) += block(i, j);
+    if (relaxed) {
+      (*H)(c.dofs[i], nv) += wt(i);
+      (*H)(nv, c.dofs[i]) += wt(i);
+    }
+  }
+  if (relaxed) {
+    (*gradient)(nv) -= g * s;
+    (*H)(nv, nv) += Htt;
+  }
+  return true;
+}
+
+}  // namespace
+
+namespace {
+
+// The barrier method on the phase-I problem of BarrierSolver's comment, at
+// the contacts' current gaps, with a small velocity cost: min_(v, t) t +
+// rho/2 v'Rv, R = Q nv / trace(Q) (Q's metric scaled to a mean diagonal of
+// 1), rho = 1e-3 s/m. It keeps the iterates bounded where a wedged body
+// could lower t only towards an asymptote, at ever larger v, and changes
+// no decision of practical size (a slack of 1 mm a step is worth moving at
+// 4.5 m/s). c (t + rho/2 v'Rv) - sum log alpha_i is minimized for growing
+// weights c from v = 0 and t above every relaxed contact's depth; true as
+// soon as t < target (data.v then satisfies every cone with s_i raised by
+// t on the relaxed contacts), false once the objective is known to a
+// hundredth of the smallest relaxation (data.phase_z holds the last
+// iterate, t last).
+template <typename Relaxed>
+bool phaseSolve(BarrierSolverData& data, const MatrixXd& Q,
+                const std::vector<ContactData>& contacts, const double mu,
+                const double h, const double target, const Relaxed& relaxed) {
+  const Eigen::Index nv = data.v.size();
+  double t = 0.;
+  int m = 0;  // barrier terms (each of parameter 2)
+  for (const ContactData& c : contacts) {
+    if (!c.active) continue;
+    ++m;
+    if (relaxed(c)) t = std::max(t, -c.gap / h);
+  }
+  VectorXd& z = data.phase_z;
+  z.setZero();
+  z(nv) = t + 1e-3 / h;  // strictly feasible: v = 0, s_i >= 1 mm a step
+  const double scale = 1e-3 * static_cast<double>(nv) / Q.trace();
+  const auto value = [&](const VectorXd& point, const double weight) {
+    double f = weight * (point(nv) + 0.5 * scale * point.head(nv).dot(
+                                                 Q * point.head(nv)));
+    for (const ContactData& c : contacts)
+      if (c.active &&
+          !phaseTerm(c, point, relaxed(c), mu, h, f, nullptr, nullptr))
+        return std::numeric_limits<double>::infinity();
+    return f;
+  };
+  const double first = kFirstRelaxation / h;  // the smallest relaxation, as t
+  double weight = 2. * m / z(nv);  // a duality gap of about t at the start
+  for (int stage = 0; stage < 20; ++stage, weight *= 4.) {
+    double f = value(z, weight);
+    for (int it = 0; it < 50; ++it) {
+      data.phase_grad.head(nv).noalias() = (weight * scale) * (Q * z.head(nv));
+      data.phase_grad(nv) = weight;
+      data.phase_H.setZero();
+      data.phase_H.topLeftCorner(nv, nv) = (weight * scale) * Q;
+      double unused = 0.;
+      for (const ContactData& c : contacts)
+        if (c.active)
+          phaseTerm(c, z, relaxed(c), mu, h, unused, &data.phase_grad,
+                    &data.phase_H);
+      data.phase_llt.compute(data.phase_H);
+      if (data.phase_llt.info() != Eigen::Success) break;
+      data.phase_dz = -data.phase_llt.solve(data.phase_grad);
+      const double decrement = -data.phase_grad.dot(data.phase_dz);
+      ++data.phase_iterations;
+      if (!(decrement > 1e-10)) break;
+      double step = 1.;
+      double trial = std::numeric_limits<double>::infinity();
+      for (int ls = 0; ls < 60; ++ls, step *= 0.5) {
+        data.phase_trial = z + step * data.phase_dz;
+        trial = value(data.phase_trial, weight);
+        if (trial <= f - 0.25 * step * decrement) break;
+      }
+      if (!(trial <= f - 0.25 * step * decrement)) break;
+      z = data.phase_trial;
+      f = trial;
+      if (z(nv) < target) {
+        data.v = z.head(nv);
+        return true;
+      }
+      if (decrement < 1e-2) break;  // central enough
+    }
+    // Near the centre for this weight the objective is within 2m/c of its
+    // minimum.
+    if (2. * m / weight <= 0.01 * first) break;
+  }
+  return false;
+}
+
+}  // namespace
+
+bool BarrierSolver::phaseOne(BarrierSolverData& data, const MatrixXd& Q,
+                             std::vector<ContactData>& contacts,
+                             const double mu, const double h) const {
+  // The touching and penetrating contacts get the slack.
+  const auto relaxed = [](const ContactData& c) { return c.phi <= 0.; };
+  bool any = false;
+  for (const ContactData& c : contacts) any = any || (c.active && relaxed(c));
+  if (!any) return false;  // then v = 0 is strictly feasible: not called
+  const Eigen::Index nv = data.v.size();
+  if (phaseSolve(data, Q, contacts, mu, h, 0., relaxed)) return true;
+  // No separation in one step: the smallest relaxation at least h t, with a
+  // quarter of the smallest one to spare, and a start inside its cones (a
+  // second phase I, now stopping at t below a tenth of the smallest
+  // relaxation: the first one's iterate can be far out and near the cones'
+  // boundaries); a larger relaxation if that fails.
+  const double t = data.phase_z(nv);
+  double relaxation = kFirstRelaxation;
+  for (int k = 0; k < kRelaxations; ++k, relaxation *= 2.) {
+    if (relaxation < h * t + 0.25 * kFirstRelaxation) continue;
+    data.relaxation = relaxation;
+    for (ContactData& c : contacts)
+      c.gap = relaxed(c) ? c.phi + relaxation : c.phi;
+    if (phaseSolve(data, Q, contacts, mu, h, -0.1 * kFirstRelaxation / h,
+                   relaxed))
+      return true;
+  }
+  data.relaxation = 0.;
+  for (ContactData& c : contacts) c.gap = c.phi;
   return false;
 }
 
@@ -446,8 +621,12 @@ BarrierStatus BarrierSolver::solve(BarrierSolverData& data, const MatrixXd& Q,
     data.gram[i].noalias() = c.Wd.transpose().lazyProduct(c.Wd);
     data.normal_map[i].noalias() = c.Wd.transpose() * c.n;
   }
+  data.relaxation = 0.;
+  data.phase_iterations = 0;
+  for (ContactData& c : contacts) c.gap = c.phi;
   if (!feasibleStart(data, Q, Q_llt, b, contacts, mu, h,
-                     std::min(path_start_, kappa))) {
+                     std::min(path_start_, kappa)) &&
+      !phaseOne(data, Q, contacts, mu, h)) {
     data.status = BarrierStatus::Infeasible;
     return data.status;
   }

@@ -32,6 +32,14 @@ struct BarrierSolverData {
         dv(VectorXd::Zero(nv)),
         Qdv(VectorXd::Zero(nv)),
         H(MatrixXd::Zero(nv, nv)),
+        relaxation(0.),
+        phase_z(VectorXd::Zero(nv + 1)),
+        phase_trial(VectorXd::Zero(nv + 1)),
+        phase_grad(VectorXd::Zero(nv + 1)),
+        phase_dz(VectorXd::Zero(nv + 1)),
+        phase_H(MatrixXd::Zero(nv + 1, nv + 1)),
+        phase_llt(nv + 1),
+        phase_iterations(0),
         iterations(0),
         decrement(0.),
         status(BarrierStatus::Converged),
@@ -123,6 +131,16 @@ struct BarrierSolverData {
   VectorXd Qdv;      //!< Q dv (the line search's quadratic term)
   MatrixXd H;        //!< Hessian of the barrier objective at v
   ArrowheadLLT llt;  //!< factorization of H (exploits its sparsity)
+  /// Depth [m] that the touching and penetrating contacts may keep beyond
+  /// the step's non-penetration, gap = phi + relaxation (0 unless the step
+  /// had no strictly feasible velocity: see BarrierSolver).
+  double relaxation;
+  // Scratch of the phase-I problem over z = (v, t) (used only when the
+  // cheap starts fail).
+  VectorXd phase_z, phase_trial, phase_grad, phase_dz;
+  MatrixXd phase_H;
+  Eigen::LLT<MatrixXd> phase_llt;
+  int phase_iterations;  //!< Newton iterations of the last phase I (0: none)
   int iterations;    //!< Newton iterations of the last solve (all stages)
   double decrement;  //!< squared Newton decrement at exit
   BarrierStatus status;
@@ -176,6 +194,28 @@ struct BarrierSolverData {
  * on the segment from 0 to the contact-free minimizer; when the contacts
  * penetrate, the least-norm v that gives every contact a purely normal
  * separating velocity.
+ *
+ * When neither gives a strictly feasible v (many bodies sunk a little into
+ * the object, as PyBullet leaves them), a phase-I problem decides:
+ *
+ *   min_(v, t) t  s.t.  (J_n,i v + phi_i/h + [phi_i <= 0] t, mu J_t,i v) in
+ *                       the second-order cone, for every active contact,
+ *
+ * where only the touching and penetrating contacts get the slack t, so that
+ * v = 0 with t large is strictly feasible: the problem always has a
+ * solution. It is solved by a barrier method on (v, t), stopping at the
+ * first iterate with t < 0, a strictly feasible start of the step itself.
+ * If t* >= 0 no velocity separates those contacts in one step (a body
+ * wedged between others, a fixed palm in a hinged object): the step is
+ * then solved with gap = phi + relaxation on them, relaxation the smallest
+ * of 0.1 mm 2^k (k = 0..9) at least h t of the phase-I iterate (which makes
+ * that iterate strictly feasible), i.e. those contacts may stay that much
+ * deeper than a full recovery in one step asks. The relaxation is a
+ * constant on each region of states (the derivatives, taken at fixed
+ * relaxation, are exact there; it jumps between regions); states with a
+ * feasible step are solved as before (relaxation 0). Only a relaxation
+ * above 5.12 cm (a body sunk deeper than any finger is thick) leaves the
+ * step Infeasible.
  *
  * The Newton systems are solved by ArrowheadLLT on the Hessian's sparsity
  * (the separator given to BarrierSolverData::allocate couples with all
@@ -242,6 +282,12 @@ class BarrierSolver {
   void predict(BarrierSolverData& data, const MatrixXd& Q, const VectorXd& b,
                const std::vector<ContactData>& contacts, double mu, double h,
                double kappa, double next_kappa) const;
+  // Phase I (see the class comment): a strictly feasible data.v at the
+  // smallest relaxation it finds (data.relaxation, the contacts' gap set);
+  // false if that relaxation is above the largest.
+  bool phaseOne(BarrierSolverData& data, const MatrixXd& Q,
+                std::vector<ContactData>& contacts, double mu,
+                double h) const;
   bool feasibleStart(BarrierSolverData& data, const MatrixXd& Q,
                      const Eigen::LLT<MatrixXd>& Q_llt,
                      const VectorXd& b, const std::vector<ContactData>& contacts,

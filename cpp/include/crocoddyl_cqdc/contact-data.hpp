@@ -33,6 +33,7 @@ struct ContactData {
         W(3, nv),
         dofs(dofs),
         Wd(3, dofs.size()),
+        gap(0.),
         s(0.),
         alpha(0.) {
     normal.setZero();
@@ -82,8 +83,10 @@ struct ContactData {
   std::vector<int> dofs;  //!< the columns of W that can be nonzero
   Matrix3Xd Wd;  //!< W restricted to dofs (the solver works on it)
 
-  // Barrier terms at the solution (set by BarrierSolver::evaluate).
-  double s;      //!< J_n v + phi/h
+  // Barrier terms at the solution (set by BarrierSolver::solve, evaluate).
+  double gap;    //!< phi as the barrier sees it: phi, plus the solve's
+                 //!< relaxation on a touching or penetrating contact
+  double s;      //!< J_n v + gap/h
   double alpha;  //!< s^2 - mu^2 |J_t v|^2
   Vector3d w;    //!< W v
   Vector3d f;    //!< force on S (world)
