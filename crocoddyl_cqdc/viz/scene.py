@@ -47,6 +47,7 @@ from __future__ import annotations
 import warnings
 from typing import NamedTuple
 
+import coal
 import meshcat
 import meshcat.geometry as mg
 import numpy as np
@@ -497,12 +498,26 @@ class HandScene:
 
 def contact_points(system: System, q: np.ndarray, collision_data: pin.GeometryData | None = None,
                    data: pin.Data | None = None) -> np.ndarray:
-    """Witness points on the object per contact pair at `q`, world frame, (n_pairs, 3)."""
+    """Witness points on the object per contact pair of the system at `q`, world frame,
+    (n_pairs, 3): the model's pairs (the whole hand's too), not the scene's collision
+    pairs (the fingertips and the table)."""
     model, geometry_model = system.model, system.scene.collision_model
     data = model.createData() if data is None else data
     collision_data = geometry_model.createData() if collision_data is None else collision_data
-    pin.computeDistances(model, data, geometry_model, collision_data, q)
-    return np.array([result.getNearestPoint1() for result in collision_data.distanceResults])
+    pin.updateGeometryPlacements(model, data, geometry_model, collision_data, q)
+    request = coal.DistanceRequest()
+    points = np.empty((len(system.pair_names), 3))
+    for k, name in enumerate(system.pair_names):
+        first, other = (geometry_model.getGeometryId(g) for g in name.split("/"))
+        placements = [collision_data.oMg[i] for i in (first, other)]
+        result = coal.DistanceResult()
+        coal.distance(geometry_model.geometryObjects[first].geometry,
+                      coal.Transform3s(placements[0].rotation, placements[0].translation),
+                      geometry_model.geometryObjects[other].geometry,
+                      coal.Transform3s(placements[1].rotation, placements[1].translation),
+                      request, result)
+        points[k] = result.getNearestPoint1()
+    return points
 
 
 def _view_transform(system: System, q: np.ndarray) -> np.ndarray:
