@@ -188,20 +188,29 @@ def test_random_and_extreme_inputs_everywhere(name: str, kappa: float, rng: np.r
 
 
 def test_infeasible_step_is_reported() -> None:
-    """A fixed wall inside the hinged sphere: rotating cannot separate them."""
-    import coal
-    import pinocchio as pin
-
-    scene = build_scene("rotz_sphere")
-    geometry = scene.collision_model.copy()
-    centre = scene.model.jointPlacements[scene.model.getJointId(scene.object_joint)].translation
-    wall = pin.GeometryObject("wall", 0, pin.SE3(np.eye(3), centre + [0.0, 0.0, 0.06 + 0.01 - 0.005]), coal.Box(0.2, 0.2, 0.02))
-    geometry.addGeometryObject(wall)
-    system = cq.QuasiDynamicSystem(scene.model, geometry, scene.object_joint, [("sphere_0", "wall")], 200.0)
+    """A fixed wall 5.5 cm inside the hinged sphere: rotating cannot separate them, and
+    the largest relaxation (5.12 cm) is not enough."""
+    system, q0 = wall_system(0.055)
     model = cq.ActionModelCQDC(system, crocoddyl.CostModelSum(system.state, system.nu))
     data = model.createData()
-    with pytest.raises(ValueError, match=r"No strictly feasible velocity.*sphere_0/wall \(phi = -0.005"):
-        model.calc(data, scene.q0, np.zeros(system.nu))
+    with pytest.raises(ValueError, match=r"No strictly feasible velocity.*sphere_0/wall \(phi = -0.055"):
+        model.calc(data, q0, np.zeros(system.nu))
+
+
+@pytest.mark.parametrize("depth, relaxation", [(0.005, 0.0064), (0.0003, 0.0004), (0.03, 0.0512)])
+def test_wedged_step_is_relaxed(depth: float, relaxation: float) -> None:
+    """A fixed wall `depth` inside the hinged sphere: no velocity changes phi, so the
+    step needs gap = phi + relaxation > 0: the smallest 0.1 mm 2^k above the depth (and
+    a quarter of 0.1 mm), which the model takes; the sphere turns as it would unblocked."""
+    system, q0 = wall_system(depth)
+    model = cq.ActionModelCQDC(system, crocoddyl.CostModelSum(system.state, system.nu))
+    data = model.createData()
+    model.calc(data, q0, np.zeros(system.nu))
+    assert data.contacts[0].phi == pytest.approx(-depth, abs=1e-12)
+    assert data.relaxation == relaxation
+    assert data.barrier_status == "converged"
+    model.calcDiff(data, q0, np.zeros(system.nu))
+    assert np.all(np.isfinite(data.Fx)) and np.all(np.isfinite(data.Fu))
 
 
 def test_terminal_calc_checks_the_quaternion(free_model) -> None:
@@ -235,15 +244,16 @@ def test_mpc_reports_a_bad_measured_state(nthreads: int) -> None:
         mpc.step(q, 0.1)
 
 
-def wall_system() -> tuple[cq.QuasiDynamicSystem, np.ndarray]:
-    """The hinged sphere with a fixed wall inside it: no step can separate them."""
+def wall_system(depth: float = 0.055) -> tuple[cq.QuasiDynamicSystem, np.ndarray]:
+    """The hinged sphere (radius 6 cm) with a fixed wall `depth` inside it: no velocity
+    separates them (by default deeper than the largest relaxation: no step at all)."""
     import coal
     import pinocchio as pin
 
     scene = build_scene("rotz_sphere")
     geometry = scene.collision_model.copy()
     centre = scene.model.jointPlacements[scene.model.getJointId(scene.object_joint)].translation
-    wall = pin.GeometryObject("wall", 0, pin.SE3(np.eye(3), centre + [0.0, 0.0, 0.06 + 0.01 - 0.005]), coal.Box(0.2, 0.2, 0.02))
+    wall = pin.GeometryObject("wall", 0, pin.SE3(np.eye(3), centre + [0.0, 0.0, 0.06 + 0.01 - depth]), coal.Box(0.2, 0.2, 0.02))
     geometry.addGeometryObject(wall)
     return cq.QuasiDynamicSystem(scene.model, geometry, scene.object_joint, [("sphere_0", "wall")], 200.0), scene.q0
 
