@@ -34,6 +34,8 @@ def main() -> None:
     parser.add_argument("--plans", type=Path, required=True,
                         help="npz of the plans: made and written if missing, else read")
     parser.add_argument("--nodes", type=int, default=600, help="nodes to replay (whole plans)")
+    parser.add_argument("--contacts", choices=["fingertips", "whole_hand"], default="fingertips",
+                        help="the model that replays the (fingertip MPC's) plans")
     args = parser.parse_args()
     system = cq.load_system(args.system)
     if not args.plans.exists():
@@ -44,13 +46,16 @@ def main() -> None:
     saved = np.load(args.plans)
     xs, us = saved["xs"], saved["us"]
     horizon = us.shape[1]
+    if args.contacts != "fingertips":
+        system = cq.load_system(args.system, args.contacts)
     model = make_model(system)
     problem = crocoddyl.ShootingProblem(system.q0, [model] * horizon, model)
+    problem.nthreads = 1  # as the MPC and bench_model.py
     count = max(1, args.nodes // horizon)
     for x, u in zip(xs[:count], us[:count]):
         problem.calc(list(x), list(u))
         problem.calcDiff(list(x), list(u))
-    print(f"replayed {count} plans ({count * horizon} nodes) of {args.system}")
+    print(f"replayed {count} plans ({count * horizon} nodes) of {args.system} ({args.contacts})")
 
 
 if __name__ == "__main__":

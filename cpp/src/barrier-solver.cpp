@@ -417,9 +417,10 @@ namespace {
 // 4.5 m/s). c (t + rho/2 v'Rv) - sum log alpha_i is minimized for growing
 // weights c from v = 0 and t above every relaxed contact's depth; true as
 // soon as t < target (data.v then satisfies every cone with s_i raised by
-// t on the relaxed contacts), false once the objective is known to a
-// hundredth of the smallest relaxation (data.phase_z holds the last
-// iterate, t last).
+// t on the relaxed contacts), false once t - 2m/c > target shows that no
+// t < target is left and t is known to a hundredth of the smallest
+// relaxation, or after 20 weights (data.phase_z holds the last iterate, t
+// last).
 template <typename Relaxed>
 bool phaseSolve(BarrierSolverData& data, const MatrixXd& Q,
                 const std::vector<ContactData>& contacts, const double mu,
@@ -482,8 +483,10 @@ bool phaseSolve(BarrierSolverData& data, const MatrixXd& Q,
       if (decrement < 1e-2) break;  // central enough
     }
     // Near the centre for this weight the objective is within 2m/c of its
-    // minimum.
-    if (2. * m / weight <= 0.01 * first) break;
+    // minimum: once t - 2m/c > target no t < target is left (up to the
+    // velocity cost), and t is known well enough once 2m/c is a hundredth
+    // of the smallest relaxation.
+    if (z(nv) - 2. * m / weight > target && 2. * m / weight <= 0.01 * first) break;
   }
   return false;
 }

@@ -203,19 +203,20 @@ struct BarrierSolverData {
  *
  * where only the touching and penetrating contacts get the slack t, so that
  * v = 0 with t large is strictly feasible: the problem always has a
- * solution. It is solved by a barrier method on (v, t), stopping at the
- * first iterate with t < 0, a strictly feasible start of the step itself.
- * If t* >= 0 no velocity separates those contacts in one step (a body
- * wedged between others, a fixed palm in a hinged object): the step is
- * then solved with gap = phi + relaxation on them, relaxation the smallest
- * of 0.1 mm 2^k (k = 0..9) at least h t of the phase-I iterate (which makes
- * that iterate strictly feasible), i.e. those contacts may stay that much
- * deeper than a full recovery in one step asks. The relaxation is a
- * constant on each region of states (the derivatives, taken at fixed
- * relaxation, are exact there; it jumps between regions); states with a
- * feasible step are solved as before (relaxation 0). Only a relaxation
- * above 5.12 cm (a body sunk deeper than any finger is thick) leaves the
- * step Infeasible.
+ * solution. It is solved by a barrier method on (v, t) (with a small cost
+ * on |v|, so that its iterates stay bounded), stopping at the first iterate
+ * with t < 0, a strictly feasible start of the step itself. If no t < 0 is
+ * left, no velocity separates those contacts in one step (a body wedged
+ * between others, a fixed palm in a hinged object): the step is then
+ * solved with gap = phi + relaxation on them, relaxation the smallest of
+ * 0.1 mm 2^k (k = 0..9) above h t + 0.025 mm, i.e. those contacts may stay
+ * that much deeper than a full recovery in one step asks; a second phase I
+ * at the relaxed gaps gives a start well inside their cones. The relaxation
+ * is a constant on each region of states (the derivatives, taken at fixed
+ * relaxation, are exact there; it jumps between regions). States with a
+ * start before phase I existed are solved exactly as before (relaxation
+ * 0). Only a relaxation above 5.12 cm (a body sunk deeper than any finger
+ * is thick) leaves the step Infeasible.
  *
  * The Newton systems are solved by ArrowheadLLT on the Hessian's sparsity
  * (the separator given to BarrierSolverData::allocate couples with all
