@@ -14,6 +14,7 @@ import re
 from pathlib import Path
 from typing import Any
 
+import crocoddyl
 import numpy as np
 import pinocchio as pin
 import pytest
@@ -266,3 +267,17 @@ def test_legend_ghost_and_help_are_in_the_page(
     ball = scene.object_extent(cq.load_system("rotz_sphere"))
     assert ghost["geometries"][0]["radius"] > 1.05 * ball
     assert html.escape(replay.HELP_LINE) in path.read_text(encoding="utf-8")
+
+
+@pytest.mark.parametrize("contacts", ["fingertips", "whole_hand"])
+def test_contact_points_are_the_models_pairs(contacts: str) -> None:
+    """One witness point per pair of the model (the whole hand's 22 too, which the
+    scene's collision pairs do not hold): a whole-hand run's replay failed on them."""
+    system = cq.load_system("free_sphere", contacts)
+    points = scene.contact_points(system, system.q0)
+    assert points.shape == (len(system.pair_names), 3)
+    model = cq.ActionModelCQDC(system, crocoddyl.CostModelSum(system.state, system.nu))
+    data = model.createData()
+    model.calc(data, system.q0, np.zeros(system.nu))
+    for point, contact in zip(points, data.contacts):  # coal's witness point on the object
+        np.testing.assert_allclose(point, contact.point_object, atol=1e-6)
