@@ -322,13 +322,28 @@ bool BarrierSolver::feasibleStart(BarrierSolverData& data, const MatrixXd& Q,
         }
         ++k;
       }
-      QinvAt = A.transpose();
-      Q_llt.solveInPlace(QinvAt);
-      S.noalias() = A * QinvAt;
-      S.diagonal().array() += 1e-12 * (1. + S.diagonal().maxCoeff());
-      data.separating_ldlt.compute(S);
-      y = data.separating_ldlt.solve(target);
-      data.v.noalias() = QinvAt * y;
+      // The first round's set is the same at every separating speed: its
+      // products and factorization are formed once (the same operations,
+      // so the same numbers), the later rounds' anew.
+      const bool first = round == 0;
+      auto QinvAt0 = data.separating_QinvAt0.leftCols(rows);
+      if (!first || step == kMargins[0]) {
+        QinvAt = A.transpose();
+        Q_llt.solveInPlace(QinvAt);
+        S.noalias() = A * QinvAt;
+        S.diagonal().array() += 1e-12 * (1. + S.diagonal().maxCoeff());
+        Eigen::LDLT<MatrixXd>& ldlt =
+            first ? data.separating_ldlt0 : data.separating_ldlt;
+        ldlt.compute(S);
+        if (first) QinvAt0 = QinvAt;
+      }
+      const Eigen::LDLT<MatrixXd>& ldlt =
+          first ? data.separating_ldlt0 : data.separating_ldlt;
+      y = ldlt.solve(target);
+      if (first)
+        data.v.noalias() = QinvAt0 * y;
+      else
+        data.v.noalias() = QinvAt * y;
       if (isFeasible(contacts, data.v, mu, h)) return true;
       // Constrain the contacts this v leaves outside their cones too.
       bool grown = false;

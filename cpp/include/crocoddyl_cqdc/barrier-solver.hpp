@@ -59,6 +59,7 @@ struct BarrierSolverData {
     const Eigen::Index nv = v.size();
     separating_A = MatrixXd::Zero(rows, nv);
     separating_QinvAt = MatrixXd::Zero(nv, rows);
+    separating_QinvAt0 = MatrixXd::Zero(nv, rows);
     separating_S = MatrixXd::Zero(rows, rows);
     separating_target = VectorXd::Zero(rows);
     separating_y = VectorXd::Zero(rows);
@@ -171,6 +172,10 @@ struct BarrierSolverData {
   std::vector<char> separating_set;  //!< the contacts the separating start constrains
   Eigen::LDLT<MatrixXd> separating_ldlt;  //!< of S (resized when the number
                                           //!< of active contacts changes)
+  // The first round's Q^-1 A' and factorization, which every separating
+  // speed's search starts from (the same set of contacts).
+  MatrixXd separating_QinvAt0;
+  Eigen::LDLT<MatrixXd> separating_ldlt0;
 
  private:
   void setHessianPattern(const std::vector<ContactData>& contacts,
