@@ -32,6 +32,14 @@ struct BarrierSolverData {
         dv(VectorXd::Zero(nv)),
         Qdv(VectorXd::Zero(nv)),
         H(MatrixXd::Zero(nv, nv)),
+        relaxation(0.),
+        phase_z(VectorXd::Zero(nv + 1)),
+        phase_trial(VectorXd::Zero(nv + 1)),
+        phase_grad(VectorXd::Zero(nv + 1)),
+        phase_dz(VectorXd::Zero(nv + 1)),
+        phase_H(MatrixXd::Zero(nv + 1, nv + 1)),
+        phase_llt(nv + 1),
+        phase_iterations(0),
         iterations(0),
         decrement(0.),
         status(BarrierStatus::Converged),
@@ -51,6 +59,7 @@ struct BarrierSolverData {
     const Eigen::Index nv = v.size();
     separating_A = MatrixXd::Zero(rows, nv);
     separating_QinvAt = MatrixXd::Zero(nv, rows);
+    separating_QinvAt0 = MatrixXd::Zero(nv, rows);
     separating_S = MatrixXd::Zero(rows, rows);
     separating_target = VectorXd::Zero(rows);
     separating_y = VectorXd::Zero(rows);
@@ -123,6 +132,16 @@ struct BarrierSolverData {
   VectorXd Qdv;      //!< Q dv (the line search's quadratic term)
   MatrixXd H;        //!< Hessian of the barrier objective at v
   ArrowheadLLT llt;  //!< factorization of H (exploits its sparsity)
+  /// Depth [m] that the touching and penetrating contacts may keep beyond
+  /// the step's non-penetration, gap = phi + relaxation (0 unless the step
+  /// had no strictly feasible velocity: see BarrierSolver).
+  double relaxation;
+  // Scratch of the phase-I problem over z = (v, t) (used only when the
+  // cheap starts fail).
+  VectorXd phase_z, phase_trial, phase_grad, phase_dz;
+  MatrixXd phase_H;
+  Eigen::LLT<MatrixXd> phase_llt;
+  int phase_iterations;  //!< Newton iterations of the last phase I (0: none)
   int iterations;    //!< Newton iterations of the last solve (all stages)
   double decrement;  //!< squared Newton decrement at exit
   BarrierStatus status;
@@ -153,6 +172,10 @@ struct BarrierSolverData {
   std::vector<char> separating_set;  //!< the contacts the separating start constrains
   Eigen::LDLT<MatrixXd> separating_ldlt;  //!< of S (resized when the number
                                           //!< of active contacts changes)
+  // The first round's Q^-1 A' and factorization, which every separating
+  // speed's search starts from (the same set of contacts).
+  MatrixXd separating_QinvAt0;
+  Eigen::LDLT<MatrixXd> separating_ldlt0;
 
  private:
   void setHessianPattern(const std::vector<ContactData>& contacts,
@@ -176,6 +199,29 @@ struct BarrierSolverData {
  * on the segment from 0 to the contact-free minimizer; when the contacts
  * penetrate, the least-norm v that gives every contact a purely normal
  * separating velocity.
+ *
+ * When neither gives a strictly feasible v (many bodies sunk a little into
+ * the object, as PyBullet leaves them), a phase-I problem decides:
+ *
+ *   min_(v, t) t  s.t.  (J_n,i v + phi_i/h + [phi_i <= 0] t, mu J_t,i v) in
+ *                       the second-order cone, for every active contact,
+ *
+ * where only the touching and penetrating contacts get the slack t, so that
+ * v = 0 with t large is strictly feasible: the problem always has a
+ * solution. It is solved by a barrier method on (v, t) (with a small cost
+ * on |v|, so that its iterates stay bounded), stopping at the first iterate
+ * with t < 0, a strictly feasible start of the step itself. If no t < 0 is
+ * left, no velocity separates those contacts in one step (a body wedged
+ * between others, a fixed palm in a hinged object): the step is then
+ * solved with gap = phi + relaxation on them, relaxation the smallest of
+ * 0.1 mm 2^k (k = 0..9) above h t + 0.025 mm, i.e. those contacts may stay
+ * that much deeper than a full recovery in one step asks; a second phase I
+ * at the relaxed gaps gives a start well inside their cones. The relaxation
+ * is a constant on each region of states (the derivatives, taken at fixed
+ * relaxation, are exact there; it jumps between regions). States with a
+ * start before phase I existed are solved exactly as before (relaxation
+ * 0). Only a relaxation above 5.12 cm (a body sunk deeper than any finger
+ * is thick) leaves the step Infeasible.
  *
  * The Newton systems are solved by ArrowheadLLT on the Hessian's sparsity
  * (the separator given to BarrierSolverData::allocate couples with all
@@ -242,6 +288,12 @@ class BarrierSolver {
   void predict(BarrierSolverData& data, const MatrixXd& Q, const VectorXd& b,
                const std::vector<ContactData>& contacts, double mu, double h,
                double kappa, double next_kappa) const;
+  // Phase I (see the class comment): a strictly feasible data.v at the
+  // smallest relaxation it finds (data.relaxation, the contacts' gap set);
+  // false if that relaxation is above the largest.
+  bool phaseOne(BarrierSolverData& data, const MatrixXd& Q,
+                std::vector<ContactData>& contacts, double mu,
+                double h) const;
   bool feasibleStart(BarrierSolverData& data, const MatrixXd& Q,
                      const Eigen::LLT<MatrixXd>& Q_llt,
                      const VectorXd& b, const std::vector<ContactData>& contacts,
