@@ -386,7 +386,7 @@ bool phaseTerm(const ContactData& c, const VectorXd& z, const bool relaxed,
   Vector3d w = Vector3d::Zero();
   for (std::size_t k = 0; k < c.dofs.size(); ++k)
     w += c.Wd.col(static_cast<Eigen::Index>(k)) * z(c.dofs[k]);
-  const double mu2 = mu * mu;
+  const double mu2 = frictionOf(c, mu) * frictionOf(c, mu);
   const double wn = c.n.dot(w);
   const double s = wn + c.gap / h + t;
   const Vector3d tangential = w - wn * c.n;
