@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import json
 import re
 import struct
 import sys
@@ -48,9 +49,28 @@ def test_named_systems_unchanged(name: str) -> None:
     expected = {key: baseline[key] for key in baseline if key.startswith(f"{name}/")}
     got = fingerprint(name)
     assert set(got) == set(expected)
-    different = [key for key in expected if expected[key].shape != got[key].shape
-                 or not np.array_equal(expected[key], got[key])]
+    different = [key for key in expected if key != f"{name}/settings" and (
+        expected[key].shape != got[key].shape or not np.array_equal(expected[key], got[key]))]
     assert not different
+    assert _settings(got[f"{name}/settings"], expected[f"{name}/settings"]) == json.loads(
+        str(expected[f"{name}/settings"]))
+
+
+def _settings(got: np.ndarray, expected: np.ndarray) -> dict:
+    """The settings `got`, without the fields added since the baseline was written that
+    hold their defaults (an option added later changes no named system)."""
+    from dataclasses import fields
+
+    from crocoddyl_cqdc.control.params import ContactControllerParams
+    from crocoddyl_cqdc.planning.config import MPCConfig
+
+    now, before = json.loads(str(got)), json.loads(str(expected))
+    for block, cls in (("mpc", MPCConfig), ("contact", ContactControllerParams)):
+        defaults = {f.name: f.default for f in fields(cls)}
+        for key in set(now[block]) - set(before[block]):
+            assert now[block][key] == defaults[key], f"{block}.{key} is not its default"
+            del now[block][key]
+    return now
 
 
 def test_a_path_loads_the_named_system(tmp_path: Path) -> None:
