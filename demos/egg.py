@@ -41,7 +41,9 @@ def time_to_goal(out: Path, config: RunConfig) -> float | None:
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    parser.add_argument("--seeds", type=int, default=3, help="runs, seeds 0, 1, ...")
+    parser.add_argument("--seeds", type=int, default=3, help="runs, seeds FIRST, FIRST + 1, ...")
+    parser.add_argument("--first-seed", type=int, default=0,
+                        help="the first seed (100: the seeds nothing was tuned on)")
     parser.add_argument("--duration", type=float, default=30.0, help="simulated seconds")
     parser.add_argument("--out", type=Path, default=Path("runs/demo-egg"))
     args = parser.parse_args()
@@ -49,7 +51,7 @@ def main() -> None:
     print("seed  status  within 10 deg at [s]  final error [deg]  slippage [m^2/s^2]  "
           "plant/plan rotation  measured/planned force")
     reached = 0
-    for seed in range(args.seeds):
+    for seed in range(args.first_seed, args.first_seed + args.seeds):
         config = RunConfig(system=SCENE, task="goal", duration=args.duration, seed=seed)
         out = args.out / f"seed{seed}"
         metrics = execute(config, out)

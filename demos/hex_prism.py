@@ -5,7 +5,7 @@ inertia is the solid's) and its pose; the start posture is chosen for it. Every 
 10 s run of the contact controller in PyBullet at the default yaw rate: the rotation speed,
 the slippage and how much of the planned rotation and squeeze the plant delivered.
 
-    python demos/hex_prism.py [--seeds 10] [--duration 10] [--out runs/demo-hex_prism]
+    python demos/hex_prism.py [--seeds 10] [--first-seed 0] [--duration 10] [--out runs/demo-hex_prism]
 """
 
 from __future__ import annotations
@@ -28,7 +28,9 @@ def agreement(metrics: dict) -> tuple[float, float]:
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    parser.add_argument("--seeds", type=int, default=3, help="runs, seeds 0, 1, ...")
+    parser.add_argument("--seeds", type=int, default=3, help="runs, seeds FIRST, FIRST + 1, ...")
+    parser.add_argument("--first-seed", type=int, default=0,
+                        help="the first seed (100: the seeds nothing was tuned on)")
     parser.add_argument("--duration", type=float, default=10.0, help="simulated seconds")
     parser.add_argument("--out", type=Path, default=Path("runs/demo-hex_prism"))
     args = parser.parse_args()
@@ -36,7 +38,7 @@ def main() -> None:
     print("seed  status  rotation [rad/s]  slippage [m^2/s^2]  plant/plan rotation  "
           "measured/planned force")
     speeds = []
-    for seed in range(args.seeds):
+    for seed in range(args.first_seed, args.first_seed + args.seeds):
         metrics = execute(RunConfig(system=SCENE, duration=args.duration, seed=seed),
                           args.out / f"seed{seed}")
         rotation, force = agreement(metrics)
