@@ -66,7 +66,8 @@ from ..systems.kinematics import point_jacobian
 from ._pybullet import pybullet as pb
 from .divergence import divergence_reason
 from .hand_urdf import hand_urdf
-from .plant import BodyContacts, FingertipContacts, Observation, PlantInput
+from .plant import (BodyContacts, FingertipContacts, Observation, PlantInput, clamped_torque,
+                    sensed)
 from .settings import PyBulletSettings
 
 FINGERTIP_LINKS = FINGERTIP_FRAMES
@@ -312,10 +313,7 @@ class PyBulletEnv:
 
     def step(self, tau: np.ndarray) -> Observation:
         """One ``stepSimulation`` under the 16 hand torques (system order), clamped."""
-        tau = np.clip(np.asarray(tau, dtype=float), -self.settings.torque_limit,
-                      self.settings.torque_limit)
-        if tau.shape != (len(self._hand_joints),):
-            raise ValueError(f"tau has shape {tau.shape}, expected ({len(self._hand_joints)},)")
+        tau = clamped_torque(tau, self.settings.torque_limit, len(self._hand_joints))
         c = self._client
         self.last_torque = tau
         pb.setJointMotorControlArray(self.hand, self._hand_joints, pb.TORQUE_CONTROL,
@@ -388,10 +386,7 @@ class PyBulletEnv:
     def observe(self) -> Observation:
         """The current state, and the tactile forces with their noise (if any)."""
         q, v = self.state()
-        tactile = self.tactile()
-        if self.settings.tactile_noise > 0.0:
-            tactile = tactile + self._rng.normal(0.0, self.settings.tactile_noise, tactile.shape)
-        return Observation(t=self.t, q=q, v=v, tactile=tactile)
+        return sensed(self.t, q, v, self.tactile(), self.settings.tactile_noise, self._rng)
 
     def divergence(self) -> str | None:
         """A one-line reason if the simulation has left its valid range, else None

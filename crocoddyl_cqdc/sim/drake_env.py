@@ -67,7 +67,8 @@ from ..systems.allegro import (BODIES, CONTACT_DISTANCE, DISTAL_LINKS, FINGERS, 
 from ..systems.kinematics import point_jacobian
 from .divergence import divergence_reason
 from .hand_urdf import allegro_urdf_path
-from .plant import BodyContacts, FingertipContacts, Observation, PlantInput
+from .plant import (BodyContacts, FingertipContacts, Observation, PlantInput, clamped_torque,
+                    sensed)
 from .settings import DrakeSettings
 
 _MOMENTS = ((0, 0), (1, 1), (2, 2), (0, 1), (0, 2), (1, 2))
@@ -360,10 +361,7 @@ class DrakeEnv:
 
     def step(self, tau: np.ndarray) -> Observation:
         """One discrete step of the plant under the 16 hand torques (system order), clamped."""
-        tau = np.clip(np.asarray(tau, dtype=float), -self.settings.torque_limit,
-                      self.settings.torque_limit)
-        if tau.shape != (len(self._hand_vi),):
-            raise ValueError(f"tau has shape {tau.shape}, expected ({len(self._hand_vi)},)")
+        tau = clamped_torque(tau, self.settings.torque_limit, len(self._hand_vi))
         self.last_torque = tau
         forces = np.zeros(self.plant.num_velocities())
         forces[self._hand_vi] = tau
@@ -460,10 +458,7 @@ class DrakeEnv:
     def observe(self) -> Observation:
         """The current state, and the tactile forces with their noise (if any)."""
         q, v = self.state()
-        tactile = self.tactile()
-        if self.settings.tactile_noise > 0.0:
-            tactile = tactile + self._rng.normal(0.0, self.settings.tactile_noise, tactile.shape)
-        return Observation(t=self.t, q=q, v=v, tactile=tactile)
+        return sensed(self.t, q, v, self.tactile(), self.settings.tactile_noise, self._rng)
 
     def divergence(self) -> str | None:
         """A one-line reason if the simulation has left its valid range, else None."""

@@ -42,7 +42,8 @@ from ..systems.allegro import BODIES, CONTACT_DISTANCE, DISTAL_LINKS, FINGERS, F
 from ..systems.kinematics import point_jacobian
 from .divergence import divergence_reason
 from .mujoco_scene import OBJECT, compile_scene, wxyz
-from .plant import BodyContacts, FingertipContacts, Observation, PlantInput
+from .plant import (BodyContacts, FingertipContacts, Observation, PlantInput, clamped_torque,
+                    sensed)
 from .settings import MuJoCoSettings
 
 
@@ -120,11 +121,7 @@ class MuJoCoEnv:
 
     def step(self, tau: np.ndarray) -> Observation:
         """One ``mj_step`` under the 16 hand torques (system order), clamped."""
-        tau = np.clip(np.asarray(tau, dtype=float), -self.settings.torque_limit,
-                      self.settings.torque_limit)
-        if tau.shape != (len(self.hand_joint_names),):
-            raise ValueError(f"tau has shape {tau.shape}, expected "
-                             f"({len(self.hand_joint_names)},)")
+        tau = clamped_torque(tau, self.settings.torque_limit, len(self.hand_joint_names))
         m, d = self.model, self.data
         self.last_torque = tau
         d.ctrl[self._motors] = tau
@@ -194,10 +191,7 @@ class MuJoCoEnv:
     def observe(self) -> Observation:
         """The current state, and the tactile forces with their noise (if any)."""
         q, v = self.state()
-        tactile = self.tactile()
-        if self.settings.tactile_noise > 0.0:
-            tactile = tactile + self._rng.normal(0.0, self.settings.tactile_noise, tactile.shape)
-        return Observation(t=self.t, q=q, v=v, tactile=tactile)
+        return sensed(self.t, q, v, self.tactile(), self.settings.tactile_noise, self._rng)
 
     def divergence(self) -> str | None:
         """A one-line reason if the simulation has left its valid range, else None

@@ -125,3 +125,21 @@ class TorquePlant(Plant, Protocol):
                     ) -> None:
         """A world-frame force (and torque) on ``target`` for the next step."""
         ...
+
+
+def clamped_torque(tau: np.ndarray, limit: float, joints: int) -> np.ndarray:
+    """``tau`` (``joints`` torques) clamped to +-``limit``; a ValueError names a wrong shape.
+    What every torque plant's `step` applies."""
+    tau = np.clip(np.asarray(tau, dtype=float), -limit, limit)
+    if tau.shape != (joints,):
+        raise ValueError(f"tau has shape {tau.shape}, expected ({joints},)")
+    return tau
+
+
+def sensed(t: float, q: np.ndarray, v: np.ndarray, tactile: np.ndarray, noise: float,
+           rng: np.random.Generator) -> Observation:
+    """The `Observation` of a torque plant: the state and the tactile forces with a seeded
+    Gaussian noise of ``noise`` [N] a component (none at 0)."""
+    if noise > 0.0:
+        tactile = tactile + rng.normal(0.0, noise, tactile.shape)
+    return Observation(t=t, q=q, v=v, tactile=tactile)
