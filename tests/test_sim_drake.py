@@ -79,7 +79,7 @@ def test_plant_protocol_and_settings(systems):
 def test_missing_drake_names_the_extra():
     code = ("import sys; sys.modules['pydrake'] = None\n"
             "import crocoddyl_cqdc.sim.drake_env")
-    run = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True)
+    run = subprocess.run([sys.executable, "-P", "-c", code], capture_output=True, text=True)
     assert run.returncode != 0
     assert 'the drake plant needs Drake, an optional extra: pip install ".[drake]"' in run.stderr
 
