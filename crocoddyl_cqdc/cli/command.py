@@ -22,7 +22,7 @@ from .systems import cmd_systems
 from .view import cmd_view
 
 PROG = "cqdc"
-EXPERIMENTS = ("table1", "kappa", "gaiting", "complex", "robustness", "goals")
+EXPERIMENTS = ("table1", "kappa", "gaiting", "complex", "robustness", "goals", "engines")
 
 
 def _error_line(message: str) -> str:

@@ -109,6 +109,15 @@ def plant() -> argparse.ArgumentParser:
                         "(default %(default)s)")
 
 
+def plants(default: tuple[str, ...]) -> argparse.ArgumentParser:
+    """``--plants``: the torque plants a study runs each trial on, some of `ENGINES`."""
+    return _parent("--plants", nargs="+", default=list(default), choices=tuple(ENGINES),
+                   metavar="PLANT",
+                   help="the torque plants to run every trial on, a table row per plant and "
+                        "controller: some of %(choices)s (default: "
+                        + " ".join(default) + ")")
+
+
 def task() -> argparse.ArgumentParser:
     """``--task``: what the object is asked to do, one of `TASKS` (None: the command's choice)."""
     return _parent("--task", default=None, choices=TASKS,

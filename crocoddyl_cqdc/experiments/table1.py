@@ -3,9 +3,12 @@
 Each cell is a mean and standard deviation over seeds (the seed draws a small
 perturbation of the start posture and the tactile noise), because the
 contacts in PyBullet are close to chaotic. The table is rerun with the
-hinge damping and the object mass halved and doubled (`VARIANTS`). Runs go
-through `run_trials`: in parallel, resumable from ``OUT/trials.jsonl``.
-Writes ``OUT/table1.json``, ``OUT/table1.md`` and a chart per variant
+hinge damping and the object mass halved and doubled (`VARIANTS`). With
+``--plants`` every trial runs on each of the torque plants named (MuJoCo,
+Drake), and each variant's table has a row per engine and controller, with
+the engine's real-time factor. Runs go through `run_trials`: in parallel,
+resumable from ``OUT/trials.jsonl``, each appended as it ends. Writes
+``OUT/table1.json``, ``OUT/table1.md`` and a chart per variant (and plant)
 (``OUT/table1_<variant>.png``/``.pdf``).
 """
 
@@ -24,7 +27,8 @@ from ..cli.checks import check_runs, make_folder
 from ..control import JointPDParams
 from ..metrics import agreement_figures
 from ..systems import SYSTEM_NAMES
-from .run import RUN_BULLET, RunConfig
+from ..sim.engines import ENGINES
+from .run import RunConfig
 from .trials import Trial, run_trials
 
 CONTROLLERS = ("contact", "open-loop-knots", "open-loop-setpoint", "ff-torque", "ff-pos")
@@ -48,13 +52,19 @@ AGREEMENT = ("rotation_agreement", "force_agreement", "planned_out_of_contact")
 """Plan against plant, per run: the median ratio of realized to planned rotation over the plans'
 first intervals, the median ratio of measured to planned fingertip normal force in contact,
 and the share of the planned fingertip force on fingertips out of contact."""
+REALTIME = ("realtime_factor", "realtime_factor_cpu")
+"""Simulated seconds per wall second of the loop, and per CPU second of the whole run (setup
+and metrics included): the second does not count other processes on a shared core."""
 LABELS = {"avg_slippage": "slippage (x1e-3)", "rotation_speed_rad_s": "rotation (rad/s)",
           "avg_joint_speed_rad_s": "joint speed (rad/s)",
           "rotation_agreement": "plant/plan rotation", "force_agreement": "measured/planned force",
-          "planned_out_of_contact": "planned force out of contact"}
+          "planned_out_of_contact": "planned force out of contact",
+          "realtime_factor": "real-time factor (wall)",
+          "realtime_factor_cpu": "real-time factor (CPU)"}
 
 HINGE_DAMPING = 0.01
-"""The PyBullet hinge's nominal damping [N m s/rad] (`PyBulletSettings.hinge_damping`)."""
+"""The hinge's nominal damping [N m s/rad], the same on every torque plant
+(`PyBulletSettings.hinge_damping`, `MuJoCoSettings`', `DrakeSettings`')."""
 VARIANTS: dict[str, dict[str, float]] = {
     "nominal": {},
     "damping x0.5": {"hinge_damping": 0.5 * HINGE_DAMPING},
@@ -67,46 +77,84 @@ VARIANTS: dict[str, dict[str, float]] = {
 def summarize_run(metrics: dict[str, Any]) -> dict[str, Any]:
     """What a Table I record keeps of a run's metrics, its agreement figures included."""
     keep = (*METRICS, "rotation_rad", "peak_torque_nm", "rms_torque_nm", "realtime_factor",
-            "contact_events", "fingertip_force_n", "mpc_solve_ms")
+            "simulated_s", "contact_events", "fingertip_force_n", "mpc_solve_ms")
     return {**{key: metrics[key] for key in keep if key in metrics},
             **agreement_figures(metrics)}
+
+
+def run_config(system: str, controller: str, plant: str, variant: str, seed: int,
+               duration: float, contacts: str = "fingertips", torque_limit: float | None = None,
+               pd_prediction: str = "free") -> RunConfig:
+    """One run of the table: the plant's run settings with the variant's changes."""
+    base = RunConfig(system=system, controller=controller, plant=plant, duration=duration,
+                     seed=seed, contacts=contacts, pd=JointPDParams(prediction=pd_prediction))
+    field = ENGINES[plant].settings
+    return replace(base, **{field: replace(getattr(base, field), **VARIANTS[variant])}
+                   ).with_torque_limit(torque_limit)
 
 
 def trials(system: str, controllers: tuple[str, ...], seeds: int, duration: float,
            variants: tuple[str, ...], contacts: str = "fingertips",
            torque_limit: float | None = None, pd_prediction: str = "free",
-           first_seed: int = 0) -> list[Trial]:
-    return [Trial(key=f"{variant}/{controller}/{seed}",
-                  config=RunConfig(system=system, controller=controller, duration=duration,
-                                   seed=seed, bullet=replace(RUN_BULLET, **VARIANTS[variant]),
-                                   contacts=contacts,
-                                   pd=JointPDParams(prediction=pd_prediction)
-                                   ).with_torque_limit(torque_limit),
-                  labels={"variant": variant, "controller": controller})
-            for variant in variants for controller in controllers
+           first_seed: int = 0, plants: tuple[str, ...] = ("pybullet",)) -> list[Trial]:
+    """Every (plant, variant, controller, seed). PyBullet's trials keep the keys they had
+    before there were other plants (``variant/controller/seed``): older folders resume."""
+    return [Trial(key=(f"{variant}/{controller}/{seed}" if plant == "pybullet"
+                       else f"{plant}/{variant}/{controller}/{seed}"),
+                  config=run_config(system, controller, plant, variant, seed, duration,
+                                    contacts, torque_limit, pd_prediction),
+                  labels={"plant": plant, "variant": variant, "controller": controller})
+            for plant in plants for variant in variants for controller in controllers
             for seed in range(first_seed, first_seed + seeds)]
+
+
+def statistics(runs: list[dict[str, Any]], names: tuple[str, ...]) -> dict[str, Any]:
+    """A cell of a table: how many runs and how many failed, and the mean and standard
+    deviation of each metric of ``names`` over the runs that ended ok (None: none has it)."""
+    ok = [r for r in runs if r["status"] == "ok"]
+    cell: dict[str, Any] = {"runs": len(runs), "failed": len(runs) - len(ok)}
+    for metric in names:
+        values = np.array([r[metric] for r in ok if r.get(metric) is not None], dtype=float)
+        cell[metric] = {"mean": float(values.mean()) if values.size else None,
+                        "std": float(values.std()) if values.size else None}
+    return cell
+
+
+def grouped(records: list[dict[str, Any]], *labels: str) -> dict[Any, Any]:
+    """The records nested by the values of ``labels``, in the order they first appear."""
+    out: dict[Any, Any] = {}
+    for record in records:
+        level = out
+        for label in labels[:-1]:
+            level = level.setdefault(record[label], {})
+        level.setdefault(record[labels[-1]], []).append(record)
+    return out
 
 
 def table(records: list[dict[str, Any]]) -> dict[str, dict[str, dict[str, Any]]]:
     """Mean and standard deviation per variant, controller and metric (ok runs only)."""
-    out: dict[str, dict[str, dict[str, Any]]] = {}
-    for record in records:
-        out.setdefault(record["variant"], {}).setdefault(record["controller"], {"runs": []})
-        out[record["variant"]][record["controller"]]["runs"].append(record)
-    for controllers in out.values():
-        for cell in controllers.values():
-            runs = cell.pop("runs")
-            ok = [r for r in runs if r["status"] == "ok"]
-            cell["runs"], cell["failed"] = len(runs), len(runs) - len(ok)
-            for metric in (*METRICS, *AGREEMENT):
-                values = np.array([r[metric] for r in ok if r.get(metric) is not None],
-                                  dtype=float)
-                cell[metric] = {"mean": float(values.mean()) if values.size else None,
-                                "std": float(values.std()) if values.size else None}
-    return out
+    return {variant: {controller: statistics(runs, (*METRICS, *AGREEMENT))
+                      for controller, runs in controllers.items()}
+            for variant, controllers in grouped(records, "variant", "controller").items()}
 
 
-def _cell(value: dict[str, Any], scale: float) -> str:
+def realtime_cpu(record: dict[str, Any]) -> float | None:
+    """Simulated seconds per CPU second of a run's process (None: it has no timing)."""
+    if record.get("simulated_s") is None or not record.get("cpu_s"):
+        return None
+    return record["simulated_s"] / record["cpu_s"]
+
+
+def engines_table(records: list[dict[str, Any]]) -> dict[str, dict[str, dict[str, Any]]]:
+    """`table` with the real-time factors, per variant, plant and controller."""
+    records = [{**r, "realtime_factor_cpu": realtime_cpu(r)} for r in records]
+    return {variant: {plant: {controller: statistics(runs, (*METRICS, *AGREEMENT, *REALTIME))
+                              for controller, runs in controllers.items()}
+                      for plant, controllers in plants.items()}
+            for variant, plants in grouped(records, "variant", "plant", "controller").items()}
+
+
+def cell_text(value: dict[str, Any], scale: float) -> str:
     """``mean +- std`` of a metric, scaled; ``n/a`` when no run of the cell finished."""
     if value["mean"] is None:
         return "n/a"
@@ -128,20 +176,53 @@ def variant_table(document: dict[str, Any], variant: str) -> str:
         row = [controller, f"{cell['runs'] - cell['failed']}/{cell['runs']}"]
         for metric in METRICS:
             scale = 1e3 if metric == "avg_slippage" else 1.0
-            row.append(_cell(cell[metric], scale))
+            row.append(cell_text(cell[metric], scale))
             if paper:
                 row.append(f"{scale * paper[controller][metric]:.2f}")
-        row += [_cell(cell[metric], 1.0) for metric in agreement]
+        row += [cell_text(cell[metric], 1.0) for metric in agreement]
         lines.append("| " + " | ".join(row) + " |")
     return "\n".join(lines) + "\n"
+
+
+def engines_variant_table(document: dict[str, Any], variant: str) -> str:
+    """One variant of a ``--plants`` document's table as markdown: a row per engine and
+    controller (mean +- std), the paper's values beside them on the paper's system, the
+    agreement and the real-time factors."""
+    paper = document["paper"] if document["system"] == PAPER_SYSTEM else None
+    columns = [f"{LABELS[m]} | paper" if paper else LABELS[m] for m in METRICS]
+    columns += [LABELS[m] for m in (*AGREEMENT, *REALTIME)]
+    lines = ["| engine | controller | runs ok | " + " | ".join(columns) + " |",
+             "|---|---|---|" + ("---|---|" if paper else "---|") * len(METRICS)
+             + "---|" * (len(AGREEMENT) + len(REALTIME))]
+    for plant, controllers in document["table"][variant].items():
+        for controller, cell in controllers.items():
+            row = [ENGINES[plant].title, controller,
+                   f"{cell['runs'] - cell['failed']}/{cell['runs']}"]
+            for metric in METRICS:
+                scale = 1e3 if metric == "avg_slippage" else 1.0
+                row.append(cell_text(cell[metric], scale))
+                if paper:
+                    row.append(f"{scale * paper[controller][metric]:.2f}")
+            row += [cell_text(cell[metric], 1.0) for metric in (*AGREEMENT, *REALTIME)]
+            lines.append("| " + " | ".join(row) + " |")
+    return "\n".join(lines) + "\n"
+
+
+def _controllers(document: dict[str, Any]) -> list[str]:
+    """The controllers of ``document``'s table, in their order."""
+    rows = (document["table"].values() if "plants" not in document
+            else (cells for plants in document["table"].values() for cells in plants.values()))
+    return list(dict.fromkeys(c for cells in rows for c in cells))
 
 
 def command(document: dict[str, Any]) -> str:
     """The `cqdc experiment table1` command line that regenerates ``document``."""
     table = document["table"]
-    controllers = list(dict.fromkeys(c for cells in table.values() for c in cells))
+    controllers = _controllers(document)
     words = ["cqdc experiment table1", f"--system {document['system']}",
              f"--seeds {document['seeds']}", f"--duration {document['duration_s']:g}"]
+    if "plants" in document:
+        words.append("--plants " + " ".join(document["plants"]))
     if document.get("first_seed", 0):
         words.append(f"--first-seed {document['first_seed']}")
     if list(table) != list(VARIANTS):
@@ -174,8 +255,9 @@ def markdown(document: dict[str, Any]) -> str:
     lines = [f"### Table I: {scale(document)}", "", f"`{command(document)}`", "",
              f"Mean +- standard deviation over the runs that ended ok; slippage in "
              f"1e-3 m^2/s^2{paper}.", ""]
+    write = engines_variant_table if "plants" in document else variant_table
     for variant in document["table"]:
-        lines += [f"#### {variant}", "", variant_table(document, variant)]
+        lines += [f"#### {variant}", "", write(document, variant)]
     return "\n".join(lines)
 
 
@@ -200,7 +282,8 @@ def chart(controllers: dict[str, dict[str, Any]], folder: Path, name: str) -> tu
 
 def parents() -> list[argparse.ArgumentParser]:
     """The shared options Table I takes (`crocoddyl_cqdc.cli.options`)."""
-    return [options.duration(), options.contacts(), options.torque_limit(),
+    return [options.duration(), options.plants(("pybullet",)), options.contacts(),
+            options.torque_limit(),
             options.pd_prediction(), options.workers(), options.ray_address(),
             options.out(Path("runs/table1"), "study folder (default %(default)s)")]
 
@@ -224,25 +307,35 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 def main(args: argparse.Namespace) -> int:
     from tqdm import tqdm
 
+    plants = tuple(dict.fromkeys(args.plants))
     todo = trials(args.system, tuple(args.controllers), args.seeds, args.duration,
                   tuple(args.variants), args.contacts, args.torque_limit, args.pd_prediction,
-                  args.first_seed)
+                  args.first_seed, plants)
     check_runs(trial.config for trial in todo)
     make_folder(args.out)
     with tqdm(total=len(todo), unit="run", desc="Table I") as bar:
         records = run_trials(todo, args.out, workers=args.workers, ray_address=args.ray_address,
                              summarize=summarize_run, on_record=lambda record: bar.update())
-    summary = table(records)
-    document = {"system": args.system, "duration_s": args.duration, "seeds": args.seeds,
-                "first_seed": args.first_seed,
-                "pd_prediction": args.pd_prediction, "torque_limit": args.torque_limit,
-                "contacts": args.contacts, "paper": PAPER, "table": summary}
+    # The trials' labels: records written before --plants have no plant.
+    labels = {trial.key: trial.labels for trial in todo}
+    records = [{**record, **labels[record["key"]]} for record in records]
+    document: dict[str, Any] = {
+        "system": args.system, "duration_s": args.duration, "seeds": args.seeds,
+        "first_seed": args.first_seed, "pd_prediction": args.pd_prediction,
+        "torque_limit": args.torque_limit, "contacts": args.contacts, "paper": PAPER}
+    if plants == ("pybullet",):  # the table as it was before there were other plants
+        document["table"] = table(records)
+        charts = {f"table1_{variant}": cells for variant, cells in document["table"].items()}
+    else:
+        document.update(plants=list(plants), table=engines_table(records))
+        charts = {f"table1_{variant}_{plant}": cells
+                  for variant, rows in document["table"].items() for plant, cells in rows.items()}
     (args.out / "table1.json").write_text(json.dumps(document, indent=2))
     text = markdown(document)
     (args.out / "table1.md").write_text(text)
     print(text)
-    for variant, controllers in summary.items():
-        paths = chart(controllers, args.out, f"table1_{variant.replace(' ', '_')}")
+    for name, controllers in charts.items():
+        paths = chart(controllers, args.out, name.replace(" ", "_"))
     print(f"wrote {args.out}/table1.json, table1.md, trials.jsonl and a chart per variant "
           f"(e.g. {paths[0]})")
     return 0

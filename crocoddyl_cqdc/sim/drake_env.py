@@ -63,7 +63,7 @@ except ImportError as error:
 from ..systems.allegro import (BODIES, CONTACT_DISTANCE, DISTAL_LINKS, FINGERS, FINGERTIP_FRAMES,
                                N_FINGERS)
 from ..systems.kinematics import point_jacobian
-from .bullet import allegro_urdf_path
+from .hand_urdf import allegro_urdf_path
 from .plant import BodyContacts, FingertipContacts, Observation, PlantInput
 from .settings import DrakeSettings
 
