@@ -1,8 +1,8 @@
 """Real-time factor of the closed loop with the contact controller, and where the time goes.
 
 A 10 s ``rotz_sphere`` run (MPC 20 Hz, contact controller 100 Hz, stable PD
-and a torque plant at 1 kHz: ``--plant``, PyBullet by default, MuJoCo with
-its extra) on ONE thread: ``OMP_NUM_THREADS=1`` (set here before
+and a torque plant at 1 kHz: ``--plant``, PyBullet by default, MuJoCo or Drake
+with its extra) on ONE thread: ``OMP_NUM_THREADS=1`` (set here before
 anything is imported) and the MPC's default ``MPCConfig.nthreads`` of 1. Reports the loop's
 wall time split into its parts (metrics.json's ``timing``: plant, controller,
 pd, mpc, python), the real-time factor (simulated / wall seconds, the setup
@@ -32,7 +32,8 @@ def main() -> int:
     parser.add_argument("--system", default="rotz_sphere")
     parser.add_argument("--controller", default="contact")
     parser.add_argument("--plant", default="pybullet",
-                        help="the torque plant: pybullet, or mujoco (pip install \".[mujoco]\")")
+                        help="the torque plant: pybullet, mujoco or drake (the last two optional "
+                             "extras: pip install \".[NAME]\")")
     parser.add_argument("--duration", type=float, default=10.0)
     parser.add_argument("--seed", type=int, default=0)
     parser.add_argument("--out", type=Path, default=Path("results/bench_loop.json"))

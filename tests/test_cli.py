@@ -45,7 +45,8 @@ def _parsers(parser: argparse.ArgumentParser):
 @pytest.mark.parametrize("command", [[], ["run"], ["demo"], ["view"], ["systems"], ["bench"],
                                      ["experiment"], ["experiment", "table1"],
                                      ["experiment", "kappa"], ["experiment", "gaiting"],
-                                     ["experiment", "complex"], ["experiment", "robustness"]])
+                                     ["experiment", "complex"], ["experiment", "robustness"],
+                                     ["experiment", "engines"]])
 def test_every_subcommand_has_help(command: list[str]) -> None:
     result = cqdc(*command, "--help")
     assert result.returncode == 0, result.stderr
@@ -72,6 +73,9 @@ def test_demo_help_gives_the_demos_folder(capsys) -> None:
     (["demo", "cube"], ("rotz_cuboid",)),
     (["experiment", "fig9"], ("table1", "kappa", "gaiting", "complex", "robustness")),
     (["experiment", "table1", "--controllers", "pid"], ("ff-torque",)),
+    (["experiment", "table1", "--plants", "gazebo"], ("pybullet", "mujoco", "drake")),
+    (["experiment", "engines", "--plants", "cqdc"], ("pybullet", "mujoco", "drake")),
+    (["experiment", "engines", "--tasks", "spin"], ("yaw", "goal")),
     (["run", "rotz_sphere", "--set", "wqd=5"], ("w_qd",)),
     (["run", "rotz_sphere", "--set", "w_qd"], ("NAME=VALUE",)),
     (["run", "free_sphere", "--mpc", "th_stp=1"], ("th_stop",)),
@@ -122,7 +126,7 @@ def test_bad_values_are_one_line_errors_before_any_folder(tmp_path: Path, capsys
 @pytest.mark.parametrize("command", [["run", "rotz_sphere"], ["demo"],
                                      ["experiment", "table1"], ["experiment", "kappa"],
                                      ["experiment", "gaiting"], ["experiment", "complex"],
-                                     ["experiment", "robustness"]])
+                                     ["experiment", "robustness"], ["experiment", "engines"]])
 def test_out_must_be_a_folder_one_can_create(tmp_path: Path, capsys, command: list[str]) -> None:
     file = tmp_path / "file"
     file.write_text("")

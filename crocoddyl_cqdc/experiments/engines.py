@@ -106,8 +106,9 @@ def command(document: dict[str, Any]) -> str:
 def markdown(document: dict[str, Any]) -> str:
     """``engines.md`` from ``engines.json``: its command, then a table per task."""
     first, seeds = document["first_seed"], document["seeds"]
-    lines = [f"### The free sphere on each engine: {document['duration_s']:g} s, "
-             f"seeds {first}-{first + seeds - 1}", "", f"`{command(document)}`", "",
+    which = f"seed {first}" if seeds == 1 else f"seeds {first}-{first + seeds - 1}"
+    lines = [f"### The free sphere on each engine: {document['duration_s']:g} s, {which}", "",
+             f"`{command(document)}`", "",
              "Mean +- standard deviation over the runs that ended ok; the distance is the "
              "sphere's centre from where it started.", ""]
     for task, rows in document["table"].items():
