@@ -393,34 +393,71 @@ def frictional_pairs(data: cq.ActionDataCQDC) -> tuple[tuple[bool, bool], ...]:
 
 def test_derivatives_without_friction_across_gaps(system: cq.System, rng: np.random.Generator
                                                   ) -> None:
-    """With a friction distance, pairs beyond it have a frictionless cone (no tangential
-    force at all) and Fx, Fu still match central differences where no pair crosses it."""
-    system.friction_distance = 3e-3
+    """With a friction distance, pairs beyond it have a frictionless cone (a force along the
+    normal only) and Fx, Fu still match central differences where no pair crosses it. The
+    distance is set between the two nearest pairs at each point, so both kinds are there."""
     try:
         model = make_model(system)
         data = model.createData()
-        errors_x, errors_u, mixed, attempts = [], [], 0, 0
+        errors_x, errors_u, attempts = [], [], 0
         while len(errors_x) < 4:
             attempts += 1
             assert attempts < 60, "could not draw configurations with a stable set of pairs"
             q, u = random_point(system, rng)
+            system.friction_distance = float("inf")
             model.calc(data, q, u)
+            phis = np.sort([c.phi for c in data.contacts if c.active])
+            if phis.size < 2 or phis[1] - phis[0] < 1e-4:
+                continue
+            system.friction_distance = 0.5 * (phis[0] + phis[1])
+            model.calc(data, q, u)
+            kinds = [c.frictional for c in data.contacts if c.active]
+            assert kinds.count(True) == 1 and kinds.count(False) == phis.size - 1
             for c in data.contacts:
-                assert c.frictional == (c.phi <= 3e-3)
-                if c.active and not c.frictional:  # the force is along the normal only
+                if c.active and not c.frictional:
                     assert np.linalg.norm(np.cross(c.force, c.normal)) <= 1e-9 * max(
                         np.linalg.norm(c.force), 1e-12)
-            kinds = {c.frictional for c in data.contacts if c.active}
             fd = finite_differences(model, data, q, u, signature=frictional_pairs)
             if fd is None:
                 continue
             model.calc(data, q, u)
             model.calcDiff(data, q, u)
-            mixed += kinds == {True, False}
             errors_x.append(relative_error(data.Fx, fd[0]))
             errors_u.append(relative_error(data.Fu, fd[1]))
-        assert mixed >= 1  # some points have both kinds of pairs
         assert max(errors_u) <= 1e-5, errors_u
         assert max(errors_x) <= 1e-3, errors_x
     finally:
         system.friction_distance = float("inf")
+
+
+def test_smoothed_derivatives_of_a_sharp_step(rotz_sphere: cq.System, rng: np.random.Generator
+                                              ) -> None:
+    """derivative_kappa: calc is the sharp step (kappa 1e4, no friction beyond 3 mm), calcDiff
+    gives the smoothed model's Fx, Fu (kappa 100, friction at every active pair). On a hinge
+    (whose integration is linear) they equal the smoothed model's own derivatives."""
+    system = rotz_sphere
+    smooth, sharp = make_model(system, kappa=100.0), make_model(system, kappa=1e4)
+    sharp.derivative_kappa = 100.0
+    ds, dh, dp = smooth.createData(), sharp.createData(), make_model(system, kappa=1e4).createData()
+    plain_sharp = make_model(system, kappa=1e4)
+    checked = 0
+    try:
+        for _ in range(6):
+            q, u = random_point(system, rng)
+            system.friction_distance = float("inf")
+            smooth.calc(ds, q, u)
+            smooth.calcDiff(ds, q, u)
+            system.friction_distance = 3e-3
+            sharp.calc(dh, q, u)
+            plain_sharp.calc(dp, q, u)
+            np.testing.assert_array_equal(dh.xnext, dp.xnext)  # the step is the sharp one
+            sharp.calcDiff(dh, q, u)
+            np.testing.assert_array_equal(dh.xnext, dp.xnext)  # and stays so
+            np.testing.assert_allclose(dh.Fx, ds.Fx, rtol=1e-6, atol=1e-9)
+            np.testing.assert_allclose(dh.Fu, ds.Fu, rtol=1e-6, atol=1e-9)
+            checked += 1
+    finally:
+        system.friction_distance = float("inf")
+    assert checked == 6
+    with pytest.raises(ValueError, match="derivative_kappa"):
+        sharp.derivative_kappa = -1.0

@@ -55,6 +55,7 @@ bp::object deepcopyModel(const bp::object& self, bp::dict memo) {
   copy->set_force_weight(m.get_force_weight());
   copy->set_torque_weight(m.get_torque_weight());
   copy->set_torque_limit(m.get_torque_limit());
+  copy->set_derivative_kappa(m.get_derivative_kappa());
   return finishDeepcopy(self, bp::object(copy), memo);
 }
 
@@ -111,6 +112,13 @@ void exposeAction() {
       .add_property("torque_limit", &ActionModelCQDC::get_torque_limit,
                     &ActionModelCQDC::set_torque_limit,
                     "Joint torque the penalty starts at [N m] (default inf).")
+      .add_property("derivative_kappa", &ActionModelCQDC::get_derivative_kappa,
+                    &ActionModelCQDC::set_derivative_kappa,
+                    "Smoothing only where it helps: > 0, calcDiff "
+                    "differentiates the step at this kappa with friction at "
+                    "every active pair, while calc steps the model at kappa "
+                    "and the system's friction distance; 0 (default): calc's "
+                    "own step.")
       .add_property("stiffness",
                     bp::make_function(&ActionModelCQDC::get_stiffness,
                                       bp::return_value_policy<
@@ -218,6 +226,18 @@ void exposeAction() {
           "iterations",
           +[](const ActionDataCQDC& d) { return d.solver.iterations; },
           "Newton iterations of the last calc.")
+      .add_property(
+          "relaxation",
+          +[](const ActionDataCQDC& d) { return d.solver.relaxation; },
+          "Depth [m] that the touching and penetrating contacts were allowed "
+          "to keep beyond the step's non-penetration in the last calc: 0 "
+          "unless no velocity separated them in one step (then the smallest "
+          "of 0.1 mm 2^k that gives the step a strictly feasible velocity).")
+      .add_property(
+          "phase_iterations",
+          +[](const ActionDataCQDC& d) { return d.solver.phase_iterations; },
+          "Newton iterations of the last calc's phase-I start (0: the cheap "
+          "starts sufficed).")
       .add_property(
           "decrement",
           +[](const ActionDataCQDC& d) { return d.solver.decrement; },

@@ -40,7 +40,7 @@ from ..recording import SeriesWriter
 from ..sim import CQDCPlant, Observation
 from ..sim.engines import ENGINES, plant_class
 from ..sim.settings import DrakeSettings, MuJoCoSettings, PyBulletSettings
-from ..systems import CONTACTS, SPECS, SYSTEM_NAMES, System, load_system
+from ..systems import CONTACTS, System, load_system, scene_spec
 
 PLANTS = (*ENGINES, "cqdc")
 """The torque plants of `sim.engines.ENGINES` (1 kHz physics under the low-level controller
@@ -92,7 +92,7 @@ class RunConfig:
     hand's by default: a run that changes one changes the other too.
     """
 
-    system: str = "rotz_sphere"
+    system: str = "rotz_sphere"  # a name of `SCENE_NAMES` or a scene file's path
     controller: str = "contact"
     plant: str = "pybullet"
     duration: float = 10.0
@@ -118,8 +118,8 @@ class RunConfig:
     def validate(self) -> None:
         """Raise ValueError naming an unknown system, controller, plant or task, or a
         value no run can use."""
-        for what, value, valid in (("system", self.system, SYSTEM_NAMES),
-                                   ("controller", self.controller, tuple(CONTROLLERS)),
+        scene_spec(self.system)  # a name or a scene file: a ValueError says what is wrong
+        for what, value, valid in (("controller", self.controller, tuple(CONTROLLERS)),
                                    ("plant", self.plant, PLANTS), ("task", self.task, TASKS),
                                    ("noise_target", self.noise_target, NOISE_TARGETS),
                                    ("contacts", self.contacts, CONTACTS)):
@@ -150,7 +150,7 @@ class RunConfig:
             if axis.shape != (3,) or not np.all(np.isfinite(axis)) or np.linalg.norm(axis) < 1e-9:
                 raise ValueError(f"goal_axis must be 3 finite numbers of nonzero length, got "
                                  f"{self.goal_axis!r}")
-        if self.task == "goal" and not SPECS[self.system].free_object:
+        if self.task == "goal" and not scene_spec(self.system).free_object:
             raise ValueError(f"task 'goal' needs a free object; {self.system} has a hinge")
         if self.contact is not None and self.controller != "contact":
             raise ValueError(f"contact controller settings given for the {self.controller} "
@@ -172,11 +172,11 @@ class RunConfig:
 
     def mpc_config(self) -> MPCConfig:
         """The MPC's settings of the run: `mpc`, else the system's."""
-        return SPECS[self.system].mpc if self.mpc is None else self.mpc
+        return scene_spec(self.system).mpc if self.mpc is None else self.mpc
 
     def contact_params(self) -> ContactControllerParams:
         """The contact controller's settings of the run: `contact`, else the system's."""
-        return SPECS[self.system].contact if self.contact is None else self.contact
+        return scene_spec(self.system).contact if self.contact is None else self.contact
 
     def with_torque_limit(self, limit: float | None) -> RunConfig:
         """The run with a hand of joint torque limit ``limit`` [N m] (None: unchanged): every

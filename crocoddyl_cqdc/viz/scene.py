@@ -15,9 +15,9 @@ Layout under ``/meshcat/<root>`` (`ROOT` by default):
 - ``visuals/<geometry>``: one node per geometry of ``system.scene.visual_model``
   at its world placement ``oMg`` (relative to ``<root>``);
 - ``markings``: at the object's joint frame: an axes triad (x red, y green,
-  z blue) sticking out of the object, and for a sphere coloured meridian
-  bands (the one on the local +x, where the URDF's red marker is, in red)
-  and a yellow equator, so that a turning ball is seen to turn;
+  z blue) sticking out of the object, any shape, and for a sphere coloured
+  meridian bands (the one on the local +x, where the scene's red marker is,
+  in red) and a yellow equator, so that a turning ball is seen to turn;
 - ``contacts/<geometry>/point``, ``.../force`` (measured, red) and
   ``.../planned`` (planned, green): per contact pair, named by the geometry
   the object touches, the contact point and arrows with their tips at the
@@ -47,6 +47,7 @@ from __future__ import annotations
 import warnings
 from typing import NamedTuple
 
+import coal
 import meshcat
 import meshcat.geometry as mg
 import numpy as np
@@ -128,6 +129,8 @@ def object_extent(system: System) -> float:
         return float(geometry.radius)
     if hasattr(geometry, "halfSide"):
         return float(np.linalg.norm(geometry.halfSide))
+    if isinstance(geometry, coal.ConvexBase):
+        return float(np.linalg.norm(np.asarray(geometry.points()), axis=1).max())
     return 0.05
 
 
@@ -149,6 +152,11 @@ def _object_shape(system: System, grow: float) -> tuple[mg.Geometry, pin.SE3]:
     if kind in ("Capsule", "Cylinder"):
         return mg.Cylinder(2 * grow * float(geometry.halfLength + geometry.radius),
                            grow * float(geometry.radius)), _Y_TO_Z
+    if isinstance(geometry, coal.Convex):  # a mesh with its triangles
+        faces = np.array([[t[0], t[1], t[2]] for t in
+                          (geometry.polygons(k) for k in range(geometry.num_polygons))])
+        return (mg.TriangularMeshGeometry(grow * np.asarray(geometry.points()), faces),
+                pin.SE3.Identity())
     return mg.Sphere(grow * object_extent(system)), pin.SE3.Identity()
 
 
@@ -497,12 +505,26 @@ class HandScene:
 
 def contact_points(system: System, q: np.ndarray, collision_data: pin.GeometryData | None = None,
                    data: pin.Data | None = None) -> np.ndarray:
-    """Witness points on the object per contact pair at `q`, world frame, (n_pairs, 3)."""
+    """Witness points on the object per contact pair of the system at `q`, world frame,
+    (n_pairs, 3): the model's pairs (the whole hand's too), not the scene's collision
+    pairs (the fingertips and the table)."""
     model, geometry_model = system.model, system.scene.collision_model
     data = model.createData() if data is None else data
     collision_data = geometry_model.createData() if collision_data is None else collision_data
-    pin.computeDistances(model, data, geometry_model, collision_data, q)
-    return np.array([result.getNearestPoint1() for result in collision_data.distanceResults])
+    pin.updateGeometryPlacements(model, data, geometry_model, collision_data, q)
+    request = coal.DistanceRequest()
+    points = np.empty((len(system.pair_names), 3))
+    for k, name in enumerate(system.pair_names):
+        first, other = (geometry_model.getGeometryId(g) for g in name.split("/"))
+        placements = [collision_data.oMg[i] for i in (first, other)]
+        result = coal.DistanceResult()
+        coal.distance(geometry_model.geometryObjects[first].geometry,
+                      coal.Transform3s(placements[0].rotation, placements[0].translation),
+                      geometry_model.geometryObjects[other].geometry,
+                      coal.Transform3s(placements[1].rotation, placements[1].translation),
+                      request, result)
+        points[k] = result.getNearestPoint1()
+    return points
 
 
 def _view_transform(system: System, q: np.ndarray) -> np.ndarray:
