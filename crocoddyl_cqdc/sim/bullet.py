@@ -62,12 +62,11 @@ import numpy as np
 import pinocchio as pin
 
 from ..systems.allegro import BODIES, CONTACT_DISTANCE, DISTAL_LINKS, FINGERS, FINGERTIP_FRAMES, N_FINGERS
-from ..systems.kinematics import point_jacobian
 from ._pybullet import pybullet as pb
 from .divergence import divergence_reason
 from .hand_urdf import hand_urdf
-from .plant import (BodyContacts, FingertipContacts, Observation, PlantInput, clamped_torque,
-                    sensed)
+from .plant import (BodyContacts, FingertipContacts, Observation, PlantInput, blocked_rows,
+                    clamped_torque, sensed)
 from .settings import PyBulletSettings
 
 FINGERTIP_LINKS = FINGERTIP_FRAMES
@@ -474,18 +473,8 @@ class PyBulletEnv:
             sums[0] += force
             sums[1] += force * np.asarray(point[5])
             sums[2] += force * np.asarray(point[7])
-        if not touching:
-            return np.zeros((0, len(self._hand_joints)))
-        model, data = self.system.model, self._kinematics
-        pin.computeJointJacobians(model, data, q)
-        rows = []
-        for link, (force, moment, normal) in touching.items():
-            jac = pin.getJointJacobian(model, data, self._tip_joint[link], pin.WORLD)
-            jac = jac[:, self.system.hand_v]
-            point = moment / force
-            n = normal / np.linalg.norm(normal)
-            rows.append(point_jacobian(jac, point).T @ n)
-        return np.array(rows)
+        return blocked_rows(self.system, self._kinematics, q,
+                            {self._tip_joint[link]: sums for link, sums in touching.items()})
 
     def fingertip_contacts(self, threshold: float | None = None) -> FingertipContacts:
         """Signed distance, nearest points and contact-point velocities of the four fingertips.

@@ -64,11 +64,10 @@ except ImportError as error:
 
 from ..systems.allegro import (BODIES, CONTACT_DISTANCE, DISTAL_LINKS, FINGERS, FINGERTIP_FRAMES,
                                N_FINGERS)
-from ..systems.kinematics import point_jacobian
 from .divergence import divergence_reason
 from .hand_urdf import allegro_urdf_path
-from .plant import (BodyContacts, FingertipContacts, Observation, PlantInput, clamped_torque,
-                    sensed)
+from .plant import (BodyContacts, FingertipContacts, Observation, PlantInput, blocked_rows,
+                    clamped_torque, sensed)
 from .settings import DrakeSettings
 
 _MOMENTS = ((0, 0), (1, 1), (2, 2), (0, 1), (0, 2), (1, 2))
@@ -509,17 +508,9 @@ class DrakeEnv:
             if force > 0.0:
                 touching[slot][0] += force
                 touching[slot][1] += force * contact.point
-        rows = []
-        model, data = self.system.model, self._kinematics
-        for slot, (force, moment, normal) in touching.items():
-            if force <= 0.0:
-                continue
-            if not rows:
-                pin.computeJointJacobians(model, data, q)
-            jac = pin.getJointJacobian(model, data, self._tip_joint[FINGERTIP_FRAMES[slot]],
-                                       pin.WORLD)[:, self.system.hand_v]
-            rows.append(point_jacobian(jac, moment / force).T @ normal)
-        return np.array(rows) if rows else np.zeros((0, len(self._hand_vi)))
+        return blocked_rows(self.system, self._kinematics, q,
+                            {self._tip_joint[FINGERTIP_FRAMES[slot]]: sums
+                             for slot, sums in touching.items() if sums[0] > 0.0})
 
     def fingertip_contacts(self, threshold: float | None = None) -> FingertipContacts:
         """Signed distance, nearest points and contact-point velocities of the four fingertips.

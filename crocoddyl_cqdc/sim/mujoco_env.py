@@ -39,11 +39,10 @@ import numpy as np
 import pinocchio as pin
 
 from ..systems.allegro import BODIES, CONTACT_DISTANCE, DISTAL_LINKS, FINGERS, FINGERTIP_FRAMES, N_FINGERS
-from ..systems.kinematics import point_jacobian
 from .divergence import divergence_reason
 from .mujoco_scene import OBJECT, compile_scene, wxyz
-from .plant import (BodyContacts, FingertipContacts, Observation, PlantInput, clamped_torque,
-                    sensed)
+from .plant import (BodyContacts, FingertipContacts, Observation, PlantInput, blocked_rows,
+                    clamped_torque, sensed)
 from .settings import MuJoCoSettings
 
 
@@ -255,17 +254,8 @@ class MuJoCoEnv:
             sums[0] += normal_force
             sums[1] += normal_force * position
             sums[2] += normal_force * normal
-        if not touching:
-            return np.zeros((0, len(self.hand_joint_names)))
-        model, data = self.system.model, self._kinematics
-        pin.computeJointJacobians(model, data, q)
-        rows = []
-        for geom, (weight, moment, normal) in touching.items():
-            jac = pin.getJointJacobian(model, data, self._tip_joint[geom], pin.WORLD)
-            jac = jac[:, self.system.hand_v]
-            n = normal / np.linalg.norm(normal)
-            rows.append(point_jacobian(jac, moment / weight).T @ n)
-        return np.array(rows)
+        return blocked_rows(self.system, self._kinematics, q,
+                            {self._tip_joint[geom]: sums for geom, sums in touching.items()})
 
     def _point_velocity(self, body: int, point: np.ndarray) -> np.ndarray:
         mujoco.mj_jac(self.model, self.data, self._jacp, None, point, body)

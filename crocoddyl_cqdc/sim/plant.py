@@ -30,6 +30,9 @@ from dataclasses import dataclass
 from typing import Protocol, runtime_checkable
 
 import numpy as np
+import pinocchio as pin
+
+from ..systems.kinematics import point_jacobian
 
 
 class PlantInput(enum.Enum):
@@ -143,3 +146,18 @@ def sensed(t: float, q: np.ndarray, v: np.ndarray, tactile: np.ndarray, noise: f
     if noise > 0.0:
         tactile = tactile + rng.normal(0.0, noise, tactile.shape)
     return Observation(t=t, q=q, v=v, tactile=tactile)
+
+
+def blocked_rows(system, data, q: np.ndarray, touching: dict) -> np.ndarray:
+    """`TorquePlant.blocked_directions` from a plant's contacts: ``touching`` maps a hand
+    joint (the fingertip's) to ``(weight, weighted point sum, normal)`` of its contacts
+    with the object; one row ``J(p)' n`` per entry, ``p`` the weighted mean point, ``n``
+    the unit normal, ``J`` from the hand's model (``data`` its scratch)."""
+    if not touching:
+        return np.zeros((0, len(system.hand_v)))
+    pin.computeJointJacobians(system.model, data, q)
+    rows = []
+    for joint, (weight, moment, normal) in touching.items():
+        jac = pin.getJointJacobian(system.model, data, joint, pin.WORLD)[:, system.hand_v]
+        rows.append(point_jacobian(jac, moment / weight).T @ (normal / np.linalg.norm(normal)))
+    return np.array(rows)
