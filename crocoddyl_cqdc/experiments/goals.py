@@ -3,7 +3,7 @@
 ``--goals`` goals (50) are drawn from a fixed seed: a rotation axis uniform on
 the sphere and an angle uniform up to ``--max-angle`` (135 degrees) from the
 start. Each is a `RunConfig` with ``task="goal"`` of ``--duration`` (30 s),
-seed = the goal's index (its posture noise); success means within 10 degrees
+seed = ``--first-seed`` + the goal's index (its posture noise); success means within 10 degrees
 and 3 cm, held for 1 s (`metrics.goal_reached`). One JSON line per goal goes
 to ``OUT/goals.jsonl`` as it is run (a rerun skips the goals already there),
 then ``OUT/goals.md`` gives the success rate, the quartiles of the final
@@ -22,6 +22,7 @@ import numpy as np
 
 from ..cli import options
 from ..cli.checks import check_runs, make_folder
+from ..errors import UsageError
 from .run import RunConfig, execute
 
 SYSTEM = "free_sphere"
@@ -98,6 +99,19 @@ def run_goals(configs: list[RunConfig], out: Path) -> list[dict[str, Any]]:
     return entries
 
 
+def _check_resume(path: Path, configs: list[RunConfig]) -> None:
+    """A folder resumed must hold the same goals with the same seeds."""
+    if not path.exists():
+        return
+    for line in path.read_text().splitlines():
+        entry = json.loads(line)
+        index = entry["index"]
+        if index >= len(configs) or entry["seed"] != configs[index].seed or not np.isclose(
+                entry["angle_rad"], configs[index].goal_angle):
+            raise UsageError(f"{path} holds goal {index} with another seed or angle: use "
+                             "another --out, or the same --first-seed and --max-angle")
+
+
 def parents() -> list[argparse.ArgumentParser]:
     return [options.controller(),
             options.out(Path("runs/goals"), "folder of the results (default %(default)s)")]
@@ -108,6 +122,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         help="how many goals (default %(default)s)")
     parser.add_argument("--max-angle", type=options.positive_float, default=135.0,
                         help="largest goal angle from the start [deg] (default %(default)s)")
+    parser.add_argument("--first-seed", type=options.non_negative_int, default=0,
+                        help="goal i runs with seed FIRST + i (its posture noise; 100: the "
+                             "seeds nothing was tuned on) (default %(default)s)")
     parser.add_argument("--duration", type=options.positive_float, default=30.0,
                         help="seconds per goal (default %(default)s)")
 
@@ -115,14 +132,17 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 def main(args: argparse.Namespace) -> int:
     base = RunConfig(system=SYSTEM, controller=args.controller, task="goal",
                      duration=args.duration)
-    configs = goal_configs(base, draw_goals(args.goals, np.deg2rad(args.max_angle)))
+    configs = goal_configs(base, draw_goals(args.goals, np.deg2rad(args.max_angle)),
+                           args.first_seed)
     check_runs(configs)
+    _check_resume(args.out / "goals.jsonl", configs)
     make_folder(args.out)
     entries = run_goals(configs, args.out)
     summary = summarize(entries)
     (args.out / "goals.json").write_text(json.dumps(summary, indent=2))
     command = (f"cqdc experiment goals --controller {args.controller} --goals {args.goals} "
-               f"--max-angle {args.max_angle:g} --duration {args.duration:g}")
+               f"--max-angle {args.max_angle:g} --first-seed {args.first_seed} "
+               f"--duration {args.duration:g}")
     (args.out / "goals.md").write_text(markdown(summary, command))
     print(markdown(summary, command), end="")
     print(f"wrote {args.out / 'goals.jsonl'}, goals.json, goals.md")
