@@ -1,8 +1,8 @@
 """`ContactControllerParams`: the contact controller's parameters, as one typed value.
 
 A leaf module, so that a scene specification can hold its system's
-controller settings (`SceneSpec.contact`). `docs/controller.md` gives the
-measurements behind the defaults that differ from the authors'.
+controller settings (`SceneSpec.contact`). docs/results.md and docs/plan-plant.md
+give the measurements behind the defaults that differ from the authors'.
 """
 
 from __future__ import annotations
@@ -120,4 +120,4 @@ PRINTED_FORM = ContactControllerParams(w_qd=0.0, u_reference="input", windup="to
 """Eq. 23 as the paper prints it: W_x on q only (``w_qd`` 0), u~'s reference from U*
 (``u_reference="input"``), no clamp of q_d to q (the anti-windup bounds the torque
 instead), the feed-forward modelled in the q row, force references scaled by one common
-factor; ``w_F`` 1e-2 against ``w_u`` 0.5 (see docs/controller.md)."""
+factor; ``w_F`` 1e-2 against ``w_u`` 0.5 (measured in docs/plan-plant.md)."""

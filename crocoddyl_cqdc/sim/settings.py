@@ -249,9 +249,8 @@ class DrakeSettings:
         and ``resolution_hint`` 0.01 m of the object's tetrahedral mesh:
         the values of the ball in the Allegro example of ``idto``
         (``AddContactMaterial(3.0, ...)``,
-        ``AddCompliantHydroelasticProperties(0.01, 5e5, ...)``): a fingertip
-        pressing with 1.5 N sinks about 2.5 mm into the sphere, much softer
-        than PyBullet's contacts.
+        ``AddCompliantHydroelasticProperties(0.01, 5e5, ...)``): much softer
+        than PyBullet's contacts (how much: docs/engines.md).
         ``hand_resolution_hint`` 3 mm, the surface mesh of the fingertips'
         12 mm rigid spheres (boxes need none). ``friction`` mu of every
         contact (None: the model's, ``system.friction``); every geometry
