@@ -16,18 +16,11 @@ from pathlib import Path
 
 os.environ.setdefault("OMP_NUM_THREADS", "1")
 
+from crocoddyl_cqdc.cli.options import seed_range  # noqa: E402
 from crocoddyl_cqdc.experiments.designs import DESIGNS, compare  # noqa: E402
 from crocoddyl_cqdc.experiments.run import RunConfig  # noqa: E402
 
 DURATION = {"yaw": 20.0, "goal": 15.0}
-
-
-def seeds(text: str) -> list[int]:
-    out: list[int] = []
-    for part in text.split(","):
-        low, _, high = part.partition("-")
-        out += list(range(int(low), int(high or low) + 1))
-    return out
 
 
 def one(args: tuple[str, str, str, int, Path, float | None]) -> None:
@@ -48,7 +41,7 @@ def main() -> None:
     parser.add_argument("--jobs", type=int, default=2)
     args = parser.parse_args()
     jobs = [(d, *t.split(":"), s, args.out, args.duration) for d in args.designs
-            for t in args.tasks for s in seeds(args.seeds)]
+            for t in args.tasks for s in seed_range(args.seeds)]
     with ProcessPoolExecutor(args.jobs) as pool:
         list(pool.map(one, jobs))
     # gather the per-run files into OUT, in job order

@@ -558,6 +558,47 @@ def test_mpc_nodes_follow_the_system_parameters() -> None:
     assert np.abs(changed.xs - at_one.xs).max() > 1e-6
 
 
+def test_model_parameters_of_the_config_are_the_mpcs_not_the_plants() -> None:
+    """MPCConfig.stiffness and friction set the model's (calibrated values); a plant
+    built on the same system keeps the scene's friction."""
+    from crocoddyl_cqdc.sim.bullet import PyBulletEnv
+    from crocoddyl_cqdc.sim.settings import PyBulletSettings
+
+    system = cq.load_system("rotz_sphere")
+    mpc = ContactImplicitMPC(system, YawRate(system, RATE),
+                             config=default_config(system, stiffness=50.0, friction=0.3))
+    assert all(model.friction == 0.3 for model in mpc.problem.runningModels)
+    np.testing.assert_array_equal(system.stiffness, np.full(system.nu, 50.0))
+    with PyBulletEnv(system, PyBulletSettings()) as env:
+        assert env.friction == system.spec.friction == 1.0
+
+
+def test_joint_limits_keep_every_command_within_the_hand(free_sphere: cq.System) -> None:
+    """The free sphere's plans command the index's and middle finger's abduction and the
+    thumb's base beyond their limits (16% of the commands in PyBullet runs); with
+    ``joint_limits`` the step taken never does. (Later nodes are bounded at the warm
+    start's states, which the solver then moves: they may leave the limits.)"""
+    hand = free_sphere.hand_q
+    lower = free_sphere.model.lowerPositionLimit[hand]
+    upper = free_sphere.model.upperPositionLimit[hand]
+
+    def worst(config: MPCConfig) -> float:
+        goal = GoalPose(free_sphere, free_sphere.q0[free_sphere.object_q[:3]],
+                        turned(free_sphere, free_sphere.q0, np.pi / 2))
+        mpc = ContactImplicitMPC(free_sphere, goal, config=config)
+        plant = CQDCPlant(free_sphere)
+        q, first = free_sphere.q0.copy(), 0.0
+        for k in range(8):
+            plan = mpc.step(q, 0.1 * k)
+            command = q[hand] + plan.u0
+            first = max(first, np.max(command - upper), np.max(lower - command))
+            q = plant.transition(q, plan.u0)
+        return first
+
+    assert worst(default_config(free_sphere)) > 0.01
+    assert worst(default_config(free_sphere, joint_limits=True)) <= 1e-12
+
+
 def test_cqdc_plant_meets_the_plant_interface(rotz_sphere: cq.System) -> None:
     from crocoddyl_cqdc.sim import Observation, PlantInput
 
@@ -590,7 +631,10 @@ def test_bad_mpc_config_names_the_field(free_sphere: cq.System) -> None:
                                ({"iterations": "abc"}, "iterations must be an integer >= 1"),
                                ({"kappa": "abc"}, "kappa must be a number"),
                                ({"nthreads": 0}, "nthreads must be None or an integer >= 1"),
-                               ({"solver": "FDDP"}, "solver must be one of BoxDDP, BoxFDDP")):
+                               ({"solver": "FDDP"}, "solver must be one of BoxDDP, BoxFDDP"),
+                               ({"joint_limits": "yes"}, "joint_limits must be True or False"),
+                               ({"stiffness": -1.0}, "stiffness must be None or positive"),
+                               ({"friction": float("nan")}, "friction must be None or >= 0")):
         with pytest.raises(ValueError, match="MPCConfig." + message):
             ContactImplicitMPC(free_sphere, YawRate(free_sphere, RATE),
                                config=default_config(free_sphere, **overrides))

@@ -23,7 +23,8 @@ from .systems import cmd_systems
 from .view import cmd_view
 
 PROG = "cqdc"
-EXPERIMENTS = ("table1", "kappa", "gaiting", "complex", "robustness", "goals", "engines")
+EXPERIMENTS = ("table1", "kappa", "gaiting", "complex", "robustness", "goals", "engines",
+               "calibration")
 
 
 def _error_line(message: str) -> str:

@@ -62,6 +62,21 @@ def positive_float(text: str) -> float:
                    lambda value: math.isfinite(value) and value > 0.0)
 
 
+def seed_range(text: str) -> list[int]:
+    """Seeds as ``A-B`` (both included) or one seed, comma-separated parts: ``0-19,25``."""
+    seeds: list[int] = []
+    for part in text.split(","):
+        low, _, high = part.partition("-")
+        try:
+            first, last = int(low), int(high or low)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"must be seeds A-B or A, got {text!r}") from None
+        if first < 0 or last < first:
+            raise argparse.ArgumentTypeError(f"must be seeds A-B with 0 <= A <= B, got {text!r}")
+        seeds += range(first, last + 1)
+    return seeds
+
+
 def out_folder(text: str) -> Path:
     """A folder to write into: not an existing file (it is created when the command starts)."""
     path = Path(text)

@@ -23,6 +23,7 @@ import numpy as np
 from ..cli import options
 from ..cli.checks import check_runs, make_folder
 from ..errors import UsageError
+from .designs import DESIGNS, configure
 from .run import RunConfig, execute
 
 SYSTEM = "free_sphere"
@@ -77,7 +78,7 @@ def markdown(summary: dict[str, Any], command: str) -> str:
         f"{summary['lost']} |", ""])
 
 
-def run_goals(configs: list[RunConfig], out: Path) -> list[dict[str, Any]]:
+def run_goals(configs: list[RunConfig], out: Path, design: str = "today") -> list[dict[str, Any]]:
     """Run the goals not yet in ``out/goals.jsonl``, appending a line per goal as it ends."""
     path = out / "goals.jsonl"
     entries = [json.loads(line) for line in path.read_text().splitlines()] if path.exists() else []
@@ -87,7 +88,8 @@ def run_goals(configs: list[RunConfig], out: Path) -> list[dict[str, Any]]:
             continue
         metrics = execute(config)
         reached = metrics.get("goal_reached", {"success": False, "time_s": None})
-        entry = {"index": index, "axis": list(config.goal_axis), "angle_rad": config.goal_angle,
+        entry = {"index": index, "design": design, "axis": list(config.goal_axis),
+                 "angle_rad": config.goal_angle,
                  "seed": config.seed, "status": metrics["status"],
                  "success": bool(reached["success"]) and metrics["status"] == "ok",
                  "time_s": reached["time_s"],
@@ -99,8 +101,8 @@ def run_goals(configs: list[RunConfig], out: Path) -> list[dict[str, Any]]:
     return entries
 
 
-def _check_resume(path: Path, configs: list[RunConfig]) -> None:
-    """A folder resumed must hold the same goals with the same seeds."""
+def _check_resume(path: Path, configs: list[RunConfig], design: str) -> None:
+    """A folder resumed must hold the same goals with the same seeds and design."""
     if not path.exists():
         return
     for line in path.read_text().splitlines():
@@ -110,6 +112,9 @@ def _check_resume(path: Path, configs: list[RunConfig]) -> None:
                 entry["angle_rad"], configs[index].goal_angle):
             raise UsageError(f"{path} holds goal {index} with another seed or angle: use "
                              "another --out, or the same --first-seed and --max-angle")
+        if entry.get("design", "today") != design:
+            raise UsageError(f"{path} holds goals of the design {entry.get('design', 'today')}: "
+                             f"use another --out for {design}")
 
 
 def parents() -> list[argparse.ArgumentParser]:
@@ -127,22 +132,27 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                              "seeds nothing was tuned on) (default %(default)s)")
     parser.add_argument("--duration", type=options.positive_float, default=30.0,
                         help="seconds per goal (default %(default)s)")
+    parser.add_argument("--design", choices=tuple(DESIGNS), default="today", metavar="NAME",
+                        help="a plan-plant design of experiments.designs (default %(default)s: "
+                             "the system's own settings): " + ", ".join(DESIGNS))
 
 
 def main(args: argparse.Namespace) -> int:
     base = RunConfig(system=SYSTEM, controller=args.controller, task="goal",
                      duration=args.duration)
-    configs = goal_configs(base, draw_goals(args.goals, np.deg2rad(args.max_angle)),
-                           args.first_seed)
+    configs = [configure(DESIGNS[args.design], config) for config in
+               goal_configs(base, draw_goals(args.goals, np.deg2rad(args.max_angle)),
+                            args.first_seed)]
     check_runs(configs)
-    _check_resume(args.out / "goals.jsonl", configs)
+    _check_resume(args.out / "goals.jsonl", configs, args.design)
     make_folder(args.out)
-    entries = run_goals(configs, args.out)
+    entries = run_goals(configs, args.out, args.design)
     summary = summarize(entries)
     (args.out / "goals.json").write_text(json.dumps(summary, indent=2))
     command = (f"cqdc experiment goals --controller {args.controller} --goals {args.goals} "
                f"--max-angle {args.max_angle:g} --first-seed {args.first_seed} "
-               f"--duration {args.duration:g}")
+               f"--duration {args.duration:g}"
+               + (f" --design {args.design}" if args.design != "today" else ""))
     (args.out / "goals.md").write_text(markdown(summary, command))
     print(markdown(summary, command), end="")
     print(f"wrote {args.out / 'goals.jsonl'}, goals.json, goals.md")

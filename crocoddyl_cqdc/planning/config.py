@@ -65,6 +65,14 @@ class MPCConfig:
         every active pair) while the rollout, the plan and its forces are the
         step at ``kappa`` and ``friction_distance`` (None: the derivatives of
         the rollout's own model; `ActionModelCQDC.derivative_kappa`).
+        ``stiffness`` (every joint's K_r) and ``friction`` (mu): the model's
+        contact parameters, set by the MPC on its system (None: the
+        system's); calibrated values come from `experiments.calibration`.
+        The plants keep the scene's friction (`SceneSpec.friction`).
+        ``joint_limits``: each step's input bounds keep the commanded joint
+        positions ``q + u`` within the hand's joint limits, at every node from
+        the state the warm start puts there (the model itself has none; the
+        plants stop the joints there).
     Solver
         ``iterations`` per step of ``solver``. ``line_search``: ``"recent"``
         (`SolverBoxDDPRecentStep`, BoxDDP only) starts each iteration's line
@@ -100,6 +108,9 @@ class MPCConfig:
     u_bound: float | None = None
     reference_kappa: float | None = None
     friction_distance: float | None = None
+    stiffness: float | None = None
+    friction: float | None = None
+    joint_limits: bool = False
     derivative_kappa: float | None = None
     regularization: float = 1.0
     regularization_min: float | None = None
@@ -142,9 +153,14 @@ class MPCConfig:
             if not (np.isfinite(number(name)) and number(name) >= 0.0):
                 fail(name, getattr(self, name), ">= 0 and finite")
         for name in ("u_bound", "regularization_min", "th_stop", "torque_limit",
-                     "reference_kappa", "friction_distance", "derivative_kappa"):
+                     "reference_kappa", "friction_distance", "derivative_kappa", "stiffness"):
             if getattr(self, name) is not None and not (np.isfinite(number(name)) and number(name) > 0.0):
                 fail(name, getattr(self, name), "None or positive and finite")
+        if not isinstance(self.joint_limits, (bool, np.bool_)):
+            fail("joint_limits", self.joint_limits, "True or False")
+        if self.friction is not None and not (np.isfinite(number("friction"))
+                                              and number("friction") >= 0.0):
+            fail("friction", self.friction, "None or >= 0 and finite")
         for name in ("object_weight", "object_terminal_weight"):
             try:
                 weights = np.atleast_1d(np.asarray(getattr(self, name), dtype=float))

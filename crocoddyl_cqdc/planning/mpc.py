@@ -65,6 +65,10 @@ class ContactImplicitMPC:
         cfg.validate(system)
         if cfg.friction_distance is not None:
             system.friction_distance = cfg.friction_distance
+        if cfg.stiffness is not None:
+            system.stiffness = np.full(system.nu, cfg.stiffness)
+        if cfg.friction is not None:
+            system.friction = cfg.friction
         self.object_reference = object_reference
         self.hand_reference = (
             hand_reference if hand_reference is not None else default_hand_reference(system, cfg.h)
@@ -104,6 +108,9 @@ class ContactImplicitMPC:
         self._object_q = _as_slice(system.object_q)
         self._hand_q = _as_slice(system.hand_q)
         self._hand_index = np.asarray(system.hand_q)
+        self._bound = bound
+        self._limits = (np.asarray(system.model.lowerPositionLimit)[self._hand_index],
+                        np.asarray(system.model.upperPositionLimit)[self._hand_index])
         # The plans' interpolators are made in C++ by solve_step, as replans of this one.
         self._interpolation = ReferenceInterpolator(
             system.model, system.hand_q, self._offsets, self._references,
@@ -204,6 +211,8 @@ class ContactImplicitMPC:
         else:
             previous_us = self._previous.us
             previous_plan = self._previous.interpolator.core
+        if self.config.joint_limits:
+            self._bound_inputs(q, None if previous_us is None else shift)
         solve = clock()
         # The warm start, references, x0, the solve, the plan's arrays, its
         # interpolator and the fallback rollout (if the nodes hold a rejected
@@ -240,6 +249,28 @@ class ContactImplicitMPC:
         self.timings = {"references": start - begin, "warm_start": solve - start,
                         "solver": solved - solve, "result": clock() - solved}
         return self._previous
+
+    def _bound_inputs(self, q: np.ndarray, shift: float | None) -> None:
+        """Each running node's input bounds, so that its commanded joint positions ``q_k + u``
+        stay within the hand's joint limits: ``q_k`` the measured ``q`` at node 0, at the
+        others the warm start's state there (the previous plan ``shift`` steps on, its
+        last knot held; ``q`` itself at a cold start). The model has no joint limits of
+        its own, and the plants do."""
+        hand = self._hand_index
+        bound = self._bound
+        states = np.tile(q[hand], (self.horizon, 1))
+        if shift is not None:
+            previous = self._previous.xs[:, hand]
+            knots = np.clip(shift + np.arange(1, self.horizon), 0.0, len(previous) - 1.0)
+            low = np.floor(knots).astype(int)
+            high = np.minimum(low + 1, len(previous) - 1)
+            weight = (knots - low)[:, None]
+            states[1:] = (1.0 - weight) * previous[low] + weight * previous[high]
+        lower = np.maximum(-bound, self._limits[0] - states)
+        upper = np.maximum(lower, np.minimum(bound, self._limits[1] - states))
+        for model, lb, ub in zip(self.problem.runningModels, lower, upper):
+            model.u_lb = lb
+            model.u_ub = ub
 
     def sharp_forces(self, xs: np.ndarray, us: np.ndarray) -> np.ndarray:
         """(N, pairs, 3) contact forces of the steps ``xs[j], us[j]`` by the model at

@@ -106,7 +106,7 @@ class PyBulletEnv:
         self.system = system
         self.settings = settings
         self.dt = float(settings.time_step)
-        self.friction = system.friction if settings.friction is None else settings.friction
+        self.friction = system.spec.friction if settings.friction is None else settings.friction
         self.seed = seed
         self._rng = np.random.default_rng(seed)
         self._client = pb.connect(pb.GUI if gui else pb.DIRECT)

@@ -171,7 +171,7 @@ class DrakeEnv:
         self.system = system
         self.settings = settings
         self.dt = float(settings.time_step)
-        self.friction = system.friction if settings.friction is None else settings.friction
+        self.friction = system.spec.friction if settings.friction is None else settings.friction
         self.seed = seed
         self._rng = np.random.default_rng(seed)
         self._pending: list[tuple[Any, np.ndarray, np.ndarray]] = []

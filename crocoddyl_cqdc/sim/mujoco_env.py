@@ -56,7 +56,7 @@ class MuJoCoEnv:
         self.system = system
         self.settings = settings
         self.dt = float(settings.time_step)
-        self.friction = system.friction if settings.friction is None else settings.friction
+        self.friction = system.spec.friction if settings.friction is None else settings.friction
         self.seed = seed
         self.model = compile_scene(system, settings)
         self.data = mujoco.MjData(self.model)

@@ -93,7 +93,7 @@ def scene_spec(system: Any, settings: MuJoCoSettings = MuJoCoSettings()) -> mujo
     option.iterations = settings.solver_iterations
     option.tolerance = settings.solver_tolerance
     option.impratio = settings.impratio
-    friction = system.friction if settings.friction is None else settings.friction
+    friction = system.spec.friction if settings.friction is None else settings.friction
 
     hand_bodies = [body for body in spec.bodies if body.name != "world"]
     for body in hand_bodies:

@@ -27,8 +27,8 @@ class PyBulletSettings:
         set explicitly; ``deterministic_pairs`` sorts overlapping pairs so a
         run is reproducible.
     Contact
-        ``friction`` mu of every contact with the object (None: the model's,
-        ``system.friction``; the object carries mu, the hand and the table 1:
+        ``friction`` mu of every contact with the object (None: the scene's,
+        ``SceneSpec.friction``; the object carries mu, the hand and the table 1:
         PyBullet multiplies them); no rolling/spinning friction (the model has none);
         ``cone_friction`` True: PyBullet's cone friction matches the model's
         Lorentz cone ||f_t|| <= mu f_n (the pyramid approximation would
@@ -125,8 +125,8 @@ class MuJoCoSettings:
         per-contact forces of a multi-finger grasp converge (MuJoCo's
         defaults stop at 1e-8).
     Contact (MuJoCo's own soft contact)
-        ``friction`` mu of every contact with the object (None: the model's,
-        ``system.friction``); the object's geometry has the higher priority,
+        ``friction`` mu of every contact with the object (None: the scene's,
+        ``SceneSpec.friction``); the object's geometry has the higher priority,
         so its mu and condim 3 (no torsional or rolling friction, as in the
         model) decide each of its contacts; ``cone`` "elliptic", MuJoCo's
         exact cone ||f_t|| <= mu f_n (the model's Lorentz cone; "pyramidal"
@@ -253,7 +253,7 @@ class DrakeSettings:
         than PyBullet's contacts (how much: docs/engines.md).
         ``hand_resolution_hint`` 3 mm, the surface mesh of the fingertips'
         12 mm rigid spheres (boxes need none). ``friction`` mu of every
-        contact (None: the model's, ``system.friction``); every geometry
+        contact (None: the scene's, ``SceneSpec.friction``); every geometry
         carries it, so Drake's combination 2 mu1 mu2 / (mu1 + mu2) is mu.
         ``self_collision`` fingers against each other (never a link
         against its own finger or the palm, as in PyBullet).
