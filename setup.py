@@ -158,5 +158,6 @@ setup(
         "ray": ["ray>=2.9,<2.59"],
         "mujoco": ["mujoco>=3.1,<5"],
         "drake": ["drake>=1.40,<2"],
+        "calibration": ["scipy>=1.11"],
     },
 )
