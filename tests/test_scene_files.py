@@ -24,6 +24,8 @@ sys.path.insert(0, str(DATA))
 from make_named_systems_baseline import fingerprint  # noqa: E402
 
 MESHES = SCENE_DIR / "meshes"
+OFF_AXIS = DATA / "off_axis_prism.toml"
+"""The hexagonal prism on a hinge 13 mm off its axis, its shape turned in the object frame."""
 HEX = f"""version = 1
 [object]
 shape = "mesh"
@@ -92,25 +94,35 @@ def test_every_packaged_scene_is_installed() -> None:
     assert set(SYSTEM_NAMES) < set(SCENE_NAMES)
 
 
-def test_mesh_model_and_pybullet_agree_on_every_signed_distance() -> None:
-    """The hexagonal prism's model (coal) and PyBullet scene, at random postures and hinge
-    angles: the signed distance of every fingertip within 4 cm agrees to 1e-6 m; of every
-    other body to 1 mm, PyBullet's collision margin, which rounds the corners of its
-    link boxes (an edge or corner of a box is up to 0.7 mm farther there)."""
+def _compare_signed_distances(system: cq.System, postures: int) -> tuple[int, float]:
+    """The model's (coal's) and PyBullet's signed distances at random postures and hinge
+    angles: every fingertip within 4 cm agrees to 1e-6 m; every other body to 1 mm,
+    PyBullet's collision margin, which rounds the corners of its link boxes (an edge or
+    corner of a box is up to 0.7 mm farther there); and the object's pose (PyBullet's
+    link at its centre of mass, the model's geometry) to 1e-9. Returns how many
+    fingertips were compared and their largest difference [m]."""
     from crocoddyl_cqdc.sim._pybullet import pybullet as pb
     from crocoddyl_cqdc.sim.bullet import PyBulletEnv
 
-    system = cq.load_system("hex_prism")
     rng = np.random.default_rng(3)
-    compared = 0
+    data, collision = system.model.createData(), system.scene.collision_model
+    geometry_data = collision.createData()
+    geometry = collision.getGeometryId(system.scene.object_geometry)
+    compared, worst = 0, 0.0
     with PyBulletEnv(system) as env:
         links = [-1 if link == "palm_link" else env.link_index[link]
                  for link in cq.systems.allegro.BODIES.values()]
-        for _ in range(6):
+        for _ in range(postures):
             q = system.q0.copy()
             q[system.hand_q] += rng.normal(0.0, 0.1, 16)
             q[system.object_q] = rng.uniform(-np.pi, np.pi)
             env.reset(q)
+            pin.updateGeometryPlacements(system.model, data, collision, geometry_data, q)
+            position, quaternion = pb.getLinkState(env.object, 0, computeForwardKinematics=True,
+                                                   physicsClientId=env._client)[:2]
+            assert np.allclose(position, geometry_data.oMg[geometry].translation, atol=1e-9)
+            assert np.allclose(np.reshape(pb.getMatrixFromQuaternion(quaternion), (3, 3)),
+                               geometry_data.oMg[geometry].rotation, atol=1e-9)
             model = body_clearances(system, q)
             for (body, phi), link in zip(model.items(), links, strict=True):
                 points = pb.getClosestPoints(env.hand, env.object, 0.05, linkIndexA=link,
@@ -118,10 +130,31 @@ def test_mesh_model_and_pybullet_agree_on_every_signed_distance() -> None:
                                              physicsClientId=env._client)
                 if phi < 0.04:
                     assert points, body
+                    distance = min(p[8] for p in points)
                     tolerance = 1e-6 if body.endswith(" tip") else 1e-3
-                    assert min(p[8] for p in points) == pytest.approx(phi, abs=tolerance), body
-                    compared += body.endswith(" tip")
+                    assert distance == pytest.approx(phi, abs=tolerance), body
+                    if body.endswith(" tip"):
+                        compared += 1
+                        worst = max(worst, abs(distance - phi))
+    return compared, worst
+
+
+def test_mesh_model_and_pybullet_agree_on_every_signed_distance() -> None:
+    """The hexagonal prism's model and PyBullet scene (`_compare_signed_distances`)."""
+    compared, _ = _compare_signed_distances(cq.load_system("hex_prism"), 6)
     assert compared == 24
+
+
+@pytest.mark.parametrize("axis", ("[0, 0, 1]", "[0.3, -0.2, 1.0]"))
+def test_an_off_axis_hinge_model_and_pybullet_agree_on_every_signed_distance(
+        tmp_path: Path, axis: str) -> None:
+    """The prism on a hinge 13 mm off its axis (the shape turned in the object frame), the
+    hinge upright or tilted: the object turns about the hinge point alike in the model and
+    in PyBullet (`_compare_signed_distances`, random hinge angles)."""
+    text = OFF_AXIS.read_text().replace('type = "hinge"', f'type = "hinge"\naxis = {axis}')
+    path = write(tmp_path, text.replace("../../crocoddyl_cqdc/scenes/meshes", str(MESHES)))
+    compared, worst = _compare_signed_distances(cq.load_system(path), 8)
+    assert compared >= 20 and worst < 1e-6
 
 
 def test_pybullet_mesh_has_the_models_mass_and_inertia() -> None:
@@ -214,6 +247,49 @@ def test_a_hinge_about_any_axis(tmp_path: Path) -> None:
     assert np.allclose(rotation, expected.rotation, atol=1e-9)
 
 
+def test_an_off_axis_hinge_turns_the_object_about_its_point(
+        tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    """joint.point: at angle 0 the object's frame is at its nominal pose, as without it;
+    at any angle it is turned about the hinge's line through the point (world frame,
+    computed here from the file), its geometry and centre of mass with it; the hinge's
+    moment of inertia is the parallel axis theorem's; `scene check` prints the point."""
+    spec = read_scene_file(OFF_AXIS)
+    assert spec.joint.point == (0.012, 0.006, 0.0)
+    system = cq.load_system(OFF_AXIS)
+    model, data = system.model, system.model.createData()
+    collision, jid = system.scene.collision_model, system.object_joint_id
+    geometry_data = collision.createData()
+    geometry = collision.getGeometryId(system.scene.object_geometry)
+    frame = model.getFrameId(spec.object.name, pin.FrameType.BODY)
+    nominal = spec.nominal()
+    axis = nominal.rotation @ np.array(spec.joint.axis)  # a unit axis already
+    point = nominal.act(np.array(spec.joint.point))
+    for angle in (0.0, 0.8, -2.5):
+        turn = pin.AngleAxis(angle, axis).toRotationMatrix()
+        expected = pin.SE3(turn, point - turn @ point) * nominal
+        q = system.q0.copy()
+        q[system.object_q] = angle
+        pin.framesForwardKinematics(model, data, q)
+        pin.updateGeometryPlacements(model, data, collision, geometry_data)
+        assert data.oMf[frame].isApprox(expected, 1e-12)
+        assert geometry_data.oMg[geometry].isApprox(
+            expected * pin.SE3(spec.object.rotation(), np.zeros(3)), 1e-12)
+        assert np.allclose(data.oMi[jid].act(model.inertias[jid].lever), expected.translation,
+                           atol=1e-12)
+    inertia, offset = np.array(spec.object.inertia), np.array(spec.joint.point)
+    parallel = spec.object.mass * (offset @ offset - (offset @ spec.joint.axis) ** 2)
+    assert system.object_mass[0, 0] == pytest.approx(
+        np.array(spec.joint.axis) @ inertia @ spec.joint.axis + parallel, rel=1e-12)
+    assert main(["scene", "check", str(OFF_AXIS), "--out", str(tmp_path / "check")]) == 0
+    assert "hinge about [0.0, 0.0, 1.0] through [0.012, 0.006, 0.0]" in capsys.readouterr().out
+
+
+def test_the_lever_example_is_a_valid_scene() -> None:
+    """demos/lever.toml, docs/scenes.md's example of an off-axis hinge, builds."""
+    system = cq.load_system(Path(__file__).resolve().parents[1] / "demos" / "lever.toml")
+    assert system.spec.joint.point == (0.03, 0.0, 0.0)
+
+
 # --------------------------------------------------------------------------- errors
 
 def _open_mesh(tmp_path: Path) -> str:
@@ -248,6 +324,14 @@ ERRORS = [
      "intersects the palm"),
     (lambda t: HEX.replace('type = "hinge"', 'type = "hinge"\naxis = [0, 0, 0]'), "joint.axis",
      "zero length"),
+    (lambda t: HEX.replace('type = "hinge"', 'type = "hinge"\npoint = [0.01, nan, 0]'),
+     "joint.point", "must be 3 numbers"),
+    (lambda t: HEX.replace('type = "hinge"', 'type = "hinge"\npoint = [0.01, 0]'),
+     "joint.point", "must be 3 numbers"),
+    (lambda t: HEX.replace('type = "hinge"', 'type = "hinge"\npoint = [0.01, "0", 0]'),
+     "joint.point", "must be 3 numbers"),
+    (lambda t: HEX.replace('type = "hinge"', 'type = "free"\npoint = [0.01, 0, 0]'),
+     "joint.point", "belongs to a hinge"),
     (lambda t: HEX + '[task]\nkind = "juggle"\n', "task.kind", "juggle"),
     (lambda t: HEX + '[task]\naxis = [0, 0, 0]\n', "task.axis", "nonzero length"),
     (lambda t: HEX.replace("version = 1", "version = 7"), "version", "must be 1"),

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import time
+from pathlib import Path
 
 import numpy as np
 import pinocchio as pin
@@ -14,6 +15,8 @@ from crocoddyl_cqdc.sim.bullet import FINGERTIP_LINKS, PyBulletEnv, PyBulletSett
 from crocoddyl_cqdc.sim.plant import Observation, PlantInput
 
 SYSTEMS = ("rotz_sphere", "rotz_cuboid", "rotz_valve", "free_sphere")
+OFF_AXIS = str(Path(__file__).resolve().parent / "data" / "off_axis_prism.toml")
+"""A scene file: the hexagonal prism on a hinge 13 mm off its axis, its shape turned."""
 
 
 @pytest.fixture(scope="module", params=SYSTEMS)
@@ -182,20 +185,23 @@ def test_gravity_compensation_is_exact():
         assert np.allclose(M, M.T) and np.linalg.eigvalsh(M).min() > 0
 
 
-@pytest.mark.parametrize("name", ("rotz_sphere", "rotz_cuboid", "rotz_valve"))
+@pytest.mark.parametrize("name", ("rotz_sphere", "rotz_cuboid", "rotz_valve", OFF_AXIS),
+                         ids=("rotz_sphere", "rotz_cuboid", "rotz_valve", "off_axis"))
 def test_hinge_moment_of_the_contact_forces_balances_the_motion(name):
     """The signs of the reported forces, on each hinge object: pressed by the fingers
-    and driven by a torque about its hinge, the object's angular momentum changes by
-    the impulse of the applied torque, of the hinge damping and of the moment of the
-    contact forces (normal and friction) that `contacts` reports, step by step. The
-    friction's part is checked to matter, so its sign is tested; the valve's shape is rotated in
-    its frame (the case where PyBullet reported friction with the other sign when the
-    rotation was the shape's collision frame)."""
+    and driven by a torque about its hinge, the object's angular momentum about the
+    hinge changes by the impulse of the applied torque, of the hinge damping and of the
+    moment of the contact forces (normal and friction) that `contacts` reports, step by
+    step. The friction's part is checked to matter, so its sign is tested; the valve's
+    shape is rotated in its frame (the case where PyBullet reported friction with the
+    other sign when the rotation was the shape's collision frame), and the off-axis
+    prism's centre of mass is 13 mm off its hinge (its collision frame off the link's
+    origin: the other sign again unless the inertial frame is there too)."""
     system = cq.load_system(name)
     jid = system.object_joint_id
     axis = system.model.jointPlacements[jid].rotation[:, 2]
-    centre = system.model.jointPlacements[jid].translation
-    inertia = float(system.model.inertias[jid].inertia[2, 2])
+    centre = system.model.jointPlacements[jid].translation  # on the hinge
+    inertia = float(system.object_mass[0, 0])  # about the hinge
     torque = 0.03
     with PyBulletEnv(system) as env:
         q_target = pressing_posture(env)
@@ -217,6 +223,39 @@ def test_hinge_moment_of_the_contact_forces_balances_the_motion(name):
         # Friction takes 3-100% of the torque's impulse; a flipped sign is off by twice that.
         assert abs(friction_impulse) > 0.02 * 1000 * env.dt * torque
         assert impulse == pytest.approx(momentum_change, abs=0.05 * abs(friction_impulse))
+
+
+def test_friction_on_an_off_axis_hinge_opposes_the_sliding():
+    """The friction's direction on an object whose centre of mass is off its hinge: the
+    prism, pressed by the fingers and driven by 0.1 N m about its hinge, slides under
+    them; at every fingertip that slides (1 mm/s or more, its friction at the cone's
+    limit) the friction on the object points along the fingertip's velocity relative to
+    the object's surface (it opposes the object's slide under the finger). A flipped sign
+    (a compound shape) gives the opposite direction."""
+    system = cq.load_system(OFF_AXIS)
+    axis = system.model.jointPlacements[system.object_joint_id].rotation[:, 2]
+    alignments = []
+    with PyBulletEnv(system) as env:
+        q_target = pressing_posture(env)
+        obs = env.reset(system.q0)
+        for _ in range(1000):
+            env.apply_force("object", np.zeros(3), 0.1 * axis)
+            obs = env.step(implicit_pd(env, obs, q_target))
+            friction = {link: np.zeros(3) for link in FINGERTIP_LINKS}
+            normal = dict.fromkeys(FINGERTIP_LINKS, 0.0)
+            for c in env.contacts():
+                if c.link in friction:
+                    friction[c.link] += c.friction
+                    normal[c.link] += c.normal_force
+            slip = env.fingertip_contacts().tangential_velocity  # finger minus object
+            for link, velocity in zip(FINGERTIP_LINKS, slip, strict=True):
+                force = friction[link]
+                if (np.linalg.norm(velocity) > 1e-3 and np.linalg.norm(force) > 1e-3
+                        and np.linalg.norm(force) > 0.95 * env.friction * normal[link]):
+                    alignments.append(force @ velocity
+                                      / (np.linalg.norm(force) * np.linalg.norm(velocity)))
+    assert len(alignments) > 50
+    assert min(alignments) > 0.8
 
 
 def _check_tactile_is_the_contact_report(env, contacts, tactile, touching=True):
@@ -379,8 +418,8 @@ def test_blocked_directions_are_the_fingertips_separating_directions(systems):
 
 
 def test_object_that_would_need_a_compound_shape_is_refused():
-    """An object geometry away from its joint's origin would be a compound shape in
-    PyBullet, whose friction is reported with the other sign: refused, not mis-sensed."""
+    """An object geometry away from the object's centre of mass would be a compound shape
+    in PyBullet, whose friction is reported with the other sign: refused, not mis-sensed."""
     system = cq.load_system("rotz_sphere")
     collision = system.scene.collision_model
     geometry = collision.geometryObjects[collision.getGeometryId(system.scene.object_geometry)]

@@ -12,6 +12,7 @@ from __future__ import annotations
 import json
 import subprocess
 import sys
+from pathlib import Path
 
 import numpy as np
 import pinocchio as pin
@@ -32,6 +33,7 @@ from crocoddyl_cqdc.sim.settings import DrakeSettings  # noqa: E402
 from crocoddyl_cqdc.systems.allegro import FINGERTIP_FRAMES  # noqa: E402
 
 SYSTEMS = ("rotz_sphere", "rotz_cuboid", "rotz_valve", "free_sphere")
+OFF_AXIS = Path(__file__).resolve().parent / "data" / "off_axis_prism.toml"
 
 
 @pytest.fixture(scope="module")
@@ -399,3 +401,28 @@ def test_a_convex_mesh_object_is_the_models(name: str) -> None:
         for _ in range(100):
             env.step(env.hand_gravity())
         assert env.divergence() is None
+
+
+def test_an_off_axis_hinge_is_the_models():
+    """The prism on a hinge 13 mm off its axis (tests/data/off_axis_prism.toml), turned
+    0.9 rad: Drake's object body frame is the model's hinge frame, its centre of mass
+    is where the model's is, its hinge inertia is the model's (the parallel axis's), and
+    the fingertips' distances are the model's."""
+    system = cq.load_system(OFF_AXIS)
+    jid = system.object_joint_id
+    q = system.q0.copy()
+    q[system.object_q] = 0.9
+    data = system.model.createData()
+    pin.forwardKinematics(system.model, data, q)
+    model = ContactFrameComputer(system).compute(q)
+    with DrakeEnv(system) as env:
+        env.reset(q)
+        plant, context = env.plant, env._context
+        pose = plant.EvalBodyPoseInWorld(context, env._object)
+        np.testing.assert_allclose(pose.GetAsMatrix4(), data.oMi[jid].homogeneous, atol=1e-12)
+        com = plant.CalcCenterOfMassPositionInWorld(context, [env._object.model_instance()])
+        np.testing.assert_allclose(com, data.oMi[jid].act(system.model.inertias[jid].lever),
+                                   atol=1e-12)
+        mass = plant.CalcMassMatrix(context)[env._object_vi, env._object_vi]
+        assert mass == pytest.approx(system.object_mass[0, 0], rel=1e-9)
+        np.testing.assert_allclose(env.fingertip_contacts().phi, model.phi, atol=1e-5)

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import json
 from dataclasses import replace
+from pathlib import Path
 
 import numpy as np
 import pinocchio as pin
@@ -24,6 +25,7 @@ from crocoddyl_cqdc.sim.settings import MuJoCoSettings  # noqa: E402
 from crocoddyl_cqdc.systems.allegro import FINGERTIP_FRAMES  # noqa: E402
 
 SYSTEMS = ("rotz_sphere", "rotz_cuboid", "rotz_valve", "free_sphere")
+OFF_AXIS = Path(__file__).resolve().parent / "data" / "off_axis_prism.toml"
 WALL_CLOCK_KEYS = {"wall_s", "realtime_factor", "timing", "mpc_solve_ms"}
 
 
@@ -503,3 +505,34 @@ def test_a_convex_mesh_object_is_the_models(name: str) -> None:
         for _ in range(100):
             env.step(env.hand_gravity())
         assert env.divergence() is None
+
+
+def test_an_off_axis_hinge_is_the_models():
+    """The prism on a hinge 13 mm off its axis (tests/data/off_axis_prism.toml), turned
+    0.9 rad: MuJoCo's body frame is the model's hinge frame, its centre of mass and
+    geometry are where the model's are, its hinge inertia is the model's (the parallel
+    axis's), and the fingertips' distances are the model's."""
+    system = cq.load_system(OFF_AXIS)
+    jid = system.object_joint_id
+    q = system.q0.copy()
+    q[system.object_q] = 0.9
+    data = system.model.createData()
+    collision = system.scene.collision_model
+    geometry_data = collision.createData()
+    pin.updateGeometryPlacements(system.model, data, collision, geometry_data, q)
+    geometry = geometry_data.oMg[collision.getGeometryId(system.scene.object_geometry)]
+    model = ContactFrameComputer(system).compute(q)
+    with MuJoCoEnv(system) as env:
+        env.reset(q)
+        body = env.data.body(env._object_body)
+        np.testing.assert_allclose(body.xpos, data.oMi[jid].translation, atol=1e-12)
+        np.testing.assert_allclose(body.xmat.reshape(3, 3), data.oMi[jid].rotation, atol=1e-12)
+        np.testing.assert_allclose(body.xipos, data.oMi[jid].act(system.model.inertias[jid].lever),
+                                   atol=1e-12)
+        np.testing.assert_allclose(env.data.geom_xpos[env._object_geom], geometry.translation,
+                                   atol=1e-12)
+        mass = np.zeros((env.model.nv, env.model.nv))
+        mujoco.mj_fullM(env.model, env.data, mass)  # MuJoCo 4; mj_forward filled it
+        assert mass[env._object_dof, env._object_dof] == pytest.approx(system.object_mass[0, 0],
+                                                                       rel=1e-9)
+        np.testing.assert_allclose(env.fingertip_contacts().phi, model.phi, atol=1e-6)

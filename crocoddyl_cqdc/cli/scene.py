@@ -37,7 +37,9 @@ def scene_lines(system: System) -> list[str]:
     tensor = (" x ".join(f"{m:.4g}" for m in np.diag(moments)) + " (principal, object frame)"
               if diagonal else np.array2string(moments, precision=4))
     joint = ("free on the table, palm down" if spec.free_object else
-             f"hinge about {list(spec.joint.axis)} (object frame), palm up")
+             f"hinge about {list(spec.joint.axis)} through {list(spec.joint.point)} (object "
+             f"frame), moment of inertia about it {float(system.object_mass[0, 0]):.4g} kg m^2, "
+             "palm up")
     task = (f"yaw at {spec.task.rate:g} rad/s" if spec.task.kind == "yaw"
             else f"SO(3) goal {np.degrees(spec.task.angle):g} deg about the vertical")
     clearances = body_clearances(system, system.q0)

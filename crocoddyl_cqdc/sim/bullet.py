@@ -36,12 +36,14 @@ PyBullet facts this module relies on (pybullet 3.2.7, checked by
   ``lateralFriction1 * dir1 + lateralFriction2 * dir2`` acts on the body
   that comes first in Bullet's contact manifold, whatever the query order:
   the one created first, unless exactly one of the two has a compound shape
-  (a collision shape with a non-identity frame, as PyBullet makes them),
-  which then comes first. The object is built without one (a hinge
-  object's geometry rotation goes into its link frame), so the friction
-  acts on the hand, created first, and on the object against the table
-  (signs checked by a static test, by the hinges' torque balance and by
-  a probe of the rule itself);
+  (a collision shape whose frame is not its link's inertial frame, as
+  PyBullet makes them), which then comes first. The object is built
+  without one (a hinge object's link frame is the hinge's, turned by the
+  geometry's rotation; its inertial and collision frames both sit at the
+  centre of mass, off the hinge's axis if the hinge point is), so the
+  friction acts on the hand, created first, and on the object against the
+  table (signs checked by a static test, by the hinges' torque balance, on
+  an off-axis hinge too, and by a probe of the rule itself);
 - link inertias: ``URDF_USE_INERTIA_FROM_FILE`` gives zero inertia tensors in
   this PyBullet, so PyBullet computes them from the collision boxes and the
   URDF masses; the joint-space inertia is 10-20 % below Pinocchio's, which
@@ -175,31 +177,35 @@ class PyBulletEnv:
         self._build_object()
         self._build_table()
 
-    def _object_shape(self, geometry: pin.GeometryObject) -> int:
-        """The collision shape of `geometry` in its own frame.
+    def _object_shape(self, geometry: pin.GeometryObject, com: np.ndarray) -> int:
+        """The collision shape of `geometry`, its frame at `com` in its link's frame.
 
-        No collision frame: PyBullet would make a compound shape of it, and a
-        compound body comes first in its contact manifolds, which flips the
-        reported friction against the fingertips (see `_friction_sign`).
+        The link's inertial frame must be at `com` too, with the link's
+        orientation: a shape whose frame is not its link's inertial frame is a
+        compound shape in PyBullet, and a compound body comes first in its
+        contact manifolds, which flips the reported friction against the
+        fingertips (see `_friction_sign`).
         """
         shape, c = geometry.geometry, self._client
+        frame = {"collisionFramePosition": list(com), "physicsClientId": c}
         if isinstance(shape, coal.Sphere):
-            return pb.createCollisionShape(pb.GEOM_SPHERE, radius=shape.radius, physicsClientId=c)
+            return pb.createCollisionShape(pb.GEOM_SPHERE, radius=shape.radius, **frame)
         if isinstance(shape, coal.Box):
-            return pb.createCollisionShape(pb.GEOM_BOX, halfExtents=list(shape.halfSide),
-                                           physicsClientId=c)
+            return pb.createCollisionShape(pb.GEOM_BOX, halfExtents=list(shape.halfSide), **frame)
         if isinstance(shape, coal.Capsule):  # both along z; PyBullet's height = 2 halfLength
             return pb.createCollisionShape(pb.GEOM_CAPSULE, radius=shape.radius,
-                                           height=2 * shape.halfLength, physicsClientId=c)
+                                           height=2 * shape.halfLength, **frame)
         if isinstance(shape, coal.Cylinder):
             return pb.createCollisionShape(pb.GEOM_CYLINDER, radius=shape.radius,
-                                           height=2 * shape.halfLength, physicsClientId=c)
+                                           height=2 * shape.halfLength, **frame)
         if isinstance(shape, coal.ConvexBase):  # PyBullet's convex hull of the same vertices
             hull = pb.createCollisionShape(pb.GEOM_MESH, vertices=np.asarray(shape.points()).tolist(),
-                                           physicsClientId=c)
+                                           **frame)
             # Its 1 mm collision margin inflates it. changeDynamics sets a base's margin but
-            # not a link's: set it on the shape through a body that has it as its base.
-            holder = pb.createMultiBody(0.0, hull, -1, physicsClientId=c)
+            # not a link's: set it on the shape through a body that has it as its base (its
+            # inertial frame at `com`, so that the base's shape is the hull itself).
+            holder = pb.createMultiBody(0.0, hull, -1, baseInertialFramePosition=list(com),
+                                        physicsClientId=c)
             pb.changeDynamics(holder, -1, collisionMargin=0.0, physicsClientId=c)
             pb.removeBody(holder, physicsClientId=c)
             return hull
@@ -211,24 +217,26 @@ class PyBulletEnv:
         geometry = collision.geometryObjects[collision.getGeometryId(system.scene.object_geometry)]
         jid = system.object_joint_id
         inertia = model.inertias[jid]
-        placement = geometry.placement
+        placement = geometry.placement  # in the joint's frame, as the inertia
         # PyBullet places a link's collider at its inertial frame: the object's
-        # shape is no compound only if that frame, the link frame and the
-        # geometry's frame are one (see `_object_shape`).
+        # shape is no compound only if that frame and the geometry's frame are one
+        # (see `_object_shape`), at the centre of mass, along the principal axes.
         rotation = placement.rotation
         inertia_local = rotation.T @ inertia.inertia @ rotation
-        if (np.linalg.norm(placement.translation) > 1e-12 or np.linalg.norm(inertia.lever) > 1e-12
+        if (np.linalg.norm(placement.translation - inertia.lever) > 1e-12
                 or np.abs(inertia_local - np.diag(np.diag(inertia_local))).max() > 1e-12):
             raise NotImplementedError(
                 f"object geometry {geometry.name!r}: PyBullet needs its frame at the object's "
-                "COM, on the joint's origin, with the principal axes of inertia (else it makes "
-                "a compound shape, whose reported friction has the other sign)")
+                "COM, with the principal axes of inertia (else it makes a compound shape, "
+                "whose reported friction has the other sign)")
         principal = s.object_mass_scale * np.diag(inertia_local)
         mass = s.object_mass_scale * inertia.mass
-        shape = self._object_shape(geometry)
+        # The COM in the link frame, the joint's turned by the geometry's rotation.
+        com = rotation.T @ placement.translation
+        shape = self._object_shape(geometry, com)
         self.free_object = system.free_object
         if self.free_object:
-            if np.abs(rotation - np.eye(3)).max() > 1e-12:
+            if not placement.isIdentity(1e-12):
                 raise NotImplementedError(f"a free object's geometry ({geometry.name!r}) "
                                           "must be placed at its frame")
             self.object = pb.createMultiBody(
@@ -244,16 +252,17 @@ class PyBulletEnv:
         else:
             hinge = model.jointPlacements[jid]
             damping = s.hinge_damping if s.hinge_damping is not None else system.hinge_damping
-            # The link frame is the geometry's, R from the hinge frame; the
-            # hinge axis, z of the hinge frame, is R'z in it, and the link's
-            # pose at angle theta is hinge Rz(theta) R, as in the model.
+            # The link frame is the hinge frame turned by the geometry's R; the
+            # hinge axis, z of the hinge frame, is R'z in it; the COM (the
+            # geometry's origin) is at `com` in it. The geometry's pose at angle
+            # theta is hinge Rz(theta) placement, as in the model.
             self.object = pb.createMultiBody(
                 baseMass=0.0, basePosition=list(hinge.translation),
                 baseOrientation=_quat_xyzw(hinge.rotation),
                 linkMasses=[mass], linkCollisionShapeIndices=[shape],
                 linkVisualShapeIndices=[-1],
                 linkPositions=[[0, 0, 0]], linkOrientations=[_quat_xyzw(rotation)],
-                linkInertialFramePositions=[[0, 0, 0]],
+                linkInertialFramePositions=[list(com)],
                 linkInertialFrameOrientations=[[0, 0, 0, 1]],
                 linkParentIndices=[0], linkJointTypes=[pb.JOINT_REVOLUTE],
                 linkJointAxis=[list(rotation.T[:, 2])], useMaximalCoordinates=False,

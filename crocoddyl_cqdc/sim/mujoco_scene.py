@@ -187,7 +187,7 @@ def compile_spec(spec: mujoco.MjSpec, system: Any,
 
     MuJoCo softens a contact by its approximate inverse inertia, the bodies'
     translational ``body_invweight0`` at their centres of mass. A body whose
-    centre lies on its only joint's axis (the object on its hinge, each
+    centre lies on its only joint's axis (the object on a hinge through it, each
     finger's first two links) has 0 there, so a contact between two such
     bodies (the sphere against a proximal link) had no regularization at all:
     a hard constraint, whose force jumped to 2e4 N in one step. The weight of

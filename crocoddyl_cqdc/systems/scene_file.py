@@ -22,7 +22,8 @@ metres, angles in radians, masses in kilograms.
     friction = 1.0                   # mu of every contact with the object
     [joint]
     type = "hinge"                   # hinge | free (on a table, palm down)
-    axis = [0, 0, 1]                 # hinge: object frame, through the centre of mass
+    axis = [0, 0, 1]                 # hinge: its direction, object frame
+    point = [0, 0, 0]                # hinge: a point it passes through, object frame (the COM)
     damping = 0.01                   # hinge: PyBullet's [N m s/rad] (default M_o / h)
     [pose]
     position = [0.072, 0.0, -0.035]  # the object's frame in the hand's base frame
@@ -69,7 +70,7 @@ _TABLES = {"": ("version", "description", "object", "joint", "pose", "hand", "ta
                 "contact"),
            "object": ("name", "shape", "radius", "size", "length", "mesh", "scale", "rpy", "mass",
                       "density", "inertia", "color", "marker", "friction"),
-           "joint": ("type", "axis", "damping"), "pose": ("position", "rpy"),
+           "joint": ("type", "axis", "point", "damping"), "pose": ("position", "rpy"),
            "hand": ("start", "u_bound", "reset", "reset_phases", "reset_period_steps"),
            "task": ("kind", "rate", "angle", "axis")}
 
@@ -250,17 +251,18 @@ def read_scene_file(path: Path) -> SceneSpec:
 def _joint(reader: _Reader) -> JointSpec:
     kind = reader.choice("joint", "type", ("hinge", "free"))
     if kind == "free":
-        for key in ("axis", "damping"):
+        for key in ("axis", "point", "damping"):
             if key in reader.table("joint"):
                 raise reader.error(f"joint.{key}", "belongs to a hinge, not a free joint")
         return JointSpec("free")
     axis = reader.vector("joint", "axis", 3, (0.0, 0.0, 1.0))
     if np.linalg.norm(axis) < 1e-9:
         raise reader.error("joint.axis", f"has zero length: {list(axis)}")
+    point = reader.vector("joint", "point", 3, (0.0, 0.0, 0.0))
     damping = reader.number("joint", "damping", None)
     if damping is not None and damping < 0:
         raise reader.error("joint.damping", f"must be >= 0, got {damping!r}")
-    return JointSpec("hinge", axis, damping)
+    return JointSpec("hinge", axis, point, damping)
 
 
 def _object(reader: _Reader) -> ObjectSpec:

@@ -24,7 +24,8 @@ The two kinds of scene differ in which way the palm faces, hence in gravity:
 
 - ``"RotZ"``: palm up. Up is ``+x``, ``model.gravity`` is ``(-9.81, 0, 0)``
   (towards the palm). The object turns on a hinge (by default along ``+x``,
-  the palm normal); its joint coordinate is the angle about the hinge.
+  the palm normal, through its centre of mass; the file may give another
+  point); its joint coordinate is the angle about the hinge.
 - ``"Free"``: palm down, over a 0.5 x 0.5 m table. Up is ``-x``,
   ``model.gravity`` is ``(9.81, 0, 0)`` (from the hand to the table). The
   object has a free-flyer joint (``q = [position, quaternion xyzw]``) and
@@ -182,15 +183,19 @@ def _object_models(spec: SceneSpec) -> _Models:
         body_placement = pin.SE3.Identity()
     else:
         base = model.addBodyFrame("hinge_base", 0, pin.SE3.Identity(), 0)
-        # The hinge frame's z along the axis: the object frame turned so, unless it already is.
+        # The hinge frame at the hinge point, its z along the axis: the object frame turned
+        # so, unless it already is. The body (object) frame is that placement undone, so
+        # that the object's frame is the base's at angle 0 and the hinge turns it about
+        # the point; the inertia and the shapes, placed on the body, follow.
         axis = np.array(spec.joint.axis) / np.linalg.norm(spec.joint.axis)
         turn = (np.eye(3) if np.array_equal(axis, Z_AXIS)
                 else pin.Quaternion.FromTwoVectors(Z_AXIS, axis).toRotationMatrix())
-        joint = model.addJoint(0, pin.JointModelRZ(), pin.SE3(turn, np.zeros(3)), spec.object_joint,
+        hinge = pin.SE3(turn, np.array(spec.joint.point))
+        joint = model.addJoint(0, pin.JointModelRZ(), hinge, spec.object_joint,
                                np.zeros(1), np.full(1, HINGE_VELOCITY_LIMIT),
                                np.full(1, -HINGE_LIMIT), np.full(1, HINGE_LIMIT))
         joint_frame = model.addJointFrame(joint, base)
-        body_placement = pin.SE3(turn.T, np.zeros(3))
+        body_placement = hinge.inverse()
     inertia = pin.Inertia(obj.mass, np.zeros(3), np.array(obj.inertia))
     model.appendBodyToJoint(joint, inertia, body_placement)
     body = model.addBodyFrame(obj.name, joint, body_placement, joint_frame)

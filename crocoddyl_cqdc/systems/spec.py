@@ -69,12 +69,14 @@ class ObjectSpec:
 
 @dataclass(frozen=True)
 class JointSpec:
-    """How the object is held: "hinge" about `axis` (in the object's nominal frame, through
-    its centre of mass) with PyBullet's `damping` [N m s/rad] (None: M_o / h, the model's
-    quasi-dynamic resistance), or "free" on a table."""
+    """How the object is held: "hinge" about `axis` through `point` (both in the object's
+    nominal frame; the default point is its centre of mass, the frame's origin) with the
+    PyBullet's `damping` [N m s/rad] (None: M_o / h, the model's quasi-dynamic
+    resistance), or "free" on a table."""
 
     type: Literal["hinge", "free"]
     axis: tuple[float, float, float] = (0.0, 0.0, 1.0)
+    point: tuple[float, float, float] = (0.0, 0.0, 0.0)
     damping: float | None = None
 
 
