@@ -165,6 +165,41 @@ def test_forces_are_arrows_ending_at_contact_points(
             assert pose.rotation[:, 2] == pytest.approx(forces[k, i] / np.linalg.norm(forces[k, i]))
 
 
+def test_an_off_axis_hinge_is_drawn_turning_about_its_point(tmp_path: Path) -> None:
+    """The prism on a hinge 13 mm off its axis (tests/data/off_axis_prism.toml): at each
+    hinge angle the object is drawn, its markings and its target set, at the object's
+    frame turned about the hinge's line through the point (computed here from the
+    file, not from the model's frames); the view is centred on the object's frame."""
+    system = cq.load_system(Path(__file__).resolve().parent / "data" / "off_axis_prism.toml")
+    spec = system.spec
+    nominal = spec.nominal()
+    axis = nominal.rotation @ np.array(spec.joint.axis)
+    point = nominal.act(np.array(spec.joint.point))
+
+    def turned(angle: float) -> pin.SE3:
+        turn = pin.AngleAxis(angle, axis).toRotationMatrix()
+        return pin.SE3(turn, point - turn @ point) * nominal
+
+    angles = np.array([0.0, 0.8, -2.5])
+    qs = np.repeat(system.q0[None], len(angles), axis=0)
+    qs[:, system.object_q[0]] = angles
+    commands = _commands(write_replay(system, qs, np.arange(len(angles), dtype=float),
+                                      tmp_path / "off_axis.html", targets=angles + 1.0,
+                                      fps=None))
+    tracks = _tracks(commands)
+    root = f"/meshcat/{replay.ROOT}"
+    shape = pin.SE3(spec.object.rotation(), np.zeros(3))
+    for k, angle in enumerate(angles):
+        assert _key_pose(tracks[f"{VISUALS}/{system.scene.object_geometry}"], k).isApprox(
+            turned(angle) * shape, 1e-9)
+        assert _key_pose(tracks[f"{root}/markings"], k).isApprox(turned(angle), 1e-9)
+        assert _key_pose(tracks[f"{root}/target"], k).isApprox(turned(angle + 1.0), 1e-9)
+    (view,) = [np.array(c["matrix"]).reshape(4, 4).T for c in commands
+               if c["type"] == "set_transform" and c["path"] == root]
+    assert view[:3, :3] @ nominal.translation + view[:3, 3] == pytest.approx(np.zeros(3),
+                                                                              abs=1e-7)
+
+
 def test_free_flyer_replay_without_contacts(tmp_path: Path, free_sphere: cq.System,
                                             rng: np.random.Generator) -> None:
     qs, times = _trajectory(free_sphere, rng)

@@ -14,10 +14,11 @@ Layout under ``/meshcat/<root>`` (`ROOT` by default):
 
 - ``visuals/<geometry>``: one node per geometry of ``system.scene.visual_model``
   at its world placement ``oMg`` (relative to ``<root>``);
-- ``markings``: at the object's joint frame: an axes triad (x red, y green,
-  z blue) sticking out of the object, any shape, and for a sphere coloured
-  meridian bands (the one on the local +x, where the scene's red marker is,
-  in red) and a yellow equator, so that a turning ball is seen to turn;
+- ``markings``: at the object's frame (its body's, at its centre, wherever
+  its hinge passes): an axes triad (x red, y green, z blue) sticking out of
+  the object, any shape, and for a sphere coloured meridian bands (the one
+  on the local +x, where the scene's red marker is, in red) and a yellow
+  equator, so that a turning ball is seen to turn;
 - ``contacts/<geometry>/point``, ``.../force`` (measured, red) and
   ``.../planned`` (planned, green): per contact pair, named by the geometry
   the object touches, the contact point and arrows with their tips at the
@@ -31,9 +32,9 @@ Layout under ``/meshcat/<root>`` (`ROOT` by default):
   larger than what they stand for, so that they never cover it (the live
   viewer also draws ``ghost/paths/<finger>``, the fingertips' planned paths
   as lines);
-- ``target``: the object's target: for a hinge, a magenta pointer at the
-  target angle (align the object's red +x band with it); for a free object,
-  a translucent axes triad at the goal pose.
+- ``target``: the object's target: for a hinge, a magenta pointer along the
+  object frame's +x at the target angle (align the object's red +x band with
+  it); for a free object, a translucent axes triad at the goal pose.
 
 The root's static transform shows gravity pointing down the viewer's ``-z``
 and the object's frame at the loaded configuration at the origin.
@@ -132,6 +133,12 @@ def object_extent(system: System) -> float:
     if isinstance(geometry, coal.ConvexBase):
         return float(np.linalg.norm(np.asarray(geometry.points()), axis=1).max())
     return 0.05
+
+
+def object_frame(system: System) -> int:
+    """The object's frame (its body's), the one the scene file places: its joint frame
+    is at the hinge point, which need not be the object's centre."""
+    return system.model.getFrameId(system.spec.object.name, pin.FrameType.BODY)
 
 
 def _object_collision(system: System) -> pin.GeometryObject:
@@ -273,7 +280,7 @@ class HandScene:
         self._visual_model = system.scene.visual_model
         self._visual_data = self._visual_model.createData()
         self._visual_names = [g.name for g in self._visual_model.geometryObjects]
-        self._object_joint = model.getJointId(system.scene.object_joint)
+        self._object_frame = object_frame(system)
         collision = _object_collision(system)
         self._ghost_shape, shape_offset = _object_shape(system, GHOST_MARGIN)
         self._ghost_offset = collision.placement * shape_offset  # in the object's joint frame
@@ -335,7 +342,7 @@ class HandScene:
         if self.system.free_object:
             set_axes(vis, 1.8 * self.extent, 0.004, opacity=0.5)
             return
-        # A pointer along the hinge frame's +x, outside the object.
+        # A pointer along the object frame's +x, outside the object.
         length = 0.6 * self.extent
         material = mg.MeshLambertMaterial(color=TARGET_COLOR, opacity=0.85)
         vis["pointer"].set_object(mg.Cylinder(length, 0.003), material)
@@ -416,7 +423,8 @@ class HandScene:
                  for name, placement in zip(self._visual_names, self._visual_data.oMg,
                                             strict=True)}
         if self.markings:
-            poses[self.node("markings")] = Pose(data.oMi[self._object_joint].homogeneous)
+            poses[self.node("markings")] = Pose(
+                pin.updateFramePlacement(model, data, self._object_frame).homogeneous)
         return poses
 
     def contact_poses(self, points: np.ndarray, forces: np.ndarray | None,
@@ -458,7 +466,8 @@ class HandScene:
         q[self.system.object_q] = target
         q = pin.normalize(self.system.model, q)
         pin.forwardKinematics(self.system.model, self._data, q)
-        return {node: Pose(self._data.oMi[self._object_joint].homogeneous)}
+        return {node: Pose(pin.updateFramePlacement(self.system.model, self._data,
+                                                    self._object_frame).homogeneous)}
 
     def poses(self, q: np.ndarray, points: np.ndarray | None = None,
               forces: np.ndarray | None = None, planned_forces: np.ndarray | None = None,
@@ -534,5 +543,5 @@ def _view_transform(system: System, q: np.ndarray) -> np.ndarray:
     rotation = pin.Quaternion.FromTwoVectors(up, _Z).toRotationMatrix()
     data = system.model.createData()
     pin.forwardKinematics(system.model, data, q)
-    centre = data.oMi[system.model.getJointId(system.scene.object_joint)].translation
+    centre = pin.updateFramePlacement(system.model, data, object_frame(system)).translation
     return pin.SE3(rotation, -rotation @ centre).homogeneous
