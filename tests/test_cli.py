@@ -82,6 +82,7 @@ def test_demo_help_gives_the_demos_folder(capsys) -> None:
     (["run", "free_sphere", "--mpc", "th_stp=1"], ("th_stop",)),
     (["run", "free_sphere", "--mpc", "th_stop=-1"], ("MPCConfig.th_stop",)),
     (["run", "free_sphere", "--mpc", "iterations"], ("NAME=VALUE",)),
+    (["run", "free_sphere", "--plant-set", "dampin=1"], ("free_object_damping",)),
 ])
 def test_unknown_names_are_one_line_errors(args: list[str], names: tuple[str, ...]) -> None:
     result = cqdc(*args)
@@ -96,6 +97,8 @@ def test_unknown_names_are_one_line_errors(args: list[str], names: tuple[str, ..
     (["run", "rotz_sphere", "--set", "qd_reference=sideways"], "setpoint"),
     (["run", "rotz_sphere", "--mpc", "iterations=0"], "MPCConfig.iterations"),
     (["run", "rotz_sphere", "--mpc", "iterations=two"], "--mpc iterations wants an integer"),
+    (["run", "free_sphere", "--plant-set", "free_object_damping=-1"], "must be >= 0"),
+    (["run", "free_sphere", "--plant", "cqdc", "--plant-set", "torque_limit=1"], "has none"),
     (["run", "rotz_sphere", "--seed", "-1"], "--seed"),
     (["run", "rotz_sphere", "--duration", "0"], "--duration"),
     (["run", "rotz_sphere", "--duration", "nan"], "--duration"),
@@ -173,7 +176,8 @@ def test_systems_lists_objects_sizes_masses_and_mpc() -> None:
 
 def test_run_writes_metrics_and_series(tmp_path: Path) -> None:
     result = cqdc("run", "rotz_sphere", "--duration", "0.3", "--pd-prediction", "contact",
-                  "--mpc", "iterations=2", "--out", str(tmp_path / "run"))
+                  "--mpc", "iterations=2", "--plant-set", "joint_damping=0.01",
+                  "--out", str(tmp_path / "run"))
     assert result.returncode == 0, result.stderr[-2000:]
     assert "rotation speed" in result.stdout and "real-time factor" in result.stdout
     assert "pybullet build time" not in result.stdout
@@ -182,6 +186,7 @@ def test_run_writes_metrics_and_series(tmp_path: Path) -> None:
     metrics = json.loads((tmp_path / "run" / "metrics.json").read_text())
     assert all(key in metrics for key in REQUIRED)
     assert metrics["config"]["pd"]["prediction"] == "contact"
+    assert metrics["config"]["bullet"]["joint_damping"] == 0.01
     assert metrics["config"]["mpc"]["iterations"] == 2 and metrics["mpc_config"]["iterations"] == 2
     assert metrics["mpc_config"]["horizon"] == 10 and metrics["mpc_config"]["th_stop"] is None
     # the controller's parameters as run: the plant's torque limit, the sphere's paper form

@@ -19,6 +19,7 @@ import threading
 import time
 from collections.abc import Iterator
 from contextlib import contextmanager
+from dataclasses import replace
 from pathlib import Path
 from types import FrameType
 from typing import Any, get_type_hints
@@ -31,6 +32,7 @@ from ..errors import UsageError
 from ..experiments.run import RunConfig, execute, object_targets, with_fields, write_views
 from ..planning import MPCConfig
 from ..sim import Observation
+from ..sim.engines import ENGINES
 from ..systems import SceneSpec
 from ..systems import load_system, scene_name, scene_spec
 from . import options
@@ -58,6 +60,12 @@ def run_options() -> argparse.ArgumentParser:
                         help="a field of the MPC's configuration (repeatable; MPCConfig, over "
                              "the system's defaults), e.g. --mpc iterations=1 --mpc th_stop=1000; "
                              "VALUE is read as JSON, else as a string")
+    parser.add_argument("--plant-set", dest="plant_params", action="append", default=[],
+                        metavar="NAME=VALUE",
+                        help="a field of the torque plant's settings (repeatable; "
+                             "PyBulletSettings, MuJoCoSettings or DrakeSettings of --plant), "
+                             "e.g. --plant-set free_object_damping=0; VALUE is read as JSON, "
+                             "else as a string")
     parser.add_argument("--gui", action="store_true", help="open PyBullet's GUI")
     parser.add_argument("--live", action="store_true",
                         help="stream the run to a Meshcat viewer in the browser: prints its URL, "
@@ -91,6 +99,9 @@ def run_config(args: argparse.Namespace) -> RunConfig:
            for name, value in assignments(args.mpc_params, "--mpc",
                                           get_type_hints(MPCConfig)).items()}
     spec = _spec(args.system)
+    if args.plant_params and args.plant not in ENGINES:
+        raise UsageError(f"--plant-set sets a torque plant's settings; the {args.plant} plant "
+                         "has none")
     try:
         config = RunConfig(system=args.system, controller=args.controller, plant=args.plant,
                            duration=args.duration, seed=args.seed,
@@ -101,6 +112,11 @@ def run_config(args: argparse.Namespace) -> RunConfig:
                            pd=JointPDParams(prediction=args.pd_prediction),
                            contact=with_fields(spec.contact, contact) if contact else None,
                            mpc=with_fields(spec.mpc, mpc) if mpc else None)
+        if args.plant_params:
+            settings = config.plant_settings()
+            values = assignments(args.plant_params, "--plant-set", get_type_hints(type(settings)))
+            config = replace(config, **{ENGINES[args.plant].settings: with_fields(settings,
+                                                                               values)})
     except (ValueError, TypeError) as error:
         raise UsageError(str(error)) from None
     check_runs([config])
