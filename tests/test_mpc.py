@@ -259,6 +259,8 @@ def test_solve_step_is_the_step_written_with_crocoddyls_api(rotz_sphere: cq.Syst
         for residual, reference in zip(twin._residuals, mpc.references, strict=True):
             residual.reference = reference
         twin.problem.x0 = q
+        for node, twin_node in zip(mpc.problem.runningModels, twin.problem.runningModels):
+            twin_node.u_lb, twin_node.u_ub = node.u_lb, node.u_ub  # the joint limits' bounds
         us = list(shift_rows(previous.us, 1.0)) if previous is not None else [np.zeros(16)] * 10
         xs = ([q, *previous.interpolator.configurations(times[1:])] if previous is not None
               else twin.problem.rollout(us))
@@ -574,9 +576,9 @@ def test_model_parameters_of_the_config_are_the_mpcs_not_the_plants() -> None:
 
 
 def test_joint_limits_keep_every_command_within_the_hand(free_sphere: cq.System) -> None:
-    """The free sphere's plans command the index's and middle finger's abduction and the
-    thumb's base beyond their limits (16% of the commands in PyBullet runs); with
-    ``joint_limits`` the step taken never does. (Later nodes are bounded at the warm
+    """Without ``joint_limits`` the free sphere's plans command the index's and middle
+    finger's abduction and the thumb's base beyond their limits (16% of the commands in
+    PyBullet runs); with it (the default) the step taken never does. (Later nodes are bounded at the warm
     start's states, which the solver then moves: they may leave the limits.)"""
     hand = free_sphere.hand_q
     lower = free_sphere.model.lowerPositionLimit[hand]
@@ -595,8 +597,8 @@ def test_joint_limits_keep_every_command_within_the_hand(free_sphere: cq.System)
             q = plant.transition(q, plan.u0)
         return first
 
-    assert worst(default_config(free_sphere)) > 0.01
-    assert worst(default_config(free_sphere, joint_limits=True)) <= 1e-12
+    assert worst(default_config(free_sphere, joint_limits=False)) > 0.01
+    assert worst(default_config(free_sphere)) <= 1e-12  # the default
 
 
 def test_cqdc_plant_meets_the_plant_interface(rotz_sphere: cq.System) -> None:

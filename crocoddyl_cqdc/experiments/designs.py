@@ -32,33 +32,41 @@ class Design:
 
 
 TACTILE_PD = JointPDParams(prediction="tactile", dynamics="model")
+NO_LIMITS = {"joint_limits": False}
+"""The designs measured before `MPCConfig.joint_limits` became the default keep their
+runs reproducible by name: they pin it off."""
 
 DESIGNS: dict[str, Design] = {
-    "today": Design("the defaults before issue 29"),
+    "default": Design("the package's defaults (joint limits in every step's input bounds)"),
+    "today": Design("the defaults before issue 29 (no joint limits)", mpc=dict(NO_LIMITS)),
     "torque_plan": Design("MPC penalizes planned joint torques beyond the hand's limit",
-                          mpc={"torque_weight": 10.0}),
-    "printed": Design("contact controller as eq. 23 is printed", contact=PRINTED_FORM),
-    "tactile_pd": Design("joint PD blocks sensed fingertips; hand model dynamics", pd=TACTILE_PD),
+                          mpc={**NO_LIMITS, "torque_weight": 10.0}),
+    "printed": Design("contact controller as eq. 23 is printed", mpc=dict(NO_LIMITS),
+                      contact=PRINTED_FORM),
+    "tactile_pd": Design("joint PD blocks sensed fingertips; hand model dynamics",
+                         mpc=dict(NO_LIMITS), pd=TACTILE_PD),
     "torque_plan+tactile_pd": Design("torque_plan and tactile_pd",
-                                     mpc={"torque_weight": 10.0}, pd=TACTILE_PD),
+                                     mpc={**NO_LIMITS, "torque_weight": 10.0}, pd=TACTILE_PD),
     "torque_plan+printed+tactile_pd": Design("torque_plan, printed and tactile_pd",
-                                             mpc={"torque_weight": 10.0}, contact=PRINTED_FORM,
-                                             pd=TACTILE_PD),
+                                             mpc={**NO_LIMITS, "torque_weight": 10.0},
+                                             contact=PRINTED_FORM, pd=TACTILE_PD),
     "no_gap_friction": Design("the model has no friction at pairs more than 1 mm apart",
-                              mpc={"friction_distance": 1e-3}),
+                              mpc={**NO_LIMITS, "friction_distance": 1e-3}),
     "no_gap_friction+tactile_pd": Design("no_gap_friction and tactile_pd",
-                                         mpc={"friction_distance": 1e-3}, pd=TACTILE_PD),
+                                         mpc={**NO_LIMITS, "friction_distance": 1e-3},
+                                         pd=TACTILE_PD),
     "no_gap_friction+torque_plan+tactile_pd": Design(
         "no_gap_friction, torque_plan and tactile_pd",
-        mpc={"friction_distance": 1e-3, "torque_weight": 10.0}, pd=TACTILE_PD),
+        mpc={**NO_LIMITS, "friction_distance": 1e-3, "torque_weight": 10.0}, pd=TACTILE_PD),
     "sharp_rollout": Design("plan steps at kappa 1e4 without friction beyond 1 mm; derivatives "
                             "of the smoothed model (kappa 100, friction everywhere)",
-                            mpc={"kappa": 1e4, "friction_distance": 1e-3,
+                            mpc={**NO_LIMITS, "kappa": 1e4, "friction_distance": 1e-3,
                                  "derivative_kappa": 100.0}),
     "sharp_rollout+tactile_pd": Design("sharp_rollout and tactile_pd",
-                                       mpc={"kappa": 1e4, "friction_distance": 1e-3,
+                                       mpc={**NO_LIMITS, "kappa": 1e4, "friction_distance": 1e-3,
                                             "derivative_kappa": 100.0}, pd=TACTILE_PD),
-    "joint_limits": Design("each step's inputs keep q + u within the hand's joint limits",
+    "joint_limits": Design("each step's inputs keep q + u within the hand's joint limits "
+                           "(the default since issue 29's measurements)",
                            mpc={"joint_limits": True}),
     "joint_limits+tactile_pd": Design("joint_limits and tactile_pd",
                                       mpc={"joint_limits": True}, pd=TACTILE_PD),
@@ -66,11 +74,12 @@ DESIGNS: dict[str, Design] = {
                                          mpc={"joint_limits": True, "kappa": 1e4,
                                               "friction_distance": 1e-3,
                                               "derivative_kappa": 100.0}),
-    "kappa1e4": Design("the MPC at kappa 1e4", mpc={"kappa": 1e4}),
+    "kappa1e4": Design("the MPC at kappa 1e4", mpc={**NO_LIMITS, "kappa": 1e4}),
     "short_steps": Design("MPC steps of h = 0.05 s (the relaxation's boundary layer mu h |v_t| "
-                          "halved), horizon 0.5 s", mpc={"h": 0.05}),
+                          "halved), horizon 0.5 s", mpc={**NO_LIMITS, "h": 0.05}),
     "short_steps+sharp_rollout": Design("short_steps and sharp_rollout",
-                                        mpc={"h": 0.05, "kappa": 1e4, "friction_distance": 1e-3,
+                                        mpc={**NO_LIMITS, "h": 0.05, "kappa": 1e4,
+                                             "friction_distance": 1e-3,
                                              "derivative_kappa": 100.0}),
 }
 

@@ -78,7 +78,7 @@ def markdown(summary: dict[str, Any], command: str) -> str:
         f"{summary['lost']} |", ""])
 
 
-def run_goals(configs: list[RunConfig], out: Path, design: str = "today") -> list[dict[str, Any]]:
+def run_goals(configs: list[RunConfig], out: Path, design: str = "default") -> list[dict[str, Any]]:
     """Run the goals not yet in ``out/goals.jsonl``, appending a line per goal as it ends."""
     path = out / "goals.jsonl"
     entries = [json.loads(line) for line in path.read_text().splitlines()] if path.exists() else []
@@ -112,7 +112,7 @@ def _check_resume(path: Path, configs: list[RunConfig], design: str) -> None:
                 entry["angle_rad"], configs[index].goal_angle):
             raise UsageError(f"{path} holds goal {index} with another seed or angle: use "
                              "another --out, or the same --first-seed and --max-angle")
-        if entry.get("design", "today") != design:
+        if entry.get("design", "today") != design:  # written before --design: today's
             raise UsageError(f"{path} holds goals of the design {entry.get('design', 'today')}: "
                              f"use another --out for {design}")
 
@@ -132,7 +132,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                              "seeds nothing was tuned on) (default %(default)s)")
     parser.add_argument("--duration", type=options.positive_float, default=30.0,
                         help="seconds per goal (default %(default)s)")
-    parser.add_argument("--design", choices=tuple(DESIGNS), default="today", metavar="NAME",
+    parser.add_argument("--design", choices=tuple(DESIGNS), default="default", metavar="NAME",
                         help="a plan-plant design of experiments.designs (default %(default)s: "
                              "the system's own settings): " + ", ".join(DESIGNS))
 
@@ -152,7 +152,7 @@ def main(args: argparse.Namespace) -> int:
     command = (f"cqdc experiment goals --controller {args.controller} --goals {args.goals} "
                f"--max-angle {args.max_angle:g} --first-seed {args.first_seed} "
                f"--duration {args.duration:g}"
-               + (f" --design {args.design}" if args.design != "today" else ""))
+               + (f" --design {args.design}" if args.design != "default" else ""))
     (args.out / "goals.md").write_text(markdown(summary, command))
     print(markdown(summary, command), end="")
     print(f"wrote {args.out / 'goals.jsonl'}, goals.json, goals.md")

@@ -69,10 +69,10 @@ class MPCConfig:
         contact parameters, set by the MPC on its system (None: the
         system's); calibrated values come from `experiments.calibration`.
         The plants keep the scene's friction (`SceneSpec.friction`).
-        ``joint_limits``: each step's input bounds keep the commanded joint
-        positions ``q + u`` within the hand's joint limits, at every node from
-        the state the warm start puts there (the model itself has none; the
-        plants stop the joints there).
+        ``joint_limits`` (default): each step's input bounds keep the commanded
+        joint positions ``q + u`` within the hand's joint limits, at every node
+        from the state the warm start puts there (the model itself has none;
+        the plants stop the joints there; docs/plan-plant.md measures it).
     Solver
         ``iterations`` per step of ``solver``. ``line_search``: ``"recent"``
         (`SolverBoxDDPRecentStep`, BoxDDP only) starts each iteration's line
@@ -110,7 +110,7 @@ class MPCConfig:
     friction_distance: float | None = None
     stiffness: float | None = None
     friction: float | None = None
-    joint_limits: bool = False
+    joint_limits: bool = True
     derivative_kappa: float | None = None
     regularization: float = 1.0
     regularization_min: float | None = None
