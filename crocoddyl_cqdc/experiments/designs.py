@@ -15,7 +15,7 @@ from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Any
 
-from ..control.params import PRINTED_FORM
+from ..control.params import PRINTED_FORM, ContactControllerParams
 from ..control.pd import JointPDParams
 from .run import RunConfig, execute
 
@@ -38,6 +38,14 @@ runs reproducible by name: they pin it off."""
 
 DESIGNS: dict[str, Design] = {
     "default": Design("the package's defaults (joint limits in every step's input bounds)"),
+    "shared_contact": Design("the defaults, and the contact controller's default settings on "
+                             "every system (the valve's own left out)",
+                             contact=ContactControllerParams()),
+    "valve_contact": Design("the defaults, and the valve's contact-controller settings on every "
+                            "system (setpoint q_d anchored, no feed-forward, 0.05 rad offsets)",
+                            contact=ContactControllerParams(qd_reference="setpoint",
+                                                            qd_anchor=True, feedforward=False,
+                                                            max_offset=0.05)),
     "today": Design("the defaults before issue 29 (no joint limits)", mpc=dict(NO_LIMITS)),
     "torque_plan": Design("MPC penalizes planned joint torques beyond the hand's limit",
                           mpc={**NO_LIMITS, "torque_weight": 10.0}),
@@ -74,6 +82,12 @@ DESIGNS: dict[str, Design] = {
                                          mpc={"joint_limits": True, "kappa": 1e4,
                                               "friction_distance": 1e-3,
                                               "derivative_kappa": 100.0}),
+    "joint_limit_cost": Design("joint_limits, and every node's hand joints beyond their limits "
+                               "penalized (weight 1e3)", mpc={"joint_limit_weight": 1e3}),
+    "calibrated_rotz_sphere": Design(
+        "the model's K_r, mu and kappa fitted to rotz_sphere's PyBullet steps (docs/data/"
+        "calibration_rotz_sphere.json; a per-system fit, measured on rotz_sphere only)",
+        mpc={"stiffness": 61.12, "friction": 0.0513, "kappa": 49.39}),
     "kappa1e4": Design("the MPC at kappa 1e4", mpc={**NO_LIMITS, "kappa": 1e4}),
     "short_steps": Design("MPC steps of h = 0.05 s (the relaxation's boundary layer mu h |v_t| "
                           "halved), horizon 0.5 s", mpc={**NO_LIMITS, "h": 0.05}),

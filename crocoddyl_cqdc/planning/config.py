@@ -73,6 +73,9 @@ class MPCConfig:
         joint positions ``q + u`` within the hand's joint limits, at every node
         from the state the warm start puts there (the model itself has none;
         the plants stop the joints there; docs/plan-plant.md measures it).
+        ``joint_limit_weight``: ``1/2 w sum_j (q_j - clamp(q_j))^2`` on every
+        node's hand joints beyond their limits, for the nodes whose bounds the
+        warm start's states set.
     Solver
         ``iterations`` per step of ``solver``. ``line_search``: ``"recent"``
         (`SolverBoxDDPRecentStep`, BoxDDP only) starts each iteration's line
@@ -111,6 +114,7 @@ class MPCConfig:
     stiffness: float | None = None
     friction: float | None = None
     joint_limits: bool = True
+    joint_limit_weight: float = 0.0
     derivative_kappa: float | None = None
     regularization: float = 1.0
     regularization_min: float | None = None
@@ -149,7 +153,8 @@ class MPCConfig:
             if not (np.isfinite(number(name)) and number(name) > 0.0):
                 fail(name, getattr(self, name), "positive and finite")
         for name in ("reset_weight", "reset_weight_late", "reset_terminal_weight",
-                     "control_weight", "force_weight", "torque_weight", "regularization"):
+                     "control_weight", "force_weight", "torque_weight", "regularization",
+                     "joint_limit_weight"):
             if not (np.isfinite(number(name)) and number(name) >= 0.0):
                 fail(name, getattr(self, name), ">= 0 and finite")
         for name in ("u_bound", "regularization_min", "th_stop", "torque_limit",

@@ -142,6 +142,8 @@ class ContactImplicitMPC:
             control = crocoddyl.ResidualModelControl(system.state, system.nu)
             costs.addCost("control", crocoddyl.CostModelResidual(system.state, control),
                           cfg.control_weight)
+        if cfg.joint_limit_weight > 0.0:
+            costs.addCost("joint_limits", self._joint_limit_cost(), cfg.joint_limit_weight)
         model = ActionModelCQDC(system, costs, cfg.h, cfg.kappa)
         if running:
             model.force_weight = cfg.force_weight
@@ -152,6 +154,23 @@ class ContactImplicitMPC:
         model.u_lb = np.full(system.nu, -bound)
         model.u_ub = np.full(system.nu, bound)
         return model
+
+    def _joint_limit_cost(self) -> crocoddyl.CostModelResidual:
+        """``1/2 sum_j (q_j - clamp(q_j, limits))^2`` over the hand's joints at the node's
+        state: the states of later nodes, whose input bounds come from the warm start's."""
+        system = self.system
+        hand = np.asarray(system.hand_v)
+        residual = ResidualModelConfiguration(system.state, system.q0.copy(), system.nu)
+        q0 = system.q0[np.asarray(system.hand_q)]
+        lower = np.full(system.nv, -1e3)
+        upper = np.full(system.nv, 1e3)
+        lower[hand] = np.asarray(system.model.lowerPositionLimit)[system.hand_q] - q0
+        upper[hand] = np.asarray(system.model.upperPositionLimit)[system.hand_q] - q0
+        weights = np.zeros(system.nv)
+        weights[hand] = 1.0
+        activation = crocoddyl.ActivationModelWeightedQuadraticBarrier(
+            crocoddyl.ActivationBounds(lower, upper), weights)
+        return crocoddyl.CostModelResidual(system.state, activation, residual)
 
     @property
     def horizon(self) -> int:
