@@ -48,6 +48,24 @@ def valve() -> cq.System:
     return cq.load_system("rotz_valve")
 
 
+def test_joint_limit_cost_is_zero_inside_and_grows_beyond(free_sphere: cq.System) -> None:
+    mpc = ContactImplicitMPC(free_sphere, YawRate(free_sphere, RATE),
+                             config=default_config(free_sphere, joint_limit_weight=10.0))
+    model = mpc.problem.runningModels[0]
+    data = model.createData()
+    u = np.zeros(free_sphere.nu)
+    model.calc(data, free_sphere.q0, u)
+    assert data.costs.costs["joint_limits"].cost == 0.0
+    q = free_sphere.q0.copy()
+    joint = free_sphere.hand_q[0]
+    q[joint] = free_sphere.model.upperPositionLimit[joint] + 0.1
+    model.calc(data, q, u)
+    # Crocoddyl's cost data holds the unweighted cost; the sum weighs it (10).
+    np.testing.assert_allclose(data.costs.costs["joint_limits"].cost, 0.5 * 0.1 ** 2, rtol=1e-9)
+    assert "joint_limits" not in ContactImplicitMPC(
+        free_sphere, YawRate(free_sphere, RATE)).problem.runningModels[0].costs.costs.todict()
+
+
 def turned(system: cq.System, q: np.ndarray, angle: float) -> np.ndarray:
     """The quaternion (xyzw) of the free object in ``q`` turned by ``angle`` about the vertical."""
     rotation = pin.Quaternion(q[system.object_q[3:]]).toRotationMatrix()
