@@ -171,10 +171,11 @@ def contacts() -> argparse.ArgumentParser:
 
 
 def pd_prediction() -> argparse.ArgumentParser:
-    """``--pd-prediction {free,contact}``: `JointPDParams.prediction`."""
-    return _parent("--pd-prediction", default="free", choices=("free", "contact"),
-                   help="the joint PD's predicted state: free motion (default) or fingertips "
-                        "kept on the object they touch (JointPDParams.prediction)")
+    """``--pd-prediction {free,contact,tactile}``: `JointPDParams.prediction`."""
+    return _parent("--pd-prediction", default="free", choices=("free", "contact", "tactile"),
+                   help="the joint PD's predicted state: free motion (default), fingertips "
+                        "kept on the object they touch (the simulator's contact points), or "
+                        "on it where the tactile sensors feel it (JointPDParams.prediction)")
 
 
 def torque_limit() -> argparse.ArgumentParser:

@@ -46,6 +46,11 @@ DESIGNS: dict[str, Design] = {
                             contact=ContactControllerParams(qd_reference="setpoint",
                                                             qd_anchor=True, feedforward=False,
                                                             max_offset=0.05)),
+    **{f"valve_contact_{offset:g}": Design(
+        f"valve_contact with q_d within {offset:g} rad of q ({offset * 200:g} N m of spring)",
+        contact=ContactControllerParams(qd_reference="setpoint", qd_anchor=True,
+                                        feedforward=False, max_offset=offset))
+       for offset in (0.01, 0.02)},
     "today": Design("the defaults before issue 29 (no joint limits)", mpc=dict(NO_LIMITS)),
     "torque_plan": Design("MPC penalizes planned joint torques beyond the hand's limit",
                           mpc={**NO_LIMITS, "torque_weight": 10.0}),
