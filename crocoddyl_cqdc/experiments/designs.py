@@ -93,6 +93,9 @@ DESIGNS: dict[str, Design] = {
         "the model's K_r, mu and kappa fitted to rotz_sphere's PyBullet steps (docs/data/"
         "calibration_rotz_sphere.json; a per-system fit, measured on rotz_sphere only)",
         mpc={"stiffness": 61.12, "friction": 0.0513, "kappa": 49.39}),
+    "th_stop2000": Design("the defaults with a free object's second BoxDDP iteration skipped "
+                          "below a stopping criterion of 2000 (the scene's 500)",
+                          mpc={"th_stop": 2000.0}),
     "kappa1e4": Design("the MPC at kappa 1e4", mpc={**NO_LIMITS, "kappa": 1e4}),
     "short_steps": Design("MPC steps of h = 0.05 s (the relaxation's boundary layer mu h |v_t| "
                           "halved), horizon 0.5 s", mpc={**NO_LIMITS, "h": 0.05}),
