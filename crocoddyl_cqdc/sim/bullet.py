@@ -495,12 +495,6 @@ class PyBulletEnv:
         c = self._client
         if threshold is None:
             threshold = self.system.detection_distance
-        phi = np.full(N_FINGERS, np.inf)
-        on_finger = np.full((N_FINGERS, 3), np.nan)
-        on_object = np.full((N_FINGERS, 3), np.nan)
-        normal = np.full((N_FINGERS, 3), np.nan)
-        velocity = np.zeros((N_FINGERS, 3))
-        tangential = np.zeros((N_FINGERS, 3))
         nearest: dict[int, tuple] = {}
         for k, link in enumerate(self._fingertips):
             points = pb.getClosestPoints(self.hand, self.object, threshold, linkIndexA=link,
@@ -508,20 +502,19 @@ class PyBulletEnv:
             if points:
                 nearest[k] = min(points, key=lambda point: point[8])
         if not nearest:
-            return FingertipContacts(phi, on_finger, on_object, normal, velocity, tangential)
+            return FingertipContacts.found({})
         com, linear, angular = self._object_twist()
         states = pb.getLinkStates(self.hand, self._fingertips, computeLinkVelocity=1,
                                   computeForwardKinematics=1, physicsClientId=c)
+        found = {}
         for k, point in nearest.items():
-            phi[k] = point[8]
-            on_finger[k], on_object[k] = point[5], point[6]
-            normal[k] = point[7]  # from the object (B) towards the fingertip (A)
+            on_finger, on_object = np.asarray(point[5]), np.asarray(point[6])
             state = states[k]
-            v_finger = np.asarray(state[6]) + _cross(state[7], on_finger[k] - state[0])
-            v_object = linear + _cross(angular, on_object[k] - com)
-            velocity[k] = v_finger - v_object
-            tangential[k] = velocity[k] - (velocity[k] @ normal[k]) * normal[k]
-        return FingertipContacts(phi, on_finger, on_object, normal, velocity, tangential)
+            v_finger = np.asarray(state[6]) + _cross(state[7], on_finger - state[0])
+            v_object = linear + _cross(angular, on_object - com)
+            # point[7]: the normal from the object (B) towards the fingertip (A)
+            found[k] = (point[8], on_finger, on_object, np.asarray(point[7]), v_finger - v_object)
+        return FingertipContacts.found(found)
 
     def _object_twist(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """COM position, COM velocity and angular velocity of the object, world frame."""

@@ -521,30 +521,23 @@ class DrakeEnv:
         """
         if threshold is None:
             threshold = self.system.detection_distance
-        phi = np.full(N_FINGERS, np.inf)
-        on_finger = np.full((N_FINGERS, 3), np.nan)
-        on_object = np.full((N_FINGERS, 3), np.nan)
-        normal = np.full((N_FINGERS, 3), np.nan)
-        velocity = np.zeros((N_FINGERS, 3))
-        tangential = np.zeros((N_FINGERS, 3))
         query = self._query()
         plant, context = self.plant, self._context
         object_velocity = plant.EvalBodySpatialVelocityInWorld(context, self._object)
         object_origin = plant.EvalBodyPoseInWorld(context, self._object).translation()
+        found = {}
         for k, geometry in enumerate(self._tip_geometries):
             distance, p_finger, p_object, n = self._nearest(query, geometry)
             if distance >= threshold:
                 continue
-            phi[k], on_finger[k], on_object[k], normal[k] = distance, p_finger, p_object, n
             body = self._tip_bodies[k]
             tip = plant.EvalBodySpatialVelocityInWorld(context, body)
             origin = plant.EvalBodyPoseInWorld(context, body).translation()
             v_finger = tip.translational() + np.cross(tip.rotational(), p_finger - origin)
             v_object = (object_velocity.translational()
                         + np.cross(object_velocity.rotational(), p_object - object_origin))
-            velocity[k] = v_finger - v_object
-            tangential[k] = velocity[k] - (velocity[k] @ n) * n
-        return FingertipContacts(phi, on_finger, on_object, normal, velocity, tangential)
+            found[k] = (distance, p_finger, p_object, n, v_finger - v_object)
+        return FingertipContacts.found(found)
 
     def body_contacts(self) -> BodyContacts:
         """Per body of `allegro.BODIES`: within ``CONTACT_DISTANCE`` of the object (nearest

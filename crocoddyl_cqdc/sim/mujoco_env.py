@@ -272,25 +272,19 @@ class MuJoCoEnv:
         m, d = self.model, self.data
         if threshold is None:
             threshold = self.system.detection_distance
-        phi = np.full(N_FINGERS, np.inf)
-        on_finger = np.full((N_FINGERS, 3), np.nan)
-        on_object = np.full((N_FINGERS, 3), np.nan)
-        normal = np.full((N_FINGERS, 3), np.nan)
-        velocity = np.zeros((N_FINGERS, 3))
-        tangential = np.zeros((N_FINGERS, 3))
+        found = {}
         for k, (geom, body) in enumerate(zip(self._tip_geoms, self._tip_bodies)):
             distance = mujoco.mj_geomDistance(m, d, int(geom), self._object_geom, threshold,
                                               self._fromto)
             if distance >= threshold:
                 continue
-            phi[k] = distance
-            on_finger[k], on_object[k] = self._fromto[:3], self._fromto[3:]
-            outward = d.geom_xpos[geom] - on_object[k]
-            normal[k] = outward / np.linalg.norm(outward)
-            velocity[k] = (self._point_velocity(int(body), on_finger[k])
-                           - self._point_velocity(self._object_body, on_object[k]))
-            tangential[k] = velocity[k] - (velocity[k] @ normal[k]) * normal[k]
-        return FingertipContacts(phi, on_finger, on_object, normal, velocity, tangential)
+            on_finger, on_object = self._fromto[:3].copy(), self._fromto[3:].copy()
+            outward = d.geom_xpos[geom] - on_object
+            velocity = (self._point_velocity(int(body), on_finger)
+                        - self._point_velocity(self._object_body, on_object))
+            found[k] = (distance, on_finger, on_object, outward / np.linalg.norm(outward),
+                        velocity)
+        return FingertipContacts.found(found)
 
     def fingertip_positions(self) -> np.ndarray:
         """(4, 3) positions of the fingertip frames (index, middle, ring, thumb), world frame."""

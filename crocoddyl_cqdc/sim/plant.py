@@ -26,12 +26,14 @@ Conventions of `Observation`, shared by every plant and controller:
 from __future__ import annotations
 
 import enum
+from collections.abc import Mapping
 from dataclasses import dataclass
 from typing import Protocol, runtime_checkable
 
 import numpy as np
 import pinocchio as pin
 
+from ..systems.allegro import N_FINGERS
 from ..systems.kinematics import point_jacobian
 
 
@@ -67,6 +69,24 @@ class FingertipContacts:
     normal: np.ndarray  # (4, 3)
     velocity: np.ndarray  # (4, 3)
     tangential_velocity: np.ndarray  # (4, 3)
+
+    @classmethod
+    def found(cls, nearest: Mapping[int, tuple[float, np.ndarray, np.ndarray, np.ndarray,
+                                               np.ndarray]]) -> FingertipContacts:
+        """From what a plant's distance query found, per fingertip slot: ``(phi, point on
+        the finger, point on the object, normal, relative velocity)``. A fingertip it did
+        not find is at phi inf, nan points and normal, zero velocities."""
+        phi = np.full(N_FINGERS, np.inf)
+        on_finger = np.full((N_FINGERS, 3), np.nan)
+        on_object = np.full((N_FINGERS, 3), np.nan)
+        normal = np.full((N_FINGERS, 3), np.nan)
+        velocity = np.zeros((N_FINGERS, 3))
+        tangential = np.zeros((N_FINGERS, 3))
+        for k, (distance, p_finger, p_object, n, v) in nearest.items():
+            phi[k], on_finger[k], on_object[k], normal[k], velocity[k] = (
+                distance, p_finger, p_object, n, v)
+            tangential[k] = velocity[k] - (velocity[k] @ normal[k]) * normal[k]
+        return cls(phi, on_finger, on_object, normal, velocity, tangential)
 
 
 @dataclass(frozen=True)
