@@ -559,7 +559,7 @@ def test_free_sphere_turns_under_the_hand() -> None:
 @pytest.mark.slow
 def test_free_sphere_turns_under_a_hand_with_joint_limits() -> None:
     """The default keeps every command within the joint limits: the sphere still turns
-    270 degrees in 20 s, but drifts (9 cm from step 119 on, docs/plan-plant.md)."""
+    270 degrees in 20 s, but drifts beyond 3 cm (docs/plan-plant.md)."""
     system, log = long_run("free_sphere", RATE)
     assert object_yaw(system, log.q)[-1] > 1.5 * np.pi
 
@@ -606,8 +606,8 @@ def test_model_parameters_of_the_config_are_the_mpcs_not_the_plants() -> None:
 
 def test_joint_limits_keep_every_command_within_the_hand(free_sphere: cq.System) -> None:
     """Without ``joint_limits`` the free sphere's plans command the index's and middle
-    finger's abduction and the thumb's base beyond their limits (16% of the commands in
-    PyBullet runs); with it (the default) the step taken never does. (Later nodes are bounded at the warm
+    finger's abduction and the thumb's base beyond their limits (docs/plan-plant.md);
+    with it (the default) the step taken never does. (Later nodes are bounded at the warm
     start's states, which the solver then moves: they may leave the limits.)"""
     hand = free_sphere.hand_q
     lower = free_sphere.model.lowerPositionLimit[hand]

@@ -102,11 +102,12 @@ def plan_inputs(config: RunConfig) -> tuple[list[np.ndarray], list[np.ndarray], 
     closed-loop run of ``config``; and the run's status."""
     states: list[np.ndarray] = []
     inputs: list[np.ndarray] = []
-    last: list[Any] = [None]
+    last: Any = None
 
     def capture(obs: Any, plan: Any, target: Any) -> None:
-        if plan is not last[0]:
-            last[0] = plan
+        nonlocal last
+        if plan is not last:  # a new plan: the MPC stepped
+            last = plan
             states.append(np.array(plan.xs[0]))
             inputs.append(np.array(plan.u0))
 
@@ -248,8 +249,8 @@ def fit(system: System, data: Transitions, h: float, start: ModelParameters,
         max_evaluations: int = 60) -> ModelParameters:
     """The parameters minimizing `residuals` on ``data`` from ``start``: scipy's bounded
     least squares in log space with forward differences, robust (soft L1 beyond one
-    `Scales` unit): a few transitions where the plant's finger snaps to another
-    configuration (0.6 rad in a step, under inputs of 0.05) would otherwise decide it."""
+    `Scales` unit): the few transitions where the plant's finger snaps to another
+    configuration, far beyond its input, would otherwise decide it."""
     try:
         from scipy.optimize import least_squares
     except ImportError:

@@ -272,9 +272,10 @@ class ContactImplicitMPC:
     def _bound_inputs(self, q: np.ndarray, shift: float | None) -> None:
         """Each running node's input bounds, so that its commanded joint positions ``q_k + u``
         stay within the hand's joint limits: ``q_k`` the measured ``q`` at node 0, at the
-        others the warm start's state there (the previous plan ``shift`` steps on, its
-        last knot held; ``q`` itself at a cold start). The model has no joint limits of
-        its own, and the plants do."""
+        others the previous plan's knots ``shift`` steps on, linear between them and its
+        last knot held (``q`` itself at a cold start): close to the warm start's states,
+        which the plan's cubic interpolator gives. The model has no joint limits of its
+        own, and the plants do."""
         hand = self._hand_index
         bound = self._bound
         states = np.tile(q[hand], (self.horizon, 1))
