@@ -2,10 +2,11 @@
 
 Floors measured on this machine (seed 0, 3 s of simulated time, contact
 controller, default PyBullet settings): the sphere's centre stays within
-1.1 cm of its start and the orientation error of the SO(3) goal (a quarter
-turn about the vertical) falls from 1.57 to about 0.6-1.0 rad. The bounds
-below leave a margin; a regression that drops the sphere (the robustness
-study's 3 cm) or stops the rotation fails them.
+2.1 cm of its start (1.1 cm before the model's joint springs saturated at the
+hand's torque limit: its plans squeeze less) and the orientation error of the
+SO(3) goal (a quarter turn about the vertical) falls from 1.57 to about
+0.6-1.0 rad. The bounds below leave a margin; a regression that drops the
+sphere (the robustness study's 3 cm) or stops the rotation fails them.
 """
 
 from __future__ import annotations
@@ -34,7 +35,7 @@ def test_free_sphere_stays_under_the_hand(goal_run: dict) -> None:
     result = goal_run["metrics"]
     assert result["status"] == "ok", result["reason"]
     assert result["simulated_s"] == pytest.approx(3.0)
-    assert result["position_error_m"]["max"] < 0.02
+    assert result["position_error_m"]["max"] < 0.025
 
 
 def test_free_sphere_turns_towards_its_goal(goal_run: dict) -> None:

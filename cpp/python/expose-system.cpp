@@ -154,7 +154,17 @@ void exposeSystem() {
                     "friction in the step [m] (inf, default: every active "
                     "pair's): the convex relaxation otherwise transmits "
                     "friction across a gap phi to a pair sliding faster than "
-                    "mu phi / h.");
+                    "mu phi / h.")
+      .add_property("actuator_limit",
+                    bp::make_function(&QuasiDynamicSystem::get_actuator_limit,
+                                      bp::return_value_policy<
+                                          bp::copy_const_reference>()),
+                    &QuasiDynamicSystem::set_actuator_limit,
+                    "Largest torque of each hand joint's actuator [N m] (one "
+                    "per control; inf, default: none), read by every model on "
+                    "this system. A finite limit saturates the joint spring "
+                    "(pseudo-Huber energy): the step's joint torques, and so "
+                    "the contact forces they balance, stay below it.");
 }
 
 }  // namespace python

@@ -168,6 +168,17 @@ void ActionModelCQDC::calc(const std::shared_ptr<ActionDataAbstract>& data,
     const Eigen::Index k = static_cast<Eigen::Index>(i);
     d->b(hand[i]) = -stiffness(k) * u(k);
   }
+  // The joints whose actuators limit their springs' torque (capacity kept:
+  // no allocation after the first calc).
+  d->solver.springs.clear();
+  if (system_->has_actuator_limit()) {
+    const VectorXd& limit = system_->get_actuator_limit();
+    for (std::size_t i = 0; i < hand.size(); ++i) {
+      const Eigen::Index k = static_cast<Eigen::Index>(i);
+      if (std::isfinite(limit(k)))
+        d->solver.springs.add(hand[i], stiffness(k), limit(k), u(k));
+    }
+  }
   getContactJointJacobians(*system_, pd, d->joint_jacobians);
   computeContactKinematics(*system_, pd, d->joint_jacobians, d->distances,
                            d->contacts);
@@ -250,13 +261,14 @@ void ActionModelCQDC::calcDiff(const std::shared_ptr<ActionDataAbstract>& data,
     kappa = derivative_kappa_;
   }
 
-  // dv*/du = H^-1 [0; K_r].
+  // dv*/du = H^-1 [0; E''(r)]: the springs' stiffness at their stretch (K_r
+  // where no actuator limits them).
+  springSlopes(d);
   d->dv_du.setZero();
-  const VectorXd& stiffness = system_->get_stiffness();
   const std::vector<int>& hand = system_->get_hand_idx_v();
   for (std::size_t i = 0; i < hand.size(); ++i) {
     const Eigen::Index k = static_cast<Eigen::Index>(i);
-    d->dv_du(hand[i], k) = stiffness(k);
+    d->dv_du(hand[i], k) = d->spring_slope(k);
   }
   d->solver.llt.solveInPlace(d->dv_du);
 
@@ -340,18 +352,39 @@ void ActionModelCQDC::addForceCostDerivatives(Data* d) const {
   }
 }
 
+void ActionModelCQDC::springSlopes(Data* d) const {
+  d->spring_slope = system_->get_stiffness();
+  const SpringSaturation& springs = d->solver.springs;
+  const std::vector<int>& hand = system_->get_hand_idx_v();
+  for (std::size_t j = 0, i = 0; j < springs.dofs.size(); ++j) {
+    while (hand[i] != springs.dofs[j]) ++i;  // both in the order of u
+    d->spring_slope(static_cast<Eigen::Index>(i)) =
+        springs.slope(j, d->solver.v, h_);
+  }
+}
+
 double ActionModelCQDC::torqueCost(Data* d,
                                    const Eigen::Ref<const VectorXd>& u) const {
-  // tau = K_r (u - dq_r): the spring torque at the step's end, which the
-  // optimality condition equates to the contact forces' torque on the hand.
+  // tau = K_r (u - dq_r), or the saturated spring's E'(u - dq_r): the spring
+  // torque at the step's end, which the optimality condition equates to the
+  // contact forces' torque on the hand.
   const VectorXd& stiffness = system_->get_stiffness();
   const std::vector<int>& hand = system_->get_hand_idx_v();
+  for (std::size_t i = 0; i < hand.size(); ++i) {
+    const Eigen::Index k = static_cast<Eigen::Index>(i);
+    d->joint_torque(k) = stiffness(k) * (u(k) - d->dq(hand[i]));
+  }
+  const SpringSaturation& springs = d->solver.springs;
+  for (std::size_t j = 0, i = 0; j < springs.dofs.size(); ++j) {
+    while (hand[i] != springs.dofs[j]) ++i;
+    d->joint_torque(static_cast<Eigen::Index>(i)) =
+        springs.torque(j, d->solver.v, h_);
+  }
   double cost = 0.;
   for (std::size_t i = 0; i < hand.size(); ++i) {
     const Eigen::Index k = static_cast<Eigen::Index>(i);
-    const double tau = stiffness(k) * (u(k) - d->dq(hand[i]));
+    const double tau = d->joint_torque(k);
     const double excess = std::max(std::abs(tau) - torque_limit_, 0.);
-    d->joint_torque(k) = tau;
     d->torque_excess(k) = tau < 0. ? -excess : excess;
     cost += 0.5 * torque_weight_ * excess * excess;
   }
@@ -359,17 +392,18 @@ double ActionModelCQDC::torqueCost(Data* d,
 }
 
 void ActionModelCQDC::addTorqueCostDerivatives(Data* d) const {
-  // d tau / dx = -K_r h dv_r/dx, d tau / du = K_r (I - h dv_r/du); joints
+  // d tau / dx = -E'' h dv_r/dx, d tau / du = E'' (I - h dv_r/du) with the
+  // spring's stiffness E'' (K_r unless saturated; springSlopes); joints
   // within the limit add nothing (the penalty's second derivative is 0 there).
-  const VectorXd& stiffness = system_->get_stiffness();
   const std::vector<int>& hand = system_->get_hand_idx_v();
   const double w = torque_weight_;
   for (std::size_t i = 0; i < hand.size(); ++i) {
     const Eigen::Index k = static_cast<Eigen::Index>(i);
     if (d->torque_excess(k) == 0.) continue;
-    d->torque_dx.row(k) = (-stiffness(k) * h_) * d->dv_dq.row(hand[i]);
-    d->torque_du.row(k) = (-stiffness(k) * h_) * d->dv_du.row(hand[i]);
-    d->torque_du(k, k) += stiffness(k);
+    const double slope = d->spring_slope(k);
+    d->torque_dx.row(k) = (-slope * h_) * d->dv_dq.row(hand[i]);
+    d->torque_du.row(k) = (-slope * h_) * d->dv_du.row(hand[i]);
+    d->torque_du(k, k) += slope;
     const double e = d->torque_excess(k);
     d->Lx.noalias() += (w * e) * d->torque_dx.row(k).transpose();
     d->Lu.noalias() += (w * e) * d->torque_du.row(k).transpose();
@@ -536,6 +570,8 @@ ActionDataCQDC::ActionDataCQDC(ActionModelCQDC* const model)
   force_dx = MatrixXd::Zero(3, nv);
   force_du = MatrixXd::Zero(3, nu);
   joint_torque = VectorXd::Zero(nu);
+  spring_slope = VectorXd::Zero(nu);
+  solver.springs.reserve(nu);
   torque_excess = VectorXd::Zero(nu);
   torque_dx = MatrixXd::Zero(nu, nv);
   torque_du = MatrixXd::Zero(nu, nu);

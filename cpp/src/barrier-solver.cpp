@@ -190,7 +190,7 @@ double BarrierSolver::objective(BarrierSolverData& data, const VectorXd& v,
                                 const std::vector<ContactData>& contacts,
                                 double mu, double h, double kappa) const {
   multiplyQ(data, Q, v, data.Qdv);  // scratch: no temporary per call
-  return 0.5 * v.dot(data.Qdv) + b.dot(v) +
+  return 0.5 * v.dot(data.Qdv) + b.dot(v) + data.springs.value(v, h) +
          barrier(v, contacts, mu, h, kappa, data.trial_w);
 }
 
@@ -201,6 +201,7 @@ void BarrierSolver::evaluate(BarrierSolverData& data, const MatrixXd& Q,
   multiplyQ(data, Q, data.v, data.grad);
   data.grad += b;
   data.H = Q;
+  data.springs.addDerivatives(data.v, h, data.grad, &data.H);
   for (std::size_t i = 0; i < contacts.size(); ++i) {
     ContactData& c = contacts[i];
     if (!c.active) continue;
@@ -280,6 +281,7 @@ bool BarrierSolver::feasibleStart(BarrierSolverData& data, const MatrixXd& Q,
     double theta = 1.;
     for (int i = 0; i < 20; ++i, theta *= 0.5) {
       const double value = 0.5 * (theta * theta * curvature) + theta * slope +
+                           data.springs.value(data.v_trial, h, theta) +
                            barrierAt(data.trial_w, theta, contacts, mu, h, kappa);
       if (value < best) {
         best = value;
@@ -554,7 +556,8 @@ BarrierStatus BarrierSolver::newton(BarrierSolverData& data, const MatrixXd& Q,
   // The quadratic part 1/2 v'Qv + b'v, then updated along each step.
   multiplyQ(data, Q, data.v, data.Qdv);
   double quadratic = 0.5 * data.v.dot(data.Qdv) + b.dot(data.v);
-  double value = quadratic + barrier(data.v, contacts, mu, h, kappa, data.trial_w);
+  double value = quadratic + data.springs.value(data.v, h) +
+                 barrier(data.v, contacts, mu, h, kappa, data.trial_w);
   double previous = std::numeric_limits<double>::infinity();
   for (int it = 0; it < max_iterations; ++it) {
     // data.trial_w holds W v: from the barrier at the start, then from the
@@ -586,6 +589,7 @@ BarrierStatus BarrierSolver::newton(BarrierSolverData& data, const MatrixXd& Q,
     for (int ls = 0; ls < 60; ++ls, step *= 0.5) {
       data.v_trial = data.v + step * data.dv;
       trial_value = quadratic + step * slope + 0.5 * step * step * curvature +
+                    data.springs.value(data.v_trial, h) +
                     barrier(data.v_trial, contacts, mu, h, kappa, data.trial_w);
       if (local && std::isfinite(trial_value)) break;
       if (trial_value <= value - 0.25 * step * data.decrement) break;
@@ -615,6 +619,7 @@ void BarrierSolver::predict(BarrierSolverData& data, const MatrixXd& Q,
   // kept only if it lowers the next stage's objective.
   multiplyQ(data, Q, data.v, data.grad);
   data.grad += b;
+  data.springs.addDerivatives(data.v, h, data.grad, nullptr);
   data.dv = data.grad;
   data.llt.solveInPlace(data.dv);
   data.dv *= -(1. - kappa / next_kappa);

@@ -125,6 +125,24 @@ QuasiDynamicSystem::QuasiDynamicSystem(const pinocchio::Model& model,
   object_model_.gravity = model_->gravity;
   stiffness_ = VectorXd::Constant(static_cast<Eigen::Index>(get_nu()), stiffness);
   checkStiffness(stiffness_, get_nu());
+  actuator_limit_ = VectorXd::Constant(static_cast<Eigen::Index>(get_nu()),
+                                       std::numeric_limits<double>::infinity());
+  actuator_limited_ = false;
+}
+
+void QuasiDynamicSystem::set_actuator_limit(const VectorXd& limit) {
+  if (static_cast<std::size_t>(limit.size()) != get_nu()) {
+    CQDC_THROW("Invalid argument: actuator_limit has wrong dimension (it is "
+               << limit.size() << ", it should be " << get_nu() << ")");
+  }
+  for (Eigen::Index i = 0; i < limit.size(); ++i)
+    if (!(limit(i) > 0.)) {  // NaN fails too; inf is no limit
+      CQDC_THROW("Invalid argument: actuator_limit must be positive (inf: "
+                 "no limit), got " << limit(i) << " at joint " << i);
+    }
+  actuator_limit_ = limit;
+  actuator_limited_ = limit.array().isFinite().any();
+  ++revision_;
 }
 
 void QuasiDynamicSystem::set_stiffness(const VectorXd& stiffness) {

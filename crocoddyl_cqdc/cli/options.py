@@ -185,6 +185,16 @@ def torque_limit() -> argparse.ArgumentParser:
                         "plant's torque_limit, the real Allegro's 0.7)")
 
 
+def design() -> argparse.ArgumentParser:
+    """``--design NAME``: a plan-plant design of `experiments.designs.DESIGNS`."""
+    from ..experiments.designs import DESIGNS
+
+    return _parent("--design", choices=tuple(DESIGNS), default="default", metavar="NAME",
+                   help="a plan-plant design of experiments.designs, the same for every "
+                        "controller's plans (default %(default)s: the system's own "
+                        "settings): " + ", ".join(DESIGNS))
+
+
 def workers() -> argparse.ArgumentParser:
     """``--workers``: local processes of a study."""
     return _parent("--workers", type=positive_int, default=None,

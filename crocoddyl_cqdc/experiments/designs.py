@@ -17,6 +17,7 @@ from typing import Any
 
 from ..control.params import PRINTED_FORM, ContactControllerParams
 from ..control.pd import JointPDParams
+from ..systems.allegro import TORQUE_LIMIT
 from .run import RunConfig, execute
 
 
@@ -32,23 +33,29 @@ class Design:
 
 
 TACTILE_PD = JointPDParams(prediction="tactile", dynamics="model")
-NO_LIMITS = {"joint_limits": False}
-"""The designs measured before `MPCConfig.joint_limits` became the default keep their
-runs reproducible by name: they pin it off."""
+NO_SATURATION = {"actuator_limit": float("inf")}
+"""The designs measured before `MPCConfig.actuator_limit` became the default (the joint
+springs saturating at the hand's torque limit) keep their runs reproducible by name: they
+pin it off."""
+NO_LIMITS = {"joint_limits": False, **NO_SATURATION}
+"""The designs measured before `MPCConfig.joint_limits` became the default pin it off too."""
 
 DESIGNS: dict[str, Design] = {
-    "default": Design("the package's defaults (joint limits in every step's input bounds)"),
-    "shared_contact": Design("the defaults, and the contact controller's default settings on "
-                             "every system (the valve's own left out)",
-                             contact=ContactControllerParams()),
-    "valve_contact": Design("the defaults, and the valve's contact-controller settings on every "
-                            "system (setpoint q_d anchored, no feed-forward, 0.05 rad offsets)",
-                            contact=ContactControllerParams(qd_reference="setpoint",
+    "default": Design("the package's defaults (joint limits in every step's input bounds, "
+                      "the joint springs saturating at the hand's torque limit)"),
+    "shared_contact": Design("the defaults before the springs saturated, and the contact "
+                             "controller's default settings on every system (the valve's own "
+                             "left out)",
+                             mpc=dict(NO_SATURATION), contact=ContactControllerParams()),
+    "valve_contact": Design("the defaults before the springs saturated, and the valve's "
+                            "contact-controller settings on every system (setpoint q_d "
+                            "anchored, no feed-forward, 0.05 rad offsets)",
+                            mpc=dict(NO_SATURATION), contact=ContactControllerParams(qd_reference="setpoint",
                                                             qd_anchor=True, feedforward=False,
                                                             max_offset=0.05)),
     **{f"valve_contact_{offset:g}": Design(
         f"valve_contact with q_d within {offset:g} rad of q ({offset * 200:g} N m of spring)",
-        contact=ContactControllerParams(qd_reference="setpoint", qd_anchor=True,
+        mpc=dict(NO_SATURATION), contact=ContactControllerParams(qd_reference="setpoint", qd_anchor=True,
                                         feedforward=False, max_offset=offset))
        for offset in (0.01, 0.02)},
     "today": Design("the defaults before issue 29 (no joint limits)", mpc=dict(NO_LIMITS)),
@@ -79,23 +86,43 @@ DESIGNS: dict[str, Design] = {
                                        mpc={**NO_LIMITS, "kappa": 1e4, "friction_distance": 1e-3,
                                             "derivative_kappa": 100.0}, pd=TACTILE_PD),
     "joint_limits": Design("each step's inputs keep q + u within the hand's joint limits "
-                           "(the default since issue 29's measurements)",
-                           mpc={"joint_limits": True}),
+                           "(a default since issue 29's measurements; springs unsaturated)",
+                           mpc={"joint_limits": True, **NO_SATURATION}),
     "joint_limits+tactile_pd": Design("joint_limits and tactile_pd",
-                                      mpc={"joint_limits": True}, pd=TACTILE_PD),
+                                      mpc={"joint_limits": True, **NO_SATURATION},
+                                      pd=TACTILE_PD),
     "joint_limits+sharp_rollout": Design("joint_limits and sharp_rollout",
-                                         mpc={"joint_limits": True, "kappa": 1e4,
+                                         mpc={"joint_limits": True, **NO_SATURATION,
+                                              "kappa": 1e4,
                                               "friction_distance": 1e-3,
                                               "derivative_kappa": 100.0}),
     "joint_limit_cost": Design("joint_limits, and every node's hand joints beyond their limits "
-                               "penalized (weight 1e3)", mpc={"joint_limit_weight": 1e3}),
+                               "penalized (weight 1e3)", mpc={"joint_limit_weight": 1e3, **NO_SATURATION}),
     "calibrated_rotz_sphere": Design(
         "the model's K_r, mu and kappa fitted to rotz_sphere's PyBullet steps (docs/data/"
         "calibration_rotz_sphere.json; a per-system fit, measured on rotz_sphere only)",
-        mpc={"stiffness": 61.12, "friction": 0.0513, "kappa": 49.39}),
+        mpc={"stiffness": 61.12, "friction": 0.0513, "kappa": 49.39, **NO_SATURATION}),
     "th_stop2000": Design("the defaults with a free object's second BoxDDP iteration skipped "
                           "below a stopping criterion of 2000 (the scene's 500)",
-                          mpc={"th_stop": 2000.0}),
+                          mpc={"th_stop": 2000.0, **NO_SATURATION}),
+    "saturated": Design("the model's joint springs saturate at the hand's torque limit "
+                        "(`MPCConfig.actuator_limit` 0.7 N m): plans ask no joint for more",
+                        mpc={"actuator_limit": TORQUE_LIMIT}),
+    "saturated+tactile_pd": Design("saturated and tactile_pd",
+                                   mpc={"actuator_limit": TORQUE_LIMIT}, pd=TACTILE_PD),
+    "saturated+shared_contact": Design("saturated, and the contact controller's default "
+                                       "settings on every system (the valve's own left out)",
+                                       mpc={"actuator_limit": TORQUE_LIMIT},
+                                       contact=ContactControllerParams()),
+    "saturated+valve_contact": Design("saturated, and the valve's contact-controller settings "
+                                      "on every system",
+                                      mpc={"actuator_limit": TORQUE_LIMIT},
+                                      contact=ContactControllerParams(qd_reference="setpoint",
+                                                                      qd_anchor=True,
+                                                                      feedforward=False,
+                                                                      max_offset=0.05)),
+    "saturated+printed": Design("saturated, and the contact controller as eq. 23 is printed",
+                                mpc={"actuator_limit": TORQUE_LIMIT}, contact=PRINTED_FORM),
     "kappa1e4": Design("the MPC at kappa 1e4", mpc={**NO_LIMITS, "kappa": 1e4}),
     "short_steps": Design("MPC steps of h = 0.05 s (the relaxation's boundary layer mu h |v_t| "
                           "halved), horizon 0.5 s", mpc={**NO_LIMITS, "h": 0.05}),
@@ -107,11 +134,12 @@ DESIGNS: dict[str, Design] = {
 
 
 def configure(design: Design, config: RunConfig) -> RunConfig:
-    """``config`` with ``design``'s changes (on the contact controller only where it runs)."""
+    """``config`` with ``design``'s changes (on the contact controller only where it runs; the
+    joint PD's only where the design has its own)."""
     mpc = replace(config.mpc_config(), **design.mpc) if design.mpc else config.mpc
     contact = design.contact if config.controller == "contact" else None
     return replace(config, mpc=mpc, contact=contact if contact is not None else config.contact,
-                   pd=design.pd)
+                   pd=design.pd if design.pd != JointPDParams() else config.pd)
 
 
 def summary(metrics: dict[str, Any]) -> dict[str, Any]:

@@ -118,7 +118,7 @@ def _check_resume(path: Path, configs: list[RunConfig], design: str) -> None:
 
 
 def parents() -> list[argparse.ArgumentParser]:
-    return [options.controller(),
+    return [options.controller(), options.design(),
             options.out(Path("runs/goals"), "folder of the results (default %(default)s)")]
 
 
@@ -132,9 +132,6 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                              "seeds nothing was tuned on) (default %(default)s)")
     parser.add_argument("--duration", type=options.positive_float, default=30.0,
                         help="seconds per goal (default %(default)s)")
-    parser.add_argument("--design", choices=tuple(DESIGNS), default="default", metavar="NAME",
-                        help="a plan-plant design of experiments.designs (default %(default)s: "
-                             "the system's own settings): " + ", ".join(DESIGNS))
 
 
 def main(args: argparse.Namespace) -> int:

@@ -29,6 +29,7 @@ from ..metrics import agreement_figures
 from ..systems import SYSTEM_NAMES
 from ..sim.engines import ENGINES
 from .run import RunConfig
+from .designs import DESIGNS, configure
 from .trials import Trial, run_trials
 
 CONTROLLERS = ("contact", "open-loop-knots", "open-loop-setpoint", "ff-torque", "ff-pos")
@@ -84,10 +85,13 @@ def summarize_run(metrics: dict[str, Any]) -> dict[str, Any]:
 
 def run_config(system: str, controller: str, plant: str, variant: str, seed: int,
                duration: float, contacts: str = "fingertips", torque_limit: float | None = None,
-               pd_prediction: str = "free") -> RunConfig:
-    """One run of the table: the plant's run settings with the variant's changes."""
+               pd_prediction: str = "free", design: str = "default") -> RunConfig:
+    """One run of the table: the plant's run settings with the variant's changes, under a
+    plan-plant ``design`` (`experiments.designs`)."""
     base = RunConfig(system=system, controller=controller, plant=plant, duration=duration,
                      seed=seed, contacts=contacts, pd=JointPDParams(prediction=pd_prediction))
+    if design != "default":
+        base = configure(DESIGNS[design], base)
     field = ENGINES[plant].settings
     return replace(base, **{field: replace(getattr(base, field), **VARIANTS[variant])}
                    ).with_torque_limit(torque_limit)
@@ -96,13 +100,14 @@ def run_config(system: str, controller: str, plant: str, variant: str, seed: int
 def trials(system: str, controllers: tuple[str, ...], seeds: int, duration: float,
            variants: tuple[str, ...], contacts: str = "fingertips",
            torque_limit: float | None = None, pd_prediction: str = "free",
-           first_seed: int = 0, plants: tuple[str, ...] = ("pybullet",)) -> list[Trial]:
+           first_seed: int = 0, plants: tuple[str, ...] = ("pybullet",),
+           design: str = "default") -> list[Trial]:
     """Every (plant, variant, controller, seed). PyBullet's trials keep the keys they had
     before there were other plants (``variant/controller/seed``): older folders resume."""
     return [Trial(key=(f"{variant}/{controller}/{seed}" if plant == "pybullet"
                        else f"{plant}/{variant}/{controller}/{seed}"),
                   config=run_config(system, controller, plant, variant, seed, duration,
-                                    contacts, torque_limit, pd_prediction),
+                                    contacts, torque_limit, pd_prediction, design),
                   labels={"plant": plant, "variant": variant, "controller": controller})
             for plant in plants for variant in variants for controller in controllers
             for seed in range(first_seed, first_seed + seeds)]
@@ -235,6 +240,8 @@ def command(document: dict[str, Any]) -> str:
         words.append(f"--torque-limit {document['torque_limit']:g}")
     if document.get("contacts", "fingertips") != "fingertips":
         words.append(f"--contacts {document['contacts']}")
+    if document.get("design", "default") != "default":
+        words.append(f"--design {document['design']}")
     return " ".join(words)
 
 
@@ -246,7 +253,10 @@ def scale(document: dict[str, Any]) -> str:
              else f"seeds {first}-{first + document['seeds'] - 1}")
     text = f"{document['system']}, {document['duration_s']:g} s, {seeds}"
     prediction = document.get("pd_prediction", "free")
-    return text if prediction == "free" else f"{text}, joint PD prediction {prediction}"
+    if prediction != "free":
+        text += f", joint PD prediction {prediction}"
+    design = document.get("design", "default")
+    return text if design == "default" else f"{text}, design {design}"
 
 
 def markdown(document: dict[str, Any]) -> str:
@@ -284,7 +294,7 @@ def parents() -> list[argparse.ArgumentParser]:
     """The shared options Table I takes (`crocoddyl_cqdc.cli.options`)."""
     return [options.duration(), options.plants(("pybullet",)), options.contacts(),
             options.torque_limit(),
-            options.pd_prediction(), options.workers(), options.ray_address(),
+            options.pd_prediction(), options.design(), options.workers(), options.ray_address(),
             options.out(Path("runs/table1"), "study folder (default %(default)s)")]
 
 
@@ -310,7 +320,7 @@ def main(args: argparse.Namespace) -> int:
     plants = tuple(dict.fromkeys(args.plants))
     todo = trials(args.system, tuple(args.controllers), args.seeds, args.duration,
                   tuple(args.variants), args.contacts, args.torque_limit, args.pd_prediction,
-                  args.first_seed, plants)
+                  args.first_seed, plants, args.design)
     check_runs(trial.config for trial in todo)
     make_folder(args.out)
     with tqdm(total=len(todo), unit="run", desc="Table I") as bar:
@@ -322,7 +332,8 @@ def main(args: argparse.Namespace) -> int:
     document: dict[str, Any] = {
         "system": args.system, "duration_s": args.duration, "seeds": args.seeds,
         "first_seed": args.first_seed, "pd_prediction": args.pd_prediction,
-        "torque_limit": args.torque_limit, "contacts": args.contacts, "paper": PAPER}
+        "torque_limit": args.torque_limit, "contacts": args.contacts, "design": args.design,
+        "paper": PAPER}
     if plants == ("pybullet",):  # the table as it was before there were other plants
         document["table"] = table(records)
         charts = {f"table1_{variant}": cells for variant, cells in document["table"].items()}

@@ -69,6 +69,12 @@ class MPCConfig:
         contact parameters, set by the MPC on its system (None: the
         system's); calibrated values come from `experiments.calibration`.
         The plants keep the scene's friction (`SceneSpec.friction`).
+        ``actuator_limit``: every hand joint's actuator gives at most this torque
+        [N m] in the model (`QuasiDynamicSystem.actuator_limit`, set by the MPC
+        on its system): the joint springs saturate, so the planned joint torques
+        and the contact forces they balance stay below it. None (default): the
+        hand's, `allegro.TORQUE_LIMIT`; ``inf``: no limit (the plans before
+        docs/plan-plant.md's measurement, with tens of N m per joint).
         ``joint_limits`` (default): each step's input bounds keep the commanded
         joint positions ``q + u`` within the hand's joint limits, at every node
         from the state the warm start puts there (the model itself has none;
@@ -113,6 +119,7 @@ class MPCConfig:
     friction_distance: float | None = None
     stiffness: float | None = None
     friction: float | None = None
+    actuator_limit: float | None = None
     joint_limits: bool = True
     joint_limit_weight: float = 0.0
     derivative_kappa: float | None = None
@@ -161,6 +168,8 @@ class MPCConfig:
                      "reference_kappa", "friction_distance", "derivative_kappa", "stiffness"):
             if getattr(self, name) is not None and not (np.isfinite(number(name)) and number(name) > 0.0):
                 fail(name, getattr(self, name), "None or positive and finite")
+        if self.actuator_limit is not None and not number("actuator_limit") > 0.0:
+            fail("actuator_limit", self.actuator_limit, "None or positive (inf: no limit)")
         if not isinstance(self.joint_limits, (bool, np.bool_)):
             fail("joint_limits", self.joint_limits, "True or False")
         if self.friction is not None and not (np.isfinite(number("friction"))

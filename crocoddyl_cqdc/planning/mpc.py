@@ -69,6 +69,8 @@ class ContactImplicitMPC:
             system.stiffness = np.full(system.nu, cfg.stiffness)
         if cfg.friction is not None:
             system.friction = cfg.friction
+        system.actuator_limit = np.full(
+            system.nu, TORQUE_LIMIT if cfg.actuator_limit is None else cfg.actuator_limit)
         self.object_reference = object_reference
         self.hand_reference = (
             hand_reference if hand_reference is not None else default_hand_reference(system, cfg.h)

@@ -116,6 +116,8 @@ class ActionModelCQDC : public crocoddyl::ActionModelAbstract {
 
   // Adds the force regularization's derivatives (after the costs').
   void addForceCostDerivatives(Data* d) const;
+  // The springs' stiffness E''(r) at the solution into data.spring_slope.
+  void springSlopes(Data* d) const;
   // The joint torques' excess over the limit (calc) and its derivatives.
   double torqueCost(Data* d, const Eigen::Ref<const VectorXd>& u) const;
   void addTorqueCostDerivatives(Data* d) const;
@@ -162,7 +164,10 @@ struct ActionDataCQDC : public crocoddyl::ActionDataAbstract {
   std::vector<ContactDerivativeData> contact_derivatives;  //!< per pair
   MatrixXd force_dx;  //!< d f_i / dx of one pair (3 x nv), scratch
   MatrixXd force_du;  //!< d f_i / du of one pair (3 x nu), scratch
-  VectorXd joint_torque;  //!< K_r (u - h v_r*): the planned joint torques
+  VectorXd joint_torque;  //!< K_r (u - h v_r*), saturated where the
+                          //!< system's actuator_limit is finite: the
+                          //!< planned joint torques
+  VectorXd spring_slope;  //!< d joint_torque / d(u - h v_r*) (K_r unsaturated)
   VectorXd torque_excess;  //!< sign(tau) (|tau| - limit)_+ per joint
   MatrixXd torque_dx;      //!< d tau / dx (nu x nv)
   MatrixXd torque_du;      //!< d tau / du (nu x nu)

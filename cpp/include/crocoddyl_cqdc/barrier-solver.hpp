@@ -9,6 +9,7 @@
 #include "crocoddyl_cqdc/arrowhead-llt.hpp"
 #include "crocoddyl_cqdc/contact-data.hpp"
 #include "crocoddyl_cqdc/fwd.hpp"
+#include "crocoddyl_cqdc/spring-saturation.hpp"
 
 namespace cqdc {
 
@@ -136,6 +137,9 @@ struct BarrierSolverData {
   /// the step's non-penetration, gap = phi + relaxation (0 unless the step
   /// had no strictly feasible velocity: see BarrierSolver).
   double relaxation;
+  /// The joints whose springs saturate (set by the caller before a solve;
+  /// none: the quadratic springs of Q and b alone).
+  SpringSaturation springs;
   // Scratch of the phase-I problem over z = (v, t) (used only when the
   // cheap starts fail).
   VectorXd phase_z, phase_trial, phase_grad, phase_dz;

@@ -71,6 +71,16 @@ class QuasiDynamicSystem {
   /// rigid contact gives, which this removes.
   double get_friction_distance() const { return friction_distance_; }
   void set_friction_distance(double distance);
+  /// The largest torque each hand joint's actuator gives [N m] (inf,
+  /// default: none). A finite limit saturates the joint spring: its energy
+  /// K r^2 / 2 in the stretch r = q + u - q+ becomes the pseudo-Huber
+  /// (tau^2/K)(sqrt(1 + (K r / tau)^2) - 1), whose torque K r / sqrt(1 +
+  /// (K r / tau)^2) stays below tau. The step's contact forces then balance
+  /// torques the hand can give: the spring's equals J'lambda at the optimum.
+  const VectorXd& get_actuator_limit() const { return actuator_limit_; }
+  void set_actuator_limit(const VectorXd& limit);
+  /// Whether any joint's actuator_limit is finite.
+  bool has_actuator_limit() const { return actuator_limited_; }
   /// Incremented by every parameter setter, so that models can refresh what
   /// they derive from the parameters (Q depends on the stiffness).
   std::size_t get_revision() const { return revision_; }
@@ -90,6 +100,8 @@ class QuasiDynamicSystem {
   double friction_;
   double detection_distance_;
   double friction_distance_;
+  VectorXd actuator_limit_;
+  bool actuator_limited_;
   std::size_t revision_;
 };
 
