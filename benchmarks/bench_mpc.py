@@ -18,6 +18,10 @@ CQDC plant (yaw rate 0.79 rad/s, one Crocoddyl thread) with
 - ``early_rejection=False``: the default with every line-search trial
   rolled out to the end (the default stops a trial at the node where its
   partial cost already fails the Armijo test: the same plans, bit for bit),
+- ``actuator_limit=inf``: the model's joint springs unsaturated (the default
+  saturates them at the hand's torque limit),
+- ``issue29_filed``: the defaults when issue 29 was filed (no joint limits in
+  the input bounds, springs unsaturated), the step its speed floor compares to,
 
 and, with ``--variants``, two threads. Every ``mpc.step`` is timed (median, 95th percentile) and split, with
 `ContactImplicitMPC.timings`, into the solver (the C++ call ``solve_step``:
@@ -187,7 +191,9 @@ def main() -> None:
         ("previous_default", {"th_stop": None, "regularization": 1.0, "regularization_min": None}),
         ("line_search=full", {"line_search": "full", "th_stop": None}),
         ("iterations=1", {"iterations": 1}),
-        ("early_rejection=False", {"early_rejection": False})]
+        ("early_rejection=False", {"early_rejection": False}),
+        ("actuator_limit=inf", {"actuator_limit": float("inf")}),
+        ("issue29_filed", {"actuator_limit": float("inf"), "joint_limits": False})]
     if args.variants:
         cases += [("nthreads=2", {"nthreads": 2})]
     args.out.parent.mkdir(parents=True, exist_ok=True)

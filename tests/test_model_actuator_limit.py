@@ -4,6 +4,8 @@ differences, no limit is the quadratic step bit for bit, and a real plan stays w
 
 from __future__ import annotations
 
+from dataclasses import replace
+
 import numpy as np
 import pytest
 from conftest import make_model
@@ -145,9 +147,8 @@ def test_a_real_plan_stays_within_the_limit(name: str) -> None:
     peaks = {}
     for limit in (float("inf"), TORQUE_LIMIT):
         system = cq.load_system(name)
-        config = default_config(system)
         mpc = ContactImplicitMPC(system, YawRate(system, 0.5),
-                                 config=MPCConfig(**{**config.__dict__, "actuator_limit": limit}))
+                                 config=replace(default_config(system), actuator_limit=limit))
         model = make_model(system)
         data = model.createData()
         q, peak = system.q0.copy(), 0.0
@@ -160,3 +161,11 @@ def test_a_real_plan_stays_within_the_limit(name: str) -> None:
         peaks[limit] = peak
     assert peaks[TORQUE_LIMIT] < TORQUE_LIMIT
     assert peaks[float("inf")] > 2 * TORQUE_LIMIT, peaks
+
+
+def test_the_mpc_saturates_its_model_at_the_hands_limit_by_default() -> None:
+    system = cq.load_system("rotz_sphere")
+    ContactImplicitMPC(system, YawRate(system, 0.5))
+    np.testing.assert_array_equal(system.actuator_limit, np.full(system.nu, TORQUE_LIMIT))
+    ContactImplicitMPC(system, YawRate(system, 0.5), config=MPCConfig(actuator_limit=float("inf")))
+    assert not np.isfinite(system.actuator_limit).any()

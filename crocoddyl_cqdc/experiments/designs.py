@@ -121,6 +121,33 @@ DESIGNS: dict[str, Design] = {
                                                                       qd_anchor=True,
                                                                       feedforward=False,
                                                                       max_offset=0.05)),
+    **{f"saturated+valve_contact_{offset:g}": Design(
+        f"saturated+valve_contact with q_d within {offset:g} rad of q",
+        contact=ContactControllerParams(qd_reference="setpoint", qd_anchor=True,
+                                        feedforward=False, max_offset=offset))
+       for offset in (0.01, 0.015, 0.02)},
+    "saturated+valve_contact_free": Design(
+        "saturated+valve_contact without the anchor (q_d starts from the previous one)",
+        contact=ContactControllerParams(qd_reference="setpoint", feedforward=False,
+                                        max_offset=0.05)),
+    "saturated+setpoint": Design("saturated, q_d's reference the planned set-point, no "
+                                 "feed-forward, the default offsets (torque_limit / kp)",
+                                 contact=ContactControllerParams(qd_reference="setpoint",
+                                                                 feedforward=False)),
+    "saturated+setpoint_anchor": Design("saturated+setpoint with q_d anchored to the plan",
+                                        contact=ContactControllerParams(
+                                            qd_reference="setpoint", qd_anchor=True,
+                                            feedforward=False)),
+    "saturated+anchor": Design("saturated, q_d anchored to each new plan (the default "
+                               "reference and feed-forward)",
+                               contact=ContactControllerParams(qd_anchor=True)),
+    "saturated+w_F1e-2": Design("saturated, the contact controller's w_F at 1e-2",
+                                contact=ContactControllerParams(w_F=1e-2)),
+    "saturated+sharp_rollout": Design("saturated and sharp_rollout",
+                                      mpc={"kappa": 1e4, "friction_distance": 1e-3,
+                                           "derivative_kappa": 100.0}),
+    "saturated+no_gap_friction": Design("saturated and no_gap_friction",
+                                        mpc={"friction_distance": 1e-3}),
     "saturated+printed": Design("saturated, and the contact controller as eq. 23 is printed",
                                 mpc={"actuator_limit": TORQUE_LIMIT}, contact=PRINTED_FORM),
     "kappa1e4": Design("the MPC at kappa 1e4", mpc={**NO_LIMITS, "kappa": 1e4}),

@@ -25,7 +25,10 @@ namespace cqdc {
  *   min_v 1/2 v'Qv + b'v + 1/kappa zeta(v),   Q = blkdiag(M_o/h, h K_r),
  *   b = -[tau_o; K_r u],
  *
- * and integrates q+ = q (+) h v* on the configuration manifold. calcDiff()
+ * and integrates q+ = q (+) h v* on the configuration manifold. Where the
+ * system's actuator_limit is finite, a joint's spring saturates at it
+ * (SpringSaturation): the planned joint torques, and the contact forces they
+ * balance, stay within what the actuators give. calcDiff()
  * differentiates v* by the implicit function theorem, including how signed
  * distances, contact frames and Jacobians move with q. Costs are a
  * Crocoddyl CostModelSum over the configuration state.

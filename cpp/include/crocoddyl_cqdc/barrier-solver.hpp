@@ -192,7 +192,9 @@ struct BarrierSolverData {
  *   min_v 1/2 v'Qv + b'v - 1/kappa sum_i log((J_n,i v + phi_i/h)^2
  *                                            - mu^2 |J_t,i v|^2)
  *
- * Each active contact gives W_i (3 x nv) and its normal n_i; J_n = n'W and
+ * (plus, for the joints in data.springs, the saturated springs' difference
+ * from their quadratic energy: SpringSaturation). Each active contact gives
+ * W_i (3 x nv) and its normal n_i; J_n = n'W and
  * |J_t v| = |(I - nn')Wv|, so the barrier does not depend on the choice of
  * tangent basis. The line search keeps every iterate strictly inside the
  * cones. It follows the central path: Newton at a small kappa first (where
