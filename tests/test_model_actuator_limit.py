@@ -9,7 +9,7 @@ from dataclasses import replace
 import numpy as np
 import pytest
 from conftest import make_model
-from test_model_derivatives import finite_differences, random_point, relative_error
+from test_model_derivatives import check_random_points, random_point
 
 import crocoddyl_cqdc as cq
 from crocoddyl_cqdc.planning.mpc import ContactImplicitMPC, MPCConfig, default_config
@@ -56,29 +56,17 @@ def test_joint_torques_stay_within_the_limit_and_balance_the_contacts(
 
 @pytest.mark.parametrize("name", cq.SYSTEM_NAMES)
 def test_derivatives_of_the_saturated_step(name: str, rng: np.random.Generator) -> None:
-    """Fx, Fu against central differences at points where some spring is saturated."""
+    """Fx, Fu against central differences at points near contact where some spring is
+    saturated (controls four times the MPC's bound: pressing into the contacts)."""
     system = limited(name)
-    model = make_model(system)
-    data = model.createData()
-    errors_x, errors_u, attempts = [], [], 0
-    while len(errors_x) < 5:
-        attempts += 1
-        assert attempts < 100, "could not draw saturated points with a stable set of pairs"
-        q, u = random_point(system, rng)
-        u *= 4.0
-        model.calc(data, q, u)
-        if min(c.phi for c in data.contacts) > 0.01 or np.abs(data.joint_torque).max() < 0.5 * TORQUE_LIMIT:
-            continue
-        fd = finite_differences(model, data, q, u)
-        if fd is None:
-            continue
-        model.calc(data, q, u)
-        model.calcDiff(data, q, u)
-        errors_x.append(relative_error(data.Fx, fd[0]))
-        errors_u.append(relative_error(data.Fu, fd[1]))
-    print(f"\n{name} saturated: max relative error Fx {max(errors_x):.2e}, Fu {max(errors_u):.2e}")
-    assert max(errors_u) <= 1e-6, errors_u
-    assert max(errors_x) <= 1e-4, errors_x
+
+    def saturated(data: cq.ActionDataCQDC) -> bool:
+        return (min(c.phi for c in data.contacts) < 0.01
+                and np.abs(data.joint_torque).max() > 0.5 * TORQUE_LIMIT)
+
+    error_x, error_u = check_random_points(system, make_model(system), rng, 5, wanted=saturated,
+                                           u_scale=4.0, tolerance_u=1e-6, tolerance_x=1e-4)
+    print(f"\n{name} saturated: max relative error Fx {error_x:.2e}, Fu {error_u:.2e}")
 
 
 def test_no_limit_is_the_quadratic_step(rng: np.random.Generator) -> None:

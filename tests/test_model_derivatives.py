@@ -161,28 +161,33 @@ def test_crocoddyl_state_residual_on_hinge_systems(rng: np.random.Generator) -> 
 
 
 def check_random_points(system: cq.System, model: cq.ActionModelCQDC, rng: np.random.Generator,
-                        count: int, wanted=lambda contacts: True) -> None:
-    """Fx, Fu against finite differences at `count` random points whose contacts are `wanted`."""
+                        count: int, wanted=lambda data: True, u_scale: float = 1.0,
+                        tolerance_u: float = 1e-5, tolerance_x: float = 1e-3
+                        ) -> tuple[float, float]:
+    """Fx, Fu against finite differences at `count` random points (controls scaled by
+    `u_scale`) whose calc's data is `wanted`; returns the largest relative errors."""
     data = model.createData()
-    done, attempts = 0, 0
-    while done < count:
+    errors_x, errors_u, attempts = [0.0], [0.0], 0
+    while len(errors_x) <= count:
         attempts += 1
         assert attempts < 40 * count, "could not draw enough points"
         q, u = random_point(system, rng)
+        u *= u_scale
         try:
             model.calc(data, q, u)
         except ValueError:  # no feasible step: the object squeezed between penetrating bodies
             continue
-        if not wanted(data.contacts):
+        if not wanted(data):
             continue
         fd = finite_differences(model, data, q, u)
         if fd is None:
             continue
         model.calc(data, q, u)
         model.calcDiff(data, q, u)
-        assert relative_error(data.Fu, fd[1]) <= 1e-5
-        assert relative_error(data.Fx, fd[0]) <= 1e-3
-        done += 1
+        errors_u.append(relative_error(data.Fu, fd[1]))
+        errors_x.append(relative_error(data.Fx, fd[0]))
+        assert errors_u[-1] <= tolerance_u and errors_x[-1] <= tolerance_x, (errors_x, errors_u)
+    return max(errors_x), max(errors_u)
 
 
 @pytest.mark.parametrize("kappa", [10.0, 1e3, 1e4])
@@ -197,7 +202,7 @@ def test_dynamics_derivatives_with_the_whole_hand(name: str, rng: np.random.Gene
     boxes = [not name.endswith("tip_0") and "table" not in name
              for name in (c.split("/")[-1] for c in system.pair_names)]
     check_random_points(system, make_model(system), rng, 10,
-                        wanted=lambda contacts: any(c.active for c, box in zip(contacts, boxes) if box))
+                        wanted=lambda data: any(c.active for c, box in zip(data.contacts, boxes) if box))
 
 
 @pytest.mark.parametrize("contacts", ["fingertips", "whole_hand"])
