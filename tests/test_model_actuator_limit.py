@@ -157,3 +157,26 @@ def test_the_mpc_saturates_its_model_at_the_hands_limit_by_default() -> None:
     np.testing.assert_array_equal(system.actuator_limit, np.full(system.nu, TORQUE_LIMIT))
     ContactImplicitMPC(system, YawRate(system, 0.5), config=MPCConfig(actuator_limit=float("inf")))
     assert not np.isfinite(system.actuator_limit).any()
+
+
+def test_secant_spring_curvature_keeps_the_solution_in_fewer_iterations(
+        rng: np.random.Generator) -> None:
+    """The early path stages' secant curvature (the default) ends at Newton's solution, with
+    the same Hessian there (so the same derivatives), in fewer Newton iterations overall."""
+    system = limited("free_sphere")
+    model = make_model(system)
+    data = model.createData()
+    iterations = {True: 0, False: 0}
+    for _ in range(20):
+        q, u = random_point(system, rng)
+        u *= 4.0
+        results = {}
+        for secant in (False, True):
+            model.barrier_secant_springs = secant
+            model.calc(data, q, u)
+            model.calcDiff(data, q, u)
+            iterations[secant] += data.iterations
+            results[secant] = data.v.copy(), data.Fu.copy()
+        np.testing.assert_allclose(results[True][0], results[False][0], rtol=1e-9, atol=1e-10)
+        np.testing.assert_allclose(results[True][1], results[False][1], rtol=1e-6, atol=1e-9)
+    assert model.barrier_secant_springs and iterations[True] < 0.85 * iterations[False], iterations

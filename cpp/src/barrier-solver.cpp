@@ -64,7 +64,8 @@ BarrierSolver::BarrierSolver()
       direct_iterations_(0),
       path_start_(3.),
       path_growth_(30.),
-      predictor_(true) {}
+      predictor_(true),
+      secant_springs_(true) {}
 
 void BarrierSolver::set_direct_iterations(const int iterations) {
   if (iterations < 0) {
@@ -683,6 +684,7 @@ BarrierStatus BarrierSolver::solve(BarrierSolverData& data, const MatrixXd& Q,
     for (int stage = 0; stage <= stages; ++stage, k *= growth) {
       const bool final = stage == stages;
       if (final) k = kappa;
+      data.springs.secant = secant_springs_ && !final;
       // Intermediate stages stop at a squared self-concordant decrement of 1.
       const double tol = final ? tolerance_ : 1.0 / k;
       data.status = newton(data, Q, b, contacts, mu, h, k, tol,
@@ -693,6 +695,7 @@ BarrierStatus BarrierSolver::solve(BarrierSolverData& data, const MatrixXd& Q,
                 stage + 1 == stages ? kappa : k * growth);
     }
   }
+  data.springs.secant = false;
   finish(data, Q, b, contacts, mu, h, kappa);
   return data.status;
 }

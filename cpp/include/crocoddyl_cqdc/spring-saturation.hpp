@@ -31,6 +31,9 @@ struct SpringSaturation {
   /// Limited joints: index in v, stiffness K, torque limit tau, target u.
   std::vector<int> dofs;
   std::vector<double> stiffness, limit, target;
+  /// Whether addDerivatives gives the secant curvature E'(r)/r = K / s instead
+  /// of Newton's E''(r) = K / s^3 (set by the solver's early path stages).
+  bool secant = false;
 
   bool empty() const { return dofs.empty(); }
   void reserve(const std::size_t n) {
@@ -69,7 +72,10 @@ struct SpringSaturation {
     return out;
   }
   /// Adds the difference's gradient, K r (1 - 1/s) = K r z^2 / (s (1 + s)),
-  /// and its Hessian, -h K (1 - 1/s^3), on the diagonal.
+  /// and its Hessian, -h K (1 - 1/s^3), on the diagonal; with `secant`, the
+  /// curvature of the secant through r = 0, -h K (1 - 1/s): a step that
+  /// cannot overshoot a saturated spring (Newton's, where K / s^3 is small,
+  /// does until the line search cuts it), at a linear rate.
   void addDerivatives(const VectorXd& v, const double h, VectorXd& grad,
                       MatrixXd* H) const {
     for (std::size_t j = 0; j < dofs.size(); ++j) {
@@ -81,7 +87,8 @@ struct SpringSaturation {
       // 1 - 1/s^3 = (s^3 - 1)/s^3 = z^2 (s^2 + s + 1) / ((1 + s) s^3).
       if (H != nullptr)
         (*H)(dofs[j], dofs[j]) -=
-            h * K * z2 * (s * s + s + 1.) / ((1. + s) * s * s * s);
+            secant ? h * K * z2 / (s * (1. + s))
+                   : h * K * z2 * (s * s + s + 1.) / ((1. + s) * s * s * s);
     }
   }
   /// The spring's torque E'(r) = K r / s and stiffness E''(r) = K / s^3 of
