@@ -1,12 +1,11 @@
 """The free sphere in PyBullet: the closed loop keeps it under the hand and turns it.
 
-Floors measured on this machine (seed 0, 3 s of simulated time, contact
-controller, default PyBullet settings): the sphere's centre stays within
-2.1 cm of its start (1.1 cm before the model's joint springs saturated at the
-hand's torque limit: its plans squeeze less) and the orientation error of the
-SO(3) goal (a quarter turn about the vertical) falls from 1.57 to about
-0.6-1.0 rad. The bounds below leave a margin; a regression that drops the
-sphere (the robustness study's 3 cm) or stops the rotation fails them.
+Seed 0, 3 s of simulated time, contact controller, default PyBullet settings:
+the sphere's centre stays near its start and the SO(3) goal's error (a
+quarter turn about the vertical) falls (what the run measures:
+docs/plan-plant.md, the saturated springs' section). The bounds leave a
+margin; a regression that drops the sphere (the robustness study's 3 cm) or
+stops the rotation fails them.
 """
 
 from __future__ import annotations

@@ -539,10 +539,8 @@ def test_rotz_valve_makes_a_full_turn() -> None:
 @pytest.mark.slow
 def test_free_sphere_reaches_and_holds_a_goal_orientation() -> None:
     """A quarter turn on the model as the plant: reached within 0.1 rad in the first 2 s,
-    then held within 0.2 rad, and within 0.02 rad over the last 5 s. Measured with the
-    defaults: reached at 1.1 s, the largest excursion after it 0.128 rad at 14.5 s (0.035
-    with Newton's curvature in every path stage, `barrier_secant_springs` off: the
-    closed loop amplifies the solves' last bits), 0.007 rad over the last 5 s."""
+    then held within 0.2 rad, and within 0.02 rad over the last 5 s (what this run
+    measures: docs/plan-plant.md, the saturated springs' section)."""
     system = cq.load_system("free_sphere")
     goal = GoalPose(system, system.q0[:3], turned(system, system.q0, np.pi / 2))
     log = run_closed_loop(ContactImplicitMPC(system, goal), CQDCPlant(system), 200)

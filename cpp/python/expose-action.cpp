@@ -175,9 +175,8 @@ void exposeAction() {
           +[](ActionModelCQDC& m, bool s) { m.get_solver().set_secant_springs(s); },
           "Saturated joint springs take their secant curvature K / s in the "
           "path's stages before the last, Newton's K / s^3 in the last "
-          "(default True: 30-45% fewer Newton iterations than Newton's "
-          "everywhere); the same solution to the "
-          "tolerance.")
+          "(default True: fewer Newton iterations than Newton's everywhere, "
+          "docs/performance.md); the same solution to the tolerance.")
       .add_property(
           "barrier_path",
           +[](const ActionModelCQDC& m) {

@@ -171,13 +171,12 @@ void ActionModelCQDC::calc(const std::shared_ptr<ActionDataAbstract>& data,
   // The joints whose actuators limit their springs' torque (capacity kept:
   // no allocation after the first calc).
   d->solver.springs.clear();
-  if (system_->has_actuator_limit()) {
-    const VectorXd& limit = system_->get_actuator_limit();
-    for (std::size_t i = 0; i < hand.size(); ++i) {
-      const Eigen::Index k = static_cast<Eigen::Index>(i);
-      if (std::isfinite(limit(k)))
-        d->solver.springs.add(hand[i], stiffness(k), limit(k), u(k));
-    }
+  const VectorXd& limit = system_->get_actuator_limit();
+  for (std::size_t i = 0; i < hand.size(); ++i) {
+    const Eigen::Index k = static_cast<Eigen::Index>(i);
+    if (std::isfinite(limit(k)))
+      d->solver.springs.add(hand[i], static_cast<int>(k), stiffness(k), limit(k),
+                            u(k));
   }
   getContactJointJacobians(*system_, pd, d->joint_jacobians);
   computeContactKinematics(*system_, pd, d->joint_jacobians, d->distances,
@@ -355,12 +354,8 @@ void ActionModelCQDC::addForceCostDerivatives(Data* d) const {
 void ActionModelCQDC::springSlopes(Data* d) const {
   d->spring_slope = system_->get_stiffness();
   const SpringSaturation& springs = d->solver.springs;
-  const std::vector<int>& hand = system_->get_hand_idx_v();
-  for (std::size_t j = 0, i = 0; j < springs.dofs.size(); ++j) {
-    while (hand[i] != springs.dofs[j]) ++i;  // both in the order of u
-    d->spring_slope(static_cast<Eigen::Index>(i)) =
-        springs.slope(j, d->solver.v, h_);
-  }
+  for (std::size_t j = 0; j < springs.dofs.size(); ++j)
+    d->spring_slope(springs.controls[j]) = springs.slope(j, d->solver.v, h_);
 }
 
 double ActionModelCQDC::torqueCost(Data* d,
@@ -375,11 +370,8 @@ double ActionModelCQDC::torqueCost(Data* d,
     d->joint_torque(k) = stiffness(k) * (u(k) - d->dq(hand[i]));
   }
   const SpringSaturation& springs = d->solver.springs;
-  for (std::size_t j = 0, i = 0; j < springs.dofs.size(); ++j) {
-    while (hand[i] != springs.dofs[j]) ++i;
-    d->joint_torque(static_cast<Eigen::Index>(i)) =
-        springs.torque(j, d->solver.v, h_);
-  }
+  for (std::size_t j = 0; j < springs.dofs.size(); ++j)
+    d->joint_torque(springs.controls[j]) = springs.torque(j, d->solver.v, h_);
   double cost = 0.;
   for (std::size_t i = 0; i < hand.size(); ++i) {
     const Eigen::Index k = static_cast<Eigen::Index>(i);

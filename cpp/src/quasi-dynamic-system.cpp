@@ -127,7 +127,6 @@ QuasiDynamicSystem::QuasiDynamicSystem(const pinocchio::Model& model,
   checkStiffness(stiffness_, get_nu());
   actuator_limit_ = VectorXd::Constant(static_cast<Eigen::Index>(get_nu()),
                                        std::numeric_limits<double>::infinity());
-  actuator_limited_ = false;
 }
 
 void QuasiDynamicSystem::set_actuator_limit(const VectorXd& limit) {
@@ -141,7 +140,6 @@ void QuasiDynamicSystem::set_actuator_limit(const VectorXd& limit) {
                  "no limit), got " << limit(i) << " at joint " << i);
     }
   actuator_limit_ = limit;
-  actuator_limited_ = limit.array().isFinite().any();
   ++revision_;
 }
 

@@ -17,6 +17,7 @@ from typing import Any
 
 from ..control.params import PRINTED_FORM, ContactControllerParams
 from ..control.pd import JointPDParams
+from ..systems import SPECS
 from ..systems.allegro import TORQUE_LIMIT
 from .run import RunConfig, execute
 
@@ -39,6 +40,12 @@ springs saturating at the hand's torque limit) keep their runs reproducible by n
 pin it off."""
 NO_LIMITS = {"joint_limits": False, **NO_SATURATION}
 """The designs measured before `MPCConfig.joint_limits` became the default pin it off too."""
+SATURATED = {"actuator_limit": TORQUE_LIMIT}
+"""The saturated springs (the default since), pinned so that those designs keep their runs
+if the default changes."""
+VALVE_CONTACT = SPECS["rotz_valve"].contact
+"""The valve's own contact-controller settings (its scene's ``[contact]``: the q_d set-point
+anchored to the plan, no feed-forward, 0.05 rad offsets)."""
 
 DESIGNS: dict[str, Design] = {
     "default": Design("the package's defaults (joint limits in every step's input bounds, "
@@ -48,15 +55,11 @@ DESIGNS: dict[str, Design] = {
                              "left out)",
                              mpc=dict(NO_SATURATION), contact=ContactControllerParams()),
     "valve_contact": Design("the defaults before the springs saturated, and the valve's "
-                            "contact-controller settings on every system (setpoint q_d "
-                            "anchored, no feed-forward, 0.05 rad offsets)",
-                            mpc=dict(NO_SATURATION), contact=ContactControllerParams(qd_reference="setpoint",
-                                                            qd_anchor=True, feedforward=False,
-                                                            max_offset=0.05)),
+                            "contact-controller settings on every system",
+                            mpc=dict(NO_SATURATION), contact=VALVE_CONTACT),
     **{f"valve_contact_{offset:g}": Design(
         f"valve_contact with q_d within {offset:g} rad of q ({offset * 200:g} N m of spring)",
-        mpc=dict(NO_SATURATION), contact=ContactControllerParams(qd_reference="setpoint", qd_anchor=True,
-                                        feedforward=False, max_offset=offset))
+        mpc=dict(NO_SATURATION), contact=replace(VALVE_CONTACT, max_offset=offset))
        for offset in (0.01, 0.02)},
     "today": Design("the defaults before issue 29 (no joint limits)", mpc=dict(NO_LIMITS)),
     "torque_plan": Design("MPC penalizes planned joint torques beyond the hand's limit",
@@ -107,49 +110,43 @@ DESIGNS: dict[str, Design] = {
                           mpc={"th_stop": 2000.0, **NO_SATURATION}),
     "saturated": Design("the model's joint springs saturate at the hand's torque limit "
                         "(`MPCConfig.actuator_limit` 0.7 N m): plans ask no joint for more",
-                        mpc={"actuator_limit": TORQUE_LIMIT}),
+                        mpc=dict(SATURATED)),
     "saturated+tactile_pd": Design("saturated and tactile_pd",
-                                   mpc={"actuator_limit": TORQUE_LIMIT}, pd=TACTILE_PD),
+                                   mpc=dict(SATURATED), pd=TACTILE_PD),
     "saturated+shared_contact": Design("saturated, and the contact controller's default "
                                        "settings on every system (the valve's own left out)",
-                                       mpc={"actuator_limit": TORQUE_LIMIT},
+                                       mpc=dict(SATURATED),
                                        contact=ContactControllerParams()),
     "saturated+valve_contact": Design("saturated, and the valve's contact-controller settings "
                                       "on every system",
-                                      mpc={"actuator_limit": TORQUE_LIMIT},
-                                      contact=ContactControllerParams(qd_reference="setpoint",
-                                                                      qd_anchor=True,
-                                                                      feedforward=False,
-                                                                      max_offset=0.05)),
+                                      mpc=dict(SATURATED), contact=VALVE_CONTACT),
     **{f"saturated+valve_contact_{offset:g}": Design(
         f"saturated+valve_contact with q_d within {offset:g} rad of q",
-        contact=ContactControllerParams(qd_reference="setpoint", qd_anchor=True,
-                                        feedforward=False, max_offset=offset))
+        mpc=dict(SATURATED), contact=replace(VALVE_CONTACT, max_offset=offset))
        for offset in (0.01, 0.015, 0.02)},
     "saturated+valve_contact_free": Design(
         "saturated+valve_contact without the anchor (q_d starts from the previous one)",
-        contact=ContactControllerParams(qd_reference="setpoint", feedforward=False,
-                                        max_offset=0.05)),
+        mpc=dict(SATURATED), contact=replace(VALVE_CONTACT, qd_anchor=False)),
     "saturated+setpoint": Design("saturated, q_d's reference the planned set-point, no "
                                  "feed-forward, the default offsets (torque_limit / kp)",
+                                 mpc=dict(SATURATED),
                                  contact=ContactControllerParams(qd_reference="setpoint",
                                                                  feedforward=False)),
     "saturated+setpoint_anchor": Design("saturated+setpoint with q_d anchored to the plan",
-                                        contact=ContactControllerParams(
-                                            qd_reference="setpoint", qd_anchor=True,
-                                            feedforward=False)),
+                                        mpc=dict(SATURATED),
+                                        contact=replace(VALVE_CONTACT, max_offset=None)),
     "saturated+anchor": Design("saturated, q_d anchored to each new plan (the default "
-                               "reference and feed-forward)",
+                               "reference and feed-forward)", mpc=dict(SATURATED),
                                contact=ContactControllerParams(qd_anchor=True)),
     "saturated+w_F1e-2": Design("saturated, the contact controller's w_F at 1e-2",
-                                contact=ContactControllerParams(w_F=1e-2)),
+                                mpc=dict(SATURATED), contact=ContactControllerParams(w_F=1e-2)),
     "saturated+sharp_rollout": Design("saturated and sharp_rollout",
-                                      mpc={"kappa": 1e4, "friction_distance": 1e-3,
+                                      mpc={**SATURATED, "kappa": 1e4, "friction_distance": 1e-3,
                                            "derivative_kappa": 100.0}),
     "saturated+no_gap_friction": Design("saturated and no_gap_friction",
-                                        mpc={"friction_distance": 1e-3}),
+                                        mpc={**SATURATED, "friction_distance": 1e-3}),
     "saturated+printed": Design("saturated, and the contact controller as eq. 23 is printed",
-                                mpc={"actuator_limit": TORQUE_LIMIT}, contact=PRINTED_FORM),
+                                mpc=dict(SATURATED), contact=PRINTED_FORM),
     "kappa1e4": Design("the MPC at kappa 1e4", mpc={**NO_LIMITS, "kappa": 1e4}),
     "short_steps": Design("MPC steps of h = 0.05 s (the relaxation's boundary layer mu h |v_t| "
                           "halved), horizon 0.5 s", mpc={**NO_LIMITS, "h": 0.05}),

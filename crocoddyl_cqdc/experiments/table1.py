@@ -88,10 +88,9 @@ def run_config(system: str, controller: str, plant: str, variant: str, seed: int
                pd_prediction: str = "free", design: str = "default") -> RunConfig:
     """One run of the table: the plant's run settings with the variant's changes, under a
     plan-plant ``design`` (`experiments.designs`)."""
-    base = RunConfig(system=system, controller=controller, plant=plant, duration=duration,
-                     seed=seed, contacts=contacts, pd=JointPDParams(prediction=pd_prediction))
-    if design != "default":
-        base = configure(DESIGNS[design], base)
+    base = configure(DESIGNS[design], RunConfig(
+        system=system, controller=controller, plant=plant, duration=duration, seed=seed,
+        contacts=contacts, pd=JointPDParams(prediction=pd_prediction)))
     field = ENGINES[plant].settings
     return replace(base, **{field: replace(getattr(base, field), **VARIANTS[variant])}
                    ).with_torque_limit(torque_limit)

@@ -74,7 +74,7 @@ class MPCConfig:
         on its system): the joint springs saturate, so the planned joint torques
         and the contact forces they balance stay below it. None (default): the
         hand's, `allegro.TORQUE_LIMIT`; ``inf``: no limit (the plans before
-        docs/plan-plant.md's measurement, with tens of N m per joint).
+        docs/plan-plant.md's measurement).
         ``joint_limits`` (default): each step's input bounds keep the commanded
         joint positions ``q + u`` within the hand's joint limits, at every node
         from the state the warm start puts there (the model itself has none;

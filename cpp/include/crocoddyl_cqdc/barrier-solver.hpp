@@ -260,8 +260,9 @@ class BarrierSolver {
   bool get_predictor() const { return predictor_; }
   void set_predictor(bool predictor) { predictor_ = predictor; }
   /// Saturated springs' secant curvature in the path's stages before the last
-  /// (SpringSaturation::secant; default true: 30-45% fewer Newton iterations).
-  /// The last stage, and so the solution and its Hessian, are Newton's.
+  /// (SpringSaturation::secant; default true: fewer Newton iterations,
+  /// docs/performance.md). The last stage, and so the solution and its
+  /// Hessian, are Newton's.
   bool get_secant_springs() const { return secant_springs_; }
   void set_secant_springs(bool secant) { secant_springs_ = secant; }
 

@@ -79,8 +79,6 @@ class QuasiDynamicSystem {
   /// torques the hand can give: the spring's equals J'lambda at the optimum.
   const VectorXd& get_actuator_limit() const { return actuator_limit_; }
   void set_actuator_limit(const VectorXd& limit);
-  /// Whether any joint's actuator_limit is finite.
-  bool has_actuator_limit() const { return actuator_limited_; }
   /// Incremented by every parameter setter, so that models can refresh what
   /// they derive from the parameters (Q depends on the stiffness).
   std::size_t get_revision() const { return revision_; }
@@ -101,7 +99,6 @@ class QuasiDynamicSystem {
   double detection_distance_;
   double friction_distance_;
   VectorXd actuator_limit_;
-  bool actuator_limited_;
   std::size_t revision_;
 };
 

@@ -28,28 +28,32 @@ namespace cqdc {
 struct SpringSaturation {
   EIGEN_MAKE_ALIGNED_OPERATOR_NEW
 
-  /// Limited joints: index in v, stiffness K, torque limit tau, target u.
-  std::vector<int> dofs;
+  /// Limited joints: index in v and in u, stiffness K, torque limit tau,
+  /// target u.
+  std::vector<int> dofs, controls;
   std::vector<double> stiffness, limit, target;
   /// Whether addDerivatives gives the secant curvature E'(r)/r = K / s instead
   /// of Newton's E''(r) = K / s^3 (set by the solver's early path stages).
   bool secant = false;
 
-  bool empty() const { return dofs.empty(); }
   void reserve(const std::size_t n) {
     dofs.reserve(n);
+    controls.reserve(n);
     stiffness.reserve(n);
     limit.reserve(n);
     target.reserve(n);
   }
   void clear() {
     dofs.clear();
+    controls.clear();
     stiffness.clear();
     limit.clear();
     target.clear();
   }
-  void add(const int dof, const double K, const double tau, const double u) {
+  void add(const int dof, const int control, const double K, const double tau,
+           const double u) {
     dofs.push_back(dof);
+    controls.push_back(control);
     stiffness.push_back(K);
     limit.push_back(tau);
     target.push_back(u);
