@@ -149,6 +149,8 @@ class ContactImplicitMPC:
         model = ActionModelCQDC(system, costs, cfg.h, cfg.kappa)
         if running:
             model.force_weight = cfg.force_weight
+            model.gap_force_weight = cfg.gap_force_weight
+            model.gap_force_distance = cfg.gap_force_distance
             model.torque_weight = cfg.torque_weight
             model.torque_limit = TORQUE_LIMIT if cfg.torque_limit is None else cfg.torque_limit
             if cfg.derivative_kappa is not None:

@@ -72,6 +72,16 @@ class ActionModelCQDC : public crocoddyl::ActionModelAbstract {
   /// to the running cost (default 0: none). Its Hessian is Gauss-Newton.
   double get_force_weight() const;
   void set_force_weight(double weight);
+  /// Weight w of the gap-force penalty 1/2 w sum_i g(phi_i) |f_i|^2 in the
+  /// running cost (default 0: none), g a smoothstep from 0 at contact
+  /// (phi <= 0) to 1 at phi >= gap_force_distance: a plan pays for the force
+  /// that the convex relaxation transmits across a gap, which no rigid
+  /// contact gives. Its gradient is exact (phi's included), its Hessian
+  /// Gauss-Newton at fixed g.
+  double get_gap_force_weight() const;
+  void set_gap_force_weight(double weight);
+  double get_gap_force_distance() const;
+  void set_gap_force_distance(double distance);
   /// The planned joint torques tau = K_r (u - h v_r*) (the joint springs,
   /// which balance the contact forces on the hand) beyond +-torque_limit
   /// cost 1/2 w sum_j (|tau_j| - limit)_+^2 in the running cost (default
@@ -117,7 +127,12 @@ class ActionModelCQDC : public crocoddyl::ActionModelAbstract {
   void fail(Data* d, const Eigen::Ref<const VectorXd>& x,
             const std::string& message) const;
 
-  // Adds the force regularization's derivatives (after the costs').
+  // The weight of pair i's 1/2 |f_i|^2 at its distance phi (force and gap
+  // terms) and, into slope, its derivative in phi.
+  double forceWeight(double phi, double* slope) const;
+  // The force and gap-force terms of calc's cost, and their derivatives
+  // (after the costs').
+  double forceCost(const Data* d) const;
   void addForceCostDerivatives(Data* d) const;
   // The springs' stiffness E''(r) at the solution into data.spring_slope.
   void springSlopes(Data* d) const;
@@ -130,6 +145,8 @@ class ActionModelCQDC : public crocoddyl::ActionModelAbstract {
   double h_;
   double kappa_;
   double force_weight_;
+  double gap_force_weight_;
+  double gap_force_distance_;
   double torque_weight_;
   double torque_limit_;
   double derivative_kappa_;
