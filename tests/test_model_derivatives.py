@@ -314,7 +314,8 @@ def _smoothstep(phi: float, distance: float) -> float:
 
 
 def test_gap_force_penalty_and_its_derivatives(system: cq.System, rng: np.random.Generator) -> None:
-    """gap_force_weight adds 1/2 w sum_i g(phi_i) |f_i|^2, g the smoothstep from contact to
+    """gap_force_weight adds 1/2 w sum_i g(h s_i) |f_i|^2, h s_i the pair's distance at the
+    step's end as the relaxation gives it and g the smoothstep from contact to
     gap_force_distance (2 cm here, so that pairs fall inside its ramp): its Lx, Lu, the ramp's
     own derivative included, match central differences of the cost, and its Hessian increments
     are w sum_i g_i J_i'J_i with J_i the finite-difference Jacobian of pair i's force."""
@@ -332,7 +333,7 @@ def test_gap_force_penalty_and_its_derivatives(system: cq.System, rng: np.random
         pairs = [i for i, c in enumerate(d1.contacts) if c.active]
         if not pairs:
             continue
-        gains = np.array([_smoothstep(d1.contacts[i].phi, distance) for i in pairs])
+        gains = np.array([_smoothstep(penalized.h * d1.contacts[i].s, distance) for i in pairs])
         forces = [d1.contacts[i].force.copy() for i in pairs]
         expected_cost = 0.5 * weight * sum(g * f @ f for g, f in zip(gains, forces))
         assert d1.cost - d0.cost == pytest.approx(expected_cost, rel=1e-10, abs=1e-14)

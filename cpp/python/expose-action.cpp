@@ -107,10 +107,12 @@ void exposeAction() {
                     "gradient is exact, its Hessian Gauss-Newton.")
       .add_property("gap_force_weight", &ActionModelCQDC::get_gap_force_weight,
                     &ActionModelCQDC::set_gap_force_weight,
-                    "Weight w of the gap-force penalty 1/2 w sum_i g(phi_i) "
-                    "|f_i|^2 in the running cost (default 0: none), g a "
-                    "smoothstep from 0 at contact to 1 at gap_force_distance: "
-                    "the force the convex relaxation transmits across a gap. "
+                    "Weight w of the gap-force penalty 1/2 w sum_i g(h s_i) "
+                    "|f_i|^2 in the running cost (default 0: none), h s_i the "
+                    "pair's distance at the step's end as the relaxation gives "
+                    "it (ContactData.s) and g a smoothstep from 0 at contact "
+                    "to 1 at gap_force_distance: the force the convex "
+                    "relaxation transmits across a gap. "
                     "Exact gradient, Gauss-Newton Hessian.")
       .add_property("gap_force_distance", &ActionModelCQDC::get_gap_force_distance,
                     &ActionModelCQDC::set_gap_force_distance,

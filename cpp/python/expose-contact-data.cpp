@@ -86,6 +86,11 @@ void exposeContactData() {
       .add_property("feature_other", &featureOther,
                     "Convex pairs (active): the other body's feature at its "
                     "witness point (as feature_object).")
+      .def_readonly("s", &ContactData::s,
+                    "J_n v + gap / h at the step's solution (active pairs): h s "
+                    "is the pair's distance at the step's end as the convex "
+                    "relaxation gives it, at least mu h |v_t| where the pair "
+                    "slides with force [m/s].")
       .def_readonly("refined", &ContactData::refined,
                     "Convex pairs (active): whether phi, normal and witness "
                     "points are the closed-form solution at the features (else "

@@ -325,11 +325,11 @@ void ActionModelCQDC::calcDiff(const std::shared_ptr<ActionDataAbstract>& data,
   }
 }
 
-double ActionModelCQDC::forceWeight(const double phi, double* slope) const {
+double ActionModelCQDC::forceWeight(const double gap, double* slope) const {
   *slope = 0.;
-  if (gap_force_weight_ == 0. || phi <= 0.) return force_weight_;
-  if (phi >= gap_force_distance_) return force_weight_ + gap_force_weight_;
-  const double t = phi / gap_force_distance_;
+  if (gap_force_weight_ == 0. || gap <= 0.) return force_weight_;
+  if (gap >= gap_force_distance_) return force_weight_ + gap_force_weight_;
+  const double t = gap / gap_force_distance_;
   *slope = gap_force_weight_ * 6. * t * (1. - t) / gap_force_distance_;
   return force_weight_ + gap_force_weight_ * t * t * (3. - 2. * t);
 }
@@ -338,20 +338,23 @@ double ActionModelCQDC::forceCost(const Data* d) const {
   if (force_weight_ == 0. && gap_force_weight_ == 0.) return 0.;
   double cost = 0., slope;
   for (const ContactData& c : d->contacts)
-    if (c.active) cost += 0.5 * forceWeight(c.phi, &slope) * c.f.squaredNorm();
+    if (c.active) cost += 0.5 * forceWeight(h_ * c.s, &slope) * c.f.squaredNorm();
   return cost;
 }
 
 void ActionModelCQDC::addForceCostDerivatives(Data* d) const {
   // f_i = f(W_i v*(x, u), n_i(x), phi_i(x)): its partial in q at fixed v (on
-  // the pair's dofs, from addContactForceDerivatives) plus df/dw W dv*/dx;
-  // the weight's own derivative w'(phi_i) dphi_i/dq adds to the gradient.
+  // the pair's dofs, from addContactForceDerivatives) plus df/dw W dv*/dx.
+  // The weight's argument e = h s = gap + h n'W v* (the pair's distance at
+  // the step's end) adds w'(e) |f|^2 / 2 de to the gradient, with
+  // de/dq = dphi + h (w'dn + n'A) at fixed v and de/dv = h n'W.
   for (std::size_t i = 0; i < d->contacts.size(); ++i) {
     const ContactData& c = d->contacts[i];
     if (!c.active) continue;
     const ContactDerivativeData& cd = d->contact_derivatives[i];
     double slope;
-    const double w = forceWeight(c.phi, &slope);
+    const double w = forceWeight(h_ * c.s, &slope);
+    const double ramp = 0.5 * slope * c.f.squaredNorm();
     d->force_dx.setZero();
     d->force_du.setZero();
     for (std::size_t a = 0; a < c.dofs.size(); ++a) {
@@ -360,8 +363,13 @@ void ActionModelCQDC::addForceCostDerivatives(Data* d) const {
       d->force_dx.col(c.dofs[a]) += cd.df_dq.col(k);
       d->force_dx.noalias() += column * d->dv_dq.row(c.dofs[a]);
       d->force_du.noalias() += column * d->dv_du.row(c.dofs[a]);
-      if (slope != 0.)
-        d->Lx(c.dofs[a]) += 0.5 * slope * c.f.squaredNorm() * cd.dphi(k);
+      if (slope != 0.) {
+        const double de_dv = h_ * c.n.dot(c.Wd.col(k));
+        d->Lx(c.dofs[a]) +=
+            ramp * (cd.dphi(k) + h_ * (c.w.dot(cd.dn.col(k)) + c.n.dot(cd.A.col(k))));
+        d->Lx.noalias() += (ramp * de_dv) * d->dv_dq.row(c.dofs[a]).transpose();
+        d->Lu.noalias() += (ramp * de_dv) * d->dv_du.row(c.dofs[a]).transpose();
+      }
     }
     d->Lx.noalias() += w * d->force_dx.transpose() * c.f;
     d->Lu.noalias() += w * d->force_du.transpose() * c.f;

@@ -146,8 +146,8 @@ DESIGNS: dict[str, Design] = {
     "saturated+no_gap_friction": Design("saturated and no_gap_friction",
                                         mpc={**SATURATED, "friction_distance": 1e-3}),
     **{f"saturated+gap_force_{weight:g}": Design(
-        f"saturated, and the MPC's gap-force penalty at weight {weight:g} (1/2 w g(phi) |f|^2, "
-        "full beyond 1 mm)", mpc={**SATURATED, "gap_force_weight": weight})
+        f"saturated, and the MPC's gap-force penalty at weight {weight:g} (1/2 w g(h s) |f|^2, "
+        "h s the pair's distance at the step's end, full beyond 1 mm)", mpc={**SATURATED, "gap_force_weight": weight})
        for weight in (1e-3, 1e-2, 1e-1, 1.0)},
     "saturated+printed": Design("saturated, and the contact controller as eq. 23 is printed",
                                 mpc=dict(SATURATED), contact=PRINTED_FORM),

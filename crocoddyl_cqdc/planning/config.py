@@ -43,12 +43,13 @@ class MPCConfig:
         ``reset_terminal_weight`` the terminal node's. ``control_weight``:
         ``W_u``. ``force_weight``: ``1/2 w sum |f_i|^2`` on the running nodes'
         contact forces, against plans that squeeze harder than the motion needs.
-        ``gap_force_weight``: ``1/2 w sum g(phi_i) |f_i|^2`` on the running
-        nodes' forces, ``g`` a smoothstep from 0 at contact to 1 at
-        ``gap_force_distance`` (the pair's distance at the step's start): the
-        plan pays for the force the convex relaxation transmits across a gap,
-        which the plant's rigid contact does not give, and so prefers forces
-        at fingertips that touch (`ActionModelCQDC.gap_force_weight`).
+        ``gap_force_weight``: ``1/2 w sum g(h s_i) |f_i|^2`` on the running
+        nodes' forces, ``h s_i`` each pair's distance at the step's end as the
+        convex relaxation gives it (at least ``mu h |v_t|`` where it slides
+        with force) and ``g`` a smoothstep from 0 at contact to 1 at
+        ``gap_force_distance``: the plan pays for the force the relaxation
+        transmits across a gap, which the plant's rigid contact does not give
+        (`ActionModelCQDC.gap_force_weight`; docs/plan-plant.md measures it).
         ``torque_weight``: ``1/2 w sum_j (|tau_j| - torque_limit)_+^2`` on the
         running nodes' planned joint torques ``tau = K_r (q + u - q+)`` (the
         joint springs, which balance the contact forces on the hand), so that a

@@ -72,12 +72,13 @@ class ActionModelCQDC : public crocoddyl::ActionModelAbstract {
   /// to the running cost (default 0: none). Its Hessian is Gauss-Newton.
   double get_force_weight() const;
   void set_force_weight(double weight);
-  /// Weight w of the gap-force penalty 1/2 w sum_i g(phi_i) |f_i|^2 in the
-  /// running cost (default 0: none), g a smoothstep from 0 at contact
-  /// (phi <= 0) to 1 at phi >= gap_force_distance: a plan pays for the force
-  /// that the convex relaxation transmits across a gap, which no rigid
-  /// contact gives. Its gradient is exact (phi's included), its Hessian
-  /// Gauss-Newton at fixed g.
+  /// Weight w of the gap-force penalty 1/2 w sum_i g(h s_i) |f_i|^2 in the
+  /// running cost (default 0: none), h s_i = gap_i + h n_i'W_i v* the pair's
+  /// distance at the step's end as the convex relaxation gives it (at least
+  /// mu h |v_t| where it slides with force) and g a smoothstep from 0 at
+  /// contact to 1 at gap_force_distance: a plan pays for the force the
+  /// relaxation transmits across a gap, which no rigid contact gives. Its
+  /// gradient is exact, its Hessian Gauss-Newton at fixed g.
   double get_gap_force_weight() const;
   void set_gap_force_weight(double weight);
   double get_gap_force_distance() const;
@@ -127,9 +128,9 @@ class ActionModelCQDC : public crocoddyl::ActionModelAbstract {
   void fail(Data* d, const Eigen::Ref<const VectorXd>& x,
             const std::string& message) const;
 
-  // The weight of pair i's 1/2 |f_i|^2 at its distance phi (force and gap
-  // terms) and, into slope, its derivative in phi.
-  double forceWeight(double phi, double* slope) const;
+  // The weight of pair i's 1/2 |f_i|^2 at its distance at the step's end
+  // (force and gap terms) and, into slope, its derivative in that distance.
+  double forceWeight(double gap, double* slope) const;
   // The force and gap-force terms of calc's cost, and their derivatives
   // (after the costs').
   double forceCost(const Data* d) const;
