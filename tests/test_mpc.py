@@ -639,6 +639,35 @@ def test_gap_force_penalty_lowers_the_plans_force_across_gaps(rotz_sphere: cq.Sy
     assert totals[1] < 0.5 * totals[0]  # measured: 6080 -> 978 N^2
 
 
+def test_touching_knots_close_the_relaxations_gap_and_leave_the_plan(free_sphere: cq.System) -> None:
+    """With ``touch_references`` the plans (xs, us, the warm start) are those without it, bit
+    for bit; the controllers' knots move each fingertip carrying 0.5 N or more onto the object:
+    at the plan's knots those fingertips are millimetres off it (the relaxation's mu h |v_t|
+    layer), at the moved knots a fifth of that or less."""
+    touching = ContactImplicitMPC(free_sphere, YawRate(free_sphere, RATE),
+                                  config=default_config(free_sphere, touch_references=True))
+    plain = ContactImplicitMPC(free_sphere, YawRate(free_sphere, RATE))
+    plant, q = CQDCPlant(free_sphere), free_sphere.q0.copy()
+    model = plant.model
+    data = model.createData()
+    raw, moved = [], []
+    for k in range(6):
+        plan, twin = touching.step(q, 0.1 * k), plain.step(q, 0.1 * k)
+        np.testing.assert_array_equal(plan.xs, twin.xs)
+        np.testing.assert_array_equal(plan.us, twin.us)
+        knots = plan.interpolator.configurations(plan.times)
+        for j in range(plan.us.shape[0]):
+            carrying = [i for i in free_sphere.fingertip_pairs
+                        if np.linalg.norm(plan.forces[j, i]) >= 0.5]
+            for x, out in ((plan.xs[j + 1], raw), (knots[j + 1], moved)):
+                model.calc(data, x, np.zeros(free_sphere.nu))
+                out += [data.contacts[i].phi for i in carrying]
+        q = plant.transition(q, plan.u0)
+    raw, moved = np.abs(raw), np.abs(moved)
+    assert raw.size > 20 and np.median(raw) > 2e-3
+    assert np.median(moved) < 0.2 * np.median(raw)
+
+
 def test_joint_limits_keep_every_command_within_the_hand(free_sphere: cq.System) -> None:
     """Without ``joint_limits`` the free sphere's plans command the index's and middle
     finger's abduction and the thumb's base beyond their limits (docs/plan-plant.md);
@@ -699,6 +728,7 @@ def test_bad_mpc_config_names_the_field(free_sphere: cq.System) -> None:
                                ({"nthreads": 0}, "nthreads must be None or an integer >= 1"),
                                ({"solver": "FDDP"}, "solver must be one of BoxDDP, BoxFDDP"),
                                ({"joint_limits": "yes"}, "joint_limits must be True or False"),
+                               ({"touch_references": 1}, "touch_references must be True or False"),
                                ({"stiffness": -1.0}, "stiffness must be None or positive"),
                                ({"friction": float("nan")}, "friction must be None or >= 0"),
                                ({"gap_force_weight": -1.0}, "gap_force_weight must be >= 0"),

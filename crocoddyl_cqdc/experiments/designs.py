@@ -25,12 +25,14 @@ from .run import RunConfig, execute
 @dataclass(frozen=True)
 class Design:
     """Changes to a run: ``mpc`` fields of the system's `MPCConfig`, the contact
-    controller's settings (None: the system's), the joint PD's."""
+    controller's settings (None: the system's), the joint PD's, the hand bodies the
+    model pairs with the object (None: the run's)."""
 
     summary: str
     mpc: dict[str, Any] = field(default_factory=dict)
     contact: Any = None
     pd: JointPDParams = JointPDParams()
+    contacts: str | None = None
 
 
 TACTILE_PD = JointPDParams(prediction="tactile", dynamics="model")
@@ -149,6 +151,21 @@ DESIGNS: dict[str, Design] = {
         f"saturated, and the MPC's gap-force penalty at weight {weight:g} (1/2 w g(h s) |f|^2, "
         "h s the pair's distance at the step's end, full beyond 1 mm)", mpc={**SATURATED, "gap_force_weight": weight})
        for weight in (1e-3, 1e-2, 1e-1, 1.0)},
+    "touch": Design("the controllers' knots with every force-carrying fingertip moved onto the "
+                    "object by the distance the relaxed step leaves it at",
+                    mpc={"touch_references": True}),
+    "whole_hand": Design("the whole-hand model (palm and every link paired with the object)",
+                         contacts="whole_hand"),
+    "whole_hand+touch": Design("whole_hand and touch", mpc={"touch_references": True},
+                               contacts="whole_hand"),
+    "whole_hand+touch+valve_contact": Design("whole_hand+touch, and the valve's contact-"
+                                             "controller settings on every system",
+                                             mpc={"touch_references": True},
+                                             contacts="whole_hand", contact=VALVE_CONTACT),
+    "whole_hand+touch+tactile_pd": Design("whole_hand+touch, and the joint PD's tactile "
+                                          "prediction with the hand's own model",
+                                          mpc={"touch_references": True},
+                                          contacts="whole_hand", pd=TACTILE_PD),
     "saturated+printed": Design("saturated, and the contact controller as eq. 23 is printed",
                                 mpc=dict(SATURATED), contact=PRINTED_FORM),
     "kappa1e4": Design("the MPC at kappa 1e4", mpc={**NO_LIMITS, "kappa": 1e4}),
@@ -167,7 +184,8 @@ def configure(design: Design, config: RunConfig) -> RunConfig:
     mpc = replace(config.mpc_config(), **design.mpc) if design.mpc else config.mpc
     contact = design.contact if config.controller == "contact" else None
     return replace(config, mpc=mpc, contact=contact if contact is not None else config.contact,
-                   pd=design.pd if design.pd != JointPDParams() else config.pd)
+                   pd=design.pd if design.pd != JointPDParams() else config.pd,
+                   contacts=design.contacts or config.contacts)
 
 
 def summary(metrics: dict[str, Any]) -> dict[str, Any]:

@@ -104,7 +104,10 @@ class MPCConfig:
         region per call.
     Plan
         ``interpolation``: how a low-level controller reads the plan between
-        knots (`ReferenceInterpolator`).
+        knots (`ReferenceInterpolator`). ``touch_references``: the controllers'
+        knots have each force-carrying fingertip moved onto the object by the
+        distance the relaxed step leaves it at (`ContactImplicitMPC.touching_knots`);
+        the plan itself (``MPCResult.xs``, the warm start) is unchanged.
     """
 
     horizon: int = 10
@@ -136,6 +139,7 @@ class MPCConfig:
     regularization_min: float | None = None
     nthreads: int | None = 1
     interpolation: Interpolation = "cubic"
+    touch_references: bool = False
     line_search: LineSearch | None = None
     line_search_window: int = 10
     th_stop: float | None = None
@@ -179,8 +183,9 @@ class MPCConfig:
                 fail(name, getattr(self, name), "None or positive and finite")
         if self.actuator_limit is not None and not number("actuator_limit") > 0.0:
             fail("actuator_limit", self.actuator_limit, "None or positive (inf: no limit)")
-        if not isinstance(self.joint_limits, (bool, np.bool_)):
-            fail("joint_limits", self.joint_limits, "True or False")
+        for name in ("joint_limits", "touch_references"):
+            if not isinstance(getattr(self, name), (bool, np.bool_)):
+                fail(name, getattr(self, name), "True or False")
         if self.friction is not None and not (np.isfinite(number("friction"))
                                               and number("friction") >= 0.0):
             fail("friction", self.friction, "None or >= 0 and finite")

@@ -44,6 +44,11 @@ if TYPE_CHECKING:
 _SOLVERS = {"BoxDDP": crocoddyl.SolverBoxDDP, "BoxFDDP": crocoddyl.SolverBoxFDDP}
 
 
+TOUCH_FORCE = (0.1, 0.5)
+"""[N]: `ContactImplicitMPC.touching_knots` moves a fingertip onto the object from none at
+the first force to fully at the second."""
+
+
 def default_config(system: System, **overrides: Any) -> MPCConfig:
     """The MPC's parameters for ``system``: its scene's (`SceneSpec.mpc`) with ``overrides``."""
     return replace(system.spec.mpc, **overrides)
@@ -104,12 +109,14 @@ class ContactImplicitMPC:
             self._sharp = (sharp, sharp.createData())
         self._references = np.tile(system.q0, (cfg.horizon + 1, 1))
         self._previous: MPCResult | None = None
+        self._warm_plan: Any = None  # the last plan's own interpolator (PlanInterpolator)
         # Fixed for the MPC's life (nothing is rebuilt): the knot offsets, the
         # index slices of the object and the hand in q.
         self._offsets = cfg.h * np.arange(cfg.horizon + 1)
         self._object_q = _as_slice(system.object_q)
         self._hand_q = _as_slice(system.hand_q)
         self._hand_index = np.asarray(system.hand_q)
+        self._hand_v = np.asarray(system.hand_v)
         self._bound = bound
         self._limits = (np.asarray(system.model.lowerPositionLimit)[self._hand_index],
                         np.asarray(system.model.upperPositionLimit)[self._hand_index])
@@ -233,7 +240,7 @@ class ContactImplicitMPC:
             shift = 0.0
         else:
             previous_us = self._previous.us
-            previous_plan = self._previous.interpolator.core
+            previous_plan = self._warm_plan
         if self.config.joint_limits:
             self._bound_inputs(q, None if previous_us is None else shift)
         solve = clock()
@@ -261,6 +268,11 @@ class ContactImplicitMPC:
                                                  forces)
         else:
             interpolator = ReferenceInterpolator.wrap(interpolator, pairs)
+        self._warm_plan = interpolator.core
+        if self.config.touch_references:
+            interpolator = ReferenceInterpolator(self.system.model, self._hand_index, times,
+                                                 self.touching_knots(xs), forces,
+                                                 self.config.interpolation)
         self._previous = MPCResult(
             t=float(t), times=times, xs=xs, us=us, forces=forces,
             lambdas=lambdas.reshape(n, pairs, 3), phi=phi.reshape(n, pairs),
@@ -295,6 +307,30 @@ class ContactImplicitMPC:
         for model, lb, ub in zip(self.problem.runningModels, lower, upper):
             model.u_lb = lb
             model.u_ub = ub
+
+    def touching_knots(self, xs: np.ndarray) -> np.ndarray:
+        """The plan's knots ``xs`` with each fingertip that carries force in step ``j`` moved,
+        at knot ``j + 1``, along its normal onto the object by the distance the step leaves
+        it at, ``h s`` (the relaxation's ``mu h |v_t|`` layer at a sliding fingertip): the
+        least joint motion of its finger that closes it, ``-h s J' / (J J')`` with ``J =
+        n'W`` on the hand's joints, scaled from 0 at 0.1 N of force to 1 at 0.5 N. What a
+        rigid contact would need of the hand to transmit the planned force; the problem's
+        nodes hold the plan's steps (`solve_step`)."""
+        knots = np.array(xs, dtype=float)
+        for j, (model, data) in enumerate(zip(self.problem.runningModels,
+                                              self.problem.runningDatas, strict=True)):
+            for i in self.system.fingertip_pairs:
+                contact = data.contacts[i]
+                if not contact.active:
+                    continue
+                share = np.clip((np.linalg.norm(contact.force) - TOUCH_FORCE[0])
+                                / (TOUCH_FORCE[1] - TOUCH_FORCE[0]), 0.0, 1.0)
+                gap = model.h * contact.s
+                if share == 0.0 or gap <= 0.0:
+                    continue
+                row = (contact.normal @ contact.jacobian)[self._hand_v]
+                knots[j + 1, self._hand_index] -= (share * gap / (row @ row)) * row
+        return knots
 
     def sharp_forces(self, xs: np.ndarray, us: np.ndarray) -> np.ndarray:
         """(N, pairs, 3) contact forces of the steps ``xs[j], us[j]`` by the model at
