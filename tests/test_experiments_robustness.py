@@ -66,6 +66,22 @@ def test_trials_map_levels_to_disturbance_noise_steps_and_seeds():
         rb.make_trials((0.1,), 1, ("contact",), perturbation="wind")
 
 
+def test_trials_take_a_plan_plant_design_and_the_command_names_it():
+    """``--design`` applies a design of `experiments.designs` to every trial (its MPC fields
+    and hand bodies), and the summary's command line names it, and the hand bodies."""
+    (plain,) = rb.make_trials((0.1,), 1, ("contact",))
+    (touch,) = rb.make_trials((0.1,), 1, ("contact",), design="whole_hand+touch")
+    assert plain.config.contacts == "fingertips" and not plain.config.mpc.touch_references
+    assert touch.config.contacts == "whole_hand" and touch.config.mpc.touch_references
+    assert touch.config.mpc.nthreads == 1 and touch.config.seed == plain.config.seed
+    study = {"task": "yaw", "steps": 4, "design": "whole_hand+touch", "contacts": "whole_hand"}
+    cells = {"contact": [{"level": 0.1, "trials": 1}]}
+    line = rb.command({"study": study, "controllers": cells})
+    assert "--design whole_hand+touch" in line and "--contacts whole_hand" in line
+    assert "--design" not in rb.command({"study": {**study, "design": "default",
+                                                   "contacts": "fingertips"}, "controllers": cells})
+
+
 def _record(controller, level, trial, rot, pos, status="ok", pos_max=None):
     record = {"key": rb.trial_key(controller, level, trial), "controller": controller,
               "level": level, "trial": trial, "seed": trial, "status": status, "wall_s": 1.0}

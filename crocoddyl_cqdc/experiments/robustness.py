@@ -77,6 +77,7 @@ from ..loop import MPC_PERIOD
 from ..metrics import agreement_figures
 from ..planning.references import YAW_RATE
 from ..systems import SPECS
+from .designs import DESIGNS, configure
 from .run import NOISE_TARGETS, TASKS, RunConfig
 from .trials import TRIALS_FILE, Trial, latest_records, read_records, run_trials
 
@@ -100,7 +101,7 @@ SUMMARY_FILE = "summary.json"
 TIMING_FILE = "timing.json"
 
 _FIXED = ("system", "task", "steps", "seed", "perturbation", "noise_unit", "noise_target",
-          "drop_distance", "rate", "goal_angle", "contacts")
+          "drop_distance", "rate", "goal_angle", "contacts", "design")
 """Study parameters that change results but are not in a trial's key: a resumed study must
 keep them (levels, trials and controllers may change: they only add or leave out trials)."""
 
@@ -131,8 +132,9 @@ def make_trials(levels: Sequence[float] = LEVELS, trials: int = TRIALS,
                 task: str = "yaw", seed: int = 0, perturbation: str = "both",
                 noise_unit: float = NOISE_UNIT, mpc_threads: int | None = 1,
                 rate: float = YAW_RATE, noise_target: str = NOISE_TARGET,
-                contacts: str = "fingertips") -> list[Trial]:
-    """Every trial of a study, level by level (the first levels finish first)."""
+                contacts: str = "fingertips", design: str = "default") -> list[Trial]:
+    """Every trial of a study, level by level (the first levels finish first), each under
+    the plan-plant ``design`` (`experiments.designs.DESIGNS`)."""
     out = []
     for level in levels:
         for index in range(trials):
@@ -141,6 +143,7 @@ def make_trials(levels: Sequence[float] = LEVELS, trials: int = TRIALS,
                                       perturbation=perturbation, noise_unit=noise_unit,
                                       mpc_threads=mpc_threads, rate=rate,
                                       noise_target=noise_target, contacts=contacts)
+                config = configure(DESIGNS[design], config)
                 out.append(Trial(trial_key(controller, level, index), config,
                                  {"controller": controller, "level": float(level),
                                   "trial": index, "euler_disturbance_rad": config.euler_disturbance,
@@ -290,7 +293,8 @@ def write_summary(out: Path | str, study: dict[str, Any] | None = None) -> dict[
 
 MARKDOWN_FILE = "robustness.md"
 _DEFAULTS = {"seed": 0, "perturbation": PERTURBATIONS[0], "noise_unit": NOISE_UNIT,
-             "noise_target": NOISE_TARGET, "drop_distance": DROP_DISTANCE, "rate": 0.79}
+             "noise_target": NOISE_TARGET, "drop_distance": DROP_DISTANCE, "rate": 0.79,
+             "contacts": "fingertips", "design": "default"}
 """`cqdc experiment robustness`'s defaults: a command line names only the settings that differ."""
 
 
@@ -399,6 +403,7 @@ def _check_study(out: Path, study: dict[str, Any]) -> None:
     if path.is_file():
         before = json.loads(path.read_text())
         before.setdefault("contacts", "fingertips")  # studies from before --contacts
+        before.setdefault("design", "default")  # and from before --design
         changed = [f"{key} {before.get(key)!r} -> {study[key]!r}" for key in _FIXED
                    if before.get(key) != study[key]]
         if changed:
@@ -413,7 +418,7 @@ def _check_study(out: Path, study: dict[str, Any]) -> None:
 def parents() -> list[argparse.ArgumentParser]:
     """The shared options the study takes (`crocoddyl_cqdc.cli.options`)."""
     return [options.rate(), options.seed("trial i has seed SEED + i (default %(default)s)"),
-            options.contacts(), options.workers(), options.ray_address(),
+            options.contacts(), options.design(), options.workers(), options.ray_address(),
             options.out(None, "study folder (default runs/robustness-TASK)")]
 
 
@@ -476,12 +481,13 @@ def main(args: argparse.Namespace) -> int:
              "noise_target": args.noise_target, "drop_distance": args.drop_distance, "rate": args.rate,
              "goal_angle": RunConfig.goal_angle, "levels": list(args.levels),
              "trials": args.trials, "controllers": list(args.controllers),
-             "contacts": args.contacts}
+             "contacts": args.contacts, "design": args.design}
     _check_study(out, study)
     todo = make_trials(args.levels, args.trials, args.controllers, steps=args.steps,
                        task=args.task, seed=args.seed, perturbation=args.perturbation,
                        noise_unit=args.noise_unit, mpc_threads=args.mpc_threads, rate=args.rate,
-                       noise_target=args.noise_target, contacts=args.contacts)
+                       noise_target=args.noise_target, contacts=args.contacts,
+                       design=args.design)
     finished = {r["key"] for r in read_records(out)
                 if not (args.retry_errors and r.get("status") == "error")}
     done = sum(t.key in finished for t in todo)
