@@ -7,7 +7,7 @@ step's end as the relaxed step gives it, ``h s = gap + h n'W v*``, with ``mu h |
 by at least that much, where a rigid contact would touch.
 
     python scripts/boundary_layer.py [--systems rotz_sphere free_sphere] [--steps 60]
-        [--mpc gap_force_weight=0.1 ...]
+        [--mpc kappa=1e4 ...]
 """
 
 from __future__ import annotations

@@ -308,85 +308,6 @@ def test_force_regularization_and_its_derivatives(system: cq.System, rng: np.ran
     assert checked >= 3
 
 
-def _smoothstep(phi: float, distance: float) -> float:
-    t = min(max(phi / distance, 0.0), 1.0)
-    return t * t * (3.0 - 2.0 * t)
-
-
-def test_gap_force_penalty_and_its_derivatives(system: cq.System, rng: np.random.Generator) -> None:
-    """gap_force_weight adds 1/2 w sum_i g(h s_i) |f_i|^2, h s_i the pair's distance at the
-    step's end as the relaxation gives it and g the smoothstep from contact to
-    gap_force_distance (2 cm here, so that pairs fall inside its ramp): its Lx, Lu, the ramp's
-    own derivative included, match central differences of the cost, and its Hessian increments
-    are w sum_i g_i J_i'J_i with J_i the finite-difference Jacobian of pair i's force."""
-    weight, distance = 1e-3, 0.02
-    plain, penalized = make_model(system), make_model(system)
-    penalized.gap_force_weight = weight
-    penalized.gap_force_distance = distance
-    d0, d1 = plain.createData(), penalized.createData()
-    nv, nu = system.nv, system.nu
-    checked = ramps = 0
-    for _ in range(12):
-        q, u = random_point(system, rng)
-        for model, data in ((plain, d0), (penalized, d1)):
-            model.calc(data, q, u)
-        pairs = [i for i, c in enumerate(d1.contacts) if c.active]
-        if not pairs:
-            continue
-        gains = np.array([_smoothstep(penalized.h * d1.contacts[i].s, distance) for i in pairs])
-        forces = [d1.contacts[i].force.copy() for i in pairs]
-        expected_cost = 0.5 * weight * sum(g * f @ f for g, f in zip(gains, forces))
-        assert d1.cost - d0.cost == pytest.approx(expected_cost, rel=1e-10, abs=1e-14)
-        Lx, Lu = np.zeros(nv), np.zeros(nu)
-        Jx = [np.zeros((3, nv)) for _ in pairs]
-        Ju = [np.zeros((3, nu)) for _ in pairs]
-        same = True
-        for k in range(nv + nu):
-            values = []
-            for sign in (1.0, -1.0):
-                qq, uu = q, u.copy()
-                if k < nv:
-                    dx = np.zeros(nv)
-                    dx[k] = sign * EPS
-                    qq = system.state.integrate(q, dx)
-                else:
-                    uu[k - nv] += sign * EPS
-                plain.calc(d0, qq, uu)
-                penalized.calc(d1, qq, uu)
-                same = same and [i for i, c in enumerate(d1.contacts) if c.active] == pairs
-                values.append((d1.cost - d0.cost, [d1.contacts[i].force.copy() for i in pairs]))
-            if not same:
-                break
-            (cp, fp), (cm, fm) = values
-            for j in range(len(pairs)):
-                column = (fp[j] - fm[j]) / (2 * EPS)
-                if k < nv:
-                    Jx[j][:, k] = column
-                else:
-                    Ju[j][:, k - nv] = column
-            if k < nv:
-                Lx[k] = (cp - cm) / (2 * EPS)
-            else:
-                Lu[k - nv] = (cp - cm) / (2 * EPS)
-        if not same:
-            continue
-        for model, data in ((plain, d0), (penalized, d1)):
-            model.calc(data, q, u)
-            model.calcDiff(data, q, u)
-        # The penalty's gradient: the difference of the two models' (the same dynamics).
-        np.testing.assert_allclose(d1.Lx - d0.Lx, Lx, rtol=1e-5, atol=1e-10 + 1e-5 * np.abs(Lx).max())
-        np.testing.assert_allclose(d1.Lu - d0.Lu, Lu, rtol=1e-5, atol=1e-10 + 1e-5 * np.abs(Lu).max())
-        hessians = ((d1.Lxx - d0.Lxx, sum(g * J.T @ J for g, J in zip(gains, Jx))),
-                    (d1.Lxu - d0.Lxu, sum(g * A.T @ B for g, A, B in zip(gains, Jx, Ju))),
-                    (d1.Luu - d0.Luu, sum(g * J.T @ J for g, J in zip(gains, Ju))))
-        for mine, expected in hessians:
-            if np.abs(expected).max() > 0.0:
-                assert relative_error(mine, weight * expected) < 1e-5
-        ramps += int(np.any((gains > 0.0) & (gains < 1.0)))
-        checked += 1
-    assert checked >= 3 and ramps >= 2
-
-
 def test_force_weight_is_checked_and_copied(rotz_sphere: cq.System) -> None:
     import copy
 
@@ -394,15 +315,9 @@ def test_force_weight_is_checked_and_copied(rotz_sphere: cq.System) -> None:
     for bad in (-1.0, float("nan"), float("inf")):
         with pytest.raises(ValueError, match="force_weight"):
             model.force_weight = bad
-    for name in ("gap_force_weight", "gap_force_distance"):
-        for bad in (-1.0, float("nan"), float("inf")):
-            with pytest.raises(ValueError, match=name):
-                setattr(model, name, bad)
-    with pytest.raises(ValueError, match="gap_force_distance"):
-        model.gap_force_distance = 0.0
-    model.force_weight, model.gap_force_weight, model.gap_force_distance = 0.5, 2.0, 3e-3
-    for copied in (copy.copy(model), copy.deepcopy(model)):
-        assert (copied.force_weight, copied.gap_force_weight, copied.gap_force_distance) == (0.5, 2.0, 3e-3)
+    model.force_weight = 0.5
+    assert copy.copy(model).force_weight == 0.5
+    assert copy.deepcopy(model).force_weight == 0.5
 
 
 def test_torque_penalty_and_its_derivatives(system: cq.System, rng: np.random.Generator) -> None:

@@ -609,36 +609,6 @@ def test_model_parameters_of_the_config_are_the_mpcs_not_the_plants() -> None:
         assert env.friction == system.spec.friction == 1.0
 
 
-def test_gap_force_penalty_lowers_the_plans_force_across_gaps(rotz_sphere: cq.System) -> None:
-    """MPCConfig.gap_force_weight reaches the running nodes (not the terminal one), and five
-    steps on the CQDC plant then plan less of the penalized force: the sum over the running
-    nodes of g(h s_i) |f_i|^2, g the smoothstep to 1 at 1 mm of each pair's distance at the
-    step's end."""
-    def penalized_force(mpc: ContactImplicitMPC) -> float:
-        total = 0.0
-        for model, data in zip(mpc.problem.runningModels, mpc.problem.runningDatas):
-            for contact in data.contacts:
-                if contact.active:
-                    t = min(max(model.h * contact.s / 1e-3, 0.0), 1.0)
-                    total += t * t * (3.0 - 2.0 * t) * contact.force @ contact.force
-        return total
-
-    plain = ContactImplicitMPC(rotz_sphere, YawRate(rotz_sphere, RATE))
-    penalized = ContactImplicitMPC(rotz_sphere, YawRate(rotz_sphere, RATE),
-                                   config=default_config(rotz_sphere, gap_force_weight=1.0))
-    assert {m.gap_force_weight for m in penalized.problem.runningModels} == {1.0}
-    assert penalized.problem.terminalModel.gap_force_weight == 0.0
-    totals = []
-    for mpc in (plain, penalized):
-        plant, q, total = CQDCPlant(rotz_sphere), rotz_sphere.q0.copy(), 0.0
-        for k in range(5):
-            plan = mpc.step(q, 0.1 * k)
-            total += penalized_force(mpc)
-            q = plant.transition(q, plan.u0)
-        totals.append(total)
-    assert totals[1] < 0.5 * totals[0]  # measured: 6080 -> 978 N^2
-
-
 def test_touching_knots_close_the_relaxations_gap_and_leave_the_plan(free_sphere: cq.System) -> None:
     """With ``touch_references`` the plans (xs, us, the warm start) are those without it, bit
     for bit; the controllers' knots move each fingertip carrying 0.5 N or more onto the object:
@@ -730,9 +700,7 @@ def test_bad_mpc_config_names_the_field(free_sphere: cq.System) -> None:
                                ({"joint_limits": "yes"}, "joint_limits must be True or False"),
                                ({"touch_references": 1}, "touch_references must be True or False"),
                                ({"stiffness": -1.0}, "stiffness must be None or positive"),
-                               ({"friction": float("nan")}, "friction must be None or >= 0"),
-                               ({"gap_force_weight": -1.0}, "gap_force_weight must be >= 0"),
-                               ({"gap_force_distance": 0.0}, "gap_force_distance must be positive")):
+                               ({"friction": float("nan")}, "friction must be None or >= 0")):
         with pytest.raises(ValueError, match="MPCConfig." + message):
             ContactImplicitMPC(free_sphere, YawRate(free_sphere, RATE),
                                config=default_config(free_sphere, **overrides))

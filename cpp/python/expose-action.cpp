@@ -53,8 +53,6 @@ bp::object deepcopyModel(const bp::object& self, bp::dict memo) {
       m.get_kappa());
   copy->get_solver() = m.get_solver();
   copy->set_force_weight(m.get_force_weight());
-  copy->set_gap_force_weight(m.get_gap_force_weight());
-  copy->set_gap_force_distance(m.get_gap_force_distance());
   copy->set_torque_weight(m.get_torque_weight());
   copy->set_torque_limit(m.get_torque_limit());
   copy->set_derivative_kappa(m.get_derivative_kappa());
@@ -105,19 +103,6 @@ void exposeAction() {
                     "Weight w of the contact-force regularization 1/2 w "
                     "sum_i |f_i|^2 in the running cost (default 0). Its "
                     "gradient is exact, its Hessian Gauss-Newton.")
-      .add_property("gap_force_weight", &ActionModelCQDC::get_gap_force_weight,
-                    &ActionModelCQDC::set_gap_force_weight,
-                    "Weight w of the gap-force penalty 1/2 w sum_i g(h s_i) "
-                    "|f_i|^2 in the running cost (default 0: none), h s_i the "
-                    "pair's distance at the step's end as the relaxation gives "
-                    "it (ContactData.s) and g a smoothstep from 0 at contact "
-                    "to 1 at gap_force_distance: the force the convex "
-                    "relaxation transmits across a gap. "
-                    "Exact gradient, Gauss-Newton Hessian.")
-      .add_property("gap_force_distance", &ActionModelCQDC::get_gap_force_distance,
-                    &ActionModelCQDC::set_gap_force_distance,
-                    "Distance [m] at which the gap-force penalty reaches its "
-                    "full weight (default 1e-3).")
       .add_property("torque_weight", &ActionModelCQDC::get_torque_weight,
                     &ActionModelCQDC::set_torque_weight,
                     "Weight w of the joint-torque penalty 1/2 w sum_j "

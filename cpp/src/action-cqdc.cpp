@@ -38,8 +38,6 @@ ActionModelCQDC::ActionModelCQDC(std::shared_ptr<QuasiDynamicSystem> system,
       h_(h),
       kappa_(kappa),
       force_weight_(0.),
-      gap_force_weight_(0.),
-      gap_force_distance_(1e-3),
       torque_weight_(0.),
       torque_limit_(std::numeric_limits<double>::infinity()),
       derivative_kappa_(0.) {
@@ -215,7 +213,10 @@ void ActionModelCQDC::calc(const std::shared_ptr<ActionDataAbstract>& data,
   computeContactForces(*system_, mu, d->contacts);
   costs_->calc(d->costs, x, u);
   d->cost = d->costs->cost;
-  d->cost += forceCost(d);
+  if (force_weight_ > 0.) {
+    for (const ContactData& c : d->contacts)
+      if (c.active) d->cost += 0.5 * force_weight_ * c.f.squaredNorm();
+  }
   d->cost += torqueCost(d, u);
   if (!std::isfinite(d->cost)) {
     fail(d, x, "The cost is not finite at this (x, u): values out of range");
@@ -316,7 +317,7 @@ void ActionModelCQDC::calcDiff(const std::shared_ptr<ActionDataAbstract>& data,
   }
 
   costs_->calcDiff(d->costs, x, u);  // writes Lx ... Luu (shared memory)
-  if (force_weight_ > 0. || gap_force_weight_ > 0.) addForceCostDerivatives(d);
+  if (force_weight_ > 0.) addForceCostDerivatives(d);
   if (torque_weight_ > 0.) addTorqueCostDerivatives(d);
   if (!isFinite(d->Lx) || !isFinite(d->Lu) || !isFinite(d->Lxx) ||
       !isFinite(d->Lxu) || !isFinite(d->Luu)) {
@@ -325,36 +326,13 @@ void ActionModelCQDC::calcDiff(const std::shared_ptr<ActionDataAbstract>& data,
   }
 }
 
-double ActionModelCQDC::forceWeight(const double gap, double* slope) const {
-  *slope = 0.;
-  if (gap_force_weight_ == 0. || gap <= 0.) return force_weight_;
-  if (gap >= gap_force_distance_) return force_weight_ + gap_force_weight_;
-  const double t = gap / gap_force_distance_;
-  *slope = gap_force_weight_ * 6. * t * (1. - t) / gap_force_distance_;
-  return force_weight_ + gap_force_weight_ * t * t * (3. - 2. * t);
-}
-
-double ActionModelCQDC::forceCost(const Data* d) const {
-  if (force_weight_ == 0. && gap_force_weight_ == 0.) return 0.;
-  double cost = 0., slope;
-  for (const ContactData& c : d->contacts)
-    if (c.active) cost += 0.5 * forceWeight(h_ * c.s, &slope) * c.f.squaredNorm();
-  return cost;
-}
-
 void ActionModelCQDC::addForceCostDerivatives(Data* d) const {
   // f_i = f(W_i v*(x, u), n_i(x), phi_i(x)): its partial in q at fixed v (on
   // the pair's dofs, from addContactForceDerivatives) plus df/dw W dv*/dx.
-  // The weight's argument e = h s = gap + h n'W v* (the pair's distance at
-  // the step's end) adds w'(e) |f|^2 / 2 de to the gradient, with
-  // de/dq = dphi + h (w'dn + n'A) at fixed v and de/dv = h n'W.
   for (std::size_t i = 0; i < d->contacts.size(); ++i) {
     const ContactData& c = d->contacts[i];
     if (!c.active) continue;
     const ContactDerivativeData& cd = d->contact_derivatives[i];
-    double slope;
-    const double w = forceWeight(h_ * c.s, &slope);
-    const double ramp = 0.5 * slope * c.f.squaredNorm();
     d->force_dx.setZero();
     d->force_du.setZero();
     for (std::size_t a = 0; a < c.dofs.size(); ++a) {
@@ -363,14 +341,8 @@ void ActionModelCQDC::addForceCostDerivatives(Data* d) const {
       d->force_dx.col(c.dofs[a]) += cd.df_dq.col(k);
       d->force_dx.noalias() += column * d->dv_dq.row(c.dofs[a]);
       d->force_du.noalias() += column * d->dv_du.row(c.dofs[a]);
-      if (slope != 0.) {
-        const double de_dv = h_ * c.n.dot(c.Wd.col(k));
-        d->Lx(c.dofs[a]) +=
-            ramp * (cd.dphi(k) + h_ * (c.w.dot(cd.dn.col(k)) + c.n.dot(cd.A.col(k))));
-        d->Lx.noalias() += (ramp * de_dv) * d->dv_dq.row(c.dofs[a]).transpose();
-        d->Lu.noalias() += (ramp * de_dv) * d->dv_du.row(c.dofs[a]).transpose();
-      }
     }
+    const double w = force_weight_;
     d->Lx.noalias() += w * d->force_dx.transpose() * c.f;
     d->Lu.noalias() += w * d->force_du.transpose() * c.f;
     d->Lxx.noalias() += w * d->force_dx.transpose() * d->force_dx;
@@ -501,20 +473,6 @@ void ActionModelCQDC::set_force_weight(const double weight) {
     CQDC_THROW("Invalid argument: force_weight must be non-negative and "
                "finite, got " << weight);
   force_weight_ = weight;
-}
-double ActionModelCQDC::get_gap_force_weight() const { return gap_force_weight_; }
-void ActionModelCQDC::set_gap_force_weight(const double weight) {
-  if (!(weight >= 0.) || !std::isfinite(weight))
-    CQDC_THROW("Invalid argument: gap_force_weight must be non-negative and "
-               "finite, got " << weight);
-  gap_force_weight_ = weight;
-}
-double ActionModelCQDC::get_gap_force_distance() const { return gap_force_distance_; }
-void ActionModelCQDC::set_gap_force_distance(const double distance) {
-  if (!(distance > 0.) || !std::isfinite(distance))
-    CQDC_THROW("Invalid argument: gap_force_distance must be positive and "
-               "finite, got " << distance);
-  gap_force_distance_ = distance;
 }
 double ActionModelCQDC::get_torque_weight() const { return torque_weight_; }
 void ActionModelCQDC::set_torque_weight(const double weight) {

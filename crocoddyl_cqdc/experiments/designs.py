@@ -147,10 +147,6 @@ DESIGNS: dict[str, Design] = {
                                            "derivative_kappa": 100.0}),
     "saturated+no_gap_friction": Design("saturated and no_gap_friction",
                                         mpc={**SATURATED, "friction_distance": 1e-3}),
-    **{f"saturated+gap_force_{weight:g}": Design(
-        f"saturated, and the MPC's gap-force penalty at weight {weight:g} (1/2 w g(h s) |f|^2, "
-        "h s the pair's distance at the step's end, full beyond 1 mm)", mpc={**SATURATED, "gap_force_weight": weight})
-       for weight in (1e-3, 1e-2, 1e-1, 1.0)},
     "touch": Design("the controllers' knots with every force-carrying fingertip moved onto the "
                     "object by the distance the relaxed step leaves it at",
                     mpc={"touch_references": True}),

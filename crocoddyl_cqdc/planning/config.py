@@ -43,13 +43,6 @@ class MPCConfig:
         ``reset_terminal_weight`` the terminal node's. ``control_weight``:
         ``W_u``. ``force_weight``: ``1/2 w sum |f_i|^2`` on the running nodes'
         contact forces, against plans that squeeze harder than the motion needs.
-        ``gap_force_weight``: ``1/2 w sum g(h s_i) |f_i|^2`` on the running
-        nodes' forces, ``h s_i`` each pair's distance at the step's end as the
-        convex relaxation gives it (at least ``mu h |v_t|`` where it slides
-        with force) and ``g`` a smoothstep from 0 at contact to 1 at
-        ``gap_force_distance``: the plan pays for the force the relaxation
-        transmits across a gap, which the plant's rigid contact does not give
-        (`ActionModelCQDC.gap_force_weight`; docs/plan-plant.md measures it).
         ``torque_weight``: ``1/2 w sum_j (|tau_j| - torque_limit)_+^2`` on the
         running nodes' planned joint torques ``tau = K_r (q + u - q+)`` (the
         joint springs, which balance the contact forces on the hand), so that a
@@ -122,8 +115,6 @@ class MPCConfig:
     reset_terminal_weight: float = 1e3
     control_weight: float = 0.04
     force_weight: float = 0.0
-    gap_force_weight: float = 0.0
-    gap_force_distance: float = 1e-3
     torque_weight: float = 0.0
     torque_limit: float | None = None
     u_bound: float | None = None
@@ -169,12 +160,12 @@ class MPCConfig:
             value = getattr(self, name)
             if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or value < 1:
                 fail(name, value, "an integer >= 1")
-        for name in ("h", "kappa", "gap_force_distance"):
+        for name in ("h", "kappa"):
             if not (np.isfinite(number(name)) and number(name) > 0.0):
                 fail(name, getattr(self, name), "positive and finite")
         for name in ("reset_weight", "reset_weight_late", "reset_terminal_weight",
-                     "control_weight", "force_weight", "gap_force_weight", "torque_weight",
-                     "regularization", "joint_limit_weight"):
+                     "control_weight", "force_weight", "torque_weight", "regularization",
+                     "joint_limit_weight"):
             if not (np.isfinite(number(name)) and number(name) >= 0.0):
                 fail(name, getattr(self, name), ">= 0 and finite")
         for name in ("u_bound", "regularization_min", "th_stop", "torque_limit",

@@ -23,6 +23,7 @@ is rebuilt inside the loop, and the solver loop runs in C++ only.
 
 from __future__ import annotations
 
+import math
 import time
 from dataclasses import replace
 from typing import TYPE_CHECKING, Any
@@ -156,8 +157,6 @@ class ContactImplicitMPC:
         model = ActionModelCQDC(system, costs, cfg.h, cfg.kappa)
         if running:
             model.force_weight = cfg.force_weight
-            model.gap_force_weight = cfg.gap_force_weight
-            model.gap_force_distance = cfg.gap_force_distance
             model.torque_weight = cfg.torque_weight
             model.torque_limit = TORQUE_LIMIT if cfg.torque_limit is None else cfg.torque_limit
             if cfg.derivative_kappa is not None:
@@ -319,12 +318,14 @@ class ContactImplicitMPC:
         knots = np.array(xs, dtype=float)
         for j, (model, data) in enumerate(zip(self.problem.runningModels,
                                               self.problem.runningDatas, strict=True)):
+            contacts = data.contacts  # one conversion of the node's pairs
             for i in self.system.fingertip_pairs:
-                contact = data.contacts[i]
+                contact = contacts[i]
                 if not contact.active:
                     continue
-                share = np.clip((np.linalg.norm(contact.force) - TOUCH_FORCE[0])
-                                / (TOUCH_FORCE[1] - TOUCH_FORCE[0]), 0.0, 1.0)
+                force = contact.force
+                share = min(max((math.sqrt(force @ force) - TOUCH_FORCE[0])
+                                / (TOUCH_FORCE[1] - TOUCH_FORCE[0]), 0.0), 1.0)
                 gap = model.h * contact.s
                 if share == 0.0 or gap <= 0.0:
                     continue

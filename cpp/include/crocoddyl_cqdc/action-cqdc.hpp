@@ -72,17 +72,6 @@ class ActionModelCQDC : public crocoddyl::ActionModelAbstract {
   /// to the running cost (default 0: none). Its Hessian is Gauss-Newton.
   double get_force_weight() const;
   void set_force_weight(double weight);
-  /// Weight w of the gap-force penalty 1/2 w sum_i g(h s_i) |f_i|^2 in the
-  /// running cost (default 0: none), h s_i = gap_i + h n_i'W_i v* the pair's
-  /// distance at the step's end as the convex relaxation gives it (at least
-  /// mu h |v_t| where it slides with force) and g a smoothstep from 0 at
-  /// contact to 1 at gap_force_distance: a plan pays for the force the
-  /// relaxation transmits across a gap, which no rigid contact gives. Its
-  /// gradient is exact, its Hessian Gauss-Newton at fixed g.
-  double get_gap_force_weight() const;
-  void set_gap_force_weight(double weight);
-  double get_gap_force_distance() const;
-  void set_gap_force_distance(double distance);
   /// The planned joint torques tau = K_r (u - h v_r*) (the joint springs,
   /// which balance the contact forces on the hand) beyond +-torque_limit
   /// cost 1/2 w sum_j (|tau_j| - limit)_+^2 in the running cost (default
@@ -128,12 +117,7 @@ class ActionModelCQDC : public crocoddyl::ActionModelAbstract {
   void fail(Data* d, const Eigen::Ref<const VectorXd>& x,
             const std::string& message) const;
 
-  // The weight of pair i's 1/2 |f_i|^2 at its distance at the step's end
-  // (force and gap terms) and, into slope, its derivative in that distance.
-  double forceWeight(double gap, double* slope) const;
-  // The force and gap-force terms of calc's cost, and their derivatives
-  // (after the costs').
-  double forceCost(const Data* d) const;
+  // Adds the force regularization's derivatives (after the costs').
   void addForceCostDerivatives(Data* d) const;
   // The springs' stiffness E''(r) at the solution into data.spring_slope.
   void springSlopes(Data* d) const;
@@ -146,8 +130,6 @@ class ActionModelCQDC : public crocoddyl::ActionModelAbstract {
   double h_;
   double kappa_;
   double force_weight_;
-  double gap_force_weight_;
-  double gap_force_distance_;
   double torque_weight_;
   double torque_limit_;
   double derivative_kappa_;

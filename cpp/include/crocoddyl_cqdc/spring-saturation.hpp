@@ -59,7 +59,7 @@ struct SpringSaturation {
     target.push_back(u);
   }
 
-  /// z = K r / tau of joint j at velocity v (scaled by theta).
+  /// z = K r / tau of joint j at the velocity vj of its dof.
   double ratio(const std::size_t j, const double vj, const double h) const {
     return stiffness[j] * (target[j] - h * vj) / limit[j];
   }
