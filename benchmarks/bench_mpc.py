@@ -20,6 +20,8 @@ CQDC plant (yaw rate 0.79 rad/s, one Crocoddyl thread) with
   partial cost already fails the Armijo test: the same plans, bit for bit),
 - ``actuator_limit=inf``: the model's joint springs unsaturated (the default
   saturates them at the hand's torque limit),
+- ``coulomb_iterations=3``: every step re-solved three times so that sliding
+  pairs touch (`ActionModelCQDC.coulomb_iterations`, the design ``coulomb``),
 - ``issue29_filed``: the defaults when issue 29 was filed (no joint limits in
   the input bounds, springs unsaturated), the step its speed floor compares to,
 
@@ -193,6 +195,7 @@ def main() -> None:
         ("iterations=1", {"iterations": 1}),
         ("early_rejection=False", {"early_rejection": False}),
         ("actuator_limit=inf", {"actuator_limit": float("inf")}),
+        ("coulomb_iterations=3", {"coulomb_iterations": 3}),
         ("issue29_filed", {"actuator_limit": float("inf"), "joint_limits": False})]
     if args.variants:
         cases += [("nthreads=2", {"nthreads": 2})]

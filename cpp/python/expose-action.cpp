@@ -56,6 +56,7 @@ bp::object deepcopyModel(const bp::object& self, bp::dict memo) {
   copy->set_torque_weight(m.get_torque_weight());
   copy->set_torque_limit(m.get_torque_limit());
   copy->set_derivative_kappa(m.get_derivative_kappa());
+  copy->set_coulomb_iterations(m.get_coulomb_iterations());
   return finishDeepcopy(self, bp::object(copy), memo);
 }
 
@@ -119,6 +120,17 @@ void exposeAction() {
                     "every active pair, while calc steps the model at kappa "
                     "and the system's friction distance; 0 (default): calc's "
                     "own step.")
+      .add_property("coulomb_iterations",
+                    &ActionModelCQDC::get_coulomb_iterations,
+                    &ActionModelCQDC::set_coulomb_iterations,
+                    "Coulomb's law where the convex relaxation has a boundary "
+                    "layer: n > 0 re-solves the step n times with each "
+                    "frictional pair's gap shifted by mu h |v_t| of the solve "
+                    "before, so that at the fixed point a sliding pair "
+                    "carries force only where it ends the step touching (a "
+                    "local solution of the exact contact problem). calcDiff "
+                    "then differentiates the convex step (at derivative_kappa "
+                    "if set, else kappa). 0 (default): the convex step.")
       .add_property("stiffness",
                     bp::make_function(&ActionModelCQDC::get_stiffness,
                                       bp::return_value_policy<

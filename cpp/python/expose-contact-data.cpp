@@ -91,6 +91,11 @@ void exposeContactData() {
                     "is the pair's distance at the step's end as the convex "
                     "relaxation gives it, at least mu h |v_t| where the pair "
                     "slides with force [m/s].")
+      .def_readonly("offset", &ContactData::offset,
+                    "What the step's solve added to phi in the barrier's gap: "
+                    "mu h |v_t| of the solve before under "
+                    "ActionModelCQDC.coulomb_iterations, else 0 [m]. The "
+                    "pair's distance at the step's end is h s - offset.")
       .def_readonly("refined", &ContactData::refined,
                     "Convex pairs (active): whether phi, normal and witness "
                     "points are the closed-form solution at the features (else "

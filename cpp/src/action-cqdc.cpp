@@ -40,7 +40,8 @@ ActionModelCQDC::ActionModelCQDC(std::shared_ptr<QuasiDynamicSystem> system,
       force_weight_(0.),
       torque_weight_(0.),
       torque_limit_(std::numeric_limits<double>::infinity()),
-      derivative_kappa_(0.) {
+      derivative_kappa_(0.),
+      coulomb_iterations_(0) {
   if (costs_->get_nu() != nu_) {
     CQDC_THROW("Invalid argument: the costs have nu = "
                << costs_->get_nu() << ", the system has nu = " << nu_);
@@ -182,8 +183,21 @@ void ActionModelCQDC::calc(const std::shared_ptr<ActionDataAbstract>& data,
   computeContactKinematics(*system_, pd, d->joint_jacobians, d->distances,
                            d->contacts);
   const double mu = system_->get_friction();
-  const BarrierStatus status =
+  for (ContactData& c : d->contacts) c.offset = 0.;
+  BarrierStatus status =
       solver_.solve(d->solver, d->Q, d->Q_llt, d->b, d->contacts, mu, h_, kappa_);
+  for (int k = 0; k < coulomb_iterations_ && status != BarrierStatus::Infeasible;
+       ++k) {
+    // Each frictional pair's boundary layer mu h |v_t| at the last solution
+    // (c.w = W v), added to its gap: at the fixed point a sliding pair ends
+    // the step touching instead of that far off.
+    for (ContactData& c : d->contacts) {
+      if (!c.active || !c.frictional) continue;
+      c.offset = mu * h_ * (c.w - c.n.dot(c.w) * c.n).norm();
+    }
+    status = solver_.solve(d->solver, d->Q, d->Q_llt, d->b, d->contacts, mu,
+                           h_, kappa_);
+  }
   if (status == BarrierStatus::Infeasible) {
     std::ostringstream msg;
     msg << "No strictly feasible velocity for the contact cones at this "
@@ -245,19 +259,27 @@ void ActionModelCQDC::calcDiff(const std::shared_ptr<ActionDataAbstract>& data,
   pinocchio::Data& pd = d->pinocchio;
   const int io = system_->get_object_idx_v(), no = system_->get_object_nv();
   double kappa = kappa_;
-  if (derivative_kappa_ > 0.) {
-    // The smoothed step at this (x, u), from calc's kinematics; calc's next
-    // state and public forces stay those of its sharp step.
-    for (ContactData& c : d->contacts) c.frictional = true;
+  const bool resolve = derivative_kappa_ > 0. || coulomb_iterations_ > 0;
+  if (resolve) {
+    // The smoothed convex step at this (x, u), from calc's kinematics; calc's
+    // next state and public forces stay those of its own step.
+    if (derivative_kappa_ > 0.) {
+      for (ContactData& c : d->contacts) c.frictional = true;
+      kappa = derivative_kappa_;
+    }
+    for (std::size_t i = 0; i < d->contacts.size(); ++i) {
+      d->coulomb_offsets[i] = d->contacts[i].offset;  // calc's, restored below
+      d->contacts[i].offset = 0.;
+    }
     const BarrierStatus status =
         solver_.solve(d->solver, d->Q, d->Q_llt, d->b, d->contacts,
-                      system_->get_friction(), h_, derivative_kappa_);
+                      system_->get_friction(), h_, kappa);
     if (status == BarrierStatus::Infeasible || !d->solver.factorized) {
-      fail(d, x, "The smoothed step of calcDiff (derivative_kappa) has no "
-                 "solution with a positive definite Hessian at this (x, u)");
+      fail(d, x, "The smoothed convex step of calcDiff (derivative_kappa or "
+                 "coulomb_iterations) has no solution with a positive "
+                 "definite Hessian at this (x, u)");
       return;
     }
-    kappa = derivative_kappa_;
   }
 
   // dv*/du = H^-1 [0; E''(r)]: the springs' stiffness at their stretch (K_r
@@ -300,6 +322,9 @@ void ActionModelCQDC::calcDiff(const std::shared_ptr<ActionDataAbstract>& data,
     const double distance = system_->get_friction_distance();
     for (ContactData& c : d->contacts) c.frictional = c.phi <= distance;
   }
+  if (coulomb_iterations_ > 0)
+    for (std::size_t i = 0; i < d->contacts.size(); ++i)
+      d->contacts[i].offset = d->coulomb_offsets[i];
 
   pinocchio::dIntegrate(model, x, d->dq, d->Jq, pinocchio::ARG0);
   pinocchio::dIntegrate(model, x, d->dq, d->Jv, pinocchio::ARG1);
@@ -488,6 +513,13 @@ void ActionModelCQDC::set_derivative_kappa(const double kappa) {
                "off), got " << kappa);
   derivative_kappa_ = kappa;
 }
+int ActionModelCQDC::get_coulomb_iterations() const { return coulomb_iterations_; }
+void ActionModelCQDC::set_coulomb_iterations(const int iterations) {
+  if (iterations < 0)
+    CQDC_THROW("Invalid argument: coulomb_iterations must be >= 0 (0: the "
+               "convex step), got " << iterations);
+  coulomb_iterations_ = iterations;
+}
 double ActionModelCQDC::get_torque_limit() const { return torque_limit_; }
 void ActionModelCQDC::set_torque_limit(const double limit) {
   if (!(limit > 0.) || std::isnan(limit))
@@ -545,6 +577,7 @@ ActionDataCQDC::ActionDataCQDC(ActionModelCQDC* const model)
     contacts.emplace_back(p.name, model->get_state()->get_ndx(), p.dofs);
     contact_derivatives.emplace_back(static_cast<Eigen::Index>(p.dofs.size()));
   }
+  coulomb_offsets.assign(contacts.size(), 0.);
   // The object's coordinates couple with every finger in the barrier's
   // Hessian; the fingers' joints only through it.
   const QuasiDynamicSystem& system = *model->get_system();

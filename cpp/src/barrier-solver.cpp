@@ -522,7 +522,7 @@ bool BarrierSolver::phaseOne(BarrierSolverData& data, const MatrixXd& Q,
                              std::vector<ContactData>& contacts,
                              const double mu, const double h) const {
   // The touching and penetrating contacts get the slack.
-  const auto relaxed = [](const ContactData& c) { return c.phi <= 0.; };
+  const auto relaxed = [](const ContactData& c) { return c.phi + c.offset <= 0.; };
   bool any = false;
   for (const ContactData& c : contacts) any = any || (c.active && relaxed(c));
   if (!any) return false;  // then v = 0 is strictly feasible: not called
@@ -539,13 +539,13 @@ bool BarrierSolver::phaseOne(BarrierSolverData& data, const MatrixXd& Q,
     if (relaxation < h * t + 0.25 * kFirstRelaxation) continue;
     data.relaxation = relaxation;
     for (ContactData& c : contacts)
-      c.gap = relaxed(c) ? c.phi + relaxation : c.phi;
+      c.gap = c.phi + c.offset + (relaxed(c) ? relaxation : 0.);
     if (phaseSolve(data, Q, contacts, mu, h, -0.1 * kFirstRelaxation / h,
                    relaxed))
       return true;
   }
   data.relaxation = 0.;
-  for (ContactData& c : contacts) c.gap = c.phi;
+  for (ContactData& c : contacts) c.gap = c.phi + c.offset;
   return false;
 }
 
@@ -654,7 +654,7 @@ BarrierStatus BarrierSolver::solve(BarrierSolverData& data, const MatrixXd& Q,
   }
   data.relaxation = 0.;
   data.phase_iterations = 0;
-  for (ContactData& c : contacts) c.gap = c.phi;
+  for (ContactData& c : contacts) c.gap = c.phi + c.offset;
   if (!feasibleStart(data, Q, Q_llt, b, contacts, mu, h,
                      std::min(path_start_, kappa)) &&
       !phaseOne(data, Q, contacts, mu, h)) {

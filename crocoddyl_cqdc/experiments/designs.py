@@ -162,6 +162,18 @@ DESIGNS: dict[str, Design] = {
                                           "prediction with the hand's own model",
                                           mpc={"touch_references": True},
                                           contacts="whole_hand", pd=TACTILE_PD),
+    "coulomb": Design("every step re-solved 3 times with each sliding pair's gap shifted by "
+                      "its boundary layer mu h |v_t| (Coulomb's law: sliding pairs touch)",
+                      mpc={"coulomb_iterations": 3}),
+    "whole_hand+coulomb": Design("whole_hand and coulomb", mpc={"coulomb_iterations": 3},
+                                 contacts="whole_hand"),
+    "coulomb+valve_contact": Design("coulomb, and the valve's contact-controller settings on "
+                                    "every system", mpc={"coulomb_iterations": 3},
+                                    contact=VALVE_CONTACT),
+    "whole_hand+coulomb+valve_contact": Design("whole_hand+coulomb, and the valve's contact-"
+                                               "controller settings on every system",
+                                               mpc={"coulomb_iterations": 3},
+                                               contacts="whole_hand", contact=VALVE_CONTACT),
     "saturated+printed": Design("saturated, and the contact controller as eq. 23 is printed",
                                 mpc=dict(SATURATED), contact=PRINTED_FORM),
     "kappa1e4": Design("the MPC at kappa 1e4", mpc={**NO_LIMITS, "kappa": 1e4}),

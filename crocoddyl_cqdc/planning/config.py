@@ -65,6 +65,11 @@ class MPCConfig:
         every active pair) while the rollout, the plan and its forces are the
         step at ``kappa`` and ``friction_distance`` (None: the derivatives of
         the rollout's own model; `ActionModelCQDC.derivative_kappa`).
+        ``coulomb_iterations``: every running node's step re-solved this many
+        times with each sliding pair's gap shifted by the relaxation's boundary
+        layer ``mu h |v_t|``, so that a sliding pair carries force only where it
+        ends the step touching, as in a rigid plant; the derivatives are the
+        convex step's (`ActionModelCQDC.coulomb_iterations`; 0: the convex step).
         ``stiffness`` (every joint's K_r) and ``friction`` (mu): the model's
         contact parameters, set by the MPC on its system (None: the
         system's); calibrated values come from `experiments.calibration`.
@@ -126,6 +131,7 @@ class MPCConfig:
     joint_limits: bool = True
     joint_limit_weight: float = 0.0
     derivative_kappa: float | None = None
+    coulomb_iterations: int = 0
     regularization: float = 1.0
     regularization_min: float | None = None
     nthreads: int | None = 1
@@ -160,6 +166,9 @@ class MPCConfig:
             value = getattr(self, name)
             if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or value < 1:
                 fail(name, value, "an integer >= 1")
+        value = self.coulomb_iterations
+        if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or value < 0:
+            fail("coulomb_iterations", value, "an integer >= 0")
         for name in ("h", "kappa"):
             if not (np.isfinite(number(name)) and number(name) > 0.0):
                 fail(name, getattr(self, name), "positive and finite")

@@ -161,6 +161,7 @@ class ContactImplicitMPC:
             model.torque_limit = TORQUE_LIMIT if cfg.torque_limit is None else cfg.torque_limit
             if cfg.derivative_kappa is not None:
                 model.derivative_kappa = cfg.derivative_kappa
+            model.coulomb_iterations = cfg.coulomb_iterations
         model.u_lb = np.full(system.nu, -bound)
         model.u_ub = np.full(system.nu, bound)
         return model
@@ -326,7 +327,7 @@ class ContactImplicitMPC:
                 force = contact.force
                 share = min(max((math.sqrt(force @ force) - TOUCH_FORCE[0])
                                 / (TOUCH_FORCE[1] - TOUCH_FORCE[0]), 0.0), 1.0)
-                gap = model.h * contact.s
+                gap = model.h * contact.s - contact.offset  # the step's end distance
                 if share == 0.0 or gap <= 0.0:
                     continue
                 row = (contact.normal @ contact.jacobian)[self._hand_v]

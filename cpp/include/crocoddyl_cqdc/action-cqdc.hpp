@@ -89,6 +89,17 @@ class ActionModelCQDC : public crocoddyl::ActionModelAbstract {
   /// differentiates calc's own step.
   double get_derivative_kappa() const;
   void set_derivative_kappa(double kappa);
+  /// Coulomb's law where the relaxation has a boundary layer: the convex
+  /// (Anitescu) cone lets a pair sliding at v_t end its step mu h |v_t| apart
+  /// and still carry force. With n > 0 iterations calc re-solves n times with
+  /// each frictional pair's gap shifted by mu h |v_t| of the solve before, so
+  /// that at the fixed point a sliding pair carries force only where it ends
+  /// the step touching (phi + h J_n v = 0): a local solution of the exact,
+  /// non-convex contact problem, from the convex one. calcDiff then
+  /// differentiates the convex step (at derivative_kappa if set, else kappa).
+  /// 0 (default): the convex step.
+  int get_coulomb_iterations() const;
+  void set_coulomb_iterations(int iterations);
   /// The contact parameters are the system's (set them there): read at each
   /// calc, so a change on the system applies to every model built on it.
   const VectorXd& get_stiffness() const;
@@ -133,6 +144,7 @@ class ActionModelCQDC : public crocoddyl::ActionModelAbstract {
   double torque_weight_;
   double torque_limit_;
   double derivative_kappa_;
+  int coulomb_iterations_;
   BarrierSolver solver_;
 };
 
@@ -149,6 +161,8 @@ struct ActionDataCQDC : public crocoddyl::ActionDataAbstract {
   std::shared_ptr<crocoddyl::CostDataSum> costs;
   ContactDistanceVector distances;    //!< one distance query per pair
   std::vector<ContactData> contacts;  //!< one per contact pair
+  std::vector<double> coulomb_offsets;  //!< calc's ContactData::offset, kept
+                                        //!< while calcDiff re-solves
   BarrierSolverData solver;            //!< v*, Hessian, iterations
   MatrixXd Q;                          //!< blkdiag(M_o / h, h K_r)
   Eigen::LLT<MatrixXd> Q_llt;          //!< factorization of Q

@@ -36,7 +36,8 @@ struct ContactData {
         Wd(3, dofs.size()),
         gap(0.),
         s(0.),
-        alpha(0.) {
+        alpha(0.),
+        offset(0.) {
     normal.setZero();
     point_object.setZero();
     point_other.setZero();
@@ -92,6 +93,8 @@ struct ContactData {
   double alpha;  //!< s^2 - mu^2 |J_t v|^2
   Vector3d w;    //!< W v
   Vector3d f;    //!< force on S (world)
+  double offset;  //!< added to phi in the barrier's gap: the Coulomb
+                  //!< correction's mu h |v_t| (ActionModelCQDC), else 0
 };
 
 }  // namespace cqdc
