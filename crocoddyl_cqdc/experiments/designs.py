@@ -170,6 +170,11 @@ DESIGNS: dict[str, Design] = {
     "coulomb+valve_contact": Design("coulomb, and the valve's contact-controller settings on "
                                     "every system", mpc={"coulomb_iterations": 3},
                                     contact=VALVE_CONTACT),
+    **{f"coulomb+valve_contact_{offset:g}": Design(
+        f"coulomb+valve_contact with q_d within {offset:g} rad of q ({offset * 200:g} N m of "
+        "spring)", mpc={"coulomb_iterations": 3},
+        contact=replace(VALVE_CONTACT, max_offset=offset))
+       for offset in (0.01, 0.02, 0.03)},
     "whole_hand+coulomb+valve_contact": Design("whole_hand+coulomb, and the valve's contact-"
                                                "controller settings on every system",
                                                mpc={"coulomb_iterations": 3},
