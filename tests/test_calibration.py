@@ -70,6 +70,10 @@ def test_calibration_lowers_the_held_out_prediction_error_on_pybullet(tmp_path: 
     error_after = prediction_error(system, after, runs[100], H)
     assert error_after["rotation_rms_rad"] < 0.8 * error_before["rotation_rms_rad"]
     assert error_after["refused"] == 0
+    # The model under Coulomb's law (the report's `coulomb` row) predicts other steps.
+    coulomb = prediction_error(system, before, runs[100], H, coulomb_iterations=3)
+    assert coulomb["refused"] == 0
+    assert coulomb["rotation_rms_rad"] != error_before["rotation_rms_rad"]
 
 
 def test_the_command_refuses_overlapping_seeds(tmp_path: Path, capsys) -> None:

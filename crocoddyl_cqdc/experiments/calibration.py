@@ -13,8 +13,8 @@ transitions of other seeds for the held-out figure.
 
 ``cqdc experiment calibration SYSTEM`` collects, fits and reports: one
 ``.npz`` of transitions per run seed as it goes (a rerun reuses them), then
-``calibration.json`` (the parameters, the errors before and after) and
-``calibration.md``.
+``calibration.json`` (the parameters, the errors before and after, and those of the
+model's own parameters under Coulomb's law, ``coulomb``) and ``calibration.md``.
 """
 
 from __future__ import annotations
@@ -38,6 +38,10 @@ from ..sim import CQDCPlant
 from ..sim.engines import plant_class
 from ..systems import System, load_system
 from .run import RunConfig, execute
+
+COULOMB_ITERATIONS = 3
+"""The report's ``coulomb`` row: the model's own parameters with sliding pairs that touch
+(`ActionModelCQDC.coulomb_iterations`, the designs' setting)."""
 
 
 @dataclass(frozen=True)
@@ -170,14 +174,16 @@ def _object_errors(system: System, q_pred: np.ndarray, q_true: np.ndarray
     return rotation, position
 
 
-def predict(system: System, parameters: ModelParameters, data: Transitions, h: float
-            ) -> tuple[np.ndarray, int]:
-    """The model's ``q_next`` for each transition with ``parameters``, and how many steps it
-    refused (predicted as no motion). ``system``'s parameters are restored after."""
+def predict(system: System, parameters: ModelParameters, data: Transitions, h: float,
+            coulomb_iterations: int = 0) -> tuple[np.ndarray, int]:
+    """The model's ``q_next`` for each transition with ``parameters`` (and
+    `ActionModelCQDC.coulomb_iterations`), and how many steps it refused (predicted as no
+    motion). ``system``'s parameters are restored after."""
     saved = ModelParameters.of(system, parameters.kappa)
     parameters.apply(system)
     try:
         plant = CQDCPlant(system, kappa=parameters.kappa, h=h)
+        plant.model.coulomb_iterations = coulomb_iterations
         predicted = np.empty_like(data.q_next)
         refused = 0
         for i, (q, u) in enumerate(zip(data.q, data.u)):
@@ -223,11 +229,11 @@ def residuals(system: System, parameters: ModelParameters, data: Transitions, h:
 
 
 def prediction_error(system: System, parameters: ModelParameters, data: Transitions,
-                     h: float) -> dict[str, float]:
+                     h: float, coulomb_iterations: int = 0) -> dict[str, float]:
     """The model's one-step errors on ``data``: RMS of the object's rotation [rad], position
     [m] and hand joints [rad]; each also relative to the plant's own motion (`Scales`: 1 is
     predicting no motion); the steps the model refused."""
-    predicted, refused = predict(system, parameters, data, h)
+    predicted, refused = predict(system, parameters, data, h, coulomb_iterations)
     rotation, position = _object_errors(system, predicted, data.q_next)
     hand = predicted[:, system.hand_q] - data.q_next[:, system.hand_q]
     scales = Scales.of(system, data)
@@ -306,10 +312,12 @@ def main(args: argparse.Namespace) -> int:
               "fit_seeds": [args.fit_seeds[0], args.fit_seeds[-1]],
               "test_seeds": [args.test_seeds[0], args.test_seeds[-1]],
               "before": asdict(before), "after": asdict(after),
-              "fit_error": {"before": prediction_error(system, before, train, h),
-                            "after": prediction_error(system, after, train, h)},
-              "test_error": {"before": prediction_error(system, before, test, h),
-                             "after": prediction_error(system, after, test, h)}}
+              "coulomb_iterations": COULOMB_ITERATIONS,
+              **{f"{subset}_error": {
+                  "before": prediction_error(system, before, data, h),
+                  "after": prediction_error(system, after, data, h),
+                  "coulomb": prediction_error(system, before, data, h, COULOMB_ITERATIONS)}
+                 for subset, data in (("fit", train), ("test", test))}}
     (out / "calibration.json").write_text(json.dumps(report, indent=2))
     text = markdown(report)
     (out / "calibration.md").write_text(text)
@@ -334,7 +342,9 @@ def markdown(report: dict[str, Any]) -> str:
     lines += ["", "| transitions | parameters | " + " | ".join(names) + " | refused |",
               "|---|---|" + "---|" * (len(names) + 1)]
     for subset in ("fit_error", "test_error"):
-        for when in ("before", "after"):
+        for when in ("before", "after", "coulomb"):
+            if when not in report[subset]:  # reports written before the Coulomb row
+                continue
             e = report[subset][when]
             lines.append(f"| {subset.split('_')[0]} ({e['transitions']}) | {when} | "
                          + " | ".join(f"{e[n]:.3g}" for n in names) + f" | {e['refused']} |")
