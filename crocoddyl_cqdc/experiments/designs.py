@@ -175,6 +175,14 @@ DESIGNS: dict[str, Design] = {
         "spring)", mpc={"coulomb_iterations": 3},
         contact=replace(VALVE_CONTACT, max_offset=offset))
        for offset in (0.01, 0.02, 0.03)},
+    "sharp_coulomb": Design("coulomb with the step at kappa 1e4 and the derivatives of the "
+                            "smoothed convex step at kappa 100",
+                            mpc={"coulomb_iterations": 3, "kappa": 1e4,
+                                 "derivative_kappa": 100.0}),
+    "sharp_coulomb+valve_contact_0.03": Design(
+        "sharp_coulomb, and coulomb+valve_contact_0.03's contact-controller settings",
+        mpc={"coulomb_iterations": 3, "kappa": 1e4, "derivative_kappa": 100.0},
+        contact=replace(VALVE_CONTACT, max_offset=0.03)),
     "whole_hand+coulomb+valve_contact": Design("whole_hand+coulomb, and the valve's contact-"
                                                "controller settings on every system",
                                                mpc={"coulomb_iterations": 3},
