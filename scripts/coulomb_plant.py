@@ -4,7 +4,7 @@ Closed loops on the CQDC plant (yaw task, 20 s, the run's seeded start), with th
 model and the plant's each either the convex step or the step under Coulomb's law
 (`ActionModelCQDC.coulomb_iterations`, whose sliding pairs touch as a rigid plant's do).
 A convex plan that still turns the object on the Coulomb plant loses little to the
-boundary layer. Prints the object's rotation about the vertical, summed over the steps.
+boundary layer. Prints the object's rotation about the vertical (`metrics.object_yaw`).
 
     python scripts/coulomb_plant.py [--systems free_sphere rotz_sphere] [--seeds 0 100 101]
         [--iterations 3]
@@ -18,25 +18,16 @@ import os
 os.environ.setdefault("OMP_NUM_THREADS", "1")
 
 import numpy as np  # noqa: E402
-import pinocchio as pin  # noqa: E402
 
 from crocoddyl_cqdc.experiments.run import RunConfig, make_task, start_configuration  # noqa: E402
 from crocoddyl_cqdc.loop import run_loop  # noqa: E402
+from crocoddyl_cqdc.metrics import object_yaw  # noqa: E402
 from crocoddyl_cqdc.planning import ContactImplicitMPC, default_config  # noqa: E402
 from crocoddyl_cqdc.recording import SeriesWriter  # noqa: E402
 from crocoddyl_cqdc.sim import CQDCPlant  # noqa: E402
-from crocoddyl_cqdc.systems import System, load_system  # noqa: E402
+from crocoddyl_cqdc.systems import load_system  # noqa: E402
 
 DURATION = 20.0
-
-
-def rotation(system: System, qs: np.ndarray) -> float:
-    """The object's rotation about the vertical over the rows ``qs``, step by step [rad]."""
-    index = system.object_q
-    if not system.free_object:
-        return float(qs[-1, index[0]] - qs[0, index[0]])
-    frames = [pin.Quaternion(q[index[3:]]).toRotationMatrix() for q in qs]
-    return float(sum(pin.log3(b @ a.T) @ system.up for a, b in zip(frames[:-1], frames[1:])))
 
 
 def loop(name: str, seed: int, planner: int, plant_iterations: int) -> tuple[float, float]:
@@ -53,7 +44,8 @@ def loop(name: str, seed: int, planner: int, plant_iterations: int) -> tuple[flo
     qs = recorder.arrays()["q"]
     offset = (np.linalg.norm(qs[-1, system.object_q[:3]] - q0[system.object_q[:3]])
               if system.free_object else 0.0)
-    return rotation(system, qs) / DURATION, float(offset)
+    yaw = object_yaw(system, qs)
+    return float(yaw[-1] - yaw[0]) / DURATION, float(offset)
 
 
 def main() -> None:

@@ -28,24 +28,15 @@ import pinocchio as pin  # noqa: E402
 
 from crocoddyl_cqdc import ActionModelCQDC  # noqa: E402
 from crocoddyl_cqdc.experiments.run import config_from_dict, make_task  # noqa: E402
+from crocoddyl_cqdc.metrics import object_yaw  # noqa: E402
 from crocoddyl_cqdc.planning import ContactImplicitMPC  # noqa: E402
 from crocoddyl_cqdc.systems import System, load_system  # noqa: E402
 
 
-def yaw_rate(system: System, q0: np.ndarray, q1: np.ndarray, seconds: float) -> float:
-    """The object's rotation from ``q0`` to ``q1`` about the vertical, per second."""
-    index = system.object_q
-    if not system.free_object:
-        return float(q1[index[0]] - q0[index[0]]) / seconds
-    r0 = pin.Quaternion(q0[index[3:]]).toRotationMatrix()
-    r1 = pin.Quaternion(q1[index[3:]]).toRotationMatrix()
-    return float(pin.log3(r1 @ r0.T) @ system.up) / seconds
-
-
 def plan_rates(system: System, xs: np.ndarray, h: float) -> tuple[float, float]:
-    """(first step, whole horizon) yaw rates of a plan's knots."""
-    return (yaw_rate(system, xs[0], xs[1], h),
-            yaw_rate(system, xs[0], xs[-1], h * (len(xs) - 1)))
+    """(first step, whole horizon) yaw rates of a plan's knots about the vertical."""
+    yaw = object_yaw(system, xs)
+    return float(yaw[1] - yaw[0]) / h, float(yaw[-1] - yaw[0]) / (h * (len(xs) - 1))
 
 
 class Lift:

@@ -343,8 +343,6 @@ def markdown(report: dict[str, Any]) -> str:
               "|---|---|" + "---|" * (len(names) + 1)]
     for subset in ("fit_error", "test_error"):
         for when in ("before", "after", "coulomb"):
-            if when not in report[subset]:  # reports written before the Coulomb row
-                continue
             e = report[subset][when]
             lines.append(f"| {subset.split('_')[0]} ({e['transitions']}) | {when} | "
                          + " | ".join(f"{e[n]:.3g}" for n in names) + f" | {e['refused']} |")
