@@ -48,8 +48,8 @@ def test_sliding_pairs_carry_force_only_touching(name: str) -> None:
 
 def test_derivatives_are_the_convex_steps(rotz_sphere: cq.System,
                                           rng: np.random.Generator) -> None:
-    """calc is the corrected step, calcDiff the convex one's Fx, Fu; calc's offsets and next
-    state survive calcDiff."""
+    """calc is the corrected step; on a hinge (linear integration) calcDiff gives the convex
+    model's Fx, Fu; calc's offsets and next state survive calcDiff."""
     system = rotz_sphere
     convex, coulomb = make_model(system), make_model(system)
     coulomb.coulomb_iterations = 3
@@ -69,6 +69,24 @@ def test_derivatives_are_the_convex_steps(rotz_sphere: cq.System,
         assert [c.offset for c in dk.contacts] == offsets
         moved += bool(np.max(np.abs(dk.xnext - dc.xnext)) > 1e-6)
     assert moved > 0  # the correction changed some steps
+
+
+def test_hand_rows_are_the_convex_steps_on_a_free_object(free_sphere: cq.System,
+                                                        rng: np.random.Generator) -> None:
+    """On the free sphere the object's rows integrate at the corrected step; the hand's
+    (linear integration) are the convex model's."""
+    system = free_sphere
+    convex, coulomb = make_model(system), make_model(system)
+    coulomb.coulomb_iterations = 3
+    dc, dk = convex.createData(), coulomb.createData()
+    hand = np.asarray(system.hand_v)
+    for _ in range(4):
+        q, u = random_point(system, rng)
+        for model, data in ((convex, dc), (coulomb, dk)):
+            model.calc(data, q, u)
+            model.calcDiff(data, q, u)
+        np.testing.assert_allclose(dk.Fx[hand], dc.Fx[hand], rtol=1e-10, atol=1e-12)
+        np.testing.assert_allclose(dk.Fu[hand], dc.Fu[hand], rtol=1e-10, atol=1e-12)
 
 
 def test_zero_iterations_is_the_convex_step(free_sphere: cq.System,

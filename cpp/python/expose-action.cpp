@@ -129,8 +129,9 @@ void exposeAction() {
                     "before, so that at the fixed point a sliding pair "
                     "carries force only where it ends the step touching (a "
                     "local solution of the exact contact problem). calcDiff "
-                    "then differentiates the convex step (at derivative_kappa "
-                    "if set, else kappa). 0 (default): the convex step.")
+                    "then takes the velocity's derivatives from the convex "
+                    "step (at derivative_kappa if set, else kappa), integrated "
+                    "at calc's own step. 0 (default): the convex step.")
       .add_property("stiffness",
                     bp::make_function(&ActionModelCQDC::get_stiffness,
                                       bp::return_value_policy<

@@ -68,8 +68,9 @@ class MPCConfig:
         ``coulomb_iterations``: every running node's step re-solved this many
         times with each sliding pair's gap shifted by the relaxation's boundary
         layer ``mu h |v_t|``, so that a sliding pair carries force only where it
-        ends the step touching, as in a rigid plant; the derivatives are the
-        convex step's (`ActionModelCQDC.coulomb_iterations`; 0: the convex step).
+        ends the step touching, as in a rigid plant; the velocity's derivatives
+        are the convex step's (`ActionModelCQDC.coulomb_iterations`; 0: the convex
+        step).
         ``stiffness`` (every joint's K_r) and ``friction`` (mu): the model's
         contact parameters, set by the MPC on its system (None: the
         system's); calibrated values come from `experiments.calibration`.

@@ -95,8 +95,9 @@ class ActionModelCQDC : public crocoddyl::ActionModelAbstract {
   /// each frictional pair's gap shifted by mu h |v_t| of the solve before, so
   /// that at the fixed point a sliding pair carries force only where it ends
   /// the step touching (phi + h J_n v = 0): a local solution of the exact,
-  /// non-convex contact problem, from the convex one. calcDiff then
-  /// differentiates the convex step (at derivative_kappa if set, else kappa).
+  /// non-convex contact problem, from the convex one. calcDiff then takes
+  /// the velocity's derivatives dv*/dx, dv*/du from the convex step (at
+  /// derivative_kappa if set, else kappa), integrated at calc's own step.
   /// 0 (default): the convex step.
   int get_coulomb_iterations() const;
   void set_coulomb_iterations(int iterations);
