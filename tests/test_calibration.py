@@ -17,6 +17,7 @@ from crocoddyl_cqdc.experiments.calibration import (
     prediction_error,
 )
 from crocoddyl_cqdc.experiments.run import RunConfig
+from crocoddyl_cqdc.planning import ContactImplicitMPC, YawRate, configure_model
 from crocoddyl_cqdc.sim import CQDCPlant
 
 H = 0.1
@@ -57,6 +58,7 @@ def test_calibration_lowers_the_held_out_prediction_error_on_pybullet(tmp_path: 
     """PyBullet transitions of the MPC's own steps (two fitted runs, one held out): the
     fitted model predicts the held-out object motion better than the default one."""
     system = cq.load_system("rotz_sphere")
+    configure_model(system, RunConfig(system="rotz_sphere").mpc_config())
     runs = {seed: collect(RunConfig(system="rotz_sphere", seed=seed, duration=2.0),
                           tmp_path / f"seed{seed}.npz") for seed in (0, 1, 100)}
     assert (tmp_path / "seed100.npz").exists() and len(runs[100]) == 40
@@ -74,6 +76,21 @@ def test_calibration_lowers_the_held_out_prediction_error_on_pybullet(tmp_path: 
     coulomb = prediction_error(system, before, runs[100], H, coulomb_iterations=3)
     assert coulomb["refused"] == 0
     assert coulomb["rotation_rms_rad"] != error_before["rotation_rms_rad"]
+
+
+@pytest.mark.parametrize("name", ["rotz_sphere", "free_sphere"])
+def test_the_predictions_model_is_the_mpcs(name: str) -> None:
+    """`configure_model` gives a fresh system the model parameters the MPC sets on its own
+    (the saturating springs among them), so calibration predicts with the MPC's model."""
+    config = RunConfig(system=name).mpc_config()
+    planner = cq.load_system(name)
+    ContactImplicitMPC(planner, YawRate(planner, 0.1), config=config)
+    fresh = cq.load_system(name)
+    assert np.all(np.isinf(fresh.actuator_limit))
+    configure_model(fresh, config)
+    for field in ("actuator_limit", "stiffness", "friction", "friction_distance"):
+        np.testing.assert_array_equal(getattr(fresh, field), getattr(planner, field))
+    assert np.all(np.isfinite(fresh.actuator_limit))
 
 
 def test_the_command_refuses_overlapping_seeds(tmp_path: Path, capsys) -> None:

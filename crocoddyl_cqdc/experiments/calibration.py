@@ -5,11 +5,12 @@ at rest under the model's input ``u``: the joint PD (eq. 24, no feed-forward)
 tracks the commanded positions ``q_hand + u`` ramped over the step, as the
 model's joint springs ``K_r (q + u - q+)`` assume. The states and inputs are
 those the MPC met and chose in closed-loop runs of the system on that plant,
-so the model is judged where it is used. `fit` finds the joint stiffness
-``K_r``, the friction coefficient ``mu`` and the barrier's ``kappa`` that
-minimize the model's one-step prediction error of the object's motion and the
-hand's (least squares in log space); `prediction_error` measures it, on
-transitions of other seeds for the held-out figure.
+so the model is judged where it is used; the model is the MPC's (its joint
+springs saturating at the actuator limit: `configure_model`). `fit` finds the
+joint stiffness ``K_r``, the friction coefficient ``mu`` and the barrier's
+``kappa`` that minimize the model's one-step prediction error of the object's
+motion and the hand's (least squares in log space); `prediction_error`
+measures it, on transitions of other seeds for the held-out figure.
 
 ``cqdc experiment calibration SYSTEM`` collects, fits and reports: one
 ``.npz`` of transitions per run seed as it goes (a rerun reuses them), then
@@ -34,6 +35,7 @@ from ..cli.run import run_system
 from ..control import JointTarget
 from ..control.pd import JointPD, JointPDParams
 from ..errors import UsageError
+from ..planning import configure_model
 from ..sim import CQDCPlant
 from ..sim.engines import plant_class
 from ..systems import System, load_system
@@ -303,10 +305,12 @@ def main(args: argparse.Namespace) -> int:
     parts = {seed: collect(config, out / f"transitions-seed{seed}.npz")
              for seed, config in configs.items()}
     system = load_system(args.system)
-    h = configs[args.fit_seeds[0]].mpc_config().h
+    mpc_config = configs[args.fit_seeds[0]].mpc_config()
+    configure_model(system, mpc_config)  # the MPC's model: its springs saturate
+    h = mpc_config.h
     train = Transitions.concatenate([parts[s] for s in args.fit_seeds])
     test = Transitions.concatenate([parts[s] for s in args.test_seeds])
-    before = ModelParameters.of(system, configs[args.fit_seeds[0]].mpc_config().kappa)
+    before = ModelParameters.of(system, mpc_config.kappa)
     after = fit(system, train, h, before)
     report = {"system": args.system, "task": task, "h": h,
               "fit_seeds": [args.fit_seeds[0], args.fit_seeds[-1]],

@@ -105,7 +105,8 @@ DESIGNS: dict[str, Design] = {
                                "penalized (weight 1e3)", mpc={"joint_limit_weight": 1e3, **NO_SATURATION}),
     "calibrated_rotz_sphere": Design(
         "the model's K_r, mu and kappa fitted to rotz_sphere's PyBullet steps (docs/data/"
-        "calibration_rotz_sphere.json; a per-system fit, measured on rotz_sphere only)",
+        "calibration_rotz_sphere_unsaturated.json, springs unsaturated; a per-system fit, measured "
+        "on rotz_sphere only)",
         mpc={"stiffness": 61.12, "friction": 0.0513, "kappa": 49.39, **NO_SATURATION}),
     "th_stop2000": Design("the defaults with a free object's second BoxDDP iteration skipped "
                           "below a stopping criterion of 2000 (the scene's 500)",

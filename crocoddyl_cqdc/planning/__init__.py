@@ -2,7 +2,7 @@
 
 from .config import MPCConfig, reset_weight_schedule
 from .interpolation import JointReference, ReferenceInterpolator
-from .mpc import ContactImplicitMPC, default_config
+from .mpc import ContactImplicitMPC, configure_model, default_config
 from .plan import MPCResult, held_plan, synthetic_plan
 from .references import (
     ConstantPosture,
@@ -15,5 +15,5 @@ from .references import (
 
 __all__ = ["ConstantPosture", "ContactImplicitMPC", "GoalPose", "JointReference", "MPCConfig",
            "MPCResult", "Reference", "ReferenceInterpolator", "SinusoidalPostures", "YawRate",
-           "default_config", "default_hand_reference", "held_plan", "reset_weight_schedule",
-           "synthetic_plan"]
+           "configure_model", "default_config", "default_hand_reference", "held_plan",
+           "reset_weight_schedule", "synthetic_plan"]

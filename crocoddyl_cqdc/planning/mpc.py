@@ -50,6 +50,21 @@ TOUCH_FORCE = (0.1, 0.5)
 the first force to fully at the second."""
 
 
+def configure_model(system: System, config: MPCConfig) -> None:
+    """Set on ``system`` the model parameters ``config`` decides: its friction distance,
+    stiffness and friction where given, and the actuator limit (the hand's unless given).
+    The MPC does it on its own system; a step of the MPC's model elsewhere (calibration's
+    predictions) needs it too."""
+    if config.friction_distance is not None:
+        system.friction_distance = config.friction_distance
+    if config.stiffness is not None:
+        system.stiffness = np.full(system.nu, config.stiffness)
+    if config.friction is not None:
+        system.friction = config.friction
+    system.actuator_limit = np.full(
+        system.nu, TORQUE_LIMIT if config.actuator_limit is None else config.actuator_limit)
+
+
 def default_config(system: System, **overrides: Any) -> MPCConfig:
     """The MPC's parameters for ``system``: its scene's (`SceneSpec.mpc`) with ``overrides``."""
     return replace(system.spec.mpc, **overrides)
@@ -69,14 +84,7 @@ class ContactImplicitMPC:
         self.config = config if config is not None else default_config(system)
         cfg = self.config
         cfg.validate(system)
-        if cfg.friction_distance is not None:
-            system.friction_distance = cfg.friction_distance
-        if cfg.stiffness is not None:
-            system.stiffness = np.full(system.nu, cfg.stiffness)
-        if cfg.friction is not None:
-            system.friction = cfg.friction
-        system.actuator_limit = np.full(
-            system.nu, TORQUE_LIMIT if cfg.actuator_limit is None else cfg.actuator_limit)
+        configure_model(system, cfg)
         self.object_reference = object_reference
         self.hand_reference = (
             hand_reference if hand_reference is not None else default_hand_reference(system, cfg.h)
