@@ -39,7 +39,8 @@ counts the step lengths the solver accepted in each step's last iteration and
 ``last_iteration_line_search_trials`` the forward passes that took (from
 where the search started). The JSON file is rewritten after every run.
 
-    python benchmarks/bench_mpc.py [--steps 200] [--variants] [--out results/bench_mpc.json]
+    python benchmarks/bench_mpc.py [--steps 200] [--variants] [--cases default ...]
+        [--out results/bench_mpc.json]
 """
 
 from __future__ import annotations
@@ -186,6 +187,8 @@ def main() -> None:
     parser.add_argument("--systems", nargs="+", default=list(SYSTEMS))
     parser.add_argument("--variants", action="store_true",
                         help="also two threads")
+    parser.add_argument("--cases", nargs="+", default=None,
+                        help="only these cases, by label (default all)")
     parser.add_argument("--out", type=Path, default=Path("results/bench_mpc.json"))
     args = parser.parse_args()
     cases: list[tuple[str, dict[str, Any]]] = [
@@ -199,6 +202,11 @@ def main() -> None:
         ("issue29_filed", {"actuator_limit": float("inf"), "joint_limits": False})]
     if args.variants:
         cases += [("nthreads=2", {"nthreads": 2})]
+    if args.cases is not None:
+        unknown = sorted(set(args.cases) - {label for label, _ in cases})
+        if unknown:
+            parser.error(f"unknown cases {unknown}; the cases are {[c for c, _ in cases]}")
+        cases = [case for case in cases if case[0] in args.cases]
     args.out.parent.mkdir(parents=True, exist_ok=True)
     report: dict[str, Any] = {
         "machine": {"platform": platform.platform(), "processor": platform.processor(),

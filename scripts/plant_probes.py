@@ -13,12 +13,16 @@ Two changes to PyBullet, each bringing it closer to the CQDC model:
 one JSON line per run as it ends; ``one-step`` steps the states and inputs of default
 closed-loop runs on the changed plant from rest (as calibration does, the joint PD with
 its free or contact prediction) and compares each step's object motion with the MPC's
-model's (convex, and under Coulomb's law), by world axis: rotation (the rotation vector
-of ``R+ R'``) and translation.
+model's (convex, and under Coulomb's law): the rotation (the rotation vector of
+``R+ R'``) about the vertical (yaw) and the horizontal (tilt), and the translation.
 
     python scripts/plant_probes.py closed-loop OUT.jsonl --collide fingertips
         --quasi-static 10 --designs default saturated+tactile_pd --seeds 0-3
     python scripts/plant_probes.py one-step OUT.jsonl --seeds 0-1
+    python scripts/plant_probes.py squeeze OUT.jsonl --seeds 0-1
+
+``squeeze`` measures, on the model's steps for the MPC's own inputs, how much of the
+contacts' torque about the vertical is net (turns the object) and how much cancels.
 """
 
 from __future__ import annotations
@@ -45,8 +49,9 @@ from crocoddyl_cqdc.experiments import calibration  # noqa: E402
 from crocoddyl_cqdc.experiments.designs import DESIGNS, compare  # noqa: E402
 from crocoddyl_cqdc.experiments.run import RunConfig  # noqa: E402
 from crocoddyl_cqdc.planning import configure_model  # noqa: E402
-from crocoddyl_cqdc.sim import bullet  # noqa: E402
+from crocoddyl_cqdc.sim import CQDCPlant, bullet  # noqa: E402
 from crocoddyl_cqdc.sim._pybullet import pybullet as pb  # noqa: E402
+from crocoddyl_cqdc.sim.bullet import FINGERTIP_LINKS  # noqa: E402
 from crocoddyl_cqdc.systems import load_system  # noqa: E402
 
 SYSTEM = "free_sphere"
@@ -78,7 +83,8 @@ def changed_pybullet(collide: str, quasi_static: float) -> Iterator[None]:
         self._lost_weight = None
         if lighter:
             mass = pb.getDynamicsInfo(self.object, -1, physicsClientId=self._client)[0]
-            self._lost_weight = mass * (quasi_static - 1.0) * np.asarray(system.model.gravity.linear)
+            gravity = np.asarray(system.model.gravity.linear)
+            self._lost_weight = mass * (quasi_static - 1.0) * gravity
 
     def new_step(self: Any, tau: np.ndarray) -> Any:
         if self._lost_weight is not None:
@@ -93,27 +99,56 @@ def changed_pybullet(collide: str, quasi_static: float) -> Iterator[None]:
 
 
 def transitions(config: RunConfig, states: np.ndarray, inputs: np.ndarray, h: float,
-                prediction: str) -> np.ndarray:
+                prediction: str) -> tuple[np.ndarray, np.ndarray]:
     """Each ``(q, u)`` stepped from rest over ``h`` (`calibration.plant_transitions`, with the
     joint PD's ``prediction``: ``"contact"`` keeps touching fingertips on the object, so a
-    blocked finger gets the spring torque the model assumes)."""
+    blocked finger gets the spring torque the model assumes). Also, per step, each
+    fingertip's and the table's torque about the vertical through the object's centre,
+    averaged over the step [N m]."""
     system = load_system(config.system)
     hand_q, hand_v = system.hand_q, system.hand_v
+    up = np.asarray(system.up, dtype=float)
     pd = JointPD(JointPDParams(prediction=prediction))
     zero = np.zeros(system.nu)
-    rows = []
+    rows, torques = [], []
     with bullet.PyBulletEnv(system, config.plant_settings(), seed=config.seed) as env:
         steps = int(round(h / env.dt))
+        slot = {name: k for k, name in enumerate(FINGERTIP_LINKS)}
         for q, u in zip(states, inputs):
             obs = env.reset(q)
             target = JointTarget(0.0, q[hand_q].copy(), u / h, zero)
+            torque = np.zeros(len(slot) + 1)
             for k in range(steps):
                 if k % 10 == 0:
                     mass, gravity = env.hand_mass_matrix(), env.hand_gravity()
                 blocked = env.blocked_directions(obs.q) if pd.needs_contacts else None
                 obs = env.step(pd.torque(obs.q[hand_q], obs.v[hand_v], target, k * env.dt,
                                          mass, gravity, blocked))
+                centre = obs.q[system.object_q[:3]]
+                for contact in env.contacts():
+                    i = len(slot) if contact.other == "table" else slot.get(contact.link)
+                    if i is not None:
+                        arm = contact.position_on_object - centre
+                        torque[i] += np.cross(arm, contact.force) @ up / steps
             rows.append(env.state()[0])
+            torques.append(torque)
+    return np.array(rows), np.array(torques)
+
+
+def model_torques(system: Any, states: np.ndarray, inputs: np.ndarray, kappa: float,
+                  h: float) -> np.ndarray:
+    """Per step of the model (convex), each pair's torque about the vertical through the
+    object's centre [N m] (the pairs in ``system.pair_names``' order)."""
+    plant = CQDCPlant(system, kappa=kappa, h=h)
+    up = np.asarray(system.up, dtype=float)
+    data = system.model.createData()
+    rows = []
+    for q, u in zip(states, inputs):
+        plant.transition(q, u)
+        pin.forwardKinematics(system.model, data, q)
+        centre = data.oMi[system.object_joint_id].translation
+        rows.append([np.cross(point - centre, force) @ up
+                     for point, force in zip(plant.points, plant.forces)])
     return np.array(rows)
 
 
@@ -131,21 +166,34 @@ def object_motion(system: Any, q: np.ndarray, q_next: np.ndarray
 
 def compared(system: Any, q: np.ndarray, truth: np.ndarray, predicted: np.ndarray
              ) -> dict[str, Any]:
-    """RMS per world axis of the true and predicted motion and of their difference; the
-    median ratio of the rotations' sizes and angle between their axes (steps where both
-    turn more than 1 mrad); the mean yaw of each."""
+    """RMS of the true and predicted motion and of their difference, split into the
+    rotation about the vertical (yaw) and about the horizontal (tilt), and the translation
+    along the vertical and the horizontal; the median ratio of the rotations' sizes and
+    angle between their axes (steps where both turn more than 1 mrad); the mean yaw."""
+    up = np.asarray(system.up, dtype=float)
     wt, pt = object_motion(system, q, truth)
     wp, pp = object_motion(system, q, predicted)
-    rms = lambda a: np.sqrt(np.mean(a ** 2, axis=0)).round(5).tolist()  # noqa: E731
+
+    def split(a: np.ndarray) -> dict[str, np.ndarray]:
+        vertical = a @ up
+        return {"vertical": vertical, "horizontal": a - vertical[:, None] * up}
+
+    def rms(a: np.ndarray) -> float:  # of each step's size (a row's norm)
+        return float(np.sqrt(np.mean(np.sum(a.reshape(len(a), -1) ** 2, axis=1))))
+
+    def table(true: np.ndarray, model: np.ndarray, names: tuple[str, str]) -> dict[str, Any]:
+        t, m, e = split(true), split(model), split(model - true)
+        return {name: {"plant": rms(t[part]), "model": rms(m[part]), "error": rms(e[part])}
+                for name, part in zip(names, ("vertical", "horizontal"))}
+
     nt, npr = np.linalg.norm(wt, axis=1), np.linalg.norm(wp, axis=1)
     both = (nt > 1e-3) & (npr > 1e-3)
     cosine = np.sum(wt[both] * wp[both], axis=1) / (nt[both] * npr[both])
-    return {"steps": len(q), "rotation_rms": {"plant": rms(wt), "model": rms(wp),
-                                              "error": rms(wp - wt)},
-            "translation_rms_m": {"plant": rms(pt), "model": rms(pp), "error": rms(pp - pt)},
+    return {"steps": len(q), "rotation_rms_rad": table(wt, wp, ("yaw", "tilt")),
+            "translation_rms_m": table(pt, pp, ("vertical", "horizontal")),
             "rotation_size_ratio_median": float(np.median(npr[both] / nt[both])),
             "rotation_axis_angle_median_rad": float(np.median(np.arccos(np.clip(cosine, -1, 1)))),
-            "yaw_mean_rad": {"plant": float(wt[:, 2].mean()), "model": float(wp[:, 2].mean())}}
+            "yaw_mean_rad": {"plant": float(np.mean(wt @ up)), "model": float(np.mean(wp @ up))}}
 
 
 def one_step(args: argparse.Namespace) -> None:
@@ -164,25 +212,70 @@ def one_step(args: argparse.Namespace) -> None:
     parameters = calibration.ModelParameters.of(system, mpc_config.kappa)
     data = calibration.Transitions(q, u, q.copy(), np.zeros(len(q)))
     model = {n: calibration.predict(system, parameters, data, mpc_config.h, n)[0] for n in (0, 3)}
+    torque = model_torques(system, q, u, mpc_config.kappa, mpc_config.h)
+    mean_abs = {"model": dict(zip(system.pair_names, np.abs(torque).mean(0).tolist()))}
     rows = [{"plant": "model, coulomb_iterations 3", "model": "coulomb_iterations 0",
              **compared(system, q, model[3], model[0])}]
     for collide, quasi_static, prediction in (("all", 1.0, "free"), ("all", 1.0, "contact"),
                                               ("fingertips", 10.0, "free"),
                                               ("fingertips", 10.0, "contact")):
         with changed_pybullet(collide, quasi_static):
-            truth = transitions(config, q, u, mpc_config.h, prediction)
+            truth, plant_torque = transitions(config, q, u, mpc_config.h, prediction)
+        contacts = [*FINGERTIP_LINKS, "table"]
         for n in (0, 3):
             rows.append({"plant": f"pybullet, collide {collide}, quasi_static {quasi_static:g}, "
                                   f"pd prediction {prediction}",
-                         "model": f"coulomb_iterations {n}", **compared(system, q, truth, model[n])})
+                         "model": f"coulomb_iterations {n}", **compared(system, q, truth, model[n]),
+                         "yaw_torque_mean_abs_nm": {
+                             **mean_abs,
+                             "plant": dict(zip(contacts, np.abs(plant_torque).mean(0).tolist()))}})
     with args.out.open("w") as stream:
         for row in rows:
             stream.write(json.dumps(row) + "\n")
-            print(f"{row['plant']} | {row['model']}: rotation rms plant "
-                  f"{row['rotation_rms']['plant']} model {row['rotation_rms']['model']} error "
-                  f"{row['rotation_rms']['error']}; axis angle "
-                  f"{row['rotation_axis_angle_median_rad']:.2f} rad, size ratio "
-                  f"{row['rotation_size_ratio_median']:.2f}")
+            r, y = row["rotation_rms_rad"], row["yaw_mean_rad"]
+            print(f"{row['plant']} | {row['model']}: RMS yaw plant {r['yaw']['plant']:.4f} model "
+                  f"{r['yaw']['model']:.4f} error {r['yaw']['error']:.4f}; tilt plant "
+                  f"{r['tilt']['plant']:.4f} model {r['tilt']['model']:.4f} error "
+                  f"{r['tilt']['error']:.4f}; mean yaw plant {y['plant']:.4f} model "
+                  f"{y['model']:.4f}; axis angle {row['rotation_axis_angle_median_rad']:.2f} rad, "
+                  f"size ratio {row['rotation_size_ratio_median']:.2f}")
+            if "yaw_torque_mean_abs_nm" in row:
+                t = row["yaw_torque_mean_abs_nm"]
+                print("    mean |torque| about the vertical [N m], plant "
+                      + " ".join(f"{v:.4f}" for v in t["plant"].values()) + "; model "
+                      + " ".join(f"{v:.4f}" for v in t["model"].values()))
+
+
+def squeeze(args: argparse.Namespace) -> None:
+    """How much of the planned contact torque about the vertical turns the object: per
+    MPC input of default runs, the model's step (the MPC's kappa), each pair's torque
+    ``((p - c) x f) . up`` about the object's centre ``c``; the net |sum| against the
+    gross sum of sizes. A small ratio is a motion made of cancelling torques, which a
+    plant follows only if it gives every contact's force to that fraction."""
+    with args.out.open("w") as stream:
+        for name in args.systems:
+            states, inputs = [], []
+            for seed in seed_range(args.seeds):
+                s, u, _ = calibration.plan_inputs(RunConfig(system=name, task="yaw", seed=seed,
+                                                            duration=args.duration))
+                states += s
+                inputs += u
+            mpc_config = RunConfig(system=name).mpc_config()
+            system = load_system(name)
+            configure_model(system, mpc_config)
+            torque = model_torques(system, np.array(states), np.array(inputs),
+                                   mpc_config.kappa, mpc_config.h)
+            touching = np.abs(torque).sum(axis=1) > 1e-4
+            net, gross = torque[touching].sum(axis=1), np.abs(torque[touching]).sum(axis=1)
+            per_pair = torque[touching]
+            row = {"system": name, "steps": len(net),
+                   "net_over_gross_median": float(np.median(np.abs(net) / gross)),
+                   "net_mean_nm": float(net.mean()), "gross_mean_nm": float(gross.mean()),
+                   "pair_torque_mean_nm": dict(zip(system.pair_names, per_pair.mean(0).tolist()))}
+            stream.write(json.dumps(row) + "\n")
+            print(f"{name}: |net| / gross torque about the vertical, median "
+                  f"{row['net_over_gross_median']:.3f} (mean net {row['net_mean_nm']:+.4f} N m, "
+                  f"gross {row['gross_mean_nm']:.4f} N m, {len(net)} steps)")
 
 
 def closed_loop(args: argparse.Namespace) -> None:
@@ -212,8 +305,14 @@ def main() -> None:
     step.add_argument("out", type=Path)
     step.add_argument("--seeds", default="0-1")
     step.add_argument("--duration", type=float, default=5.0)
+    torques = commands.add_parser("squeeze")
+    torques.add_argument("out", type=Path)
+    torques.add_argument("--systems", nargs="+",
+                         default=["rotz_sphere", "rotz_cuboid", "rotz_valve", SYSTEM])
+    torques.add_argument("--seeds", default="0-1")
+    torques.add_argument("--duration", type=float, default=5.0)
     args = parser.parse_args()
-    (one_step if args.command == "one-step" else closed_loop)(args)
+    {"one-step": one_step, "closed-loop": closed_loop, "squeeze": squeeze}[args.command](args)
 
 
 if __name__ == "__main__":

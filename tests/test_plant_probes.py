@@ -1,0 +1,84 @@
+"""`scripts/plant_probes.py`: PyBullet made like the model does what it says."""
+
+from __future__ import annotations
+
+import importlib.util
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+import crocoddyl_cqdc as cq
+from crocoddyl_cqdc.sim import bullet
+from crocoddyl_cqdc.sim._pybullet import pybullet as pb
+
+SCRIPT = Path(__file__).resolve().parents[1] / "scripts" / "plant_probes.py"
+
+
+@pytest.fixture(scope="module")
+def probes():
+    spec = importlib.util.spec_from_file_location("plant_probes", SCRIPT)
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return module
+
+
+def settle(system: cq.System, q: np.ndarray, seconds: float = 0.3) -> list[bullet.Contact]:
+    """The contacts on the object after ``seconds`` with the hand's torques at zero."""
+    with bullet.PyBulletEnv(system) as env:
+        env.reset(q)
+        for _ in range(int(seconds / env.dt)):
+            env.step(np.zeros(system.nu))
+        return env.contacts()
+
+
+def test_only_the_fingertips_collide(probes) -> None:
+    """The sphere pushed 4 mm into the palm touches it on today's plant and not on the
+    probe's, where only the fingertip links collide; leaving the probe restores the plant."""
+    system = cq.load_system("free_sphere")
+    q = system.q0.copy()
+    q[system.object_q[0]] -= 0.004  # towards the palm (gravity is +x in the hand's frame)
+    links = {c.link for c in settle(system, q, 0.002) if c.other == "hand"}
+    assert "palm_link" in links
+    with probes.changed_pybullet("fingertips", 1.0):
+        links = {c.link for c in settle(system, q, 0.002) if c.other == "hand"}
+        assert links <= set(bullet.FINGERTIP_LINKS)
+    links = {c.link for c in settle(system, q, 0.002) if c.other == "hand"}
+    assert "palm_link" in links
+
+
+def test_the_quasi_static_object_keeps_its_weight_and_resistance(probes) -> None:
+    """Mass and inertia / 10, damping x 10, the lost weight as a force: the table carries
+    the sphere's full weight, and a torque turns it at the rate of the full object (both
+    with only the fingertips colliding, which are off the sphere here)."""
+    system = cq.load_system("free_sphere")
+    q = system.q0.copy()
+    q[system.hand_q] = 0.0  # fingers straight, off the sphere
+    mass = system.model.inertias[system.object_joint_id].mass
+    weight = mass * np.linalg.norm(system.model.gravity.linear)
+
+    def rate_and_table_force() -> tuple[float, float, float]:
+        with bullet.PyBulletEnv(system) as env:
+            env.reset(q)
+            up = np.asarray(system.up)
+            steps = int(0.5 / env.dt)
+            table = 0.0
+            for k in range(steps):
+                env.apply_force("object", np.zeros(3), 0.01 * up)
+                env.step(np.zeros(system.nu))
+                if k >= steps // 2:
+                    table += sum(c.normal_force for c in env.contacts() if c.other == "table")
+            body_mass = pb.getDynamicsInfo(env.object, -1, physicsClientId=env._client)[0]
+            angular = pb.getBaseVelocity(env.object, physicsClientId=env._client)[1]
+            yaw_rate = float(np.asarray(angular) @ up)
+            return yaw_rate, table / (steps - steps // 2), body_mass
+
+    with probes.changed_pybullet("fingertips", 1.0):  # no link but the tips near the sphere
+        rate, table, body = rate_and_table_force()
+    with probes.changed_pybullet("fingertips", 10.0):
+        rate_qs, table_qs, body_qs = rate_and_table_force()
+    assert body_qs == pytest.approx(body / 10.0)
+    assert table == pytest.approx(weight, rel=0.05)
+    assert table_qs == pytest.approx(weight, rel=0.05)
+    assert rate_qs == pytest.approx(rate, rel=0.1)
+    assert rate > 0.3
