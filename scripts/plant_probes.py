@@ -35,20 +35,21 @@ import sys
 from collections.abc import Iterator
 from dataclasses import replace
 from pathlib import Path
-from typing import Any
+from typing import Any, get_type_hints
 
 os.environ.setdefault("OMP_NUM_THREADS", "1")
 
 import numpy as np  # noqa: E402
 import pinocchio as pin  # noqa: E402
 
+from crocoddyl_cqdc.cli.assignments import assignments  # noqa: E402
 from crocoddyl_cqdc.cli.options import seed_range  # noqa: E402
 from crocoddyl_cqdc.control import JointTarget  # noqa: E402
 from crocoddyl_cqdc.control.pd import JointPD, JointPDParams  # noqa: E402
 from crocoddyl_cqdc.experiments import calibration  # noqa: E402
 from crocoddyl_cqdc.experiments.designs import DESIGNS, compare  # noqa: E402
 from crocoddyl_cqdc.experiments.run import RunConfig  # noqa: E402
-from crocoddyl_cqdc.planning import configure_model  # noqa: E402
+from crocoddyl_cqdc.planning import MPCConfig, configure_model  # noqa: E402
 from crocoddyl_cqdc.sim import CQDCPlant, bullet  # noqa: E402
 from crocoddyl_cqdc.sim._pybullet import pybullet as pb  # noqa: E402
 from crocoddyl_cqdc.sim.bullet import FINGERTIP_LINKS  # noqa: E402
@@ -255,12 +256,14 @@ def squeeze(args: argparse.Namespace) -> None:
     with args.out.open("w") as stream:
         for name in args.systems:
             states, inputs = [], []
+            mpc_config = replace(RunConfig(system=name).mpc_config(),
+                                 **assignments(args.mpc, "--mpc", get_type_hints(MPCConfig)))
             for seed in seed_range(args.seeds):
                 s, u, _ = calibration.plan_inputs(RunConfig(system=name, task="yaw", seed=seed,
-                                                            duration=args.duration))
+                                                            duration=args.duration,
+                                                            mpc=mpc_config))
                 states += s
                 inputs += u
-            mpc_config = RunConfig(system=name).mpc_config()
             system = load_system(name)
             configure_model(system, mpc_config)
             torque = model_torques(system, np.array(states), np.array(inputs),
@@ -268,7 +271,7 @@ def squeeze(args: argparse.Namespace) -> None:
             touching = np.abs(torque).sum(axis=1) > 1e-4
             net, gross = torque[touching].sum(axis=1), np.abs(torque[touching]).sum(axis=1)
             per_pair = torque[touching]
-            row = {"system": name, "steps": len(net),
+            row = {"system": name, "mpc": args.mpc, "steps": len(net),
                    "net_over_gross_median": float(np.median(np.abs(net) / gross)),
                    "net_mean_nm": float(net.mean()), "gross_mean_nm": float(gross.mean()),
                    "pair_torque_mean_nm": dict(zip(system.pair_names, per_pair.mean(0).tolist()))}
@@ -311,6 +314,8 @@ def main() -> None:
                          default=["rotz_sphere", "rotz_cuboid", "rotz_valve", SYSTEM])
     torques.add_argument("--seeds", default="0-1")
     torques.add_argument("--duration", type=float, default=5.0)
+    torques.add_argument("--mpc", action="append", default=[], metavar="NAME=VALUE",
+                         help="a field of the MPC's configuration over the system's")
     args = parser.parse_args()
     {"one-step": one_step, "closed-loop": closed_loop, "squeeze": squeeze}[args.command](args)
 
