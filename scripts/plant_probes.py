@@ -136,11 +136,12 @@ def transitions(config: RunConfig, states: np.ndarray, inputs: np.ndarray, h: fl
     return np.array(rows), np.array(torques)
 
 
-def model_torques(system: Any, states: np.ndarray, inputs: np.ndarray, kappa: float,
-                  h: float) -> np.ndarray:
-    """Per step of the model (convex), each pair's torque about the vertical through the
-    object's centre [N m] (the pairs in ``system.pair_names``' order)."""
-    plant = CQDCPlant(system, kappa=kappa, h=h)
+def model_torques(system: Any, states: np.ndarray, inputs: np.ndarray,
+                  mpc_config: MPCConfig) -> np.ndarray:
+    """Per step of the MPC's model (its kappa, h and Coulomb iterations), each pair's torque
+    about the vertical through the object's centre [N m] (``system.pair_names``' order)."""
+    plant = CQDCPlant(system, kappa=mpc_config.kappa, h=mpc_config.h)
+    plant.model.coulomb_iterations = mpc_config.coulomb_iterations
     up = np.asarray(system.up, dtype=float)
     data = system.model.createData()
     rows = []
@@ -213,7 +214,7 @@ def one_step(args: argparse.Namespace) -> None:
     parameters = calibration.ModelParameters.of(system, mpc_config.kappa)
     data = calibration.Transitions(q, u, q.copy(), np.zeros(len(q)))
     model = {n: calibration.predict(system, parameters, data, mpc_config.h, n)[0] for n in (0, 3)}
-    torque = model_torques(system, q, u, mpc_config.kappa, mpc_config.h)
+    torque = model_torques(system, q, u, mpc_config)
     mean_abs = {"model": dict(zip(system.pair_names, np.abs(torque).mean(0).tolist()))}
     rows = [{"plant": "model, coulomb_iterations 3", "model": "coulomb_iterations 0",
              **compared(system, q, model[3], model[0])}]
@@ -266,8 +267,7 @@ def squeeze(args: argparse.Namespace) -> None:
                 inputs += u
             system = load_system(name)
             configure_model(system, mpc_config)
-            torque = model_torques(system, np.array(states), np.array(inputs),
-                                   mpc_config.kappa, mpc_config.h)
+            torque = model_torques(system, np.array(states), np.array(inputs), mpc_config)
             touching = np.abs(torque).sum(axis=1) > 1e-4
             net, gross = torque[touching].sum(axis=1), np.abs(torque[touching]).sum(axis=1)
             per_pair = torque[touching]
