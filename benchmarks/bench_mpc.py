@@ -8,6 +8,8 @@ CQDC plant (yaw rate 0.79 rad/s, one Crocoddyl thread) with
   Crocoddyl's stopping criterion below ``th_stop`` = 500, the
   regularization floored at 2; ``rotz_sphere``: one),
 - ``th_stop=None``: the same with both iterations at every step,
+- ``th_stop=2000``: the second iteration skipped below 2000 (the design
+  ``saturated+th_stop2000``: the speed floor's trade, docs/performance.md),
 - ``previous_default``: both iterations, Crocoddyl's regularization (1,
   divided by 10 after the first iteration's full step): ``free_sphere``'s
   default before the floor and ``th_stop``,
@@ -192,7 +194,7 @@ def main() -> None:
     parser.add_argument("--out", type=Path, default=Path("results/bench_mpc.json"))
     args = parser.parse_args()
     cases: list[tuple[str, dict[str, Any]]] = [
-        ("default", {}), ("th_stop=None", {"th_stop": None}),
+        ("default", {}), ("th_stop=None", {"th_stop": None}), ("th_stop=2000", {"th_stop": 2000.0}),
         ("previous_default", {"th_stop": None, "regularization": 1.0, "regularization_min": None}),
         ("line_search=full", {"line_search": "full", "th_stop": None}),
         ("iterations=1", {"iterations": 1}),

@@ -148,6 +148,10 @@ DESIGNS: dict[str, Design] = {
                                            "derivative_kappa": 100.0}),
     "saturated+no_gap_friction": Design("saturated and no_gap_friction",
                                         mpc={**SATURATED, "friction_distance": 1e-3}),
+    "saturated+th_stop2000": Design("saturated, and a free object's second BoxDDP iteration "
+                                    "skipped below a stopping criterion of 2000 (the scene's "
+                                    "500): the speed floor's trade",
+                                    mpc={**SATURATED, "th_stop": 2000.0}),
     "touch": Design("the controllers' knots with every force-carrying fingertip moved onto the "
                     "object by the distance the relaxed step leaves it at",
                     mpc={"touch_references": True}),
