@@ -20,9 +20,11 @@ model's (convex, and under Coulomb's law): the rotation (the rotation vector of
         --quasi-static 10 --designs default saturated+tactile_pd --seeds 0-3
     python scripts/plant_probes.py one-step OUT.jsonl --seeds 0-1
     python scripts/plant_probes.py squeeze OUT.jsonl --seeds 0-1
+    python scripts/plant_probes.py resistance OUT.jsonl
 
 ``squeeze`` measures, on the model's steps for the MPC's own inputs, how much of the
-contacts' torque about the vertical is net (turns the object) and how much cancels.
+contacts' torque about the vertical is net (turns the object) and how much cancels;
+``resistance`` the free object's own resistance to a torque against the model's ``M_o / h``.
 """
 
 from __future__ import annotations
@@ -44,8 +46,7 @@ import pinocchio as pin  # noqa: E402
 
 from crocoddyl_cqdc.cli.assignments import assignments  # noqa: E402
 from crocoddyl_cqdc.cli.options import seed_range  # noqa: E402
-from crocoddyl_cqdc.control import JointTarget  # noqa: E402
-from crocoddyl_cqdc.control.pd import JointPD, JointPDParams  # noqa: E402
+from crocoddyl_cqdc.control.pd import JointPDParams  # noqa: E402
 from crocoddyl_cqdc.experiments import calibration  # noqa: E402
 from crocoddyl_cqdc.experiments.designs import DESIGNS, compare  # noqa: E402
 from crocoddyl_cqdc.experiments.run import RunConfig  # noqa: E402
@@ -107,33 +108,52 @@ def transitions(config: RunConfig, states: np.ndarray, inputs: np.ndarray, h: fl
     fingertip's and the table's torque about the vertical through the object's centre,
     averaged over the step [N m]."""
     system = load_system(config.system)
-    hand_q, hand_v = system.hand_q, system.hand_v
     up = np.asarray(system.up, dtype=float)
-    pd = JointPD(JointPDParams(prediction=prediction))
-    zero = np.zeros(system.nu)
-    rows, torques = [], []
-    with bullet.PyBulletEnv(system, config.plant_settings(), seed=config.seed) as env:
-        steps = int(round(h / env.dt))
-        slot = {name: k for k, name in enumerate(FINGERTIP_LINKS)}
-        for q, u in zip(states, inputs):
-            obs = env.reset(q)
-            target = JointTarget(0.0, q[hand_q].copy(), u / h, zero)
-            torque = np.zeros(len(slot) + 1)
-            for k in range(steps):
-                if k % 10 == 0:
-                    mass, gravity = env.hand_mass_matrix(), env.hand_gravity()
-                blocked = env.blocked_directions(obs.q) if pd.needs_contacts else None
-                obs = env.step(pd.torque(obs.q[hand_q], obs.v[hand_v], target, k * env.dt,
-                                         mass, gravity, blocked))
-                centre = obs.q[system.object_q[:3]]
-                for contact in env.contacts():
-                    i = len(slot) if contact.other == "table" else slot.get(contact.link)
-                    if i is not None:
-                        arm = contact.position_on_object - centre
-                        torque[i] += np.cross(arm, contact.force) @ up / steps
-            rows.append(env.state()[0])
-            torques.append(torque)
-    return np.array(rows), np.array(torques)
+    slot = {name: k for k, name in enumerate(FINGERTIP_LINKS)}
+    torques = np.zeros((len(states), len(slot) + 1))
+    steps = int(round(h / config.plant_settings().time_step))
+
+    def add_torques(i: int, env: Any, obs: Any) -> None:
+        centre = obs.q[system.object_q[:3]]
+        for contact in env.contacts():
+            k = len(slot) if contact.other == "table" else slot.get(contact.link)
+            if k is not None:
+                arm = contact.position_on_object - centre
+                torques[i, k] += np.cross(arm, contact.force) @ up / steps
+
+    data = calibration.plant_transitions(config, list(states), list(inputs), h,
+                                         JointPDParams(prediction=prediction), add_torques)
+    return data.q_next, torques
+
+
+def mpc_inputs(name: str, seeds: str, duration: float, mpc_config: MPCConfig | None = None
+               ) -> tuple[np.ndarray, np.ndarray]:
+    """The configurations the MPC planned from and its inputs there, along closed-loop runs
+    of ``name``'s yaw task on today's plant (`calibration.plan_inputs`)."""
+    states, inputs = [], []
+    for seed in seed_range(seeds):
+        s, u, _ = calibration.plan_inputs(RunConfig(system=name, task="yaw", seed=seed,
+                                                    duration=duration, mpc=mpc_config))
+        states += s
+        inputs += u
+    return np.array(states), np.array(inputs)
+
+
+def fingertip_end_distance(system: Any, truth: np.ndarray, predicted: np.ndarray
+                           ) -> dict[str, float]:
+    """Per fingertip, the median distance [mm] between where the plant and the model end it."""
+    data = system.model.createData()
+    frames = [system.model.getFrameId(name) for name in FINGERTIP_LINKS]
+
+    def tips(qs: np.ndarray) -> np.ndarray:
+        out = np.empty((len(qs), len(frames), 3))
+        for i, q in enumerate(qs):
+            pin.framesForwardKinematics(system.model, data, q)
+            out[i] = [data.oMf[f].translation for f in frames]
+        return out
+
+    distance = np.linalg.norm(tips(truth) - tips(predicted), axis=2)
+    return {name: float(1e3 * np.median(distance[:, k])) for k, name in enumerate(FINGERTIP_LINKS)}
 
 
 def model_torques(system: Any, states: np.ndarray, inputs: np.ndarray,
@@ -199,15 +219,9 @@ def compared(system: Any, q: np.ndarray, truth: np.ndarray, predicted: np.ndarra
 
 
 def one_step(args: argparse.Namespace) -> None:
-    seeds = seed_range(args.seeds)
-    states, inputs = [], []
-    for seed in seeds:  # the states and inputs of default runs, on the unchanged plant
-        s, u, _ = calibration.plan_inputs(RunConfig(system=SYSTEM, task="yaw", seed=seed,
-                                                    duration=args.duration))
-        states += s
-        inputs += u
-    q, u = np.array(states), np.array(inputs)
-    config = RunConfig(system=SYSTEM, task="yaw", seed=seeds[0], duration=args.duration)
+    q, u = mpc_inputs(SYSTEM, args.seeds, args.duration)  # default runs, today's plant
+    config = RunConfig(system=SYSTEM, task="yaw", seed=seed_range(args.seeds)[0],
+                       duration=args.duration)
     mpc_config = config.mpc_config()
     system = load_system(SYSTEM)
     configure_model(system, mpc_config)
@@ -218,6 +232,15 @@ def one_step(args: argparse.Namespace) -> None:
     mean_abs = {"model": dict(zip(system.pair_names, np.abs(torque).mean(0).tolist()))}
     rows = [{"plant": "model, coulomb_iterations 3", "model": "coulomb_iterations 0",
              **compared(system, q, model[3], model[0])}]
+    # How much the model's own prediction moves under small changes: inputs +- 5 mrad, kappa.
+    noisy = replace(data, u=u + np.random.default_rng(0).normal(0.0, 5e-3, u.shape))
+    sharp = replace(parameters, kappa=1e4)
+    for name, moved in (("model, inputs with 5 mrad noise",
+                         calibration.predict(system, parameters, noisy, mpc_config.h)[0]),
+                        ("model, kappa 1e4",
+                         calibration.predict(system, sharp, data, mpc_config.h)[0])):
+        rows.append({"plant": name, "model": "coulomb_iterations 0",
+                     **compared(system, q, moved, model[0])})
     for collide, quasi_static, prediction in (("all", 1.0, "free"), ("all", 1.0, "contact"),
                                               ("fingertips", 10.0, "free"),
                                               ("fingertips", 10.0, "contact")):
@@ -228,6 +251,8 @@ def one_step(args: argparse.Namespace) -> None:
             rows.append({"plant": f"pybullet, collide {collide}, quasi_static {quasi_static:g}, "
                                   f"pd prediction {prediction}",
                          "model": f"coulomb_iterations {n}", **compared(system, q, truth, model[n]),
+                         "fingertip_end_distance_median_mm":
+                             fingertip_end_distance(system, truth, model[n]),
                          "yaw_torque_mean_abs_nm": {
                              **mean_abs,
                              "plant": dict(zip(contacts, np.abs(plant_torque).mean(0).tolist()))}})
@@ -241,6 +266,9 @@ def one_step(args: argparse.Namespace) -> None:
                   f"{r['tilt']['error']:.4f}; mean yaw plant {y['plant']:.4f} model "
                   f"{y['model']:.4f}; axis angle {row['rotation_axis_angle_median_rad']:.2f} rad, "
                   f"size ratio {row['rotation_size_ratio_median']:.2f}")
+            if "fingertip_end_distance_median_mm" in row:
+                print("    fingertips' end, plant to model [mm]: " + " ".join(
+                    f"{v:.2f}" for v in row["fingertip_end_distance_median_mm"].values()))
             if "yaw_torque_mean_abs_nm" in row:
                 t = row["yaw_torque_mean_abs_nm"]
                 print("    mean |torque| about the vertical [N m], plant "
@@ -256,18 +284,12 @@ def squeeze(args: argparse.Namespace) -> None:
     plant follows only if it gives every contact's force to that fraction."""
     with args.out.open("w") as stream:
         for name in args.systems:
-            states, inputs = [], []
             mpc_config = replace(RunConfig(system=name).mpc_config(),
                                  **assignments(args.mpc, "--mpc", get_type_hints(MPCConfig)))
-            for seed in seed_range(args.seeds):
-                s, u, _ = calibration.plan_inputs(RunConfig(system=name, task="yaw", seed=seed,
-                                                            duration=args.duration,
-                                                            mpc=mpc_config))
-                states += s
-                inputs += u
+            states, inputs = mpc_inputs(name, args.seeds, args.duration, mpc_config)
             system = load_system(name)
             configure_model(system, mpc_config)
-            torque = model_torques(system, np.array(states), np.array(inputs), mpc_config)
+            torque = model_torques(system, states, inputs, mpc_config)
             touching = np.abs(torque).sum(axis=1) > 1e-4
             net, gross = torque[touching].sum(axis=1), np.abs(torque[touching]).sum(axis=1)
             per_pair = torque[touching]
@@ -279,6 +301,40 @@ def squeeze(args: argparse.Namespace) -> None:
             print(f"{name}: |net| / gross torque about the vertical, median "
                   f"{row['net_over_gross_median']:.3f} (mean net {row['net_mean_nm']:+.4f} N m, "
                   f"gross {row['gross_mean_nm']:.4f} N m, {len(net)} steps)")
+
+
+def resistance(args: argparse.Namespace) -> None:
+    """The free object's own resistance in PyBullet against the model's ``M_o / h``: the
+    fingers straight and only the fingertips colliding (nothing touches the object but
+    the table), a constant torque about the vertical for 1 s, the yaw rate over its last
+    half against ``tau h / I``."""
+    system = load_system(SYSTEM)
+    h = RunConfig(system=SYSTEM).mpc_config().h
+    q = system.q0.copy()
+    q[system.hand_q] = 0.0
+    up = np.asarray(system.up, dtype=float)
+    inertia = float(up @ system.model.inertias[system.object_joint_id].inertia @ up)
+    with args.out.open("w") as stream, changed_pybullet("fingertips", 1.0):
+        for torque in args.torques:
+            with bullet.PyBulletEnv(system) as env:
+                env.reset(q)
+                steps = int(round(1.0 / env.dt))
+                orientation = []
+                for k in range(steps):
+                    env.apply_force("object", np.zeros(3), torque * up)
+                    obs = env.step(np.zeros(system.nu))
+                    if k in (steps // 2, steps - 1):
+                        orientation.append(obs.q[system.object_q[3:]])
+                hand = [c.link for c in env.contacts() if c.other == "hand"]
+            start, end = (pin.Quaternion(*o[[3, 0, 1, 2]]).normalized().matrix()
+                          for o in orientation)
+            rate = float(pin.log3(end @ start.T) @ up) / ((steps - 1 - steps // 2) * env.dt)
+            row = {"torque_nm": torque, "yaw_rate_rad_s": rate,
+                   "model_yaw_rate_rad_s": torque * h / inertia, "hand_contacts": hand}
+            stream.write(json.dumps(row) + "\n")
+            print(f"torque {torque:g} N m about the vertical: PyBullet {rate:.3f} rad/s, the "
+                  f"model's M_o / h {row['model_yaw_rate_rad_s']:.3f} rad/s"
+                  + (f" (hand contacts: {hand})" if hand else ""))
 
 
 def closed_loop(args: argparse.Namespace) -> None:
@@ -316,8 +372,12 @@ def main() -> None:
     torques.add_argument("--duration", type=float, default=5.0)
     torques.add_argument("--mpc", action="append", default=[], metavar="NAME=VALUE",
                          help="a field of the MPC's configuration over the system's")
+    resist = commands.add_parser("resistance")
+    resist.add_argument("out", type=Path)
+    resist.add_argument("--torques", nargs="+", type=float, default=[0.002, 0.01, 0.05])
     args = parser.parse_args()
-    {"one-step": one_step, "closed-loop": closed_loop, "squeeze": squeeze}[args.command](args)
+    {"one-step": one_step, "closed-loop": closed_loop, "squeeze": squeeze,
+     "resistance": resistance}[args.command](args)
 
 
 if __name__ == "__main__":

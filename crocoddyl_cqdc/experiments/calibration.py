@@ -22,6 +22,7 @@ from __future__ import annotations
 
 import argparse
 import json
+from collections.abc import Callable
 from dataclasses import asdict, dataclass
 from pathlib import Path
 from typing import Any
@@ -122,26 +123,34 @@ def plan_inputs(config: RunConfig) -> tuple[list[np.ndarray], list[np.ndarray], 
 
 
 def plant_transitions(config: RunConfig, states: list[np.ndarray], inputs: list[np.ndarray],
-                      h: float) -> Transitions:
+                      h: float, pd: JointPDParams = JointPDParams(),
+                      on_step: Callable[[int, Any, Any], None] | None = None) -> Transitions:
     """Each ``(q, u)`` stepped on ``config``'s torque plant: reset at ``q`` at rest, the
-    joint PD tracking ``q_hand + (t / h) u`` for ``h`` seconds (the PD's mass matrix and
-    gravity from the plant, refreshed every 10 ms as in the loop)."""
+    joint PD (``pd``: free or contact prediction) tracking ``q_hand + (t / h) u`` for ``h``
+    seconds (the PD's mass matrix and gravity from the plant, refreshed every 10 ms as in
+    the loop). ``on_step(i, env, obs)`` sees every plant step of transition ``i``."""
+    joint_pd = JointPD(pd)
+    if joint_pd.needs_tactile:
+        raise ValueError("plant_transitions: the PD's tactile prediction needs the loop's "
+                         "sensing; use prediction 'free' or 'contact'")
     system = load_system(config.system, contacts=config.contacts)  # the scene's parameters
     hand_q, hand_v = system.hand_q, system.hand_v
-    pd = JointPD(JointPDParams())
     zero = np.zeros(system.nu)
     rows: list[np.ndarray] = []
     with plant_class(config.plant)(system, config.plant_settings(), seed=config.seed) as env:
         steps = int(round(h / env.dt))
         refresh = max(1, int(round(0.01 / env.dt)))
-        for q, u in zip(states, inputs):
+        for i, (q, u) in enumerate(zip(states, inputs)):
             obs = env.reset(q)
             target = JointTarget(0.0, q[hand_q].copy(), u / h, zero)
             for k in range(steps):
                 if k % refresh == 0:
                     mass, gravity = env.hand_mass_matrix(), env.hand_gravity()
-                obs = env.step(pd.torque(obs.q[hand_q], obs.v[hand_v], target, k * env.dt,
-                                         mass, gravity))
+                blocked = env.blocked_directions(obs.q) if joint_pd.needs_contacts else None
+                obs = env.step(joint_pd.torque(obs.q[hand_q], obs.v[hand_v], target,
+                                               k * env.dt, mass, gravity, blocked))
+                if on_step is not None:
+                    on_step(i, env, obs)
             rows.append(env.state()[0])
     n = len(rows)
     return Transitions(np.array(states).reshape(n, -1), np.array(inputs).reshape(n, -1),

@@ -321,9 +321,9 @@ class ContactImplicitMPC:
         at knot ``j + 1``, along its normal onto the object by the distance the step leaves
         it at, ``d = h s - offset`` (`ContactData`; the relaxation's ``mu h |v_t|`` layer at
         a sliding fingertip): the least joint motion of its finger that closes it,
-        ``-d J' / (J J')`` with ``J = n'W`` on the hand's joints, scaled from 0 at 0.1 N of force to 1 at 0.5 N. What a
-        rigid contact would need of the hand to transmit the planned force; the problem's
-        nodes hold the plan's steps (`solve_step`)."""
+        ``-d J' / (J J')`` with ``J = n'W`` on the hand's joints, scaled from 0 at 0.1 N of
+        force to 1 at 0.5 N. What a rigid contact would need of the hand to transmit the
+        planned force; the problem's nodes hold the plan's steps (`solve_step`)."""
         knots = np.array(xs, dtype=float)
         for j, (model, data) in enumerate(zip(self.problem.runningModels,
                                               self.problem.runningDatas, strict=True)):
