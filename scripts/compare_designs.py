@@ -3,31 +3,38 @@ judge them, over seeds, in parallel processes; one JSON line per run, written as
 
     python scripts/compare_designs.py OUT.jsonl [--designs today torque_plan ...]
         [--seeds 0-4] [--tasks rotz_sphere:yaw free_sphere:yaw free_sphere:goal] [--jobs 2]
+        [--mpc NAME=VALUE ...]
+
+``--mpc`` sets `MPCConfig` fields over every design's, as ``cqdc run --mpc`` does (a
+per-system field such as ``object_weight`` only with one system's tasks).
 """
 
 from __future__ import annotations
 
 import argparse
-import json
 import os
 import sys
 from concurrent.futures import ProcessPoolExecutor
 from pathlib import Path
+from typing import Any, get_type_hints
 
 os.environ.setdefault("OMP_NUM_THREADS", "1")
 
+from crocoddyl_cqdc.cli.assignments import assignments  # noqa: E402
 from crocoddyl_cqdc.cli.options import seed_range  # noqa: E402
 from crocoddyl_cqdc.experiments.designs import DESIGNS, compare  # noqa: E402
 from crocoddyl_cqdc.experiments.run import RunConfig  # noqa: E402
+from crocoddyl_cqdc.planning.config import MPCConfig  # noqa: E402
 
 DURATION = {"yaw": 20.0, "goal": 15.0}
 
 
-def one(args: tuple[str, str, str, int, Path, float | None]) -> None:
-    design, system, task, seed, out, duration = args
+def one(args: tuple[str, str, str, int, Path, float | None, dict[str, Any]]) -> None:
+    design, system, task, seed, out, duration, mpc = args
     config = RunConfig(system=system, task=task, seed=seed,
                        duration=duration or DURATION[task])
-    compare([design], [config], out.with_name(f"{out.stem}.{design}.{system}.{task}.{seed}.jsonl"))
+    compare([design], [config], out.with_name(f"{out.stem}.{design}.{system}.{task}.{seed}.jsonl"),
+            mpc)
 
 
 def main() -> None:
@@ -39,14 +46,17 @@ def main() -> None:
                         default=["rotz_sphere:yaw", "free_sphere:yaw", "free_sphere:goal"])
     parser.add_argument("--duration", type=float, default=None)
     parser.add_argument("--jobs", type=int, default=2)
+    parser.add_argument("--mpc", action="append", default=[], metavar="NAME=VALUE")
     args = parser.parse_args()
-    jobs = [(d, *t.split(":"), s, args.out, args.duration) for d in args.designs
+    mpc = {name: tuple(value) if isinstance(value, list) else value
+           for name, value in assignments(args.mpc, "--mpc", get_type_hints(MPCConfig)).items()}
+    jobs = [(d, *t.split(":"), s, args.out, args.duration, mpc) for d in args.designs
             for t in args.tasks for s in seed_range(args.seeds)]
     with ProcessPoolExecutor(args.jobs) as pool:
         list(pool.map(one, jobs))
     # gather the per-run files into OUT, in job order
     lines = []
-    for design, system, task, seed, out, _ in jobs:
+    for design, system, task, seed, out, _, _ in jobs:
         part = out.with_name(f"{out.stem}.{design}.{system}.{task}.{seed}.jsonl")
         if part.exists():
             lines += part.read_text().splitlines()

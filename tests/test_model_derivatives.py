@@ -246,15 +246,18 @@ def test_whole_hand_contacts_on_a_box_object_are_convex_pairs() -> None:
     assert system.pair_kinds == ["sphere"] * 4 + ["convex"] * 17
 
 
-def _stacked_forces(data: cq.ActionDataCQDC) -> np.ndarray:
-    return np.concatenate([c.force for c in data.contacts if c.active] or [np.zeros(0)])
+def _stacked_forces(data: cq.ActionDataCQDC, pairs: set[int]) -> np.ndarray:
+    return np.concatenate([c.force for i, c in enumerate(data.contacts) if c.active and i in pairs]
+                          or [np.zeros(0)])
 
 
 def test_force_regularization_and_its_derivatives(system: cq.System, rng: np.random.Generator) -> None:
-    """force_weight adds 1/2 w sum |f_i|^2 to the running cost: its Lx, Lu match central
-    differences of the cost, and its Hessian increments are w J'J with J the finite-difference
-    Jacobian of the stacked contact forces (Gauss-Newton)."""
+    """force_weight adds 1/2 w sum |f_i|^2 over the hand's pairs to the running cost (the
+    table's reaction left out): its Lx, Lu match central differences of the cost, and its
+    Hessian increments are w J'J with J the finite-difference Jacobian of the stacked hand
+    contact forces (Gauss-Newton)."""
     weight = 1e-3
+    hand = {int(i) for i in system.body_pairs if i >= 0}
     plain, regularized = make_model(system), make_model(system)
     regularized.force_weight = weight
     assert plain.force_weight == 0.0
@@ -265,7 +268,7 @@ def test_force_regularization_and_its_derivatives(system: cq.System, rng: np.ran
         for model, data in ((plain, d0), (regularized, d1)):
             model.calc(data, q, u)
             model.calcDiff(data, q, u)
-        forces = _stacked_forces(d1)
+        forces = _stacked_forces(d1, hand)
         if forces.size == 0:
             continue
         assert d1.cost - d0.cost == pytest.approx(0.5 * weight * forces @ forces, rel=1e-12)
@@ -286,7 +289,7 @@ def test_force_regularization_and_its_derivatives(system: cq.System, rng: np.ran
                     du[k - nv] = sign * EPS
                     regularized.calc(d1, q, u + du)
                 same = same and [c.active for c in d1.contacts] == active
-                values.append((d1.cost, _stacked_forces(d1)))
+                values.append((d1.cost, _stacked_forces(d1, hand)))
             if not same:
                 break
             (cp, fp), (cm, fm) = values

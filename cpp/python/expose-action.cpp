@@ -102,7 +102,8 @@ void exposeAction() {
       .add_property("force_weight", &ActionModelCQDC::get_force_weight,
                     &ActionModelCQDC::set_force_weight,
                     "Weight w of the contact-force regularization 1/2 w "
-                    "sum_i |f_i|^2 in the running cost (default 0). Its "
+                    "sum_i |f_i|^2 over the hand's pairs (the table's reaction "
+                    "left out) in the running cost (default 0). Its "
                     "gradient is exact, its Hessian Gauss-Newton.")
       .add_property("torque_weight", &ActionModelCQDC::get_torque_weight,
                     &ActionModelCQDC::set_torque_weight,

@@ -228,8 +228,12 @@ void ActionModelCQDC::calc(const std::shared_ptr<ActionDataAbstract>& data,
   costs_->calc(d->costs, x, u);
   d->cost = d->costs->cost;
   if (force_weight_ > 0.) {
-    for (const ContactData& c : d->contacts)
-      if (c.active) d->cost += 0.5 * force_weight_ * c.f.squaredNorm();
+    const std::vector<ContactPair>& pairs = system_->get_pairs();
+    for (std::size_t i = 0; i < d->contacts.size(); ++i) {
+      const ContactData& c = d->contacts[i];
+      if (c.active && !isEnvironmentPair(pairs[i]))
+        d->cost += 0.5 * force_weight_ * c.f.squaredNorm();
+    }
   }
   d->cost += torqueCost(d, u);
   if (!std::isfinite(d->cost)) {
@@ -354,9 +358,11 @@ void ActionModelCQDC::calcDiff(const std::shared_ptr<ActionDataAbstract>& data,
 void ActionModelCQDC::addForceCostDerivatives(Data* d) const {
   // f_i = f(W_i v*(x, u), n_i(x), phi_i(x)): its partial in q at fixed v (on
   // the pair's dofs, from addContactForceDerivatives) plus df/dw W dv*/dx.
+  // The table's reaction is left out: it is no squeeze of the hand's.
+  const std::vector<ContactPair>& pairs = system_->get_pairs();
   for (std::size_t i = 0; i < d->contacts.size(); ++i) {
     const ContactData& c = d->contacts[i];
-    if (!c.active) continue;
+    if (!c.active || isEnvironmentPair(pairs[i])) continue;
     const ContactDerivativeData& cd = d->contact_derivatives[i];
     d->force_dx.setZero();
     d->force_du.setZero();

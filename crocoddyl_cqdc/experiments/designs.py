@@ -236,9 +236,11 @@ def summary(metrics: dict[str, Any]) -> dict[str, Any]:
     return row
 
 
-def compare(designs: Iterable[str], configs: Iterable[RunConfig], out: Path) -> None:
+def compare(designs: Iterable[str], configs: Iterable[RunConfig], out: Path,
+            mpc: dict[str, Any] | None = None) -> None:
     """Run every design on every config; append one JSON line per run to ``out`` as it goes
-    (a run already in ``out`` is skipped, so an interrupted comparison resumes)."""
+    (a run already in ``out`` is skipped, so an interrupted comparison resumes). ``mpc``:
+    `MPCConfig` fields set over each design's (recorded in each line as ``mpc_changes``)."""
     out.parent.mkdir(parents=True, exist_ok=True)
     done = set()
     if out.exists():
@@ -250,8 +252,12 @@ def compare(designs: Iterable[str], configs: Iterable[RunConfig], out: Path) -> 
             key = (name, config.system, config.task, config.seed)
             if key in done:
                 continue
-            metrics = execute(configure(DESIGNS[name], config))
+            run = configure(DESIGNS[name], config)
+            if mpc:
+                run = replace(run, mpc=replace(run.mpc_config(), **mpc))
+            metrics = execute(run)
             entry = {"design": name, "system": config.system, "task": config.task,
-                     "seed": config.seed, "duration": config.duration, **summary(metrics)}
+                     "seed": config.seed, "duration": config.duration,
+                     **({"mpc_changes": mpc} if mpc else {}), **summary(metrics)}
             with out.open("a") as stream:
                 stream.write(json.dumps(entry) + "\n")

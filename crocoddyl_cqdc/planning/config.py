@@ -42,7 +42,8 @@ class MPCConfig:
         to 3/4 of the horizon and after (`reset_weight_schedule`);
         ``reset_terminal_weight`` the terminal node's. ``control_weight``:
         ``W_u``. ``force_weight``: ``1/2 w sum |f_i|^2`` on the running nodes'
-        contact forces, against plans that squeeze harder than the motion needs.
+        hand contact forces (the table's reaction left out), against plans that
+        squeeze harder than the motion needs.
         ``torque_weight``: ``1/2 w sum_j (|tau_j| - torque_limit)_+^2`` on the
         running nodes' planned joint torques ``tau = K_r (q + u - q+)`` (the
         joint springs, which balance the contact forces on the hand), so that a

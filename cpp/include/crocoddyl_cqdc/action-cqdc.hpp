@@ -68,8 +68,9 @@ class ActionModelCQDC : public crocoddyl::ActionModelAbstract {
   void set_h(double h);
   double get_kappa() const;
   void set_kappa(double kappa);
-  /// Weight w of the contact-force regularization 1/2 w sum_i |f_i|^2 added
-  /// to the running cost (default 0: none). Its Hessian is Gauss-Newton.
+  /// Weight w of the contact-force regularization 1/2 w sum_i |f_i|^2 over
+  /// the hand's pairs (not the table's reaction), added to the running cost
+  /// (default 0: none). Its Hessian is Gauss-Newton.
   double get_force_weight() const;
   void set_force_weight(double weight);
   /// The planned joint torques tau = K_r (u - h v_r*) (the joint springs,

@@ -56,6 +56,12 @@ struct ContactPair {
   std::vector<int> dofs_s, dofs_x;
 };
 
+/// Whether the pair's other side is fixed environment geometry (the table):
+/// no joint moves it, so its force is a reaction, not the hand's.
+inline bool isEnvironmentPair(const ContactPair& pair) {
+  return (pair.s_is_object ? pair.joint_x : pair.joint_s) == 0;
+}
+
 /// Builds a pair from geometry names, or throws naming what is unsupported.
 ContactPair makeContactPair(const pinocchio::GeometryModel& geometry,
                             const std::string& object_geometry,
