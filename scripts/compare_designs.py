@@ -5,6 +5,8 @@ judge them, over seeds, in parallel processes; one JSON line per run, written as
         [--seeds 0-4] [--tasks rotz_sphere:yaw free_sphere:yaw free_sphere:goal] [--jobs 2]
         [--mpc NAME=VALUE ...]
 
+A task's system is a scene name or a scene file's path (``my_scene.toml:yaw``).
+
 ``--mpc`` sets `MPCConfig` fields over every design's, as ``cqdc run --mpc`` does (a
 per-system field such as ``object_weight`` only with one system's tasks).
 """
@@ -29,12 +31,16 @@ from crocoddyl_cqdc.planning.config import MPCConfig  # noqa: E402
 DURATION = {"yaw": 20.0, "goal": 15.0}
 
 
+def part(out: Path, design: str, system: str, task: str, seed: int) -> Path:
+    """One run's file next to ``out`` (a scene file's system by its file's stem)."""
+    return out.with_name(f"{out.stem}.{design}.{Path(system).stem}.{task}.{seed}.jsonl")
+
+
 def one(args: tuple[str, str, str, int, Path, float | None, dict[str, Any]]) -> None:
     design, system, task, seed, out, duration, mpc = args
     config = RunConfig(system=system, task=task, seed=seed,
                        duration=duration or DURATION[task])
-    compare([design], [config], out.with_name(f"{out.stem}.{design}.{system}.{task}.{seed}.jsonl"),
-            mpc)
+    compare([design], [config], part(out, design, system, task, seed), mpc)
 
 
 def main() -> None:
@@ -57,9 +63,9 @@ def main() -> None:
     # gather the per-run files into OUT, in job order
     lines = []
     for design, system, task, seed, out, _, _ in jobs:
-        part = out.with_name(f"{out.stem}.{design}.{system}.{task}.{seed}.jsonl")
-        if part.exists():
-            lines += part.read_text().splitlines()
+        path = part(out, design, system, task, seed)
+        if path.exists():
+            lines += path.read_text().splitlines()
     args.out.write_text("\n".join(lines) + "\n")
     print(f"wrote {args.out} ({len(lines)} runs)", file=sys.stderr)
 

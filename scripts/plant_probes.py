@@ -21,10 +21,14 @@ model's (convex, and under Coulomb's law): the rotation (the rotation vector of
     python scripts/plant_probes.py one-step OUT.jsonl --seeds 0-1
     python scripts/plant_probes.py squeeze OUT.jsonl --seeds 0-1
     python scripts/plant_probes.py resistance OUT.jsonl
+    python scripts/plant_probes.py reach OUT.jsonl RUN_DIR [RUN_DIR ...]
 
 ``squeeze`` measures, on the model's steps for the MPC's own inputs, how much of the
 contacts' torque about the vertical is net (turns the object) and how much cancels;
-``resistance`` the free object's own resistance to a torque against the model's ``M_o / h``.
+``resistance`` the free object's own resistance to a torque against the model's ``M_o / h``;
+``reach`` reads recorded free-object runs (``cqdc run ... --out RUN_DIR``) and asks how many
+of their plans move the object at all in their first step, and whether the fingertips
+were within reach of it when they do not.
 """
 
 from __future__ import annotations
@@ -49,7 +53,8 @@ from crocoddyl_cqdc.cli.options import seed_range  # noqa: E402
 from crocoddyl_cqdc.control.pd import JointPDParams  # noqa: E402
 from crocoddyl_cqdc.experiments import calibration  # noqa: E402
 from crocoddyl_cqdc.experiments.designs import DESIGNS, compare  # noqa: E402
-from crocoddyl_cqdc.experiments.run import RunConfig  # noqa: E402
+from crocoddyl_cqdc.experiments.run import RunConfig, config_from_dict  # noqa: E402
+from crocoddyl_cqdc.metrics import object_yaw  # noqa: E402
 from crocoddyl_cqdc.planning import MPCConfig, configure_model  # noqa: E402
 from crocoddyl_cqdc.sim import CQDCPlant, bullet  # noqa: E402
 from crocoddyl_cqdc.sim._pybullet import pybullet as pb  # noqa: E402
@@ -126,14 +131,82 @@ def transitions(config: RunConfig, states: np.ndarray, inputs: np.ndarray, h: fl
     return data.q_next, torques
 
 
-def mpc_inputs(name: str, seeds: str, duration: float, mpc_config: MPCConfig | None = None
-               ) -> tuple[np.ndarray, np.ndarray]:
+def contact_forces(config: RunConfig, states: np.ndarray, inputs: np.ndarray, h: float,
+                   prediction: str = "free") -> tuple[np.ndarray, dict[str, np.ndarray]]:
+    """Each ``(q, u)`` stepped from rest over ``h`` on today's plant, as `transitions` (the
+    joint PD's ``prediction``); per
+    body touching the object (a hand link or the table), its force on the object [N]
+    averaged over each step (world frame), shape (steps, 3)."""
+    forces: dict[str, np.ndarray] = {}
+    steps = int(round(h / config.plant_settings().time_step))
+
+    def add_forces(i: int, env: Any, obs: Any) -> None:
+        for contact in env.contacts():
+            name = "table" if contact.other == "table" else contact.link
+            forces.setdefault(name, np.zeros((len(states), 3)))[i] += contact.force / steps
+
+    data = calibration.plant_transitions(config, list(states), list(inputs), h,
+                                         JointPDParams(prediction=prediction), add_forces)
+    return data.q_next, forces
+
+
+def model_forces(system: Any, states: np.ndarray, inputs: np.ndarray,
+                 mpc_config: MPCConfig) -> np.ndarray:
+    """Per step of the MPC's model, each pair's force on the object [N] (world frame,
+    ``system.pair_names``' order: the fingertips, then the table)."""
+    plant = CQDCPlant(system, kappa=mpc_config.kappa, h=mpc_config.h)
+    plant.model.coulomb_iterations = mpc_config.coulomb_iterations
+    rows = []
+    for q, u in zip(states, inputs):
+        plant.transition(q, u)
+        rows.append(np.array(plant.forces))
+    return np.array(rows)
+
+
+def drift(args: argparse.Namespace) -> None:
+    """Where the free object goes on average: per MPC input of default runs, its mean
+    translation per step in PyBullet and in the MPC's model (world frame), and each
+    contact's mean force on it, so that a bias of one shows which contact makes it."""
+    q, u = mpc_inputs(SYSTEM, args.seeds, args.duration, contacts=args.contacts)
+    config = RunConfig(system=SYSTEM, task="yaw", seed=seed_range(args.seeds)[0],
+                       duration=args.duration, contacts=args.contacts)
+    mpc_config = config.mpc_config()
+    system = load_system(SYSTEM, args.contacts)
+    configure_model(system, mpc_config)
+    truth, plant_force = contact_forces(config, q, u, mpc_config.h, args.pd_prediction)
+    model_force = model_forces(system, q, u, mpc_config)
+    names = [pair.split("/")[1] for pair in system.pair_names]
+    moved = {"plant": (truth - q)[:, system.object_q[:3]]}
+    parameters = calibration.ModelParameters.of(system, mpc_config.kappa)
+    data = calibration.Transitions(q, u, q.copy(), np.zeros(len(q)))
+    predicted = calibration.predict(system, parameters, data, mpc_config.h)[0]
+    moved["model"] = (predicted - q)[:, system.object_q[:3]]
+    row = {"seeds": args.seeds, "contacts": args.contacts, "pd_prediction": args.pd_prediction,
+           "steps": len(q), "up": list(system.up),
+           "translation_mean_mm": {k: (1e3 * v.mean(0)).tolist() for k, v in moved.items()},
+           "force_mean_n": {
+               "plant": {name: f.mean(0).tolist() for name, f in sorted(plant_force.items())},
+               "model": dict(zip(names, model_force.mean(0).tolist()))}}
+    with args.out.open("w") as stream:
+        stream.write(json.dumps(row) + "\n")
+    for k, v in row["translation_mean_mm"].items():
+        print(f"mean translation per step, {k}: " + " ".join(f"{x:+.3f}" for x in v) + " mm")
+    for k, forces in row["force_mean_n"].items():
+        print(f"mean force on the object, {k}: " + "; ".join(
+            f"{name} " + " ".join(f"{x:+.2f}" for x in f) for name, f in forces.items()
+            if np.abs(f).max() >= 0.05))
+
+
+def mpc_inputs(name: str, seeds: str, duration: float, mpc_config: MPCConfig | None = None,
+               contacts: str = "fingertips") -> tuple[np.ndarray, np.ndarray]:
     """The configurations the MPC planned from and its inputs there, along closed-loop runs
-    of ``name``'s yaw task on today's plant (`calibration.plan_inputs`)."""
+    of ``name``'s yaw task on today's plant (`calibration.plan_inputs`), its model pairing
+    ``contacts`` with the object."""
     states, inputs = [], []
     for seed in seed_range(seeds):
         s, u, _ = calibration.plan_inputs(RunConfig(system=name, task="yaw", seed=seed,
-                                                    duration=duration, mpc=mpc_config))
+                                                    duration=duration, mpc=mpc_config,
+                                                    contacts=contacts))
         states += s
         inputs += u
     return np.array(states), np.array(inputs)
@@ -337,6 +410,41 @@ def resistance(args: argparse.Namespace) -> None:
                   + (f" (hand contacts: {hand})" if hand else ""))
 
 
+IDLE_RATE = 0.01
+"""A plan is idle when its first step turns the object slower than this [rad/s]."""
+
+
+def reach(args: argparse.Namespace) -> None:
+    """Per recorded run: the share of idle plans (`IDLE_RATE`), the fingertips' distance to
+    the object at the plans' first knot (median per fingertip, idle and moving plans
+    apart), and the object's offset from its start there."""
+    system = load_system(SYSTEM)
+    start = system.q0[system.object_q[:3]]
+    with args.out.open("w") as stream:
+        for run in args.runs:
+            plans = np.load(run / "plans.npy")
+            metrics = json.loads((run / "metrics.json").read_text())
+            h = config_from_dict(metrics["config"]).mpc_config().h
+            first = np.array([np.diff(object_yaw(system, xs[:2]))[0] / h for xs in plans["xs"]])
+            idle = np.abs(first) < IDLE_RATE
+            tips = plans["phi0"][:, system.fingertip_pairs] * 1e3
+            offset = np.linalg.norm(plans["xs"][:, 0, system.object_q[:3]] - start, axis=1) * 1e2
+            row = {"run": str(run), "plans": int(idle.size), "idle_share": float(idle.mean()),
+                   "rotation_rad": metrics.get("rotation_rad")}
+            for name, rows in (("idle", idle), ("moving", ~idle)):
+                if rows.any():
+                    row[f"{name}_fingertip_distance_median_mm"] = np.median(tips[rows], 0).tolist()
+                    row[f"{name}_nearest_fingertip_median_mm"] = float(np.median(tips[rows].min(1)))
+                    row[f"{name}_object_offset_median_cm"] = float(np.median(offset[rows]))
+            stream.write(json.dumps(row) + "\n")
+            print(f"{run}: {idle.mean():.0%} of {idle.size} plans idle (first step under "
+                  f"{IDLE_RATE} rad/s); nearest fingertip, median: idle "
+                  f"{row.get('idle_nearest_fingertip_median_mm', float('nan')):.1f} mm at "
+                  f"{row.get('idle_object_offset_median_cm', float('nan')):.1f} cm from the start, "
+                  f"moving {row.get('moving_nearest_fingertip_median_mm', float('nan')):.1f} mm at "
+                  f"{row.get('moving_object_offset_median_cm', float('nan')):.1f} cm")
+
+
 def closed_loop(args: argparse.Namespace) -> None:
     configs = [RunConfig(system=SYSTEM, task=task, seed=seed, duration=args.duration,
                          controller=args.controller, pd=replace(RunConfig().pd,
@@ -375,9 +483,18 @@ def main() -> None:
     resist = commands.add_parser("resistance")
     resist.add_argument("out", type=Path)
     resist.add_argument("--torques", nargs="+", type=float, default=[0.002, 0.01, 0.05])
+    bias = commands.add_parser("drift")
+    bias.add_argument("out", type=Path)
+    bias.add_argument("--seeds", default="0-1")
+    bias.add_argument("--duration", type=float, default=5.0)
+    bias.add_argument("--contacts", choices=("fingertips", "whole_hand"), default="fingertips")
+    bias.add_argument("--pd-prediction", choices=("free", "contact", "tactile"), default="free")
+    plans = commands.add_parser("reach")
+    plans.add_argument("out", type=Path)
+    plans.add_argument("runs", nargs="+", type=Path, metavar="RUN_DIR")
     args = parser.parse_args()
     {"one-step": one_step, "closed-loop": closed_loop, "squeeze": squeeze,
-     "resistance": resistance}[args.command](args)
+     "resistance": resistance, "reach": reach, "drift": drift}[args.command](args)
 
 
 if __name__ == "__main__":

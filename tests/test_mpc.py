@@ -10,6 +10,7 @@ import copy
 import gc
 import pickle
 import time
+from dataclasses import replace
 
 import crocoddyl
 import numpy as np
@@ -30,6 +31,7 @@ from crocoddyl_cqdc.planning.mpc import (
 from crocoddyl_cqdc.planning import reset_weight_schedule
 from crocoddyl_cqdc.planning.references import (
     ConstantPosture,
+    ObjectFollowingPosture,
     GoalPose,
     YawRate,
     default_hand_reference,
@@ -132,6 +134,46 @@ def test_valve_reset_reference_alternates_fingers_with_phases(valve: cq.System) 
 def test_constant_posture(rotz_sphere: cq.System) -> None:
     refs = ConstantPosture(rotz_sphere.hand_reset_posture)(rotz_sphere.q0, np.zeros(4))
     np.testing.assert_array_equal(refs, np.tile(rotz_sphere.hand_reset_posture, (4, 1)))
+
+
+def test_object_following_posture_moves_each_fingertip_with_the_object(
+        free_sphere: cq.System, rotz_sphere: cq.System) -> None:
+    """With the sphere 2 cm off its start the reset reference's fingertips are 2 cm off the
+    reset posture's, along the offset, within the joint limits; at the start, and on a hinge,
+    it is the reset posture; the MPC takes it with ``reset_follows_object``."""
+    system = free_sphere
+    base = ConstantPosture(system.hand_reset_posture)
+    follow = ObjectFollowingPosture(system, base)
+    times = np.arange(3) * 0.1
+    assert np.array_equal(follow(system.q0, times), base(system.q0, times))
+    q = system.q0.copy()
+    offset = np.array([0.0, -0.02, 0.01])
+    q[system.object_q[:3]] += offset
+    rows = follow(q, times)
+    assert rows.shape == (3, system.nu) and np.array_equal(rows[0], rows[2])
+    data = system.model.createData()
+
+    def tips(hand: np.ndarray) -> np.ndarray:
+        full = system.q0.copy()
+        full[system.hand_idx_q] = hand
+        pin.framesForwardKinematics(system.model, data, full)
+        return np.array([data.oMf[system.model.getFrameId(f)].translation
+                         for f in ("link_3.0_tip", "link_7.0_tip", "link_11.0_tip", "link_15.0_tip")])
+
+    moved = tips(rows[0]) - tips(system.hand_reset_posture)
+    assert np.abs(moved - offset).max() < 1e-3  # within a millimetre of the offset
+    lower = system.model.lowerPositionLimit[system.hand_idx_q]
+    upper = system.model.upperPositionLimit[system.hand_idx_q]
+    assert np.all(rows >= lower - 1e-12) and np.all(rows <= upper + 1e-12)
+    hinge = ObjectFollowingPosture(rotz_sphere, ConstantPosture(rotz_sphere.hand_reset_posture))
+    turned = rotz_sphere.q0.copy()
+    turned[rotz_sphere.object_q[0]] += 0.5
+    assert np.array_equal(hinge(turned, times), rotz_sphere.hand_reset_posture[None].repeat(3, 0))
+    config = replace(default_config(system), reset_follows_object=True)
+    mpc = ContactImplicitMPC(system, YawRate(system, RATE), config=config)
+    assert isinstance(mpc.hand_reference, ObjectFollowingPosture)
+    with pytest.raises(ValueError, match="reset_follows_object"):
+        replace(config, reset_follows_object=1).validate(system)
 
 
 def test_reset_weight_schedule() -> None:

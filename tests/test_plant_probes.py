@@ -3,12 +3,15 @@
 from __future__ import annotations
 
 import importlib.util
+import json
+from dataclasses import asdict
 from pathlib import Path
 
 import numpy as np
 import pytest
 
 import crocoddyl_cqdc as cq
+from crocoddyl_cqdc.experiments.run import RunConfig
 from crocoddyl_cqdc.sim import bullet
 from crocoddyl_cqdc.sim._pybullet import pybullet as pb
 
@@ -82,3 +85,37 @@ def test_the_quasi_static_object_keeps_its_weight_and_resistance(probes) -> None
     assert table_qs == pytest.approx(weight, rel=0.05)
     assert rate_qs == pytest.approx(rate, rel=0.1)
     assert rate > 0.3
+
+
+def test_reach_counts_idle_plans_and_where_the_fingertips_were(probes, tmp_path: Path) -> None:
+    """``reach`` reads a run's plans: a plan whose first step leaves the object's yaw as it
+    is counts as idle, one turning it at 1 rad/s does not, and each kind's fingertip
+    distances and object offset are their medians."""
+    system = cq.load_system("free_sphere")
+    config = RunConfig(system="free_sphere", task="yaw")
+    h = config.mpc_config().h
+    q0 = system.q0.copy()
+    turned = q0.copy()
+    half = 0.5 * h * 1.0  # 1 rad/s about the vertical over one step
+    turned[system.object_q[3:]] = np.r_[np.sin(half) * np.asarray(system.up), np.cos(half)]
+    moved = q0.copy()
+    moved[system.object_q[0] + 1] += 0.03  # the object 3 cm off its start
+    pairs = len(system.pair_names)
+    dtype = np.dtype([("xs", "<f8", (2, system.nq)), ("phi0", "<f8", (pairs,))])
+    plans = np.zeros(3, dtype)
+    plans["xs"] = [[q0, turned], [moved, moved], [moved, moved]]
+    plans["phi0"][0, system.fingertip_pairs] = 0.001
+    plans["phi0"][1:, system.fingertip_pairs] = [[0.04, 0.05, 0.06, 0.07]] * 2
+    run = tmp_path / "run"
+    run.mkdir()
+    np.save(run / "plans.npy", plans)
+    (run / "metrics.json").write_text(json.dumps({"config": asdict(config),
+                                                  "rotation_rad": 0.1}))
+    args = type("Args", (), {"out": tmp_path / "reach.jsonl", "runs": [run]})()
+    probes.reach(args)
+    row = json.loads(args.out.read_text())
+    assert row["plans"] == 3 and row["idle_share"] == pytest.approx(2 / 3)
+    assert row["idle_nearest_fingertip_median_mm"] == pytest.approx(40.0)
+    assert row["idle_object_offset_median_cm"] == pytest.approx(3.0)
+    assert row["moving_nearest_fingertip_median_mm"] == pytest.approx(1.0)
+    assert row["moving_object_offset_median_cm"] == pytest.approx(0.0)

@@ -188,6 +188,10 @@ DESIGNS: dict[str, Design] = {
         "sharp_coulomb, and coulomb+valve_contact_0.03's contact-controller settings",
         mpc={"coulomb_iterations": 3, "kappa": 1e4, "derivative_kappa": 100.0},
         contact=replace(VALVE_CONTACT, max_offset=0.03)),
+    "whole_hand+sharp_coulomb+valve_contact_0.03": Design(
+        "sharp_coulomb+valve_contact_0.03 with the whole hand in the model",
+        mpc={"coulomb_iterations": 3, "kappa": 1e4, "derivative_kappa": 100.0},
+        contact=replace(VALVE_CONTACT, max_offset=0.03), contacts="whole_hand"),
     "whole_hand+coulomb+valve_contact": Design("whole_hand+coulomb, and the valve's contact-"
                                                "controller settings on every system",
                                                mpc={"coulomb_iterations": 3},

@@ -7,6 +7,7 @@ from .plan import MPCResult, held_plan, synthetic_plan
 from .references import (
     ConstantPosture,
     GoalPose,
+    ObjectFollowingPosture,
     Reference,
     SinusoidalPostures,
     YawRate,
@@ -14,6 +15,6 @@ from .references import (
 )
 
 __all__ = ["ConstantPosture", "ContactImplicitMPC", "GoalPose", "JointReference", "MPCConfig",
-           "MPCResult", "Reference", "ReferenceInterpolator", "SinusoidalPostures", "YawRate",
-           "configure_model", "default_config", "default_hand_reference", "held_plan",
+           "MPCResult", "ObjectFollowingPosture", "Reference", "ReferenceInterpolator",
+           "SinusoidalPostures", "YawRate", "configure_model", "default_config", "default_hand_reference", "held_plan",
            "reset_weight_schedule", "synthetic_plan"]

@@ -40,7 +40,11 @@ class MPCConfig:
         angle, or ``[linear (3), angular (3)]`` in the free object's frame).
         ``reset_weight`` / ``reset_weight_late``: ``W_r`` of the running nodes up
         to 3/4 of the horizon and after (`reset_weight_schedule`);
-        ``reset_terminal_weight`` the terminal node's. ``control_weight``:
+        ``reset_terminal_weight`` the terminal node's. ``reset_follows_object``:
+        the reset posture moved with a free object, each fingertip shifted by
+        the object's offset from its start (`ObjectFollowingPosture`), so that
+        a sphere rolled away is grasped where it is (no effect on a hinge, nor
+        on a hand reference given to the MPC). ``control_weight``:
         ``W_u``. ``force_weight``: ``1/2 w sum |f_i|^2`` on the running nodes'
         hand contact forces (the table's reaction left out), against plans that
         squeeze harder than the motion needs.
@@ -120,6 +124,7 @@ class MPCConfig:
     reset_weight: float = 1e-2
     reset_weight_late: float = 1.0
     reset_terminal_weight: float = 1e3
+    reset_follows_object: bool = False
     control_weight: float = 0.04
     force_weight: float = 0.0
     torque_weight: float = 0.0
@@ -185,7 +190,7 @@ class MPCConfig:
                 fail(name, getattr(self, name), "None or positive and finite")
         if self.actuator_limit is not None and not number("actuator_limit") > 0.0:
             fail("actuator_limit", self.actuator_limit, "None or positive (inf: no limit)")
-        for name in ("joint_limits", "touch_references"):
+        for name in ("joint_limits", "touch_references", "reset_follows_object"):
             if not isinstance(getattr(self, name), (bool, np.bool_)):
                 fail(name, getattr(self, name), "True or False")
         if self.friction is not None and not (np.isfinite(number("friction"))

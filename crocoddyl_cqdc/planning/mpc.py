@@ -37,7 +37,7 @@ from ..systems.allegro import TORQUE_LIMIT
 from .config import MPCConfig
 from .interpolation import ReferenceInterpolator
 from .plan import MPCResult
-from .references import Reference, default_hand_reference
+from .references import ObjectFollowingPosture, Reference, default_hand_reference
 
 if TYPE_CHECKING:
     from ..systems import System
@@ -86,9 +86,11 @@ class ContactImplicitMPC:
         cfg.validate(system)
         configure_model(system, cfg)
         self.object_reference = object_reference
-        self.hand_reference = (
-            hand_reference if hand_reference is not None else default_hand_reference(system, cfg.h)
-        )
+        if hand_reference is None:
+            hand_reference = default_hand_reference(system, cfg.h)
+            if cfg.reset_follows_object and system.free_object:
+                hand_reference = ObjectFollowingPosture(system, hand_reference)
+        self.hand_reference = hand_reference
         bound = system.u_bound if cfg.u_bound is None else cfg.u_bound
         self._residuals: list[ResidualModelConfiguration] = []  # a list: solve_step takes one
         running = [

@@ -17,6 +17,8 @@ Provided here:
 - `ConstantPosture`: the finger reset posture (`system.hand_reset_posture`);
 - `SinusoidalPostures`: the valve's finger reset reference, each finger
   oscillating between two postures with different fingertip heights;
+- `ObjectFollowingPosture`: a free object's reset reference moved with it: each
+  fingertip shifted by the object's offset from its start;
 - `default_hand_reference`: the reset reference of a system's specification.
 """
 
@@ -167,6 +169,71 @@ class SinusoidalPostures:
         times = np.asarray(times, dtype=float)[:, None]
         blend = 0.5 * (1.0 + np.sin(2 * np.pi * times / self.period + self.phase))
         return self.low + (self.high - self.low) * blend
+
+
+class ObjectFollowingPosture:
+    """A hand reference moved with a free object: every fingertip of ``base``'s posture
+    shifted by the object's measured offset from its start position (``system.q0``), so
+    that the reset cost keeps the grasp around the object where it has rolled to, rather
+    than around where it was.
+
+    Each finger's shift solves its fingertip's position by damped Gauss-Newton on the
+    hand's kinematics (Pinocchio), within the joint limits; an object within
+    ``tolerance`` of its start leaves ``base`` as it is. A hinged object does not
+    translate: for it this is ``base``.
+    """
+
+    def __init__(self, system: System, base: Reference, iterations: int = 3,
+                 damping: float = 1e-4, tolerance: float = 1e-4) -> None:
+        from ..systems.allegro import FINGERTIP_FRAMES
+
+        self.system, self.base = system, base
+        self.iterations, self.damping, self.tolerance = int(iterations), float(damping), float(tolerance)
+        self._start = np.array(system.q0[system.object_q[:3]]) if system.free_object else None
+        self._data = system.model.createData()
+        self._frames = [system.model.getFrameId(name) for name in FINGERTIP_FRAMES]
+        self._columns = [np.asarray(system.hand_idx_v)[index] for index in system.fingers.values()]
+        hand_q = np.asarray(system.hand_idx_q)
+        self._lower = system.model.lowerPositionLimit[hand_q]
+        self._upper = system.model.upperPositionLimit[hand_q]
+        self._fingers = list(system.fingers.values())
+
+    def offset(self, q: np.ndarray) -> np.ndarray:
+        """The object's offset from its start position [m] (world; zero for a hinge)."""
+        if self._start is None:
+            return np.zeros(3)
+        return np.asarray(q)[self.system.object_q[:3]] - self._start
+
+    def shifted(self, posture: np.ndarray, offset: np.ndarray) -> np.ndarray:
+        """``posture`` (hand joints) with every fingertip moved by ``offset``."""
+        system, data = self.system, self._data
+        q = np.array(system.q0, dtype=float)
+        hand_q = np.asarray(system.hand_idx_q)
+        q[hand_q] = posture
+        pin.framesForwardKinematics(system.model, data, q)
+        targets = [data.oMf[frame].translation + offset for frame in self._frames]
+        for _ in range(self.iterations):
+            pin.computeJointJacobians(system.model, data, q)
+            pin.updateFramePlacements(system.model, data)
+            for frame, columns, index, target in zip(self._frames, self._columns, self._fingers,
+                                                     targets, strict=True):
+                jacobian = pin.getFrameJacobian(system.model, data, frame,
+                                                pin.LOCAL_WORLD_ALIGNED)[:3, columns]
+                error = target - data.oMf[frame].translation
+                step = jacobian.T @ np.linalg.solve(jacobian @ jacobian.T
+                                                    + self.damping * np.eye(3), error)
+                q[hand_q[index]] = np.clip(q[hand_q[index]] + step, self._lower[index],
+                                           self._upper[index])
+        return q[hand_q]
+
+    def __call__(self, q: np.ndarray, times: np.ndarray) -> np.ndarray:
+        rows = self.base(q, times)
+        offset = self.offset(q)
+        if np.linalg.norm(offset) <= self.tolerance:
+            return rows
+        if np.all(rows == rows[0]):  # a held posture: one solve
+            return np.tile(self.shifted(rows[0], offset), (len(rows), 1))
+        return np.array([self.shifted(row, offset) for row in rows])
 
 
 def default_hand_reference(system: System, h: float) -> Reference:
