@@ -27,6 +27,7 @@ from crocoddyl_cqdc.cli.options import seed_range  # noqa: E402
 from crocoddyl_cqdc.experiments.designs import DESIGNS, compare  # noqa: E402
 from crocoddyl_cqdc.experiments.run import RunConfig  # noqa: E402
 from crocoddyl_cqdc.planning.config import MPCConfig  # noqa: E402
+from crocoddyl_cqdc.sim.settings import PyBulletSettings  # noqa: E402
 
 DURATION = {"yaw": 20.0, "goal": 15.0}
 
@@ -36,11 +37,12 @@ def part(out: Path, design: str, system: str, task: str, seed: int) -> Path:
     return out.with_name(f"{out.stem}.{design}.{Path(system).stem}.{task}.{seed}.jsonl")
 
 
-def one(args: tuple[str, str, str, int, Path, float | None, dict[str, Any]]) -> None:
-    design, system, task, seed, out, duration, mpc = args
+def one(args: tuple[str, str, str, int, Path, float | None, dict[str, Any], dict[str, Any]]
+        ) -> None:
+    design, system, task, seed, out, duration, mpc, plant = args
     config = RunConfig(system=system, task=task, seed=seed,
                        duration=duration or DURATION[task])
-    compare([design], [config], part(out, design, system, task, seed), mpc)
+    compare([design], [config], part(out, design, system, task, seed), mpc, plant)
 
 
 def main() -> None:
@@ -53,16 +55,18 @@ def main() -> None:
     parser.add_argument("--duration", type=float, default=None)
     parser.add_argument("--jobs", type=int, default=2)
     parser.add_argument("--mpc", action="append", default=[], metavar="NAME=VALUE")
+    parser.add_argument("--plant-set", action="append", default=[], metavar="NAME=VALUE")
     args = parser.parse_args()
     mpc = {name: tuple(value) if isinstance(value, list) else value
            for name, value in assignments(args.mpc, "--mpc", get_type_hints(MPCConfig)).items()}
-    jobs = [(d, *t.split(":"), s, args.out, args.duration, mpc) for d in args.designs
+    plant = assignments(args.plant_set, "--plant-set", get_type_hints(PyBulletSettings))
+    jobs = [(d, *t.split(":"), s, args.out, args.duration, mpc, plant) for d in args.designs
             for t in args.tasks for s in seed_range(args.seeds)]
     with ProcessPoolExecutor(args.jobs) as pool:
         list(pool.map(one, jobs))
     # gather the per-run files into OUT, in job order
     lines = []
-    for design, system, task, seed, out, _, _ in jobs:
+    for design, system, task, seed, out, *_ in jobs:
         path = part(out, design, system, task, seed)
         if path.exists():
             lines += path.read_text().splitlines()

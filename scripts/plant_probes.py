@@ -52,7 +52,7 @@ from crocoddyl_cqdc.cli.assignments import assignments  # noqa: E402
 from crocoddyl_cqdc.cli.options import seed_range  # noqa: E402
 from crocoddyl_cqdc.control.pd import JointPDParams  # noqa: E402
 from crocoddyl_cqdc.experiments import calibration  # noqa: E402
-from crocoddyl_cqdc.experiments.designs import DESIGNS, compare  # noqa: E402
+from crocoddyl_cqdc.experiments.designs import DESIGNS, compare, configure  # noqa: E402
 from crocoddyl_cqdc.experiments.run import RunConfig, config_from_dict  # noqa: E402
 from crocoddyl_cqdc.metrics import object_yaw  # noqa: E402
 from crocoddyl_cqdc.planning import MPCConfig, configure_model  # noqa: E402
@@ -164,14 +164,24 @@ def model_forces(system: Any, states: np.ndarray, inputs: np.ndarray,
 
 
 def drift(args: argparse.Namespace) -> None:
-    """Where the free object goes on average: per MPC input of default runs, its mean
-    translation per step in PyBullet and in the MPC's model (world frame), and each
-    contact's mean force on it, so that a bias of one shows which contact makes it."""
-    q, u = mpc_inputs(SYSTEM, args.seeds, args.duration, contacts=args.contacts)
-    config = RunConfig(system=SYSTEM, task="yaw", seed=seed_range(args.seeds)[0],
-                       duration=args.duration, contacts=args.contacts)
+    """Where the free object goes on average: per MPC input along closed-loop runs of a
+    design (its MPC, controller and hand bodies), the object's mean translation per step in
+    PyBullet (the joint PD alone tracking each input, as `transitions`) and in the MPC's
+    model (world frame), and each body's mean force on it, so that a bias shows which body
+    makes it."""
+    config = configure(DESIGNS[args.design], RunConfig(system=SYSTEM, task="yaw",
+                                                       duration=args.duration))
+    changes = assignments(args.mpc, "--mpc", get_type_hints(MPCConfig))
+    config = replace(config, mpc=replace(config.mpc_config(), **{
+        name: tuple(v) if isinstance(v, list) else v for name, v in changes.items()}))
+    states, inputs = [], []
+    for seed in seed_range(args.seeds):
+        s, u, _ = calibration.plan_inputs(replace(config, seed=seed))
+        states += s
+        inputs += u
+    q, u = np.array(states), np.array(inputs)
     mpc_config = config.mpc_config()
-    system = load_system(SYSTEM, args.contacts)
+    system = load_system(SYSTEM, config.contacts)
     configure_model(system, mpc_config)
     truth, plant_force = contact_forces(config, q, u, mpc_config.h, args.pd_prediction)
     model_force = model_forces(system, q, u, mpc_config)
@@ -179,10 +189,11 @@ def drift(args: argparse.Namespace) -> None:
     moved = {"plant": (truth - q)[:, system.object_q[:3]]}
     parameters = calibration.ModelParameters.of(system, mpc_config.kappa)
     data = calibration.Transitions(q, u, q.copy(), np.zeros(len(q)))
-    predicted = calibration.predict(system, parameters, data, mpc_config.h)[0]
+    predicted = calibration.predict(system, parameters, data, mpc_config.h,
+                                    mpc_config.coulomb_iterations)[0]
     moved["model"] = (predicted - q)[:, system.object_q[:3]]
-    row = {"seeds": args.seeds, "contacts": args.contacts, "pd_prediction": args.pd_prediction,
-           "steps": len(q), "up": list(system.up),
+    row = {"seeds": args.seeds, "design": args.design, "mpc_changes": changes,
+           "pd_prediction": args.pd_prediction, "steps": len(q), "up": list(system.up),
            "translation_mean_mm": {k: (1e3 * v.mean(0)).tolist() for k, v in moved.items()},
            "force_mean_n": {
                "plant": {name: f.mean(0).tolist() for name, f in sorted(plant_force.items())},
@@ -197,16 +208,14 @@ def drift(args: argparse.Namespace) -> None:
             if np.abs(f).max() >= 0.05))
 
 
-def mpc_inputs(name: str, seeds: str, duration: float, mpc_config: MPCConfig | None = None,
-               contacts: str = "fingertips") -> tuple[np.ndarray, np.ndarray]:
+def mpc_inputs(name: str, seeds: str, duration: float, mpc_config: MPCConfig | None = None
+               ) -> tuple[np.ndarray, np.ndarray]:
     """The configurations the MPC planned from and its inputs there, along closed-loop runs
-    of ``name``'s yaw task on today's plant (`calibration.plan_inputs`), its model pairing
-    ``contacts`` with the object."""
+    of ``name``'s yaw task on today's plant (`calibration.plan_inputs`)."""
     states, inputs = [], []
     for seed in seed_range(seeds):
         s, u, _ = calibration.plan_inputs(RunConfig(system=name, task="yaw", seed=seed,
-                                                    duration=duration, mpc=mpc_config,
-                                                    contacts=contacts))
+                                                    duration=duration, mpc=mpc_config))
         states += s
         inputs += u
     return np.array(states), np.array(inputs)
@@ -487,7 +496,9 @@ def main() -> None:
     bias.add_argument("out", type=Path)
     bias.add_argument("--seeds", default="0-1")
     bias.add_argument("--duration", type=float, default=5.0)
-    bias.add_argument("--contacts", choices=("fingertips", "whole_hand"), default="fingertips")
+    bias.add_argument("--design", default="default", choices=list(DESIGNS))
+    bias.add_argument("--mpc", action="append", default=[], metavar="NAME=VALUE",
+                      help="a field of the MPC's configuration over the design's")
     bias.add_argument("--pd-prediction", choices=("free", "contact", "tactile"), default="free")
     plans = commands.add_parser("reach")
     plans.add_argument("out", type=Path)

@@ -9,9 +9,10 @@ from crocoddyl_cqdc.experiments import designs
 from crocoddyl_cqdc.experiments.run import RunConfig
 
 
-def test_compare_sets_mpc_fields_over_the_design_and_resumes(tmp_path: Path, monkeypatch) -> None:
+def test_compare_sets_mpc_and_plant_fields_over_the_design_and_resumes(tmp_path: Path, monkeypatch) -> None:
     """``compare(..., mpc=...)`` runs the design with those `MPCConfig` fields over its own,
-    records them as ``mpc_changes``, and skips a run already written."""
+    records them as ``mpc_changes``, and skips a run already written; ``plant=...`` sets the
+    torque plant's settings and records them as ``plant_changes``."""
     ran = []
 
     def fake_execute(config: RunConfig) -> dict:
@@ -33,3 +34,8 @@ def test_compare_sets_mpc_fields_over_the_design_and_resumes(tmp_path: Path, mon
     designs.compare(["default"], [config], tmp_path / "plain.jsonl")
     assert ran[-1].mpc_config().force_weight == 0.0
     assert "mpc_changes" not in json.loads((tmp_path / "plain.jsonl").read_text())
+    designs.compare(["default"], [config], tmp_path / "damped.jsonl",
+                    plant={"free_object_damping": 100.0})
+    assert ran[-1].bullet.free_object_damping == 100.0
+    entry = json.loads((tmp_path / "damped.jsonl").read_text())
+    assert entry["plant_changes"] == {"free_object_damping": 100.0}

@@ -17,6 +17,7 @@ from typing import Any
 
 from ..control.params import PRINTED_FORM, ContactControllerParams
 from ..control.pd import JointPDParams
+from ..sim.engines import ENGINES
 from ..systems import SPECS
 from ..systems.allegro import TORQUE_LIMIT
 from .run import RunConfig, execute
@@ -192,6 +193,11 @@ DESIGNS: dict[str, Design] = {
         "sharp_coulomb+valve_contact_0.03 with the whole hand in the model",
         mpc={"coulomb_iterations": 3, "kappa": 1e4, "derivative_kappa": 100.0},
         contact=replace(VALVE_CONTACT, max_offset=0.03), contacts="whole_hand"),
+    "whole_hand+sharp_coulomb+valve_contact_0.03+tactile_pd": Design(
+        "whole_hand+sharp_coulomb+valve_contact_0.03 with the joint PD keeping fingertips the "
+        "tactile sensors feel on the object (the hand's own model for its dynamics)",
+        mpc={"coulomb_iterations": 3, "kappa": 1e4, "derivative_kappa": 100.0},
+        contact=replace(VALVE_CONTACT, max_offset=0.03), contacts="whole_hand", pd=TACTILE_PD),
     "whole_hand+coulomb+valve_contact": Design("whole_hand+coulomb, and the valve's contact-"
                                                "controller settings on every system",
                                                mpc={"coulomb_iterations": 3},
@@ -241,10 +247,11 @@ def summary(metrics: dict[str, Any]) -> dict[str, Any]:
 
 
 def compare(designs: Iterable[str], configs: Iterable[RunConfig], out: Path,
-            mpc: dict[str, Any] | None = None) -> None:
+            mpc: dict[str, Any] | None = None, plant: dict[str, Any] | None = None) -> None:
     """Run every design on every config; append one JSON line per run to ``out`` as it goes
     (a run already in ``out`` is skipped, so an interrupted comparison resumes). ``mpc``:
-    `MPCConfig` fields set over each design's (recorded in each line as ``mpc_changes``)."""
+    `MPCConfig` fields set over each design's; ``plant``: fields of the run's torque plant's
+    settings (each recorded in every line, as ``mpc_changes`` and ``plant_changes``)."""
     out.parent.mkdir(parents=True, exist_ok=True)
     done = set()
     if out.exists():
@@ -259,9 +266,13 @@ def compare(designs: Iterable[str], configs: Iterable[RunConfig], out: Path,
             run = configure(DESIGNS[name], config)
             if mpc:
                 run = replace(run, mpc=replace(run.mpc_config(), **mpc))
+            if plant:
+                run = replace(run, **{ENGINES[run.plant].settings:
+                                      replace(run.plant_settings(), **plant)})
             metrics = execute(run)
             entry = {"design": name, "system": config.system, "task": config.task,
                      "seed": config.seed, "duration": config.duration,
-                     **({"mpc_changes": mpc} if mpc else {}), **summary(metrics)}
+                     **({"mpc_changes": mpc} if mpc else {}),
+                     **({"plant_changes": plant} if plant else {}), **summary(metrics)}
             with out.open("a") as stream:
                 stream.write(json.dumps(entry) + "\n")
