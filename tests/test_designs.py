@@ -9,7 +9,8 @@ from crocoddyl_cqdc.experiments import designs
 from crocoddyl_cqdc.experiments.run import RunConfig
 
 
-def test_compare_sets_mpc_and_plant_fields_over_the_design_and_resumes(tmp_path: Path, monkeypatch) -> None:
+def test_compare_sets_mpc_and_plant_fields_over_the_design_and_resumes(tmp_path: Path,
+                                                                       monkeypatch) -> None:
     """``compare(..., mpc=...)`` runs the design with those `MPCConfig` fields over its own,
     records them as ``mpc_changes``, and skips a run already written; ``plant=...`` sets the
     torque plant's settings and records them as ``plant_changes``."""

@@ -188,7 +188,8 @@ class ObjectFollowingPosture:
         from ..systems.allegro import FINGERTIP_FRAMES
 
         self.system, self.base = system, base
-        self.iterations, self.damping, self.tolerance = int(iterations), float(damping), float(tolerance)
+        self.iterations, self.damping = int(iterations), float(damping)
+        self.tolerance = float(tolerance)
         self._start = np.array(system.q0[system.object_q[:3]]) if system.free_object else None
         self._data = system.model.createData()
         self._frames = [system.model.getFrameId(name) for name in FINGERTIP_FRAMES]
