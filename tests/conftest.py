@@ -1,12 +1,26 @@
-"""Shared fixtures: systems and action models with a simple cost."""
+"""Shared fixtures: systems, action models with a simple cost, the scripts as modules."""
 
 from __future__ import annotations
+
+import importlib.util
+from pathlib import Path
+from types import ModuleType
 
 import crocoddyl
 import numpy as np
 import pytest
 
 import crocoddyl_cqdc as cq
+
+SCRIPTS = Path(__file__).resolve().parents[1] / "scripts"
+
+
+def load_script(name: str) -> ModuleType:
+    """A script of ``scripts/`` imported as a module (its ``main`` not run)."""
+    spec = importlib.util.spec_from_file_location(name, SCRIPTS / f"{name}.py")
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return module
 
 
 def make_model(system: cq.System, kappa: float = 100.0, h: float = 0.1) -> cq.ActionModelCQDC:

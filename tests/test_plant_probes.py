@@ -2,28 +2,22 @@
 
 from __future__ import annotations
 
-import importlib.util
 import json
 from dataclasses import asdict
 from pathlib import Path
 
 import numpy as np
 import pytest
+from conftest import load_script
 
 import crocoddyl_cqdc as cq
 from crocoddyl_cqdc.experiments.run import RunConfig
 from crocoddyl_cqdc.sim import bullet
 from crocoddyl_cqdc.sim._pybullet import pybullet as pb
 
-SCRIPT = Path(__file__).resolve().parents[1] / "scripts" / "plant_probes.py"
-
-
 @pytest.fixture(scope="module")
 def probes():
-    spec = importlib.util.spec_from_file_location("plant_probes", SCRIPT)
-    module = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(module)
-    return module
+    return load_script("plant_probes")
 
 
 def settle(system: cq.System, q: np.ndarray, seconds: float = 0.3) -> list[bullet.Contact]:

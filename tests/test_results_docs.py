@@ -3,12 +3,12 @@ of docs/results.md from result folders, the README's length and the docs' relati
 
 from __future__ import annotations
 
-import importlib.util
 import json
 import re
 from pathlib import Path
 
 import pytest
+from conftest import load_script
 
 from crocoddyl_cqdc.experiments import complex as cx
 from crocoddyl_cqdc.experiments import gaiting, kappa, table1
@@ -150,11 +150,7 @@ def test_robustness_markdown_from_the_summary_and_written_beside_it(tmp_path):
 
 # ------------------------------------------------------------------ docs/results.md
 def _assembler():
-    spec = importlib.util.spec_from_file_location("assemble_results",
-                                                  ROOT / "scripts" / "assemble_results.py")
-    module = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(module)
-    return module
+    return load_script("assemble_results")
 
 
 def _run_folder(folder: Path, seed: int, plant: str = "pybullet", final: float = 0.3) -> None:

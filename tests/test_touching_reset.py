@@ -2,27 +2,24 @@
 
 from __future__ import annotations
 
-import importlib.util
 import subprocess
 import sys
 from pathlib import Path
 
 import numpy as np
 import pytest
+from conftest import SCRIPTS, load_script
 
 import crocoddyl_cqdc as cq
 from crocoddyl_cqdc.planning import default_hand_reference
 from crocoddyl_cqdc.systems.postures import body_clearances
 
-SCRIPT = Path(__file__).resolve().parents[1] / "scripts" / "touching_reset.py"
+SCRIPT = SCRIPTS / "touching_reset.py"
 
 
 @pytest.fixture(scope="module")
 def script():
-    spec = importlib.util.spec_from_file_location("touching_reset", SCRIPT)
-    module = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(module)
-    return module
+    return load_script("touching_reset")
 
 
 def test_every_finger_ends_just_clear_and_the_scene_uses_it(script, tmp_path: Path) -> None:
