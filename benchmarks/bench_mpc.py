@@ -24,6 +24,9 @@ CQDC plant (yaw rate 0.79 rad/s, one Crocoddyl thread) with
   saturates them at the hand's torque limit),
 - ``coulomb_iterations=3``: every step re-solved three times so that sliding
   pairs touch (`ActionModelCQDC.coulomb_iterations`, the design ``coulomb``),
+- ``whole_hand+sharp_coulomb``: the whole hand in the model, the step at kappa 1e4
+  with three Coulomb iterations and the derivatives at kappa 100 (the MPC of the
+  design ``whole_hand+sharp_coulomb+valve_contact_0.03``, docs/plan-plant.md),
 - ``issue29_filed``: the defaults when issue 29 was filed (no joint limits in
   the input bounds, springs unsaturated), the step its speed floor compares to,
 
@@ -123,8 +126,8 @@ def profile(mpc: ContactImplicitMPC, plans: list[MPCResult], repeat: int = 5) ->
 
 
 def run(name: str, label: str, steps: int, early_rejection: bool = True,
-        **overrides: Any) -> dict[str, Any]:
-    system = cq.load_system(name)
+        contacts: str = "fingertips", **overrides: Any) -> dict[str, Any]:
+    system = cq.load_system(name, contacts)
     config = default_config(system, **{"nthreads": 1, **overrides})
     mpc = ContactImplicitMPC(system, YawRate(system, RATE), config=config)
     if hasattr(mpc.solver, "early_rejection"):
@@ -158,7 +161,7 @@ def run(name: str, label: str, steps: int, early_rejection: bool = True,
     python = step_times - np.array(parts["solver"])
     yaw = object_yaw(system, np.array(qs))
     return {
-        "system": name, "config": label, "overrides": overrides,
+        "system": name, "config": label, "overrides": overrides, "contacts": contacts,
         "nthreads": config.nthreads, "iterations": config.iterations,
         "line_search": type(mpc.solver).__name__,
         "horizon": config.horizon, "steps": steps,
@@ -201,6 +204,8 @@ def main() -> None:
         ("early_rejection=False", {"early_rejection": False}),
         ("actuator_limit=inf", {"actuator_limit": float("inf")}),
         ("coulomb_iterations=3", {"coulomb_iterations": 3}),
+        ("whole_hand+sharp_coulomb", {"contacts": "whole_hand", "coulomb_iterations": 3,
+                                      "kappa": 1e4, "derivative_kappa": 100.0}),
         ("issue29_filed", {"actuator_limit": float("inf"), "joint_limits": False})]
     if args.variants:
         cases += [("nthreads=2", {"nthreads": 2})]
