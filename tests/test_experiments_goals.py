@@ -35,3 +35,23 @@ def test_a_short_benchmark_writes_as_it_goes_and_resumes(tmp_path: Path, capsys)
     capsys.readouterr()
     assert main(args + ["--first-seed", "100"]) == 2  # other seeds into the same folder
     assert "another seed or angle" in capsys.readouterr().err
+
+
+def test_mpc_changes_are_run_recorded_and_kept_apart(tmp_path: Path, capsys) -> None:
+    """``--mpc NAME=VALUE`` sets the MPC's fields for every goal and is recorded in each line
+    and in the command; a folder of other changes is not resumed into, and an unknown field
+    is a one-line usage error before anything is written."""
+    out = tmp_path / "goals"
+    args = ["experiment", "goals", "--goals", "1", "--duration", "0.2", "--out", str(out),
+            "--mpc", "iterations=1"]
+    assert main(args) == 0
+    entry = json.loads((out / "goals.jsonl").read_text())
+    assert entry["mpc_changes"] == {"iterations": 1}
+    assert "--mpc iterations=1" in (out / "goals.md").read_text()
+    capsys.readouterr()
+    assert main(args[:-1] + ["iterations=2"]) == 2
+    assert "--mpc" in capsys.readouterr().err
+    fresh = tmp_path / "unknown"
+    assert main(["experiment", "goals", "--goals", "1", "--out", str(fresh),
+                 "--mpc", "no_such_field=1"]) == 2
+    assert "no_such_field" in capsys.readouterr().err and not fresh.exists()

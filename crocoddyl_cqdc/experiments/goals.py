@@ -7,7 +7,8 @@ seed = ``--first-seed`` + the goal's index (its posture noise); success means wi
 and 3 cm, held for 1 s (`metrics.goal_reached`). One JSON line per goal goes
 to ``OUT/goals.jsonl`` as it is run (a rerun skips the goals already there),
 then ``OUT/goals.md`` gives the success rate, the quartiles of the final
-errors and the mean time to success.
+errors and the mean time to success. ``--design`` and ``--mpc NAME=VALUE``
+(`MPCConfig` fields over the design's) change every goal's run alike.
 """
 
 from __future__ import annotations
@@ -16,14 +17,16 @@ import argparse
 import json
 from dataclasses import replace
 from pathlib import Path
-from typing import Any
+from typing import Any, get_type_hints
 
 import numpy as np
 
 from ..cli import options
+from ..cli.assignments import assignments
 from ..cli.checks import check_runs, make_folder
 from ..errors import UsageError
 from .designs import DESIGNS, configure
+from ..planning.config import MPCConfig
 from .run import RunConfig, execute
 
 SYSTEM = "free_sphere"
@@ -78,8 +81,10 @@ def markdown(summary: dict[str, Any], command: str) -> str:
         f"{summary['lost']} |", ""])
 
 
-def run_goals(configs: list[RunConfig], out: Path, design: str = "default") -> list[dict[str, Any]]:
-    """Run the goals not yet in ``out/goals.jsonl``, appending a line per goal as it ends."""
+def run_goals(configs: list[RunConfig], out: Path, design: str = "default",
+              mpc: dict[str, Any] | None = None) -> list[dict[str, Any]]:
+    """Run the goals not yet in ``out/goals.jsonl``, appending a line per goal as it ends
+    (``mpc``: the `MPCConfig` fields set over the design's, recorded in each line)."""
     path = out / "goals.jsonl"
     entries = [json.loads(line) for line in path.read_text().splitlines()] if path.exists() else []
     done = {e["index"] for e in entries}
@@ -88,7 +93,8 @@ def run_goals(configs: list[RunConfig], out: Path, design: str = "default") -> l
             continue
         metrics = execute(config)
         reached = metrics.get("goal_reached", {"success": False, "time_s": None})
-        entry = {"index": index, "design": design, "axis": list(config.goal_axis),
+        entry = {"index": index, "design": design, **({"mpc_changes": mpc} if mpc else {}),
+                 "axis": list(config.goal_axis),
                  "angle_rad": config.goal_angle,
                  "seed": config.seed, "status": metrics["status"],
                  "success": bool(reached["success"]) and metrics["status"] == "ok",
@@ -101,8 +107,9 @@ def run_goals(configs: list[RunConfig], out: Path, design: str = "default") -> l
     return entries
 
 
-def _check_resume(path: Path, configs: list[RunConfig], design: str) -> None:
-    """A folder resumed must hold the same goals with the same seeds and design."""
+def _check_resume(path: Path, configs: list[RunConfig], design: str,
+                  mpc: dict[str, Any]) -> None:
+    """A folder resumed must hold the same goals with the same seeds, design and changes."""
     if not path.exists():
         return
     for line in path.read_text().splitlines():
@@ -115,6 +122,9 @@ def _check_resume(path: Path, configs: list[RunConfig], design: str) -> None:
         if entry.get("design", "today") != design:  # written before --design: today's
             raise UsageError(f"{path} holds goals of the design {entry.get('design', 'today')}: "
                              f"use another --out for {design}")
+        if entry.get("mpc_changes", {}) != json.loads(json.dumps(mpc)):
+            raise UsageError(f"{path} holds goals run with --mpc {entry.get('mpc_changes', {})}: "
+                             "use another --out for other --mpc changes")
 
 
 def parents() -> list[argparse.ArgumentParser]:
@@ -132,24 +142,37 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                              "seeds nothing was tuned on) (default %(default)s)")
     parser.add_argument("--duration", type=options.positive_float, default=30.0,
                         help="seconds per goal (default %(default)s)")
+    parser.add_argument("--mpc", dest="mpc_params", action="append", default=[],
+                        metavar="NAME=VALUE",
+                        help="a field of the MPC's configuration over the design's (repeatable), "
+                             "as cqdc run --mpc")
 
 
 def main(args: argparse.Namespace) -> int:
     base = RunConfig(system=SYSTEM, controller=args.controller, task="goal",
                      duration=args.duration)
+    mpc = {name: tuple(value) if isinstance(value, list) else value
+           for name, value in assignments(args.mpc_params, "--mpc",
+                                          get_type_hints(MPCConfig)).items()}
     configs = [configure(DESIGNS[args.design], config) for config in
                goal_configs(base, draw_goals(args.goals, np.deg2rad(args.max_angle)),
                             args.first_seed)]
+    if mpc:
+        try:
+            configs = [replace(c, mpc=replace(c.mpc_config(), **mpc)) for c in configs]
+        except (TypeError, ValueError) as error:
+            raise UsageError(f"--mpc: {error}") from None
     check_runs(configs)
-    _check_resume(args.out / "goals.jsonl", configs, args.design)
+    _check_resume(args.out / "goals.jsonl", configs, args.design, mpc)
     make_folder(args.out)
-    entries = run_goals(configs, args.out, args.design)
+    entries = run_goals(configs, args.out, args.design, mpc)
     summary = summarize(entries)
     (args.out / "goals.json").write_text(json.dumps(summary, indent=2))
     command = (f"cqdc experiment goals --controller {args.controller} --goals {args.goals} "
                f"--max-angle {args.max_angle:g} --first-seed {args.first_seed} "
                f"--duration {args.duration:g}"
-               + (f" --design {args.design}" if args.design != "default" else ""))
+               + (f" --design {args.design}" if args.design != "default" else "")
+               + "".join(f" --mpc {item}" for item in args.mpc_params))
     (args.out / "goals.md").write_text(markdown(summary, command))
     print(markdown(summary, command), end="")
     print(f"wrote {args.out / 'goals.jsonl'}, goals.json, goals.md")
