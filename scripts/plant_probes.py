@@ -499,7 +499,8 @@ def main() -> None:
     bias.add_argument("--design", default="default", choices=list(DESIGNS))
     bias.add_argument("--mpc", action="append", default=[], metavar="NAME=VALUE",
                       help="a field of the MPC's configuration over the design's")
-    bias.add_argument("--pd-prediction", choices=("free", "contact", "tactile"), default="free")
+    bias.add_argument("--pd-prediction", choices=("free", "contact"), default="free",
+                      help="the joint PD's prediction (the tactile one needs the loop's sensing)")
     plans = commands.add_parser("reach")
     plans.add_argument("out", type=Path)
     plans.add_argument("runs", nargs="+", type=Path, metavar="RUN_DIR")
