@@ -25,8 +25,8 @@ from ..cli import options
 from ..cli.assignments import assignments
 from ..cli.checks import check_runs, make_folder
 from ..errors import UsageError
-from .designs import DESIGNS, configure
 from ..planning.config import MPCConfig
+from .designs import DESIGNS, configure
 from .run import RunConfig, execute
 
 SYSTEM = "free_sphere"

@@ -16,5 +16,5 @@ from .references import (
 
 __all__ = ["ConstantPosture", "ContactImplicitMPC", "GoalPose", "JointReference", "MPCConfig",
            "MPCResult", "ObjectFollowingPosture", "Reference", "ReferenceInterpolator",
-           "SinusoidalPostures", "YawRate", "configure_model", "default_config", "default_hand_reference", "held_plan",
-           "reset_weight_schedule", "synthetic_plan"]
+           "SinusoidalPostures", "YawRate", "configure_model", "default_config",
+           "default_hand_reference", "held_plan", "reset_weight_schedule", "synthetic_plan"]

@@ -30,6 +30,8 @@ from typing import TYPE_CHECKING, Protocol
 import numpy as np
 import pinocchio as pin
 
+from ..systems.allegro import FINGERTIP_FRAMES
+
 if TYPE_CHECKING:
     from ..systems import System
 
@@ -185,8 +187,6 @@ class ObjectFollowingPosture:
 
     def __init__(self, system: System, base: Reference, iterations: int = 3,
                  damping: float = 1e-4, tolerance: float = 1e-4) -> None:
-        from ..systems.allegro import FINGERTIP_FRAMES
-
         self.system, self.base = system, base
         self.iterations, self.damping = int(iterations), float(damping)
         self.tolerance = float(tolerance)
