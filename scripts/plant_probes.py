@@ -22,13 +22,16 @@ model's (convex, and under Coulomb's law): the rotation (the rotation vector of
     python scripts/plant_probes.py squeeze OUT.jsonl --seeds 0-1
     python scripts/plant_probes.py resistance OUT.jsonl
     python scripts/plant_probes.py reach OUT.jsonl RUN_DIR [RUN_DIR ...]
+    python scripts/plant_probes.py drift OUT.jsonl --seeds 0-1 [--design NAME --mpc ...]
 
 ``squeeze`` measures, on the model's steps for the MPC's own inputs, how much of the
 contacts' torque about the vertical is net (turns the object) and how much cancels;
 ``resistance`` the free object's own resistance to a torque against the model's ``M_o / h``;
 ``reach`` reads recorded free-object runs (``cqdc run ... --out RUN_DIR``) and asks how many
 of their plans move the object at all in their first step, and whether the fingertips
-were within reach of it when they do not.
+were within reach of it when they do not; ``drift`` steps a design's MPC inputs from rest
+and gives the object's mean translation per step and each body's mean force on it,
+PyBullet against the model.
 """
 
 from __future__ import annotations
@@ -134,9 +137,8 @@ def transitions(config: RunConfig, states: np.ndarray, inputs: np.ndarray, h: fl
 def contact_forces(config: RunConfig, states: np.ndarray, inputs: np.ndarray, h: float,
                    prediction: str = "free") -> tuple[np.ndarray, dict[str, np.ndarray]]:
     """Each ``(q, u)`` stepped from rest over ``h`` on today's plant, as `transitions` (the
-    joint PD's ``prediction``); per
-    body touching the object (a hand link or the table), its force on the object [N]
-    averaged over each step (world frame), shape (steps, 3)."""
+    joint PD's ``prediction``); per body touching the object (a hand link or the table),
+    its force on the object [N] averaged over each step (world frame), shape (steps, 3)."""
     forces: dict[str, np.ndarray] = {}
     steps = int(round(h / config.plant_settings().time_step))
 
@@ -427,13 +429,14 @@ def reach(args: argparse.Namespace) -> None:
     """Per recorded run: the share of idle plans (`IDLE_RATE`), the fingertips' distance to
     the object at the plans' first knot (median per fingertip, idle and moving plans
     apart), and the object's offset from its start there."""
-    system = load_system(SYSTEM)
-    start = system.q0[system.object_q[:3]]
     with args.out.open("w") as stream:
         for run in args.runs:
             plans = np.load(run / "plans.npy")
             metrics = json.loads((run / "metrics.json").read_text())
-            h = config_from_dict(metrics["config"]).mpc_config().h
+            config = config_from_dict(metrics["config"])
+            system = load_system(SYSTEM, config.contacts)
+            start = system.q0[system.object_q[:3]]
+            h = config.mpc_config().h
             first = np.array([np.diff(object_yaw(system, xs[:2]))[0] / h for xs in plans["xs"]])
             idle = np.abs(first) < IDLE_RATE
             tips = plans["phi0"][:, system.fingertip_pairs] * 1e3
