@@ -134,22 +134,40 @@ def transitions(config: RunConfig, states: np.ndarray, inputs: np.ndarray, h: fl
     return data.q_next, torques
 
 
+EARLY = 0.02
+"""The start of a step [s] whose forces and motion `contact_forces` gives apart."""
+
+
 def contact_forces(config: RunConfig, states: np.ndarray, inputs: np.ndarray, h: float,
-                   prediction: str = "free") -> tuple[np.ndarray, dict[str, np.ndarray]]:
+                   prediction: str = "free"
+                   ) -> tuple[np.ndarray, dict[str, np.ndarray], dict[str, np.ndarray],
+                              np.ndarray]:
     """Each ``(q, u)`` stepped from rest over ``h`` on today's plant, as `transitions` (the
-    joint PD's ``prediction``); per body touching the object (a hand link or the table),
-    its force on the object [N] averaged over each step (world frame), shape (steps, 3)."""
+    joint PD's ``prediction``). Per body touching the object (a hand link or the table),
+    its force on the object [N] averaged over each step and over the step's first `EARLY`
+    seconds (world frame, shape (steps, 3) each); and the object's position at `EARLY`."""
     forces: dict[str, np.ndarray] = {}
-    steps = int(round(h / config.plant_settings().time_step))
+    early: dict[str, np.ndarray] = {}
+    dt = config.plant_settings().time_step
+    steps, early_steps = int(round(h / dt)), int(round(EARLY / dt))
+    tick = np.zeros(len(states), dtype=int)
+    early_position = np.zeros((len(states), 3))
+    system = load_system(config.system, config.contacts)
 
     def add_forces(i: int, env: Any, obs: Any) -> None:
         for contact in env.contacts():
             name = "table" if contact.other == "table" else contact.link
             forces.setdefault(name, np.zeros((len(states), 3)))[i] += contact.force / steps
+            if tick[i] < early_steps:
+                early.setdefault(name, np.zeros((len(states), 3)))[i] += (contact.force
+                                                                          / early_steps)
+        tick[i] += 1
+        if tick[i] == early_steps:
+            early_position[i] = obs.q[system.object_q[:3]]
 
     data = calibration.plant_transitions(config, list(states), list(inputs), h,
                                          JointPDParams(prediction=prediction), add_forces)
-    return data.q_next, forces
+    return data.q_next, forces, early, early_position
 
 
 def model_forces(system: Any, states: np.ndarray, inputs: np.ndarray,
@@ -185,10 +203,17 @@ def drift(args: argparse.Namespace) -> None:
     mpc_config = config.mpc_config()
     system = load_system(SYSTEM, config.contacts)
     configure_model(system, mpc_config)
-    truth, plant_force = contact_forces(config, q, u, mpc_config.h, args.pd_prediction)
+    truth, plant_force, early_force, early_position = contact_forces(
+        config, q, u, mpc_config.h, args.pd_prediction)
     model_force = model_forces(system, q, u, mpc_config)
     names = [pair.split("/")[1] for pair in system.pair_names]
     moved = {"plant": (truth - q)[:, system.object_q[:3]]}
+    # How much of each step's translation PyBullet makes in its first EARLY seconds.
+    first = early_position - q[:, system.object_q[:3]]
+    whole = moved["plant"]
+    size = np.linalg.norm(whole, axis=1)
+    early_share = float(np.median(np.sum(first * whole, axis=1)[size > 1e-4]
+                                  / size[size > 1e-4] ** 2))
     parameters = calibration.ModelParameters.of(system, mpc_config.kappa)
     data = calibration.Transitions(q, u, q.copy(), np.zeros(len(q)))
     predicted = calibration.predict(system, parameters, data, mpc_config.h,
@@ -197,13 +222,17 @@ def drift(args: argparse.Namespace) -> None:
     row = {"seeds": args.seeds, "design": args.design, "mpc_changes": changes,
            "pd_prediction": args.pd_prediction, "steps": len(q), "up": list(system.up),
            "translation_mean_mm": {k: (1e3 * v.mean(0)).tolist() for k, v in moved.items()},
+           "early_s": EARLY, "plant_translation_early_share_median": early_share,
            "force_mean_n": {
                "plant": {name: f.mean(0).tolist() for name, f in sorted(plant_force.items())},
+               "plant_early": {name: f.mean(0).tolist() for name, f in sorted(early_force.items())},
                "model": dict(zip(names, model_force.mean(0).tolist()))}}
     with args.out.open("w") as stream:
         stream.write(json.dumps(row) + "\n")
     for k, v in row["translation_mean_mm"].items():
         print(f"mean translation per step, {k}: " + " ".join(f"{x:+.3f}" for x in v) + " mm")
+    print(f"PyBullet's translation in a step's first {EARLY * 1e3:g} ms: {early_share:.0%} of "
+          "the step's (median, along it)")
     for k, forces in row["force_mean_n"].items():
         print(f"mean force on the object, {k}: " + "; ".join(
             f"{name} " + " ".join(f"{x:+.2f}" for x in f) for name, f in forces.items()
