@@ -22,11 +22,10 @@ from typing import Any, get_type_hints
 
 os.environ.setdefault("OMP_NUM_THREADS", "1")
 
-from crocoddyl_cqdc.cli.assignments import assignments  # noqa: E402
+from crocoddyl_cqdc.cli.assignments import assignments, mpc_assignments  # noqa: E402
 from crocoddyl_cqdc.cli.options import seed_range  # noqa: E402
 from crocoddyl_cqdc.experiments.designs import DESIGNS, compare  # noqa: E402
 from crocoddyl_cqdc.experiments.run import RunConfig  # noqa: E402
-from crocoddyl_cqdc.planning.config import MPCConfig  # noqa: E402
 from crocoddyl_cqdc.sim.settings import PyBulletSettings  # noqa: E402
 
 DURATION = {"yaw": 20.0, "goal": 15.0}
@@ -57,8 +56,7 @@ def main() -> None:
     parser.add_argument("--mpc", action="append", default=[], metavar="NAME=VALUE")
     parser.add_argument("--plant-set", action="append", default=[], metavar="NAME=VALUE")
     args = parser.parse_args()
-    mpc = {name: tuple(value) if isinstance(value, list) else value
-           for name, value in assignments(args.mpc, "--mpc", get_type_hints(MPCConfig)).items()}
+    mpc = mpc_assignments(args.mpc)
     plant = assignments(args.plant_set, "--plant-set", get_type_hints(PyBulletSettings))
     jobs = [(d, *t.split(":"), s, args.out, args.duration, mpc, plant) for d in args.designs
             for t in args.tasks for s in seed_range(args.seeds)]

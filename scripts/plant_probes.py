@@ -42,16 +42,16 @@ import json
 import os
 import sys
 from collections.abc import Iterator
-from dataclasses import replace
+from dataclasses import dataclass, replace
 from pathlib import Path
-from typing import Any, get_type_hints
+from typing import Any
 
 os.environ.setdefault("OMP_NUM_THREADS", "1")
 
 import numpy as np  # noqa: E402
 import pinocchio as pin  # noqa: E402
 
-from crocoddyl_cqdc.cli.assignments import assignments  # noqa: E402
+from crocoddyl_cqdc.cli.assignments import mpc_assignments  # noqa: E402
 from crocoddyl_cqdc.cli.options import seed_range  # noqa: E402
 from crocoddyl_cqdc.control.pd import JointPDParams  # noqa: E402
 from crocoddyl_cqdc.experiments import calibration  # noqa: E402
@@ -108,79 +108,75 @@ def changed_pybullet(collide: str, quasi_static: float) -> Iterator[None]:
         env._build_table, env.__init__, env.step = build, init, step
 
 
-def transitions(config: RunConfig, states: np.ndarray, inputs: np.ndarray, h: float,
-                prediction: str) -> tuple[np.ndarray, np.ndarray]:
+EARLY = 0.02
+"""The start of a step [s] whose forces and motion `stepped` gives apart."""
+
+
+@dataclass
+class Stepped:
+    """`stepped`'s record: per body touching the object (a hand link or ``"table"``), its
+    force on it [N] and that force's torque about the vertical through the object's centre
+    [N m], each averaged over every step, shape (steps, 3) and (steps,); the force over a
+    step's first `EARLY` seconds too, and the object's position then."""
+
+    q_next: np.ndarray
+    force: dict[str, np.ndarray]
+    yaw_torque: dict[str, np.ndarray]
+    early_force: dict[str, np.ndarray]
+    early_position: np.ndarray
+
+
+def stepped(config: RunConfig, states: np.ndarray, inputs: np.ndarray, h: float,
+            prediction: str = "free") -> Stepped:
     """Each ``(q, u)`` stepped from rest over ``h`` (`calibration.plant_transitions`, with the
     joint PD's ``prediction``: ``"contact"`` keeps touching fingertips on the object, so a
-    blocked finger gets the spring torque the model assumes). Also, per step, each
-    fingertip's and the table's torque about the vertical through the object's centre,
-    averaged over the step [N m]."""
-    system = load_system(config.system)
+    blocked finger gets the spring torque the model assumes), each body's contact recorded."""
+    system = load_system(config.system, config.contacts)
     up = np.asarray(system.up, dtype=float)
-    slot = {name: k for k, name in enumerate(FINGERTIP_LINKS)}
-    torques = np.zeros((len(states), len(slot) + 1))
-    steps = int(round(h / config.plant_settings().time_step))
-
-    def add_torques(i: int, env: Any, obs: Any) -> None:
-        centre = obs.q[system.object_q[:3]]
-        for contact in env.contacts():
-            k = len(slot) if contact.other == "table" else slot.get(contact.link)
-            if k is not None:
-                arm = contact.position_on_object - centre
-                torques[i, k] += np.cross(arm, contact.force) @ up / steps
-
-    data = calibration.plant_transitions(config, list(states), list(inputs), h,
-                                         JointPDParams(prediction=prediction), add_torques)
-    return data.q_next, torques
-
-
-EARLY = 0.02
-"""The start of a step [s] whose forces and motion `contact_forces` gives apart."""
-
-
-def contact_forces(config: RunConfig, states: np.ndarray, inputs: np.ndarray, h: float,
-                   prediction: str = "free"
-                   ) -> tuple[np.ndarray, dict[str, np.ndarray], dict[str, np.ndarray],
-                              np.ndarray]:
-    """Each ``(q, u)`` stepped from rest over ``h`` on today's plant, as `transitions` (the
-    joint PD's ``prediction``). Per body touching the object (a hand link or the table),
-    its force on the object [N] averaged over each step and over the step's first `EARLY`
-    seconds (world frame, shape (steps, 3) each); and the object's position at `EARLY`."""
-    forces: dict[str, np.ndarray] = {}
-    early: dict[str, np.ndarray] = {}
+    n = len(states)
     dt = config.plant_settings().time_step
     steps, early_steps = int(round(h / dt)), int(round(EARLY / dt))
-    tick = np.zeros(len(states), dtype=int)
-    early_position = np.zeros((len(states), 3))
-    system = load_system(config.system, config.contacts)
+    record = Stepped(np.empty(0), {}, {}, {}, np.zeros((n, 3)))
+    tick = np.zeros(n, dtype=int)
 
-    def add_forces(i: int, env: Any, obs: Any) -> None:
+    def add(i: int, env: Any, obs: Any) -> None:
+        centre = obs.q[system.object_q[:3]]
         for contact in env.contacts():
             name = "table" if contact.other == "table" else contact.link
-            forces.setdefault(name, np.zeros((len(states), 3)))[i] += contact.force / steps
+            record.force.setdefault(name, np.zeros((n, 3)))[i] += contact.force / steps
+            record.yaw_torque.setdefault(name, np.zeros(n))[i] += (
+                np.cross(contact.position_on_object - centre, contact.force) @ up / steps)
             if tick[i] < early_steps:
-                early.setdefault(name, np.zeros((len(states), 3)))[i] += (contact.force
-                                                                          / early_steps)
+                record.early_force.setdefault(name, np.zeros((n, 3)))[i] += (contact.force
+                                                                             / early_steps)
         tick[i] += 1
         if tick[i] == early_steps:
-            early_position[i] = obs.q[system.object_q[:3]]
+            record.early_position[i] = centre
 
     data = calibration.plant_transitions(config, list(states), list(inputs), h,
-                                         JointPDParams(prediction=prediction), add_forces)
-    return data.q_next, forces, early, early_position
+                                         JointPDParams(prediction=prediction), add)
+    record.q_next = data.q_next
+    return record
 
 
-def model_forces(system: Any, states: np.ndarray, inputs: np.ndarray,
-                 mpc_config: MPCConfig) -> np.ndarray:
-    """Per step of the MPC's model, each pair's force on the object [N] (world frame,
-    ``system.pair_names``' order: the fingertips, then the table)."""
+def model_contacts(system: Any, states: np.ndarray, inputs: np.ndarray,
+                   mpc_config: MPCConfig) -> tuple[np.ndarray, np.ndarray]:
+    """Per step of the MPC's model (its kappa, h and Coulomb iterations), each pair's force on
+    the object [N] (world frame) and its torque about the vertical through the object's
+    centre [N m], in ``system.pair_names``' order (the fingertips, then the table)."""
     plant = CQDCPlant(system, kappa=mpc_config.kappa, h=mpc_config.h)
     plant.model.coulomb_iterations = mpc_config.coulomb_iterations
-    rows = []
+    up = np.asarray(system.up, dtype=float)
+    data = system.model.createData()
+    forces, torques = [], []
     for q, u in zip(states, inputs):
         plant.transition(q, u)
-        rows.append(np.array(plant.forces))
-    return np.array(rows)
+        pin.forwardKinematics(system.model, data, q)
+        centre = data.oMi[system.object_joint_id].translation
+        forces.append(np.array(plant.forces))
+        torques.append([np.cross(point - centre, force) @ up
+                        for point, force in zip(plant.points, plant.forces)])
+    return np.array(forces), np.array(torques)
 
 
 def drift(args: argparse.Namespace) -> None:
@@ -191,9 +187,8 @@ def drift(args: argparse.Namespace) -> None:
     makes it."""
     config = configure(DESIGNS[args.design], RunConfig(system=SYSTEM, task="yaw",
                                                        duration=args.duration))
-    changes = assignments(args.mpc, "--mpc", get_type_hints(MPCConfig))
-    config = replace(config, mpc=replace(config.mpc_config(), **{
-        name: tuple(v) if isinstance(v, list) else v for name, v in changes.items()}))
+    changes = mpc_assignments(args.mpc)
+    config = replace(config, mpc=replace(config.mpc_config(), **changes))
     states, inputs = [], []
     for seed in seed_range(args.seeds):
         s, u, _ = calibration.plan_inputs(replace(config, seed=seed))
@@ -203,9 +198,9 @@ def drift(args: argparse.Namespace) -> None:
     mpc_config = config.mpc_config()
     system = load_system(SYSTEM, config.contacts)
     configure_model(system, mpc_config)
-    truth, plant_force, early_force, early_position = contact_forces(
-        config, q, u, mpc_config.h, args.pd_prediction)
-    model_force = model_forces(system, q, u, mpc_config)
+    plant = stepped(config, q, u, mpc_config.h, args.pd_prediction)
+    truth, early_position = plant.q_next, plant.early_position
+    model_force = model_contacts(system, q, u, mpc_config)[0]
     names = [pair.split("/")[1] for pair in system.pair_names]
     moved = {"plant": (truth - q)[:, system.object_q[:3]]}
     # How much of each step's translation PyBullet makes in its first EARLY seconds.
@@ -224,8 +219,9 @@ def drift(args: argparse.Namespace) -> None:
            "translation_mean_mm": {k: (1e3 * v.mean(0)).tolist() for k, v in moved.items()},
            "early_s": EARLY, "plant_translation_early_share_median": early_share,
            "force_mean_n": {
-               "plant": {name: f.mean(0).tolist() for name, f in sorted(plant_force.items())},
-               "plant_early": {name: f.mean(0).tolist() for name, f in sorted(early_force.items())},
+               "plant": {name: f.mean(0).tolist() for name, f in sorted(plant.force.items())},
+               "plant_early": {name: f.mean(0).tolist()
+                               for name, f in sorted(plant.early_force.items())},
                "model": dict(zip(names, model_force.mean(0).tolist()))}}
     with args.out.open("w") as stream:
         stream.write(json.dumps(row) + "\n")
@@ -267,24 +263,6 @@ def fingertip_end_distance(system: Any, truth: np.ndarray, predicted: np.ndarray
 
     distance = np.linalg.norm(tips(truth) - tips(predicted), axis=2)
     return {name: float(1e3 * np.median(distance[:, k])) for k, name in enumerate(FINGERTIP_LINKS)}
-
-
-def model_torques(system: Any, states: np.ndarray, inputs: np.ndarray,
-                  mpc_config: MPCConfig) -> np.ndarray:
-    """Per step of the MPC's model (its kappa, h and Coulomb iterations), each pair's torque
-    about the vertical through the object's centre [N m] (``system.pair_names``' order)."""
-    plant = CQDCPlant(system, kappa=mpc_config.kappa, h=mpc_config.h)
-    plant.model.coulomb_iterations = mpc_config.coulomb_iterations
-    up = np.asarray(system.up, dtype=float)
-    data = system.model.createData()
-    rows = []
-    for q, u in zip(states, inputs):
-        plant.transition(q, u)
-        pin.forwardKinematics(system.model, data, q)
-        centre = data.oMi[system.object_joint_id].translation
-        rows.append([np.cross(point - centre, force) @ up
-                     for point, force in zip(plant.points, plant.forces)])
-    return np.array(rows)
 
 
 def object_motion(system: Any, q: np.ndarray, q_next: np.ndarray
@@ -341,7 +319,7 @@ def one_step(args: argparse.Namespace) -> None:
     parameters = calibration.ModelParameters.of(system, mpc_config.kappa)
     data = calibration.Transitions(q, u, q.copy(), np.zeros(len(q)))
     model = {n: calibration.predict(system, parameters, data, mpc_config.h, n)[0] for n in (0, 3)}
-    torque = model_torques(system, q, u, mpc_config)
+    torque = model_contacts(system, q, u, mpc_config)[1]
     mean_abs = {"model": dict(zip(system.pair_names, np.abs(torque).mean(0).tolist()))}
     rows = [{"plant": "model, coulomb_iterations 3", "model": "coulomb_iterations 0",
              **compared(system, q, model[3], model[0])}]
@@ -358,8 +336,11 @@ def one_step(args: argparse.Namespace) -> None:
                                               ("fingertips", 10.0, "free"),
                                               ("fingertips", 10.0, "contact")):
         with changed_pybullet(collide, quasi_static):
-            truth, plant_torque = transitions(config, q, u, mpc_config.h, prediction)
-        contacts = [*FINGERTIP_LINKS, "table"]
+            plant = stepped(config, q, u, mpc_config.h, prediction)
+        truth = plant.q_next
+        plant_torque = {name: float(np.abs(plant.yaw_torque[name]).mean())
+                        if name in plant.yaw_torque else 0.0
+                        for name in [*FINGERTIP_LINKS, "table"]}
         for n in (0, 3):
             rows.append({"plant": f"pybullet, collide {collide}, quasi_static {quasi_static:g}, "
                                   f"pd prediction {prediction}",
@@ -368,7 +349,7 @@ def one_step(args: argparse.Namespace) -> None:
                              fingertip_end_distance(system, truth, model[n]),
                          "yaw_torque_mean_abs_nm": {
                              **mean_abs,
-                             "plant": dict(zip(contacts, np.abs(plant_torque).mean(0).tolist()))}})
+                             "plant": plant_torque}})
     with args.out.open("w") as stream:
         for row in rows:
             stream.write(json.dumps(row) + "\n")
@@ -398,11 +379,11 @@ def squeeze(args: argparse.Namespace) -> None:
     with args.out.open("w") as stream:
         for name in args.systems:
             mpc_config = replace(RunConfig(system=name).mpc_config(),
-                                 **assignments(args.mpc, "--mpc", get_type_hints(MPCConfig)))
+                                 **mpc_assignments(args.mpc))
             states, inputs = mpc_inputs(name, args.seeds, args.duration, mpc_config)
             system = load_system(name)
             configure_model(system, mpc_config)
-            torque = model_torques(system, states, inputs, mpc_config)
+            torque = model_contacts(system, states, inputs, mpc_config)[1]
             touching = np.abs(torque).sum(axis=1) > 1e-4
             net, gross = torque[touching].sum(axis=1), np.abs(torque[touching]).sum(axis=1)
             per_pair = torque[touching]

@@ -1,8 +1,8 @@
 """A scene whose finger reset posture touches the object instead of pressing into it.
 
-The authors' reset posture (`allegro.RESET_POSTURE`) puts the sphere's fingertips 0.9-7.7 mm
-and the distal links up to 8.1 mm inside the object, so the reset cost pulls every plan
-towards a squeeze. This writes a copy of a scene file whose reset posture is moved, finger by
+The authors' reset posture (`allegro.RESET_POSTURE`) puts the sphere's fingertips and distal
+links inside the object (docs/plan-plant.md measures how far), so the reset cost pulls every
+plan towards a squeeze. This writes a copy of a scene file whose reset posture is moved, finger by
 finger, along the straight line in joint space towards the start posture until every body of
 that finger is at least ``CLEARANCE_MM`` from the object at its nominal pose (negative: at
 most that deep inside it); bisection on the line, with coal's signed distances.

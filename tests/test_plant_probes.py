@@ -115,21 +115,23 @@ def test_reach_counts_idle_plans_and_where_the_fingertips_were(probes, tmp_path:
     assert row["moving_object_offset_median_cm"] == pytest.approx(0.0)
 
 
-def test_contact_forces_average_over_the_step_and_its_start(probes) -> None:
+def test_stepped_averages_over_the_step_and_its_start(probes) -> None:
     """The sphere at rest on the table, the fingers off it: the table's mean force on it is
-    its weight, over the whole step and over the step's first 20 ms alike, no other body
-    touches it, and the position at 20 ms is the start's."""
+    its weight, over the whole step and over the step's first 20 ms alike, its torque about
+    the vertical is nil, no other body touches it, and the position at 20 ms is the start's."""
     system = cq.load_system("free_sphere")
     q = system.q0.copy()
     q[system.hand_q] = 0.0  # fingers straight, off the sphere
     config = RunConfig(system="free_sphere", task="yaw")
-    q_next, forces, early, position = probes.contact_forces(config, q[None], np.zeros((1, 16)),
-                                                            0.1)
+    record = probes.stepped(config, q[None], np.zeros((1, 16)), 0.1)
+    q_next, forces, early, position = (record.q_next, record.force, record.early_force,
+                                       record.early_position)
     mass = system.model.inertias[system.object_joint_id].mass
     weight = mass * np.linalg.norm(system.model.gravity.linear)
     up = np.asarray(system.up)
     assert set(forces) == {"table"} and set(early) == {"table"}
     assert forces["table"][0] @ up == pytest.approx(weight, rel=0.02)
     assert early["table"][0] @ up == pytest.approx(weight, rel=0.05)
+    assert abs(record.yaw_torque["table"][0]) < 1e-6
     np.testing.assert_allclose(position[0], q[system.object_q[:3]], atol=5e-4)
     np.testing.assert_allclose(q_next[0][system.object_q[:3]], q[system.object_q[:3]], atol=5e-4)

@@ -23,7 +23,7 @@ def script():
 
 
 def test_every_finger_ends_just_clear_and_the_scene_uses_it(script, tmp_path: Path) -> None:
-    """0.5 mm: the authors' posture has bodies up to 8 mm inside the sphere; the moved one
+    """0.5 mm: the authors' posture has bodies more than 5 mm inside the sphere; the moved one
     has every finger's nearest body within 0.05 mm of 0.5 mm clear, and the scene file it
     writes gives the MPC that posture as its reset reference."""
     system = cq.load_system("free_sphere")

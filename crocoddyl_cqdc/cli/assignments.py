@@ -10,9 +10,10 @@ from __future__ import annotations
 import json
 import types
 from collections.abc import Mapping, Sequence
-from typing import Any, Literal, Union, get_args, get_origin
+from typing import Any, Literal, Union, get_args, get_origin, get_type_hints
 
 from ..errors import UsageError
+from ..planning.config import MPCConfig
 
 
 def assignments(items: Sequence[str], option: str, hints: Mapping[str, Any]) -> dict[str, Any]:
@@ -35,6 +36,13 @@ def assignments(items: Sequence[str], option: str, hints: Mapping[str, Any]) -> 
             raise UsageError(f"{option} {name} wants {_describe(hints[name])}, got {text!r}")
         values[name] = value
     return values
+
+
+def mpc_assignments(items: Sequence[str], option: str = "--mpc") -> dict[str, Any]:
+    """``NAME=VALUE`` items as `MPCConfig` fields (`assignments`), a list as the tuple the
+    frozen config holds."""
+    return {name: tuple(value) if isinstance(value, list) else value
+            for name, value in assignments(items, option, get_type_hints(MPCConfig)).items()}
 
 
 def _is_union(origin: Any) -> bool:

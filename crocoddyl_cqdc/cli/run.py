@@ -30,13 +30,12 @@ from tqdm import tqdm
 from ..control import ContactControllerParams, JointPDParams
 from ..errors import UsageError
 from ..experiments.run import RunConfig, execute, object_targets, with_fields, write_views
-from ..planning import MPCConfig
 from ..sim import Observation
 from ..sim.engines import ENGINES
 from ..systems import SceneSpec
 from ..systems import load_system, scene_name, scene_spec
 from . import options
-from .assignments import assignments
+from .assignments import assignments, mpc_assignments
 from .checks import check_runs, make_folder
 from .report import print_metrics
 
@@ -95,9 +94,7 @@ def run_config(args: argparse.Namespace) -> RunConfig:
         raise UsageError(f"--set sets the contact controller's parameters; the "
                          f"{args.controller} controller has none")
     contact = assignments(args.controller_params, "--set", get_type_hints(ContactControllerParams))
-    mpc = {name: tuple(value) if isinstance(value, list) else value
-           for name, value in assignments(args.mpc_params, "--mpc",
-                                          get_type_hints(MPCConfig)).items()}
+    mpc = mpc_assignments(args.mpc_params)
     spec = _spec(args.system)
     if args.plant_params and args.plant not in ENGINES:
         raise UsageError(f"--plant-set sets a torque plant's settings; the {args.plant} plant "

@@ -50,6 +50,12 @@ VALVE_CONTACT = SPECS["rotz_valve"].contact
 """The valve's own contact-controller settings (its scene's ``[contact]``: the q_d set-point
 anchored to the plan, no feed-forward, 0.05 rad offsets)."""
 
+SHARP_COULOMB = {"coulomb_iterations": 3, "kappa": 1e4, "derivative_kappa": 100.0}
+"""The step at kappa 1e4 under Coulomb's law (3 iterations), the derivatives the smoothed
+convex step's at kappa 100."""
+VALVE_CONTACT_003 = replace(VALVE_CONTACT, max_offset=0.03)
+"""The valve's contact-controller settings with q_d within 0.03 rad of q."""
+
 DESIGNS: dict[str, Design] = {
     "default": Design("the package's defaults (joint limits in every step's input bounds, "
                       "the joint springs saturating at the hand's torque limit)"),
@@ -182,22 +188,17 @@ DESIGNS: dict[str, Design] = {
         contact=replace(VALVE_CONTACT, max_offset=offset))
        for offset in (0.01, 0.02, 0.03)},
     "sharp_coulomb": Design("coulomb with the step at kappa 1e4 and the derivatives of the "
-                            "smoothed convex step at kappa 100",
-                            mpc={"coulomb_iterations": 3, "kappa": 1e4,
-                                 "derivative_kappa": 100.0}),
+                            "smoothed convex step at kappa 100", mpc=SHARP_COULOMB),
     "sharp_coulomb+valve_contact_0.03": Design(
         "sharp_coulomb, and coulomb+valve_contact_0.03's contact-controller settings",
-        mpc={"coulomb_iterations": 3, "kappa": 1e4, "derivative_kappa": 100.0},
-        contact=replace(VALVE_CONTACT, max_offset=0.03)),
+        mpc=SHARP_COULOMB, contact=VALVE_CONTACT_003),
     "whole_hand+sharp_coulomb+valve_contact_0.03": Design(
         "sharp_coulomb+valve_contact_0.03 with the whole hand in the model",
-        mpc={"coulomb_iterations": 3, "kappa": 1e4, "derivative_kappa": 100.0},
-        contact=replace(VALVE_CONTACT, max_offset=0.03), contacts="whole_hand"),
+        mpc=SHARP_COULOMB, contact=VALVE_CONTACT_003, contacts="whole_hand"),
     "whole_hand+sharp_coulomb+valve_contact_0.03+tactile_pd": Design(
         "whole_hand+sharp_coulomb+valve_contact_0.03 with the joint PD keeping fingertips the "
         "tactile sensors feel on the object (the hand's own model for its dynamics)",
-        mpc={"coulomb_iterations": 3, "kappa": 1e4, "derivative_kappa": 100.0},
-        contact=replace(VALVE_CONTACT, max_offset=0.03), contacts="whole_hand", pd=TACTILE_PD),
+        mpc=SHARP_COULOMB, contact=VALVE_CONTACT_003, contacts="whole_hand", pd=TACTILE_PD),
     "whole_hand+coulomb+valve_contact": Design("whole_hand+coulomb, and the valve's contact-"
                                                "controller settings on every system",
                                                mpc={"coulomb_iterations": 3},

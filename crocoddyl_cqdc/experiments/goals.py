@@ -17,15 +17,14 @@ import argparse
 import json
 from dataclasses import replace
 from pathlib import Path
-from typing import Any, get_type_hints
+from typing import Any
 
 import numpy as np
 
 from ..cli import options
-from ..cli.assignments import assignments
+from ..cli.assignments import mpc_assignments
 from ..cli.checks import check_runs, make_folder
 from ..errors import UsageError
-from ..planning.config import MPCConfig
 from .designs import DESIGNS, configure
 from .run import RunConfig, execute
 
@@ -151,9 +150,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 def main(args: argparse.Namespace) -> int:
     base = RunConfig(system=SYSTEM, controller=args.controller, task="goal",
                      duration=args.duration)
-    mpc = {name: tuple(value) if isinstance(value, list) else value
-           for name, value in assignments(args.mpc_params, "--mpc",
-                                          get_type_hints(MPCConfig)).items()}
+    mpc = mpc_assignments(args.mpc_params)
     configs = [configure(DESIGNS[args.design], config) for config in
                goal_configs(base, draw_goals(args.goals, np.deg2rad(args.max_angle)),
                             args.first_seed)]
