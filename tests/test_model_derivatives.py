@@ -311,6 +311,31 @@ def test_force_regularization_and_its_derivatives(system: cq.System, rng: np.ran
     assert checked >= 3
 
 
+def test_dynamics_derivatives_with_an_object_wrench(system: cq.System,
+                                                   rng: np.random.Generator) -> None:
+    """The object's world wrench (of the order of its weight) turns with the object: its
+    derivative in the object's orientation is in Fx."""
+    model = make_model(system)
+    weight = float(system.object_mass[0, 0] * np.linalg.norm(system.model.gravity.linear))
+    model.object_wrench = np.concatenate([rng.normal(0.0, weight, 3),
+                                          rng.normal(0.0, 0.05 * weight, 3)])
+    check_random_points(system, model, rng, 5)
+
+
+def test_object_wrench_is_checked_and_copied(rotz_sphere: cq.System) -> None:
+    import copy
+
+    model = make_model(rotz_sphere)
+    with pytest.raises(ValueError, match="object_wrench has wrong dimension"):
+        model.object_wrench = np.zeros(3)
+    with pytest.raises(ValueError, match="object_wrench contains NaN"):
+        model.object_wrench = np.array([0.0, float("nan"), 0.0, 0.0, 0.0, 0.0])
+    wrench = np.arange(1.0, 7.0)
+    model.object_wrench = wrench
+    np.testing.assert_array_equal(copy.copy(model).object_wrench, wrench)
+    np.testing.assert_array_equal(copy.deepcopy(model).object_wrench, wrench)
+
+
 def test_force_weight_is_checked_and_copied(rotz_sphere: cq.System) -> None:
     import copy
 

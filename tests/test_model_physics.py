@@ -283,3 +283,58 @@ def test_a_touching_object_among_many_near_bodies_has_a_step() -> None:
     model.calc(data, system.q0, np.zeros(system.nu))
     assert data.barrier_status == "converged"
     assert sum(c.active for c in data.contacts) == len(system.pair_names)
+
+
+def test_object_wrench_moves_a_free_object_in_world_axes(system: cq.System,
+                                                         rng: np.random.Generator) -> None:
+    """Out of contact, a world wrench moves the object as gravity does. The free sphere, at
+    any orientation, translates by h^2 (f/m + g) under a force f and, with its weight held,
+    turns by h^2 m / I in world axes under a moment m. A hinge turns by h^2 (a . m) / I_aa
+    about its axis a, whatever the force at its origin."""
+    model = no_cost_model(system)
+    data = model.createData()
+    q = system.q0.copy()
+    if system.kind == "RotZ":
+        q[system.hand_q] = system.model.lowerPositionLimit[system.hand_q]
+        q[system.hand_q[[1, 5, 9]]] = -0.19
+    else:
+        q[1] += 0.5
+        q[3:7] = pin.Quaternion(pin.exp3(rng.normal(0.0, 1.0, 3))).coeffs()
+    h, mass = model.h, system.object_mass
+    force, moment = rng.normal(0.0, 2.0, 3), rng.normal(0.0, 0.01, 3)
+    if system.kind == "RotZ":
+        model.object_wrench = np.concatenate([force, moment])
+        model.calc(data, q, np.zeros(system.nu))
+        assert not any(c.active for c in data.contacts)
+        pin_data = system.model.createData()
+        pin.forwardKinematics(system.model, pin_data, q)
+        axis = pin_data.oMi[system.model.getJointId(system.spec.object_joint)].rotation[:, 2]
+        turn = pin.difference(system.model, q, data.xnext)[system.object_v]
+        np.testing.assert_allclose(turn, h**2 * (axis @ moment) / mass[0, 0], rtol=1e-9)
+        return
+    gravity = system.model.gravity.linear
+    model.object_wrench = np.concatenate([force, np.zeros(3)])
+    model.calc(data, q, np.zeros(system.nu))
+    assert not any(c.active for c in data.contacts)
+    np.testing.assert_allclose(data.xnext[:3] - q[:3], h**2 * (force / mass[0, 0] + gravity),
+                               rtol=1e-9)
+    np.testing.assert_allclose(data.xnext[3:7], q[3:7], atol=1e-14)
+    model.object_wrench = np.concatenate([-mass[0, 0] * gravity, moment])
+    model.calc(data, q, np.zeros(system.nu))
+    rotation = pin.Quaternion(q[3:7]).toRotationMatrix()
+    rotation_next = pin.Quaternion(data.xnext[3:7]).toRotationMatrix()
+    np.testing.assert_allclose(pin.log3(rotation_next @ rotation.T), h**2 * moment / mass[3, 3],
+                               rtol=1e-9)
+
+
+def test_object_wrench_cancels_gravity(free_sphere: cq.System) -> None:
+    """A wrench of minus the sphere's weight holds it in the air, beside no body."""
+    model = no_cost_model(free_sphere)
+    data = model.createData()
+    q = free_sphere.q0.copy()
+    q[1] += 0.5
+    weight = free_sphere.object_mass[0, 0] * free_sphere.model.gravity.linear
+    model.object_wrench = np.concatenate([-weight, np.zeros(3)])
+    model.calc(data, q, np.zeros(free_sphere.nu))
+    np.testing.assert_allclose(data.xnext[free_sphere.object_q], q[free_sphere.object_q],
+                               atol=1e-15)

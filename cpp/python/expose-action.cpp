@@ -42,6 +42,16 @@ void setDetectionDistance(ActionModelCQDC& m, double v) {
   refuseParameter(m, v, "detection_distance");
 }
 
+// A Vector6d through VectorXd: eigenpy need not register the fixed size, and
+// a wrong length gets a message naming the parameter.
+VectorXd getObjectWrench(const ActionModelCQDC& m) { return m.get_object_wrench(); }
+void setObjectWrench(ActionModelCQDC& m, const VectorXd& wrench) {
+  if (wrench.size() != 6)
+    CQDC_THROW("Invalid argument: object_wrench has wrong dimension (it is "
+               << wrench.size() << ", it should be 6: [f; m] in world axes)");
+  m.set_object_wrench(wrench);
+}
+
 // copy.deepcopy: also the cost sum is the copy's own (its cost items are
 // shared, as in crocoddyl.CostModelSum's deepcopy); the system stays shared,
 // being the one owner of the contact parameters.
@@ -57,6 +67,7 @@ bp::object deepcopyModel(const bp::object& self, bp::dict memo) {
   copy->set_torque_limit(m.get_torque_limit());
   copy->set_derivative_kappa(m.get_derivative_kappa());
   copy->set_coulomb_iterations(m.get_coulomb_iterations());
+  copy->set_object_wrench(m.get_object_wrench());
   return finishDeepcopy(self, bp::object(copy), memo);
 }
 
@@ -133,6 +144,12 @@ void exposeAction() {
                     "then takes the velocity's derivatives from the convex "
                     "step (at derivative_kappa if set, else kappa), integrated "
                     "at calc's own step. 0 (default): the convex step.")
+      .add_property("object_wrench", &getObjectWrench, &setObjectWrench,
+                    "A constant wrench [f; m] on the object in world axes at "
+                    "its joint's origin [N, N m] (default zero): a disturbance "
+                    "the plant exerts and the model's contacts do not (offset-"
+                    "free MPC). Its generalized force S' [R'f; R'm] enters the "
+                    "step, with its derivative in the object's orientation.")
       .add_property("stiffness",
                     bp::make_function(&ActionModelCQDC::get_stiffness,
                                       bp::return_value_policy<

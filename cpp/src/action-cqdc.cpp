@@ -41,7 +41,8 @@ ActionModelCQDC::ActionModelCQDC(std::shared_ptr<QuasiDynamicSystem> system,
       torque_weight_(0.),
       torque_limit_(std::numeric_limits<double>::infinity()),
       derivative_kappa_(0.),
-      coulomb_iterations_(0) {
+      coulomb_iterations_(0),
+      object_wrench_(Vector6d::Zero()) {
   if (costs_->get_nu() != nu_) {
     CQDC_THROW("Invalid argument: the costs have nu = "
                << costs_->get_nu() << ", the system has nu = " << nu_);
@@ -163,6 +164,7 @@ void ActionModelCQDC::calc(const std::shared_ptr<ActionDataAbstract>& data,
   d->b.segment(io, no) = pinocchio::computeGeneralizedGravity(
       system_->get_object_model(), d->object,
       x.segment(system_->get_object_idx_q(), system_->get_object_nq()));
+  if (!object_wrench_.isZero(0.)) addObjectWrench(d);
   const VectorXd& stiffness = system_->get_stiffness();
   const std::vector<int>& hand = system_->get_hand_idx_v();
   for (std::size_t i = 0; i < hand.size(); ++i) {
@@ -304,6 +306,7 @@ void ActionModelCQDC::calcDiff(const std::shared_ptr<ActionDataAbstract>& data,
       x.segment(system_->get_object_idx_q(), system_->get_object_nq()),
       d->gravity_dq);
   d->dG_dq.block(io, io, no, no) = d->gravity_dq;
+  if (!object_wrench_.isZero(0.)) addObjectWrenchDerivative(d);
   const std::vector<ContactPair>& pairs = system_->get_pairs();
   bool any_active = false;
   for (const ContactData& c : d->contacts) any_active = any_active || c.active;
@@ -526,6 +529,52 @@ void ActionModelCQDC::set_coulomb_iterations(const int iterations) {
                "convex step), got " << iterations);
   coulomb_iterations_ = iterations;
 }
+const Vector6d& ActionModelCQDC::get_object_wrench() const {
+  return object_wrench_;
+}
+void ActionModelCQDC::set_object_wrench(const Vector6d& wrench) {
+  if (!isFinite(wrench))
+    CQDC_THROW("Invalid argument: object_wrench contains NaN or infinite values");
+  object_wrench_ = wrench;
+}
+
+void ActionModelCQDC::addObjectWrench(Data* d) const {
+  // The object's joint is the child of the universe: its LOCAL Jacobian's
+  // own columns are its motion subspace S, and [R'f; R'm] is the wrench in
+  // its frame at its origin.
+  const pinocchio::Model& model = *system_->get_model();
+  const int io = system_->get_object_idx_v(), no = system_->get_object_nv();
+  d->object_jacobian.setZero();
+  pinocchio::getJointJacobian(model, d->pinocchio, system_->get_object_joint(),
+                              pinocchio::LOCAL, d->object_jacobian);
+  const Matrix3d& R = d->pinocchio.oMi[system_->get_object_joint()].rotation();
+  Vector6d local;
+  local.head<3>().noalias() = R.transpose() * object_wrench_.head<3>();
+  local.tail<3>().noalias() = R.transpose() * object_wrench_.tail<3>();
+  d->b.segment(io, no).noalias() -=
+      d->object_jacobian.middleCols(io, no).transpose() * local;
+}
+
+void ActionModelCQDC::addObjectWrenchDerivative(Data* d) const {
+  // R'w turns with the object: R exp(S_a dq) gives d(R'w) = [R'w]x S_a dq,
+  // with S_a the angular rows of S (the Jacobian is calc's, at this x).
+  const int io = system_->get_object_idx_v(), no = system_->get_object_nv();
+  const Matrix3d& R = d->pinocchio.oMi[system_->get_object_joint()].rotation();
+  const auto S = d->object_jacobian.middleCols(io, no);
+  // At most 6 columns: on the stack (no allocation in calcDiff).
+  typedef Eigen::Matrix<double, 3, Eigen::Dynamic, 0, 3, 6> Matrix3Xd6;
+  typedef Eigen::Matrix<double, 6, Eigen::Dynamic, 0, 6, 6> Matrix6Xd6;
+  const Matrix3Xd6 S_angular = S.bottomRows<3>();
+  Matrix6Xd6 dlocal(6, no);
+  dlocal.topRows<3>().noalias() =
+      pinocchio::skew(Vector3d(R.transpose() * object_wrench_.head<3>())) *
+      S_angular;
+  dlocal.bottomRows<3>().noalias() =
+      pinocchio::skew(Vector3d(R.transpose() * object_wrench_.tail<3>())) *
+      S_angular;
+  d->dG_dq.block(io, io, no, no).noalias() -= S.transpose() * dlocal;
+}
+
 double ActionModelCQDC::get_torque_limit() const { return torque_limit_; }
 void ActionModelCQDC::set_torque_limit(const double limit) {
   if (!(limit > 0.) || std::isnan(limit))
@@ -608,6 +657,7 @@ ActionDataCQDC::ActionDataCQDC(ActionModelCQDC* const model)
   torque_du = MatrixXd::Zero(nu, nu);
   const Eigen::Index no = model->get_system()->get_object_nv();
   gravity_dq = MatrixXd::Zero(no, no);
+  object_jacobian = Matrix6Xd::Zero(6, nv);
   Jq = MatrixXd::Zero(nv, nv);
   Jv = MatrixXd::Zero(nv, nv);
   joint_jacobians.assign(static_cast<std::size_t>(pm.njoints),

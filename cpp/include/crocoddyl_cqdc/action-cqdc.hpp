@@ -102,6 +102,13 @@ class ActionModelCQDC : public crocoddyl::ActionModelAbstract {
   /// 0 (default): the convex step.
   int get_coulomb_iterations() const;
   void set_coulomb_iterations(int iterations);
+  /// A constant wrench [f; m] on the object, in world axes at its joint's
+  /// origin (default zero): a disturbance the plant exerts and the model's
+  /// contacts do not, estimated from measured motion (offset-free MPC). It
+  /// enters the step as the generalized force S' [R'f; R'm] on the object's
+  /// joint, with its derivative in the object's orientation.
+  const Vector6d& get_object_wrench() const;
+  void set_object_wrench(const Vector6d& wrench);
   /// The contact parameters are the system's (set them there): read at each
   /// calc, so a change on the system applies to every model built on it.
   const VectorXd& get_stiffness() const;
@@ -134,6 +141,10 @@ class ActionModelCQDC : public crocoddyl::ActionModelAbstract {
   void addForceCostDerivatives(Data* d) const;
   // The springs' stiffness E''(r) at the solution into data.spring_slope.
   void springSlopes(Data* d) const;
+  // The object's wrench as a generalized force, subtracted from data.b
+  // (calc), and its derivative subtracted from data.dG_dq (calcDiff).
+  void addObjectWrench(Data* d) const;
+  void addObjectWrenchDerivative(Data* d) const;
   // The joint torques' excess over the limit (calc) and its derivatives.
   double torqueCost(Data* d, const Eigen::Ref<const VectorXd>& u) const;
   void addTorqueCostDerivatives(Data* d) const;
@@ -147,6 +158,7 @@ class ActionModelCQDC : public crocoddyl::ActionModelAbstract {
   double torque_limit_;
   double derivative_kappa_;
   int coulomb_iterations_;
+  Vector6d object_wrench_;
   BarrierSolver solver_;
 };
 
@@ -176,6 +188,7 @@ struct ActionDataCQDC : public crocoddyl::ActionDataAbstract {
   MatrixXd dv_du;                      //!< dv*/du (nv x nu)
   MatrixXd dG_dq;  //!< partial of the optimality condition in q
   MatrixXd gravity_dq;  //!< partial of the object's gravity in its q
+  Matrix6Xd object_jacobian;  //!< LOCAL Jacobian of the object's joint
   MatrixXd Jq;          //!< d integrate / dq
   MatrixXd Jv;          //!< d integrate / d(h v)
   std::vector<Matrix6Xd> joint_jacobians;  //!< WORLD Jacobians (contact joints)

@@ -15,6 +15,7 @@ typedef Eigen::VectorXd VectorXd;
 typedef Eigen::MatrixXd MatrixXd;
 typedef Eigen::Vector3d Vector3d;
 typedef Eigen::Matrix3d Matrix3d;
+typedef Eigen::Matrix<double, 6, 1> Vector6d;
 typedef Eigen::Matrix<double, 3, Eigen::Dynamic> Matrix3Xd;
 typedef Eigen::Matrix<double, 6, Eigen::Dynamic> Matrix6Xd;
 
