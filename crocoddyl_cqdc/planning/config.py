@@ -93,6 +93,15 @@ class MPCConfig:
         ``joint_limit_weight``: ``1/2 w sum_j (q_j - clamp(q_j))^2`` on every
         node's hand joints beyond their limits, for the nodes whose bounds the
         warm start's states set.
+        ``disturbance_gain``: offset-free MPC (`ObjectWrenchObserver`): > 0
+        estimates, at each step, a world wrench on the object that the model's
+        contacts do not exert, from how far the object moved from the previous
+        plan, and every node's model includes it
+        (`ActionModelCQDC.object_wrench`); the gain is the share of a free
+        object's force for the velocity error taken per step (0: off).
+        ``disturbance_rotation``: the moment too (the only part on a hinge),
+        else the force alone. ``disturbance_limit``: bounds of ``|f|`` [N] and
+        ``|m|`` [N m].
     Solver
         ``iterations`` per step of ``solver``. ``line_search``: ``"recent"``
         (`SolverBoxDDPRecentStep`, BoxDDP only) starts each iteration's line
@@ -147,6 +156,9 @@ class MPCConfig:
     line_search: LineSearch | None = None
     line_search_window: int = 10
     th_stop: float | None = None
+    disturbance_gain: float = 0.0
+    disturbance_rotation: bool = False
+    disturbance_limit: tuple[float, float] = (1.0, 0.05)
 
     @property
     def recent_line_search(self) -> bool:
@@ -181,7 +193,7 @@ class MPCConfig:
                 fail(name, getattr(self, name), "positive and finite")
         for name in ("reset_weight", "reset_weight_late", "reset_terminal_weight",
                      "control_weight", "force_weight", "torque_weight", "regularization",
-                     "joint_limit_weight"):
+                     "joint_limit_weight", "disturbance_gain"):
             if not (np.isfinite(number(name)) and number(name) >= 0.0):
                 fail(name, getattr(self, name), ">= 0 and finite")
         for name in ("u_bound", "regularization_min", "th_stop", "torque_limit",
@@ -190,7 +202,8 @@ class MPCConfig:
                 fail(name, getattr(self, name), "None or positive and finite")
         if self.actuator_limit is not None and not number("actuator_limit") > 0.0:
             fail("actuator_limit", self.actuator_limit, "None or positive (inf: no limit)")
-        for name in ("joint_limits", "touch_references", "reset_follows_object"):
+        for name in ("joint_limits", "touch_references", "reset_follows_object",
+                     "disturbance_rotation"):
             if not isinstance(getattr(self, name), (bool, np.bool_)):
                 fail(name, getattr(self, name), "True or False")
         if self.friction is not None and not (np.isfinite(number("friction"))
@@ -206,6 +219,13 @@ class MPCConfig:
                      f"a scalar or {system.object_nv} weights (system.object_nv of {system.name})")
             if not (np.all(np.isfinite(weights)) and np.all(weights >= 0.0)):
                 fail(name, getattr(self, name), ">= 0 and finite")
+        try:
+            limit = np.asarray(self.disturbance_limit, dtype=float)
+        except (TypeError, ValueError):
+            limit = np.zeros(0)
+        if limit.shape != (2,) or not (np.all(np.isfinite(limit)) and np.all(limit > 0.0)):
+            fail("disturbance_limit", self.disturbance_limit,
+                 "two positive finite bounds (force [N], moment [N m])")
         if self.nthreads is not None and (isinstance(self.nthreads, bool) or not isinstance(
                 self.nthreads, (int, np.integer)) or self.nthreads < 1):
             fail("nthreads", self.nthreads, "None or an integer >= 1")

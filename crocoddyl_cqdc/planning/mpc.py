@@ -35,6 +35,7 @@ from .._core import (ActionModelCQDC, ResidualModelConfiguration, SolverBoxDDPRe
                      solve_step)
 from ..systems.allegro import TORQUE_LIMIT
 from .config import MPCConfig
+from .disturbance import ObjectWrenchObserver
 from .interpolation import ReferenceInterpolator
 from .plan import MPCResult
 from .references import ObjectFollowingPosture, Reference, default_hand_reference
@@ -118,6 +119,11 @@ class ContactImplicitMPC:
             sharp = ActionModelCQDC(system, crocoddyl.CostModelSum(system.state, system.nu), cfg.h,
                                     cfg.reference_kappa)
             self._sharp = (sharp, sharp.createData())
+        self.disturbance = (ObjectWrenchObserver(system, cfg.h, cfg.disturbance_gain,
+                                                 cfg.disturbance_rotation, cfg.disturbance_limit)
+                            if cfg.disturbance_gain > 0.0 else None)
+        """The offset-free MPC's observer (`MPCConfig.disturbance_gain`; None: off): its
+        ``wrench`` is the one the last `step` planned with."""
         self._references = np.tile(system.q0, (cfg.horizon + 1, 1))
         self._previous: MPCResult | None = None
         self._warm_plan: Any = None  # the last plan's own interpolator (PlanInterpolator)
@@ -204,8 +210,12 @@ class ContactImplicitMPC:
 
     def reset(self) -> None:
         """Forget the previous solution (the next `step` starts from zero inputs) and the
-        line search's recent step lengths: the next step is a fresh MPC's."""
+        line search's recent step lengths and the disturbance's estimate: the next step is
+        a fresh MPC's."""
         self._previous = None
+        if self.disturbance is not None:
+            self.disturbance.reset()
+            self._set_object_wrench(self.disturbance.wrench)
         if isinstance(self.solver, SolverBoxDDPRecentStep):
             self.solver.reset()
 
@@ -253,6 +263,8 @@ class ContactImplicitMPC:
             previous_plan = self._warm_plan
         if self.config.joint_limits:
             self._bound_inputs(q, None if previous_us is None else shift)
+        if self.disturbance is not None:
+            self._set_object_wrench(self.disturbance.update(self._previous, q, t))
         solve = clock()
         # The warm start, references, x0, the solve, the plan's arrays, its
         # interpolator and the fallback rollout (if the nodes hold a rejected
@@ -294,6 +306,13 @@ class ContactImplicitMPC:
         self.timings = {"references": start - begin, "warm_start": solve - start,
                         "solver": solved - solve, "result": clock() - solved}
         return self._previous
+
+    def _set_object_wrench(self, wrench: np.ndarray) -> None:
+        """``wrench`` on the object in every running node's model and the sharp one."""
+        for model in self.problem.runningModels:
+            model.object_wrench = wrench
+        if self._sharp is not None:
+            self._sharp[0].object_wrench = wrench
 
     def _bound_inputs(self, q: np.ndarray, shift: float | None) -> None:
         """Each running node's input bounds, so that its commanded joint positions ``q_k + u``
