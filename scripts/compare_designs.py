@@ -3,7 +3,7 @@ judge them, over seeds, in parallel processes; one JSON line per run, written as
 
     python scripts/compare_designs.py OUT.jsonl [--designs today torque_plan ...]
         [--seeds 0-4] [--tasks rotz_sphere:yaw free_sphere:yaw free_sphere:goal] [--jobs 2]
-        [--mpc NAME=VALUE ...]
+        [--mpc NAME=VALUE ...] [--plant-set NAME=VALUE ...] [--mpc-period SECONDS]
 
 A task's system is a scene name or a scene file's path (``my_scene.toml:yaw``).
 
@@ -26,6 +26,7 @@ from crocoddyl_cqdc.cli.assignments import assignments, mpc_assignments  # noqa:
 from crocoddyl_cqdc.cli.options import seed_range  # noqa: E402
 from crocoddyl_cqdc.experiments.designs import DESIGNS, compare  # noqa: E402
 from crocoddyl_cqdc.experiments.run import RunConfig  # noqa: E402
+from crocoddyl_cqdc.loop import MPC_PERIOD  # noqa: E402
 from crocoddyl_cqdc.sim.settings import PyBulletSettings  # noqa: E402
 
 DURATION = {"yaw": 20.0, "goal": 15.0}
@@ -36,11 +37,11 @@ def part(out: Path, design: str, system: str, task: str, seed: int) -> Path:
     return out.with_name(f"{out.stem}.{design}.{Path(system).stem}.{task}.{seed}.jsonl")
 
 
-def one(args: tuple[str, str, str, int, Path, float | None, dict[str, Any], dict[str, Any]]
-        ) -> None:
-    design, system, task, seed, out, duration, mpc, plant = args
+def one(args: tuple[str, str, str, int, Path, float | None, dict[str, Any], dict[str, Any],
+                    float]) -> None:
+    design, system, task, seed, out, duration, mpc, plant, period = args
     config = RunConfig(system=system, task=task, seed=seed,
-                       duration=duration or DURATION[task])
+                       duration=duration or DURATION[task], mpc_period=period)
     compare([design], [config], part(out, design, system, task, seed), mpc, plant)
 
 
@@ -55,10 +56,12 @@ def main() -> None:
     parser.add_argument("--jobs", type=int, default=2)
     parser.add_argument("--mpc", action="append", default=[], metavar="NAME=VALUE")
     parser.add_argument("--plant-set", action="append", default=[], metavar="NAME=VALUE")
+    parser.add_argument("--mpc-period", type=float, default=MPC_PERIOD, metavar="SECONDS")
     args = parser.parse_args()
     mpc = mpc_assignments(args.mpc)
     plant = assignments(args.plant_set, "--plant-set", get_type_hints(PyBulletSettings))
-    jobs = [(d, *t.split(":"), s, args.out, args.duration, mpc, plant) for d in args.designs
+    jobs = [(d, *t.split(":"), s, args.out, args.duration, mpc, plant, args.mpc_period)
+            for d in args.designs
             for t in args.tasks for s in seed_range(args.seeds)]
     with ProcessPoolExecutor(args.jobs) as pool:
         list(pool.map(one, jobs))

@@ -1,10 +1,10 @@
 """Means per design and task of a `compare_designs.py` JSON-lines file, as a Markdown table.
 
-One row per system, task, design, the changes set over it (``--mpc``, ``--plant-set``) and
-seed group (the tuning seeds below 100, the held-out ones from 100). The means are over
-the runs that ended ok (a lost run's metrics stop where it was lost); ``270deg_3cm``
-counts the runs that turned 4.7 rad or more and ended within 3 cm of the start (issue 29's
-yaw-task floor).
+One row per system, task, design, the changes set over it (``--mpc-period``, ``--mpc``,
+``--plant-set``) and seed group (the tuning seeds below 100, the held-out ones from 100).
+The means are over the runs that ended ok (a lost run's metrics stop where it was lost);
+``270deg_3cm`` counts the runs that turned 4.7 rad or more and ended within 3 cm of the
+start (issue 29's yaw-task floor).
 
     python scripts/summarize_designs.py OUT.jsonl [OUT.jsonl ...]
 """
@@ -26,7 +26,8 @@ YAW_FLOOR = (4.7, 0.03)
 
 def changes(entry: dict) -> str:
     """The fields set over the design, compactly."""
-    items = {**entry.get("mpc_changes", {}), **entry.get("plant_changes", {})}
+    items = {**({"mpc_period": entry["mpc_period"]} if "mpc_period" in entry else {}),
+             **entry.get("mpc_changes", {}), **entry.get("plant_changes", {})}
     return ", ".join(f"{k}={v}" for k, v in items.items()) or "-"
 
 

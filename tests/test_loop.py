@@ -174,3 +174,13 @@ def test_bad_plant_and_controller_settings_are_refused() -> None:
                             ({"contact_distance": 0.0}, "contact_distance must be positive")):
         with pytest.raises(ValueError, match=message):
             make_controller("contact", cq.load_system("rotz_sphere"), **params)
+
+
+def test_the_mpc_replans_at_the_run_s_period(tmp_path) -> None:
+    execute(RunConfig(duration=0.2, mpc_period=0.02), tmp_path)
+    times = read_series(tmp_path / "plans.npy")["t"]
+    np.testing.assert_allclose(np.diff(times), 0.02, atol=1e-12)
+    for period, plant in ((0.025, "pybullet"), (0.0, "pybullet"), (float("nan"), "pybullet"),
+                          (0.1, "cqdc")):
+        with pytest.raises(ValueError, match="mpc_period"):
+            RunConfig(mpc_period=period, plant=plant).validate()

@@ -15,8 +15,9 @@ from collections.abc import Callable
 from pathlib import Path
 from typing import Any, TypeVar
 
-from ..control import CONTROLLERS
+from ..control import CONTROL_DT, CONTROLLERS
 from ..experiments.run import PLANTS, TASKS
+from ..loop import MPC_PERIOD
 from ..planning.references import YAW_RATE
 from ..sim.engines import ENGINES
 from ..systems import CONTACTS, SCENE_NAMES
@@ -149,6 +150,13 @@ def rate(default: float | None = YAW_RATE) -> argparse.ArgumentParser:
     return _parent("--rate", type=finite_float, default=default,
                    help="commanded yaw rate [rad/s] (default "
                         + ("the scene's task rate" if default is None else "%(default)s") + ")")
+
+
+def mpc_period() -> argparse.ArgumentParser:
+    """``--mpc-period``: how often the MPC replans on a torque plant."""
+    return _parent("--mpc-period", type=positive_float, default=MPC_PERIOD, metavar="SECONDS",
+                   help="the MPC's replanning period on a torque plant [s], a multiple of the "
+                        f"low-level controller's {CONTROL_DT:g} s (default %(default)g: 20 Hz)")
 
 
 def duration() -> argparse.ArgumentParser:

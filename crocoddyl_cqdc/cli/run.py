@@ -48,7 +48,8 @@ def run_options() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(
         add_help=False, parents=[options.controller(), options.plant(), options.duration(),
                                  options.seed(), options.task(), options.rate(None),
-                                 options.contacts(), options.pd_prediction()])
+                                 options.contacts(), options.pd_prediction(),
+                                 options.mpc_period()])
     parser.add_argument("--set", dest="controller_params", action="append", default=[],
                         metavar="NAME=VALUE",
                         help="a field of the contact controller's ContactControllerParams "
@@ -105,7 +106,7 @@ def run_config(args: argparse.Namespace) -> RunConfig:
                            task=spec.task.kind if args.task is None else args.task,
                            rate=spec.task.rate if args.rate is None else args.rate,
                            goal_angle=spec.task.angle, goal_axis=spec.task.axis,
-                           contacts=args.contacts, gui=args.gui,
+                           contacts=args.contacts, gui=args.gui, mpc_period=args.mpc_period,
                            pd=JointPDParams(prediction=args.pd_prediction),
                            contact=with_fields(spec.contact, contact) if contact else None,
                            mpc=with_fields(spec.mpc, mpc) if mpc else None)

@@ -17,6 +17,7 @@ from typing import Any
 
 from ..control.params import PRINTED_FORM, ContactControllerParams
 from ..control.pd import JointPDParams
+from ..loop import MPC_PERIOD
 from ..sim.engines import ENGINES
 from ..systems import SPECS
 from ..systems.allegro import TORQUE_LIMIT
@@ -252,7 +253,8 @@ def compare(designs: Iterable[str], configs: Iterable[RunConfig], out: Path,
     """Run every design on every config; append one JSON line per run to ``out`` as it goes
     (a run already in ``out`` is skipped, so an interrupted comparison resumes). ``mpc``:
     `MPCConfig` fields set over each design's; ``plant``: fields of the run's torque plant's
-    settings (each recorded in every line, as ``mpc_changes`` and ``plant_changes``)."""
+    settings (each recorded in every line, as ``mpc_changes`` and ``plant_changes``; a
+    config's replanning period other than 20 Hz as ``mpc_period``)."""
     out.parent.mkdir(parents=True, exist_ok=True)
     done = set()
     if out.exists():
@@ -273,6 +275,8 @@ def compare(designs: Iterable[str], configs: Iterable[RunConfig], out: Path,
             metrics = execute(run)
             entry = {"design": name, "system": config.system, "task": config.task,
                      "seed": config.seed, "duration": config.duration,
+                     **({"mpc_period": config.mpc_period}
+                        if config.mpc_period != MPC_PERIOD else {}),
                      **({"mpc_changes": mpc} if mpc else {}),
                      **({"plant_changes": plant} if plant else {}), **summary(metrics)}
             with out.open("a") as stream:

@@ -32,8 +32,9 @@ import pinocchio as pin
 
 from .. import metrics
 from ..blas import blas_kernel
-from ..control import CONTROLLERS, ContactControllerParams, JointPD, JointPDParams, make_controller
-from ..loop import Disturbance, LoopOutcome, run_loop
+from ..control import (CONTROL_DT, CONTROLLERS, ContactControllerParams, JointPD, JointPDParams,
+                       make_controller)
+from ..loop import MPC_PERIOD, Disturbance, LoopOutcome, run_loop
 from ..planning import ContactImplicitMPC, GoalPose, MPCConfig, MPCResult, Reference, YawRate
 from ..planning.references import YAW_RATE
 from ..recording import SeriesWriter
@@ -82,7 +83,10 @@ class RunConfig:
     one-off perturbation of the free object's Euler angles at the start
     [rad]. `noise_target` says who sees the measurement noise
     (`NOISE_TARGETS`). `contacts` says which hand bodies the model
-    pairs with the object (`systems.CONTACTS`).
+    pairs with the object (`systems.CONTACTS`). `mpc_period` is how often the MPC
+    replans on a torque plant [s], a multiple of the low-level controller's
+    `CONTROL_DT` (default the paper's 20 Hz; the CQDC plant replans every
+    MPC step ``h``).
 
     The settings: `bullet` the PyBullet plant's, `mujoco` the MuJoCo plant's and
     `drake` the Drake plant's (tactile noise included; `plant_settings` is the run's),
@@ -107,6 +111,7 @@ class RunConfig:
     euler_disturbance: float = 0.0
     contacts: str = "fingertips"
     disturbances: tuple[Disturbance, ...] = ()
+    mpc_period: float = MPC_PERIOD
     bullet: PyBulletSettings = RUN_BULLET
     mujoco: MuJoCoSettings = RUN_MUJOCO
     drake: DrakeSettings = RUN_DRAKE
@@ -129,7 +134,7 @@ class RunConfig:
                 or self.seed < 0:
             raise ValueError(f"seed must be an integer >= 0, got {self.seed!r}")
         for name in ("duration", "rate", "goal_angle", "posture_noise", "measurement_noise",
-                     "euler_disturbance"):
+                     "euler_disturbance", "mpc_period"):
             value = getattr(self, name)
             if isinstance(value, bool) or not isinstance(value, (int, float, np.integer,
                                                                  np.floating)):
@@ -143,6 +148,13 @@ class RunConfig:
             value = getattr(self, name)
             if not (np.isfinite(value) and value >= 0.0):
                 raise ValueError(f"{name} must be >= 0 and finite, got {value}")
+        ticks = round(self.mpc_period / CONTROL_DT) if np.isfinite(self.mpc_period) else 0
+        if ticks < 1 or abs(ticks * CONTROL_DT - self.mpc_period) > 1e-9:
+            raise ValueError(f"mpc_period must be a positive multiple of the controller's "
+                             f"{CONTROL_DT} s, got {self.mpc_period}")
+        if self.plant == "cqdc" and self.mpc_period != MPC_PERIOD:
+            raise ValueError("mpc_period: the cqdc plant replans every MPC step h "
+                             "(set --mpc h=...)")
         if self.gui and self.plant != "pybullet":
             raise ValueError(f"gui: the {self.plant} plant has none (PyBullet's GUI only)")
         if self.goal_axis is not None:
@@ -365,7 +377,8 @@ def _run_torque_plant(system: System, mpc: ContactImplicitMPC, controller: Any,
         measure = measurement(system, config.measurement_noise, rng)
     with plant(system, config.plant_settings(), seed=config.seed, **options) as env:
         return run_loop(planner, env, config.duration, controller=controller,
-                        pd=JointPD(config.pd), q0=q0, disturbances=config.disturbances,
+                        pd=JointPD(config.pd), q0=q0, mpc_period=config.mpc_period,
+                        disturbances=config.disturbances,
                         measure=measure, recorder=recorder, on_tick=on_tick)
 
 
