@@ -22,6 +22,7 @@ model's (convex, and under Coulomb's law): the rotation (the rotation vector of
     python scripts/plant_probes.py squeeze OUT.jsonl --seeds 0-1
     python scripts/plant_probes.py resistance OUT.jsonl
     python scripts/plant_probes.py reach OUT.jsonl RUN_DIR [RUN_DIR ...]
+    python scripts/plant_probes.py prediction OUT.jsonl RUN_DIR [RUN_DIR ...]
     python scripts/plant_probes.py drift OUT.jsonl --seeds 0-1 [--design NAME --mpc ...]
 
 ``squeeze`` measures, on the model's steps for the MPC's own inputs, how much of the
@@ -29,7 +30,8 @@ contacts' torque about the vertical is net (turns the object) and how much cance
 ``resistance`` the free object's own resistance to a torque against the model's ``M_o / h``;
 ``reach`` reads recorded free-object runs (``cqdc run ... --out RUN_DIR``) and asks how many
 of their plans move the object at all in their first step, and whether the fingertips
-were within reach of it when they do not; ``drift`` steps a design's MPC inputs from rest
+were within reach of it when they do not; ``prediction`` reads them for how far the object
+ends from where the plan before put it, as a bias and a spread; ``drift`` steps a design's MPC inputs from rest
 and gives the object's mean translation per step and each body's mean force on it,
 PyBullet against the model.
 """
@@ -467,6 +469,47 @@ def reach(args: argparse.Namespace) -> None:
                   f"{row.get('moving_object_offset_median_cm', float('nan')):.1f} cm")
 
 
+PREDICTION_WINDOWS = (1, 5, 20, 60)
+"""Replans over which `prediction` averages the object's velocity error."""
+
+
+def prediction(args: argparse.Namespace) -> None:
+    """Per recorded run: the free object's velocity error at each replan, measured position
+    less the previous plan's (its knots, linear between them) over the time between the
+    two, horizontal (the table's plane). Its mean is the bias an offset-free MPC can
+    learn; the spread of its means over windows of 5-60 replans says how fast the error
+    changes (a constant bias: the mean itself; white noise: the one-replan spread over
+    the window's square root)."""
+    with args.out.open("w") as stream:
+        for run in args.runs:
+            plans = np.load(run / "plans.npy")
+            config = config_from_dict(json.loads((run / "metrics.json").read_text())["config"])
+            system = load_system(SYSTEM, config.contacts)
+            position = system.object_q[:3]
+            up = int(np.argmax(np.abs(system.model.gravity.linear)))
+            horizontal = np.array([i for i in range(3) if i != up])
+            errors = []
+            for before, after in zip(plans[:-1], plans[1:]):
+                dt = after["t"] - before["t"]
+                s = dt / config.mpc_config().h
+                j = min(int(s), len(before["xs"]) - 2)
+                planned = ((1 - (s - j)) * before["xs"][j, position]
+                           + (s - j) * before["xs"][j + 1, position])
+                errors.append((after["xs"][0, position] - planned)[horizontal] / dt)
+            error = np.array(errors) * 1e3
+            row = {"run": str(run), "replans": len(error),
+                   "mean_mm_s": error.mean(0).tolist(), "std_mm_s": error.std(0).tolist()}
+            for window in PREDICTION_WINDOWS[1:]:
+                n = len(error) // window
+                means = error[:n * window].reshape(n, window, -1).mean(1)
+                row[f"window{window}_std_mm_s"] = means.std(0).tolist()
+            stream.write(json.dumps(row) + "\n")
+            print(f"{run}: horizontal velocity error [mm/s] mean {np.round(row['mean_mm_s'], 1)}, "
+                  f"spread {np.round(row['std_mm_s'], 1)} a replan, "
+                  + ", ".join(f"{np.round(row[f'window{w}_std_mm_s'], 1)} over {w}"
+                              for w in PREDICTION_WINDOWS[1:]))
+
+
 def closed_loop(args: argparse.Namespace) -> None:
     configs = [RunConfig(system=SYSTEM, task=task, seed=seed, duration=args.duration,
                          controller=args.controller, pd=replace(RunConfig().pd,
@@ -517,8 +560,11 @@ def main() -> None:
     plans = commands.add_parser("reach")
     plans.add_argument("out", type=Path)
     plans.add_argument("runs", nargs="+", type=Path, metavar="RUN_DIR")
+    predicted = commands.add_parser("prediction")
+    predicted.add_argument("out", type=Path)
+    predicted.add_argument("runs", nargs="+", type=Path, metavar="RUN_DIR")
     args = parser.parse_args()
-    {"one-step": one_step, "closed-loop": closed_loop, "squeeze": squeeze,
+    {"prediction": prediction, "one-step": one_step, "closed-loop": closed_loop, "squeeze": squeeze,
      "resistance": resistance, "reach": reach, "drift": drift}[args.command](args)
 
 

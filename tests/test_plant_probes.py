@@ -115,6 +115,39 @@ def test_reach_counts_idle_plans_and_where_the_fingertips_were(probes, tmp_path:
     assert row["moving_object_offset_median_cm"] == pytest.approx(0.0)
 
 
+def test_prediction_splits_the_velocity_error_into_bias_and_spread(probes,
+                                                                   tmp_path: Path) -> None:
+    """Plans every 0.05 s that each keep the sphere where it is, while it moves 1 mm a replan
+    along one horizontal axis and 0 / 2 mm in turn along the other: the error's mean is
+    20 mm/s on both (the bias), its spread 0 and 20 mm/s a replan, and over windows of an
+    even number of replans the alternation averages out."""
+    system = cq.load_system("free_sphere")
+    config = RunConfig(system="free_sphere", task="yaw")
+    up = int(np.argmax(np.abs(system.model.gravity.linear)))
+    first, second = [i for i in range(3) if i != up]
+    count = 121
+    dtype = np.dtype([("t", "<f8"), ("xs", "<f8", (11, system.nq))])
+    plans = np.zeros(count, dtype)
+    q = system.q0.copy()
+    for k in range(count):
+        plans["t"][k] = 0.05 * k
+        plans["xs"][k] = q
+        q = q.copy()
+        q[system.object_q[first]] += 0.001
+        q[system.object_q[second]] += 0.002 * (k % 2)
+    run = tmp_path / "run"
+    run.mkdir()
+    np.save(run / "plans.npy", plans)
+    (run / "metrics.json").write_text(json.dumps({"config": asdict(config)}))
+    args = type("Args", (), {"out": tmp_path / "prediction.jsonl", "runs": [run]})()
+    probes.prediction(args)
+    row = json.loads(args.out.read_text())
+    assert row["replans"] == count - 1
+    np.testing.assert_allclose(row["mean_mm_s"], [20.0, 20.0], atol=1e-9)
+    np.testing.assert_allclose(row["std_mm_s"], [0.0, 20.0], atol=1e-9)
+    np.testing.assert_allclose(row["window20_std_mm_s"], [0.0, 0.0], atol=1e-9)
+
+
 def test_stepped_averages_over_the_step_and_its_start(probes) -> None:
     """The sphere at rest on the table, the fingers off it: the table's mean force on it is
     its weight, over the whole step and over the step's first 20 ms alike, its torque about
