@@ -55,3 +55,22 @@ def test_mpc_changes_are_run_recorded_and_kept_apart(tmp_path: Path, capsys) -> 
     assert main(["experiment", "goals", "--goals", "1", "--out", str(fresh),
                  "--mpc", "no_such_field=1"]) == 2
     assert "no_such_field" in capsys.readouterr().err and not fresh.exists()
+
+
+def test_the_replanning_period_is_run_recorded_and_kept_apart(tmp_path: Path, capsys) -> None:
+    """``--mpc-period`` replans every goal's run at that period, recorded in each line and
+    in the command; a folder replanned at another period is not resumed into, and a period
+    the controller's ticks do not divide is a usage error before anything is written."""
+    out = tmp_path / "goals"
+    args = ["experiment", "goals", "--goals", "1", "--duration", "0.2", "--out", str(out),
+            "--mpc-period", "0.02"]
+    assert main(args) == 0
+    assert json.loads((out / "goals.jsonl").read_text())["mpc_period"] == 0.02
+    assert "--mpc-period 0.02" in (out / "goals.md").read_text()
+    capsys.readouterr()
+    assert main(args[:-2]) == 2
+    assert "--mpc-period 0.05" in capsys.readouterr().err
+    fresh = tmp_path / "odd"
+    assert main(["experiment", "goals", "--goals", "1", "--out", str(fresh),
+                 "--mpc-period", "0.025"]) == 2
+    assert "mpc_period" in capsys.readouterr().err and not fresh.exists()

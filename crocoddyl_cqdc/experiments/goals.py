@@ -25,6 +25,7 @@ from ..cli import options
 from ..cli.assignments import mpc_assignments
 from ..cli.checks import check_runs, make_folder
 from ..errors import UsageError
+from ..loop import MPC_PERIOD
 from .designs import DESIGNS, configure
 from .run import RunConfig, execute
 
@@ -93,6 +94,8 @@ def run_goals(configs: list[RunConfig], out: Path, design: str = "default",
         metrics = execute(config)
         reached = metrics.get("goal_reached", {"success": False, "time_s": None})
         entry = {"index": index, "design": design, **({"mpc_changes": mpc} if mpc else {}),
+                 **({"mpc_period": config.mpc_period}
+                    if config.mpc_period != MPC_PERIOD else {}),
                  "axis": list(config.goal_axis),
                  "angle_rad": config.goal_angle,
                  "seed": config.seed, "status": metrics["status"],
@@ -121,13 +124,17 @@ def _check_resume(path: Path, configs: list[RunConfig], design: str,
         if entry.get("design", "today") != design:  # written before --design: today's
             raise UsageError(f"{path} holds goals of the design {entry.get('design', 'today')}: "
                              f"use another --out for {design}")
+        period = entry.get("mpc_period", MPC_PERIOD)
+        if period != configs[index].mpc_period:
+            raise UsageError(f"{path} holds goals replanned every {period} s: use another --out "
+                             f"for --mpc-period {configs[index].mpc_period}")
         if entry.get("mpc_changes", {}) != json.loads(json.dumps(mpc)):
             raise UsageError(f"{path} holds goals run with --mpc {entry.get('mpc_changes', {})}: "
                              "use another --out for other --mpc changes")
 
 
 def parents() -> list[argparse.ArgumentParser]:
-    return [options.controller(), options.design(),
+    return [options.controller(), options.design(), options.mpc_period(),
             options.out(Path("runs/goals"), "folder of the results (default %(default)s)")]
 
 
@@ -149,7 +156,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 def main(args: argparse.Namespace) -> int:
     base = RunConfig(system=SYSTEM, controller=args.controller, task="goal",
-                     duration=args.duration)
+                     duration=args.duration, mpc_period=args.mpc_period)
     mpc = mpc_assignments(args.mpc_params)
     configs = [configure(DESIGNS[args.design], config) for config in
                goal_configs(base, draw_goals(args.goals, np.deg2rad(args.max_angle)),
@@ -169,6 +176,7 @@ def main(args: argparse.Namespace) -> int:
                f"--max-angle {args.max_angle:g} --first-seed {args.first_seed} "
                f"--duration {args.duration:g}"
                + (f" --design {args.design}" if args.design != "default" else "")
+               + (f" --mpc-period {args.mpc_period:g}" if args.mpc_period != MPC_PERIOD else "")
                + "".join(f" --mpc {item}" for item in args.mpc_params))
     (args.out / "goals.md").write_text(markdown(summary, command))
     print(markdown(summary, command), end="")
