@@ -38,15 +38,15 @@ class ObjectWrenchObserver:
         self.wrench = np.zeros(6)
         self._object_q = np.asarray(system.object_q)
         mass = np.asarray(system.object_mass)
+        self._axis: np.ndarray | None = None  # a hinge's, in world axes (fixed)
         if system.free_object:
             self._mass, self._inertia = float(mass[0, 0]), mass[3:, 3:]
-            self._axis = None
         else:
             data = system.model.createData()
             pin.forwardKinematics(system.model, data, system.q0)
             joint = system.model.getJointId(system.spec.object_joint)
-            self._axis = np.array(data.oMi[joint].rotation[:, 2])  # fixed for a hinge
-            self._mass, self._inertia = 0.0, float(mass[0, 0])
+            self._axis = np.array(data.oMi[joint].rotation[:, 2])
+            self._inertia = float(mass[0, 0])
 
     def reset(self) -> None:
         self.wrench = np.zeros(6)
