@@ -5,6 +5,8 @@ failures recorded as data. Trials here are tiny (4 MPC steps = 0.2 s simulated).
 from __future__ import annotations
 
 import contextlib
+import dataclasses
+import hashlib
 import json
 import os
 import random
@@ -20,10 +22,11 @@ import numpy as np
 import pytest
 
 from crocoddyl_cqdc.experiments import robustness as rb
+from crocoddyl_cqdc.experiments import table1
 from crocoddyl_cqdc.experiments.run import RunConfig
 from crocoddyl_cqdc.systems import SPECS
-from crocoddyl_cqdc.experiments.trials import (TRIALS_FILE, Trial, latest_records, read_records,
-                                              run_trials)
+from crocoddyl_cqdc.experiments.trials import (TRIALS_FILE, Trial, fingerprint, latest_records,
+                                              read_records, run_trials)
 
 ROOT = Path(__file__).resolve().parents[1]
 VOLATILE = ("wall_s", "cpu_s", "realtime_factor", "mpc_solve_ms")
@@ -438,3 +441,16 @@ def test_a_pool_broken_between_two_submits_loses_no_trial(tmp_path, monkeypatch)
     assert [r["key"] for r in records] == ["t0", "t1", "t2"]
     assert all("no-such-controller" in r["reason"] for r in records)  # each ran, none crashed
     assert len(pools) == 2
+
+
+def test_a_trial_replanned_at_another_period_is_another_trial() -> None:
+    """The default replanning period leaves a trial's fingerprint as it was before the period
+    was a field (older folders resume); another period changes it (not resumed into)."""
+    default, = table1.trials("rotz_sphere", ("contact",), 1, 3.0, ("nominal",))
+    faster, = table1.trials("rotz_sphere", ("contact",), 1, 3.0, ("nominal",), mpc_period=0.02)
+    assert faster.config.mpc_period == 0.02 and faster.key == default.key
+    fields = dataclasses.asdict(default.config)
+    del fields["mpc_period"]
+    before = hashlib.sha1(json.dumps(fields, sort_keys=True, default=repr).encode()).hexdigest()
+    assert fingerprint(default.config) == before[:16]
+    assert fingerprint(faster.config) != fingerprint(default.config)

@@ -25,6 +25,7 @@ import numpy as np
 from ..cli import options
 from ..cli.checks import check_runs, make_folder
 from ..control import JointPDParams
+from ..loop import MPC_PERIOD
 from ..metrics import agreement_figures
 from ..systems import SYSTEM_NAMES
 from ..sim.engines import ENGINES
@@ -85,12 +86,13 @@ def summarize_run(metrics: dict[str, Any]) -> dict[str, Any]:
 
 def run_config(system: str, controller: str, plant: str, variant: str, seed: int,
                duration: float, contacts: str = "fingertips", torque_limit: float | None = None,
-               pd_prediction: str = "free", design: str = "default") -> RunConfig:
+               pd_prediction: str = "free", design: str = "default",
+               mpc_period: float = MPC_PERIOD) -> RunConfig:
     """One run of the table: the plant's run settings with the variant's changes, under a
-    plan-plant ``design`` (`experiments.designs`)."""
+    plan-plant ``design`` (`experiments.designs`), replanned every ``mpc_period``."""
     base = configure(DESIGNS[design], RunConfig(
         system=system, controller=controller, plant=plant, duration=duration, seed=seed,
-        contacts=contacts, pd=JointPDParams(prediction=pd_prediction)))
+        contacts=contacts, pd=JointPDParams(prediction=pd_prediction), mpc_period=mpc_period))
     field = ENGINES[plant].settings
     return replace(base, **{field: replace(getattr(base, field), **VARIANTS[variant])}
                    ).with_torque_limit(torque_limit)
@@ -100,13 +102,14 @@ def trials(system: str, controllers: tuple[str, ...], seeds: int, duration: floa
            variants: tuple[str, ...], contacts: str = "fingertips",
            torque_limit: float | None = None, pd_prediction: str = "free",
            first_seed: int = 0, plants: tuple[str, ...] = ("pybullet",),
-           design: str = "default") -> list[Trial]:
+           design: str = "default", mpc_period: float = MPC_PERIOD) -> list[Trial]:
     """Every (plant, variant, controller, seed). PyBullet's trials keep the keys they had
     before there were other plants (``variant/controller/seed``): older folders resume."""
     return [Trial(key=(f"{variant}/{controller}/{seed}" if plant == "pybullet"
                        else f"{plant}/{variant}/{controller}/{seed}"),
                   config=run_config(system, controller, plant, variant, seed, duration,
-                                    contacts, torque_limit, pd_prediction, design),
+                                    contacts, torque_limit, pd_prediction, design,
+                                    mpc_period),
                   labels={"plant": plant, "variant": variant, "controller": controller})
             for plant in plants for variant in variants for controller in controllers
             for seed in range(first_seed, first_seed + seeds)]
@@ -293,7 +296,8 @@ def parents() -> list[argparse.ArgumentParser]:
     """The shared options Table I takes (`crocoddyl_cqdc.cli.options`)."""
     return [options.duration(), options.plants(("pybullet",)), options.contacts(),
             options.torque_limit(),
-            options.pd_prediction(), options.design(), options.workers(), options.ray_address(),
+            options.pd_prediction(), options.design(), options.mpc_period(), options.workers(),
+            options.ray_address(),
             options.out(Path("runs/table1"), "study folder (default %(default)s)")]
 
 
@@ -319,7 +323,7 @@ def main(args: argparse.Namespace) -> int:
     plants = tuple(dict.fromkeys(args.plants))
     todo = trials(args.system, tuple(args.controllers), args.seeds, args.duration,
                   tuple(args.variants), args.contacts, args.torque_limit, args.pd_prediction,
-                  args.first_seed, plants, args.design)
+                  args.first_seed, plants, args.design, args.mpc_period)
     check_runs(trial.config for trial in todo)
     make_folder(args.out)
     with tqdm(total=len(todo), unit="run", desc="Table I") as bar:
@@ -332,6 +336,7 @@ def main(args: argparse.Namespace) -> int:
         "system": args.system, "duration_s": args.duration, "seeds": args.seeds,
         "first_seed": args.first_seed, "pd_prediction": args.pd_prediction,
         "torque_limit": args.torque_limit, "contacts": args.contacts, "design": args.design,
+        **({"mpc_period": args.mpc_period} if args.mpc_period != MPC_PERIOD else {}),
         "paper": PAPER}
     if plants == ("pybullet",):  # the table as it was before there were other plants
         document["table"] = table(records)

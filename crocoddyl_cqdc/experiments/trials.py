@@ -37,6 +37,7 @@ from multiprocessing import get_context
 from pathlib import Path
 from typing import Any
 
+from ..loop import MPC_PERIOD
 from .run import RunConfig, execute
 
 TRIALS_FILE = "trials.jsonl"
@@ -52,8 +53,13 @@ class Trial:
 
 
 def fingerprint(config: RunConfig) -> str:
-    """A short hash of everything in ``config``: a record is only reused for the same one."""
-    text = json.dumps(dataclasses.asdict(config), sort_keys=True, default=repr)
+    """A short hash of everything in ``config``: a record is only reused for the same one.
+    A field added since studies were first recorded is left out at its default, so that
+    their folders still resume."""
+    fields = dataclasses.asdict(config)
+    if fields["mpc_period"] == MPC_PERIOD:
+        del fields["mpc_period"]
+    text = json.dumps(fields, sort_keys=True, default=repr)
     return hashlib.sha1(text.encode()).hexdigest()[:16]
 
 
