@@ -141,14 +141,15 @@ class SeriesWriter:
 
     def add_plan(self, plan) -> None:
         """One plan (`MPCResult`): its time, knots, forces, signed distances at its first two
-        knots and solver figures."""
+        knots, solver figures and the object wrench it was made with."""
         self.plans.append({"t": np.asarray(float(plan.t)), "xs": np.asarray(plan.xs),
                            "forces": np.asarray(plan.forces),
                            "phi0": np.asarray(plan.phi[0], dtype=float),
                            "phi1": np.asarray(plan.phi[min(1, len(plan.phi) - 1)], dtype=float),
                            "cost": np.asarray(float(plan.cost)),
                            "iterations": np.asarray(float(plan.iterations)),
-                           "solve_time": np.asarray(float(plan.solve_time))})
+                           "solve_time": np.asarray(float(plan.solve_time)),
+                           "object_wrench": np.asarray(plan.object_wrench, dtype=float)})
 
     def flush(self) -> None:
         self.series.flush()

@@ -7,7 +7,9 @@ import pinocchio as pin
 import pytest
 
 import crocoddyl_cqdc as cq
+from crocoddyl_cqdc.experiments import RunConfig, execute
 from crocoddyl_cqdc.planning import MPCConfig, ObjectWrenchObserver, default_config, held_plan
+from crocoddyl_cqdc.recording import read_series
 from crocoddyl_cqdc.sim import CQDCPlant
 
 
@@ -97,3 +99,15 @@ def test_bad_disturbance_settings_name_the_field(rotz_sphere: cq.System, field: 
                                                  value: object) -> None:
     with pytest.raises(ValueError, match=f"MPCConfig.{field}"):
         MPCConfig(**{field: value}).validate(rotz_sphere)
+
+
+def test_each_plan_records_the_wrench_it_was_made_with(tmp_path) -> None:
+    """plans.npy holds every plan's `MPCResult.object_wrench`: zero at the first replan
+    (nothing to compare with yet), the observer's estimate after."""
+    system = cq.load_system("rotz_cuboid")
+    config = default_config(system, disturbance_gain=0.3, disturbance_rotation=True)
+    execute(RunConfig(system="rotz_cuboid", duration=0.5, mpc=config), tmp_path)
+    wrenches = read_series(tmp_path / "plans.npy")["object_wrench"]
+    assert wrenches.shape == (10, 6)
+    np.testing.assert_array_equal(wrenches[0], np.zeros(6))
+    assert np.abs(wrenches[1:]).max() > 0.0

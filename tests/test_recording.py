@@ -91,3 +91,4 @@ class _Plan:
         self.xs = np.full((3, 2), t)
         self.forces = np.zeros((2, 4, 3))
         self.phi = np.zeros((2, 4))
+        self.object_wrench = np.zeros(6)

@@ -302,6 +302,8 @@ class ContactImplicitMPC:
             solve_time=solved - start,
             interpolator=interpolator,
             hand_q=self._hand_index, fingertips=self.system.fingertip_pairs,
+            object_wrench=(np.zeros(6) if self.disturbance is None
+                           else self.disturbance.wrench.copy()),
         )
         self.timings = {"references": start - begin, "warm_start": solve - start,
                         "solver": solved - solve, "result": clock() - solved}

@@ -32,7 +32,8 @@ class MPCResult:
     signed distances at ``xs[i]``, one row per contact pair (`pair_names`).
     `solve_time` is the wall time of the warm start and the solver [s];
     `hand_q` and `fingertips` locate the hand joints in q and the fingertip
-    pairs among the contact pairs.
+    pairs among the contact pairs. `object_wrench` is the world wrench on the
+    object the plan was made with (`MPCConfig.disturbance_gain`; zero without).
     """
 
     t: float
@@ -49,6 +50,7 @@ class MPCResult:
     interpolator: ReferenceInterpolator = field(repr=False)
     hand_q: np.ndarray = field(repr=False)
     fingertips: np.ndarray = field(repr=False)
+    object_wrench: np.ndarray = field(default_factory=lambda: np.zeros(6))
 
     @property
     def u0(self) -> np.ndarray:
@@ -107,6 +109,7 @@ class MPCResult:
             "forces": self.forces, "lambdas": self.lambdas, "phi": self.phi,
             "pair_names": list(self.pair_names), "cost": self.cost,
             "iterations": self.iterations, "solve_time": self.solve_time,
+            "object_wrench": self.object_wrench,
         }
 
 
