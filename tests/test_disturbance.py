@@ -36,12 +36,12 @@ def test_the_estimate_is_the_force_a_free_object_needed(free_sphere: cq.System) 
     np.testing.assert_array_equal(capped.wrench, np.zeros(6))
 
 
-def test_the_estimate_converges_to_a_plants_hinge_torque(rotz_sphere: cq.System) -> None:
+def test_the_estimate_converges_to_a_plants_hinge_torque() -> None:
     """The CQDC model as the plant, at the MPC's own kappa, with a resisting torque about the
     hinge that the MPC's model lacks: the estimate stays zero without it and reaches it
     with it, and the plans then predict where the plant turns the sphere, which the plans
     of an MPC that ignores it do not."""
-    system = rotz_sphere
+    system = cq.load_system("rotz_sphere")  # its own: the MPC sets its model parameters
     data = system.model.createData()
     pin.forwardKinematics(system.model, data, system.q0)
     axis = data.oMi[system.model.getJointId(system.spec.object_joint)].rotation[:, 2]
@@ -71,8 +71,8 @@ def test_the_estimate_converges_to_a_plants_hinge_torque(rotz_sphere: cq.System)
     assert error < 0.2 * ignored, (error, ignored)
 
 
-def test_the_mpc_sets_the_estimate_on_its_models_and_reset_clears_it(
-        rotz_sphere: cq.System) -> None:
+def test_the_mpc_sets_the_estimate_on_its_models_and_reset_clears_it() -> None:
+    rotz_sphere = cq.load_system("rotz_sphere")  # its own: the MPC sets its model parameters
     config = default_config(rotz_sphere, disturbance_gain=1.0, disturbance_rotation=True)
     mpc = cq.ContactImplicitMPC(rotz_sphere, cq.YawRate(rotz_sphere, 0.79), config=config)
     q = rotz_sphere.q0.copy()

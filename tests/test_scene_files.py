@@ -70,7 +70,8 @@ def _settings(got: np.ndarray, expected: np.ndarray) -> dict:
     for block, cls in (("mpc", MPCConfig), ("contact", ContactControllerParams)):
         defaults = {f.name: f.default for f in fields(cls)}
         for key in set(now[block]) - set(before[block]):
-            assert now[block][key] == defaults[key], f"{block}.{key} is not its default"
+            default = json.loads(json.dumps(defaults[key]))  # a tuple is a list in JSON
+            assert now[block][key] == default, f"{block}.{key} is not its default"
             del now[block][key]
     return now
 
