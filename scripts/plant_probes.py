@@ -61,6 +61,7 @@ from crocoddyl_cqdc.experiments.designs import DESIGNS, compare, configure  # no
 from crocoddyl_cqdc.experiments.run import RunConfig, config_from_dict  # noqa: E402
 from crocoddyl_cqdc.metrics import object_yaw  # noqa: E402
 from crocoddyl_cqdc.planning import MPCConfig, configure_model  # noqa: E402
+from crocoddyl_cqdc.planning.plan import knot_interval  # noqa: E402
 from crocoddyl_cqdc.sim import CQDCPlant, bullet  # noqa: E402
 from crocoddyl_cqdc.sim._pybullet import pybullet as pb  # noqa: E402
 from crocoddyl_cqdc.sim.bullet import FINGERTIP_LINKS  # noqa: E402
@@ -486,15 +487,15 @@ def prediction(args: argparse.Namespace) -> None:
             config = config_from_dict(json.loads((run / "metrics.json").read_text())["config"])
             system = load_system(SYSTEM, config.contacts)
             position = system.object_q[:3]
-            up = int(np.argmax(np.abs(system.model.gravity.linear)))
+            up = int(np.argmax(np.abs(system.up)))
             horizontal = np.array([i for i in range(3) if i != up])
+            h = config.mpc_config().h
             errors = []
             for before, after in zip(plans[:-1], plans[1:]):
+                times = before["t"] + h * np.arange(len(before["xs"]))
+                j, s = knot_interval(times, after["t"])
+                planned = (1 - s) * before["xs"][j, position] + s * before["xs"][j + 1, position]
                 dt = after["t"] - before["t"]
-                s = dt / config.mpc_config().h
-                j = min(int(s), len(before["xs"]) - 2)
-                planned = ((1 - (s - j)) * before["xs"][j, position]
-                           + (s - j) * before["xs"][j + 1, position])
                 errors.append((after["xs"][0, position] - planned)[horizontal] / dt)
             error = np.array(errors) * 1e3
             row = {"run": str(run), "replans": len(error),

@@ -248,22 +248,34 @@ def summary(metrics: dict[str, Any]) -> dict[str, Any]:
     return row
 
 
+def _run_key(entry: dict[str, Any]) -> str:
+    """What makes a line of `compare` the same run: design, system, task, seed and the
+    changes over the design (a run with other changes is another run)."""
+    return json.dumps({name: entry.get(name) for name in
+                       ("design", "system", "task", "seed", "mpc_period", "mpc_changes",
+                        "plant_changes")}, sort_keys=True)
+
+
 def compare(designs: Iterable[str], configs: Iterable[RunConfig], out: Path,
             mpc: dict[str, Any] | None = None, plant: dict[str, Any] | None = None) -> None:
     """Run every design on every config; append one JSON line per run to ``out`` as it goes
-    (a run already in ``out`` is skipped, so an interrupted comparison resumes). ``mpc``:
+    (a run already in ``out`` with the same changes is skipped, so an interrupted
+    comparison resumes). ``mpc``:
     `MPCConfig` fields set over each design's; ``plant``: fields of the run's torque plant's
     settings (each recorded in every line, as ``mpc_changes`` and ``plant_changes``; a
     config's replanning period other than 20 Hz as ``mpc_period``)."""
     out.parent.mkdir(parents=True, exist_ok=True)
     done = set()
     if out.exists():
-        for line in out.read_text().splitlines():
-            entry = json.loads(line)
-            done.add((entry["design"], entry["system"], entry["task"], entry["seed"]))
+        done = {_run_key(json.loads(line)) for line in out.read_text().splitlines()}
     for name in designs:
         for config in configs:
-            key = (name, config.system, config.task, config.seed)
+            changes = {**({"mpc_period": config.mpc_period}
+                          if config.mpc_period != MPC_PERIOD else {}),
+                       **({"mpc_changes": mpc} if mpc else {}),
+                       **({"plant_changes": plant} if plant else {})}
+            key = _run_key({"design": name, "system": config.system, "task": config.task,
+                            "seed": config.seed, **json.loads(json.dumps(changes))})
             if key in done:
                 continue
             run = configure(DESIGNS[name], config)
@@ -274,10 +286,7 @@ def compare(designs: Iterable[str], configs: Iterable[RunConfig], out: Path,
                                       replace(run.plant_settings(), **plant)})
             metrics = execute(run)
             entry = {"design": name, "system": config.system, "task": config.task,
-                     "seed": config.seed, "duration": config.duration,
-                     **({"mpc_period": config.mpc_period}
-                        if config.mpc_period != MPC_PERIOD else {}),
-                     **({"mpc_changes": mpc} if mpc else {}),
-                     **({"plant_changes": plant} if plant else {}), **summary(metrics)}
+                     "seed": config.seed, "duration": config.duration, **changes,
+                     **summary(metrics)}
             with out.open("a") as stream:
                 stream.write(json.dumps(entry) + "\n")

@@ -37,7 +37,6 @@ from multiprocessing import get_context
 from pathlib import Path
 from typing import Any
 
-from ..loop import MPC_PERIOD
 from .run import RunConfig, execute
 
 TRIALS_FILE = "trials.jsonl"
@@ -52,14 +51,20 @@ class Trial:
     labels: dict[str, Any] = field(default_factory=dict)
 
 
+ADDED_FIELDS = ("mpc_period",)
+"""`RunConfig` fields added after studies were first recorded (append a new field here)."""
+_DEFAULTS = {f.name: f.default for f in dataclasses.fields(RunConfig)}
+
+
 def fingerprint(config: RunConfig) -> str:
     """A short hash of everything in ``config``: a record is only reused for the same one.
-    A field added since studies were first recorded is left out at its default, so that
-    their folders still resume."""
-    fields = dataclasses.asdict(config)
-    if fields["mpc_period"] == MPC_PERIOD:
-        del fields["mpc_period"]
-    text = json.dumps(fields, sort_keys=True, default=repr)
+    The fields of `ADDED_FIELDS` are left out at their defaults, so that the folders
+    recorded before them still resume."""
+    values = dataclasses.asdict(config)
+    for name in ADDED_FIELDS:
+        if values[name] == _DEFAULTS[name]:
+            del values[name]
+    text = json.dumps(values, sort_keys=True, default=repr)
     return hashlib.sha1(text.encode()).hexdigest()[:16]
 
 

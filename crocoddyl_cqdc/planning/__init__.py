@@ -16,6 +16,7 @@ from .references import (
 )
 
 __all__ = ["ConstantPosture", "ContactImplicitMPC", "GoalPose", "JointReference", "MPCConfig",
-           "MPCResult", "ObjectFollowingPosture", "ObjectWrenchObserver", "Reference", "ReferenceInterpolator",
-           "SinusoidalPostures", "YawRate", "configure_model", "default_config",
-           "default_hand_reference", "held_plan", "reset_weight_schedule", "synthetic_plan"]
+           "MPCResult", "ObjectFollowingPosture", "ObjectWrenchObserver", "Reference",
+           "ReferenceInterpolator", "SinusoidalPostures", "YawRate", "configure_model",
+           "default_config", "default_hand_reference", "held_plan", "reset_weight_schedule",
+           "synthetic_plan"]

@@ -5,8 +5,8 @@ where the previous plan put it at that time; the velocity it moved faster than p
 times the model's own mobility ``M_o / h`` (the force that would have given a free object
 that velocity), is added to an estimated world wrench, which every node's model then
 includes (`ActionModelCQDC.object_wrench`). A bias the model's contacts do not have (a
-net force of a few per cent of the squeeze, a body the model lacks) is integrated until
-the plans predict the object's motion, and then counteract it.
+body the model lacks, a steady force error) is integrated until the plans predict the
+object's motion, and then counteract it.
 """
 
 from __future__ import annotations
@@ -16,7 +16,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 import pinocchio as pin
 
-from .plan import MPCResult
+from .plan import MPCResult, knot_interval
 
 if TYPE_CHECKING:
     from ..systems import System
@@ -33,7 +33,7 @@ class ObjectWrenchObserver:
 
     def __init__(self, system: System, h: float, gain: float, rotation: bool,
                  limit: tuple[float, float]) -> None:
-        self.system, self.h, self.gain, self.rotation = system, h, gain, rotation
+        self.h, self.gain, self.rotation = h, gain, rotation
         self.limit = (float(limit[0]), float(limit[1]))
         self.wrench = np.zeros(6)
         self._object_q = np.asarray(system.object_q)
@@ -60,8 +60,7 @@ class ObjectWrenchObserver:
         times = previous.times
         if not (0.0 < dt <= times[-1] - times[0]):
             return self.wrench
-        j = min(int(np.searchsorted(times, t, side="right")) - 1, len(times) - 2)
-        s = (t - times[j]) / (times[j + 1] - times[j])
+        j, s = knot_interval(times, t)
         start, end = previous.xs[j, self._object_q], previous.xs[j + 1, self._object_q]
         measured = q[self._object_q]
         scale = self.gain / (self.h * dt)

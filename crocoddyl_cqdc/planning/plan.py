@@ -113,6 +113,13 @@ class MPCResult:
         }
 
 
+def knot_interval(times: np.ndarray, t: float) -> tuple[int, float]:
+    """The knots ``j, j + 1`` of ``times`` around ``t`` (the last two past the end) and ``t``'s
+    fraction ``s`` between them: a quantity linear between knots is ``(1 - s) x_j + s x_j+1``."""
+    j = min(max(int(np.searchsorted(times, t, side="right")) - 1, 0), len(times) - 2)
+    return j, float((t - times[j]) / (times[j + 1] - times[j]))
+
+
 def synthetic_plan(system: System, xs: np.ndarray, us: np.ndarray, forces: np.ndarray,
                    t: float = 0.0, h: float = 0.1) -> MPCResult:
     """A plan made by hand (tests, holds): knots ``xs`` (N+1, nq), inputs ``us`` (N, 16),
