@@ -24,6 +24,8 @@ model's (convex, and under Coulomb's law): the rotation (the rotation vector of
     python scripts/plant_probes.py reach OUT.jsonl RUN_DIR [RUN_DIR ...]
     python scripts/plant_probes.py prediction OUT.jsonl RUN_DIR [RUN_DIR ...]
     python scripts/plant_probes.py drift OUT.jsonl --seeds 0-1 [--design NAME --mpc ...]
+    python scripts/plant_probes.py moments OUT.jsonl --systems rotz_cuboid --seeds 0-3
+        [--design NAME --mpc ...]
 
 ``squeeze`` measures, on the model's steps for the MPC's own inputs, how much of the
 contacts' torque about the vertical is net (turns the object) and how much cancels;
@@ -31,9 +33,12 @@ contacts' torque about the vertical is net (turns the object) and how much cance
 ``reach`` reads recorded free-object runs (``cqdc run ... --out RUN_DIR``) and asks how many
 of their plans move the object at all in their first step, and whether the fingertips
 were within reach of it when they do not; ``prediction`` reads them for how far the object
-ends from where the plan before put it, as a bias and a spread; ``drift`` steps a design's MPC inputs from rest
-and gives the object's mean translation per step and each body's mean force on it,
-PyBullet against the model.
+ends from where the plan before put it, as a bias and a spread; ``drift`` steps a
+design's MPC inputs from rest and gives the object's mean translation per step and each
+body's mean force on it, PyBullet against the model; ``moments`` runs the yaw task in
+closed loop and gives each body's mean moment on the object about the task's axis in
+PyBullet, beside the plans' first step per pair in the model, and on a hinge the
+balance of those moments with its damping and inertia.
 """
 
 from __future__ import annotations
@@ -58,7 +63,7 @@ from crocoddyl_cqdc.cli.options import seed_range  # noqa: E402
 from crocoddyl_cqdc.control.pd import JointPDParams  # noqa: E402
 from crocoddyl_cqdc.experiments import calibration  # noqa: E402
 from crocoddyl_cqdc.experiments.designs import DESIGNS, compare, configure  # noqa: E402
-from crocoddyl_cqdc.experiments.run import RunConfig, config_from_dict  # noqa: E402
+from crocoddyl_cqdc.experiments.run import RunConfig, config_from_dict, execute  # noqa: E402
 from crocoddyl_cqdc.metrics import object_yaw  # noqa: E402
 from crocoddyl_cqdc.planning import MPCConfig, configure_model  # noqa: E402
 from crocoddyl_cqdc.planning.plan import knot_interval  # noqa: E402
@@ -66,6 +71,7 @@ from crocoddyl_cqdc.sim import CQDCPlant, bullet  # noqa: E402
 from crocoddyl_cqdc.sim._pybullet import pybullet as pb  # noqa: E402
 from crocoddyl_cqdc.sim.bullet import FINGERTIP_LINKS  # noqa: E402
 from crocoddyl_cqdc.systems import load_system  # noqa: E402
+from crocoddyl_cqdc.systems.allegro import BODIES, body_geometry  # noqa: E402
 
 SYSTEM = "free_sphere"
 
@@ -236,6 +242,105 @@ def drift(args: argparse.Namespace) -> None:
         print(f"mean force on the object, {k}: " + "; ".join(
             f"{name} " + " ".join(f"{x:+.2f}" for x in f) for name, f in forces.items()
             if np.abs(f).max() >= 0.05))
+
+
+@contextlib.contextmanager
+def recorded_moments(system: Any) -> Iterator[dict[str, float]]:
+    """While inside, every `bullet.PyBulletEnv` step adds each body's moment on the object
+    about ``system.up`` through the object joint's origin [N m] to the yielded sums (by
+    `allegro.BODIES` label, or ``"table"``); ``"steps"`` counts the steps and, on a hinge,
+    ``"hinge_rate"`` sums its rate [rad/s] and ``"first_rate"``, ``"last_rate"`` hold the
+    rate after the first and the last step."""
+    env, step = bullet.PyBulletEnv, bullet.PyBulletEnv.step
+    up = np.asarray(system.up, dtype=float)
+    data = system.model.createData()
+    sums: dict[str, float] = {"steps": 0.0, "hinge_rate": 0.0, "first_rate": 0.0,
+                              "last_rate": 0.0}
+    label = {link: body for body, link in BODIES.items()}
+
+    def new_step(self: Any, tau: np.ndarray) -> Any:
+        obs = step(self, tau)
+        pin.forwardKinematics(system.model, data, obs.q)
+        centre = data.oMi[system.object_joint_id].translation
+        for contact in self.contacts():
+            name = "table" if contact.other == "table" else label[contact.link]
+            moment = float(np.cross(contact.position_on_object - centre, contact.force) @ up)
+            sums[name] = sums.get(name, 0.0) + moment
+        sums["steps"] += 1.0
+        if not system.free_object:
+            rate = float(obs.v[system.object_v][0])
+            sums["hinge_rate"] += rate
+            sums["last_rate"] = rate
+            if sums["steps"] == 1.0:
+                sums["first_rate"] = rate
+        return obs
+
+    env.step = new_step
+    try:
+        yield sums
+    finally:
+        env.step = step
+
+
+def moments(args: argparse.Namespace) -> None:
+    """Which body turns the object and which resists it: per closed-loop run of the yaw
+    task, each body's moment on the object about the task's axis, averaged over the plant's
+    steps in PyBullet, and each pair's in the MPC's model on the plans' first steps (their
+    configurations and first inputs, `model_contacts`). On a hinge the plant's moments
+    and its damping ``-d`` times the mean rate balance its inertia times the mean
+    acceleration (``balance_residual_nm``, the check that no moment is missed)."""
+    with args.out.open("w") as stream:
+        for name in args.systems:
+            for seed in seed_range(args.seeds):
+                config = configure(DESIGNS[args.design], RunConfig(
+                    system=name, task="yaw", seed=seed, duration=args.duration))
+                config = replace(config, mpc=replace(config.mpc_config(),
+                                                     **mpc_assignments(args.mpc)))
+                system = load_system(name, config.contacts)
+                plans: dict[float, tuple[np.ndarray, np.ndarray]] = {}  # by planning time
+
+                def keep(obs: Any, plan: Any, target: Any) -> None:
+                    plans.setdefault(plan.t, (plan.xs[0].copy(), plan.us[0].copy()))
+
+                with recorded_moments(system) as sums:
+                    metrics = execute(config, on_tick=keep)
+                steps = sums.pop("steps")
+                rate = sums.pop("hinge_rate") / steps
+                change = sums.pop("last_rate") - sums.pop("first_rate")
+                plant = {body: total / steps for body, total in sums.items()}
+                mpc_config = config.mpc_config()
+                configure_model(system, mpc_config)
+                states, inputs = (np.array(a) for a in zip(*plans.values()))
+                planned = model_contacts(system, states, inputs, mpc_config)[1].mean(0)
+                label = {body_geometry(body): body for body in BODIES}
+                model = {label.get(pair.split("/")[1], "table"): float(m)
+                         for pair, m in zip(system.pair_names, planned)}
+                row = {"system": name, "seed": seed, "duration": args.duration,
+                       "design": args.design, "mpc_changes": mpc_assignments(args.mpc),
+                       "status": metrics["status"],
+                       "rotation_speed_rad_s": metrics["rotation_speed_rad_s"],
+                       "plans": len(plans), "plant_moment_nm": plant,
+                       "plant_net_nm": float(sum(plant.values())),
+                       "model_moment_nm": model, "model_net_nm": float(planned.sum())}
+                if not system.free_object:
+                    # The hinge's inertia about its axis (z of the joint frame).
+                    inertia = system.model.inertias[system.object_joint_id].matrix()[5, 5]
+                    row["hinge_damping_moment_nm"] = -system.hinge_damping * rate
+                    row["inertial_moment_nm"] = inertia * change / (
+                        steps * config.plant_settings().time_step)
+                    row["balance_residual_nm"] = (row["plant_net_nm"]
+                                                  + row["hinge_damping_moment_nm"]
+                                                  - row["inertial_moment_nm"])
+                stream.write(json.dumps(row) + "\n")
+                stream.flush()
+                shown = sorted(set(plant) | set(model), key=lambda b: -abs(plant.get(b, 0.0)))
+                damping = row.get("hinge_damping_moment_nm")
+                print(f"{name} seed {seed}: {row['rotation_speed_rad_s']:.3f} rad/s; net moment "
+                      f"plant {row['plant_net_nm']:+.4f}, plans {row['model_net_nm']:+.4f} N m"
+                      + (f", hinge damping {damping:+.4f}" if damping is not None else "")
+                      + "; per body (plant / plans): "
+                      + ", ".join(f"{b} {plant.get(b, 0.0):+.4f} / {model.get(b, 0.0):+.4f}"
+                                  for b in shown))
 
 
 def mpc_inputs(name: str, seeds: str, duration: float, mpc_config: MPCConfig | None = None
@@ -564,9 +669,18 @@ def main() -> None:
     predicted = commands.add_parser("prediction")
     predicted.add_argument("out", type=Path)
     predicted.add_argument("runs", nargs="+", type=Path, metavar="RUN_DIR")
+    turning = commands.add_parser("moments")
+    turning.add_argument("out", type=Path)
+    turning.add_argument("--systems", nargs="+", default=["rotz_cuboid"])
+    turning.add_argument("--seeds", default="0-3")
+    turning.add_argument("--duration", type=float, default=20.0)
+    turning.add_argument("--design", default="default", choices=list(DESIGNS))
+    turning.add_argument("--mpc", action="append", default=[], metavar="NAME=VALUE",
+                         help="a field of the MPC's configuration over the design's")
     args = parser.parse_args()
     {"prediction": prediction, "one-step": one_step, "closed-loop": closed_loop, "squeeze": squeeze,
-     "resistance": resistance, "reach": reach, "drift": drift}[args.command](args)
+     "resistance": resistance, "reach": reach, "drift": drift,
+     "moments": moments}[args.command](args)
 
 
 if __name__ == "__main__":

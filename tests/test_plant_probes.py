@@ -14,6 +14,7 @@ import crocoddyl_cqdc as cq
 from crocoddyl_cqdc.experiments.run import RunConfig
 from crocoddyl_cqdc.sim import bullet
 from crocoddyl_cqdc.sim._pybullet import pybullet as pb
+from crocoddyl_cqdc.systems.allegro import BODIES, FINGERS
 
 @pytest.fixture(scope="module")
 def probes():
@@ -168,3 +169,21 @@ def test_stepped_averages_over_the_step_and_its_start(probes) -> None:
     assert abs(record.yaw_torque["table"][0]) < 1e-6
     np.testing.assert_allclose(position[0], q[system.object_q[:3]], atol=5e-4)
     np.testing.assert_allclose(q_next[0][system.object_q[:3]], q[system.object_q[:3]], atol=5e-4)
+
+
+def test_moments_balance_the_hinge_and_name_the_bodies(probes, tmp_path: Path) -> None:
+    """A second of the hinged sphere's yaw task in closed loop: the hand's moments about the
+    hinge, its damping and its inertia times the mean acceleration balance (a moment missed
+    or of the wrong sign would not), the hand turns it forwards, and both sides name the
+    hand's bodies by their labels (the model's pairs: the fingertips and nothing else)."""
+    args = type("Args", (), {"out": tmp_path / "moments.jsonl", "systems": ["rotz_sphere"],
+                             "seeds": "0", "duration": 1.0, "design": "default",
+                             "mpc": []})()
+    probes.moments(args)
+    row = json.loads(args.out.read_text())
+    assert row["status"] == "ok" and row["plans"] == 20
+    assert row["plant_net_nm"] > 0.0 and row["model_net_nm"] > 0.0
+    scale = max(abs(row["plant_net_nm"]), abs(row["hinge_damping_moment_nm"]))
+    assert abs(row["balance_residual_nm"]) < 0.01 * scale
+    assert set(row["plant_moment_nm"]) <= set(BODIES)
+    assert set(row["model_moment_nm"]) == {f"{finger} tip" for finger in FINGERS}
