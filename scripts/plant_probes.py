@@ -282,6 +282,29 @@ def recorded_moments(system: Any) -> Iterator[dict[str, float]]:
         env.step = step
 
 
+def moment_agreement(plant: dict[str, float], model: dict[str, float]) -> dict[str, float]:
+    """How the hand's moments on the object in the plant (by body) compare with the plans'
+    (by pair; the table left out): the cosine of the two vectors over every body either
+    names (1: the same bodies turn and resist in the same proportions), the plant's net
+    over the plans', and the share of the plant's moment (in size) given by bodies the
+    model has (None where a side has no moment)."""
+    bodies = sorted((set(plant) | set(model)) - {"table"})
+    a = np.array([plant.get(body, 0.0) for body in bodies])
+    b = np.array([model.get(body, 0.0) for body in bodies])
+    size = np.abs(a).sum()
+    if size == 0.0 or not b.any():
+        return {"body_cosine": None, "net_ratio": None, "modelled_share": None}
+    return {"body_cosine": float(a @ b / (np.linalg.norm(a) * np.linalg.norm(b))),
+            "net_ratio": float(a.sum() / b.sum()) if b.sum() != 0.0 else None,
+            "modelled_share": float(sum(abs(plant.get(body, 0.0)) for body in bodies
+                                        if body in model) / size)}
+
+
+def shown_number(value: float | None) -> str:
+    """A figure of `moment_agreement` for the console."""
+    return "-" if value is None else f"{value:.2f}"
+
+
 def moments(args: argparse.Namespace) -> None:
     """Which body turns the object and which resists it: per closed-loop run of the yaw
     task, each body's moment on the object about the task's axis, averaged over the plant's
@@ -321,7 +344,8 @@ def moments(args: argparse.Namespace) -> None:
                        "rotation_speed_rad_s": metrics["rotation_speed_rad_s"],
                        "plans": len(plans), "plant_moment_nm": plant,
                        "plant_net_nm": float(sum(plant.values())),
-                       "model_moment_nm": model, "model_net_nm": float(planned.sum())}
+                       "model_moment_nm": model, "model_net_nm": float(planned.sum()),
+                       **moment_agreement(plant, model)}
                 if not system.free_object:
                     # The hinge's inertia about its axis (z of the joint frame).
                     inertia = system.model.inertias[system.object_joint_id].matrix()[5, 5]
@@ -337,6 +361,8 @@ def moments(args: argparse.Namespace) -> None:
                 damping = row.get("hinge_damping_moment_nm")
                 print(f"{name} seed {seed}: {row['rotation_speed_rad_s']:.3f} rad/s; net moment "
                       f"plant {row['plant_net_nm']:+.4f}, plans {row['model_net_nm']:+.4f} N m"
+                      f" (cosine by body {shown_number(row['body_cosine'])}, the model's "
+                      f"bodies' share of the plant's {shown_number(row['modelled_share'])})"
                       + (f", hinge damping {damping:+.4f}" if damping is not None else "")
                       + "; per body (plant / plans): "
                       + ", ".join(f"{b} {plant.get(b, 0.0):+.4f} / {model.get(b, 0.0):+.4f}"
