@@ -26,6 +26,7 @@ model's (convex, and under Coulomb's law): the rotation (the rotation vector of
     python scripts/plant_probes.py drift OUT.jsonl --seeds 0-1 [--design NAME --mpc ...]
     python scripts/plant_probes.py moments OUT.jsonl --systems rotz_cuboid --seeds 0-3
         [--design NAME --mpc ...]
+    python scripts/plant_probes.py moments-table MOMENTS.jsonl [...]
 
 ``squeeze`` measures, on the model's steps for the MPC's own inputs, how much of the
 contacts' torque about the vertical is net (turns the object) and how much cancels;
@@ -369,6 +370,45 @@ def moments(args: argparse.Namespace) -> None:
                                   for b in shown))
 
 
+def moments_table(args: argparse.Namespace) -> None:
+    """`moments` rows as a Markdown table: per system, design and seed group (tuning below
+    100, held out from 100), the means over the runs that ended ok of the rotation speed,
+    the plant's and the plans' net moments, `moment_agreement`'s figures, and the bodies
+    the model lacks that gave the plant's largest moment."""
+    groups: dict[tuple[str, str, str], list[dict[str, Any]]] = {}
+    for path in args.files:
+        for line in path.read_text().splitlines():
+            row = json.loads(line)
+            seeds = "100-" if row["seed"] >= 100 else "0-99"
+            key = (row["system"], row["design"], seeds)
+            groups.setdefault(key, []).append(row)
+    print("| system | design | seeds | runs ok | rad/s | net plant / plans [mN m] | cosine by body "
+          "| net ratio | model's bodies' share | largest unmodelled [mN m] |")
+    print("|---|---|---|---|---|---|---|---|---|---|")
+
+    def mean(rows: list[dict[str, Any]], name: str) -> float:
+        values = [r[name] for r in rows if r[name] is not None]
+        return float(np.mean(values)) if values else float("nan")
+
+    for (system, design, seeds), rows in groups.items():
+        ok = [r for r in rows if r["status"] == "ok"]
+        if not ok:
+            print(f"| {system} | {design} | {seeds} | 0/{len(rows)} | - | - | - | - | - | - |")
+            continue
+        unmodelled: dict[str, float] = {}
+        for r in ok:
+            for body, m in r["plant_moment_nm"].items():
+                if body not in r["model_moment_nm"] and body != "table":
+                    unmodelled[body] = unmodelled.get(body, 0.0) + m / len(ok)
+        top = sorted(unmodelled.items(), key=lambda item: -abs(item[1]))[:2]
+        print(f"| {system} | {design} | {seeds} | {len(ok)}/{len(rows)} "
+              f"| {mean(ok, 'rotation_speed_rad_s'):.3f} "
+              f"| {1e3 * mean(ok, 'plant_net_nm'):+.2f} / {1e3 * mean(ok, 'model_net_nm'):+.2f} "
+              f"| {mean(ok, 'body_cosine'):.2f} | {mean(ok, 'net_ratio'):.2f} "
+              f"| {mean(ok, 'modelled_share'):.2f} "
+              f"| {', '.join(f'{b} {1e3 * m:+.2f}' for b, m in top) or '-'} |")
+
+
 def mpc_inputs(name: str, seeds: str, duration: float, mpc_config: MPCConfig | None = None
                ) -> tuple[np.ndarray, np.ndarray]:
     """The configurations the MPC planned from and its inputs there, along closed-loop runs
@@ -703,10 +743,12 @@ def main() -> None:
     turning.add_argument("--design", default="default", choices=list(DESIGNS))
     turning.add_argument("--mpc", action="append", default=[], metavar="NAME=VALUE",
                          help="a field of the MPC's configuration over the design's")
+    table = commands.add_parser("moments-table")
+    table.add_argument("files", nargs="+", type=Path, metavar="MOMENTS.jsonl")
     args = parser.parse_args()
     {"prediction": prediction, "one-step": one_step, "closed-loop": closed_loop, "squeeze": squeeze,
      "resistance": resistance, "reach": reach, "drift": drift,
-     "moments": moments}[args.command](args)
+     "moments": moments, "moments-table": moments_table}[args.command](args)
 
 
 if __name__ == "__main__":
