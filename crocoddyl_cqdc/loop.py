@@ -205,6 +205,7 @@ def run_loop(mpc: ContactImplicitMPC, plant: Plant, duration: float, *,
                                 points=contacts.point_on_object, normals=contacts.normal,
                                 slip=np.linalg.norm(contacts.tangential_velocity, axis=1),
                                 body_near=bodies.near, body_force=bodies.force,
+                                body_moment=bodies.moment,
                                 solve_time=solve_time, **row)
             ticks_done = k + 1  # after the row: an interrupted append leaves no count ahead
             if on_tick is not None:

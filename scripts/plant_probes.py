@@ -65,7 +65,7 @@ from crocoddyl_cqdc.control.pd import JointPDParams  # noqa: E402
 from crocoddyl_cqdc.experiments import calibration  # noqa: E402
 from crocoddyl_cqdc.experiments.designs import DESIGNS, compare, configure  # noqa: E402
 from crocoddyl_cqdc.experiments.run import RunConfig, config_from_dict, execute  # noqa: E402
-from crocoddyl_cqdc.metrics import object_yaw  # noqa: E402
+from crocoddyl_cqdc.metrics import compare_moments, object_yaw  # noqa: E402
 from crocoddyl_cqdc.planning import MPCConfig, configure_model  # noqa: E402
 from crocoddyl_cqdc.planning.plan import knot_interval  # noqa: E402
 from crocoddyl_cqdc.sim import CQDCPlant, bullet  # noqa: E402
@@ -283,26 +283,8 @@ def recorded_moments(system: Any) -> Iterator[dict[str, float]]:
         env.step = step
 
 
-def moment_agreement(plant: dict[str, float], model: dict[str, float]) -> dict[str, float]:
-    """How the hand's moments on the object in the plant (by body) compare with the plans'
-    (by pair; the table left out): the cosine of the two vectors over every body either
-    names (1: the same bodies turn and resist in the same proportions), the plant's net
-    over the plans', and the share of the plant's moment (in size) given by bodies the
-    model has (None where a side has no moment)."""
-    bodies = sorted((set(plant) | set(model)) - {"table"})
-    a = np.array([plant.get(body, 0.0) for body in bodies])
-    b = np.array([model.get(body, 0.0) for body in bodies])
-    size = np.abs(a).sum()
-    if size == 0.0 or not b.any():
-        return {"body_cosine": None, "net_ratio": None, "modelled_share": None}
-    return {"body_cosine": float(a @ b / (np.linalg.norm(a) * np.linalg.norm(b))),
-            "net_ratio": float(a.sum() / b.sum()) if b.sum() != 0.0 else None,
-            "modelled_share": float(sum(abs(plant.get(body, 0.0)) for body in bodies
-                                        if body in model) / size)}
-
-
 def shown_number(value: float | None) -> str:
-    """A figure of `moment_agreement` for the console."""
+    """A figure of `compare_moments` for the console."""
     return "-" if value is None else f"{value:.2f}"
 
 
@@ -346,7 +328,8 @@ def moments(args: argparse.Namespace) -> None:
                        "plans": len(plans), "plant_moment_nm": plant,
                        "plant_net_nm": float(sum(plant.values())),
                        "model_moment_nm": model, "model_net_nm": float(planned.sum()),
-                       **moment_agreement(plant, model)}
+                       **compare_moments({b: m for b, m in plant.items() if b != "table"},
+                                         {b: m for b, m in model.items() if b != "table"})}
                 if not system.free_object:
                     # The hinge's inertia about its axis (z of the joint frame).
                     inertia = system.model.inertias[system.object_joint_id].matrix()[5, 5]

@@ -19,7 +19,8 @@ import numpy as np
 
 COLUMNS = ("rotation", "rotation_speed", "slippage", "joint_speed", "rotation_ratio",
            "position_ratio", "direction_error", "force_ratio", "planned_force", "measured_force",
-           "planned_across_gap_share", "orientation_error_rad", "position_error_m")
+           "planned_across_gap_share", "moment_cosine", "net_moment_ratio",
+           "orientation_error_rad", "position_error_m")
 YAW_FLOOR = (4.7, 0.03)
 """Issue 29's yaw task: at least 4.7 rad (270 degrees) in 20 s, within 3 cm of the start."""
 

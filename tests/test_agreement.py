@@ -12,7 +12,7 @@ from crocoddyl_cqdc.experiments import RunConfig, execute
 from crocoddyl_cqdc.loop import run_loop
 from crocoddyl_cqdc.recording import SeriesWriter
 from crocoddyl_cqdc.sim import CQDCPlant
-from crocoddyl_cqdc.systems.allegro import BODIES
+from crocoddyl_cqdc.systems.allegro import BODIES, FINGERS
 
 
 class HalfHeartedPlant(CQDCPlant):
@@ -22,12 +22,18 @@ class HalfHeartedPlant(CQDCPlant):
         return super().step(0.5 * np.asarray(command))
 
 
-def agreement_on_the_model(name: str, plant_type: type = CQDCPlant, steps: int = 15) -> dict:
+def loop_on_the_model(name: str, plant_type: type = CQDCPlant, steps: int = 15
+                      ) -> tuple[cq.System, cq.ContactImplicitMPC, CQDCPlant, SeriesWriter]:
     system = cq.load_system(name)
     mpc = cq.ContactImplicitMPC(system, cq.YawRate(system, 0.79))
     plant = plant_type(system, kappa=mpc.config.kappa)
     recorder = SeriesWriter(None)
     run_loop(mpc, plant, steps * plant.dt, recorder=recorder)
+    return system, mpc, plant, recorder
+
+
+def agreement_on_the_model(name: str, plant_type: type = CQDCPlant, steps: int = 15) -> dict:
+    system, mpc, plant, recorder = loop_on_the_model(name, plant_type, steps)
     return metrics.motion_agreement(system, recorder.series.chunks(100),
                                     recorder.plans.chunks(100), mpc.config.h, plant.dt)
 
@@ -48,6 +54,50 @@ def test_motion_agreement_sees_a_plant_that_does_less() -> None:
     """A plant that moves the fingers half as far turns the sphere less than planned."""
     ratio = agreement_on_the_model("rotz_sphere", HalfHeartedPlant)["rotation_ratio"]
     assert ratio["median"] < 0.8
+
+
+@pytest.mark.parametrize("name", ["rotz_sphere", "free_sphere"])
+def test_moment_agreement_is_one_on_the_plans_own_model(name: str) -> None:
+    """On the planner's model each plan's first step is the plant's step: every fingertip
+    gives the object the moment the plan has it give, so the two agree fully; the other
+    bodies have no pair in the model and none on this plant."""
+    system, _, _, recorder = loop_on_the_model(name)
+    moments = metrics.moment_agreement(system, recorder.series.chunks(100),
+                                       recorder.plans.chunks(100))
+    tips = [f"{finger} tip" for finger in FINGERS]
+    assert moments["body_cosine"] == pytest.approx(1.0, abs=1e-9)
+    assert moments["net_ratio"] == pytest.approx(1.0, abs=1e-9)
+    assert moments["modelled_share"] == pytest.approx(1.0)
+    for tip in tips:
+        assert moments["plant_nm"][tip] == pytest.approx(moments["plan_nm"][tip], abs=1e-12)
+    assert any(abs(moments["plant_nm"][tip]) > 1e-4 for tip in tips)
+    assert all(moments["plan_nm"][body] is None and moments["plant_nm"][body] == 0.0
+               for body in BODIES if body not in tips)
+    np.testing.assert_allclose(moments["axis"], system.object_axis)
+
+
+def test_moment_agreement_sees_a_plant_that_does_less() -> None:
+    """Half of every displacement: the fingertips press otherwise than planned."""
+    system, _, _, recorder = loop_on_the_model("rotz_sphere", HalfHeartedPlant)
+    moments = metrics.moment_agreement(system, recorder.series.chunks(100),
+                                       recorder.plans.chunks(100))
+    assert moments["net_ratio"] < 0.9
+
+
+def test_compare_moments_by_body() -> None:
+    """The same moments agree fully; a body the plan lacks lowers the share it explains and
+    the cosine; opposite moments give -1; no moment on a side gives None."""
+    plan = {"index tip": 0.003, "thumb tip": -0.001}
+    same = metrics.compare_moments({"index tip": 0.003, "thumb tip": -0.001}, plan)
+    assert same == pytest.approx({"body_cosine": 1.0, "net_ratio": 1.0, "modelled_share": 1.0})
+    extra = metrics.compare_moments({"index tip": 0.003, "thumb tip": -0.001,
+                                     "middle distal": -0.004}, plan)
+    assert extra["modelled_share"] == pytest.approx(0.5)
+    assert extra["net_ratio"] == pytest.approx(-1.0)
+    assert extra["body_cosine"] == pytest.approx(1e-5 / (np.sqrt(26e-6) * np.sqrt(1e-5)))
+    opposite = metrics.compare_moments({"index tip": -0.003, "thumb tip": 0.001}, plan)
+    assert opposite["body_cosine"] == pytest.approx(-1.0)
+    assert metrics.compare_moments({}, plan)["body_cosine"] is None
 
 
 def test_force_agreement_counts_contacts_above_the_noise() -> None:
@@ -79,6 +129,11 @@ def test_a_pybullet_run_reports_agreement_for_every_body(tmp_path) -> None:
     shares = [b["impulse_share"] for b in agreement["bodies"].values() if b["impulse_share"]]
     assert sum(shares) == pytest.approx(1.0)
     assert agreement["motion"]["rotation_ratio"]["samples"] >= 15
+    moments = agreement["moments"]
+    assert set(moments["plant_nm"]) == set(BODIES)
+    modelled = {f"{finger} tip" for finger in FINGERS}
+    assert all((moments["plan_nm"][body] is None) == (body not in modelled) for body in BODIES)
+    assert -1.0 <= moments["body_cosine"] <= 1.0 and 0.0 < moments["modelled_share"] <= 1.0
 
 
 def test_the_whole_hand_model_plans_with_the_palm_and_links() -> None:

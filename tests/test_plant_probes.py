@@ -188,18 +188,3 @@ def test_moments_balance_the_hinge_and_name_the_bodies(probes, tmp_path: Path) -
     assert set(row["plant_moment_nm"]) <= set(BODIES)
     assert set(row["model_moment_nm"]) == {f"{finger} tip" for finger in FINGERS}
 
-
-def test_moment_agreement_compares_bodies_and_nets(probes) -> None:
-    """The same moments on both sides agree fully; a body the model lacks lowers the share
-    it explains and the cosine; the table does not count; opposite moments give -1."""
-    plans = {"index tip": 0.003, "thumb tip": -0.001, "table": 0.5}
-    same = probes.moment_agreement({"index tip": 0.003, "thumb tip": -0.001}, plans)
-    assert same == pytest.approx({"body_cosine": 1.0, "net_ratio": 1.0, "modelled_share": 1.0})
-    extra = probes.moment_agreement({"index tip": 0.003, "thumb tip": -0.001,
-                                     "middle distal": -0.004}, plans)
-    assert extra["modelled_share"] == pytest.approx(0.5)
-    assert extra["net_ratio"] == pytest.approx(-1.0)
-    assert extra["body_cosine"] == pytest.approx(1e-5 / (np.sqrt(26e-6) * np.sqrt(1e-5)))
-    opposite = probes.moment_agreement({"index tip": -0.003, "thumb tip": 0.001}, plans)
-    assert opposite["body_cosine"] == pytest.approx(-1.0)
-    assert probes.moment_agreement({}, plans)["body_cosine"] is None

@@ -215,6 +215,10 @@ def test_hinge_moment_of_the_contact_forces_balances_the_motion(name):
                 np.cross(c.position_on_object - centre, c.force) @ axis for c in contacts)
             friction_impulse += env.dt * sum(
                 np.cross(c.position_on_object - centre, c.friction) @ axis for c in contacts)
+            # Each body's moment in `body_contacts` is its share of the hand's.
+            hand = sum(np.cross(c.position_on_object - centre, c.force) @ axis
+                       for c in contacts if c.other == "hand")
+            assert env.body_contacts().moment.sum() == pytest.approx(hand, abs=1e-12)
             _check_tactile_is_the_contact_report(env, contacts, obs.tactile, touching=False)
         angle = obs.q[system.object_q][0] - start.q[system.object_q][0]
         rate = obs.v[system.object_v][0]

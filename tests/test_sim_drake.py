@@ -204,6 +204,10 @@ def test_tactile_is_drakes_contact_report_and_balances_the_hinge(systems, name):
         contacts = env.contacts()
         contact_impulse += env.dt * sum(
             (np.cross(c.point - centre, c.force) + c.torque) @ axis for c in contacts)
+        # Each body's moment in `body_contacts` is its share of that moment.
+        hand = sum((np.cross(c.point - centre, c.force) + c.torque) @ axis
+                   for c in contacts if c.other == "hand")
+        assert env.body_contacts().moment.sum() == pytest.approx(hand, abs=1e-12)
         report = _contact_results_on_object(env)
         np.testing.assert_allclose(obs.tactile, [report[n] for n in FINGERTIP_FRAMES],
                                    atol=1e-12)

@@ -273,6 +273,9 @@ def test_tactile_signs_on_a_hinge(systems):
             obs = env.step(implicit_pd(env, obs, q_target))
             contacts = env.contact_forces()
             impulse += env.dt * sum(np.cross(p - centre, f) @ axis for _, p, f in contacts)
+            # Each body's moment in `body_contacts` is its share of the hand's (no table here).
+            assert env.body_contacts().moment.sum() == pytest.approx(
+                sum(np.cross(p - centre, f) @ axis for _, p, f in contacts), abs=1e-12)
             touching += np.abs(obs.tactile).sum() > 0.5
             tips = [env.model.body(name).id for name in FINGERTIP_FRAMES]
             np.testing.assert_allclose(obs.tactile, -_mujoco_contact_wrenches(env)[tips],

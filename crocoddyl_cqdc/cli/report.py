@@ -89,6 +89,18 @@ def agreement_rows(agreement: dict[str, Any] | None) -> list[tuple[str, str]]:
            f"plant {_percent(v['plant'])})" for share, name, v in bodies[:4] if share > 0.0]
     if top:
         rows.append(("impulse on the object", ", ".join(top)))
+    moments = agreement.get("moments") or {}
+    if moments.get("body_cosine") is not None:
+        plant, plan = moments["plant_nm"], moments["plan_nm"]
+        unmodelled = sorted(((abs(m), body) for body, m in plant.items()
+                             if plan.get(body) is None and m != 0.0), reverse=True)
+        rest = ", ".join(f"{body} {1e3 * plant[body]:+.2f}" for _, body in unmodelled[:2])
+        rows.append(("moments about the object's axis",
+                     f"net plant {1e3 * sum(plant.values()):+.2f} / plan "
+                     f"{1e3 * sum(m for m in plan.values() if m is not None):+.2f} mN m, "
+                     f"cosine by body {moments['body_cosine']:.2f}, the model's bodies "
+                     f"{100 * moments['modelled_share']:.0f}% of the plant's"
+                     + (f" (others: {rest} mN m)" if rest else "")))
     return rows
 
 

@@ -269,8 +269,8 @@ def _execute(config: RunConfig, out: Path, viewer: Any, realtime: bool) -> dict[
 
 def _keep_open(viewer: Any) -> None:
     """Block until Ctrl-C, the viewer left open."""
-    print(f"the live viewer stays open at {viewer.web_url}: Ctrl-C closes it", flush=True)
-    try:
+    try:  # before the line that invites Ctrl-C: one pressed as soon as it shows is caught
+        print(f"the live viewer stays open at {viewer.web_url}: Ctrl-C closes it", flush=True)
         while True:
             time.sleep(3600)
     except KeyboardInterrupt:

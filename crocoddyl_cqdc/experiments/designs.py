@@ -241,7 +241,9 @@ def summary(metrics: dict[str, Any]) -> dict[str, Any]:
            "planned_out_of_contact_share": force.get("planned_out_of_contact_share"),
            "planned_across_gap_share": force.get("planned_across_gap", {}).get("share"),
            "planned_force": sum(v["planned_mean"] for v in forces.values()),
-           "measured_force": sum(v["measured_mean"] for v in forces.values())}
+           "measured_force": sum(v["measured_mean"] for v in forces.values()),
+           "moment_cosine": agreement.get("moments", {}).get("body_cosine"),
+           "net_moment_ratio": agreement.get("moments", {}).get("net_ratio")}
     for name in ("orientation_error_rad", "position_error_m"):
         if name in metrics:
             row[name] = metrics[name]["final"]

@@ -409,7 +409,9 @@ def run_metrics(system: System, config: RunConfig, task: Task, recorder: SeriesW
                       "planned_across_gap": metrics.planned_force_across_gap(
                           system, plans(metrics.CHUNK_ROWS))},
             "bodies": metrics.body_agreement(system, series(metrics.CHUNK_ROWS),
-                                             plans(metrics.CHUNK_ROWS))}
+                                             plans(metrics.CHUNK_ROWS)),
+            "moments": metrics.moment_agreement(system, series(metrics.CHUNK_ROWS),
+                                                plans(metrics.CHUNK_ROWS))}
     return result
 
 

@@ -13,16 +13,22 @@ Three views, each computed chunk by chunk like the run's other metrics:
 - contact per body of the hand (`body_agreement`): the share of time each
   body is in contact in the plan (``phi < CONTACT_DISTANCE`` at the plan's
   first knot; none for a body the model does not have) and in the plant,
-  and the impulse it gave the object.
+  and the impulse it gave the object;
+- moments (`moment_agreement`): each body's mean moment on the object about
+  its task axis (`System.object_axis`), in the plant and in the plans'
+  first steps: whether the bodies that turn the object and those that resist
+  it are the plan's, in the plan's proportions (`compare_moments`).
 """
 
 from __future__ import annotations
 
 from collections.abc import Iterable
 
+import crocoddyl
 import numpy as np
 import pinocchio as pin
 
+from .._core import ActionModelCQDC
 from ..systems import CONTACT_DISTANCE, System
 from ..systems.allegro import BODIES, FINGERS
 
@@ -181,6 +187,63 @@ def body_agreement(system: System, chunks: Iterable[np.ndarray], plans: Iterable
                    "impulse_ns": float(impulse[k]),
                    "impulse_share": float(impulse[k] / total) if total > 0.0 else None}
             for k, body in enumerate(BODIES)}
+
+
+def compare_moments(plant: dict[str, float], plan: dict[str, float]
+                    ) -> dict[str, float | None]:
+    """Plant against plan, by body (any label; a body one side lacks counts as zero
+    there): the cosine of the two moment vectors (1: the same bodies turn and resist
+    the object in the same proportions), the plant's net moment over the plan's, and the
+    share of the plant's moment (in size) given by bodies the plan has. None where a side
+    has no moment."""
+    bodies = sorted(set(plant) | set(plan))
+    a = np.array([plant.get(body, 0.0) for body in bodies])
+    b = np.array([plan.get(body, 0.0) for body in bodies])
+    size = float(np.abs(a).sum())
+    if size == 0.0 or not b.any():
+        return {"body_cosine": None, "net_ratio": None, "modelled_share": None}
+    return {"body_cosine": float(a @ b / (np.linalg.norm(a) * np.linalg.norm(b))),
+            "net_ratio": float(a.sum() / b.sum()) if b.sum() != 0.0 else None,
+            "modelled_share": sum(abs(plant.get(body, 0.0)) for body in plan) / size}
+
+
+def plan_moments(system: System, plans: Iterable[np.ndarray]) -> tuple[np.ndarray, int]:
+    """(pairs,): each pair's moment about the object's task axis of the plans' first-step
+    forces, at the witness points of the plans' first knots (the model's contacts there),
+    averaged over the plans; and how many plans that is."""
+    model = ActionModelCQDC(system, crocoddyl.CostModelSum(system.state, system.nu), 0.1, 100.0)
+    data = model.createData()
+    axis, total, count = system.object_axis, np.zeros(len(system.pair_names)), 0
+    for chunk in plans:
+        for xs, forces in zip(chunk["xs"], chunk["forces"]):
+            model.calc(data, xs[0], np.zeros(system.nu))
+            points = np.array([c.point_object for c in data.contacts])
+            total += np.cross(points - system.object_origin(xs[0]), forces[0]) @ axis
+            count += 1
+    return (total / count if count else total), count
+
+
+def moment_agreement(system: System, chunks: Iterable[np.ndarray], plans: Iterable[np.ndarray]
+                     ) -> dict[str, object]:
+    """Each hand body's mean moment on the object about its task axis [N m]: in the plant
+    (``body_moment`` of every tick; absent in series recorded before it was) and in the
+    plans' first steps (`plan_moments`; None for a body the model does not have), with
+    `compare_moments`' figures."""
+    moment, ticks = np.zeros(len(BODIES)), 0
+    for chunk in chunks:
+        if "body_moment" not in chunk.dtype.names:
+            return {}
+        moment += chunk["body_moment"].sum(axis=0)
+        ticks += chunk.size
+    planned, count = plan_moments(system, plans)
+    if ticks == 0 or count == 0:
+        return {}
+    rows = system.body_pairs
+    plant = {body: float(moment[k] / ticks) for k, body in enumerate(BODIES)}
+    plan = {body: float(planned[rows[k]]) for k, body in enumerate(BODIES) if rows[k] >= 0}
+    return {"axis": system.object_axis.tolist(), "plant_nm": plant,
+            "plan_nm": {body: plan.get(body) for body in BODIES},
+            **compare_moments({b: m for b, m in plant.items() if m != 0.0}, plan)}
 
 
 def agreement_figures(metrics: dict[str, object]) -> dict[str, object]:

@@ -67,8 +67,8 @@ from ..systems.allegro import BODIES, CONTACT_DISTANCE, DISTAL_LINKS, FINGERS, F
 from ._pybullet import pybullet as pb
 from .divergence import divergence_reason
 from .hand_urdf import hand_urdf
-from .plant import (BodyContacts, FingertipContacts, Observation, PlantInput, blocked_rows,
-                    clamped_torque, sensed)
+from .plant import (BodyContacts, FingertipContacts, Observation, PlantInput, axial_moments,
+                    blocked_rows, clamped_torque, sensed)
 from .settings import PyBulletSettings
 
 FINGERTIP_LINKS = FINGERTIP_FRAMES
@@ -442,7 +442,8 @@ class PyBulletEnv:
 
     def body_contacts(self) -> BodyContacts:
         """Per body of `allegro.BODIES`: within ``CONTACT_DISTANCE`` of the object (closest
-        points), and its contact force on the object at the last step (world) [N]."""
+        points), its contact force on the object at the last step (world) [N] and the
+        force's moment about the object's task axis [N m]."""
         near = np.zeros(len(self._body_slot), dtype=bool)
         for point in pb.getClosestPoints(self.hand, self.object, CONTACT_DISTANCE,
                                          linkIndexB=self._object_link,
@@ -452,12 +453,18 @@ class PyBulletEnv:
                 near[slot] = True
         force = np.zeros((len(self._body_slot), 3))
         sign = self._friction_sign(self.hand)
+        slots, points, forces = [], [], []
         for point in self._hand_points:  # those of the last observation
             slot = self._body_slot.get(point[3])
             if slot is not None:
-                force[slot] += -point[9] * np.asarray(point[7]) + sign * (
+                f = -point[9] * np.asarray(point[7]) + sign * (
                     point[10] * np.asarray(point[11]) + point[12] * np.asarray(point[13]))
-        return BodyContacts(near, force)
+                force[slot] += f
+                slots.append(slot)
+                points.append(point[6])  # positionOnB: on the object
+                forces.append(f)
+        moment = axial_moments(self.system, self.state()[0], slots, points, forces, len(force))
+        return BodyContacts(near, force, moment)
 
     def blocked_directions(self, q: np.ndarray) -> np.ndarray:
         """(m, 16): one row ``g = J(p)' n`` per fingertip touching the object.

@@ -20,7 +20,7 @@ import pinocchio as pin
 
 from .._core import ActionModelCQDC
 from ..systems import CONTACT_DISTANCE, System
-from .plant import BodyContacts, FingertipContacts, Observation, PlantInput
+from .plant import BodyContacts, FingertipContacts, Observation, PlantInput, axial_moments
 
 PLANT_KAPPA = 1e4
 
@@ -63,6 +63,7 @@ class CQDCPlant:
         self.input = PlantInput.DISPLACEMENT
         self._fingertips = system.fingertip_pairs
         self._q = system.q0.copy()
+        self._start = self._q  # the last step's start, where `points` are
         self._v = np.zeros(system.nv)
         self._t = 0.0
 
@@ -109,15 +110,18 @@ class CQDCPlant:
 
     def body_contacts(self) -> BodyContacts:
         """Per body of `allegro.BODIES`: the model's pair of it within ``CONTACT_DISTANCE``
-        at the last step's start, and the pair's force on the object (bodies without a
-        pair: never)."""
+        at the last step's start, the pair's force on the object and its moment about the
+        object's task axis there (bodies without a pair: never, nothing)."""
         rows = self.system.body_pairs
         paired = rows >= 0
         near = np.zeros(rows.size, dtype=bool)
         near[paired] = self.phi[rows[paired]] < CONTACT_DISTANCE
         force = np.zeros((rows.size, 3))
         force[paired] = self.forces[rows[paired]]
-        return BodyContacts(near, force)
+        slots = list(np.flatnonzero(paired))
+        moment = axial_moments(self.system, self._start, slots,
+                               list(self.points[rows[paired]]), list(force[paired]), rows.size)
+        return BodyContacts(near, force, moment)
 
     def divergence(self) -> str | None:
         """The model raises where it cannot step; a non-finite state is reported here."""
@@ -137,6 +141,7 @@ class CQDCPlant:
             self.model.calc(self.data, q, u_sub)
             contacts = self.data.contacts
             if k == 0:
+                self._start = q
                 self.phi = np.array([c.phi for c in contacts])
                 self.points = np.array([c.point_object for c in contacts])
                 self.normals = np.array([c.normal for c in contacts])

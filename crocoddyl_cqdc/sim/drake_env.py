@@ -66,8 +66,8 @@ from ..systems.allegro import (BODIES, CONTACT_DISTANCE, DISTAL_LINKS, FINGERS, 
                                N_FINGERS)
 from .divergence import divergence_reason
 from .hand_urdf import allegro_urdf_path
-from .plant import (BodyContacts, FingertipContacts, Observation, PlantInput, blocked_rows,
-                    clamped_torque, sensed)
+from .plant import (BodyContacts, FingertipContacts, Observation, PlantInput, axial_moments,
+                    blocked_rows, clamped_torque, sensed)
 from .settings import DrakeSettings
 
 _MOMENTS = ((0, 0), (1, 1), (2, 2), (0, 1), (0, 2), (1, 2))
@@ -546,11 +546,14 @@ class DrakeEnv:
         near = np.array([self._nearest(query, g)[0] < CONTACT_DISTANCE
                          for g in self._body_geometries])
         force = np.zeros((len(self._body_slot), 3))
-        for contact in self._last_contacts:
-            slot = self._body_slot.get(contact.link)
-            if slot is not None:
-                force[slot] += contact.force
-        return BodyContacts(near, force)
+        hand = [c for c in self._last_contacts if c.link in self._body_slot]
+        for contact in hand:
+            force[self._body_slot[contact.link]] += contact.force
+        moment = axial_moments(self.system, self.state()[0],
+                               [self._body_slot[c.link] for c in hand],
+                               [c.point for c in hand], [c.force for c in hand],
+                               len(force), [c.torque for c in hand])
+        return BodyContacts(near, force, moment)
 
     def fingertip_positions(self) -> np.ndarray:
         """(4, 3) positions of the fingertip frames (index, middle, ring, thumb), world frame."""

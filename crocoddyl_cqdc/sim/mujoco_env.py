@@ -41,8 +41,8 @@ import pinocchio as pin
 from ..systems.allegro import BODIES, CONTACT_DISTANCE, DISTAL_LINKS, FINGERS, FINGERTIP_FRAMES, N_FINGERS
 from .divergence import divergence_reason
 from .mujoco_scene import OBJECT, compile_scene, wxyz
-from .plant import (BodyContacts, FingertipContacts, Observation, PlantInput, blocked_rows,
-                    clamped_torque, sensed)
+from .plant import (BodyContacts, FingertipContacts, Observation, PlantInput, axial_moments,
+                    blocked_rows, clamped_torque, sensed)
 from .settings import MuJoCoSettings
 
 
@@ -234,9 +234,15 @@ class MuJoCoEnv:
                                               CONTACT_DISTANCE, None)
             near[k] = distance < CONTACT_DISTANCE
         force = np.zeros((len(self._body_geoms), 3))
-        for geom, _, _, on_object, _ in self._hand_object_contacts():
+        contacts = self._hand_object_contacts()
+        for geom, _, _, on_object, _ in contacts:
             force[self._body_slot[geom]] += on_object
-        return BodyContacts(near, force)
+        # MuJoCo's contact point is midway between the surfaces: its moment arm is the
+        # object's surface point's to within half the penetration.
+        moment = axial_moments(self.system, self.state()[0],
+                               [self._body_slot[c[0]] for c in contacts], [c[1] for c in contacts],
+                               [c[3] for c in contacts], len(force))
+        return BodyContacts(near, force, moment)
 
     def blocked_directions(self, q: np.ndarray) -> np.ndarray:
         """(m, 16): one row ``g = J(p)' n`` per fingertip touching the object.

@@ -92,10 +92,29 @@ class FingertipContacts:
 @dataclass(frozen=True)
 class BodyContacts:
     """Per body of the hand (`allegro.BODIES`, in its order): whether it is within
-    ``CONTACT_DISTANCE`` of the object, and the force it exerts on the object (world) [N]."""
+    ``CONTACT_DISTANCE`` of the object, the force it exerts on the object (world) [N], and
+    that force's moment about the object's task axis (`System.object_axis` through
+    `System.object_origin`) [N m]: what turns the object and what resists it."""
 
     near: np.ndarray  # (B,) bool
     force: np.ndarray  # (B, 3)
+    moment: np.ndarray  # (B,)
+
+
+def axial_moments(system, q: np.ndarray, slots: list[int], points: list[np.ndarray],
+                  forces: list[np.ndarray], bodies: int,
+                  torques: list[np.ndarray] | None = None) -> np.ndarray:
+    """(bodies,): per body slot, the moment about the object's task axis at ``q`` of the
+    forces on the object at ``points`` (world), with pure ``torques`` if the engine
+    reports them; ``slots[i]`` is the body of contact ``i``."""
+    axis, origin = system.object_axis, system.object_origin(q)
+    moment = np.zeros(bodies)
+    for i, (slot, point, force) in enumerate(zip(slots, points, forces, strict=True)):
+        torque = np.cross(np.asarray(point) - origin, force)
+        if torques is not None:
+            torque = torque + torques[i]
+        moment[slot] += torque @ axis
+    return moment
 
 
 @runtime_checkable

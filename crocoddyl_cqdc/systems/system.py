@@ -103,6 +103,21 @@ class System(QuasiDynamicSystem):
         return -g / np.linalg.norm(g)
 
     @property
+    def object_axis(self) -> np.ndarray:
+        """The axis the tasks turn the object about (world): a hinge's axis, the vertical
+        (`up`) for a free object."""
+        if self.free_object:
+            return self.up
+        return np.array(self.model.jointPlacements[self.object_joint_id].rotation[:, 2])
+
+    def object_origin(self, q: np.ndarray) -> np.ndarray:
+        """The object joint's origin in the world at ``q``: a free object's position, a
+        point of a hinge's axis (its placement)."""
+        if self.free_object:
+            return np.array(np.asarray(q)[self.object_q[:3]], dtype=float)
+        return np.array(self.model.jointPlacements[self.object_joint_id].translation)
+
+    @property
     def fingers(self) -> dict[str, np.ndarray]:
         """For each finger, where its joints 0..3 sit in a 16-vector of hand joints."""
         return allegro.finger_indices(self.scene.hand_joint_names)
