@@ -72,7 +72,7 @@ from crocoddyl_cqdc.sim import CQDCPlant, bullet  # noqa: E402
 from crocoddyl_cqdc.sim._pybullet import pybullet as pb  # noqa: E402
 from crocoddyl_cqdc.sim.bullet import FINGERTIP_LINKS  # noqa: E402
 from crocoddyl_cqdc.systems import load_system  # noqa: E402
-from crocoddyl_cqdc.systems.allegro import BODIES, body_geometry  # noqa: E402
+from crocoddyl_cqdc.systems.allegro import BODIES  # noqa: E402
 
 SYSTEM = "free_sphere"
 
@@ -248,24 +248,22 @@ def drift(args: argparse.Namespace) -> None:
 @contextlib.contextmanager
 def recorded_moments(system: Any) -> Iterator[dict[str, float]]:
     """While inside, every `bullet.PyBulletEnv` step adds each body's moment on the object
-    about ``system.up`` through the object joint's origin [N m] to the yielded sums (by
-    `allegro.BODIES` label, or ``"table"``); ``"steps"`` counts the steps and, on a hinge,
-    ``"hinge_rate"`` sums its rate [rad/s] and ``"first_rate"``, ``"last_rate"`` hold the
-    rate after the first and the last step."""
+    about its task axis (`System.object_axis` through `System.object_origin`) [N m] to the
+    yielded sums (by `allegro.BODIES` label, or ``"table"``); ``"steps"`` counts the steps
+    and, on a hinge, ``"hinge_rate"`` sums its rate [rad/s] and ``"first_rate"``,
+    ``"last_rate"`` hold the rate after the first and the last step."""
     env, step = bullet.PyBulletEnv, bullet.PyBulletEnv.step
-    up = np.asarray(system.up, dtype=float)
-    data = system.model.createData()
+    axis = system.object_axis
     sums: dict[str, float] = {"steps": 0.0, "hinge_rate": 0.0, "first_rate": 0.0,
                               "last_rate": 0.0}
     label = {link: body for body, link in BODIES.items()}
 
     def new_step(self: Any, tau: np.ndarray) -> Any:
         obs = step(self, tau)
-        pin.forwardKinematics(system.model, data, obs.q)
-        centre = data.oMi[system.object_joint_id].translation
+        origin = system.object_origin(obs.q)
         for contact in self.contacts():
             name = "table" if contact.other == "table" else label[contact.link]
-            moment = float(np.cross(contact.position_on_object - centre, contact.force) @ up)
+            moment = float(np.cross(contact.position_on_object - origin, contact.force) @ axis)
             sums[name] = sums.get(name, 0.0) + moment
         sums["steps"] += 1.0
         if not system.free_object:
@@ -290,9 +288,9 @@ def shown_number(value: float | None) -> str:
 
 def moments(args: argparse.Namespace) -> None:
     """Which body turns the object and which resists it: per closed-loop run of the yaw
-    task, each body's moment on the object about the task's axis, averaged over the plant's
-    steps in PyBullet, and each pair's in the MPC's model on the plans' first steps (their
-    configurations and first inputs, `model_contacts`). On a hinge the plant's moments
+    task, each body's moment on the object about its task axis, averaged over every
+    PyBullet step (the run's own `agreement` samples it once a controller tick), beside
+    the plans' first steps' (`metrics.plan_moments`). On a hinge the plant's moments
     and its damping ``-d`` times the mean rate balance its inertia times the mean
     acceleration (``balance_residual_nm``, the check that no moment is missed)."""
     with args.out.open("w") as stream:
@@ -303,33 +301,22 @@ def moments(args: argparse.Namespace) -> None:
                 config = replace(config, mpc=replace(config.mpc_config(),
                                                      **mpc_assignments(args.mpc)))
                 system = load_system(name, config.contacts)
-                plans: dict[float, tuple[np.ndarray, np.ndarray]] = {}  # by planning time
-
-                def keep(obs: Any, plan: Any, target: Any) -> None:
-                    plans.setdefault(plan.t, (plan.xs[0].copy(), plan.us[0].copy()))
-
                 with recorded_moments(system) as sums:
-                    metrics = execute(config, on_tick=keep)
+                    metrics = execute(config)
                 steps = sums.pop("steps")
                 rate = sums.pop("hinge_rate") / steps
                 change = sums.pop("last_rate") - sums.pop("first_rate")
                 plant = {body: total / steps for body, total in sums.items()}
-                mpc_config = config.mpc_config()
-                configure_model(system, mpc_config)
-                states, inputs = (np.array(a) for a in zip(*plans.values()))
-                planned = model_contacts(system, states, inputs, mpc_config)[1].mean(0)
-                label = {body_geometry(body): body for body in BODIES}
-                model = {label.get(pair.split("/")[1], "table"): float(m)
-                         for pair, m in zip(system.pair_names, planned)}
+                planned = metrics["agreement"]["moments"]["plan_nm"]
+                model = {body: m for body, m in planned.items() if m is not None}
                 row = {"system": name, "seed": seed, "duration": args.duration,
                        "design": args.design, "mpc_changes": mpc_assignments(args.mpc),
                        "status": metrics["status"],
                        "rotation_speed_rad_s": metrics["rotation_speed_rad_s"],
-                       "plans": len(plans), "plant_moment_nm": plant,
-                       "plant_net_nm": float(sum(plant.values())),
-                       "model_moment_nm": model, "model_net_nm": float(planned.sum()),
+                       "plant_moment_nm": plant, "plant_net_nm": float(sum(plant.values())),
+                       "model_moment_nm": model, "model_net_nm": float(sum(model.values())),
                        **compare_moments({b: m for b, m in plant.items() if b != "table"},
-                                         {b: m for b, m in model.items() if b != "table"})}
+                                         model)}
                 if not system.free_object:
                     # The hinge's inertia about its axis (z of the joint frame).
                     inertia = system.model.inertias[system.object_joint_id].matrix()[5, 5]

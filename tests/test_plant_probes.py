@@ -181,7 +181,7 @@ def test_moments_balance_the_hinge_and_name_the_bodies(probes, tmp_path: Path) -
                              "mpc": []})()
     probes.moments(args)
     row = json.loads(args.out.read_text())
-    assert row["status"] == "ok" and row["plans"] == 20
+    assert row["status"] == "ok"
     assert row["plant_net_nm"] > 0.0 and row["model_net_nm"] > 0.0
     scale = max(abs(row["plant_net_nm"]), abs(row["hinge_damping_moment_nm"]))
     assert abs(row["balance_residual_nm"]) < 0.01 * scale
