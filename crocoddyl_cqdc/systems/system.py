@@ -105,7 +105,7 @@ class System(QuasiDynamicSystem):
     @property
     def object_axis(self) -> np.ndarray:
         """The axis the tasks turn the object about (world): a hinge's axis, the vertical
-        (`up`) for a free object."""
+        (`up`) for a free object (the yaw task's; an SO(3) goal turns it about others too)."""
         if self.free_object:
             return self.up
         return np.array(self.model.jointPlacements[self.object_joint_id].rotation[:, 2])
