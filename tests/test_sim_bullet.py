@@ -13,6 +13,7 @@ import pytest
 import crocoddyl_cqdc as cq
 from crocoddyl_cqdc.sim.bullet import FINGERTIP_LINKS, PyBulletEnv, PyBulletSettings
 from crocoddyl_cqdc.sim.plant import Observation, PlantInput
+from crocoddyl_cqdc.systems.allegro import BODIES
 
 SYSTEMS = ("rotz_sphere", "rotz_cuboid", "rotz_valve", "free_sphere")
 OFF_AXIS = str(Path(__file__).resolve().parent / "data" / "off_axis_prism.toml")
@@ -215,10 +216,14 @@ def test_hinge_moment_of_the_contact_forces_balances_the_motion(name):
                 np.cross(c.position_on_object - centre, c.force) @ axis for c in contacts)
             friction_impulse += env.dt * sum(
                 np.cross(c.position_on_object - centre, c.friction) @ axis for c in contacts)
-            # Each body's moment in `body_contacts` is its share of the hand's.
-            hand = sum(np.cross(c.position_on_object - centre, c.force) @ axis
-                       for c in contacts if c.other == "hand")
-            assert env.body_contacts().moment.sum() == pytest.approx(hand, abs=1e-12)
+            # Each body's moment in `body_contacts` is that of its own contacts.
+            by_body = np.zeros(len(BODIES))
+            slot = {link: k for k, link in enumerate(BODIES.values())}
+            for c in contacts:
+                if c.other == "hand":
+                    arm = c.position_on_object - centre
+                    by_body[slot[c.link]] += np.cross(arm, c.force) @ axis
+            np.testing.assert_allclose(env.body_contacts().moment, by_body, atol=1e-12)
             _check_tactile_is_the_contact_report(env, contacts, obs.tactile, touching=False)
         angle = obs.q[system.object_q][0] - start.q[system.object_q][0]
         rate = obs.v[system.object_v][0]
