@@ -76,6 +76,18 @@ def test_moment_agreement_is_one_on_the_plans_own_model(name: str) -> None:
     np.testing.assert_allclose(moments["axis"], system.object_axis)
 
 
+def test_plan_moments_leave_out_a_knot_the_model_cannot_evaluate() -> None:
+    """A plan whose first knot is not a configuration (NaN) is left out, not fatal."""
+    system, _, _, recorder = loop_on_the_model("rotz_sphere", steps=3)
+    plans = np.concatenate(list(recorder.plans.chunks(100)))
+    moments, count = metrics.plan_moments(system, [plans])
+    broken = plans.copy()
+    broken["xs"][0, 0, 0] = np.nan
+    without, fewer = metrics.plan_moments(system, [broken])
+    assert (count, fewer) == (3, 2)
+    np.testing.assert_allclose(without, metrics.plan_moments(system, [plans[1:]])[0])
+
+
 def test_moment_agreement_sees_a_plant_that_does_less() -> None:
     """Half of every displacement: the fingertips press otherwise than planned."""
     system, _, _, recorder = loop_on_the_model("rotz_sphere", HalfHeartedPlant)

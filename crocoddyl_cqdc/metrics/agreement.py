@@ -210,13 +210,17 @@ def compare_moments(plant: dict[str, float], plan: dict[str, float]
 def plan_moments(system: System, plans: Iterable[np.ndarray]) -> tuple[np.ndarray, int]:
     """(pairs,): each pair's moment about the object's task axis of the plans' first-step
     forces, at the witness points of the plans' first knots (the model's contacts there),
-    averaged over the plans; and how many plans that is."""
+    averaged over the plans; and how many plans that is (a knot the model cannot
+    evaluate, as a diverged run's last, is left out: the run keeps its metrics)."""
     model = ActionModelCQDC(system, crocoddyl.CostModelSum(system.state, system.nu), 0.1, 100.0)
     data = model.createData()
     axis, total, count = system.object_axis, np.zeros(len(system.pair_names)), 0
     for chunk in plans:
         for xs, forces in zip(chunk["xs"], chunk["forces"]):
-            model.calc(data, xs[0], np.zeros(system.nu))
+            try:
+                model.calc(data, xs[0], np.zeros(system.nu))
+            except ValueError:
+                continue
             points = np.array([c.point_object for c in data.contacts])
             total += np.cross(points - system.object_origin(xs[0]), forces[0]) @ axis
             count += 1
