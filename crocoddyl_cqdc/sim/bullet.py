@@ -116,6 +116,7 @@ class PyBulletEnv:
         self.t = 0.0
         self.last_torque = np.zeros(len(system.hand_q))  # the clamped torques of the last step
         self._hand_points: tuple = ()  # hand-object contact points of the last `tactile`
+        self._observed_q = np.array(system.q0, dtype=float)  # of the last `observe`
         try:
             self._build()
         except Exception:
@@ -394,6 +395,7 @@ class PyBulletEnv:
     def observe(self) -> Observation:
         """The current state, and the tactile forces with their noise (if any)."""
         q, v = self.state()
+        self._observed_q = q  # where `body_contacts` takes the moments' axis
         return sensed(self.t, q, v, self.tactile(), self.settings.tactile_noise, self._rng)
 
     def divergence(self) -> str | None:
@@ -443,7 +445,8 @@ class PyBulletEnv:
     def body_contacts(self) -> BodyContacts:
         """Per body of `allegro.BODIES`: within ``CONTACT_DISTANCE`` of the object (closest
         points), its contact force on the object at the last step (world) [N] and the
-        force's moment about the object's task axis [N m]."""
+        force's moment about the object's task axis [N m] (at the last observation's
+        configuration)."""
         near = np.zeros(len(self._body_slot), dtype=bool)
         for point in pb.getClosestPoints(self.hand, self.object, CONTACT_DISTANCE,
                                          linkIndexB=self._object_link,
@@ -463,7 +466,7 @@ class PyBulletEnv:
                 slots.append(slot)
                 points.append(point[6])  # positionOnB: on the object
                 forces.append(f)
-        moment = axial_moments(self.system, self.state()[0], slots, points, forces, len(force))
+        moment = axial_moments(self.system, self._observed_q, slots, points, forces, len(force))
         return BodyContacts(near, force, moment)
 
     def blocked_directions(self, q: np.ndarray) -> np.ndarray:

@@ -107,13 +107,14 @@ def axial_moments(system, q: np.ndarray, slots: list[int], points: list[np.ndarr
     """(bodies,): per body slot, the moment about the object's task axis at ``q`` of the
     forces on the object at ``points`` (world), with pure ``torques`` if the engine
     reports them; ``slots[i]`` is the body of contact ``i``."""
-    axis, origin = system.object_axis, system.object_origin(q)
     moment = np.zeros(bodies)
-    for i, (slot, point, force) in enumerate(zip(slots, points, forces, strict=True)):
-        torque = np.cross(np.asarray(point) - origin, force)
-        if torques is not None:
-            torque = torque + torques[i]
-        moment[slot] += torque @ axis
+    if not slots:
+        return moment
+    axis, origin = system.object_axis, system.object_origin(q)
+    torque = np.cross(np.asarray(points, dtype=float) - origin, np.asarray(forces, dtype=float))
+    if torques is not None:
+        torque += np.asarray(torques, dtype=float)
+    np.add.at(moment, np.asarray(slots), torque @ axis)
     return moment
 
 
