@@ -50,7 +50,7 @@ import json
 import os
 import sys
 from collections.abc import Iterator
-from dataclasses import dataclass, replace
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Any
 
@@ -71,6 +71,7 @@ from crocoddyl_cqdc.planning.plan import knot_interval  # noqa: E402
 from crocoddyl_cqdc.sim import CQDCPlant, bullet  # noqa: E402
 from crocoddyl_cqdc.sim._pybullet import pybullet as pb  # noqa: E402
 from crocoddyl_cqdc.sim.bullet import FINGERTIP_LINKS  # noqa: E402
+from crocoddyl_cqdc.sim.plant import axial_moments  # noqa: E402
 from crocoddyl_cqdc.systems import load_system  # noqa: E402
 from crocoddyl_cqdc.systems.allegro import BODIES  # noqa: E402
 
@@ -125,7 +126,7 @@ EARLY = 0.02
 @dataclass
 class Stepped:
     """`stepped`'s record: per body touching the object (a hand link or ``"table"``), its
-    force on it [N] and that force's torque about the vertical through the object's centre
+    force on it [N] and that force's moment about the object's task axis (`contact_moments`)
     [N m], each averaged over every step, shape (steps, 3) and (steps,); the force over a
     step's first `EARLY` seconds too, and the object's position then."""
 
@@ -142,7 +143,6 @@ def stepped(config: RunConfig, states: np.ndarray, inputs: np.ndarray, h: float,
     joint PD's ``prediction``: ``"contact"`` keeps touching fingertips on the object, so a
     blocked finger gets the spring torque the model assumes), each body's contact recorded."""
     system = load_system(config.system, config.contacts)
-    up = np.asarray(system.up, dtype=float)
     n = len(states)
     dt = config.plant_settings().time_step
     steps, early_steps = int(round(h / dt)), int(round(EARLY / dt))
@@ -150,18 +150,17 @@ def stepped(config: RunConfig, states: np.ndarray, inputs: np.ndarray, h: float,
     tick = np.zeros(n, dtype=int)
 
     def add(i: int, env: Any, obs: Any) -> None:
-        centre = obs.q[system.object_q[:3]]
-        for contact in env.contacts():
+        contacts = env.contacts()
+        for contact, moment in zip(contacts, contact_moments(system, obs.q, contacts)):
             name = "table" if contact.other == "table" else contact.link
             record.force.setdefault(name, np.zeros((n, 3)))[i] += contact.force / steps
-            record.yaw_torque.setdefault(name, np.zeros(n))[i] += (
-                np.cross(contact.position_on_object - centre, contact.force) @ up / steps)
+            record.yaw_torque.setdefault(name, np.zeros(n))[i] += moment / steps
             if tick[i] < early_steps:
                 record.early_force.setdefault(name, np.zeros((n, 3)))[i] += (contact.force
                                                                              / early_steps)
         tick[i] += 1
         if tick[i] == early_steps:
-            record.early_position[i] = centre
+            record.early_position[i] = obs.q[system.object_q[:3]]
 
     data = calibration.plant_transitions(config, list(states), list(inputs), h,
                                          JointPDParams(prediction=prediction), add)
@@ -172,21 +171,26 @@ def stepped(config: RunConfig, states: np.ndarray, inputs: np.ndarray, h: float,
 def model_contacts(system: Any, states: np.ndarray, inputs: np.ndarray,
                    mpc_config: MPCConfig) -> tuple[np.ndarray, np.ndarray]:
     """Per step of the MPC's model (its kappa, h and Coulomb iterations), each pair's force on
-    the object [N] (world frame) and its torque about the vertical through the object's
-    centre [N m], in ``system.pair_names``' order (the fingertips, then the table)."""
+    the object [N] (world frame) and its moment about the object's task axis
+    (`System.object_axis`) [N m], in ``system.pair_names``' order (the fingertips, then the
+    table)."""
     plant = CQDCPlant(system, kappa=mpc_config.kappa, h=mpc_config.h)
     plant.model.coulomb_iterations = mpc_config.coulomb_iterations
-    up = np.asarray(system.up, dtype=float)
-    data = system.model.createData()
+    pairs = list(range(len(system.pair_names)))
     forces, torques = [], []
     for q, u in zip(states, inputs):
         plant.transition(q, u)
-        pin.forwardKinematics(system.model, data, q)
-        centre = data.oMi[system.object_joint_id].translation
         forces.append(np.array(plant.forces))
-        torques.append([np.cross(point - centre, force) @ up
-                        for point, force in zip(plant.points, plant.forces)])
+        torques.append(axial_moments(system, q, pairs, plant.points, plant.forces, len(pairs)))
     return np.array(forces), np.array(torques)
+
+
+def contact_moments(system: Any, q: np.ndarray, contacts: list[Any]) -> np.ndarray:
+    """Each PyBullet contact's moment on the object about its task axis at ``q`` [N m]
+    (`sim.plant.axial_moments`, one slot a contact)."""
+    return axial_moments(system, q, list(range(len(contacts))),
+                         [c.position_on_object for c in contacts], [c.force for c in contacts],
+                         len(contacts))
 
 
 def drift(args: argparse.Namespace) -> None:
@@ -245,38 +249,43 @@ def drift(args: argparse.Namespace) -> None:
             if np.abs(f).max() >= 0.05))
 
 
+@dataclass
+class MomentRecord:
+    """`recorded_moments`' sums over PyBullet's steps: each body's moment on the object about
+    its task axis [N m] (by `allegro.BODIES` label, or ``"table"``), and on a hinge its rate
+    [rad/s], summed and after the first and the last step."""
+
+    moments: dict[str, float] = field(default_factory=dict)
+    steps: int = 0
+    rate_sum: float = 0.0
+    first_rate: float = 0.0
+    last_rate: float = 0.0
+
+
 @contextlib.contextmanager
-def recorded_moments(system: Any) -> Iterator[dict[str, float]]:
-    """While inside, every `bullet.PyBulletEnv` step adds each body's moment on the object
-    about its task axis (`System.object_axis` through `System.object_origin`) [N m] to the
-    yielded sums (by `allegro.BODIES` label, or ``"table"``); ``"steps"`` counts the steps
-    and, on a hinge, ``"hinge_rate"`` sums its rate [rad/s] and ``"first_rate"``,
-    ``"last_rate"`` hold the rate after the first and the last step."""
+def recorded_moments(system: Any) -> Iterator[MomentRecord]:
+    """While inside, every `bullet.PyBulletEnv` step adds to the yielded `MomentRecord`."""
     env, step = bullet.PyBulletEnv, bullet.PyBulletEnv.step
-    axis = system.object_axis
-    sums: dict[str, float] = {"steps": 0.0, "hinge_rate": 0.0, "first_rate": 0.0,
-                              "last_rate": 0.0}
+    record = MomentRecord()
     label = {link: body for body, link in BODIES.items()}
 
     def new_step(self: Any, tau: np.ndarray) -> Any:
         obs = step(self, tau)
-        origin = system.object_origin(obs.q)
-        for contact in self.contacts():
+        contacts = self.contacts()
+        for contact, moment in zip(contacts, contact_moments(system, obs.q, contacts)):
             name = "table" if contact.other == "table" else label[contact.link]
-            moment = float(np.cross(contact.position_on_object - origin, contact.force) @ axis)
-            sums[name] = sums.get(name, 0.0) + moment
-        sums["steps"] += 1.0
+            record.moments[name] = record.moments.get(name, 0.0) + float(moment)
+        record.steps += 1
         if not system.free_object:
-            rate = float(obs.v[system.object_v][0])
-            sums["hinge_rate"] += rate
-            sums["last_rate"] = rate
-            if sums["steps"] == 1.0:
-                sums["first_rate"] = rate
+            record.last_rate = float(obs.v[system.object_v][0])
+            record.rate_sum += record.last_rate
+            if record.steps == 1:
+                record.first_rate = record.last_rate
         return obs
 
     env.step = new_step
     try:
-        yield sums
+        yield record
     finally:
         env.step = step
 
@@ -301,12 +310,10 @@ def moments(args: argparse.Namespace) -> None:
                 config = replace(config, mpc=replace(config.mpc_config(),
                                                      **mpc_assignments(args.mpc)))
                 system = load_system(name, config.contacts)
-                with recorded_moments(system) as sums:
+                with recorded_moments(system) as record:
                     metrics = execute(config)
-                steps = sums.pop("steps")
-                rate = sums.pop("hinge_rate") / steps
-                change = sums.pop("last_rate") - sums.pop("first_rate")
-                plant = {body: total / steps for body, total in sums.items()}
+                steps = record.steps
+                plant = {body: total / steps for body, total in record.moments.items()}
                 planned = metrics["agreement"]["moments"]["plan_nm"]
                 model = {body: m for body, m in planned.items() if m is not None}
                 row = {"system": name, "seed": seed, "duration": args.duration,
@@ -318,9 +325,9 @@ def moments(args: argparse.Namespace) -> None:
                        **compare_moments({b: m for b, m in plant.items() if b != "table"},
                                          model)}
                 if not system.free_object:
-                    # The hinge's inertia about its axis (z of the joint frame).
-                    inertia = system.model.inertias[system.object_joint_id].matrix()[5, 5]
-                    row["hinge_damping_moment_nm"] = -system.hinge_damping * rate
+                    inertia = float(np.asarray(system.object_mass)[0, 0])  # about the hinge
+                    change = record.last_rate - record.first_rate
+                    row["hinge_damping_moment_nm"] = -system.hinge_damping * record.rate_sum / steps
                     row["inertial_moment_nm"] = inertia * change / (
                         steps * config.plant_settings().time_step)
                     row["balance_residual_nm"] = (row["plant_net_nm"]
@@ -343,7 +350,7 @@ def moments(args: argparse.Namespace) -> None:
 def moments_table(args: argparse.Namespace) -> None:
     """`moments` rows as a Markdown table: per system, design and seed group (tuning below
     100, held out from 100), the means over the runs that ended ok of the rotation speed,
-    the plant's and the plans' net moments, `moment_agreement`'s figures, and the bodies
+    the plant's and the plans' net moments, `compare_moments`' figures, and the bodies
     the model lacks that gave the plant's largest moment."""
     groups: dict[tuple[str, str, str], list[dict[str, Any]]] = {}
     for path in args.files:

@@ -247,7 +247,7 @@ def moment_agreement(system: System, chunks: Iterable[np.ndarray], plans: Iterab
     plan = {body: float(planned[rows[k]]) for k, body in enumerate(BODIES) if rows[k] >= 0}
     return {"axis": system.object_axis.tolist(), "plant_nm": plant,
             "plan_nm": {body: plan.get(body) for body in BODIES},
-            **compare_moments({b: m for b, m in plant.items() if m != 0.0}, plan)}
+            **compare_moments(plant, plan)}
 
 
 def agreement_figures(metrics: dict[str, object]) -> dict[str, object]:

@@ -42,10 +42,7 @@ class ObjectWrenchObserver:
         if system.free_object:
             self._mass, self._inertia = float(mass[0, 0]), mass[3:, 3:]
         else:
-            data = system.model.createData()
-            pin.forwardKinematics(system.model, data, system.q0)
-            joint = system.model.getJointId(system.spec.object_joint)
-            self._axis = np.array(data.oMi[joint].rotation[:, 2])
+            self._axis = system.object_axis
             self._inertia = float(mass[0, 0])
 
     def reset(self) -> None:

@@ -28,13 +28,16 @@ from __future__ import annotations
 import enum
 from collections.abc import Mapping
 from dataclasses import dataclass
-from typing import Protocol, runtime_checkable
+from typing import TYPE_CHECKING, Protocol, runtime_checkable
 
 import numpy as np
 import pinocchio as pin
 
 from ..systems.allegro import N_FINGERS
 from ..systems.kinematics import point_jacobian
+
+if TYPE_CHECKING:
+    from ..systems import System
 
 
 class PlantInput(enum.Enum):
@@ -101,7 +104,7 @@ class BodyContacts:
     moment: np.ndarray  # (B,)
 
 
-def axial_moments(system, q: np.ndarray, slots: list[int], points: list[np.ndarray],
+def axial_moments(system: System, q: np.ndarray, slots: list[int], points: list[np.ndarray],
                   forces: list[np.ndarray], bodies: int,
                   torques: list[np.ndarray] | None = None) -> np.ndarray:
     """(bodies,): per body slot, the moment about the object's task axis at ``q`` of the
