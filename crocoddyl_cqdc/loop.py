@@ -183,6 +183,8 @@ def run_loop(mpc: ContactImplicitMPC, plant: Plant, duration: float, *,
                     square += float(applied @ applied)
                 row = {"q_d": target.position(t + tick), "tau": tau, "torque_peak": peak,
                        "torque_square": square, "torque_samples": plant_steps * applied.size}
+                if target.forces is not None:  # what the controller asked of the hand
+                    row["reference_forces"] = target.forces
                 command: JointTarget | np.ndarray = target
             else:
                 command = plan.u0

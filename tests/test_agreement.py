@@ -129,6 +129,24 @@ def test_force_agreement_counts_contacts_above_the_noise() -> None:
     assert force["in_contact_ratio"]["samples"] == 10
     assert force["planned_out_of_contact_share"] == pytest.approx(4.0 / 14.0)
     assert force["contact_threshold_n"] == pytest.approx(0.15)
+    assert "in_contact_reference_ratio" not in force  # no references recorded
+
+
+def test_force_agreement_against_the_controllers_references() -> None:
+    """A controller that asks for a fifth of the plan (4 of 20 N) and gets half of what it
+    asks: 0.1 of the plan, 0.5 of its references."""
+    dtype = np.dtype([("planned_forces", "<f8", (4, 3)), ("tactile", "<f8", (4, 3)),
+                      ("normals", "<f8", (4, 3)), ("reference_forces", "<f8", (4, 3))])
+    rows = np.zeros(6, dtype)
+    n = np.array([0.0, 0.0, 1.0])
+    rows["normals"][:] = n
+    rows["planned_forces"][:, 3] = -20.0 * n
+    rows["reference_forces"][:, 3] = -4.0 * n
+    rows["tactile"][:, 3] = -2.0 * n
+    force = metrics.force_agreement([rows], tactile_noise=0.05)
+    assert force["in_contact_ratio"]["median"] == pytest.approx(0.1)
+    assert force["in_contact_reference_ratio"]["median"] == pytest.approx(0.5)
+    assert force["in_contact_reference_ratio"]["samples"] == 6
 
 
 def test_a_pybullet_run_reports_agreement_for_every_body(tmp_path) -> None:
@@ -146,6 +164,8 @@ def test_a_pybullet_run_reports_agreement_for_every_body(tmp_path) -> None:
     modelled = {f"{finger} tip" for finger in FINGERS}
     assert all((moments["plan_nm"][body] is None) == (body not in modelled) for body in BODIES)
     assert -1.0 <= moments["body_cosine"] <= 1.0 and 0.0 < moments["modelled_share"] <= 1.0
+    # the contact controller's references are recorded, and their ratio reported
+    assert agreement["force"]["in_contact_reference_ratio"]["samples"] > 0
 
 
 def test_the_whole_hand_model_plans_with_the_palm_and_links() -> None:

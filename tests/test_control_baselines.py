@@ -46,6 +46,7 @@ def test_open_loop_knots_tracks_the_interpolated_plan(setup):
     np.testing.assert_allclose(target.q_d, ref[0])
     np.testing.assert_allclose(target.qdot_d, ref[1])
     np.testing.assert_array_equal(target.tau_ff, 0.0)
+    assert target.forces is None  # it asks for no force
     # at a knot, exactly the knot
     at_knot = ctrl.update(Observation(0.2, obs.q, obs.v, obs.tactile), plan)
     np.testing.assert_allclose(at_knot.q_d, xs[2, system.hand_q], atol=1e-12)
@@ -72,3 +73,5 @@ def test_feedforward_baselines(setup):
     np.testing.assert_allclose(t_pos.q_d, ref[0] + tau_ff / 200.0, atol=1e-12)
     np.testing.assert_array_equal(t_pos.tau_ff, 0.0)
     np.testing.assert_allclose(t_pos.qdot_d, ref[1])
+    for target in (t_torque, t_pos):  # both ask for the planned forces
+        np.testing.assert_allclose(target.forces, Fbar, atol=1e-12)

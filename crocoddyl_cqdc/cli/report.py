@@ -74,6 +74,9 @@ def agreement_rows(agreement: dict[str, Any] | None) -> list[tuple[str, str]]:
     rows.append(("rotation direction error", _quartiles(motion["rotation_angle_rad"], " rad")))
     rows.append(("measured/planned force", _quartiles(force["in_contact_ratio"])
                  + " in contact"))
+    if "in_contact_reference_ratio" in force:
+        rows.append(("measured/asked force", _quartiles(force["in_contact_reference_ratio"])
+                     + " in contact (the controller's references)"))
     if force["planned_out_of_contact_share"] is not None:
         rows.append(("planned force out of contact",
                      f"{100 * force['planned_out_of_contact_share']:.0f}% of the planned "

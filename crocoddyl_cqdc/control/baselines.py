@@ -59,13 +59,15 @@ class _PlanTracker:
         q = np.asarray(obs.q)[self.hand_q].copy()
         return JointTarget(float(obs.t), q, np.zeros(NH), np.zeros(NH))
 
-    def feedforward(self, obs, plan, t: float) -> np.ndarray:
+    def feedforward(self, obs, plan, t: float) -> tuple[np.ndarray, np.ndarray]:
         """``tau_ff = Jc(q)' Fbar(t)`` [N m]: the torque that makes the fingertips exert
-        the planned forces on the object (statics, eq. 15 without the PD terms)."""
+        the planned forces ``Fbar(t)`` on the object (statics, eq. 15 without the PD
+        terms); and those forces."""
         if self._frames is None:
             self._frames = ContactFrameComputer(self.system)
         frames = self._frames.compute(np.asarray(obs.q))
-        return np.einsum("ijk,ij->k", frames.J, plan.fingertip_forces(t))
+        forces = plan.fingertip_forces(t)
+        return np.einsum("ijk,ij->k", frames.J, forces), forces
 
 
 class OpenLoopKnots(_PlanTracker):
@@ -95,8 +97,8 @@ class FeedForwardTorque(_PlanTracker):
 
     def update(self, obs, plan) -> JointTarget:
         t = float(obs.t)
-        tau_ff = self.feedforward(obs, plan, t)
-        return JointTarget(t, plan.joints(t), plan.joint_velocities(t), tau_ff)
+        tau_ff, forces = self.feedforward(obs, plan, t)
+        return JointTarget(t, plan.joints(t), plan.joint_velocities(t), tau_ff, forces)
 
 
 class FeedForwardPosition(_PlanTracker):
@@ -106,9 +108,9 @@ class FeedForwardPosition(_PlanTracker):
 
     def update(self, obs, plan) -> JointTarget:
         t = float(obs.t)
-        tau_ff = self.feedforward(obs, plan, t)
+        tau_ff, forces = self.feedforward(obs, plan, t)
         return JointTarget(t, plan.joints(t) + tau_ff / self.k_ctrl, plan.joint_velocities(t),
-                           np.zeros(NH))
+                           np.zeros(NH), forces)
 
 
 CONTROLLERS = {

@@ -66,6 +66,7 @@ from .._core import ActionModelLQ, set_lq_nodes
 from ..systems.allegro import N_FINGERS, N_JOINTS
 from .contact_frames import ContactFrameComputer, ContactFrames
 from .interface import JointTarget
+from .net_wrench import net_wrench_forces
 from .params import ContactControllerParams
 
 NH = N_JOINTS
@@ -220,6 +221,8 @@ class ContactController:
         times = t + p.dt * np.arange(p.horizon + 1)
         qbar, qbar_d, Fbar, ubar = self.references(plan, times)
         q_hand = q[self.hand_q]
+        if p.force_reference == "net_wrench":
+            Fbar = self.net_wrench(Fbar, frames)
         Fbar = self.limit_forces(Fbar, frames.J)
         tau_ff = model.Jc.T @ Fbar[0] if p.feedforward else np.zeros(NH)
         low, high = self.setpoint_bounds(q_hand, tau_ff)
@@ -232,7 +235,8 @@ class ContactController:
         u0 = np.clip(u0, -p.max_rate, p.max_rate)
         q_next = np.clip(self.q_d + p.dt * u0, low, high)
         self.qdot_d = (q_next - self.q_d) / p.dt
-        target = JointTarget(t, self.q_d.copy(), self.qdot_d.copy(), tau_ff)
+        target = JointTarget(t, self.q_d.copy(), self.qdot_d.copy(), tau_ff,
+                             Fbar[0].reshape(N_FINGERS, 3))
         self.q_d = q_next
         return target
 
@@ -261,6 +265,13 @@ class ContactController:
         else:
             ubar = np.diff(qbar_d, axis=0) / self.params.dt
         return qbar, qbar_d, Fbar, ubar
+
+    def net_wrench(self, Fbar: np.ndarray, frames: ContactFrames) -> np.ndarray:
+        """Each knot's planned forces (knots x 12) without their internal squeeze
+        (`net_wrench_forces`, at the measured contact geometry, frozen like J)."""
+        forces = net_wrench_forces(Fbar.reshape(-1, N_FINGERS, 3), frames.normal, frames.G,
+                                   self.system.friction)
+        return forces.reshape(Fbar.shape)
 
     def limit_forces(self, Fbar: np.ndarray, J: np.ndarray) -> np.ndarray:
         """Scale each finger's planned force (knots x 12) so ``max |J_i' Fbar_i| <= torque_limit``."""

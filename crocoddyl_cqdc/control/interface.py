@@ -29,6 +29,9 @@ class JointTarget:
     q_d: np.ndarray  # (16,) [rad]
     qdot_d: np.ndarray  # (16,) [rad/s]
     tau_ff: np.ndarray  # (16,) [N m]
+    forces: np.ndarray | None = None
+    """The fingertip forces on the object (4 x 3, world frame [N]) that the target is meant
+    to exert, where the controller has them: what it asks of the hand, beside the plan."""
 
     def position(self, tau: float) -> np.ndarray:
         """The position target at time ``tau`` (ramped with ``qdot_d``)."""

@@ -81,6 +81,10 @@ class ContactControllerParams:
     force_scaling: Literal["per_finger", "common"] = "per_finger"
     """How planned forces beyond the torque limit are scaled: each finger on its own
     (default), or one factor for all fingers, which keeps the plan's net wrench direction."""
+    force_reference: Literal["plan", "net_wrench"] = "plan"
+    """Fbar: the plan's fingertip forces (default), or the least forces in friction cones
+    that give the object the same generalized force from the same fingertips
+    (`net_wrench.net_wrench_forces`: the plan's internal squeeze dropped)."""
 
     def __post_init__(self) -> None:
         for f in fields(self):
@@ -105,7 +109,7 @@ class ContactControllerParams:
 _NON_NEGATIVE = ("w_q", "w_qd", "w_F", "terminal_scale")
 _CHOICES = {"discretization": ("exact", "euler"), "qd_reference": ("setpoint", "planned"),
             "u_reference": ("plan_rate", "input"), "windup": ("offset", "torque"),
-            "force_scaling": ("per_finger", "common")}
+            "force_scaling": ("per_finger", "common"), "force_reference": ("plan", "net_wrench")}
 
 def _check_number(name: str, value: object, positive: bool) -> None:
     if isinstance(value, bool) or not isinstance(value, (int, float, np.integer, np.floating)):

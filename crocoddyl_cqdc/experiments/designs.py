@@ -27,12 +27,13 @@ from .run import RunConfig, execute
 @dataclass(frozen=True)
 class Design:
     """Changes to a run: ``mpc`` fields of the system's `MPCConfig`, the contact
-    controller's settings (None: the system's), the joint PD's, the hand bodies the
-    model pairs with the object (None: the run's)."""
+    controller's settings (None: the system's) and ``contact_changes`` fields over them,
+    the joint PD's, the hand bodies the model pairs with the object (None: the run's)."""
 
     summary: str
     mpc: dict[str, Any] = field(default_factory=dict)
     contact: Any = None
+    contact_changes: dict[str, Any] = field(default_factory=dict)
     pd: JointPDParams = JointPDParams()
     contacts: str | None = None
 
@@ -204,6 +205,18 @@ DESIGNS: dict[str, Design] = {
                                                "controller settings on every system",
                                                mpc={"coulomb_iterations": 3},
                                                contacts="whole_hand", contact=VALVE_CONTACT),
+    "net_wrench": Design("the contact controller's force references the least forces in "
+                         "friction cones with the plan's net generalized force on the object "
+                         "(its internal squeeze dropped), over each system's settings",
+                         contact_changes={"force_reference": "net_wrench"}),
+    "net_wrench+tactile_pd": Design("net_wrench, and the joint PD's tactile prediction with "
+                                    "the hand's own model (the references delivered)",
+                                    contact_changes={"force_reference": "net_wrench"},
+                                    pd=TACTILE_PD),
+    "touch+net_wrench": Design("touch and net_wrench: the controllers' knots on the object, "
+                               "the force references without the plan's squeeze",
+                               mpc={"touch_references": True},
+                               contact_changes={"force_reference": "net_wrench"}),
     "saturated+printed": Design("saturated, and the contact controller as eq. 23 is printed",
                                 mpc=dict(SATURATED), contact=PRINTED_FORM),
     "kappa1e4": Design("the MPC at kappa 1e4", mpc={**NO_LIMITS, "kappa": 1e4}),
@@ -221,6 +234,9 @@ def configure(design: Design, config: RunConfig) -> RunConfig:
     joint PD's only where the design has its own)."""
     mpc = replace(config.mpc_config(), **design.mpc) if design.mpc else config.mpc
     contact = design.contact if config.controller == "contact" else None
+    if design.contact_changes and config.controller == "contact":
+        base = contact if contact is not None else config.contact_params()
+        contact = replace(base, **design.contact_changes)
     return replace(config, mpc=mpc, contact=contact if contact is not None else config.contact,
                    pd=design.pd if design.pd != JointPDParams() else config.pd,
                    contacts=design.contacts or config.contacts)
@@ -238,6 +254,7 @@ def summary(metrics: dict[str, Any]) -> dict[str, Any]:
            "position_ratio": motion.get("position_ratio", {}).get("median"),
            "direction_error": motion.get("rotation_angle_rad", {}).get("median"),
            "force_ratio": force.get("in_contact_ratio", {}).get("median"),
+           "reference_force_ratio": force.get("in_contact_reference_ratio", {}).get("median"),
            "planned_out_of_contact_share": force.get("planned_out_of_contact_share"),
            "planned_across_gap_share": force.get("planned_across_gap", {}).get("share"),
            "planned_force": sum(v["planned_mean"] for v in forces.values()),

@@ -110,23 +110,34 @@ def motion_agreement(system: System, chunks: Iterable[np.ndarray], plans: Iterab
 
 
 def force_agreement(chunks: Iterable[np.ndarray], tactile_noise: float) -> dict[str, object]:
-    """Measured against planned fingertip normal forces, in and out of contact."""
+    """Measured against planned fingertip normal forces, in and out of contact; and, where
+    the run recorded them (``reference_forces``), measured against the forces the low-level
+    controller asked for (``in_contact_reference_ratio``)."""
     threshold = 3.0 * tactile_noise if tactile_noise > 0.0 else QUIET_FORCE
     ratios: list[list[np.ndarray]] = [[] for _ in FINGERS]
+    asked: list[np.ndarray] = []
     out_sum, total_sum, out_count, count = 0.0, 0.0, 0, 0
     for chunk in chunks:
         normal = chunk["normals"]
-        planned_force, measured_force = chunk["planned_forces"], chunk["tactile"]
         known = np.all(np.isfinite(normal), axis=2)
         unit = np.where(known[..., None], normal, 0.0)
-        # Forces on the object push it along -n (n: object to fingertip).
-        planned = np.where(known, -np.einsum("tfi,tfi->tf", planned_force, unit),
-                           np.linalg.norm(planned_force, axis=2))
-        measured = np.where(known, -np.einsum("tfi,tfi->tf", measured_force, unit), 0.0)
+
+        def pushing(force: np.ndarray) -> np.ndarray:
+            """Normal force on the object [N]: along -n (n: object to fingertip); the
+            size where the plant gives no normal."""
+            return np.where(known, -np.einsum("tfi,tfi->tf", force, unit),
+                            np.linalg.norm(force, axis=2))
+
+        planned = pushing(chunk["planned_forces"])
+        measured = np.where(known, -np.einsum("tfi,tfi->tf", chunk["tactile"], unit), 0.0)
         touching = measured > threshold
         for i in range(len(FINGERS)):
             pushed = touching[:, i] & (planned[:, i] > threshold)
             ratios[i].append(measured[pushed, i] / planned[pushed, i])
+        if "reference_forces" in chunk.dtype.names:
+            reference = pushing(chunk["reference_forces"])
+            pushed = touching & (reference > threshold)
+            asked.append(measured[pushed] / reference[pushed])
         positive = np.maximum(planned, 0.0)
         out_sum += float(positive[~touching].sum())
         total_sum += float(positive.sum())
@@ -138,6 +149,7 @@ def force_agreement(chunks: Iterable[np.ndarray], tactile_noise: float) -> dict[
     return {"contact_threshold_n": threshold,
             "in_contact_ratio": _summary(every),
             "in_contact_ratio_per_finger": {f: s["median"] for f, s in per_finger.items()},
+            **({"in_contact_reference_ratio": _summary(np.concatenate(asked))} if asked else {}),
             "planned_out_of_contact_mean_n": out_sum / out_count if out_count else None,
             "planned_out_of_contact_share": out_sum / total_sum if total_sum > 0.0 else None}
 
