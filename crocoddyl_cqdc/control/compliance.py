@@ -46,8 +46,10 @@ Cost per node k (time ``t + k dt``): ``|q - qbar|^2_{w_q} + |q_d - qbar_d|^2_{w_
 + |F - Fbar|^2_{w_F} + |u~ - ubar|^2_{w_u}`` (halved, as Crocoddyl's LQR
 writes it; the terminal node without ``u~``, weights times
 ``terminal_scale``). References from the latest plan (`MPCResult`'s readings):
-``qbar`` the planned joints X*, ``Fbar`` the planned fingertip forces
-scaled per finger to what the actuators can produce (``torque_limit``),
+``qbar`` the planned joints X*, ``Fbar`` the planned fingertip forces (or,
+with ``force_reference="net_wrench"``, the least forces in friction cones with
+their generalized force on the object: `net_wrench`) scaled per finger to what
+the actuators can produce (``torque_limit``),
 ``qbar_d`` the planned joints (default, ``qd_reference="planned"``) or the
 planned set-point ``qbar + spring_offset``, and ``ubar`` the rate of
 ``qbar_d``. The PD gets eq. 24's feed-forward ``Jc' Fbar``
@@ -66,7 +68,7 @@ from .._core import ActionModelLQ, set_lq_nodes
 from ..systems.allegro import N_FINGERS, N_JOINTS
 from .contact_frames import ContactFrameComputer, ContactFrames
 from .interface import JointTarget
-from .net_wrench import net_wrench_forces
+from .net_wrench import net_wrench_forces, nnls_solver
 from .params import ContactControllerParams
 
 NH = N_JOINTS
@@ -168,6 +170,8 @@ class ContactController:
     def __init__(self, system, params: ContactControllerParams | None = None) -> None:
         self.system = system
         self.params = p = params if params is not None else ContactControllerParams()
+        if p.force_reference == "net_wrench":
+            nnls_solver()  # a missing scipy says so before the run starts
         self.dt = p.dt
         self.frames = ContactFrameComputer(system)
         self.hand_q = np.asarray(system.hand_q)

@@ -27,6 +27,16 @@ WRENCH_WEIGHT = 1e8
 [1/m^2 for a moment]; with levers of 1-10 cm it holds ``w`` to 1e-4 or better."""
 
 
+def nnls_solver():
+    """scipy's NNLS, or an ImportError saying what needs it."""
+    try:
+        from scipy.optimize import nnls
+    except ImportError:
+        raise ImportError('force_reference="net_wrench" needs scipy: pip install scipy'
+                          ) from None
+    return nnls
+
+
 def _cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     """Row-wise cross product (np.cross costs ~20 us a call)."""
     return np.stack([a[:, 1] * b[:, 2] - a[:, 2] * b[:, 1], a[:, 2] * b[:, 0] - a[:, 0] * b[:, 2],
@@ -61,11 +71,7 @@ def net_wrench_forces(forces: np.ndarray, normals: np.ndarray, G: np.ndarray, mu
     every knot); ``mu``: the friction coefficient. Only the fingertips whose planned force
     along ``-normal`` exceeds ``floor`` [N] carry force: the plan's choice of fingers stays.
     """
-    try:
-        from scipy.optimize import nnls
-    except ImportError:
-        raise ImportError('force_reference="net_wrench" needs scipy: pip install ".[calibration]"'
-                          ) from None
+    nnls = nnls_solver()
     forces = np.asarray(forces, dtype=float)
     normals = np.asarray(normals, dtype=float)
     G = np.asarray(G, dtype=float)
