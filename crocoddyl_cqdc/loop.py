@@ -127,7 +127,8 @@ def run_loop(mpc: ContactImplicitMPC, plant: Plant, duration: float, *,
         target = controller.reset(measure(obs) if measure is not None else obs)
         model_dynamics = (PinocchioHandDynamics(system) if pd.params.dynamics == "model"
                           else None)
-        tactile_blocking = (TactileBlocking(system, pd.params.contact_force, pd.params.contact_gap)
+        tactile_blocking = (TactileBlocking(system, pd.params.contact_force, pd.params.contact_gap,
+                                            pd.params.stick)
                             if pd.needs_tactile else None)
     plan: MPCResult | None = None
     status, reason, ticks_done = "ok", "", 0

@@ -4,7 +4,8 @@ import numpy as np
 import pytest
 
 import crocoddyl_cqdc as cq
-from crocoddyl_cqdc.control import JointPD, JointTarget, PinocchioHandDynamics
+from crocoddyl_cqdc.control import JointPD, JointPDParams, JointTarget, PinocchioHandDynamics
+from crocoddyl_cqdc.control.pd import TactileBlocking
 
 
 @pytest.fixture(scope="module")
@@ -138,3 +139,42 @@ def test_contact_prediction_gives_a_blocked_direction_its_full_spring_torque(han
 def test_unknown_prediction_is_refused():
     with pytest.raises(ValueError, match="prediction"):
         JointPD(prediction="rigid")
+
+
+def test_a_sticking_fingertip_gets_the_full_torque_across_its_force_too(hand_mass):
+    """``stick``: a fingertip felt in contact is held along its force and across it, so a
+    set-point that drags it along the surface gets eq. 24's full spring torque for that
+    drag; without it the drag is free motion and the torque a fraction of it."""
+    M, _ = hand_mass
+    system = cq.load_system("rotz_sphere")
+    tactile = np.zeros((4, 3))
+    tactile[0] = [0.0, 0.0, -1.0]  # the index tip felt pushing down on the object
+    rows = {}
+    for stick in (False, True):
+        blocking = TactileBlocking(system, 0.15, 1e-9, stick=stick)  # no unfelt fingertip
+        blocking.update(system.q0)
+        rows[stick] = blocking.rows(tactile)
+    assert rows[False].shape == (1, 16) and rows[True].shape == (5, 16)
+    np.testing.assert_allclose(rows[True][0], rows[False][0])
+    across = rows[True][1:3]
+    np.testing.assert_allclose(across, -rows[True][3:5])  # both ways
+    J = blocking._J[0]  # the index tip's Jacobian: the rows are t' J with t across +z
+    t = across @ np.linalg.pinv(J)
+    np.testing.assert_allclose(t @ [0.0, 0.0, 1.0], 0.0, atol=1e-9)
+    np.testing.assert_allclose(t @ t.T, np.eye(2), atol=1e-9)
+    # a set-point dragging the index tip 3 mm sideways along the surface
+    drag = np.linalg.pinv(J) @ np.array([0.003, 0.0, 0.0])
+    target = JointTarget(0.0, drag, np.zeros(16), np.zeros(16))
+    spring = 200.0 * drag
+    pd = JointPD(prediction="tactile")
+    stuck = pd.torque(np.zeros(16), np.zeros(16), target, 0.0, M, None, rows[True])
+    slid = pd.torque(np.zeros(16), np.zeros(16), target, 0.0, M, None, rows[False])
+    np.testing.assert_allclose(across @ stuck, across @ spring, rtol=1e-9, atol=1e-12)
+    along = across[np.argmax(np.abs(across @ spring))]  # the drag's direction
+    assert abs(along @ spring) > 0.5  # the drag reaches the spring torque
+    assert abs(along @ slid) < 0.05 * abs(along @ spring)
+
+
+def test_stick_is_checked():
+    with pytest.raises(ValueError, match="stick"):
+        JointPDParams(stick="yes")

@@ -91,6 +91,10 @@ class JointPDParams:
     contact_gap: float = 1e-3
     """A fingertip the model puts closer to the object than this is blocked too
     (``"tactile"``) [m]."""
+    stick: bool = False
+    """With ``"tactile"``: a fingertip felt in contact is also held along the two directions
+    across its force (it sticks), so the PD gives the full torque of eq. 24 for the
+    tangential force asked of it too; False: along its force only (it may slide)."""
 
     def __post_init__(self) -> None:
         if not (self.kp >= 0 and self.kd >= 0 and self.dt > 0):
@@ -102,6 +106,8 @@ class JointPDParams:
                              f"{self.prediction!r}")
         if self.dynamics not in ("plant", "model"):
             raise ValueError(f"dynamics must be 'plant' or 'model', got {self.dynamics!r}")
+        if not isinstance(self.stick, (bool, np.bool_)):
+            raise ValueError(f"stick must be true or false, got {self.stick!r}")
         for name in ("contact_force", "contact_gap"):
             if not (np.isfinite(getattr(self, name)) and getattr(self, name) > 0.0):
                 raise ValueError(f"{name} must be positive, got {getattr(self, name)!r}")
@@ -219,6 +225,17 @@ class PinocchioHandDynamics:
         return M[self._block].copy(), g[self.hand_v].copy()
 
 
+def _across(direction: np.ndarray) -> np.ndarray:
+    """(2, 3): two unit vectors orthogonal to the unit ``direction`` and to each other."""
+    helper = np.array([1.0, 0.0, 0.0]) if abs(direction[0]) < 0.9 else np.array([0.0, 1.0, 0.0])
+    t1 = helper - (helper @ direction) * direction
+    t1 /= np.linalg.norm(t1)
+    t2 = np.array([direction[1] * t1[2] - direction[2] * t1[1],
+                   direction[2] * t1[0] - direction[0] * t1[2],
+                   direction[0] * t1[1] - direction[1] * t1[0]])
+    return np.stack([t1, t2])
+
+
 class TactileBlocking:
     """Blocked directions of the fingertips the hand senses in contact (``prediction="tactile"``).
 
@@ -227,14 +244,19 @@ class TactileBlocking:
     `rows(tactile)` gives one row per sensed fingertip: ``-J_i' F_i / |F_i|``
     if its measured force exceeds ``contact_force`` (moving along its own
     force on the object pushes into it), else ``J_i' n_i`` if the model puts
-    it within ``contact_gap`` of the object.
+    it within ``contact_gap`` of the object. With ``stick``, a felt fingertip
+    also gives ``+-J_i' t`` for the two directions ``t`` across its force: of
+    each pair, the one the free prediction moves along is held, so the
+    fingertip keeps its place on the surface in the prediction.
     """
 
-    def __init__(self, system, contact_force: float, contact_gap: float) -> None:
+    def __init__(self, system, contact_force: float, contact_gap: float,
+                 stick: bool = False) -> None:
         from .contact_frames import ContactFrameComputer
 
         self.frames = ContactFrameComputer(system)
         self.contact_force, self.contact_gap = contact_force, contact_gap
+        self.stick = bool(stick)
         self._J: np.ndarray | None = None
         self._normal_rows: np.ndarray | None = None
         self._near: np.ndarray | None = None
@@ -252,7 +274,13 @@ class TactileBlocking:
         size = np.linalg.norm(F, axis=1)
         felt = size > self.contact_force
         rows = self._normal_rows.copy()
-        if felt.any():
-            direction = -F[felt] / size[felt, None]
-            rows[felt] = np.einsum("ik,ikj->ij", direction, self._J[felt])
-        return rows[felt | self._near]
+        if not felt.any():
+            return rows[self._near]
+        direction = -F[felt] / size[felt, None]
+        rows[felt] = np.einsum("ik,ikj->ij", direction, self._J[felt])
+        rows = rows[felt | self._near]
+        if not self.stick:
+            return rows
+        across = np.stack([_across(d) for d in direction])  # (felt, 2, 3)
+        tangential = np.einsum("itk,ikj->itj", across, self._J[felt]).reshape(-1, rows.shape[1])
+        return np.vstack([rows, tangential, -tangential])

@@ -39,6 +39,8 @@ class Design:
 
 
 TACTILE_PD = JointPDParams(prediction="tactile", dynamics="model")
+STICKING_PD = JointPDParams(prediction="tactile", dynamics="model", stick=True)
+"""The tactile PD with felt fingertips held across their force too (they stick)."""
 NO_SATURATION = {"actuator_limit": float("inf")}
 """The designs measured before `MPCConfig.actuator_limit` became the default (the joint
 springs saturating at the hand's torque limit) keep their runs reproducible by name: they
@@ -217,6 +219,9 @@ DESIGNS: dict[str, Design] = {
                                "the force references without the plan's squeeze",
                                mpc={"touch_references": True},
                                contact_changes={"force_reference": "net_wrench"}),
+    "saturated+sticking_pd": Design("saturated, and the tactile PD holding felt fingertips "
+                                    "across their force too: the tangential force asked of "
+                                    "them delivered", mpc=dict(SATURATED), pd=STICKING_PD),
     "saturated+printed": Design("saturated, and the contact controller as eq. 23 is printed",
                                 mpc=dict(SATURATED), contact=PRINTED_FORM),
     "kappa1e4": Design("the MPC at kappa 1e4", mpc={**NO_LIMITS, "kappa": 1e4}),
