@@ -19,7 +19,7 @@ import numpy as np
 
 COLUMNS = ("rotation", "rotation_speed", "slippage", "joint_speed", "rotation_ratio",
            "position_ratio", "direction_error", "force_ratio", "reference_force_ratio",
-           "planned_force", "measured_force",
+           "tangential_force_ratio", "planned_force", "measured_force",
            "planned_across_gap_share", "moment_cosine", "net_moment_ratio",
            "orientation_error_rad", "position_error_m")
 YAW_FLOOR = (4.7, 0.03)

@@ -130,6 +130,24 @@ def test_force_agreement_counts_contacts_above_the_noise() -> None:
     assert force["planned_out_of_contact_share"] == pytest.approx(4.0 / 14.0)
     assert force["contact_threshold_n"] == pytest.approx(0.15)
     assert "in_contact_reference_ratio" not in force  # no references recorded
+    assert force["in_contact_tangential_ratio"]["samples"] == 0  # nothing planned across n
+
+
+def test_tangential_agreement_is_measured_along_the_planned_direction() -> None:
+    """Planned 2 N along +x across the normal (+z) with 10 N pushing; measured 1 N along +x
+    and 3 N along y: half of the planned tangential force, the y part not counted."""
+    dtype = np.dtype([("planned_forces", "<f8", (4, 3)), ("tactile", "<f8", (4, 3)),
+                      ("normals", "<f8", (4, 3))])
+    rows = np.zeros(4, dtype)
+    rows["normals"][:] = [0.0, 0.0, 1.0]
+    rows["planned_forces"][:, 0] = [2.0, 0.0, -10.0]
+    rows["tactile"][:, 0] = [1.0, 3.0, -5.0]
+    force = metrics.force_agreement([rows], tactile_noise=0.05)
+    assert force["in_contact_tangential_ratio"]["median"] == pytest.approx(0.5)
+    assert force["in_contact_tangential_ratio"]["samples"] == 4
+    rows["tactile"][:, 0] = [-1.0, 0.0, -5.0]  # opposing the plan
+    assert metrics.force_agreement([rows], 0.05)["in_contact_tangential_ratio"]["median"] == \
+        pytest.approx(-0.5)
 
 
 def test_force_agreement_against_the_controllers_references() -> None:

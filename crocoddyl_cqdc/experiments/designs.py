@@ -260,6 +260,7 @@ def summary(metrics: dict[str, Any]) -> dict[str, Any]:
            "direction_error": motion.get("rotation_angle_rad", {}).get("median"),
            "force_ratio": force.get("in_contact_ratio", {}).get("median"),
            "reference_force_ratio": force.get("in_contact_reference_ratio", {}).get("median"),
+           "tangential_force_ratio": force.get("in_contact_tangential_ratio", {}).get("median"),
            "planned_out_of_contact_share": force.get("planned_out_of_contact_share"),
            "planned_across_gap_share": force.get("planned_across_gap", {}).get("share"),
            "planned_force": sum(v["planned_mean"] for v in forces.values()),

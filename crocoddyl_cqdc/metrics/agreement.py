@@ -110,12 +110,16 @@ def motion_agreement(system: System, chunks: Iterable[np.ndarray], plans: Iterab
 
 
 def force_agreement(chunks: Iterable[np.ndarray], tactile_noise: float) -> dict[str, object]:
-    """Measured against planned fingertip normal forces, in and out of contact; and, where
-    the run recorded them (``reference_forces``), measured against the forces the low-level
-    controller asked for (``in_contact_reference_ratio``)."""
+    """Measured against planned fingertip normal forces, in and out of contact; the
+    tangential force measured along the planned one's direction over its size, where both
+    fingertip and plan push and the plan's tangential force exceeds the threshold
+    (``in_contact_tangential_ratio``: on a sphere only the tangential force turns it); and,
+    where the run recorded them (``reference_forces``), measured against the forces the
+    low-level controller asked for (``in_contact_reference_ratio``)."""
     threshold = 3.0 * tactile_noise if tactile_noise > 0.0 else QUIET_FORCE
     ratios: list[list[np.ndarray]] = [[] for _ in FINGERS]
     asked: list[np.ndarray] = []
+    tangential: list[np.ndarray] = []
     out_sum, total_sum, out_count, count = 0.0, 0.0, 0, 0
     for chunk in chunks:
         normal = chunk["normals"]
@@ -134,6 +138,11 @@ def force_agreement(chunks: Iterable[np.ndarray], tactile_noise: float) -> dict[
         for i in range(len(FINGERS)):
             pushed = touching[:, i] & (planned[:, i] > threshold)
             ratios[i].append(measured[pushed, i] / planned[pushed, i])
+        across = chunk["planned_forces"] + planned[..., None] * unit  # the part across n
+        size = np.linalg.norm(across, axis=2)
+        pushed = known & touching & (planned > threshold) & (size > threshold)
+        measured_across = np.einsum("tfi,tfi->tf", chunk["tactile"], across)
+        tangential.append(measured_across[pushed] / size[pushed] ** 2)
         if "reference_forces" in chunk.dtype.names:
             reference = pushing(chunk["reference_forces"])
             pushed = touching & (reference > threshold)
@@ -149,6 +158,8 @@ def force_agreement(chunks: Iterable[np.ndarray], tactile_noise: float) -> dict[
     return {"contact_threshold_n": threshold,
             "in_contact_ratio": _summary(every),
             "in_contact_ratio_per_finger": {f: s["median"] for f, s in per_finger.items()},
+            "in_contact_tangential_ratio": _summary(np.concatenate(tangential) if tangential
+                                                    else []),
             **({"in_contact_reference_ratio": _summary(np.concatenate(asked))} if asked else {}),
             "planned_out_of_contact_mean_n": out_sum / out_count if out_count else None,
             "planned_out_of_contact_share": out_sum / total_sum if total_sum > 0.0 else None}
