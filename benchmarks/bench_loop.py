@@ -11,7 +11,11 @@ time: on a shared machine the wall time also counts other processes' use of
 the core, while the CPU time does not, so ``realtime_factor_cpu`` (simulated
 / CPU seconds of the loop) is the load-independent figure.
 
-    python benchmarks/bench_loop.py [--plant pybullet] [--duration 10] [--controller contact] [--out results/bench_loop.json]
+    python benchmarks/bench_loop.py [--plant pybullet] [--duration 10] [--controller contact]
+        [--set NAME=VALUE ...] [--out results/bench_loop.json]
+
+``--set`` changes a field of the contact controller's settings over the system's, as
+``cqdc run --set`` does (e.g. ``--set force_reference=net_wrench`` for its cost a tick).
 """
 
 from __future__ import annotations
@@ -36,8 +40,16 @@ def main() -> int:
                              "extras: pip install \".[NAME]\")")
     parser.add_argument("--duration", type=float, default=10.0)
     parser.add_argument("--seed", type=int, default=0)
+    parser.add_argument("--set", action="append", default=[], metavar="NAME=VALUE",
+                        help="a field of the contact controller's settings (repeatable)")
     parser.add_argument("--out", type=Path, default=Path("results/bench_loop.json"))
     args = parser.parse_args()
+
+    from dataclasses import replace
+    from typing import get_type_hints
+
+    from crocoddyl_cqdc.cli.assignments import UsageError, assignments
+    from crocoddyl_cqdc.control import ContactControllerParams
 
     from crocoddyl_cqdc.control import CONTROL_DT
     from crocoddyl_cqdc.experiments import RunConfig, execute
@@ -51,6 +63,14 @@ def main() -> int:
         parser.exit(2, f"bench_loop.py: {error}\n")
     config = RunConfig(system=args.system, controller=args.controller, plant=args.plant,
                        duration=args.duration, seed=args.seed)
+    try:
+        changes = assignments(args.set, "--set", get_type_hints(ContactControllerParams))
+        if changes and args.controller != "contact":
+            raise ValueError("--set changes the contact controller's settings: --controller contact")
+        if changes:
+            config = replace(config, contact=replace(config.contact_params(), **changes))
+    except (UsageError, TypeError, ValueError) as error:
+        parser.exit(2, f"bench_loop.py: {error}\n")
     cpu0, wall0 = time.process_time(), time.perf_counter()
     metrics = execute(config, None)
     cpu, wall = time.process_time() - cpu0, time.perf_counter() - wall0
@@ -64,6 +84,7 @@ def main() -> int:
         load = None
     result = {
         "system": args.system, "controller": args.controller, "plant": args.plant,
+        "contact_changes": changes,
         "duration_s": args.duration,
         "status": metrics["status"], "simulated_s": simulated,
         "threads": {"OMP_NUM_THREADS": os.environ["OMP_NUM_THREADS"], "mpc_nthreads": 1},
