@@ -22,6 +22,8 @@ from __future__ import annotations
 
 import numpy as np
 
+from ..systems.kinematics import tangent_basis
+
 WRENCH_WEIGHT = 1e8
 """``rho``: the weight of the generalized force's error against the forces' size
 [1/m^2 for a moment]; with levers of 1-10 cm it holds ``w`` to 1e-4 or better."""
@@ -37,12 +39,6 @@ def nnls_solver():
     return nnls
 
 
-def _cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
-    """Row-wise cross product (np.cross costs ~20 us a call)."""
-    return np.stack([a[:, 1] * b[:, 2] - a[:, 2] * b[:, 1], a[:, 2] * b[:, 0] - a[:, 0] * b[:, 2],
-                     a[:, 0] * b[:, 1] - a[:, 1] * b[:, 0]], axis=1)
-
-
 def cone_edges(normals: np.ndarray, mu: float, edges: int) -> np.ndarray:
     """(fingers, edges, 3) unit rays on the friction cones of forces along ``-normals``
     (fingers x 3; one normal (3,) gives (edges, 3))."""
@@ -50,10 +46,8 @@ def cone_edges(normals: np.ndarray, mu: float, edges: int) -> np.ndarray:
     single = n.ndim == 1
     n = np.atleast_2d(n)
     n = n / np.linalg.norm(n, axis=1, keepdims=True)
-    helper = np.where((np.abs(n[:, 0]) < 0.9)[:, None], [1.0, 0.0, 0.0], [0.0, 1.0, 0.0])
-    t1 = _cross(n, helper)
-    t1 /= np.linalg.norm(t1, axis=1, keepdims=True)
-    t2 = _cross(n, t1)
+    basis = tangent_basis(n)
+    t1, t2 = basis[:, 0], basis[:, 1]
     angles = 2.0 * np.pi * np.arange(edges) / edges
     rays = -n[:, None] + mu * (np.cos(angles)[None, :, None] * t1[:, None]
                                + np.sin(angles)[None, :, None] * t2[:, None])

@@ -63,6 +63,7 @@ import numpy as np
 import pinocchio as pin
 
 from ..systems.allegro import JOINT_DAMPING, JOINT_STIFFNESS
+from ..systems.kinematics import tangent_basis
 from .interface import JointTarget
 
 
@@ -225,17 +226,6 @@ class PinocchioHandDynamics:
         return M[self._block].copy(), g[self.hand_v].copy()
 
 
-def _across(direction: np.ndarray) -> np.ndarray:
-    """(2, 3): two unit vectors orthogonal to the unit ``direction`` and to each other."""
-    helper = np.array([1.0, 0.0, 0.0]) if abs(direction[0]) < 0.9 else np.array([0.0, 1.0, 0.0])
-    t1 = helper - (helper @ direction) * direction
-    t1 /= np.linalg.norm(t1)
-    t2 = np.array([direction[1] * t1[2] - direction[2] * t1[1],
-                   direction[2] * t1[0] - direction[0] * t1[2],
-                   direction[0] * t1[1] - direction[1] * t1[0]])
-    return np.stack([t1, t2])
-
-
 class TactileBlocking:
     """Blocked directions of the fingertips the hand senses in contact (``prediction="tactile"``).
 
@@ -281,6 +271,6 @@ class TactileBlocking:
         rows = rows[felt | self._near]
         if not self.stick:
             return rows
-        across = np.stack([_across(d) for d in direction])  # (felt, 2, 3)
+        across = tangent_basis(direction)  # (felt, 2, 3)
         tangential = np.einsum("itk,ikj->itj", across, self._J[felt]).reshape(-1, rows.shape[1])
         return np.vstack([rows, tangential, -tangential])
