@@ -53,6 +53,7 @@ def main() -> int:
 
     from crocoddyl_cqdc.control import CONTROL_DT
     from crocoddyl_cqdc.experiments import RunConfig, execute
+    from crocoddyl_cqdc.experiments.run import with_fields
     from crocoddyl_cqdc.sim.engines import ENGINES, require
 
     if args.plant not in ENGINES:
@@ -68,8 +69,8 @@ def main() -> int:
         if changes and args.controller != "contact":
             raise ValueError("--set changes the contact controller's settings: --controller contact")
         if changes:
-            config = replace(config, contact=replace(config.contact_params(), **changes))
-    except (UsageError, TypeError, ValueError) as error:
+            config = replace(config, contact=with_fields(config.contact_params(), changes))
+    except (UsageError, ValueError) as error:
         parser.exit(2, f"bench_loop.py: {error}\n")
     cpu0, wall0 = time.process_time(), time.perf_counter()
     metrics = execute(config, None)

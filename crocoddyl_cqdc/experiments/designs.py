@@ -21,7 +21,7 @@ from ..loop import MPC_PERIOD
 from ..sim.engines import ENGINES
 from ..systems import SPECS
 from ..systems.allegro import TORQUE_LIMIT
-from .run import RunConfig, execute
+from .run import RunConfig, execute, with_fields
 
 
 @dataclass(frozen=True)
@@ -241,7 +241,7 @@ def configure(design: Design, config: RunConfig) -> RunConfig:
     contact = design.contact if config.controller == "contact" else None
     if design.contact_changes and config.controller == "contact":
         base = contact if contact is not None else config.contact_params()
-        contact = replace(base, **design.contact_changes)
+        contact = with_fields(base, design.contact_changes)
     return replace(config, mpc=mpc, contact=contact if contact is not None else config.contact,
                    pd=design.pd if design.pd != JointPDParams() else config.pd,
                    contacts=design.contacts or config.contacts)

@@ -9,7 +9,7 @@ import pinocchio as pin
 def tangent_basis(directions: np.ndarray) -> np.ndarray:
     """(m, 2, 3): for each unit direction ``d`` (m x 3), unit ``t1 = d x e / |d x e|`` (``e``
     the x axis, or y where ``d`` is near x) and ``t2 = d x t1``, so ``(t1, t2, d)`` is
-    right-handed and orthonormal. Written out: np.cross costs ~20 us a call."""
+    right-handed and orthonormal (the cross products written out, for arrays of rows)."""
     d = np.asarray(directions, dtype=float)
     e = np.where((np.abs(d[:, 0]) < 0.9)[:, None], [1.0, 0.0, 0.0], [0.0, 1.0, 0.0])
     t1 = _cross(d, e)
