@@ -12,10 +12,12 @@ the core, while the CPU time does not, so ``realtime_factor_cpu`` (simulated
 / CPU seconds of the loop) is the load-independent figure.
 
     python benchmarks/bench_loop.py [--plant pybullet] [--duration 10] [--controller contact]
-        [--set NAME=VALUE ...] [--out results/bench_loop.json]
+        [--set NAME=VALUE ...] [--pd-set NAME=VALUE ...] [--out results/bench_loop.json]
 
 ``--set`` changes a field of the contact controller's settings over the system's, as
-``cqdc run --set`` does (e.g. ``--set force_reference=net_wrench`` for its cost a tick).
+``cqdc run --set`` does (e.g. ``--set force_reference=net_wrench`` for its cost a tick);
+``--pd-set`` a field of the joint PD's, as ``cqdc run --pd-set`` does (e.g. ``--pd-set
+prediction=tactile --pd-set stick=coulomb``).
 """
 
 from __future__ import annotations
@@ -42,6 +44,8 @@ def main() -> int:
     parser.add_argument("--seed", type=int, default=0)
     parser.add_argument("--set", action="append", default=[], metavar="NAME=VALUE",
                         help="a field of the contact controller's settings (repeatable)")
+    parser.add_argument("--pd-set", action="append", default=[], metavar="NAME=VALUE",
+                        help="a field of the joint PD's settings (repeatable)")
     parser.add_argument("--out", type=Path, default=Path("results/bench_loop.json"))
     args = parser.parse_args()
 
@@ -49,7 +53,7 @@ def main() -> int:
     from typing import get_type_hints
 
     from crocoddyl_cqdc.cli.assignments import UsageError, assignments
-    from crocoddyl_cqdc.control import ContactControllerParams
+    from crocoddyl_cqdc.control import ContactControllerParams, JointPDParams
 
     from crocoddyl_cqdc.control import CONTROL_DT
     from crocoddyl_cqdc.experiments import RunConfig, execute
@@ -70,6 +74,8 @@ def main() -> int:
             raise ValueError("--set changes the contact controller's settings: --controller contact")
         if changes:
             config = replace(config, contact=with_fields(config.contact_params(), changes))
+        pd_changes = assignments(args.pd_set, "--pd-set", get_type_hints(JointPDParams))
+        config = replace(config, pd=with_fields(config.pd, pd_changes))
     except (UsageError, ValueError) as error:
         parser.exit(2, f"bench_loop.py: {error}\n")
     cpu0, wall0 = time.process_time(), time.perf_counter()
@@ -85,7 +91,7 @@ def main() -> int:
         load = None
     result = {
         "system": args.system, "controller": args.controller, "plant": args.plant,
-        "contact_changes": changes,
+        "contact_changes": changes, "pd_changes": pd_changes,
         "duration_s": args.duration,
         "status": metrics["status"], "simulated_s": simulated,
         "threads": {"OMP_NUM_THREADS": os.environ["OMP_NUM_THREADS"], "mpc_nthreads": 1},

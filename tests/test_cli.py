@@ -83,6 +83,7 @@ def test_demo_help_gives_the_demos_folder(capsys) -> None:
     (["run", "free_sphere", "--mpc", "th_stop=-1"], ("MPCConfig.th_stop",)),
     (["run", "free_sphere", "--mpc", "iterations"], ("NAME=VALUE",)),
     (["run", "free_sphere", "--plant-set", "dampin=1"], ("free_object_damping",)),
+    (["run", "rotz_sphere", "--pd-set", "stik=true"], ("stick", "prediction")),
 ])
 def test_unknown_names_are_one_line_errors(args: list[str], names: tuple[str, ...]) -> None:
     result = cqdc(*args)
@@ -98,6 +99,8 @@ def test_unknown_names_are_one_line_errors(args: list[str], names: tuple[str, ..
     (["run", "rotz_sphere", "--mpc", "iterations=0"], "MPCConfig.iterations"),
     (["run", "rotz_sphere", "--mpc", "iterations=two"], "--mpc iterations wants an integer"),
     (["run", "free_sphere", "--plant-set", "free_object_damping=-1"], "must be >= 0"),
+    (["run", "rotz_sphere", "--pd-set", "stick=sometimes"], "--pd-set stick wants"),
+    (["run", "rotz_sphere", "--pd-set", "contact_force=-1"], "contact_force must be positive"),
     (["run", "free_sphere", "--plant", "cqdc", "--plant-set", "torque_limit=1"], "has none"),
     (["run", "rotz_sphere", "--seed", "-1"], "--seed"),
     (["run", "rotz_sphere", "--duration", "0"], "--duration"),
@@ -176,6 +179,7 @@ def test_systems_lists_objects_sizes_masses_and_mpc() -> None:
 
 def test_run_writes_metrics_and_series(tmp_path: Path) -> None:
     result = cqdc("run", "rotz_sphere", "--duration", "0.3", "--pd-prediction", "contact",
+                  "--pd-set", "contact_gap=0.002",
                   "--mpc", "iterations=2", "--plant-set", "joint_damping=0.01",
                   "--out", str(tmp_path / "run"))
     assert result.returncode == 0, result.stderr[-2000:]
@@ -186,6 +190,7 @@ def test_run_writes_metrics_and_series(tmp_path: Path) -> None:
     metrics = json.loads((tmp_path / "run" / "metrics.json").read_text())
     assert all(key in metrics for key in REQUIRED)
     assert metrics["config"]["pd"]["prediction"] == "contact"
+    assert metrics["config"]["pd"]["contact_gap"] == 0.002
     assert metrics["config"]["bullet"]["joint_damping"] == 0.01
     assert metrics["config"]["mpc"]["iterations"] == 2 and metrics["mpc_config"]["iterations"] == 2
     assert metrics["mpc_config"]["horizon"] == 10 and metrics["mpc_config"]["th_stop"] is None

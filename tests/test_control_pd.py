@@ -178,3 +178,59 @@ def test_a_sticking_fingertip_gets_the_full_torque_across_its_force_too(hand_mas
 def test_stick_is_checked():
     with pytest.raises(ValueError, match="stick"):
         JointPDParams(stick="yes")
+
+
+def _reactions(pd: JointPD, M: np.ndarray, tau: np.ndarray, free: np.ndarray,
+               rows: np.ndarray) -> np.ndarray:
+    """The prediction's reactions ``lambda`` behind ``tau``: ``tau - free = -c (M + c I)^-1
+    G' lambda`` with ``c = dt kd + dt^2 kp`` (the stable PD's ``tau_pd = K e + D ed - c a``)."""
+    p = pd.params
+    c = p.dt * p.kd + p.dt * p.dt * p.kp
+    generalized = -(M + c * np.eye(16)) @ (tau - free) / c
+    return np.linalg.lstsq(rows.T, generalized, rcond=None)[0]
+
+
+def test_a_coulomb_fingertip_sticks_inside_its_cone_and_slides_on_its_edge(hand_mass):
+    """``stick="coulomb"``: a felt fingertip pressed into the object and dragged along it
+    gets the drag's full spring torque while the drag needs less than mu times the normal
+    reaction (it sticks in the prediction), and the prediction's tangential reaction is
+    mu times the normal one, against the motion, when the drag needs more (it slides)."""
+    M, _ = hand_mass
+    system = cq.load_system("rotz_sphere")
+    tactile = np.zeros((4, 3))
+    tactile[0] = [0.0, 0.0, -1.0]  # the index tip felt
+    blocking = TactileBlocking(system, 0.15, 1e-9, stick="coulomb")
+    blocking.update(system.q0)
+    cones = blocking.rows(tactile)
+    assert cones.rows.shape == (1, 3, 16) and cones.mu.tolist() == [system.friction]
+    G = cones.rows[0]
+    J = blocking._J[0]
+    n = G[0] @ np.linalg.pinv(J)  # the model's normal, object to fingertip
+    t = G[1] @ np.linalg.pinv(J)  # one direction across it
+    pd = JointPD(prediction="tactile")
+    zero = np.zeros(16)
+
+    def push(press: float, drag: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        q_d = np.linalg.pinv(J) @ (-press * n + drag * t)
+        target = JointTarget(0.0, q_d, np.zeros(16), np.zeros(16))
+        tau = pd.torque(zero, zero, target, 0.0, M, None, cones)
+        free = JointPD(prediction="free").torque(zero, zero, target, 0.0, M, None)
+        return tau, _reactions(pd, M, tau, free, G), 200.0 * q_d
+
+    tau, lam, spring = push(0.003, 0.001)  # inside the cone: sticks
+    assert lam[0] > 0.0 and np.linalg.norm(lam[1:]) < system.friction * lam[0]
+    np.testing.assert_allclose(G @ tau, G @ spring, rtol=1e-6, atol=1e-9)
+    tau, lam, spring = push(0.001, 0.004)  # beyond it: slides, on the cone's edge
+    assert np.linalg.norm(lam[1:]) == pytest.approx(system.friction * lam[0], rel=1e-6)
+    assert lam[1] < 0.0  # against the drag along +t
+    assert G[0] @ tau == pytest.approx(G[0] @ spring, rel=1e-6)  # the press delivered
+    assert abs(G[1] @ tau) < 0.9 * abs(G[1] @ spring)  # the drag is not
+    # pulling away: no reaction, the free prediction
+    target = JointTarget(0.0, np.linalg.pinv(J) @ (0.003 * n), np.zeros(16), np.zeros(16))
+    np.testing.assert_allclose(
+        pd.torque(zero, zero, target, 0.0, M, None, cones),
+        JointPD(prediction="free").torque(zero, zero, target, 0.0, M, None), atol=1e-12)
+    # a fingertip near the object but not felt: frictionless
+    near = TactileBlocking(system, 0.15, 1.0, stick="coulomb")  # every fingertip near
+    near.update(system.q0)
+    assert near.rows(np.zeros((4, 3))).mu.tolist() == [0.0] * 4

@@ -66,6 +66,12 @@ def run_options() -> argparse.ArgumentParser:
                              "PyBulletSettings, MuJoCoSettings or DrakeSettings of --plant), "
                              "e.g. --plant-set free_object_damping=0; VALUE is read as JSON, "
                              "else as a string")
+    parser.add_argument("--pd-set", dest="pd_params", action="append", default=[],
+                        metavar="NAME=VALUE",
+                        help="a field of the joint PD's JointPDParams (repeatable; over "
+                             "--pd-prediction), e.g. --pd-set prediction=tactile --pd-set "
+                             "dynamics=model --pd-set stick=coulomb; VALUE is read as JSON, "
+                             "else as a string")
     parser.add_argument("--gui", action="store_true", help="open PyBullet's GUI")
     parser.add_argument("--live", action="store_true",
                         help="stream the run to a Meshcat viewer in the browser: prints its URL, "
@@ -96,6 +102,7 @@ def run_config(args: argparse.Namespace) -> RunConfig:
                          f"{args.controller} controller has none")
     contact = assignments(args.controller_params, "--set", get_type_hints(ContactControllerParams))
     mpc = mpc_assignments(args.mpc_params)
+    pd = assignments(args.pd_params, "--pd-set", get_type_hints(JointPDParams))
     spec = _spec(args.system)
     if args.plant_params and args.plant not in ENGINES:
         raise UsageError(f"--plant-set sets a torque plant's settings; the {args.plant} plant "
@@ -107,7 +114,7 @@ def run_config(args: argparse.Namespace) -> RunConfig:
                            rate=spec.task.rate if args.rate is None else args.rate,
                            goal_angle=spec.task.angle, goal_axis=spec.task.axis,
                            contacts=args.contacts, gui=args.gui, mpc_period=args.mpc_period,
-                           pd=JointPDParams(prediction=args.pd_prediction),
+                           pd=with_fields(JointPDParams(prediction=args.pd_prediction), pd),
                            contact=with_fields(spec.contact, contact) if contact else None,
                            mpc=with_fields(spec.mpc, mpc) if mpc else None)
         if args.plant_params:

@@ -92,10 +92,12 @@ class JointPDParams:
     contact_gap: float = 1e-3
     """A fingertip the model puts closer to the object than this is blocked too
     (``"tactile"``) [m]."""
-    stick: bool = False
-    """With ``"tactile"``: a fingertip felt in contact is also held along the two directions
-    across its force (it sticks), so the PD gives the full torque of eq. 24 for the
-    tangential force asked of it too; False: along its force only (it may slide)."""
+    stick: bool | Literal["coulomb"] = False
+    """With ``"tactile"``: True, a fingertip felt in contact is also held along the two
+    directions across its force (it sticks), so the PD gives the full torque of eq. 24 for
+    the tangential force asked of it too; ``"coulomb"``, held on the model's normal and
+    across it within the friction cone of the scene's ``mu`` (it slides beyond); False,
+    along its force only (it may slide)."""
 
     def __post_init__(self) -> None:
         if not (self.kp >= 0 and self.kd >= 0 and self.dt > 0):
@@ -107,8 +109,8 @@ class JointPDParams:
                              f"{self.prediction!r}")
         if self.dynamics not in ("plant", "model"):
             raise ValueError(f"dynamics must be 'plant' or 'model', got {self.dynamics!r}")
-        if not isinstance(self.stick, (bool, np.bool_)):
-            raise ValueError(f"stick must be true or false, got {self.stick!r}")
+        if not (isinstance(self.stick, (bool, np.bool_)) or self.stick == "coulomb"):
+            raise ValueError(f"stick must be true, false or 'coulomb', got {self.stick!r}")
         for name in ("contact_force", "contact_gap"):
             if not (np.isfinite(getattr(self, name)) and getattr(self, name) > 0.0):
                 raise ValueError(f"{name} must be positive, got {getattr(self, name)!r}")
@@ -127,6 +129,7 @@ class JointPD:
         self.dt = self.params.dt
         self._mass: object = None
         self._mass_inv: np.ndarray | None = None
+        self._reactions: np.ndarray | None = None  # the last Coulomb prediction's
 
     @property
     def needs_contacts(self) -> bool:
@@ -146,8 +149,8 @@ class JointPD:
 
         ``mass_matrix`` (16 x 16, required in implicit mode) and ``gravity``
         (16, the generalized gravity torque ``tau_g`` to compensate; zeros if None).
-        ``blocked`` (m x 16, `PyBulletEnv.blocked_directions`) is used with
-        ``prediction="contact"`` only.
+        ``blocked`` (m x 16, `PyBulletEnv.blocked_directions` or `TactileBlocking.rows`, or
+        `FrictionCones`) is used with ``prediction="contact"`` or ``"tactile"`` only.
         """
         p = self.params
         K, D, dt = p.kp, p.kd, p.dt
@@ -161,7 +164,9 @@ class JointPD:
         ed = target.qdot_d - v
         inverse = self._inverse(mass_matrix)
         a = inverse @ (K * e + D * ed + tau_ff)
-        if p.prediction != "free" and blocked is not None and len(blocked):
+        if p.prediction != "free" and isinstance(blocked, FrictionCones):
+            a = self._keep_in_cones(a, v, blocked, inverse)
+        elif p.prediction != "free" and blocked is not None and len(blocked):
             a = self._keep_contacts(a, v, np.asarray(blocked, dtype=float), inverse)
         tau_pd = K * (e - dt * dt * a) + D * (ed - dt * a)
         return tau_g + tau_pd + tau_ff
@@ -180,6 +185,49 @@ class JointPD:
         S = G @ inverse @ G.T
         multiplier = np.linalg.lstsq(S, rate[into] / dt, rcond=1e-12)[0]
         return a - inverse @ (G.T @ multiplier)
+
+    def _keep_in_cones(self, a: np.ndarray, v: np.ndarray, cones: "FrictionCones",
+                       inverse: np.ndarray) -> np.ndarray:
+        """``a`` plus the reactions ``G' lambda`` of the fingertips in `cones`, with
+        ``lambda`` the Coulomb reactions of the prediction's velocities ``G (v + dt a)``
+        (normal first, then the two tangents, per fingertip), by projected Gauss-Seidel."""
+        if not len(cones.mu):
+            return a
+        dt = self.params.dt
+        G = cones.rows.reshape(-1, a.size)
+        free = G @ (v + dt * a)
+        if np.all(free[0::3] >= 0.0):  # every fingertip leaves the object: no reaction
+            return a
+        S = dt * (G @ inverse @ G.T)
+        # warm start: over a control tick the same fingertips are held, 1 ms apart
+        last = self._reactions
+        lam = last.copy() if last is not None and last.shape == (G.shape[0],) else np.zeros(G.shape[0])
+        count = len(cones.mu)
+        rows_of = [S[3 * i:3 * i + 3] for i in range(count)]
+        normal_gain = [1.0 / S[3 * i, 3 * i] if S[3 * i, 3 * i] > 0.0 else 0.0
+                       for i in range(count)]
+        tangent_inv = [_inverse_2x2(S[3 * i + 1:3 * i + 3, 3 * i + 1:3 * i + 3])
+                       for i in range(count)]
+        for _ in range(CONE_ITERATIONS):
+            change = 0.0
+            for i in range(count):
+                k = 3 * i
+                w = free[k:k + 3] + rows_of[i] @ lam
+                normal = max(0.0, lam[k] - w[0] * normal_gain[i])
+                # the tangents' velocity with the new normal reaction, then their reaction
+                w_t = w[1:] + rows_of[i][1:, k] * (normal - lam[k])
+                t = lam[k + 1:k + 3] - tangent_inv[i] @ w_t
+                bound = cones.mu[i] * normal
+                size = float(np.hypot(t[0], t[1]))
+                if size > bound:
+                    t = t * (bound / size) if size > 0.0 else t
+                change = max(change, abs(normal - lam[k]), float(np.max(np.abs(t - lam[k + 1:k + 3]))))
+                lam[k] = normal
+                lam[k + 1:k + 3] = t
+            if change <= CONE_TOLERANCE * max(1e-300, float(np.max(np.abs(lam)))):
+                break
+        self._reactions = lam
+        return a + inverse @ (G.T @ lam)
 
     def _inverse(self, mass_matrix) -> np.ndarray:
         """``(M + dt D + dt^2 K)^-1``, computed once per mass matrix object (the loop fetches
@@ -210,6 +258,15 @@ class JointPD:
         return T
 
 
+def _inverse_2x2(A: np.ndarray) -> np.ndarray:
+    """A symmetric positive semi-definite 2 x 2 matrix's inverse, written out (a fingertip's
+    tangential block, inverted 10 times a tick); its pseudo-inverse where it is singular."""
+    det = A[0, 0] * A[1, 1] - A[0, 1] * A[1, 0]
+    if det > 1e-12 * (A[0, 0] + A[1, 1]) ** 2:
+        return np.array([[A[1, 1], -A[0, 1]], [-A[1, 0], A[0, 0]]]) / det
+    return np.linalg.pinv(A, rcond=1e-12)
+
+
 class PinocchioHandDynamics:
     """The hand's mass matrix (16 x 16) and gravity torques (16) from Pinocchio, at a full ``q``."""
 
@@ -226,6 +283,23 @@ class PinocchioHandDynamics:
         return M[self._block].copy(), g[self.hand_v].copy()
 
 
+CONE_ITERATIONS = 30
+"""Projected Gauss-Seidel sweeps of `JointPD`'s Coulomb prediction, at most."""
+CONE_TOLERANCE = 1e-8
+"""It stops when no reaction changes by more than this, relative to the largest."""
+
+
+@dataclass(frozen=True)
+class FrictionCones:
+    """The fingertips a Coulomb prediction holds (`TactileBlocking` with ``stick="coulomb"``):
+    ``rows[i]`` (3 x 16) is ``[n; t1; t2]' J_i`` with ``n`` the model's normal from the
+    object to fingertip ``i`` and ``t1``, ``t2`` across it, and ``mu[i]`` the friction
+    coefficient of its cone (0 for a fingertip near the object but not felt)."""
+
+    rows: np.ndarray  # (m, 3, 16)
+    mu: np.ndarray  # (m,)
+
+
 class TactileBlocking:
     """Blocked directions of the fingertips the hand senses in contact (``prediction="tactile"``).
 
@@ -237,18 +311,24 @@ class TactileBlocking:
     it within ``contact_gap`` of the object. With ``stick``, a felt fingertip
     also gives ``+-J_i' t`` for the two directions ``t`` across its force: of
     each pair, the one the free prediction moves along is held, so the
-    fingertip keeps its place on the surface in the prediction.
+    fingertip keeps its place on the surface in the prediction. With
+    ``stick="coulomb"``, `rows` gives `FrictionCones` instead: the model's normal and the
+    two directions across it for every felt or near fingertip, with the scene's friction
+    coefficient for a felt one and none for one only near.
     """
 
     def __init__(self, system, contact_force: float, contact_gap: float,
-                 stick: bool = False) -> None:
+                 stick: bool | str = False) -> None:
         from .contact_frames import ContactFrameComputer
 
         self.frames = ContactFrameComputer(system)
         self.contact_force, self.contact_gap = contact_force, contact_gap
-        self.stick = bool(stick)
+        self.coulomb = stick == "coulomb"
+        self.stick = bool(stick) and not self.coulomb
+        self.mu = float(system.friction)
         self._J: np.ndarray | None = None
         self._normal_rows: np.ndarray | None = None
+        self._cone_rows: np.ndarray | None = None
         self._near: np.ndarray | None = None
 
     def update(self, q: np.ndarray) -> None:
@@ -256,13 +336,19 @@ class TactileBlocking:
         self._J = frames.J.copy()
         self._normal_rows = np.einsum("ik,ikj->ij", frames.normal, self._J)
         self._near = frames.phi < self.contact_gap
+        if self.coulomb:
+            axes = np.concatenate([frames.normal[:, None], tangent_basis(frames.normal)], axis=1)
+            self._cone_rows = np.einsum("iak,ikj->iaj", axes, self._J)
 
-    def rows(self, tactile: np.ndarray) -> np.ndarray:
+    def rows(self, tactile: np.ndarray) -> np.ndarray | FrictionCones:
         if self._J is None:
             raise ValueError("TactileBlocking.rows before update(q)")
         F = np.asarray(tactile, dtype=float)
         size = np.linalg.norm(F, axis=1)
         felt = size > self.contact_force
+        if self.coulomb:
+            held = felt | self._near
+            return FrictionCones(self._cone_rows[held], np.where(felt[held], self.mu, 0.0))
         rows = self._normal_rows.copy()
         if not felt.any():
             return rows[self._near]

@@ -41,6 +41,8 @@ class Design:
 TACTILE_PD = JointPDParams(prediction="tactile", dynamics="model")
 STICKING_PD = JointPDParams(prediction="tactile", dynamics="model", stick=True)
 """The tactile PD with felt fingertips held across their force too (they stick)."""
+COULOMB_PD = JointPDParams(prediction="tactile", dynamics="model", stick="coulomb")
+"""The tactile PD with felt fingertips held inside their friction cones (they slide beyond)."""
 NO_SATURATION = {"actuator_limit": float("inf")}
 """The designs measured before `MPCConfig.actuator_limit` became the default (the joint
 springs saturating at the hand's torque limit) keep their runs reproducible by name: they
@@ -222,6 +224,18 @@ DESIGNS: dict[str, Design] = {
     "saturated+sticking_pd": Design("saturated, and the tactile PD holding felt fingertips "
                                     "across their force too: the tangential force asked of "
                                     "them delivered", mpc=dict(SATURATED), pd=STICKING_PD),
+    "saturated+coulomb_pd": Design("saturated, and the tactile PD holding felt fingertips "
+                                   "inside their friction cones: the tangential force asked "
+                                   "of them delivered up to mu times the normal",
+                                   mpc=dict(SATURATED), pd=COULOMB_PD),
+    "saturated+coulomb_pd+shared_contact": Design(
+        "saturated+coulomb_pd, and the contact controller's default settings on every system "
+        "(the valve's own left out)", mpc=dict(SATURATED), pd=COULOMB_PD,
+        contact=ContactControllerParams()),
+    "saturated+coulomb_pd+net_wrench": Design(
+        "saturated+coulomb_pd, and the contact controller's force references the least forces "
+        "in the friction cones with the plan's net wrench", mpc=dict(SATURATED), pd=COULOMB_PD,
+        contact_changes={"force_reference": "net_wrench"}),
     "saturated+printed": Design("saturated, and the contact controller as eq. 23 is printed",
                                 mpc=dict(SATURATED), contact=PRINTED_FORM),
     "kappa1e4": Design("the MPC at kappa 1e4", mpc={**NO_LIMITS, "kappa": 1e4}),
