@@ -88,7 +88,8 @@ def test_the_predictions_model_is_the_mpcs(name: str) -> None:
     fresh = cq.load_system(name)
     assert np.all(np.isinf(fresh.actuator_limit))
     configure_model(fresh, config)
-    for field in ("actuator_limit", "stiffness", "friction", "friction_distance"):
+    for field in ("actuator_limit", "stiffness", "friction", "friction_distance",
+                  "environment_friction"):
         np.testing.assert_array_equal(getattr(fresh, field), getattr(planner, field))
     assert np.all(np.isfinite(fresh.actuator_limit))
 

@@ -463,6 +463,46 @@ def test_derivatives_without_friction_across_gaps(system: cq.System, rng: np.ran
         system.friction_distance = float("inf")
 
 
+def test_derivatives_with_a_frictionless_table(rng: np.random.Generator) -> None:
+    """environment_friction False: the table's pair has a frictionless cone (its force along
+    the normal only, where it has friction otherwise), the hand's pairs keep theirs, and Fx,
+    Fu match central differences with the table in contact."""
+    system = cq.load_system("free_sphere")
+    table = ["table" in name for name in system.pair_names]
+    assert table.count(True) == 1
+    model = make_model(system)
+    data = model.createData()
+
+    def presses_the_table(data: cq.ActionDataCQDC) -> bool:
+        c = data.contacts[table.index(True)]
+        return c.active and np.linalg.norm(c.force) > 1e-3
+
+    system.environment_friction = False
+    try:
+        check_random_points(system, model, rng, 4, wanted=presses_the_table)
+        sheared = 0
+        for _ in range(10):
+            q, u = random_point(system, rng)
+            try:
+                model.calc(data, q, u)
+            except ValueError:
+                continue
+            for c, is_table in zip(data.contacts, table):
+                assert c.frictional != is_table
+                if is_table and c.active:
+                    assert np.linalg.norm(np.cross(c.force, c.normal)) <= 1e-9 * max(
+                        np.linalg.norm(c.force), 1e-12)
+            system.environment_friction = True
+            model.calc(data, q, u)
+            c = data.contacts[table.index(True)]
+            sheared += bool(c.frictional and np.linalg.norm(np.cross(c.force, c.normal))
+                            > 1e-6 * np.linalg.norm(c.force))
+            system.environment_friction = False
+        assert sheared >= 3  # with friction, the table shears the sphere at most of them
+    finally:
+        system.environment_friction = True
+
+
 def test_smoothed_derivatives_of_a_sharp_step(rotz_sphere: cq.System, rng: np.random.Generator
                                               ) -> None:
     """derivative_kappa: calc is the sharp step (kappa 1e4, no friction beyond 3 mm), calcDiff

@@ -741,6 +741,8 @@ def test_bad_mpc_config_names_the_field(free_sphere: cq.System) -> None:
                                ({"solver": "FDDP"}, "solver must be one of BoxDDP, BoxFDDP"),
                                ({"joint_limits": "yes"}, "joint_limits must be True or False"),
                                ({"touch_references": 1}, "touch_references must be True or False"),
+                               ({"environment_friction": "off"},
+                                "environment_friction must be True or False"),
                                ({"stiffness": -1.0}, "stiffness must be None or positive"),
                                ({"friction": float("nan")}, "friction must be None or >= 0")):
         with pytest.raises(ValueError, match="MPCConfig." + message):

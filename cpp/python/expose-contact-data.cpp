@@ -34,8 +34,9 @@ void exposeContactData() {
       .def_readonly("active", &ContactData::active,
                     "Within the detection distance (in the model).")
       .def_readonly("frictional", &ContactData::frictional,
-                    "Within the system's friction distance: the pair's cone "
-                    "has friction in this step.")
+                    "The pair's cone has friction in this step: within the "
+                    "system's friction distance, and for an environment pair "
+                    "where the system's environment_friction is on.")
       .def_readonly("phi", &ContactData::phi,
                     "Signed distance [m] (negative: penetration).")
       .add_property("normal",

@@ -155,6 +155,13 @@ void exposeSystem() {
                     "pair's): the convex relaxation otherwise transmits "
                     "friction across a gap phi to a pair sliding faster than "
                     "mu phi / h.")
+      .add_property("environment_friction",
+                    &QuasiDynamicSystem::get_environment_friction,
+                    &QuasiDynamicSystem::set_environment_friction,
+                    "Whether the pairs with fixed environment geometry (the "
+                    "table) have friction in the model (True, default); False: "
+                    "their cones are s >= 0, so that no plan leans on the "
+                    "table's friction.")
       .add_property("actuator_limit",
                     bp::make_function(&QuasiDynamicSystem::get_actuator_limit,
                                       bp::return_value_policy<

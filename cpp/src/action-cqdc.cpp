@@ -270,7 +270,8 @@ void ActionModelCQDC::calcDiff(const std::shared_ptr<ActionDataAbstract>& data,
     // The smoothed convex step at this (x, u), from calc's kinematics; calc's
     // next state and public forces stay those of its own step.
     if (derivative_kappa_ > 0.) {
-      for (ContactData& c : d->contacts) c.frictional = true;
+      for (std::size_t i = 0; i < d->contacts.size(); ++i)
+        d->contacts[i].frictional = system_->hasFriction(i, 0., false);
       kappa = derivative_kappa_;
     }
     for (std::size_t i = 0; i < d->contacts.size(); ++i) {
@@ -326,8 +327,8 @@ void ActionModelCQDC::calcDiff(const std::shared_ptr<ActionDataAbstract>& data,
   d->solver.llt.solveInPlace(d->dv_dq);
   d->dv_dq = -d->dv_dq;
   if (derivative_kappa_ > 0.) {  // the flags of calc's sharp step again
-    const double distance = system_->get_friction_distance();
-    for (ContactData& c : d->contacts) c.frictional = c.phi <= distance;
+    for (std::size_t i = 0; i < d->contacts.size(); ++i)
+      d->contacts[i].frictional = system_->hasFriction(i, d->contacts[i].phi);
   }
   if (coulomb_iterations_ > 0)
     for (std::size_t i = 0; i < d->contacts.size(); ++i)

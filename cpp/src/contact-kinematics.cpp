@@ -212,8 +212,8 @@ void computeContactKinematics(const QuasiDynamicSystem& system,
           R.transpose();
     computeRelativeJacobian(pair, jacobians, c);
   }
-  const double friction_distance = system.get_friction_distance();
-  for (ContactData& c : contacts) c.frictional = c.phi <= friction_distance;
+  for (std::size_t i = 0; i < contacts.size(); ++i)
+    contacts[i].frictional = system.hasFriction(i, contacts[i].phi);
 }
 
 void computeContactForces(const QuasiDynamicSystem& system, const double mu,

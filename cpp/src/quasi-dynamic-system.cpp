@@ -26,6 +26,7 @@ QuasiDynamicSystem::QuasiDynamicSystem(const pinocchio::Model& model,
       friction_(1.),
       detection_distance_(0.05),
       friction_distance_(std::numeric_limits<double>::infinity()),
+      environment_friction_(true),
       revision_(0) {
   if (!model_->existJointName(object_joint)) {
     CQDC_THROW("Invalid argument: unknown object joint '" << object_joint
@@ -153,6 +154,17 @@ void QuasiDynamicSystem::set_friction(const double mu) {
   checkFriction(mu);
   friction_ = mu;
   ++revision_;
+}
+
+void QuasiDynamicSystem::set_environment_friction(const bool friction) {
+  environment_friction_ = friction;
+  ++revision_;
+}
+
+bool QuasiDynamicSystem::hasFriction(const std::size_t i, const double phi,
+                                     const bool within_distance) const {
+  if (!environment_friction_ && isEnvironmentPair(pairs_[i])) return false;
+  return !within_distance || phi <= friction_distance_;
 }
 
 void QuasiDynamicSystem::set_friction_distance(const double distance) {

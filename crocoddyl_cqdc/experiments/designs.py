@@ -236,6 +236,13 @@ DESIGNS: dict[str, Design] = {
         "saturated+coulomb_pd, and the contact controller's force references the least forces "
         "in the friction cones with the plan's net wrench", mpc=dict(SATURATED), pd=COULOMB_PD,
         contact_changes={"force_reference": "net_wrench"}),
+    "saturated+frictionless_table": Design(
+        "saturated, and the model's table frictionless: no plan balances the fingertips' "
+        "forces by the table's friction, which the hand neither controls nor senses",
+        mpc={**SATURATED, "environment_friction": False}),
+    "saturated+coulomb_pd+frictionless_table": Design(
+        "saturated+coulomb_pd and saturated+frictionless_table",
+        mpc={**SATURATED, "environment_friction": False}, pd=COULOMB_PD),
     "saturated+printed": Design("saturated, and the contact controller as eq. 23 is printed",
                                 mpc=dict(SATURATED), contact=PRINTED_FORM),
     "kappa1e4": Design("the MPC at kappa 1e4", mpc={**NO_LIMITS, "kappa": 1e4}),

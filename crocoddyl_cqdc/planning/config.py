@@ -65,6 +65,11 @@ class MPCConfig:
         (`QuasiDynamicSystem.friction_distance`, which the MPC sets on its
         system; None: leave the system's, by default friction at every
         active pair), against the convex relaxation's friction across gaps.
+        ``environment_friction``: whether the model's table has friction
+        (`QuasiDynamicSystem.environment_friction`, set by the MPC on its
+        system); False: its cones are frictionless, so that no plan balances
+        the fingertips' forces by a friction the hand neither controls nor
+        senses.
         ``derivative_kappa``: smoothing only where it helps: the solver's
         derivatives are those of the smoothed model (this kappa, friction at
         every active pair) while the rollout, the plan and its forces are the
@@ -141,6 +146,7 @@ class MPCConfig:
     u_bound: float | None = None
     reference_kappa: float | None = None
     friction_distance: float | None = None
+    environment_friction: bool = True
     stiffness: float | None = None
     friction: float | None = None
     actuator_limit: float | None = None
@@ -203,7 +209,7 @@ class MPCConfig:
         if self.actuator_limit is not None and not number("actuator_limit") > 0.0:
             fail("actuator_limit", self.actuator_limit, "None or positive (inf: no limit)")
         for name in ("joint_limits", "touch_references", "reset_follows_object",
-                     "disturbance_rotation"):
+                     "disturbance_rotation", "environment_friction"):
             if not isinstance(getattr(self, name), (bool, np.bool_)):
                 fail(name, getattr(self, name), "True or False")
         if self.friction is not None and not (np.isfinite(number("friction"))

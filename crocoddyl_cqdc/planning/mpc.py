@@ -53,8 +53,8 @@ the first force to fully at the second."""
 
 def configure_model(system: System, config: MPCConfig) -> None:
     """Set on ``system`` the model parameters ``config`` decides: its friction distance,
-    stiffness and friction where given, and the actuator limit (the hand's unless given).
-    The MPC does it on its own system; a step of the MPC's model elsewhere (calibration's
+    stiffness and friction where given, whether its table has friction, and the actuator
+    limit (the hand's unless given). The MPC does it on its own system; a step of the MPC's model elsewhere (calibration's
     predictions) needs it too."""
     if config.friction_distance is not None:
         system.friction_distance = config.friction_distance
@@ -62,6 +62,7 @@ def configure_model(system: System, config: MPCConfig) -> None:
         system.stiffness = np.full(system.nu, config.stiffness)
     if config.friction is not None:
         system.friction = config.friction
+    system.environment_friction = config.environment_friction
     system.actuator_limit = np.full(
         system.nu, TORQUE_LIMIT if config.actuator_limit is None else config.actuator_limit)
 

@@ -59,7 +59,7 @@ struct ContactData {
   // Results, from the object's side.
   std::string name;      //!< name of the contact pair
   bool active;           //!< within the detection distance
-  bool frictional;       //!< within the friction distance: its cone has friction
+  bool frictional;       //!< its cone has friction (QuasiDynamicSystem::hasFriction)
   double phi;            //!< signed distance (negative: penetration)
   Vector3d normal;       //!< unit normal, from the other body to the object
   Vector3d point_object;  //!< witness point on the object (world)

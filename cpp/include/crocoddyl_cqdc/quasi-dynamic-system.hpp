@@ -71,6 +71,15 @@ class QuasiDynamicSystem {
   /// rigid contact gives, which this removes.
   double get_friction_distance() const { return friction_distance_; }
   void set_friction_distance(double distance);
+  /// Whether the pairs with fixed environment geometry (the table) have
+  /// friction (true, default). False: their cones are the half-space s >= 0,
+  /// so that no plan leans on a friction the hand neither controls nor senses.
+  bool get_environment_friction() const { return environment_friction_; }
+  void set_environment_friction(bool friction);
+  /// Whether pair i's cone has friction in a step whose start puts it at
+  /// the gap phi: within the friction distance (if `within_distance`) and,
+  /// for an environment pair, where the environment has friction.
+  bool hasFriction(std::size_t i, double phi, bool within_distance = true) const;
   /// The largest torque each hand joint's actuator gives [N m] (inf,
   /// default: none). A finite limit saturates the joint spring: its energy
   /// K r^2 / 2 in the stretch r = q + u - q+ becomes the pseudo-Huber
@@ -98,6 +107,7 @@ class QuasiDynamicSystem {
   double friction_;
   double detection_distance_;
   double friction_distance_;
+  bool environment_friction_;
   VectorXd actuator_limit_;
   std::size_t revision_;
 };
