@@ -23,6 +23,7 @@ model's (convex, and under Coulomb's law): the rotation (the rotation vector of
     python scripts/plant_probes.py resistance OUT.jsonl
     python scripts/plant_probes.py reach OUT.jsonl RUN_DIR [RUN_DIR ...]
     python scripts/plant_probes.py prediction OUT.jsonl RUN_DIR [RUN_DIR ...]
+    python scripts/plant_probes.py table-friction OUT.jsonl RUN_DIR [RUN_DIR ...]
     python scripts/plant_probes.py drift OUT.jsonl --seeds 0-1 [--design NAME --mpc ...]
     python scripts/plant_probes.py moments OUT.jsonl --systems rotz_cuboid --seeds 0-3
         [--design NAME --mpc ...]
@@ -34,7 +35,9 @@ contacts' torque about the vertical is net (turns the object) and how much cance
 ``reach`` reads recorded free-object runs (``cqdc run ... --out RUN_DIR``) and asks how many
 of their plans move the object at all in their first step, and whether the fingertips
 were within reach of it when they do not; ``prediction`` reads them for how far the object
-ends from where the plan before put it, as a bias and a spread; ``drift`` steps a
+ends from where the plan before put it, as a bias and a spread; ``table-friction`` reads them
+for how much of the hand's planned net horizontal force the table's friction balances at
+the plans' first knot, against what the fingertips measure; ``drift`` steps a
 design's MPC inputs from rest and gives the object's mean translation per step and each
 body's mean force on it, PyBullet against the model; ``moments`` runs the yaw task in
 closed loop and gives each body's mean moment on the object about the task's axis in
@@ -73,7 +76,7 @@ from crocoddyl_cqdc.sim._pybullet import pybullet as pb  # noqa: E402
 from crocoddyl_cqdc.sim.bullet import FINGERTIP_LINKS  # noqa: E402
 from crocoddyl_cqdc.sim.plant import axial_moments  # noqa: E402
 from crocoddyl_cqdc.systems import load_system  # noqa: E402
-from crocoddyl_cqdc.systems.allegro import BODIES  # noqa: E402
+from crocoddyl_cqdc.systems.allegro import BODIES, FINGERS  # noqa: E402
 
 SYSTEM = "free_sphere"
 
@@ -618,6 +621,60 @@ def reach(args: argparse.Namespace) -> None:
                   f"{row.get('moving_object_offset_median_cm', float('nan')):.1f} cm")
 
 
+def table_friction(args: argparse.Namespace) -> None:
+    """Per recorded free-object run: at the plans' first knot, the horizontal part (across
+    gravity) of the hand pairs' net force on the object, the table's friction, what is left
+    of the two, and the table's friction over its normal force; beside them the measured
+    fingertips' net horizontal force at every tick, and the largest measured fingertip
+    force with the plan's at that tick."""
+    with args.out.open("w") as stream:
+        for run in args.runs:
+            plans = np.load(run / "plans.npy")
+            series = np.load(run / "timeseries.npy")
+            config = config_from_dict(json.loads((run / "metrics.json").read_text())["config"])
+            system = load_system(config.system, config.contacts)
+            table = [i for i, name in enumerate(system.pair_names) if "table" in name]
+            if len(table) != 1:
+                raise SystemExit(f"{run}: {config.system} has no table pair")
+            down = np.asarray(system.model.gravity.linear, dtype=float)
+            down /= np.linalg.norm(down)
+            across = np.eye(3) - np.outer(down, down)
+            first = plans["forces"][:, 0]  # (plans, pairs, 3), on the object
+            hand = np.delete(first, table[0], axis=1).sum(axis=1) @ across
+            friction = first[:, table[0]] @ across
+            normal = np.abs(first[:, table[0]] @ down)
+            pressed = normal > 1e-3
+            measured = np.linalg.norm(series["tactile"].sum(axis=1) @ across, axis=1)
+            size = np.linalg.norm(series["tactile"], axis=2)
+            tick, tip = np.unravel_index(np.argmax(size), size.shape)
+            row = {"run": str(run), "plans": int(first.shape[0]),
+                   "hand_horizontal_median_n": float(np.median(np.linalg.norm(hand, axis=1))),
+                   "table_friction_median_n": float(np.median(np.linalg.norm(friction, axis=1))),
+                   "left_median_n": float(np.median(np.linalg.norm(hand + friction, axis=1))),
+                   "table_friction_ratio_median": float(np.median(
+                       np.linalg.norm(friction[pressed], axis=1) / normal[pressed])),
+                   "table_friction_ratio_p90": float(np.percentile(
+                       np.linalg.norm(friction[pressed], axis=1) / normal[pressed], 90)),
+                   "measured_horizontal_median_n": float(np.median(measured)),
+                   "measured_horizontal_p90_n": float(np.percentile(measured, 90)),
+                   "largest_measured": {"t": float(series["t"][tick]),
+                                        "fingertip": FINGERS[tip],
+                                        "measured_n": float(size[tick, tip]),
+                                        "planned_n": float(np.linalg.norm(
+                                            series["planned_forces"][tick, tip]))}}
+            stream.write(json.dumps(row) + "\n")
+            big = row["largest_measured"]
+            print(f"{run}: first knots, median: the hand's net horizontal force "
+                  f"{row['hand_horizontal_median_n']:.2f} N, the table's friction "
+                  f"{row['table_friction_median_n']:.2f} N, left {row['left_median_n']:.2f} N; "
+                  f"table friction / normal {row['table_friction_ratio_median']:.2f} (90th "
+                  f"percentile {row['table_friction_ratio_p90']:.2f}); measured fingertips' "
+                  f"net horizontal force median {row['measured_horizontal_median_n']:.2f} N "
+                  f"(90th percentile {row['measured_horizontal_p90_n']:.2f}); largest "
+                  f"measured {big['measured_n']:.1f} N ({big['fingertip']} at {big['t']:.2f} s, "
+                  f"planned {big['planned_n']:.1f} N)")
+
+
 PREDICTION_WINDOWS = (1, 5, 20, 60)
 """Replans over which `prediction` averages the object's velocity error."""
 
@@ -709,6 +766,9 @@ def main() -> None:
     plans = commands.add_parser("reach")
     plans.add_argument("out", type=Path)
     plans.add_argument("runs", nargs="+", type=Path, metavar="RUN_DIR")
+    leaning = commands.add_parser("table-friction")
+    leaning.add_argument("out", type=Path)
+    leaning.add_argument("runs", nargs="+", type=Path, metavar="RUN_DIR")
     predicted = commands.add_parser("prediction")
     predicted.add_argument("out", type=Path)
     predicted.add_argument("runs", nargs="+", type=Path, metavar="RUN_DIR")
@@ -724,7 +784,7 @@ def main() -> None:
     table.add_argument("files", nargs="+", type=Path, metavar="MOMENTS.jsonl")
     args = parser.parse_args()
     {"prediction": prediction, "one-step": one_step, "closed-loop": closed_loop, "squeeze": squeeze,
-     "resistance": resistance, "reach": reach, "drift": drift,
+     "resistance": resistance, "reach": reach, "table-friction": table_friction, "drift": drift,
      "moments": moments, "moments-table": moments_table}[args.command](args)
 
 

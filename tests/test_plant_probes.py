@@ -116,6 +116,46 @@ def test_reach_counts_idle_plans_and_where_the_fingertips_were(probes, tmp_path:
     assert row["moving_object_offset_median_cm"] == pytest.approx(0.0)
 
 
+def test_table_friction_balances_the_hands_net_horizontal_force(probes, tmp_path: Path) -> None:
+    """``table-friction`` on synthetic plans: the thumb pushes 3 N across gravity and presses
+    1 N along it, the table carries the weight with 2.5 N of friction against the thumb,
+    so 0.5 N is left and the table's friction is 2.5 / (10 + 1) of its normal force; the
+    measured fingertips' net is 4 N across gravity at one tick of two, and the largest
+    measured force is the index's 6 N against the plan's 2 N."""
+    system = cq.load_system("free_sphere")
+    config = RunConfig(system="free_sphere", task="yaw")
+    down = np.asarray(system.model.gravity.linear) / np.linalg.norm(system.model.gravity.linear)
+    side = np.cross(down, [1.0, 0.0, 0.0] if abs(down[0]) < 0.9 else [0.0, 1.0, 0.0])
+    side /= np.linalg.norm(side)
+    table = [i for i, name in enumerate(system.pair_names) if "table" in name][0]
+    thumb = system.fingertip_pairs[FINGERS.index("thumb")]
+    pairs = len(system.pair_names)
+    plans = np.zeros(2, np.dtype([("forces", "<f8", (2, pairs, 3))]))
+    plans["forces"][:, 0, thumb] = 3.0 * side + 1.0 * down
+    plans["forces"][:, 0, table] = -2.5 * side - 11.0 * down
+    series = np.zeros(2, np.dtype([("t", "<f8"), ("tactile", "<f8", (4, 3)),
+                                   ("planned_forces", "<f8", (4, 3))]))
+    series["t"] = [0.0, 0.01]
+    series["tactile"][1, 0] = 6.0 * side
+    series["tactile"][1, 3] = -2.0 * side + 3.0 * down
+    series["planned_forces"][1, 0] = 2.0 * side
+    run = tmp_path / "run"
+    run.mkdir()
+    np.save(run / "plans.npy", plans)
+    np.save(run / "timeseries.npy", series)
+    (run / "metrics.json").write_text(json.dumps({"config": asdict(config)}))
+    args = type("Args", (), {"out": tmp_path / "table.jsonl", "runs": [run]})()
+    probes.table_friction(args)
+    row = json.loads(args.out.read_text())
+    assert row["hand_horizontal_median_n"] == pytest.approx(3.0)
+    assert row["table_friction_median_n"] == pytest.approx(2.5)
+    assert row["left_median_n"] == pytest.approx(0.5)
+    assert row["table_friction_ratio_median"] == pytest.approx(2.5 / 11.0)
+    assert row["measured_horizontal_median_n"] == pytest.approx(2.0)  # 0 and 4 N
+    assert row["largest_measured"] == {"t": 0.01, "fingertip": "index", "measured_n": 6.0,
+                                       "planned_n": 2.0}
+
+
 def test_prediction_splits_the_velocity_error_into_bias_and_spread(probes,
                                                                    tmp_path: Path) -> None:
     """Plans every 0.05 s that each keep the sphere where it is, while it moves 1 mm a replan

@@ -232,6 +232,10 @@ DESIGNS: dict[str, Design] = {
         "saturated+coulomb_pd, and the contact controller's default settings on every system "
         "(the valve's own left out)", mpc=dict(SATURATED), pd=COULOMB_PD,
         contact=ContactControllerParams()),
+    "whole_hand+saturated+coulomb_pd+shared_contact": Design(
+        "saturated+coulomb_pd+shared_contact with the whole hand in the model: the links the "
+        "plant's object meets are planned with", mpc=dict(SATURATED), pd=COULOMB_PD,
+        contact=ContactControllerParams(), contacts="whole_hand"),
     "saturated+coulomb_pd+net_wrench": Design(
         "saturated+coulomb_pd, and the contact controller's force references the least forces "
         "in the friction cones with the plan's net wrench", mpc=dict(SATURATED), pd=COULOMB_PD,
