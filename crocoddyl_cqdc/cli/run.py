@@ -50,28 +50,20 @@ def run_options() -> argparse.ArgumentParser:
                                  options.seed(), options.task(), options.rate(None),
                                  options.contacts(), options.pd_prediction(),
                                  options.mpc_period()])
-    parser.add_argument("--set", dest="controller_params", action="append", default=[],
-                        metavar="NAME=VALUE",
-                        help="a field of the contact controller's ContactControllerParams "
-                             "(repeatable; over the system's), e.g. --set w_qd=5 --set "
-                             "torque_limit=null; VALUE is read as JSON, else as a string")
-    parser.add_argument("--mpc", dest="mpc_params", action="append", default=[],
-                        metavar="NAME=VALUE",
-                        help="a field of the MPC's configuration (repeatable; MPCConfig, over "
-                             "the system's defaults), e.g. --mpc iterations=1 --mpc th_stop=1000; "
-                             "VALUE is read as JSON, else as a string")
-    parser.add_argument("--plant-set", dest="plant_params", action="append", default=[],
-                        metavar="NAME=VALUE",
-                        help="a field of the torque plant's settings (repeatable; "
-                             "PyBulletSettings, MuJoCoSettings or DrakeSettings of --plant), "
-                             "e.g. --plant-set free_object_damping=0; VALUE is read as JSON, "
-                             "else as a string")
-    parser.add_argument("--pd-set", dest="pd_params", action="append", default=[],
-                        metavar="NAME=VALUE",
-                        help="a field of the joint PD's JointPDParams (repeatable; over "
-                             "--pd-prediction), e.g. --pd-set prediction=tactile --pd-set "
-                             "dynamics=model --pd-set stick=coulomb; VALUE is read as JSON, "
-                             "else as a string")
+    for flag, dest, what, example in (
+            ("--set", "controller_params", "the contact controller's ContactControllerParams "
+             "(repeatable; over the system's)", "--set w_qd=5 --set torque_limit=null"),
+            ("--mpc", "mpc_params", "the MPC's configuration (repeatable; MPCConfig, over the "
+             "system's defaults)", "--mpc iterations=1 --mpc th_stop=1000"),
+            ("--plant-set", "plant_params", "the torque plant's settings (repeatable; "
+             "PyBulletSettings, MuJoCoSettings or DrakeSettings of --plant)",
+             "--plant-set free_object_damping=0"),
+            ("--pd-set", "pd_params", "the joint PD's JointPDParams (repeatable; over "
+             "--pd-prediction)", "--pd-set prediction=tactile --pd-set dynamics=model "
+             "--pd-set stick=coulomb")):
+        parser.add_argument(flag, dest=dest, action="append", default=[], metavar="NAME=VALUE",
+                            help=f"a field of {what}, e.g. {example}; VALUE is read as JSON, "
+                                 "else as a string")
     parser.add_argument("--gui", action="store_true", help="open PyBullet's GUI")
     parser.add_argument("--live", action="store_true",
                         help="stream the run to a Meshcat viewer in the browser: prints its URL, "
