@@ -84,6 +84,7 @@ def test_demo_help_gives_the_demos_folder(capsys) -> None:
     (["run", "free_sphere", "--mpc", "iterations"], ("NAME=VALUE",)),
     (["run", "free_sphere", "--plant-set", "dampin=1"], ("free_object_damping",)),
     (["run", "rotz_sphere", "--pd-set", "stik=true"], ("stick", "prediction")),
+    (["run", "rotz_sphere", "--design", "fastest"], ("saturated+coulomb_pd", "default")),
 ])
 def test_unknown_names_are_one_line_errors(args: list[str], names: tuple[str, ...]) -> None:
     result = cqdc(*args)
@@ -198,10 +199,38 @@ def test_run_writes_metrics_and_series(tmp_path: Path) -> None:
     assert metrics["controller_params"]["torque_limit"] == 0.7
     assert metrics["controller_params"]["qd_anchor"] is False
     assert "controller settings" not in result.stdout  # the sphere runs the defaults
+    assert re.search(r"joint PD settings\s+prediction=contact, contact_gap=0.002", result.stdout)
     assert 1.0 <= metrics["mpc_iterations"]["mean"] <= metrics["mpc_iterations"]["max"] <= 2.0
     assert set(metrics["mpc_solve_ms"]) == {"p50", "p95"}
     assert "blas_kernel" in metrics  # what the run repeats bit for bit on
     assert (tmp_path / "run" / "timeseries.npy").stat().st_size > 0
+
+
+def test_a_design_is_run_by_name_with_the_options_over_it() -> None:
+    """``--design``: its MPC, contact-controller and PD settings, each option's fields
+    over them; the default design leaves the run as the options give it."""
+    from crocoddyl_cqdc.cli.command import build_parser
+    from crocoddyl_cqdc.cli.run import run_config
+    from crocoddyl_cqdc.control import ContactControllerParams, JointPDParams
+    from crocoddyl_cqdc.experiments.designs import COULOMB_PD
+
+    def config(*args: str):
+        parsed = build_parser().parse_args(["run", *args])
+        return run_config(parsed)
+
+    plain = config("rotz_valve")
+    assert plain.pd == JointPDParams() and plain.contact is None and plain.mpc is None
+    shared = config("rotz_valve", "--design", "saturated+coulomb_pd+shared_contact")
+    assert shared.pd == COULOMB_PD
+    assert shared.contact == ContactControllerParams()  # not the valve's own settings
+    assert shared.contact_params() != plain.contact_params()
+    over = config("rotz_valve", "--design", "saturated+coulomb_pd+shared_contact",
+                  "--pd-set", "stick=false", "--set", "w_F=0.01", "--mpc", "iterations=2")
+    assert over.pd.stick is False and over.pd.prediction == "tactile"
+    assert over.contact.w_F == 0.01 and over.contact.qd_anchor is False
+    assert over.mpc.iterations == 2 and over.mpc.actuator_limit == shared.mpc.actuator_limit
+    assert config("free_sphere", "--design", "saturated+frictionless_table"
+                  ).mpc_config().environment_friction is False
 
 
 def test_run_prints_the_valves_own_controller_settings(tmp_path: Path) -> None:

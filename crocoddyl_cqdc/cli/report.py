@@ -8,7 +8,7 @@ from typing import Any
 
 import numpy as np
 
-from ..control import ContactControllerParams
+from ..control import ContactControllerParams, JointPDParams
 
 
 def metric_rows(metrics: dict[str, Any]) -> list[tuple[str, str]]:
@@ -21,6 +21,13 @@ def metric_rows(metrics: dict[str, Any]) -> list[tuple[str, str]]:
         if changed:
             rows.append(("controller settings", ", ".join(f"{k}={v}" for k, v in changed.items())
                          + " (over ContactControllerParams' defaults)"))
+    pd = metrics.get("config", {}).get("pd")
+    if pd:
+        defaults = asdict(JointPDParams())
+        changed = {k: v for k, v in pd.items() if defaults.get(k, v) != v}
+        if changed:
+            rows.append(("joint PD settings", ", ".join(f"{k}={v}" for k, v in changed.items())
+                         + " (over JointPDParams' defaults)"))
     if "rotation_speed_rad_s" in metrics and metrics["config"]["task"] == "yaw":
         rows.append(("rotation speed", f"{metrics['rotation_speed_rad_s']:.3f} rad/s "
                                        f"({metrics['rotation_rad']:.2f} rad)"))

@@ -29,6 +29,7 @@ from tqdm import tqdm
 
 from ..control import ContactControllerParams, JointPDParams
 from ..errors import UsageError
+from ..experiments.designs import DESIGNS, configure
 from ..experiments.run import RunConfig, execute, object_targets, with_fields, write_views
 from ..sim import Observation
 from ..sim.engines import ENGINES
@@ -49,7 +50,7 @@ def run_options() -> argparse.ArgumentParser:
         add_help=False, parents=[options.controller(), options.plant(), options.duration(),
                                  options.seed(), options.task(), options.rate(None),
                                  options.contacts(), options.pd_prediction(),
-                                 options.mpc_period()])
+                                 options.design(), options.mpc_period()])
     for flag, dest, what, example in (
             ("--set", "controller_params", "the contact controller's ContactControllerParams "
              "(repeatable; over the system's)", "--set w_qd=5 --set torque_limit=null"),
@@ -106,9 +107,13 @@ def run_config(args: argparse.Namespace) -> RunConfig:
                            rate=spec.task.rate if args.rate is None else args.rate,
                            goal_angle=spec.task.angle, goal_axis=spec.task.axis,
                            contacts=args.contacts, gui=args.gui, mpc_period=args.mpc_period,
-                           pd=with_fields(JointPDParams(prediction=args.pd_prediction), pd),
-                           contact=with_fields(spec.contact, contact) if contact else None,
-                           mpc=with_fields(spec.mpc, mpc) if mpc else None)
+                           pd=JointPDParams(prediction=args.pd_prediction))
+        # The design's changes first, the options' fields over them.
+        config = configure(DESIGNS[args.design], config)
+        config = replace(
+            config, pd=with_fields(config.pd, pd),
+            contact=with_fields(config.contact_params(), contact) if contact else config.contact,
+            mpc=with_fields(config.mpc_config(), mpc) if mpc else config.mpc)
         if args.plant_params:
             settings = config.plant_settings()
             values = assignments(args.plant_params, "--plant-set", get_type_hints(type(settings)))
