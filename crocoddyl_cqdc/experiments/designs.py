@@ -236,6 +236,9 @@ DESIGNS: dict[str, Design] = {
         "saturated+coulomb_pd+shared_contact with the whole hand in the model: the links the "
         "plant's object meets are planned with", mpc=dict(SATURATED), pd=COULOMB_PD,
         contact=ContactControllerParams(), contacts="whole_hand"),
+    "saturated+coulomb_pd+valve_contact": Design(
+        "saturated+coulomb_pd, and the valve's contact-controller settings on every system",
+        mpc=dict(SATURATED), pd=COULOMB_PD, contact=VALVE_CONTACT),
     "saturated+coulomb_pd+net_wrench": Design(
         "saturated+coulomb_pd, and the contact controller's force references the least forces "
         "in the friction cones with the plan's net wrench", mpc=dict(SATURATED), pd=COULOMB_PD,
