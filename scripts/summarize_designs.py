@@ -6,13 +6,15 @@ The means are over the runs that ended ok (a lost run's metrics stop where it wa
 ``270deg_3cm`` counts the runs that turned 4.7 rad or more and ended within 3 cm of the
 start (issue 29's yaw-task floor).
 
-    python scripts/summarize_designs.py OUT.jsonl [OUT.jsonl ...]
+    python scripts/summarize_designs.py OUT.jsonl [OUT.jsonl ...] [--columns NAME ...]
+
+``--columns`` keeps some of the metric columns (`COLUMNS`), in the order given.
 """
 
 from __future__ import annotations
 
+import argparse
 import json
-import sys
 from collections import defaultdict
 
 import numpy as np
@@ -33,7 +35,7 @@ def changes(entry: dict) -> str:
     return ", ".join(f"{k}={v}" for k, v in items.items()) or "-"
 
 
-def main(paths: list[str]) -> None:
+def main(paths: list[str], columns: tuple[str, ...] = COLUMNS) -> None:
     groups: dict[tuple[str, ...], list[dict]] = defaultdict(list)
     for path in paths:
         for line in open(path):
@@ -43,12 +45,12 @@ def main(paths: list[str]) -> None:
                 groups[(entry["system"], entry["task"], entry["design"], changes(entry),
                         seeds)].append(entry)
     print("| system | task | design | changes | seeds | runs ok | 270deg_3cm | "
-          + " | ".join(COLUMNS) + " |")
-    print("|" + "---|" * (7 + len(COLUMNS)))
+          + " | ".join(columns) + " |")
+    print("|" + "---|" * (7 + len(columns)))
     for key, rows in sorted(groups.items()):
         ok = [r for r in rows if r["status"] == "ok"]
         cells = []
-        for name in COLUMNS:
+        for name in columns:
             values = [r[name] for r in ok if r.get(name) is not None]
             cells.append(f"{np.mean(values):.3g}" if values else "-")
         floor = sum(r.get("rotation", 0.0) >= YAW_FLOOR[0]
@@ -58,4 +60,9 @@ def main(paths: list[str]) -> None:
 
 
 if __name__ == "__main__":
-    main(sys.argv[1:])
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("paths", nargs="+", metavar="OUT.jsonl")
+    parser.add_argument("--columns", nargs="+", choices=COLUMNS, default=list(COLUMNS),
+                        metavar="NAME", help="metric columns to keep: " + ", ".join(COLUMNS))
+    args = parser.parse_args()
+    main(args.paths, tuple(args.columns))

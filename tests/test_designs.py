@@ -48,3 +48,22 @@ def test_compare_sets_mpc_and_plant_fields_over_the_design_and_resumes(tmp_path:
     assert ran[-1].bullet.free_object_damping == 100.0
     entry = json.loads((tmp_path / "damped.jsonl").read_text())
     assert entry["plant_changes"] == {"free_object_damping": 100.0}
+
+
+def test_summarize_designs_means_the_runs_that_ended_ok(tmp_path: Path, capsys) -> None:
+    """One row per system, task, design, changes and seed group; the means over the runs
+    that ended ok, the yaw floor counted on them, only the columns asked for."""
+    from conftest import load_script
+
+    summarize = load_script("summarize_designs")
+    runs = [{"system": "free_sphere", "task": "yaw", "design": "default", "seed": seed,
+             "status": status, "rotation": rotation, "position_error_m": distance}
+            for seed, status, rotation, distance in ((0, "ok", 5.0, 0.02), (1, "ok", 3.0, 0.01),
+                                                     (2, "lost", 9.0, 0.2), (100, "ok", 4.8, 0.05))]
+    out = tmp_path / "runs.jsonl"
+    out.write_text("".join(json.dumps(r) + "\n" for r in runs))
+    summarize.main([str(out)], ("rotation", "position_error_m"))
+    lines = capsys.readouterr().out.splitlines()
+    assert lines[0].endswith("| 270deg_3cm | rotation | position_error_m |")
+    assert lines[2] == "| free_sphere | yaw | default | - | 0-99 | 2/3 | 1 | 4 | 0.015 |"
+    assert lines[3] == "| free_sphere | yaw | default | - | 100- | 1/1 | 0 | 4.8 | 0.05 |"
