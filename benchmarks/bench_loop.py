@@ -53,9 +53,7 @@ def main() -> int:
     from typing import get_type_hints
 
     from crocoddyl_cqdc.cli.assignments import UsageError, assignments
-    from crocoddyl_cqdc.control import ContactControllerParams, JointPDParams
-
-    from crocoddyl_cqdc.control import CONTROL_DT
+    from crocoddyl_cqdc.control import CONTROL_DT, ContactControllerParams, JointPDParams
     from crocoddyl_cqdc.experiments import RunConfig, execute
     from crocoddyl_cqdc.experiments.run import with_fields
     from crocoddyl_cqdc.sim.engines import ENGINES, require

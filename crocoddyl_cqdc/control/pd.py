@@ -219,8 +219,8 @@ class JointPD:
                 t = lam[k + 1:k + 3] - tangent_inv[i] @ w_t
                 bound = cones.mu[i] * normal
                 size = float(np.hypot(t[0], t[1]))
-                if size > bound:
-                    t = t * (bound / size) if size > 0.0 else t
+                if size > bound:  # beyond the cone: slide on its edge
+                    t = t * (bound / size)
                 change = max(change, abs(normal - lam[k]), float(np.max(np.abs(t - lam[k + 1:k + 3]))))
                 lam[k] = normal
                 lam[k + 1:k + 3] = t
@@ -334,11 +334,12 @@ class TactileBlocking:
     def update(self, q: np.ndarray) -> None:
         frames = self.frames.compute(q)
         self._J = frames.J.copy()
-        self._normal_rows = np.einsum("ik,ikj->ij", frames.normal, self._J)
         self._near = frames.phi < self.contact_gap
         if self.coulomb:
             axes = np.concatenate([frames.normal[:, None], tangent_basis(frames.normal)], axis=1)
             self._cone_rows = np.einsum("iak,ikj->iaj", axes, self._J)
+        else:
+            self._normal_rows = np.einsum("ik,ikj->ij", frames.normal, self._J)
 
     def rows(self, tactile: np.ndarray) -> np.ndarray | FrictionCones:
         if self._J is None:

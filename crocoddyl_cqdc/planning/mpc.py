@@ -54,8 +54,8 @@ the first force to fully at the second."""
 def configure_model(system: System, config: MPCConfig) -> None:
     """Set on ``system`` the model parameters ``config`` decides: its friction distance,
     stiffness and friction where given, whether its table has friction, and the actuator
-    limit (the hand's unless given). The MPC does it on its own system; a step of the MPC's model elsewhere (calibration's
-    predictions) needs it too."""
+    limit (the hand's unless given). The MPC does it on its own system; a step of the
+    MPC's model elsewhere (calibration's predictions) needs it too."""
     if config.friction_distance is not None:
         system.friction_distance = config.friction_distance
     if config.stiffness is not None:

@@ -9,18 +9,12 @@ import pinocchio as pin
 def tangent_basis(directions: np.ndarray) -> np.ndarray:
     """(m, 2, 3): for each unit direction ``d`` (m x 3), unit ``t1 = d x e / |d x e|`` (``e``
     the x axis, or y where ``d`` is near x) and ``t2 = d x t1``, so ``(t1, t2, d)`` is
-    right-handed and orthonormal (the cross products written out, for arrays of rows)."""
+    right-handed and orthonormal."""
     d = np.asarray(directions, dtype=float)
     e = np.where((np.abs(d[:, 0]) < 0.9)[:, None], [1.0, 0.0, 0.0], [0.0, 1.0, 0.0])
-    t1 = _cross(d, e)
+    t1 = np.cross(d, e)
     t1 /= np.linalg.norm(t1, axis=1, keepdims=True)
-    return np.stack([t1, _cross(d, t1)], axis=1)
-
-
-def _cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
-    """Row-wise cross product of (m, 3) arrays."""
-    return np.stack([a[:, 1] * b[:, 2] - a[:, 2] * b[:, 1], a[:, 2] * b[:, 0] - a[:, 0] * b[:, 2],
-                     a[:, 0] * b[:, 1] - a[:, 1] * b[:, 0]], axis=1)
+    return np.stack([t1, np.cross(d, t1)], axis=1)
 
 
 def point_jacobian(world_jacobian: np.ndarray, point: np.ndarray) -> np.ndarray:
